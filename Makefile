@@ -1,0 +1,120 @@
+# flexarm - top-level build.  `make` builds build/flexarm-run and build/libflexarm.a;
+# `make demo`, `make check`, `make bench`, `make install PREFIX=...`, `make firmware`.
+# New sources are picked up by wildcard: src/*.c and firmware/common/*.c go into the
+# host library, cli/*.c into the CLI, each tests/test_*.c is its own Check program.
+
+PREFIX    ?= /usr/local
+DESTDIR   ?=
+CC        ?= cc
+BUILD     ?= build
+PKG_CONFIG ?= pkg-config
+
+WARN      := -std=c99 -Wall -Wextra -pedantic -Wshadow -Wstrict-prototypes
+OPT       ?= -O2 -g
+CPPFLAGS  += -Iinclude -Isrc -Ifirmware/common -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE
+CFLAGS    ?=
+CFLAGS    += $(WARN) $(OPT)
+
+DEPS_PKGS := gsl inih
+GSL_LIBS  = $(shell $(PKG_CONFIG) --libs gsl 2>/dev/null || echo -lgsl -lgslcblas)
+INIH_LIBS = $(shell $(PKG_CONFIG) --libs inih 2>/dev/null || echo -linih)
+CHECK_CFLAGS = $(shell $(PKG_CONFIG) --cflags check 2>/dev/null)
+CHECK_LIBS   = $(shell $(PKG_CONFIG) --libs check 2>/dev/null || echo -lcheck -lsubunit -lrt -lpthread -lm)
+LDLIBS    = $(GSL_LIBS) $(INIH_LIBS) -lutil -lm
+
+LIB_SRC   := $(sort $(wildcard src/*.c) $(wildcard firmware/common/*.c))
+LIB_OBJ   := $(patsubst %.c,$(BUILD)/obj/%.o,$(LIB_SRC))
+CLI_SRC   := $(sort $(wildcard cli/*.c))
+CLI_OBJ   := $(patsubst %.c,$(BUILD)/obj/%.o,$(CLI_SRC))
+TEST_SRC  := $(sort $(wildcard tests/test_*.c))
+TEST_BIN  := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TEST_SRC))
+TEST_SUPPORT_SRC := $(sort $(wildcard tests/support_*.c))
+TEST_SUPPORT_OBJ := $(patsubst %.c,$(BUILD)/obj/%.o,$(TEST_SUPPORT_SRC))
+BENCH_SRC := $(sort $(wildcard bench/bench_*.c))
+BENCH_BIN := $(patsubst bench/%.c,$(BUILD)/bench/%,$(BENCH_SRC))
+HEADERS   := $(sort $(wildcard include/flexarm/*.h))
+
+LIB       := $(BUILD)/libflexarm.a
+CLI       := $(BUILD)/flexarm-run
+
+.PHONY: all deps demo check check-headers bench bench-rig install uninstall clean firmware reproduce
+
+all: $(CLI) $(LIB)
+
+# Installs missing system packages only when something is missing (see the script).
+deps:
+	@scripts/install-deps --if-missing
+
+$(BUILD)/obj/%.o: %.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(CFLAGS) $(EXTRA_CFLAGS) -MMD -MP -c $< -o $@
+
+$(BUILD)/obj/tests/%.o: tests/%.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(CHECK_CFLAGS) $(CFLAGS) $(EXTRA_CFLAGS) -MMD -MP -c $< -o $@
+
+$(LIB): $(LIB_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+$(CLI): $(CLI_OBJ) $(LIB)
+	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $(CLI_OBJ) $(LIB) $(LDLIBS)
+
+$(BUILD)/tests/%: $(BUILD)/obj/tests/%.o $(TEST_SUPPORT_OBJ) $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(LDFLAGS) -o $@ $< $(TEST_SUPPORT_OBJ) $(LIB) $(CHECK_LIBS) $(LDLIBS)
+
+$(BUILD)/bench/%: bench/%.c $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(WARN) -O2 -g -o $@ $< $(LIB) $(LDLIBS)
+
+-include $(LIB_OBJ:.o=.d) $(CLI_OBJ:.o=.d) $(patsubst %.c,$(BUILD)/obj/%.d,$(TEST_SRC) $(TEST_SUPPORT_SRC))
+
+demo: deps
+	@$(MAKE) --no-print-directory all
+	@scripts/demo
+
+# The test suite: every Check program, then the header variant builds and CLI tests.
+check: deps
+	@$(MAKE) --no-print-directory all $(TEST_BIN)
+	@scripts/run-tests $(TEST_BIN)
+
+check-headers:
+	@scripts/check-headers
+
+bench: deps
+	@$(MAKE) --no-print-directory all $(BENCH_BIN)
+	@scripts/run-bench $(BENCH_BIN)
+
+bench-rig: deps all
+	@scripts/bench-rig
+
+reproduce: deps all
+	@scripts/reproduce
+
+firmware:
+	@if [ -f firmware/Makefile ]; then $(MAKE) --no-print-directory -C firmware; \
+	 else echo "firmware: no firmware/Makefile yet"; fi
+
+install: all
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/flexarm \
+	           $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/share/man/man1 \
+	           $(DESTDIR)$(PREFIX)/share/flexarm/data $(DESTDIR)$(PREFIX)/share/flexarm/scripts
+	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/flexarm-run
+	install -m 644 $(HEADERS) $(DESTDIR)$(PREFIX)/include/flexarm/
+	install -m 644 $(LIB) $(DESTDIR)$(PREFIX)/lib/
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(shell sed -n 's/.*FLEXARM_VERSION_STRING "\(.*\)"/\1/p' include/flexarm/types.h)|g' \
+	    flexarm.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/flexarm.pc
+	install -m 644 docs/flexarm-run.1 $(DESTDIR)$(PREFIX)/share/man/man1/flexarm-run.1
+	install -m 644 data/*.ini $(DESTDIR)$(PREFIX)/share/flexarm/data/
+	install -m 644 scripts/plot.gp $(DESTDIR)$(PREFIX)/share/flexarm/scripts/
+	install -m 755 scripts/plot-trace $(DESTDIR)$(PREFIX)/share/flexarm/scripts/
+
+uninstall:
+	rm -f $(DESTDIR)$(PREFIX)/bin/flexarm-run $(DESTDIR)$(PREFIX)/lib/libflexarm.a \
+	      $(DESTDIR)$(PREFIX)/lib/pkgconfig/flexarm.pc $(DESTDIR)$(PREFIX)/share/man/man1/flexarm-run.1
+	rm -rf $(DESTDIR)$(PREFIX)/include/flexarm $(DESTDIR)$(PREFIX)/share/flexarm
+
+clean:
+	rm -rf $(BUILD) out
