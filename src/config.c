@@ -1,0 +1,718 @@
+/* config.c - INI loading, defaults, validation and the single key reference. */
+#include "config.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <float.h>
+#include <ini.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "flexarm/inner.h"
+#include "flexarm/pid.h"
+
+typedef enum { KT_REAL, KT_INT, KT_ULONG, KT_BOOL, KT_ENUM, KT_LIST, KT_MATRIX } fa_key_type;
+
+/* range kinds */
+enum { R_ANY = 0, R_GT = 1, R_GE = 2 };
+
+typedef struct {
+    const char *section, *name;
+    fa_key_type type;
+    size_t off;
+    const char *def;      /* default as text (parsed like a value); NULL: required or derived */
+    int lo_kind;          /* R_ANY / R_GT lo / R_GE lo */
+    double lo, hi;        /* hi: inclusive upper bound when finite */
+    const char *unit;
+    const char *enums;    /* "a|b|c" for KT_ENUM, index = stored value */
+    const char *doc;
+} fa_key;
+
+#define OFF(f) offsetof(fa_config, f)
+#define INF HUGE_VAL
+
+/* The one reference of every key.  Order: as documented. */
+static const fa_key fa_keys[] = {
+    {"beam", "M", KT_MATRIX, OFF(beam_M), NULL, R_ANY, 0, INF, "(model units)",
+     NULL, "Mass matrix ℳ (eq. 72), n×n, rows separated by ';'. Must be non-singular. Required."},
+    {"beam", "A", KT_MATRIX, OFF(beam_A), NULL, R_ANY, 0, INF, "(model units)",
+     NULL, "Stiffness matrix 𝒜 (eq. 72), n×n. Required."},
+    {"beam", "B", KT_LIST, OFF(beam_B), NULL, R_ANY, 0, INF, "(model units)",
+     NULL, "Motor-angle input vector ℬ (eq. 72); its length sets the number of masses n (1..6). Required."},
+    {"beam", "tip_damping", KT_REAL, OFF(tip_damping), "0", R_GE, 0, INF, "1/s",
+     NULL, "Damping of the tip's absolute velocity per unit tip mass (the 0.06 s of the single-mass g1)."},
+
+    {"motor", "K", KT_REAL, OFF(motor_K), NULL, R_GT, 0, INF, "N·m/A", NULL, "Torque constant. Required."},
+    {"motor", "J", KT_REAL, OFF(motor_J), NULL, R_GT, 0, INF, "kg·m²", NULL, "Rotor and hub inertia. Required."},
+    {"motor", "V", KT_REAL, OFF(motor_V), "0", R_GE, 0, INF, "N·m·s/rad", NULL, "Viscous friction of the motor."},
+    {"motor", "current_limit", KT_REAL, OFF(motor_current_limit), NULL, R_GT, 0, INF, "A",
+     NULL, "Amplifier saturation (symmetric). Required."},
+
+    {"friction", "coulomb", KT_REAL, OFF(coulomb), "0", R_GE, 0, INF, "N·m",
+     NULL, "Symmetric Coulomb friction torque; sets both coulomb_pos and coulomb_neg unless they are given."},
+    {"friction", "coulomb_pos", KT_REAL, OFF(coulomb_pos), NULL, R_GE, 0, INF, "N·m",
+     NULL, "Coulomb torque for positive motor velocity (default: coulomb)."},
+    {"friction", "coulomb_neg", KT_REAL, OFF(coulomb_neg), NULL, R_GE, 0, INF, "N·m",
+     NULL, "Coulomb torque magnitude for negative motor velocity (default: coulomb)."},
+    {"friction", "viscous", KT_REAL, OFF(friction_viscous), "0", R_GE, 0, INF, "N·m·s/rad",
+     NULL, "Viscous friction in addition to [motor] V (e.g. to model a mismatch the controller does not know)."},
+    {"friction", "stiction_window", KT_REAL, OFF(stiction_window), "1e-3", R_GT, 0, INF, "rad/s",
+     NULL, "Karnopp zero-velocity window: inside it the motor sticks while the applied torque is below the Coulomb level."},
+
+    {"coupling", "H", KT_LIST, OFF(coupling_H), NULL, R_ANY, 0, INF, "N·m/rad",
+     NULL, "Coupling row ℋ of C_t = ℋΘ + h θm (eq. 15), one value per mass (default: zeros)."},
+    {"coupling", "h", KT_REAL, OFF(coupling_h), "0", R_ANY, 0, INF, "N·m/rad", NULL, "Coupling coefficient h_{n+1} (eq. 15)."},
+
+    {"inner", "period", KT_REAL, OFF(inner_period), "0.003", R_GT, 0, 1.0, "s", NULL, "Inner-loop sampling period T."},
+    {"inner", "a", KT_LIST, OFF(inner_a), NULL, R_ANY, 0, INF, "A/rad",
+     NULL, "Numerator of a(z) in powers of z⁻¹ (eq. 27: 17.442 -2.442). Required."},
+    {"inner", "a_den", KT_LIST, OFF(inner_a_den), "1", R_ANY, 0, INF, "1",
+     NULL, "Denominator of a(z) in powers of z⁻¹, leading 1."},
+    {"inner", "b", KT_LIST, OFF(inner_b), NULL, R_ANY, 0, INF, "1",
+     NULL, "Numerator of b(z) in powers of z⁻¹ (eq. 28: 6.667 -5.667); b(1) should be 1. Required."},
+    {"inner", "b_den", KT_LIST, OFF(inner_b_den), "1", R_ANY, 0, INF, "1",
+     NULL, "Denominator of b(z) in powers of z⁻¹, leading 1."},
+    {"inner", "delay", KT_INT, OFF(inner_delay), "1", R_GE, 0, 1, "samples",
+     NULL, "Computation delay between measurement and applied current (0 or 1)."},
+    {"inner", "coulomb_comp", KT_REAL, OFF(inner_coulomb_comp), "0", R_GE, 0, INF, "A",
+     NULL, "Coulomb compensation current Ĉ_F/K (§4.1: 0.132 A); sets both signs unless given."},
+    {"inner", "coulomb_comp_pos", KT_REAL, OFF(inner_coulomb_comp_pos), NULL, R_GE, 0, INF, "A",
+     NULL, "Compensation current for positive sign (default: coulomb_comp)."},
+    {"inner", "coulomb_comp_neg", KT_REAL, OFF(inner_coulomb_comp_neg), NULL, R_GE, 0, INF, "A",
+     NULL, "Compensation current magnitude for negative sign (default: coulomb_comp)."},
+    {"inner", "sign_limit", KT_REAL, OFF(inner_sign_limit), "0.002", R_GE, 0, INF, "rad",
+     NULL, "Below this |Δθm| per sample the Coulomb sign is the sign of the position error (§4.1: 2 mrad)."},
+    {"inner", "decoupling", KT_ENUM, OFF(inner_decoupling), "none", R_ANY, 0, INF, NULL,
+     "none|constant|exact", "Coupling compensation: none, constant C0 (θm − θn) (eqs. 29, 32), or exact ℋΘ + h θm (eq. 30)."},
+    {"inner", "c0", KT_REAL, OFF(inner_c0), "0", R_ANY, 0, INF, "N·m/rad", NULL, "C0 of the constant decoupling."},
+    {"inner", "H", KT_LIST, OFF(inner_H), NULL, R_ANY, 0, INF, "N·m/rad",
+     NULL, "ℋ used by the exact decoupling (default: [coupling] H)."},
+    {"inner", "h", KT_REAL, OFF(inner_h), NULL, R_ANY, 0, INF, "N·m/rad",
+     NULL, "h used by the exact decoupling (default: [coupling] h)."},
+    {"inner", "current_limit", KT_REAL, OFF(inner_current_limit), NULL, R_GT, 0, INF, "A",
+     NULL, "Clamp on the commanded current (default: [motor] current_limit)."},
+
+    {"scheme", "type", KT_INT, OFF(scheme_type), "1", R_GE, 1, 1, NULL,
+     NULL, "Outer-loop scheme: 1 = tip feedback PD/PID plus feedforward (§5.3.1)."},
+    {"scheme", "period", KT_REAL, OFF(outer_period), NULL, R_GT, 0, 1.0, "s",
+     NULL, "Outer-loop period; an integer multiple of [inner] period (default: the inner period)."},
+    {"scheme", "R_num", KT_LIST, OFF(scheme_R_num), NULL, R_ANY, 0, INF, "1",
+     NULL, "Numerator of R(z) in powers of z⁻¹ (with R_den); wins over the PID gains."},
+    {"scheme", "R_den", KT_LIST, OFF(scheme_R_den), "1", R_ANY, 0, INF, "1",
+     NULL, "Denominator of R(z) in powers of z⁻¹, leading coefficient non-zero."},
+    {"scheme", "kp", KT_REAL, OFF(pid_kp), "0", R_ANY, 0, INF, "1", NULL, "PID proportional gain (when R_num is not given)."},
+    {"scheme", "ki", KT_REAL, OFF(pid_ki), "0", R_ANY, 0, INF, "1/s", NULL, "PID integral gain."},
+    {"scheme", "kd", KT_REAL, OFF(pid_kd), "0", R_ANY, 0, INF, "s", NULL, "PID derivative gain."},
+    {"scheme", "tf", KT_REAL, OFF(pid_tf), "0", R_GE, 0, INF, "s", NULL, "PID derivative filter time constant."},
+    {"scheme", "out_min", KT_REAL, OFF(pid_out_min), "-1e3", R_ANY, 0, INF, "rad", NULL, "PID output lower limit."},
+    {"scheme", "out_max", KT_REAL, OFF(pid_out_max), "1e3", R_ANY, 0, INF, "rad", NULL, "PID output upper limit."},
+    {"scheme", "antiwindup", KT_ENUM, OFF(pid_antiwindup), "conditional", R_ANY, 0, INF, NULL,
+     "none|conditional|back_calc", "PID anti-windup: none, conditional integration, or back-calculation (gain kt)."},
+    {"scheme", "kt", KT_REAL, OFF(pid_kt), "0", R_GE, 0, INF, "1/s", NULL, "Back-calculation tracking gain."},
+    {"scheme", "feedforward", KT_ENUM, OFF(ff_kind), "design", R_ANY, 0, INF, NULL,
+     "design|none|explicit", "Feedforward: designed from the arm (inverse dynamics / ISE-optimal), none, or explicit ff_coeffs."},
+    {"scheme", "ff_coeffs", KT_LIST, OFF(ff_coeffs), NULL, R_ANY, 0, INF, "s^k",
+     NULL, "Explicit feedforward polynomial c0 c1 c2 … applied to θ, θ', θ'' … of the trajectory (up to 5)."},
+
+    {"trajectory", "type", KT_ENUM, OFF(traj_kind), "parabolic", R_ANY, 0, INF, NULL,
+     "parabolic|quasi_parabolic|step", "Tip trajectory shape (§5.2.2)."},
+    {"trajectory", "start", KT_REAL, OFF(traj_start), "0", R_ANY, 0, INF, "rad", NULL, "Start position."},
+    {"trajectory", "end", KT_REAL, OFF(traj_end), "0", R_ANY, 0, INF, "rad", NULL, "End position."},
+    {"trajectory", "t0", KT_REAL, OFF(traj_t0), "0.05", R_GE, 0, INF, "s", NULL, "Time the move starts."},
+    {"trajectory", "acceleration", KT_REAL, OFF(traj_acceleration), NULL, R_GT, 0, INF, "rad/s²",
+     NULL, "Acceleration magnitude; give this or max_deflection."},
+    {"trajectory", "max_deflection", KT_REAL, OFF(traj_max_deflection), NULL, R_GT, 0, INF, "rad",
+     NULL, "Deflection limit θm − θn from which the acceleration follows (eqs. 52, 65)."},
+    {"trajectory", "acc_dd", KT_REAL, OFF(traj_acc_dd), NULL, R_GT, 0, INF, "rad/s⁴",
+     NULL, "Quasi-parabola: bound on the second derivative of the acceleration."},
+
+    {"experiment", "type", KT_ENUM, OFF(exp_kind), "tip_trajectory", R_ANY, 0, INF, NULL,
+     "tip_trajectory|motor_step", "tip_trajectory: outer scheme follows [trajectory]; motor_step: inner loop alone, step in θmr (Figs. 5–15)."},
+    {"experiment", "step_amplitude", KT_REAL, OFF(step_amplitude), "0.2", R_ANY, 0, INF, "rad",
+     NULL, "motor_step: size of the θmr step."},
+    {"experiment", "step_time", KT_REAL, OFF(step_time), "0.01", R_GE, 0, INF, "s", NULL, "motor_step: time of the step."},
+    {"experiment", "clamp_tip", KT_BOOL, OFF(clamp_tip), "true", R_ANY, 0, INF, NULL,
+     NULL, "motor_step: hold the tip at zero as in the paper's motor experiments."},
+    {"experiment", "payload_scale", KT_REAL, OFF(payload_scale), "1", R_GT, 0, INF, "1",
+     NULL, "Scale of the simulated tip mass relative to the designed one (controllers keep the design)."},
+    {"experiment", "target", KT_ENUM, OFF(target), "sim", R_ANY, 0, INF, NULL,
+     "sim|rig", "Run against the simulator or a rig over a serial port."},
+
+    {"sensors", "encoder_cpr", KT_REAL, OFF(encoder_cpr), "0", R_GE, 0, INF, "counts/rev",
+     NULL, "Motor encoder resolution; 0 = ideal (no quantisation)."},
+    {"sensors", "tip_noise_std", KT_REAL, OFF(tip_noise_std), "0", R_GE, 0, INF, "rad",
+     NULL, "Standard deviation of Gaussian noise on the tip (and mass) measurements."},
+    {"sensors", "seed", KT_ULONG, OFF(seed), "1", R_ANY, 0, INF, NULL, NULL, "Seed of the noise generator."},
+
+    {"sim", "duration", KT_REAL, OFF(sim_duration), "1.0", R_GT, 0, 3600, "s", NULL, "Simulated time."},
+    {"sim", "substeps", KT_INT, OFF(sim_substeps), "10", R_GE, 1, 10000, NULL,
+     NULL, "RK4 steps per inner period."},
+
+    {"output", "trace", KT_BOOL, OFF(write_trace), "true", R_ANY, 0, INF, NULL, NULL, "Write trace.csv."},
+    {"output", "decimate", KT_INT, OFF(trace_decimate), "1", R_GE, 1, 1000000, NULL,
+     NULL, "Write every k-th inner sample to the trace."},
+};
+#define N_KEYS ((int)(sizeof fa_keys / sizeof fa_keys[0]))
+typedef char fa__keys_fit[(sizeof fa_keys / sizeof fa_keys[0]) <= sizeof(((fa_config *)0)->given) ? 1 : -1];
+
+/* ---------- diagnostics ---------- */
+
+typedef struct {
+    fa_config *cfg;
+    const char *origin;   /* file path, or "--set" */
+    int line;             /* current line (0 for --set) */
+    char *err;
+    size_t errlen;
+    int failed;
+    char section[64];
+} fa_parse_ctx;
+
+static void fa__diag(char *err, size_t errlen, const char *origin, int line, const char *fmt, va_list ap)
+{
+    size_t k;
+    if (line > 0) k = (size_t)snprintf(err, errlen, "%s:%d: error: ", origin, line);
+    else k = (size_t)snprintf(err, errlen, "%s: error: ", origin);
+    if (k < errlen) vsnprintf(err + k, errlen - k, fmt, ap);
+}
+
+static int fa__fail(fa_parse_ctx *p, int line, const char *fmt, ...)
+{
+    va_list ap;
+    if (p->failed) return 0;
+    va_start(ap, fmt);
+    fa__diag(p->err, p->errlen, p->origin, line, fmt, ap);
+    va_end(ap);
+    p->failed = 1;
+    return 0;
+}
+
+/* Levenshtein distance for "did you mean" (short strings only). */
+static int fa__edit_distance(const char *a, const char *b)
+{
+    int la = (int)strlen(a), lb = (int)strlen(b), i, j;
+    int d[64][64];
+    if (la > 63 || lb > 63) return 99;
+    for (i = 0; i <= la; i++) d[i][0] = i;
+    for (j = 0; j <= lb; j++) d[0][j] = j;
+    for (i = 1; i <= la; i++)
+        for (j = 1; j <= lb; j++) {
+            int c = tolower((unsigned char)a[i - 1]) == tolower((unsigned char)b[j - 1]) ? 0 : 1;
+            int m = d[i - 1][j] + 1;
+            if (d[i][j - 1] + 1 < m) m = d[i][j - 1] + 1;
+            if (d[i - 1][j - 1] + c < m) m = d[i - 1][j - 1] + c;
+            d[i][j] = m;
+        }
+    return d[la][lb];
+}
+
+static const char *fa__nearest_section(const char *s)
+{
+    const char *best = NULL;
+    int bd = 99;
+    for (int k = 0; k < N_KEYS; k++) {
+        int d = fa__edit_distance(s, fa_keys[k].section);
+        if (d < bd) { bd = d; best = fa_keys[k].section; }
+    }
+    return bd <= 3 ? best : NULL;
+}
+
+static const fa_key *fa__nearest_key(const char *section, const char *name, int *same_section)
+{
+    const fa_key *best = NULL;
+    int bd = 99;
+    for (int k = 0; k < N_KEYS; k++) {
+        int d = fa__edit_distance(name, fa_keys[k].name) + (strcmp(section, fa_keys[k].section) ? 2 : 0);
+        if (d < bd) { bd = d; best = &fa_keys[k]; }
+    }
+    *same_section = best && !strcmp(best->section, section);
+    return bd <= 4 ? best : NULL;
+}
+
+static int fa__section_exists(const char *s)
+{
+    for (int k = 0; k < N_KEYS; k++)
+        if (!strcmp(s, fa_keys[k].section)) return 1;
+    return 0;
+}
+
+static int fa__find_key(const char *section, const char *name)
+{
+    for (int k = 0; k < N_KEYS; k++)
+        if (!strcmp(section, fa_keys[k].section) && !strcmp(name, fa_keys[k].name)) return k;
+    return -1;
+}
+
+/* ---------- value parsing ---------- */
+
+static int fa__parse_real(const char *s, double *out)
+{
+    char *end;
+    errno = 0;
+    while (isspace((unsigned char)*s)) s++;
+    if (!*s) return -1;
+    double v = strtod(s, &end);
+    if (end == s || errno == ERANGE) return -1;
+    while (isspace((unsigned char)*end)) end++;
+    if (*end || !isfinite(v)) return -1;
+    *out = v;
+    return 0;
+}
+
+static int fa__parse_list(const char *s, fa_list *out, int allow_rows, char *why, size_t whylen)
+{
+    int rows = 1, in_row = 0, row_len = -1, cur = 0;
+    out->n = 0;
+    const char *p = s;
+    for (;;) {
+        while (*p == ' ' || *p == '\t' || *p == ',') p++;
+        if (*p == ';' || *p == '|' || *p == '\0') {
+            if (*p && !allow_rows) { snprintf(why, whylen, "expected a list of numbers, not a matrix"); return -1; }
+            if (in_row || *p) {
+                if (row_len >= 0 && cur != row_len) {
+                    snprintf(why, whylen, "row %d has %d values, row 1 has %d", rows, cur, row_len);
+                    return -1;
+                }
+                if (cur == 0) { snprintf(why, whylen, "empty row %d", rows); return -1; }
+                row_len = cur;
+            }
+            if (!*p) break;
+            rows++;
+            cur = 0;
+            in_row = 0;
+            p++;
+            continue;
+        }
+        char *end;
+        errno = 0;
+        double v = strtod(p, &end);
+        if (end == p || errno == ERANGE || !isfinite(v)) {
+            snprintf(why, whylen, "'%.*s' is not a number", (int)strcspn(p, " \t,;|"), p);
+            return -1;
+        }
+        if (*end && !strchr(" \t,;|", *end)) {
+            snprintf(why, whylen, "'%.*s' is not a number", (int)strcspn(p, " \t,;|"), p);
+            return -1;
+        }
+        if (out->n >= FA_LIST_MAX) { snprintf(why, whylen, "more than %d values", FA_LIST_MAX); return -1; }
+        out->v[out->n++] = v;
+        cur++;
+        in_row = 1;
+        p = end;
+    }
+    if (out->n == 0) { snprintf(why, whylen, "empty list"); return -1; }
+    out->rows = rows;
+    return 0;
+}
+
+static void fa__key_label(const fa_key *k, char *buf, size_t len)
+{
+    snprintf(buf, len, "[%s] %s", k->section, k->name);
+}
+
+static int fa__check_range(fa_parse_ctx *p, int line, const fa_key *k, double v)
+{
+    char lab[96];
+    fa__key_label(k, lab, sizeof lab);
+    if (k->lo_kind == R_GT && !(v > k->lo)) return fa__fail(p, line, "%s must be > %g (got %g)", lab, k->lo, v), -1;
+    if (k->lo_kind == R_GE && !(v >= k->lo)) return fa__fail(p, line, "%s must be >= %g (got %g)", lab, k->lo, v), -1;
+    if (isfinite(k->hi) && v > k->hi) return fa__fail(p, line, "%s must be <= %g (got %g)", lab, k->hi, v), -1;
+    return 0;
+}
+
+static int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
+{
+    const fa_key *k = &fa_keys[ki];
+    char *base = (char *)p->cfg + k->off;
+    char lab[96], why[160];
+    double v;
+    fa__key_label(k, lab, sizeof lab);
+    switch (k->type) {
+    case KT_REAL:
+        if (fa__parse_real(value, &v)) return fa__fail(p, line, "%s: '%s' is not a number", lab, value);
+        if (fa__check_range(p, line, k, v)) return 0;
+        *(double *)base = v;
+        break;
+    case KT_INT:
+    case KT_ULONG: {
+        char *end;
+        errno = 0;
+        while (isspace((unsigned char)*value)) value++;
+        long long iv = strtoll(value, &end, 10);
+        while (isspace((unsigned char)*end)) end++;
+        if (end == value || *end || errno == ERANGE)
+            return fa__fail(p, line, "%s: '%s' is not an integer", lab, value);
+        if (k->type == KT_ULONG) {
+            if (iv < 0) return fa__fail(p, line, "%s must be >= 0 (got %lld)", lab, iv);
+            *(unsigned long *)base = (unsigned long)iv;
+        } else {
+            if (fa__check_range(p, line, k, (double)iv)) return 0;
+            *(int *)base = (int)iv;
+        }
+        break;
+    }
+    case KT_BOOL:
+        if (!strcmp(value, "true") || !strcmp(value, "yes") || !strcmp(value, "1") || !strcmp(value, "on"))
+            *(int *)base = 1;
+        else if (!strcmp(value, "false") || !strcmp(value, "no") || !strcmp(value, "0") || !strcmp(value, "off"))
+            *(int *)base = 0;
+        else return fa__fail(p, line, "%s: '%s' is not a boolean (true/false)", lab, value);
+        break;
+    case KT_ENUM: {
+        const char *e = k->enums;
+        int idx = 0;
+        size_t vl = strlen(value);
+        while (e && *e) {
+            size_t l = strcspn(e, "|");
+            if (l == vl && !strncmp(e, value, l)) { *(int *)base = idx; return 1; }
+            e += l + (e[l] ? 1 : 0);
+            idx++;
+        }
+        return fa__fail(p, line, "%s: '%s' is not one of %s", lab, value, k->enums);
+    }
+    case KT_LIST:
+    case KT_MATRIX:
+        if (fa__parse_list(value, (fa_list *)base, k->type == KT_MATRIX, why, sizeof why))
+            return fa__fail(p, line, "%s: malformed %s: %s", lab, k->type == KT_MATRIX ? "matrix" : "list", why);
+        break;
+    }
+    return 1;
+}
+
+static int fa__assign(fa_parse_ctx *p, const char *section, const char *name, const char *value, int line)
+{
+    if (!fa__section_exists(section)) {
+        const char *near = fa__nearest_section(section);
+        if (near) return fa__fail(p, line, "unknown section [%s] (did you mean [%s]?)", section, near);
+        return fa__fail(p, line, "unknown section [%s]", section);
+    }
+    int ki = fa__find_key(section, name);
+    if (ki < 0) {
+        int same;
+        const fa_key *near = fa__nearest_key(section, name, &same);
+        if (near && same) return fa__fail(p, line, "unknown key '%s' in [%s] (did you mean '%s'?)", name, section, near->name);
+        if (near) return fa__fail(p, line, "unknown key '%s' in [%s] (did you mean '%s' in [%s]?)", name, section,
+                                  near->name, near->section);
+        return fa__fail(p, line, "unknown key '%s' in [%s]", name, section);
+    }
+    if (!fa__set_value(p, ki, value, line)) return 0;
+    p->cfg->given[ki] = 1;
+    p->cfg->line_of[ki] = line;
+    return 1;
+}
+
+/* ---------- inih glue (line numbers via a counting reader) ---------- */
+
+typedef struct {
+    FILE *f;
+    fa_parse_ctx *ctx;
+} fa_reader;
+
+static char *fa__read_line(char *buf, int size, void *stream)
+{
+    fa_reader *r = (fa_reader *)stream;
+    char *s = fgets(buf, size, r->f);
+    if (s) r->ctx->line++;
+    return s;
+}
+
+static int fa__ini_handler(void *user, const char *section, const char *name, const char *value)
+{
+    fa_parse_ctx *p = (fa_parse_ctx *)user;
+    if (p->failed) return 0;
+    if (!name) return 1;   /* section header (only with INI_CALL_HANDLER_ON_NEW_SECTION) */
+    if (!*section) return fa__fail(p, p->line, "key '%s' outside any [section]", name);
+    return fa__assign(p, section, name, value ? value : "", p->line);
+}
+
+/* ---------- validation ---------- */
+
+static int fa__key_index(const char *section, const char *name)
+{
+    int k = fa__find_key(section, name);
+    return k;
+}
+
+static int fa__given(const fa_config *c, const char *section, const char *name)
+{
+    int k = fa__key_index(section, name);
+    return k >= 0 && c->given[k];
+}
+
+/* Error about a key: at its line, or (if it came from --set) as --set. */
+static int fa__fail_key(fa_parse_ctx *p, const char *section, const char *name, const char *fmt, ...)
+{
+    va_list ap;
+    int k = fa__key_index(section, name);
+    int line = k >= 0 ? p->cfg->line_of[k] : 0;
+    const char *origin = p->origin;
+    if (k >= 0 && p->cfg->given[k] == 2) { origin = "--set"; line = 0; }
+    if (p->failed) return -1;
+    va_start(ap, fmt);
+    fa__diag(p->err, p->errlen, origin, line, fmt, ap);
+    va_end(ap);
+    p->failed = 1;
+    return -1;
+}
+
+static int fa__det_sign_ok(const fa_list *m, int n)
+{
+    /* Gaussian elimination with partial pivoting: non-singular if all pivots are
+     * well away from zero relative to the matrix scale. */
+    double a[FA_MAX_MASSES][FA_MAX_MASSES], scale = 0.0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) { a[i][j] = m->v[i * n + j]; scale = fmax(scale, fabs(a[i][j])); }
+    if (scale == 0.0) return 0;
+    for (int c = 0; c < n; c++) {
+        int piv = c;
+        for (int r = c + 1; r < n; r++) if (fabs(a[r][c]) > fabs(a[piv][c])) piv = r;
+        if (fabs(a[piv][c]) <= 1e-12 * scale) return 0;
+        for (int j = 0; j < n; j++) { double t = a[c][j]; a[c][j] = a[piv][j]; a[piv][j] = t; }
+        for (int r = c + 1; r < n; r++) {
+            double f = a[r][c] / a[c][c];
+            for (int j = c; j < n; j++) a[r][j] -= f * a[c][j];
+        }
+    }
+    return 1;
+}
+
+static int fa__validate(fa_parse_ctx *p)
+{
+    fa_config *c = p->cfg;
+    int n;
+    static const char *const req[][2] = {{"beam", "M"}, {"beam", "A"}, {"beam", "B"}, {"motor", "K"},
+                                         {"motor", "J"}, {"motor", "current_limit"}, {"inner", "a"}, {"inner", "b"}};
+    for (size_t r = 0; r < sizeof req / sizeof req[0]; r++)
+        if (!fa__given(c, req[r][0], req[r][1]))
+            return fa__fail(p, p->line, "missing required key '%s' in [%s]", req[r][1], req[r][0]), -1;
+
+    n = c->beam_B.n;
+    if (n < 1 || n > FA_MAX_MASSES)
+        return fa__fail_key(p, "beam", "B", "[beam] B has %d values; 1 to %d masses are supported", n, FA_MAX_MASSES);
+    if (c->beam_M.n != n * n || c->beam_M.rows != n)
+        return fa__fail_key(p, "beam", "M", "[beam] M must be %d×%d for %d mass%s (got %d value%s in %d row%s)", n, n, n,
+                            n > 1 ? "es" : "", c->beam_M.n, c->beam_M.n == 1 ? "" : "s", c->beam_M.rows,
+                            c->beam_M.rows == 1 ? "" : "s");
+    if (c->beam_A.n != n * n || c->beam_A.rows != n)
+        return fa__fail_key(p, "beam", "A", "[beam] A must be %d×%d for %d mass%s (got %d value%s in %d row%s)", n, n, n,
+                            n > 1 ? "es" : "", c->beam_A.n, c->beam_A.n == 1 ? "" : "s", c->beam_A.rows,
+                            c->beam_A.rows == 1 ? "" : "s");
+    for (int i = 0; i < n; i++)
+        if (!(c->beam_M.v[i * n + i] > 0.0))
+            return fa__fail_key(p, "beam", "M", "[beam] M: mass %d must be > 0 (got %g)", i + 1, c->beam_M.v[i * n + i]);
+    if (!fa__det_sign_ok(&c->beam_M, n)) return fa__fail_key(p, "beam", "M", "[beam] M is singular");
+    if (!fa__det_sign_ok(&c->beam_A, n)) return fa__fail_key(p, "beam", "A", "[beam] A is singular (the beam has no static stiffness)");
+
+    if (fa__given(c, "coupling", "H")) {
+        if (c->coupling_H.n != n)
+            return fa__fail_key(p, "coupling", "H", "[coupling] H needs %d value%s (one per mass), got %d", n, n > 1 ? "s" : "",
+                                c->coupling_H.n);
+    } else {
+        c->coupling_H.n = n; c->coupling_H.rows = 1;
+        for (int i = 0; i < n; i++) c->coupling_H.v[i] = 0.0;
+    }
+    if (!fa__given(c, "friction", "coulomb_pos")) c->coulomb_pos = c->coulomb;
+    if (!fa__given(c, "friction", "coulomb_neg")) c->coulomb_neg = c->coulomb;
+
+    /* inner loop */
+    if (c->inner_a.n > 3 || c->inner_b.n > 3 || c->inner_a_den.n > 3 || c->inner_b_den.n > 3)
+        return fa__fail_key(p, "inner", c->inner_a.n > 3 ? "a" : c->inner_b.n > 3 ? "b" : c->inner_a_den.n > 3 ? "a_den" : "b_den",
+                            "[inner] a(z) and b(z) are limited to second order (3 coefficients)");
+    if (c->inner_a_den.v[0] == 0.0) return fa__fail_key(p, "inner", "a_den", "[inner] a_den must start with a non-zero coefficient");
+    if (c->inner_b_den.v[0] == 0.0) return fa__fail_key(p, "inner", "b_den", "[inner] b_den must start with a non-zero coefficient");
+    if (!fa__given(c, "inner", "coulomb_comp_pos")) c->inner_coulomb_comp_pos = c->inner_coulomb_comp;
+    if (!fa__given(c, "inner", "coulomb_comp_neg")) c->inner_coulomb_comp_neg = c->inner_coulomb_comp;
+    if (!fa__given(c, "inner", "current_limit")) c->inner_current_limit = c->motor_current_limit;
+    if (fa__given(c, "inner", "H")) {
+        if (c->inner_H.n != n)
+            return fa__fail_key(p, "inner", "H", "[inner] H needs %d value%s (one per mass), got %d", n, n > 1 ? "s" : "", c->inner_H.n);
+    } else c->inner_H = c->coupling_H;
+    if (!fa__given(c, "inner", "h")) c->inner_h = c->coupling_h;
+
+    /* outer loop */
+    if (!fa__given(c, "scheme", "period")) c->outer_period = c->inner_period;
+    {
+        double ratio = c->outer_period / c->inner_period;
+        if (fabs(ratio - floor(ratio + 0.5)) > 1e-9 * ratio || ratio < 0.5)
+            return fa__fail_key(p, "scheme", "period", "[scheme] period (%g s) must be an integer multiple of [inner] period (%g s)",
+                                c->outer_period, c->inner_period);
+    }
+    if (fa__given(c, "scheme", "R_num")) {
+        if (c->scheme_R_den.v[0] == 0.0)
+            return fa__fail_key(p, "scheme", "R_den", "[scheme] R_den must start with a non-zero coefficient");
+        if (c->scheme_R_num.n > 17 || c->scheme_R_den.n > 17)
+            return fa__fail_key(p, "scheme", "R_num", "[scheme] R(z) is limited to order 16");
+    } else if (fa__given(c, "scheme", "R_den")) {
+        return fa__fail_key(p, "scheme", "R_den", "[scheme] R_den given without R_num");
+    }
+    if (!(c->pid_out_min < c->pid_out_max))
+        return fa__fail_key(p, "scheme", "out_max", "[scheme] out_max (%g) must be > out_min (%g)", c->pid_out_max, c->pid_out_min);
+    if (c->ff_kind == FA_FF_EXPLICIT) {
+        if (!fa__given(c, "scheme", "ff_coeffs"))
+            return fa__fail_key(p, "scheme", "feedforward", "[scheme] feedforward = explicit needs ff_coeffs");
+        if (c->ff_coeffs.n > 5)
+            return fa__fail_key(p, "scheme", "ff_coeffs", "[scheme] ff_coeffs has %d values; at most 5 (θ..θ'''')", c->ff_coeffs.n);
+    }
+
+    /* trajectory */
+    if (c->exp_kind == FA_EXP_TIP_TRAJECTORY && c->traj_kind != FA_TRAJ_STEP) {
+        int ga = fa__given(c, "trajectory", "acceleration"), gd = fa__given(c, "trajectory", "max_deflection");
+        if (ga && gd)
+            return fa__fail_key(p, "trajectory", "max_deflection",
+                                "[trajectory] give acceleration or max_deflection, not both");
+        if (!ga && !gd && c->traj_end != c->traj_start)
+            return fa__fail(p, p->line, "missing required key 'acceleration' (or 'max_deflection') in [trajectory]"), -1;
+        if (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC && !fa__given(c, "trajectory", "acc_dd"))
+            return fa__fail(p, p->line, "missing required key 'acc_dd' in [trajectory] (type = quasi_parabolic)"), -1;
+    }
+    if (c->exp_kind == FA_EXP_MOTOR_STEP && c->step_time >= c->sim_duration)
+        return fa__fail_key(p, "experiment", "step_time", "[experiment] step_time (%g s) is not before the end of the simulation (%g s)",
+                            c->step_time, c->sim_duration);
+    return 0;
+}
+
+/* ---------- entry points ---------- */
+
+static void fa__config_name(const char *path, char *name, size_t len)
+{
+    const char *b = strrchr(path, '/');
+    b = b ? b + 1 : path;
+    snprintf(name, len, "%s", b);
+    char *dot = strrchr(name, '.');
+    if (dot && !strcmp(dot, ".ini")) *dot = '\0';
+}
+
+int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, int n_sets, char *err, size_t errlen)
+{
+    fa_parse_ctx p;
+    memset(cfg, 0, sizeof *cfg);
+    memset(&p, 0, sizeof p);
+    p.cfg = cfg;
+    p.err = err;
+    p.errlen = errlen;
+    if (errlen) err[0] = '\0';
+    snprintf(cfg->path, sizeof cfg->path, "%s", path);
+    fa__config_name(path, cfg->name, sizeof cfg->name);
+
+    /* defaults through the same parser */
+    p.origin = "(defaults)";
+    for (int k = 0; k < N_KEYS; k++)
+        if (fa_keys[k].def && !fa__set_value(&p, k, fa_keys[k].def, 0)) return 2;
+
+    p.origin = path;
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        snprintf(err, errlen, "%s: error: cannot read config: %s", path, strerror(errno));
+        return 2;
+    }
+    fa_reader rd = {f, &p};
+    int r = ini_parse_stream(fa__read_line, &rd, fa__ini_handler, &p);
+    int read_err = ferror(f);
+    fclose(f);
+    if (p.failed) return 2;
+    if (read_err) { snprintf(err, errlen, "%s: error: read error", path); return 2; }
+    if (r > 0) { snprintf(err, errlen, "%s:%d: error: malformed line (expected [section] or key = value)", path, r); return 2; }
+    if (r < 0) { snprintf(err, errlen, "%s: error: cannot parse config", path); return 2; }
+    int last_line = p.line;
+
+    /* --set overrides */
+    for (int i = 0; i < n_sets; i++) {
+        const char *s = sets[i];
+        const char *dot = strchr(s, '.'), *eq = strchr(s, '=');
+        char sec[64], key[64];
+        fa_parse_ctx q = p;
+        q.origin = "--set";
+        q.line = 0;
+        if (!dot || !eq || dot > eq || dot == s || eq == dot + 1 || (size_t)(dot - s) >= sizeof sec ||
+            (size_t)(eq - dot - 1) >= sizeof key) {
+            snprintf(err, errlen, "--set: error: '%s' is not section.key=value", s);
+            return 2;
+        }
+        snprintf(sec, sizeof sec, "%.*s", (int)(dot - s), s);
+        snprintf(key, sizeof key, "%.*s", (int)(eq - dot - 1), dot + 1);
+        if (!fa__assign(&q, sec, key, eq + 1, 0)) return 2;
+        int ki = fa__find_key(sec, key);
+        if (ki >= 0) cfg->given[ki] = 2;   /* 2: from --set (errors then name --set) */
+    }
+    p.line = last_line;
+    if (fa__validate(&p)) return 2;
+    if (p.failed) return 2;
+    return 0;
+}
+
+void fa_config_arm(const fa_config *c, fa_arm *arm)
+{
+    int n = c->beam_B.n;
+    memset(arm, 0, sizeof *arm);
+    arm->beam.n = n;
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) {
+            arm->beam.M[i][j] = c->beam_M.v[i * n + j];
+            arm->beam.A[i][j] = c->beam_A.v[i * n + j];
+        }
+        arm->beam.B[i] = c->beam_B.v[i];
+        arm->coupling.H[i] = c->coupling_H.v[i];
+    }
+    arm->beam.tip_damping = c->tip_damping;
+    arm->coupling.h = c->coupling_h;
+    arm->motor.K = c->motor_K;
+    arm->motor.J = c->motor_J;
+    arm->motor.V = c->motor_V;
+    arm->motor.i_max = c->motor_current_limit;
+    arm->friction.coulomb_pos = c->coulomb_pos;
+    arm->friction.coulomb_neg = c->coulomb_neg;
+    arm->friction.viscous = c->friction_viscous;
+    arm->friction.stiction_window = c->stiction_window;
+}
+
+/* ---------- documentation from the table ---------- */
+
+static void fa__range_text(const fa_key *k, char *buf, size_t len)
+{
+    if (k->type == KT_ENUM) { snprintf(buf, len, "%s", k->enums); return; }
+    if (k->type == KT_BOOL) { snprintf(buf, len, "true|false"); return; }
+    if (k->type == KT_LIST || k->type == KT_MATRIX) { snprintf(buf, len, k->type == KT_MATRIX ? "n×n matrix" : "list"); return; }
+    if (k->lo_kind == R_ANY && !isfinite(k->hi)) { snprintf(buf, len, "any"); return; }
+    char lo[32] = "", hi[32] = "";
+    if (k->lo_kind == R_GT) snprintf(lo, sizeof lo, "> %g", k->lo);
+    if (k->lo_kind == R_GE) snprintf(lo, sizeof lo, "≥ %g", k->lo);
+    if (isfinite(k->hi)) snprintf(hi, sizeof hi, "≤ %g", k->hi);
+    snprintf(buf, len, "%s%s%s", lo, (*lo && *hi) ? ", " : "", hi);
+}
+
+void fa_config_write_doc_markdown(FILE *f)
+{
+    const char *sec = "";
+    fprintf(f, "# flexarm configuration reference\n\n"
+               "Generated from the key table in `src/config.c` by `flexarm-run config-doc`; do not edit by hand.\n\n"
+               "A config is an INI file. SI units (rad, s, A, N·m) unless a key says otherwise. Lists are\n"
+               "space-separated numbers; matrix rows are separated by `;` written *without* a space before it\n"
+               "(`1 0; 0 1` — in INI, ` ;` starts a comment) or by `|`. `--set section.key=value` overrides a key.\n"
+               "Errors name the file and line: `data/x.ini:12: error: [motor] J must be > 0 (got -1)`.\n");
+    for (int i = 0; i < N_KEYS; i++) {
+        const fa_key *k = &fa_keys[i];
+        char range[96];
+        if (strcmp(sec, k->section)) {
+            sec = k->section;
+            fprintf(f, "\n## [%s]\n\n| key | unit | default | range | meaning |\n|---|---|---|---|---|\n", sec);
+        }
+        fa__range_text(k, range, sizeof range);
+        fprintf(f, "| `%s` | %s | %s | %s | %s |\n", k->name, k->unit ? k->unit : "", k->def ? k->def : "—", range, k->doc);
+    }
+}
+
+void fa_config_write_doc_man(FILE *f)
+{
+    const char *sec = "";
+    for (int i = 0; i < N_KEYS; i++) {
+        const fa_key *k = &fa_keys[i];
+        if (strcmp(sec, k->section)) {
+            sec = k->section;
+            fprintf(f, ".SS [%s]\n", sec);
+        }
+        fprintf(f, ".TP\n.B %s\n%s%s%s%s%s\n", k->name, k->unit ? "(" : "", k->unit ? k->unit : "", k->unit ? ") " : "",
+                k->def ? "default " : "", k->def ? k->def : "");
+        fprintf(f, "%s\n", k->doc);
+    }
+}

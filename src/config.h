@@ -1,0 +1,100 @@
+/* config.h - the flexarm run configuration (INI, parsed with inih) and its validation.
+ *
+ * Every key is described once, in the key table of config.c (type, unit, default,
+ * range, documentation); docs/config.md and the man page's key summary are generated
+ * from that table (`flexarm-run config-doc`), and a test checks they are current.
+ */
+#ifndef FLEXARM_CONFIG_H
+#define FLEXARM_CONFIG_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+#include "arm.h"
+
+#define FA_LIST_MAX (FA_MAX_MASSES * FA_MAX_MASSES)
+#define FA_NAME_MAX 256
+
+typedef struct {
+    int n;                     /* number of values */
+    int rows;                  /* number of ';'-separated rows (1 for a plain list) */
+    double v[FA_LIST_MAX];
+} fa_list;
+
+typedef enum { FA_EXP_TIP_TRAJECTORY = 0, FA_EXP_MOTOR_STEP = 1 } fa_experiment_kind;
+typedef enum { FA_TRAJ_PARABOLIC = 0, FA_TRAJ_QUASI_PARABOLIC = 1, FA_TRAJ_STEP = 2 } fa_traj_kind;
+typedef enum { FA_FF_DESIGN = 0, FA_FF_NONE = 1, FA_FF_EXPLICIT = 2 } fa_ff_kind;
+typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
+
+typedef struct {
+    char path[FA_NAME_MAX];    /* the file it came from */
+    char name[FA_NAME_MAX];    /* config name: file name without directory and .ini */
+
+    /* [beam] */
+    fa_list beam_M, beam_A, beam_B;
+    double tip_damping;
+    /* [motor] */
+    double motor_K, motor_J, motor_V, motor_current_limit;
+    /* [friction] */
+    double coulomb, coulomb_pos, coulomb_neg, friction_viscous, stiction_window;
+    /* [coupling] */
+    fa_list coupling_H;
+    double coupling_h;
+    /* [inner] */
+    double inner_period;
+    fa_list inner_a, inner_a_den, inner_b, inner_b_den;
+    int inner_delay;
+    double inner_coulomb_comp, inner_coulomb_comp_pos, inner_coulomb_comp_neg, inner_sign_limit;
+    int inner_decoupling;          /* fa_decoupling */
+    double inner_c0;
+    fa_list inner_H;               /* exact decoupling estimate (default: [coupling] H) */
+    double inner_h;
+    double inner_current_limit;
+    /* [scheme] */
+    int scheme_type;
+    double outer_period;
+    fa_list scheme_R_num, scheme_R_den;
+    double pid_kp, pid_ki, pid_kd, pid_tf, pid_out_min, pid_out_max, pid_kt;
+    int pid_antiwindup;            /* fa_antiwindup */
+    int ff_kind;                   /* fa_ff_kind */
+    fa_list ff_coeffs;             /* explicit: c0 c1 c2 .. on θ, θ', θ'' .. */
+    /* [trajectory] */
+    int traj_kind;
+    double traj_start, traj_end, traj_t0, traj_acceleration, traj_max_deflection, traj_acc_dd;
+    /* [experiment] */
+    int exp_kind;
+    double step_amplitude, step_time;
+    int clamp_tip;
+    double payload_scale;
+    int target;
+    /* [sensors] */
+    double encoder_cpr, tip_noise_std;
+    unsigned long seed;
+    /* [sim] */
+    double sim_duration;
+    int sim_substeps;
+    /* [output] */
+    int write_trace;
+    int trace_decimate;
+
+    /* which keys were given explicitly (index = key table index) */
+    unsigned char given[160];
+    int line_of[160];
+} fa_config;
+
+/* Diagnostics: errors are formatted "FILE:LINE: error: ..." (or "--set: error: ...")
+ * into err; the return value is 0 on success, 2 for a configuration error. */
+int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, int n_sets, char *err,
+                   size_t errlen);
+
+/* Build the physical arm (beam, motor, friction, coupling) from a validated config. */
+void fa_config_arm(const fa_config *cfg, fa_arm *arm);
+
+/* Write the key reference as Markdown (docs/config.md) or as man-page roff rows. */
+void fa_config_write_doc_markdown(FILE *f);
+void fa_config_write_doc_man(FILE *f);
+
+/* Number of masses of a loaded config. */
+static inline int fa_config_n_masses(const fa_config *cfg) { return cfg->beam_B.n; }
+
+#endif
