@@ -1,0 +1,385 @@
+/* discretize.c - see discretize.h */
+#include "discretize.h"
+
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_linalg.h>
+#include <gsl/gsl_matrix.h>
+#include <math.h>
+#include <string.h>
+
+static int fa__rat_norm(const fa_rat *g, fa_poly *num, fa_poly *den)
+{
+    *num = g->num;
+    *den = g->den;
+    fa_poly_trim(num, 0.0);
+    fa_poly_trim(den, 0.0);
+    if (den->c[den->deg] == 0.0 || num->deg > den->deg) return -1;
+    double lead = den->c[den->deg];
+    *num = fa_poly_scale(num, 1.0 / lead);
+    *den = fa_poly_scale(den, 1.0 / lead);
+    den->c[den->deg] = 1.0;
+    return 0;
+}
+
+/* Discrete z^-1 denominator prod(1 - exp(p T) z^-1) from the continuous poles: the
+ * exact pole mapping, better conditioned than the characteristic polynomial of Φ. */
+static int fa__mapped_den(const fa_poly *den, double T, fa_poly *a)
+{
+    double complex r[FA_POLY_MAX];
+    int n = den->deg;
+    if (n == 0) { *a = fa_poly_const(1.0); return 0; }
+    if (fa_poly_roots(den, r) != n) return -1;
+    for (int i = 0; i < n; i++) r[i] = cexp(r[i] * T);
+    /* from_roots gives prod(x - zi) (monic in x); the z^-1 form is its reverse */
+    fa_poly m = fa_poly_from_roots(r, n);
+    *a = fa_poly_const(0.0);
+    a->deg = n;
+    for (int k = 0; k <= n; k++) a->c[k] = m.c[n - k];
+    return 0;
+}
+
+/* Exact hold equivalent by the augmented matrix exponential.  hold: 0 = ZOH,
+ * 1 = triangle (non-causal first-order) hold. */
+static int fa__c2d_hold(const fa_rat *g, double T, int hold, fa_ztf *out)
+{
+    fa_poly num, den;
+    if (!(T > 0.0) || fa__rat_norm(g, &num, &den) != 0) return -1;
+    int n = den.deg;
+    if (n == 0) {
+        out->b = num;
+        out->a = fa_poly_const(1.0);
+        return 0;
+    }
+    /* controllable canonical form: x' = A x + B u, y = C x + D u */
+    double Dft = num.deg == n ? num.c[n] : 0.0;
+    fa_poly np = num;
+    if (num.deg == n) {
+        fa_poly t = fa_poly_scale(&den, Dft);
+        np = fa_poly_sub(&num, &t);
+    }
+    int ext = hold == 0 ? 1 : 2;
+    int N = n + ext;
+    gsl_matrix *Aug = gsl_matrix_calloc((size_t)N, (size_t)N);
+    gsl_matrix *E = gsl_matrix_alloc((size_t)N, (size_t)N);
+    gsl_matrix *Ab = gsl_matrix_calloc((size_t)n, (size_t)n);
+    gsl_vector *Dbal = gsl_vector_alloc((size_t)n);
+    if (!Aug || !E || !Ab || !Dbal) goto fail;
+    for (int i = 0; i + 1 < n; i++) gsl_matrix_set(Ab, (size_t)i, (size_t)i + 1, 1.0);
+    for (int j = 0; j < n; j++) gsl_matrix_set(Ab, (size_t)n - 1, (size_t)j, -den.c[j]);
+    /* balancing keeps the exponential accurate when the coefficients spread widely */
+    gsl_linalg_balance_matrix(Ab, Dbal);
+    double Bv[FA_POLY_MAX], Cv[FA_POLY_MAX];
+    for (int i = 0; i < n; i++) {
+        double di = gsl_vector_get(Dbal, (size_t)i);
+        Bv[i] = (i == n - 1 ? 1.0 : 0.0) / di;
+        Cv[i] = (i <= np.deg ? np.c[i] : 0.0) * di;
+    }
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) gsl_matrix_set(Aug, (size_t)i, (size_t)j, gsl_matrix_get(Ab, (size_t)i, (size_t)j) * T);
+        gsl_matrix_set(Aug, (size_t)i, (size_t)n, Bv[i] * T);
+    }
+    if (hold == 1) gsl_matrix_set(Aug, (size_t)n, (size_t)n + 1, T);
+    {
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        int st = gsl_linalg_exponential_ss(Aug, E, GSL_PREC_DOUBLE);
+        gsl_set_error_handler(old);
+        if (st != GSL_SUCCESS) goto fail;
+    }
+    /* x_{k+1} = Φ x_k + Γa u_k + Γb u_{k+1}; with w = x - Γb u:
+     * w_{k+1} = Φ w_k + (Γa + Φ Γb) u_k,  y_k = C w_k + (D + C Γb) u_k */
+    double G1[FA_POLY_MAX], Gb[FA_POLY_MAX], Gw[FA_POLY_MAX], v[FA_POLY_MAX], t[FA_POLY_MAX];
+    for (int i = 0; i < n; i++) {
+        G1[i] = gsl_matrix_get(E, (size_t)i, (size_t)n);
+        Gb[i] = hold == 1 ? gsl_matrix_get(E, (size_t)i, (size_t)n + 1) / T : 0.0;
+    }
+    for (int i = 0; i < n; i++) {
+        double s = G1[i] - Gb[i];
+        for (int j = 0; j < n; j++) s += gsl_matrix_get(E, (size_t)i, (size_t)j) * Gb[j];
+        Gw[i] = s;
+    }
+    double h[FA_POLY_MAX + 1];
+    h[0] = Dft;
+    for (int i = 0; i < n; i++) h[0] += Cv[i] * Gb[i];
+    memcpy(v, Gw, sizeof(double) * (size_t)n);
+    for (int k = 1; k <= n; k++) {
+        double s = 0.0;
+        for (int i = 0; i < n; i++) s += Cv[i] * v[i];
+        h[k] = s;
+        for (int i = 0; i < n; i++) {
+            double acc = 0.0;
+            for (int j = 0; j < n; j++) acc += gsl_matrix_get(E, (size_t)i, (size_t)j) * v[j];
+            t[i] = acc;
+        }
+        memcpy(v, t, sizeof(double) * (size_t)n);
+    }
+    gsl_matrix_free(Aug); gsl_matrix_free(E); gsl_matrix_free(Ab); gsl_vector_free(Dbal);
+    Aug = E = Ab = NULL; Dbal = NULL;
+    if (fa__mapped_den(&den, T, &out->a) != 0) return -1;
+    /* numerator = a(z^-1) * sum h_k z^-k, truncated at order n (exact: the rest is 0) */
+    out->b = fa_poly_const(0.0);
+    out->b.deg = n;
+    for (int k = 0; k <= n; k++) {
+        double s = 0.0;
+        for (int j = 0; j <= k; j++) s += out->a.c[j] * h[k - j];
+        out->b.c[k] = s;
+    }
+    return 0;
+fail:
+    if (Aug) gsl_matrix_free(Aug);
+    if (E) gsl_matrix_free(E);
+    if (Ab) gsl_matrix_free(Ab);
+    if (Dbal) gsl_vector_free(Dbal);
+    return -1;
+}
+
+int fa_c2d_zoh(const fa_rat *g, double T, fa_ztf *out) { return fa__c2d_hold(g, T, 0, out); }
+
+int fa_c2d_triangle(const fa_rat *g, double T, fa_ztf *out) { return fa__c2d_hold(g, T, 1, out); }
+
+int fa_c2d_tustin(const fa_rat *g, double T, fa_ztf *out)
+{
+    fa_poly num, den;
+    if (!(T > 0.0) || fa__rat_norm(g, &num, &den) != 0) return -1;
+    int n = den.deg;
+    const double cm[2] = {1.0, -1.0}, cp[2] = {1.0, 1.0};
+    fa_poly om = fa_poly_from_coeffs(cm, 1), op = fa_poly_from_coeffs(cp, 1);
+    fa_poly b = fa_poly_const(0.0), a = fa_poly_const(0.0);
+    for (int k = 0; k <= n; k++) {
+        fa_poly term = fa_poly_const(pow(2.0 / T, k));
+        for (int i = 0; i < k; i++) term = fa_poly_mul(&term, &om);
+        for (int i = k; i < n; i++) term = fa_poly_mul(&term, &op);
+        fa_poly tb = fa_poly_scale(&term, k <= num.deg ? num.c[k] : 0.0);
+        fa_poly ta = fa_poly_scale(&term, den.c[k]);
+        b = fa_poly_add(&b, &tb);
+        a = fa_poly_add(&a, &ta);
+    }
+    if (a.c[0] == 0.0) return -1;
+    out->b = fa_poly_scale(&b, 1.0 / a.c[0]);
+    out->a = fa_poly_scale(&a, 1.0 / a.c[0]);
+    out->a.c[0] = 1.0;
+    return 0;
+}
+
+fa_ztf fa_ztf_mul(const fa_ztf *x, const fa_ztf *y)
+{
+    fa_ztf r;
+    r.b = fa_poly_mul(&x->b, &y->b);
+    r.a = fa_poly_mul(&x->a, &y->a);
+    return r;
+}
+
+double complex fa_ztf_eval(const fa_ztf *g, double complex z)
+{
+    double complex w = 1.0 / z;
+    return fa_poly_eval_c(&g->b, w) / fa_poly_eval_c(&g->a, w);
+}
+
+double fa_ztf_dc(const fa_ztf *g) { return fa_poly_eval(&g->b, 1.0) / fa_poly_eval(&g->a, 1.0); }
+
+double complex fa_rat_eval(const fa_rat *g, double complex s)
+{
+    return fa_poly_eval_c(&g->num, s) / fa_poly_eval_c(&g->den, s);
+}
+
+int fa_ztf_delay(const fa_ztf *g, double tol)
+{
+    double m = 0.0;
+    for (int i = 0; i <= g->b.deg; i++) m = fmax(m, fabs(g->b.c[i]));
+    int d = 0;
+    while (d < g->b.deg && fabs(g->b.c[d]) <= tol * m) d++;
+    return d;
+}
+
+void fa_ztf_filter(const fa_ztf *g, const double *u, double *y, int n)
+{
+    for (int k = 0; k < n; k++) {
+        double s = 0.0;
+        for (int j = 0; j <= g->b.deg && j <= k; j++) s += g->b.c[j] * u[k - j];
+        for (int j = 1; j <= g->a.deg && j <= k; j++) s -= g->a.c[j] * y[k - j];
+        y[k] = s / g->a.c[0];
+    }
+}
+
+int fa_inner_loop_ztf(double K_over_J, double V_over_J, const double *a, int na, const double *b,
+                      int nb, double T, int delay, fa_ztf *M)
+{
+    if (!(K_over_J > 0.0) || !(V_over_J >= 0.0) || na < 1 || nb < 1 || delay < 0 ||
+        delay > 4)
+        return -1;
+    fa_rat motor;
+    const double md[3] = {0.0, V_over_J, 1.0};
+    motor.num = fa_poly_const(K_over_J);
+    motor.den = fa_poly_from_coeffs(md, 2);
+    fa_ztf m;
+    if (fa_c2d_zoh(&motor, T, &m) != 0) return -1;
+    fa_poly dl = fa_poly_const(0.0);
+    dl.deg = delay;
+    dl.c[delay] = 1.0;
+    m.b = fa_poly_mul(&m.b, &dl);
+    fa_poly pa = fa_poly_from_coeffs(a, na - 1), pb = fa_poly_from_coeffs(b, nb - 1);
+    fa_poly an = fa_poly_mul(&pa, &m.b);          /* a(z) m_num */
+    fa_poly abn = fa_poly_mul(&an, &pb);          /* a(z) b(z) m_num */
+    M->b = an;
+    M->a = fa_poly_add(&m.a, &abn);
+    if (M->a.c[0] == 0.0) return -1;
+    double a0 = M->a.c[0];
+    M->b = fa_poly_scale(&M->b, 1.0 / a0);
+    M->a = fa_poly_scale(&M->a, 1.0 / a0);
+    return 0;
+}
+
+/* ---- second-order sections ---------------------------------------------------- */
+
+/* one first-order factor c0 + c1 z^-1, with the z-plane location used for pairing */
+typedef struct {
+    double c0, c1;
+    double complex loc;
+} fa__fac1;
+
+/* a section polynomial q0 + q1 z^-1 + q2 z^-2 with its root locations */
+typedef struct {
+    double q[3];
+    double complex loc[2];
+    int nloc;
+} fa__fac2;
+
+/* Group roots into real-coefficient quadratics: conjugate pairs together, real roots
+ * sorted and paired with their neighbours, delays (z^-1 factors, located at 0) last. */
+static int fa__group(const double complex *r, int n, int delay, fa__fac2 *out)
+{
+    fa__fac1 real[FA_POLY_MAX + 8];
+    int used[FA_POLY_MAX] = {0};
+    int nr = 0, nq = 0;
+    if (n > FA_POLY_MAX) return -1;
+    for (int i = 0; i < n; i++) {
+        if (used[i]) continue;
+        double scale = fmax(1.0, cabs(r[i]));
+        if (fabs(cimag(r[i])) > 1e-9 * scale) {
+            /* find the conjugate */
+            int best = -1;
+            double bd = INFINITY;
+            for (int j = i + 1; j < n; j++) {
+                if (used[j]) continue;
+                double d = cabs(r[j] - conj(r[i]));
+                if (d < bd) { bd = d; best = j; }
+            }
+            if (best < 0) return -1;
+            used[i] = used[best] = 1;
+            double re = 0.5 * (creal(r[i]) + creal(r[best]));
+            double m2 = creal(r[i] * r[best]);
+            out[nq].q[0] = 1.0; out[nq].q[1] = -2.0 * re; out[nq].q[2] = m2;
+            out[nq].loc[0] = r[i]; out[nq].loc[1] = r[best]; out[nq].nloc = 2;
+            nq++;
+        } else {
+            used[i] = 1;
+            real[nr].c0 = 1.0; real[nr].c1 = -creal(r[i]); real[nr].loc = creal(r[i]);
+            nr++;
+        }
+    }
+    /* sort real roots (insertion sort on the location) so neighbours pair */
+    for (int i = 1; i < nr; i++) {
+        fa__fac1 t = real[i];
+        int j = i - 1;
+        while (j >= 0 && creal(real[j].loc) > creal(t.loc)) { real[j + 1] = real[j]; j--; }
+        real[j + 1] = t;
+    }
+    for (int i = 0; i < delay; i++) {
+        real[nr].c0 = 0.0; real[nr].c1 = 1.0; real[nr].loc = 0.0;
+        nr++;
+    }
+    for (int i = 0; i < nr; i += 2) {
+        if (i + 1 < nr) {
+            out[nq].q[0] = real[i].c0 * real[i + 1].c0;
+            out[nq].q[1] = real[i].c0 * real[i + 1].c1 + real[i].c1 * real[i + 1].c0;
+            out[nq].q[2] = real[i].c1 * real[i + 1].c1;
+            out[nq].loc[0] = real[i].loc; out[nq].loc[1] = real[i + 1].loc; out[nq].nloc = 2;
+        } else {
+            out[nq].q[0] = real[i].c0; out[nq].q[1] = real[i].c1; out[nq].q[2] = 0.0;
+            out[nq].loc[0] = real[i].loc; out[nq].nloc = 1;
+        }
+        nq++;
+    }
+    return nq;
+}
+
+static double fa__fac_dist(const fa__fac2 *x, const fa__fac2 *y)
+{
+    double d = INFINITY;
+    for (int i = 0; i < x->nloc; i++)
+        for (int j = 0; j < y->nloc; j++) d = fmin(d, cabs(x->loc[i] - y->loc[j]));
+    return d;
+}
+
+int fa_zpk_to_sos(const double complex *zeros, int nz, const double complex *poles, int np,
+                  double gain, int delay, fa_sos_coeffs *out)
+{
+    fa__fac2 zq[FA_POLY_MAX + 8], pq[FA_POLY_MAX + 8];
+    if (nz < 0 || np < 0 || delay < 0 || nz + delay > FA_POLY_MAX || !isfinite(gain)) return -1;
+    int nzq = fa__group(zeros, nz, delay, zq);
+    int npq = fa__group(poles, np, 0, pq);
+    if (nzq < 0 || npq < 0) return -1;
+    int ns = nzq > npq ? nzq : npq;
+    if (ns > FLEXARM_SOS_MAX) return -2;
+    fa_sos_init(out, gain);
+    /* poles nearest the unit circle first, each taking its nearest zero pair */
+    int order[FA_POLY_MAX + 8], zused[FA_POLY_MAX + 8] = {0};
+    for (int i = 0; i < npq; i++) order[i] = i;
+    for (int i = 1; i < npq; i++) {
+        int t = order[i], j = i - 1;
+        double rt = cabs(pq[t].loc[0]);
+        while (j >= 0 && cabs(pq[order[j]].loc[0]) < rt) { order[j + 1] = order[j]; j--; }
+        order[j + 1] = t;
+    }
+    int k = 0;
+    for (int ii = 0; ii < npq; ii++) {
+        const fa__fac2 *p = &pq[order[ii]];
+        int best = -1;
+        double bd = INFINITY;
+        for (int j = 0; j < nzq; j++) {
+            if (zused[j]) continue;
+            double d = fa__fac_dist(p, &zq[j]);
+            if (d < bd) { bd = d; best = j; }
+        }
+        double b0 = 1.0, b1 = 0.0, b2 = 0.0;
+        if (best >= 0) {
+            zused[best] = 1;
+            b0 = zq[best].q[0]; b1 = zq[best].q[1]; b2 = zq[best].q[2];
+        }
+        if (fa_sos_set_section(out, k++, b0, b1, b2, p->q[1], p->q[2]) != FA_OK) return -1;
+    }
+    for (int j = 0; j < nzq; j++) {
+        if (zused[j]) continue;
+        if (fa_sos_set_section(out, k++, zq[j].q[0], zq[j].q[1], zq[j].q[2], 0.0, 0.0) != FA_OK)
+            return -1;
+    }
+    return 0;
+}
+
+/* roots (in z) of c[0] + c[1] z^-1 + ... + c[m] z^-m, c[0] != 0: the roots of the
+ * reversed polynomial c[0] z^m + ... + c[m] */
+static int fa__zinv_roots(const double *c, int m, double complex *r)
+{
+    if (m == 0) return 0;
+    fa_poly p = fa_poly_const(0.0);
+    p.deg = m;
+    for (int j = 0; j <= m; j++) p.c[j] = c[m - j];
+    return fa_poly_roots(&p, r) == m ? m : -1;
+}
+
+int fa_tf_to_sos(const double *b, int nb, const double *a, int na, fa_sos_coeffs *out)
+{
+    if (!b || !a || nb < 1 || na < 1 || nb > FA_POLY_MAX + 1 || na > FA_POLY_MAX + 1 || a[0] == 0.0)
+        return -1;
+    for (int i = 0; i < nb; i++) if (!isfinite(b[i])) return -1;
+    for (int i = 0; i < na; i++) if (!isfinite(a[i])) return -1;
+    while (nb > 1 && b[nb - 1] == 0.0) nb--;
+    while (na > 1 && a[na - 1] == 0.0) na--;
+    int delay = 0;
+    while (delay < nb - 1 && b[delay] == 0.0) delay++;
+    if (b[delay] == 0.0) { fa_sos_init(out, 0.0); return 0; }
+    double complex zr[FA_POLY_MAX], pr[FA_POLY_MAX];
+    int nz = fa__zinv_roots(b + delay, nb - 1 - delay, zr);
+    int np = fa__zinv_roots(a, na - 1, pr);
+    if (nz < 0 || np < 0) return -1;
+    return fa_zpk_to_sos(zr, nz, pr, np, b[delay] / a[0], delay, out);
+}
