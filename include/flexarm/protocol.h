@@ -1,0 +1,592 @@
+/* flexarm/protocol.h - the rig wire protocol: framing, messages, incremental decoder.
+ *
+ * Shared by the host (serial rig session) and the rig firmware; no heap, no stdio.
+ * Full description with a byte-level example: docs/protocol.md.
+ *
+ * A frame on the wire:
+ *
+ *     COBS(payload)  t0 t1 t2  0x00
+ *
+ *   payload  = version u8 | type u8 | seq u16 | body   (all fields little-endian)
+ *   COBS     = consistent-overhead byte stuffing: no 0x00 inside the frame, so 0x00
+ *              is the delimiter and a receiver resynchronises at the next 0x00.
+ *   t0 t1 t2 = CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, no final
+ *              xor; check("123456789") = 0x29B1) of the COBS bytes, 7 bits per byte
+ *              with bit 7 set: t0 = 0x80|crc[6:0], t1 = 0x80|crc[13:7], t2 = 0x80|crc[15:14].
+ *
+ * Why the CRC covers the stuffed bytes rather than the payload: a corrupted COBS
+ * code byte moves zeros around the decoded payload, which can be a multi-byte error
+ * the CRC might miss.  Over the stuffed bytes every single-byte substitution (other
+ * than to 0x00) is a single-byte error, which CRC-16 always detects; a substitution
+ * by 0x00 cuts the frame, and the head is rejected by the exact per-type length.
+ * The trailer never contains 0x00 and is decoded strictly (one wire form per CRC).
+ *
+ * Floats travel as IEEE-754 binary32 bit patterns; the message structs hold them as
+ * float so that what a struct says is exactly what the wire carries.
+ */
+#ifndef FLEXARM_PROTOCOL_H
+#define FLEXARM_PROTOCOL_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#define FA_PROTO_VERSION 1
+
+#define FA_PROTO_NAME_LEN 16          /* rig name field, NUL-padded, at most 15 characters */
+#define FA_PROTO_MAX_INTER 6          /* intermediate sensors per SAMPLE */
+#define FA_PROTO_HEADER_LEN 4         /* version, type, seq */
+#define FA_PROTO_TRAILER_LEN 3        /* CRC-16 in three 7-bit groups */
+
+/* body lengths of the messages (SAMPLE: plus 4 bytes per intermediate sensor) */
+#define FA_PROTO_HELLO_LEN 43
+#define FA_PROTO_START_LEN 9
+#define FA_PROTO_COMMAND_LEN 5
+#define FA_PROTO_SAMPLE_LEN 29
+#define FA_PROTO_FAULT_LEN 6
+#define FA_PROTO_ACK_LEN 4
+#define FA_PROTO_STATUS_LEN 15
+
+/* Longest payload (a SAMPLE with every intermediate sensor), and longest frame on the
+ * wire including the delimiter.  Payloads stay below 254 bytes, so COBS adds one byte. */
+#define FA_PROTO_MAX_PAYLOAD (FA_PROTO_HEADER_LEN + FA_PROTO_SAMPLE_LEN + 4 * FA_PROTO_MAX_INTER)
+#define FA_PROTO_MAX_FRAME (FA_PROTO_MAX_PAYLOAD + 1 + FA_PROTO_TRAILER_LEN + 1)
+
+typedef enum {
+    FA_MSG_HELLO_REQ = 0x01,   /* host -> rig: send HELLO */
+    FA_MSG_HELLO = 0x02,       /* rig -> host: identity, sensors, limits (on boot and on request) */
+    FA_MSG_START = 0x03,       /* host -> rig: start sampling; answered by ACK */
+    FA_MSG_COMMAND = 0x04,     /* host -> rig: current [A] or motor-angle reference [rad] */
+    FA_MSG_SAMPLE = 0x05,      /* rig -> host: one sampling period's measurements */
+    FA_MSG_STOP = 0x06,        /* host -> rig: stop, zero current, clear latched faults; ACK */
+    FA_MSG_ESTOP = 0x07,       /* host -> rig: zero current now, latched until STOP */
+    FA_MSG_FAULT = 0x08,       /* rig -> host: a fault was latched */
+    FA_MSG_ACK = 0x09,         /* rig -> host: result of START / STOP */
+    FA_MSG_STATUS_REQ = 0x0A,  /* host -> rig: send STATUS */
+    FA_MSG_STATUS = 0x0B       /* rig -> host: state and counters */
+} fa_msg_type;
+
+/* START.mode and COMMAND.mode */
+typedef enum {
+    FA_MODE_CURRENT = 0,       /* host closes both loops; COMMAND carries the current [A] */
+    FA_MODE_INNER = 1          /* rig closes the inner loop; COMMAND carries θmr [rad] */
+} fa_rig_mode;
+
+/* HELLO.sensors bits */
+#define FA_SENSOR_ENCODER 0x01u
+#define FA_SENSOR_TIP 0x02u
+#define FA_SENSOR_INTERMEDIATE 0x04u
+#define FA_SENSOR_CURRENT 0x08u
+
+/* SAMPLE.status bits */
+#define FA_STATUS_RUNNING 0x0001u      /* a session is active */
+#define FA_STATUS_FAULT 0x0002u        /* a fault is latched: current is zero */
+#define FA_STATUS_ESTOP 0x0004u        /* ESTOP is latched: current is zero */
+#define FA_STATUS_CMD_STALE 0x0008u    /* no new COMMAND since the previous period */
+#define FA_STATUS_SENSOR_BAD 0x0010u   /* a sensor read failed this period */
+#define FA_STATUS_OVERRUN 0x0020u      /* the period started late (at least one period lost) */
+#define FA_STATUS_CMD_GAP 0x0040u      /* COMMAND sequence numbers skipped since last period */
+
+/* FAULT.code and ACK.result (0 = ok) */
+typedef enum {
+    FA_FAULT_NONE = 0,
+    FA_FAULT_WATCHDOG = 1,        /* detail: µs since the last valid COMMAND */
+    FA_FAULT_CURRENT_LIMIT = 2,   /* detail: the current that would have been applied [A] */
+    FA_FAULT_ANGLE_LIMIT = 3,     /* detail: motor angle [rad] */
+    FA_FAULT_ESTOP = 4,           /* detail: 0 */
+    FA_FAULT_BAD_COMMAND = 5,     /* detail: the command value (wrong mode or not finite) */
+    FA_FAULT_BAD_START = 6,       /* ACK only; detail n/a: period or mode not supported */
+    FA_FAULT_LATCHED = 7,         /* ACK only: START refused while a fault/ESTOP is latched */
+    FA_FAULT_SENSOR = 8           /* detail: 0; a sensor read failed while running */
+} fa_fault_code;
+
+/* STATUS.state */
+typedef enum { FA_RIG_IDLE = 0, FA_RIG_RUNNING = 1 } fa_rig_state;
+
+typedef struct {
+    char name[FA_PROTO_NAME_LEN];  /* NUL-terminated */
+    uint8_t sensors;               /* FA_SENSOR_* bits */
+    uint8_t n_intermediate;        /* intermediate sensors in each SAMPLE, <= FA_PROTO_MAX_INTER */
+    uint8_t modes;                 /* bit (1 << fa_rig_mode) set when the mode is available */
+    uint32_t counts_per_rev;       /* encoder counts per motor revolution */
+    float current_limit;           /* |current| above this faults [A] */
+    float angle_limit;             /* |θm| above this faults [rad] */
+    uint32_t min_period_us, max_period_us;
+    uint32_t watchdog_us;          /* default COMMAND watchdog */
+} fa_msg_hello;
+
+typedef struct {
+    uint32_t period_us;
+    uint8_t mode;                  /* fa_rig_mode */
+    uint32_t watchdog_us;          /* 0 = the rig's default */
+} fa_msg_start;
+
+typedef struct {
+    uint8_t mode;                  /* must equal the session's mode */
+    float value;                   /* current [A] or θmr [rad] */
+} fa_msg_command;
+
+typedef struct {
+    uint32_t index;                /* period number since START, from 0 */
+    uint32_t t_us;                 /* rig clock at the sampling instant (wraps after 71 min) */
+    int32_t encoder;               /* motor encoder counts */
+    float tip;                     /* tip sensor [rad] */
+    float current;                 /* measured motor current [A] */
+    float current_cmd;             /* current applied at this sampling instant [A] */
+    uint16_t status;               /* FA_STATUS_* bits */
+    uint16_t cmd_seq;              /* seq of the latest COMMAND accepted */
+    uint8_t n_inter;               /* <= FA_PROTO_MAX_INTER */
+    float inter[FA_PROTO_MAX_INTER]; /* intermediate sensors θ1..θ(n-1) [rad] */
+} fa_msg_sample;
+
+typedef struct {
+    uint16_t code;                 /* fa_fault_code */
+    float detail;
+} fa_msg_fault;
+
+typedef struct {
+    uint8_t type;                  /* the acknowledged message type */
+    uint8_t result;                /* fa_fault_code, 0 = accepted */
+    uint16_t seq;                  /* its sequence number */
+} fa_msg_ack;
+
+typedef struct {
+    uint8_t state;                 /* fa_rig_state */
+    uint16_t fault;                /* latched fa_fault_code, 0 = none */
+    uint32_t frames_ok;            /* frames the rig decoded */
+    uint32_t frames_dropped;       /* frames the rig rejected, all reasons */
+    uint32_t tx_dropped;           /* frames the rig could not queue for sending */
+} fa_msg_status;
+
+typedef struct {
+    uint8_t type;                  /* fa_msg_type */
+    uint16_t seq;                  /* sender's frame counter */
+    union {
+        fa_msg_hello hello;
+        fa_msg_start start;
+        fa_msg_command command;
+        fa_msg_sample sample;
+        fa_msg_fault fault;
+        fa_msg_ack ack;
+        fa_msg_status status;
+    } u;
+} fa_msg;
+
+/* Result of decoding one frame; the decoder counts drops by these reasons. */
+#define FA_PROTO_OK 0
+#define FA_PROTO_ERUNT (-1)      /* shorter than the smallest frame */
+#define FA_PROTO_ECRC (-2)       /* CRC mismatch or malformed CRC trailer */
+#define FA_PROTO_ECOBS (-3)      /* byte stuffing inconsistent */
+#define FA_PROTO_EVERSION (-4)   /* other protocol version */
+#define FA_PROTO_ETYPE (-5)      /* unknown message type */
+#define FA_PROTO_ELENGTH (-6)    /* body length does not match the type */
+#define FA_PROTO_EOVERSIZE (-7)  /* longer than FA_PROTO_MAX_FRAME */
+
+typedef struct {
+    uint32_t frames_ok;
+    uint32_t runt, bad_crc, bad_cobs, bad_version, bad_type, bad_length, oversize;
+} fa_proto_stats;
+
+typedef struct {
+    uint8_t buf[FA_PROTO_MAX_FRAME];  /* stuffed bytes of the frame being received */
+    size_t len;
+    size_t frame_len;                 /* length of the last complete frame in buf (until the next byte) */
+    int overflow;                     /* the frame in progress is too long: skip to the delimiter */
+    uint8_t last_bad_version;         /* version byte of the last frame dropped for its version */
+    fa_proto_stats stats;
+} fa_proto_decoder;
+
+/* ---- CRC-16/CCITT-FALSE ------------------------------------------------------------- */
+
+static inline uint16_t fa_crc16_update(uint16_t crc, const uint8_t *p, size_t n)
+{
+    size_t i;
+    int b;
+    for (i = 0; i < n; i++) {
+        crc = (uint16_t)(crc ^ (uint16_t)((uint16_t)p[i] << 8));
+        for (b = 0; b < 8; b++)
+            crc = (crc & 0x8000u) ? (uint16_t)((uint16_t)(crc << 1) ^ 0x1021u) : (uint16_t)(crc << 1);
+    }
+    return crc;
+}
+
+static inline uint16_t fa_crc16(const uint8_t *p, size_t n) { return fa_crc16_update(0xFFFFu, p, n); }
+
+/* ---- COBS ---------------------------------------------------------------------------- */
+
+/* Stuff n bytes into out (room for n + n/254 + 1 bytes); returns the stuffed length. */
+static inline size_t fa_cobs_encode(const uint8_t *in, size_t n, uint8_t *out)
+{
+    size_t i, code_pos = 0, o = 1;
+    uint8_t code = 1;
+    for (i = 0; i < n; i++) {
+        if (in[i] == 0) {
+            out[code_pos] = code;
+            code_pos = o++;
+            code = 1;
+        } else {
+            out[o++] = in[i];
+            /* a full block; the canonical form opens no empty block after the last byte */
+            if (++code == 0xFF && i + 1 < n) {
+                out[code_pos] = code;
+                code_pos = o++;
+                code = 1;
+            }
+        }
+    }
+    out[code_pos] = code;
+    return o;
+}
+
+/* Unstuff n bytes (no delimiter) into out (room for cap bytes).  Strict: a zero byte,
+ * a block running past the end, or output beyond cap is an error.  Returns the
+ * unstuffed length, or -1. */
+static inline long fa_cobs_decode(const uint8_t *in, size_t n, uint8_t *out, size_t cap)
+{
+    size_t i = 0, o = 0, k;
+    while (i < n) {
+        uint8_t code = in[i++];
+        if (code == 0 || (size_t)(code - 1) > n - i) return -1;
+        for (k = 1; k < code; k++) {
+            if (in[i] == 0 || o >= cap) return -1;
+            out[o++] = in[i++];
+        }
+        if (code != 0xFF && i < n) {
+            if (o >= cap) return -1;
+            out[o++] = 0;
+        }
+    }
+    return (long)o;
+}
+
+/* ---- little-endian fields ------------------------------------------------------------ */
+
+static inline uint8_t *fa__put_u8(uint8_t *p, uint8_t v) { p[0] = v; return p + 1; }
+static inline uint8_t *fa__put_u16(uint8_t *p, uint16_t v)
+{
+    p[0] = (uint8_t)(v & 0xFFu);
+    p[1] = (uint8_t)(v >> 8);
+    return p + 2;
+}
+static inline uint8_t *fa__put_u32(uint8_t *p, uint32_t v)
+{
+    p[0] = (uint8_t)(v & 0xFFu);
+    p[1] = (uint8_t)((v >> 8) & 0xFFu);
+    p[2] = (uint8_t)((v >> 16) & 0xFFu);
+    p[3] = (uint8_t)(v >> 24);
+    return p + 4;
+}
+static inline uint8_t *fa__put_i32(uint8_t *p, int32_t v) { return fa__put_u32(p, (uint32_t)v); }
+static inline uint8_t *fa__put_f32(uint8_t *p, float v)
+{
+    uint32_t u;
+    memcpy(&u, &v, sizeof u);
+    return fa__put_u32(p, u);
+}
+
+static inline uint16_t fa__get_u16(const uint8_t *p) { return (uint16_t)(p[0] | (uint16_t)(p[1] << 8)); }
+static inline uint32_t fa__get_u32(const uint8_t *p)
+{
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+static inline int32_t fa__get_i32(const uint8_t *p)
+{
+    uint32_t u = fa__get_u32(p);
+    /* two's complement without relying on implementation-defined conversion */
+    return (u & 0x80000000u) ? (int32_t)(-(int32_t)((~u) & 0x7FFFFFFFu) - 1) : (int32_t)u;
+}
+static inline float fa__get_f32(const uint8_t *p)
+{
+    uint32_t u = fa__get_u32(p);
+    float f;
+    memcpy(&f, &u, sizeof f);
+    return f;
+}
+
+/* float binary32 is assumed (memcpy of 4 bytes); fail the build where it is not */
+typedef char fa__proto_float_is_32_bits[(sizeof(float) == 4 && sizeof(uint32_t) == 4) ? 1 : -1];
+
+/* ---- messages ------------------------------------------------------------------------ */
+
+/* Body length of a message of this type, or -1 for an unknown type (SAMPLE: with n_inter). */
+static inline int fa_proto_body_len(int type, int n_inter)
+{
+    switch (type) {
+    case FA_MSG_HELLO_REQ: case FA_MSG_STOP: case FA_MSG_ESTOP: case FA_MSG_STATUS_REQ: return 0;
+    case FA_MSG_HELLO: return FA_PROTO_HELLO_LEN;
+    case FA_MSG_START: return FA_PROTO_START_LEN;
+    case FA_MSG_COMMAND: return FA_PROTO_COMMAND_LEN;
+    case FA_MSG_SAMPLE: return FA_PROTO_SAMPLE_LEN + 4 * n_inter;
+    case FA_MSG_FAULT: return FA_PROTO_FAULT_LEN;
+    case FA_MSG_ACK: return FA_PROTO_ACK_LEN;
+    case FA_MSG_STATUS: return FA_PROTO_STATUS_LEN;
+    default: return -1;
+    }
+}
+
+/* Serialise m into payload (room for FA_PROTO_MAX_PAYLOAD); returns its length or 0. */
+static inline size_t fa_proto_serialise(const fa_msg *m, uint8_t *payload)
+{
+    uint8_t *p = payload;
+    int k;
+    if (m->type == FA_MSG_SAMPLE && m->u.sample.n_inter > FA_PROTO_MAX_INTER) return 0;
+    if (fa_proto_body_len(m->type, 0) < 0) return 0;
+    p = fa__put_u8(p, FA_PROTO_VERSION);
+    p = fa__put_u8(p, m->type);
+    p = fa__put_u16(p, m->seq);
+    switch (m->type) {
+    case FA_MSG_HELLO: {
+        const fa_msg_hello *h = &m->u.hello;
+        int ended = 0;
+        for (k = 0; k < FA_PROTO_NAME_LEN; k++) {
+            if (k == FA_PROTO_NAME_LEN - 1 || h->name[k] == '\0') ended = 1;
+            p = fa__put_u8(p, ended ? 0 : (uint8_t)h->name[k]);
+        }
+        p = fa__put_u8(p, h->sensors);
+        p = fa__put_u8(p, h->n_intermediate);
+        p = fa__put_u8(p, h->modes);
+        p = fa__put_u32(p, h->counts_per_rev);
+        p = fa__put_f32(p, h->current_limit);
+        p = fa__put_f32(p, h->angle_limit);
+        p = fa__put_u32(p, h->min_period_us);
+        p = fa__put_u32(p, h->max_period_us);
+        p = fa__put_u32(p, h->watchdog_us);
+        break;
+    }
+    case FA_MSG_START:
+        p = fa__put_u32(p, m->u.start.period_us);
+        p = fa__put_u8(p, m->u.start.mode);
+        p = fa__put_u32(p, m->u.start.watchdog_us);
+        break;
+    case FA_MSG_COMMAND:
+        p = fa__put_u8(p, m->u.command.mode);
+        p = fa__put_f32(p, m->u.command.value);
+        break;
+    case FA_MSG_SAMPLE: {
+        const fa_msg_sample *s = &m->u.sample;
+        p = fa__put_u32(p, s->index);
+        p = fa__put_u32(p, s->t_us);
+        p = fa__put_i32(p, s->encoder);
+        p = fa__put_f32(p, s->tip);
+        p = fa__put_f32(p, s->current);
+        p = fa__put_f32(p, s->current_cmd);
+        p = fa__put_u16(p, s->status);
+        p = fa__put_u16(p, s->cmd_seq);
+        p = fa__put_u8(p, s->n_inter);
+        for (k = 0; k < s->n_inter; k++) p = fa__put_f32(p, s->inter[k]);
+        break;
+    }
+    case FA_MSG_FAULT:
+        p = fa__put_u16(p, m->u.fault.code);
+        p = fa__put_f32(p, m->u.fault.detail);
+        break;
+    case FA_MSG_ACK:
+        p = fa__put_u8(p, m->u.ack.type);
+        p = fa__put_u8(p, m->u.ack.result);
+        p = fa__put_u16(p, m->u.ack.seq);
+        break;
+    case FA_MSG_STATUS:
+        p = fa__put_u8(p, m->u.status.state);
+        p = fa__put_u16(p, m->u.status.fault);
+        p = fa__put_u32(p, m->u.status.frames_ok);
+        p = fa__put_u32(p, m->u.status.frames_dropped);
+        p = fa__put_u32(p, m->u.status.tx_dropped);
+        break;
+    default: /* empty bodies */
+        break;
+    }
+    return (size_t)(p - payload);
+}
+
+/* Parse a payload (unstuffed, CRC already checked) into *m.  Returns FA_PROTO_OK or a
+ * FA_PROTO_E* code; *m is only meaningful on FA_PROTO_OK. */
+static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
+{
+    const uint8_t *p = payload + FA_PROTO_HEADER_LEN;
+    int body, k, n_inter = 0;
+    if (n < FA_PROTO_HEADER_LEN) return FA_PROTO_ELENGTH;
+    if (payload[0] != FA_PROTO_VERSION) return FA_PROTO_EVERSION;
+    if (payload[1] == FA_MSG_SAMPLE && n > FA_PROTO_HEADER_LEN + 28) n_inter = payload[FA_PROTO_HEADER_LEN + 28];
+    if (n_inter > FA_PROTO_MAX_INTER) return FA_PROTO_ELENGTH;
+    body = fa_proto_body_len(payload[1], n_inter);
+    if (body < 0) return FA_PROTO_ETYPE;
+    if (n != (size_t)(FA_PROTO_HEADER_LEN + body)) return FA_PROTO_ELENGTH;
+    memset(m, 0, sizeof *m);
+    m->type = payload[1];
+    m->seq = fa__get_u16(payload + 2);
+    switch (m->type) {
+    case FA_MSG_HELLO: {
+        fa_msg_hello *h = &m->u.hello;
+        for (k = 0; k < FA_PROTO_NAME_LEN; k++) h->name[k] = (char)p[k];
+        h->name[FA_PROTO_NAME_LEN - 1] = '\0';
+        p += FA_PROTO_NAME_LEN;
+        h->sensors = p[0];
+        h->n_intermediate = p[1];
+        h->modes = p[2];
+        h->counts_per_rev = fa__get_u32(p + 3);
+        h->current_limit = fa__get_f32(p + 7);
+        h->angle_limit = fa__get_f32(p + 11);
+        h->min_period_us = fa__get_u32(p + 15);
+        h->max_period_us = fa__get_u32(p + 19);
+        h->watchdog_us = fa__get_u32(p + 23);
+        break;
+    }
+    case FA_MSG_START:
+        m->u.start.period_us = fa__get_u32(p);
+        m->u.start.mode = p[4];
+        m->u.start.watchdog_us = fa__get_u32(p + 5);
+        break;
+    case FA_MSG_COMMAND:
+        m->u.command.mode = p[0];
+        m->u.command.value = fa__get_f32(p + 1);
+        break;
+    case FA_MSG_SAMPLE: {
+        fa_msg_sample *s = &m->u.sample;
+        s->index = fa__get_u32(p);
+        s->t_us = fa__get_u32(p + 4);
+        s->encoder = fa__get_i32(p + 8);
+        s->tip = fa__get_f32(p + 12);
+        s->current = fa__get_f32(p + 16);
+        s->current_cmd = fa__get_f32(p + 20);
+        s->status = fa__get_u16(p + 24);
+        s->cmd_seq = fa__get_u16(p + 26);
+        s->n_inter = p[28];
+        for (k = 0; k < s->n_inter; k++) s->inter[k] = fa__get_f32(p + 29 + 4 * k);
+        break;
+    }
+    case FA_MSG_FAULT:
+        m->u.fault.code = fa__get_u16(p);
+        m->u.fault.detail = fa__get_f32(p + 2);
+        break;
+    case FA_MSG_ACK:
+        m->u.ack.type = p[0];
+        m->u.ack.result = p[1];
+        m->u.ack.seq = fa__get_u16(p + 2);
+        break;
+    case FA_MSG_STATUS:
+        m->u.status.state = p[0];
+        m->u.status.fault = fa__get_u16(p + 1);
+        m->u.status.frames_ok = fa__get_u32(p + 3);
+        m->u.status.frames_dropped = fa__get_u32(p + 7);
+        m->u.status.tx_dropped = fa__get_u32(p + 11);
+        break;
+    default:
+        break;
+    }
+    return FA_PROTO_OK;
+}
+
+/* Encode m as a complete frame (stuffed payload, CRC trailer, 0x00 delimiter) into out.
+ * Returns the frame length including the delimiter, or 0 when m is invalid (unknown
+ * type, too many intermediate sensors) or cap is too small. */
+static inline size_t fa_proto_encode(const fa_msg *m, uint8_t *out, size_t cap)
+{
+    uint8_t payload[FA_PROTO_MAX_PAYLOAD];
+    uint8_t stuffed[FA_PROTO_MAX_PAYLOAD + 2];
+    size_t n = fa_proto_serialise(m, payload), s;
+    uint16_t crc;
+    if (n == 0) return 0;
+    s = fa_cobs_encode(payload, n, stuffed);
+    if (cap < s + FA_PROTO_TRAILER_LEN + 1) return 0;
+    memcpy(out, stuffed, s);
+    crc = fa_crc16(stuffed, s);
+    out[s] = (uint8_t)(0x80u | (crc & 0x7Fu));
+    out[s + 1] = (uint8_t)(0x80u | ((crc >> 7) & 0x7Fu));
+    out[s + 2] = (uint8_t)(0x80u | (crc >> 14));
+    out[s + 3] = 0x00;
+    return s + FA_PROTO_TRAILER_LEN + 1;
+}
+
+/* Decode one complete frame (its bytes without the delimiter).  Returns FA_PROTO_OK or
+ * the reason it was rejected. */
+static inline int fa_proto_decode_frame(const uint8_t *frame, size_t n, fa_msg *m)
+{
+    uint8_t payload[FA_PROTO_MAX_PAYLOAD];
+    size_t s;
+    uint16_t crc;
+    long len;
+    if (n > FA_PROTO_MAX_FRAME - 1) return FA_PROTO_EOVERSIZE;
+    if (n < 1 + FA_PROTO_HEADER_LEN + FA_PROTO_TRAILER_LEN) return FA_PROTO_ERUNT;
+    s = n - FA_PROTO_TRAILER_LEN;
+    if (!(frame[s] & 0x80u) || !(frame[s + 1] & 0x80u) || (frame[s + 2] & 0xFCu) != 0x80u)
+        return FA_PROTO_ECRC;
+    crc = (uint16_t)((frame[s] & 0x7Fu) | ((uint16_t)(frame[s + 1] & 0x7Fu) << 7) |
+                     ((uint16_t)(frame[s + 2] & 0x03u) << 14));
+    if (crc != fa_crc16(frame, s)) return FA_PROTO_ECRC;
+    len = fa_cobs_decode(frame, s, payload, sizeof payload);
+    if (len < 0) return FA_PROTO_ECOBS;
+    return fa_proto_parse(payload, (size_t)len, m);
+}
+
+/* ---- incremental decoder ------------------------------------------------------------- */
+
+static inline void fa_proto_decoder_init(fa_proto_decoder *d)
+{
+    memset(d, 0, sizeof *d);
+}
+
+/* Frames dropped, all reasons. */
+static inline uint32_t fa_proto_dropped(const fa_proto_stats *st)
+{
+    return st->runt + st->bad_crc + st->bad_cobs + st->bad_version + st->bad_type + st->bad_length +
+           st->oversize;
+}
+
+/* Take one received byte.  Returns 1 when it completed a valid frame (then *out holds
+ * the message and d->buf[0..frame_len) the frame), 0 otherwise.  Empty frames (0x00
+ * 0x00) are not counted: senders may use a lone 0x00 to flush a receiver. */
+static inline int fa_proto_decoder_push(fa_proto_decoder *d, uint8_t byte, fa_msg *out)
+{
+    int r;
+    if (byte != 0x00) {
+        d->frame_len = 0;
+        if (d->overflow) return 0;
+        if (d->len >= sizeof d->buf - 1) { d->overflow = 1; return 0; }
+        d->buf[d->len++] = byte;
+        return 0;
+    }
+    if (d->overflow) {
+        d->overflow = 0;
+        d->len = 0;
+        d->stats.oversize++;
+        return 0;
+    }
+    if (d->len == 0) return 0;
+    r = fa_proto_decode_frame(d->buf, d->len, out);
+    d->frame_len = d->len;
+    d->len = 0;
+    switch (r) {
+    case FA_PROTO_OK: d->stats.frames_ok++; return 1;
+    case FA_PROTO_ERUNT: d->stats.runt++; break;
+    case FA_PROTO_ECRC: d->stats.bad_crc++; break;
+    case FA_PROTO_ECOBS: d->stats.bad_cobs++; break;
+    case FA_PROTO_EVERSION:
+        d->stats.bad_version++;
+        /* the version byte follows the first COBS code byte unless the payload starts with 0 */
+        d->last_bad_version = d->buf[0] > 1 ? d->buf[1] : 0;
+        break;
+    case FA_PROTO_ETYPE: d->stats.bad_type++; break;
+    case FA_PROTO_EOVERSIZE: d->stats.oversize++; break;
+    default: d->stats.bad_length++; break;
+    }
+    d->frame_len = 0;
+    return 0;
+}
+
+/* Take up to n bytes; stops after the first complete message.  Returns 1 when *out holds
+ * a message; *used tells how many bytes were consumed (feed the rest next time). */
+static inline int fa_proto_decoder_feed(fa_proto_decoder *d, const uint8_t *data, size_t n, size_t *used,
+                                        fa_msg *out)
+{
+    size_t i;
+    for (i = 0; i < n; i++) {
+        if (fa_proto_decoder_push(d, data[i], out)) {
+            *used = i + 1;
+            return 1;
+        }
+    }
+    *used = n;
+    return 0;
+}
+
+#endif /* FLEXARM_PROTOCOL_H */
