@@ -1,0 +1,24 @@
+/* support_run.h - helpers shared by the test programs (linked into every test). */
+#ifndef FLEXARM_TEST_SUPPORT_RUN_H
+#define FLEXARM_TEST_SUPPORT_RUN_H
+
+#include "config.h"
+#include "run.h"
+
+/* Path of a data file or built binary relative to the repository root (tests run from it). */
+#define FA_TEST_DATA(name) ("data/" name)
+
+/* Load `path` with --set overrides; fails the current test on error. */
+void fa_test_load(fa_config *cfg, const char *path, const char *const *sets, int n_sets);
+
+/* Simulate a loaded config; returns the run's exit code, metrics in m; if trace_path is
+ * non-NULL the CSV goes there. */
+int fa_test_simulate(const fa_config *cfg, fa_metrics *m, const char *trace_path);
+
+/* Write text to a fresh temporary file and return its path (static buffer per call slot). */
+const char *fa_test_tmpfile(const char *text, const char *suffix);
+
+/* Read a whole file into a malloc'd buffer (NUL-terminated); *len gets the size. */
+char *fa_test_slurp(const char *path, long *len);
+
+#endif
