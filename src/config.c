@@ -716,3 +716,22 @@ void fa_config_write_doc_man(FILE *f)
         fprintf(f, "%s\n", k->doc);
     }
 }
+
+int fa_config_error_at(const fa_config *cfg, const char *section, const char *key, char *err, size_t errlen,
+                       const char *fmt, ...)
+{
+    va_list ap;
+    int k = fa__find_key(section, key), line = k >= 0 ? cfg->line_of[k] : 0;
+    const char *origin = (k >= 0 && cfg->given[k] == 2) ? "--set" : cfg->path;
+    if (k >= 0 && cfg->given[k] == 2) line = 0;
+    va_start(ap, fmt);
+    fa__diag(err, errlen, origin, line, fmt, ap);
+    va_end(ap);
+    return 2;
+}
+
+int fa_config_given(const fa_config *cfg, const char *section, const char *key)
+{
+    int k = fa__find_key(section, key);
+    return k >= 0 && cfg->given[k];
+}

@@ -87,6 +87,17 @@ typedef struct {
 int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, int n_sets, char *err,
                    size_t errlen);
 
+/* Format "FILE:LINE: error: ..." for the line where section.key was set (or "--set: error:"
+ * when it came from --set, or "FILE: error:" when it was not given); returns 2. */
+int fa_config_error_at(const fa_config *cfg, const char *section, const char *key, char *err, size_t errlen,
+                       const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 6, 7)))
+#endif
+    ;
+/* 1 when section.key was given in the file or by --set */
+int fa_config_given(const fa_config *cfg, const char *section, const char *key);
+
 /* Build the physical arm (beam, motor, friction, coupling) from a validated config. */
 void fa_config_arm(const fa_config *cfg, fa_arm *arm);
 

@@ -1,0 +1,33 @@
+/* cli.h - shared pieces of the flexarm-run subcommands. */
+#ifndef FLEXARM_CLI_H
+#define FLEXARM_CLI_H
+
+#include <stddef.h>
+
+#include "config.h"
+
+#define FA_CLI_MAX_SETS 64
+
+typedef struct {
+    const char *config, *out, *emit_header;
+    const char *sets[FA_CLI_MAX_SETS];
+    int n_sets, quiet, man;
+} fa_cli_args;
+
+/* Parse the options shared by the subcommands; returns 0 or the exit code 2. */
+int fa_cli_parse_common(int argc, char **argv, fa_cli_args *a);
+/* Load and validate the config named by the arguments; prints FILE:LINE errors; 0 or 2. */
+int fa_cli_load(const fa_cli_args *a, fa_config *cfg);
+
+/* flexarm-run design */
+int fa_cli_design(int argc, char **argv);
+
+/* further subcommands (rig, virtual-rig) register here */
+typedef struct {
+    const char *name;
+    int (*fn)(int argc, char **argv);
+} fa_cli_command;
+extern const fa_cli_command fa_cli_extra[];
+extern const size_t fa_cli_n_extra;
+
+#endif

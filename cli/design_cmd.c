@@ -1,0 +1,95 @@
+/* flexarm-run design: print the designed transfer functions and controller coefficients;
+ * --emit-header writes them as a C header for the header library. */
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "design.h"
+#include "run.h"
+
+static void print_sos(FILE *f, const char *name, const fa_sos_coeffs *c)
+{
+    fprintf(f, "  %s: gain %.10g, %d section%s\n", name, (double)c->gain, c->n_sections, c->n_sections == 1 ? "" : "s");
+    for (int k = 0; k < c->n_sections; k++) {
+        const fa_biquad_coeffs *q = &c->sec[k];
+        fprintf(f, "    (%.10g %+.10g z^-1 %+.10g z^-2) / (1 %+.10g z^-1 %+.10g z^-2)\n", (double)q->b0, (double)q->b1,
+                (double)q->b2, (double)q->a1, (double)q->a2);
+    }
+}
+
+static void print_controllers(FILE *f, const fa_config *c, const fa_controllers *ctl)
+{
+    fprintf(f, "\nController coefficients\n");
+    fprintf(f, "  inner period T = %.6g s, outer period = %.6g s (ratio %d), computation delay %d sample(s)\n",
+            c->inner_period, c->outer_period, ctl->outer_ratio, c->inner_delay);
+    print_sos(f, "a(z) [A/rad]", &ctl->inner.a);
+    print_sos(f, "b(z)", &ctl->inner.b);
+    fprintf(f, "  Coulomb compensation +%.6g A / -%.6g A, sign limit %.6g rad\n", (double)ctl->inner.coulomb_pos_A,
+            (double)ctl->inner.coulomb_neg_A, (double)ctl->inner.sign_limit);
+    fprintf(f, "  decoupling: %s", ctl->inner.decoupling == FA_DECOUPLE_NONE ? "none"
+                                     : ctl->inner.decoupling == FA_DECOUPLE_CONSTANT ? "constant" : "exact");
+    if (ctl->inner.decoupling == FA_DECOUPLE_CONSTANT) fprintf(f, ", C0 = %.6g N m/rad", (double)ctl->inner.c0);
+    if (ctl->inner.decoupling == FA_DECOUPLE_EXACT) {
+        fprintf(f, ", H =");
+        for (int k = 0; k < ctl->inner.n_masses; k++) fprintf(f, " %.6g", (double)ctl->inner.H[k]);
+        fprintf(f, ", h = %.6g N m/rad", (double)ctl->inner.h);
+    }
+    fprintf(f, "\n");
+    if (ctl->scheme1.kind == FA_R_SOS) print_sos(f, "R(z) [rad/rad]", &ctl->scheme1.r);
+    else
+        fprintf(f, "  R: PID kp = %.6g, ki*T = %.6g, derivative pole %.6g gain %.6g, limits [%g, %g] rad\n",
+                (double)ctl->scheme1.pid.kp, (double)ctl->scheme1.pid.ki_T, (double)ctl->scheme1.pid.d_a,
+                (double)ctl->scheme1.pid.d_b, (double)ctl->scheme1.pid.u_min, (double)ctl->scheme1.pid.u_max);
+    if (ctl->use_feedforward) {
+        fprintf(f, "  feedforward polynomial part (on θ, θ', θ'', θ''', θ''''):");
+        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->ff.c[k]);
+        fprintf(f, "\n");
+        print_sos(f, "feedforward proper part", &ctl->ff.proper);
+    } else fprintf(f, "  feedforward: none\n");
+    if (ctl->use_tip_filter) {
+        fprintf(f, "  tip reference filter f̂ polynomial part:");
+        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->tip_filter.c[k]);
+        fprintf(f, "\n");
+        print_sos(f, "tip reference filter proper part", &ctl->tip_filter.proper);
+    }
+    fprintf(f, "\nTrajectory\n  %s move %.6g -> %.6g rad from t = %.6g s: acceleration %.6g rad/s^2, duration %.6g s\n",
+            c->traj_kind == FA_TRAJ_PARABOLIC ? "parabolic" : c->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? "quasi-parabolic" : "step",
+            c->traj_start, c->traj_end, c->traj_t0, ctl->acceleration, fa_parabola_duration(&ctl->parabola));
+}
+
+int fa_cli_design(int argc, char **argv)
+{
+    fa_cli_args a;
+    fa_config *cfg = malloc(sizeof *cfg);
+    fa_design *d = malloc(sizeof *d);
+    fa_controllers ctl;
+    fa_arm arm;
+    char err[1024];
+    int rc = 0;
+    if (!cfg || !d) { free(cfg); free(d); return 1; }
+    if ((rc = fa_cli_parse_common(argc, argv, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
+    fa_config_arm(cfg, &arm);
+    if (fa_config_design(cfg, &arm, d, err, sizeof err) || fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
+        rc = 2;
+        goto out;
+    }
+    if (!a.quiet) {
+        printf("flexarm design of %s\n\n", cfg->path);
+        fa_design_print(d, stdout);
+        print_controllers(stdout, cfg, &ctl);
+    }
+    if (a.emit_header) {
+        FILE *f = fopen(a.emit_header, "w");
+        if (!f) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", a.emit_header, strerror(errno)); rc = 1; goto out; }
+        int e = fa_design_emit_header(d, f);
+        if (fclose(f) || e) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", a.emit_header); rc = 1; goto out; }
+        if (!a.quiet) printf("\nwrote %s\n", a.emit_header);
+    }
+out:
+    free(cfg);
+    free(d);
+    return rc;
+}

@@ -1,0 +1,373 @@
+/* run.c - controllers from a config, the experiment loop, trace and summary. */
+#include "run.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "design.h"
+#include "discretize.h"
+
+void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
+{
+    memset(o, 0, sizeof *o);
+    o->T = cfg->inner_period;
+    o->substeps = cfg->sim_substeps;
+    o->delay = cfg->inner_delay;
+    o->clamp_tip = cfg->exp_kind == FA_EXP_MOTOR_STEP && cfg->clamp_tip;
+    o->encoder_cpr = cfg->encoder_cpr;
+    o->tip_noise_std = cfg->tip_noise_std;
+    o->seed = cfg->seed;
+    o->payload_scale = cfg->payload_scale;
+}
+
+static int fa__build_inner(const fa_config *c, fa_inner_coeffs *in, char *err, size_t errlen)
+{
+    fa_real an[3] = {0, 0, 0}, ad[2] = {0, 0}, bn[3] = {0, 0, 0}, bd[2] = {0, 0};
+    double a0 = c->inner_a_den.v[0], b0 = c->inner_b_den.v[0];
+    for (int k = 0; k < c->inner_a.n; k++) an[k] = c->inner_a.v[k] / a0;
+    for (int k = 1; k < c->inner_a_den.n; k++) ad[k - 1] = c->inner_a_den.v[k] / a0;
+    for (int k = 0; k < c->inner_b.n; k++) bn[k] = c->inner_b.v[k] / b0;
+    for (int k = 1; k < c->inner_b_den.n; k++) bd[k - 1] = c->inner_b_den.v[k] / b0;
+    if (fa_inner_loop_init(in, an, ad, bn, bd, c->motor_K) != FA_OK) {
+        snprintf(err, errlen, "%s: error: inner-loop controller a(z)/b(z) is invalid", c->path);
+        return -1;
+    }
+    in->coulomb_pos_A = c->inner_coulomb_comp_pos;
+    in->coulomb_neg_A = c->inner_coulomb_comp_neg;
+    in->sign_limit = c->inner_sign_limit;
+    in->decoupling = (fa_decoupling)c->inner_decoupling;
+    in->c0 = c->inner_c0;
+    in->n_masses = c->beam_B.n;
+    for (int k = 0; k < c->beam_B.n; k++) in->H[k] = c->inner_H.v[k];
+    in->h = c->inner_h;
+    in->i_limit = c->inner_current_limit;
+    return 0;
+}
+
+static int fa__build_scheme1(const fa_config *c, fa_scheme1_coeffs *s1, char *err, size_t errlen)
+{
+    memset(s1, 0, sizeof *s1);
+    fa_sos_init(&s1->r, 0.0);
+    if (c->scheme_R_num.n > 0) {
+        s1->kind = FA_R_SOS;
+        int r = fa_tf_to_sos(c->scheme_R_num.v, c->scheme_R_num.n, c->scheme_R_den.v, c->scheme_R_den.n, &s1->r);
+        if (r) {
+            snprintf(err, errlen, "%s: error: [scheme] R(z) cannot be factored into second-order sections (%s)", c->path,
+                     r == -2 ? "order too high" : "root finding failed");
+            return -1;
+        }
+    } else {
+        s1->kind = FA_R_PID;
+        if (fa_pid_init(&s1->pid, c->pid_kp, c->pid_ki, c->pid_kd, c->pid_tf, c->outer_period, c->pid_out_min,
+                        c->pid_out_max, (fa_antiwindup)c->pid_antiwindup, c->pid_kt) != FA_OK) {
+            snprintf(err, errlen, "%s: error: [scheme] PID gains are invalid", c->path);
+            return -1;
+        }
+    }
+    return 0;
+}
+
+/* ---------- trace ---------- */
+
+void fa_trace_header(FILE *f, int n)
+{
+    fprintf(f, "t_s,theta_ref_rad,theta_nr_rad,theta_mr_rad,theta_m_rad");
+    for (int i = 0; i < n; i++) fprintf(f, ",theta_%d_rad", i + 1);
+    fprintf(f, ",tip_rad,current_cmd_A,current_A,i_comp_A,feedforward_rad,feedback_rad,deflection_rad,outer_update\n");
+}
+
+void fa_trace_write(FILE *f, const fa_trace_row *r, int n)
+{
+    fprintf(f, "%.6f,%.12g,%.12g,%.12g,%.12g", r->t, r->theta_ref, r->theta_nr, r->theta_mr, r->theta_m);
+    for (int i = 0; i < n; i++) fprintf(f, ",%.12g", r->theta[i]);
+    fprintf(f, ",%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%d\n", r->theta[n - 1], r->current_cmd, r->current, r->i_comp,
+            r->feedforward, r->feedback, r->deflection, r->outer_update);
+}
+
+/* ---------- metrics ---------- */
+
+/* Time (from t_start) after which |y - target| stays within tol; -1 if it never settles. */
+static double fa__settling(const double *t, const double *y, long n, double target, double tol, double t_start)
+{
+    long last_out = -1;
+    for (long k = 0; k < n; k++)
+        if (t[k] >= t_start && fabs(y[k] - target) > tol) last_out = k;
+    if (last_out == n - 1) return -1.0;
+    if (last_out < 0) return 0.0;
+    return t[last_out + 1] - t_start;
+}
+
+static void fa__metrics(const fa_config *c, const fa_controllers *ctl, const double *t, const double *tip,
+                        const double *ref, const double *thm, const double *defl, const double *cur, long n,
+                        fa_metrics *m)
+{
+    double T = c->inner_period;
+    memset(m, 0, sizeof *m);
+    m->n_rows = n;
+    m->motor_settling_1pct = -1;
+    if (n == 0) return;
+    for (long k = 0; k < n; k++) {
+        double e = tip[k] - ref[k];
+        m->tip_ise += e * e * T;
+        if (fabs(defl[k]) > m->max_deflection) m->max_deflection = fabs(defl[k]);
+        if (fabs(cur[k]) > m->peak_current) m->peak_current = fabs(cur[k]);
+    }
+    /* final values: mean over the last 50 ms (at least one sample) */
+    long w = (long)(0.05 / T);
+    if (w < 1) w = 1;
+    if (w > n) w = n;
+    for (long k = n - w; k < n; k++) { m->final_tip += tip[k] / (double)w; m->final_motor += thm[k] / (double)w; }
+    if (c->exp_kind == FA_EXP_MOTOR_STEP) {
+        double target = c->step_amplitude, amp = fabs(c->step_amplitude);
+        m->motor_settling_1pct = fa__settling(t, thm, n, target, 0.01 * amp, c->step_time);
+        m->motor_sse = target - m->final_motor;
+        double pk = 0;
+        for (long k = 0; k < n; k++) {
+            double o = (thm[k] - target) * (target >= 0 ? 1 : -1);
+            if (o > pk) pk = o;
+        }
+        m->motor_overshoot_pct = amp > 0 ? 100.0 * pk / amp : 0.0;
+        m->tip_settling_2pct = m->tip_settling_5pct = -1;
+        return;
+    }
+    double end = c->traj_end, move = fabs(c->traj_end - c->traj_start);
+    double t0 = c->traj_kind == FA_TRAJ_STEP ? c->traj_t0 : c->traj_t0;
+    double scale = move > 0 ? move : 1.0;
+    (void)ctl;
+    m->tip_settling_2pct = fa__settling(t, tip, n, end, 0.02 * scale, t0);
+    m->tip_settling_5pct = fa__settling(t, tip, n, end, 0.05 * scale, t0);
+    double pk = 0, dir = c->traj_end >= c->traj_start ? 1 : -1;
+    for (long k = 0; k < n; k++) {
+        double o = (tip[k] - end) * dir;
+        if (o > pk) pk = o;
+    }
+    m->tip_overshoot_pct = 100.0 * pk / scale;
+    m->tip_sse = end - m->final_tip;
+}
+
+static void fa__kv(FILE *f, const char *k, double v, const char *unit_comment)
+{
+    fprintf(f, "%s = %.6g%s%s\n", k, v, unit_comment ? "   ; " : "", unit_comment ? unit_comment : "");
+}
+
+void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl, const fa_metrics *m)
+{
+    fprintf(f, "; flexarm-run summary (times from the start of the move or step; -1 = did not settle)\n");
+    fprintf(f, "[summary]\nconfig = %s\nconfig_file = %s\nexperiment = %s\nsamples = %ld\n", c->name, c->path,
+            c->exp_kind == FA_EXP_MOTOR_STEP ? "motor_step" : "tip_trajectory", m->n_rows);
+    fa__kv(f, "inner_period_s", c->inner_period, "s");
+    fa__kv(f, "outer_period_s", c->outer_period, "s");
+    if (c->exp_kind == FA_EXP_MOTOR_STEP) {
+        fa__kv(f, "motor_settling_time_1pct_s", m->motor_settling_1pct, "s, within 1 % of the step");
+        fa__kv(f, "motor_steady_state_error_rad", m->motor_sse, "rad, step - mean of the last 50 ms");
+        fa__kv(f, "motor_overshoot_pct", m->motor_overshoot_pct, "% of the step");
+        fa__kv(f, "final_motor_rad", m->final_motor, "rad");
+    } else {
+        fa__kv(f, "trajectory_acceleration_rad_s2", ctl->acceleration, "rad/s^2");
+        fa__kv(f, "trajectory_duration_s", fa_parabola_duration(&ctl->parabola), "s");
+        fa__kv(f, "tip_settling_time_2pct_s", m->tip_settling_2pct, "s, within 2 % of the move");
+        fa__kv(f, "tip_settling_time_5pct_s", m->tip_settling_5pct, "s, within 5 % of the move");
+        fa__kv(f, "tip_overshoot_pct", m->tip_overshoot_pct, "% of the move");
+        fa__kv(f, "tip_steady_state_error_rad", m->tip_sse, "rad, end - mean of the last 50 ms");
+        fa__kv(f, "final_tip_rad", m->final_tip, "rad");
+    }
+    fa__kv(f, "tip_ise", m->tip_ise, "rad^2 s, integral of (tip - desired)^2");
+    fa__kv(f, "max_deflection_rad", m->max_deflection, "rad, max |theta_m - tip|");
+    fa__kv(f, "peak_current_A", m->peak_current, "A, applied");
+}
+
+void fa_metrics_print(FILE *f, const fa_config *c, const fa_metrics *m)
+{
+    fprintf(f, "%s: %ld samples\n", c->name, m->n_rows);
+    if (c->exp_kind == FA_EXP_MOTOR_STEP) {
+        fprintf(f, "  motor settling (1 %%)      %.4f s\n", m->motor_settling_1pct);
+        fprintf(f, "  motor steady-state error  %.3g mrad\n", 1e3 * m->motor_sse);
+        fprintf(f, "  motor overshoot           %.2f %%\n", m->motor_overshoot_pct);
+    } else {
+        fprintf(f, "  tip settling (2 %% / 5 %%)  %.4f s / %.4f s\n", m->tip_settling_2pct, m->tip_settling_5pct);
+        fprintf(f, "  tip overshoot             %.2f %%\n", m->tip_overshoot_pct);
+        fprintf(f, "  tip steady-state error    %.3g mrad\n", 1e3 * m->tip_sse);
+    }
+    fprintf(f, "  tip ISE                   %.4g rad^2 s\n", m->tip_ise);
+    fprintf(f, "  max deflection            %.1f mrad\n", 1e3 * m->max_deflection);
+    fprintf(f, "  peak current              %.3f A\n", m->peak_current);
+}
+
+/* ---------- the experiment loop ---------- */
+
+int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const fa_run_opts *o, fa_metrics *m,
+           char *err, size_t errlen)
+{
+    int n = ctl->n_masses, rc = 0;
+    double T = c->inner_period;
+    long steps = (long)floor(c->sim_duration / T + 0.5) + 1;
+    double *buf = malloc(sizeof(double) * 6 * (size_t)steps);
+    if (!buf) { snprintf(err, errlen, "error: out of memory for %ld samples", steps); return 1; }
+    double *bt = buf, *btip = buf + steps, *bref = buf + 2 * steps, *bthm = buf + 3 * steps, *bdef = buf + 4 * steps,
+           *bcur = buf + 5 * steps;
+    fa_inner_state in;
+    fa_scheme1_state s1;
+    fa_feedforward_state ffs;
+    fa_tip_reference_state tfs;
+    fa_sample smp;
+    fa_trace_row row;
+    memset(&in, 0, sizeof in); memset(&s1, 0, sizeof s1); memset(&ffs, 0, sizeof ffs); memset(&tfs, 0, sizeof tfs);
+    memset(&smp, 0, sizeof smp); memset(&row, 0, sizeof row);
+    double theta_mr = 0.0, ff = 0.0, fb = 0.0, theta_nr = 0.0;
+    long k, next_progress = steps / 10;
+
+    if (o->trace) fa_trace_header(o->trace, n);
+    io->read(io->ctx, &smp);
+    fa_inner_loop_reset(&ctl->inner, &in, smp.theta_m);
+    fa_scheme1_reset(&ctl->scheme1, &s1);
+    {
+        fa_traj_sample p0 = fa_parabola_eval(&ctl->parabola, 0.0);
+        if (ctl->use_feedforward) fa_feedforward_reset(&ctl->ff, &ffs, &p0);
+        if (ctl->use_tip_filter) fa_tip_reference_reset(&ctl->tip_filter, &tfs, &p0);
+    }
+    theta_mr = smp.theta_m;
+    for (k = 0; k < steps; k++) {
+        double t = k * T, theta_ref;
+        int outer = (k % ctl->outer_ratio) == 0;
+        if (k > 0 && io->read(io->ctx, &smp)) { snprintf(err, errlen, "error: plant read failed at t = %.4f s", t); rc = 1; break; }
+        if (c->exp_kind == FA_EXP_MOTOR_STEP) {
+            theta_ref = t >= c->step_time ? c->step_amplitude : 0.0;
+            theta_mr = theta_ref;
+            theta_nr = 0.0;
+            ff = theta_ref;
+            fb = 0.0;
+        } else {
+            fa_traj_sample p = fa_parabola_eval(&ctl->parabola, t);
+            theta_ref = p.pos;
+            if (outer) {
+                theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &tfs, &p) : p.pos;
+                ff = ctl->use_feedforward ? fa_feedforward_step(&ctl->ff, &ffs, &p) : 0.0;
+                fb = fa_scheme1_feedback(&ctl->scheme1, &s1, theta_nr, smp.theta[n - 1]);
+                theta_mr = ff + fb;
+            }
+        }
+        fa_real th[FLEXARM_MAX_MASSES];
+        for (int i = 0; i < n; i++) th[i] = (fa_real)smp.theta[i];
+        double i_cmd = fa_inner_loop_step(&ctl->inner, &in, theta_mr, smp.theta_m, th);
+
+        row.t = t;
+        row.theta_ref = theta_ref;
+        row.theta_nr = theta_nr;
+        row.theta_mr = theta_mr;
+        row.theta_m = smp.theta_m;
+        for (int i = 0; i < n; i++) row.theta[i] = smp.theta[i];
+        row.current_cmd = i_cmd;
+        row.current = smp.current;
+        row.i_comp = in.i_comp;
+        row.feedforward = ff;
+        row.feedback = fb;
+        row.deflection = smp.theta_m - smp.theta[n - 1];
+        row.outer_update = outer;
+        bt[k] = t;
+        btip[k] = smp.theta[n - 1];
+        bref[k] = c->exp_kind == FA_EXP_MOTOR_STEP ? 0.0 : theta_ref;
+        bthm[k] = smp.theta_m;
+        bdef[k] = row.deflection;
+        bcur[k] = smp.current;
+        if (o->trace && k % o->decimate == 0) fa_trace_write(o->trace, &row, n);
+        if (!isfinite(smp.theta_m) || !isfinite(smp.theta[n - 1]) || fabs(smp.theta_m) > 1e3) {
+            snprintf(err, errlen, "error: the simulation diverged at t = %.4f s (theta_m = %g rad)", t, smp.theta_m);
+            rc = 1;
+            k++;
+            break;
+        }
+        if (o->progress && k == next_progress) {
+            fprintf(stderr, "\r%3ld %%", 100 * k / steps);
+            next_progress += steps / 10;
+        }
+        if (io->command(io->ctx, i_cmd)) { snprintf(err, errlen, "error: plant command failed at t = %.4f s", t); rc = 1; k++; break; }
+    }
+    if (o->progress) fprintf(stderr, "\r      \r");
+    fa__metrics(c, ctl, bt, btip, bref, bthm, bdef, bcur, k, m);
+    free(buf);
+    return rc;
+}
+
+
+/* ---------- controllers from the config ---------- */
+
+/* Design the feedforward, the tip reference filter and the trajectory sizing for the
+ * arm as configured (the controllers are designed for the nominal payload). */
+int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *err, size_t errlen)
+{
+    fa_design_opts o;
+    char why[512];
+    fa_design_opts_default(&o);
+    o.T = c->outer_period;
+    o.T_inner = c->inner_period;
+    o.inner_model = 1;
+    for (int k = 0; k < c->inner_a.n; k++) o.inner_a[k] = c->inner_a.v[k];
+    for (int k = 0; k < c->inner_a_den.n; k++) o.inner_a_den[k] = c->inner_a_den.v[k];
+    for (int k = 0; k < c->inner_b.n; k++) o.inner_b[k] = c->inner_b.v[k];
+    for (int k = 0; k < c->inner_b_den.n; k++) o.inner_b_den[k] = c->inner_b_den.v[k];
+    o.n_inner_a = c->inner_a.n; o.n_inner_a_den = c->inner_a_den.n;
+    o.n_inner_b = c->inner_b.n; o.n_inner_b_den = c->inner_b_den.n;
+    o.inner_delay = c->inner_delay;
+    if (fa_config_given(c, "trajectory", "max_deflection")) o.deflection_limit = c->traj_max_deflection;
+    if (fa_design_arm(arm, &o, d, why, sizeof why)) {
+        snprintf(err, errlen, "%s: error: design failed: %s", c->path, why);
+        return -1;
+    }
+    return 0;
+}
+
+int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
+{
+    memset(ctl, 0, sizeof *ctl);
+    ctl->n_masses = arm->beam.n;
+    ctl->outer_ratio = (int)floor(c->outer_period / c->inner_period + 0.5);
+    if (fa__build_inner(c, &ctl->inner, err, errlen)) return -1;
+    if (fa__build_scheme1(c, &ctl->scheme1, err, errlen)) return -1;
+    fa_design *d = malloc(sizeof *d);
+    if (!d) { snprintf(err, errlen, "error: out of memory"); return -1; }
+    if (fa_config_design(c, arm, d, err, errlen)) { free(d); return -1; }
+    if (fa_config_given(c, "trajectory", "acceleration")) ctl->acceleration = c->traj_acceleration;
+    else if (c->traj_end == c->traj_start) ctl->acceleration = 1.0;
+    else if (d->acc_max > 0) ctl->acceleration = d->acc_max;
+    else {
+        free(d);
+        return fa_config_error_at(c, "trajectory", "max_deflection", err, errlen,
+                                  "[trajectory] max_deflection: the design cannot size the move for this arm"), -1;
+    }
+    if (fa_parabola_init(&ctl->parabola, c->traj_t0, c->traj_start, c->traj_end, ctl->acceleration) != FA_OK) {
+        free(d);
+        return fa_config_error_at(c, "trajectory", "end", err, errlen, "[trajectory] invalid move"), -1;
+    }
+    if (c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
+        double t_end = c->traj_t0 + fa_parabola_duration(&ctl->parabola);
+        if (t_end > c->sim_duration) {
+            free(d);
+            return fa_config_error_at(c, "sim", "duration", err, errlen,
+                                      "[trajectory] the move ends at %.4g s, after the end of the simulation "
+                                      "([sim] duration = %.4g s)", t_end, c->sim_duration), -1;
+        }
+    }
+    /* feedforward */
+    ctl->use_feedforward = c->ff_kind != FA_FF_NONE;
+    if (c->ff_kind == FA_FF_EXPLICIT) {
+        fa_real poly[FLEXARM_FF_NPOLY];
+        for (int k = 0; k < c->ff_coeffs.n; k++) poly[k] = c->ff_coeffs.v[k];
+        fa_feedforward_init(&ctl->ff, poly, c->ff_coeffs.n, NULL);
+    } else if (c->ff_kind == FA_FF_DESIGN) {
+        if (!d->has_ff) {
+            free(d);
+            return fa_config_error_at(c, "scheme", "feedforward", err, errlen,
+                                      "[scheme] feedforward = design: the tip transfer function has zeros on the "
+                                      "imaginary axis; give feedforward = explicit or none"), -1;
+        }
+        ctl->ff = d->ff;
+    }
+    /* a non-minimum-phase arm cannot follow P_p itself: the feedback compares the tip with
+     * the achievable reference θnr = f̂ P_p (eq. 45) */
+    ctl->use_tip_filter = c->ff_kind == FA_FF_DESIGN && d->n_nmp > 0;
+    if (ctl->use_tip_filter) ctl->tip_filter = d->tipref;
+    free(d);
+    return 0;
+}

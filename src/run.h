@@ -1,0 +1,68 @@
+/* run.h - one experiment: controllers built from a config, run against a plant I/O
+ * (simulator or rig), traced to CSV and summarised. */
+#ifndef FLEXARM_RUN_H
+#define FLEXARM_RUN_H
+
+#include <stdio.h>
+
+#include "config.h"
+#include "design.h"
+#include "flexarm/feedforward.h"
+#include "flexarm/inner.h"
+#include "flexarm/scheme1.h"
+#include "flexarm/trajectory.h"
+#include "sim.h"
+
+/* The controllers of one run, all in the header library's own types. */
+typedef struct {
+    fa_inner_coeffs inner;
+    fa_scheme1_coeffs scheme1;
+    int use_feedforward;
+    fa_feedforward_coeffs ff;
+    int use_tip_filter;              /* non-minimum-phase arms: θnr = f̂ P_p (eq. 45) */
+    fa_tip_reference_coeffs tip_filter;
+    fa_parabola_coeffs parabola;
+    double acceleration;             /* the move's acceleration [rad/s^2] (given or from max_deflection) */
+    int outer_ratio;                 /* outer period / inner period */
+    int n_masses;
+} fa_controllers;
+
+/* Run the design engine for a config (outer period, inner model, deflection limit). */
+int fa_config_design(const fa_config *cfg, const fa_arm *arm, fa_design *d, char *err, size_t errlen);
+
+int fa_controllers_build(const fa_config *cfg, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen);
+
+/* One traced row (all SI). */
+typedef struct {
+    double t, theta_ref, theta_nr, theta_mr, theta_m, theta[FA_MAX_MASSES], current_cmd, current, i_comp,
+        feedforward, feedback, deflection;
+    int outer_update;
+} fa_trace_row;
+
+typedef struct {
+    double tip_settling_2pct, tip_settling_5pct, tip_overshoot_pct, tip_sse, tip_ise, max_deflection, peak_current,
+        motor_settling_1pct, motor_sse, motor_overshoot_pct, final_tip, final_motor;
+    long n_rows;
+} fa_metrics;
+
+typedef struct {
+    FILE *trace;                     /* NULL: no trace */
+    int decimate;
+    int quiet;
+    int progress;                    /* print progress on stderr */
+} fa_run_opts;
+
+/* Run the configured experiment for cfg->sim_duration against io.  Returns 0, or 1 on a
+ * runtime failure (message in err; the trace holds every row up to the failure). */
+int fa_run(const fa_config *cfg, const fa_controllers *ctl, fa_plant_io *io, const fa_run_opts *o, fa_metrics *m,
+           char *err, size_t errlen);
+
+void fa_trace_header(FILE *f, int n_masses);
+void fa_trace_write(FILE *f, const fa_trace_row *r, int n_masses);
+void fa_metrics_write_ini(FILE *f, const fa_config *cfg, const fa_controllers *ctl, const fa_metrics *m);
+void fa_metrics_print(FILE *f, const fa_config *cfg, const fa_metrics *m);
+
+/* The simulator options a config implies. */
+void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o);
+
+#endif

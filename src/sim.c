@@ -1,0 +1,236 @@
+/* sim.c - see sim.h */
+#include "sim.h"
+
+#include <gsl/gsl_linalg.h>
+#include <gsl/gsl_randist.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* Solve M x = rhs for a row-major matrix with row stride FA_MAX_MASSES. */
+static int fa__solve(int n, const double *M, const double *rhs, double *x)
+{
+    gsl_matrix *m = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_permutation *p = gsl_permutation_alloc((size_t)n);
+    gsl_vector *b = gsl_vector_alloc((size_t)n), *xv = gsl_vector_alloc((size_t)n);
+    int sgn, st;
+    for (int i = 0; i < n; i++) {
+        gsl_vector_set(b, (size_t)i, rhs[i]);
+        for (int j = 0; j < n; j++) gsl_matrix_set(m, (size_t)i, (size_t)j, M[i * FA_MAX_MASSES + j]);
+    }
+    st = gsl_linalg_LU_decomp(m, p, &sgn);
+    if (!st && fabs(gsl_linalg_LU_det(m, sgn)) > 0) st = gsl_linalg_LU_solve(m, p, b, xv);
+    else st = -1;
+    if (!st) for (int i = 0; i < n; i++) x[i] = gsl_vector_get(xv, (size_t)i);
+    gsl_matrix_free(m); gsl_permutation_free(p); gsl_vector_free(b); gsl_vector_free(xv);
+    return st;
+}
+
+int fa_beam_deflection_per_acceleration(const fa_beam *b, double *out)
+{
+    double m1[FA_MAX_MASSES], d[FA_MAX_MASSES];
+    for (int i = 0; i < b->n; i++) {
+        m1[i] = 0.0;
+        for (int j = 0; j < b->n; j++) m1[i] += b->M[i][j];
+    }
+    if (fa__solve(b->n, &b->A[0][0], m1, d)) return -1;
+    for (int i = 0; i < b->n; i++) out[i] = -d[i];
+    return 0;
+}
+
+int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, size_t errlen)
+{
+    memset(s, 0, sizeof *s);
+    s->arm = *arm;
+    s->n = arm->beam.n;
+    s->T = o->T;
+    s->substeps = o->substeps;
+    s->delay = o->delay;
+    s->clamp_tip = o->clamp_tip;
+    s->encoder_cpr = o->encoder_cpr;
+    s->tip_noise_std = o->tip_noise_std;
+    int n = s->n;
+    if (o->payload_scale > 0 && o->payload_scale != 1.0)
+        for (int j = 0; j < n; j++) s->arm.beam.M[n - 1][j] *= o->payload_scale;
+    for (int j = 0; j < n; j++) {
+        double col[FA_MAX_MASSES], x[FA_MAX_MASSES];
+        for (int i = 0; i < n; i++) col[i] = s->arm.beam.A[i][j];
+        if (fa__solve(n, &s->arm.beam.M[0][0], col, x)) { snprintf(err, errlen, "simulator: mass matrix is singular"); return -1; }
+        for (int i = 0; i < n; i++) s->MinvA[i][j] = x[i];
+    }
+    {
+        double x[FA_MAX_MASSES], e[FA_MAX_MASSES] = {0};
+        fa__solve(n, &s->arm.beam.M[0][0], s->arm.beam.B, s->MinvB);
+        e[n - 1] = s->arm.beam.tip_damping * s->arm.beam.M[n - 1][n - 1];
+        fa__solve(n, &s->arm.beam.M[0][0], e, x);
+        for (int i = 0; i < n; i++) s->Minv_damp[i] = x[i];
+    }
+    s->rng = gsl_rng_alloc(gsl_rng_mt19937);
+    if (!s->rng) { snprintf(err, errlen, "simulator: out of memory"); return -1; }
+    gsl_rng_set(s->rng, o->seed);
+    fa_sim_set_rest(s, 0.0);
+    return 0;
+}
+
+void fa_sim_free(fa_sim *s)
+{
+    if (s->rng) gsl_rng_free(s->rng);
+    s->rng = NULL;
+}
+
+void fa_sim_set_rest(fa_sim *s, double theta_m0)
+{
+    /* rows of A sum to -B for a physical beam, so the rest state is Θ = θm 1; solve it anyway */
+    double rhs[FA_MAX_MASSES] = {0}, x[FA_MAX_MASSES] = {0};
+    int n = s->n;
+    for (int i = 0; i < n; i++) rhs[i] = -s->arm.beam.B[i] * theta_m0;
+    if (fa__solve(n, &s->arm.beam.A[0][0], rhs, x)) for (int i = 0; i < n; i++) x[i] = theta_m0;
+    s->theta_m = theta_m0;
+    s->omega_m = 0.0;
+    for (int i = 0; i < n; i++) { s->theta[i] = x[i]; s->dtheta[i] = 0.0; }
+    if (s->clamp_tip) s->theta[n - 1] = 0.0;
+    s->stuck = 1;
+}
+
+typedef struct {
+    double th_m, om_m, th[FA_MAX_MASSES], dth[FA_MAX_MASSES];
+} fa__x;
+
+/* torque on the motor from everything but Coulomb friction */
+static double fa__drive_torque(const fa_sim *s, const fa__x *x, double i)
+{
+    double ct = s->arm.coupling.h * x->th_m;
+    for (int k = 0; k < s->n; k++) ct += s->arm.coupling.H[k] * x->th[k];
+    return s->arm.motor.K * i - (s->arm.motor.V + s->arm.friction.viscous) * x->om_m - ct;
+}
+
+/* Karnopp: inside the window, stick while |drive| <= Coulomb level of its direction. */
+static int fa__sticks(const fa_sim *s, const fa__x *x, double drive)
+{
+    const fa_friction *f = &s->arm.friction;
+    if (fabs(x->om_m) >= f->stiction_window) return 0;
+    double lvl = drive >= 0 ? f->coulomb_pos : f->coulomb_neg;
+    return fabs(drive) <= lvl;
+}
+
+static void fa__deriv(const fa_sim *s, const fa__x *x, double i, fa__x *dx)
+{
+    const fa_friction *f = &s->arm.friction;
+    int n = s->n;
+    double drive = fa__drive_torque(s, x, i), fr;
+    if (fabs(x->om_m) < f->stiction_window) {
+        /* inside the window: static friction cancels the drive up to the Coulomb level */
+        double lvl = drive >= 0 ? f->coulomb_pos : f->coulomb_neg;
+        fr = fabs(drive) <= lvl ? drive : (drive >= 0 ? lvl : -lvl);
+    } else fr = x->om_m > 0 ? f->coulomb_pos : -f->coulomb_neg;
+    dx->th_m = x->om_m;
+    dx->om_m = (drive - fr) / s->arm.motor.J;
+    for (int r = 0; r < n; r++) {
+        double a = s->MinvB[r] * x->th_m - s->Minv_damp[r] * x->dth[n - 1];
+        for (int c = 0; c < n; c++) a += s->MinvA[r][c] * x->th[c];
+        dx->th[r] = x->dth[r];
+        dx->dth[r] = a;
+    }
+    if (s->clamp_tip) { dx->th[n - 1] = 0.0; dx->dth[n - 1] = 0.0; }
+}
+
+static void fa__axpy(int n, const fa__x *x, double h, const fa__x *d, fa__x *out)
+{
+    out->th_m = x->th_m + h * d->th_m;
+    out->om_m = x->om_m + h * d->om_m;
+    for (int k = 0; k < n; k++) { out->th[k] = x->th[k] + h * d->th[k]; out->dth[k] = x->dth[k] + h * d->dth[k]; }
+}
+
+static void fa__rk4(const fa_sim *s, fa__x *x, double i, double h)
+{
+    fa__x k1, k2, k3, k4, t;
+    int n = s->n;
+    fa__deriv(s, x, i, &k1);
+    fa__axpy(n, x, h / 2, &k1, &t); fa__deriv(s, &t, i, &k2);
+    fa__axpy(n, x, h / 2, &k2, &t); fa__deriv(s, &t, i, &k3);
+    fa__axpy(n, x, h, &k3, &t);     fa__deriv(s, &t, i, &k4);
+    x->th_m += h / 6 * (k1.th_m + 2 * k2.th_m + 2 * k3.th_m + k4.th_m);
+    x->om_m += h / 6 * (k1.om_m + 2 * k2.om_m + 2 * k3.om_m + k4.om_m);
+    for (int k = 0; k < n; k++) {
+        x->th[k] += h / 6 * (k1.th[k] + 2 * k2.th[k] + 2 * k3.th[k] + k4.th[k]);
+        x->dth[k] += h / 6 * (k1.dth[k] + 2 * k2.dth[k] + 2 * k3.dth[k] + k4.dth[k]);
+    }
+}
+
+void fa_sim_step(fa_sim *s, double i_cmd)
+{
+    double i = s->delay ? s->i_pending : i_cmd;
+    double lim = s->arm.motor.i_max;
+    if (!isfinite(i)) i = 0.0;             /* a NaN command is never applied */
+    if (i > lim) i = lim;
+    if (i < -lim) i = -lim;
+    s->i_pending = i_cmd;
+    s->i_applied = i;
+    fa__x x;
+    x.th_m = s->theta_m; x.om_m = s->omega_m;
+    memcpy(x.th, s->theta, sizeof x.th);
+    memcpy(x.dth, s->dtheta, sizeof x.dth);
+    double h = s->T / s->substeps;
+    for (int k = 0; k < s->substeps; k++) {
+        fa__rk4(s, &x, i, h);
+        /* hold a stuck motor exactly still (no creep inside the window) */
+        if (fa__sticks(s, &x, fa__drive_torque(s, &x, i))) x.om_m = 0.0;
+    }
+    s->theta_m = x.th_m; s->omega_m = x.om_m;
+    memcpy(s->theta, x.th, sizeof x.th);
+    memcpy(s->dtheta, x.dth, sizeof x.dth);
+    s->stuck = x.om_m == 0.0;
+    s->t += s->T;
+}
+
+void fa_sim_measure(fa_sim *s, fa_sample *out)
+{
+    out->t = s->t;
+    if (s->encoder_cpr > 0) {
+        double q = 2.0 * M_PI / s->encoder_cpr;
+        out->theta_m = q * floor(s->theta_m / q + 0.5);
+    } else out->theta_m = s->theta_m;
+    for (int k = 0; k < s->n; k++) {
+        double noise = s->tip_noise_std > 0 ? gsl_ran_gaussian(s->rng, s->tip_noise_std) : 0.0;
+        out->theta[k] = s->theta[k] + noise;
+    }
+    out->current = s->i_applied;
+}
+
+double fa_sim_beam_energy(const fa_sim *s)
+{
+    /* E = 1/2 J wm^2 + 1/2 dΘ' M dΘ - 1/2 Θ' A Θ - θm B'Θ + 1/2 h θm^2: the Hamiltonian of
+     * the model when A is symmetric and the coupling is the beam's own reaction (H = -B'). */
+    int n = s->n;
+    double e = 0.5 * s->arm.motor.J * s->omega_m * s->omega_m + 0.5 * s->arm.coupling.h * s->theta_m * s->theta_m;
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) {
+            e += 0.5 * s->dtheta[i] * s->arm.beam.M[i][j] * s->dtheta[j];
+            e -= 0.5 * s->theta[i] * s->arm.beam.A[i][j] * s->theta[j];
+        }
+        e -= s->theta[i] * s->arm.beam.B[i] * s->theta_m;
+    }
+    return e;
+}
+
+static int fa__sim_read(void *ctx, fa_sample *out)
+{
+    fa_sim_measure((fa_sim *)ctx, out);
+    return 0;
+}
+
+static int fa__sim_command(void *ctx, double current)
+{
+    fa_sim_step((fa_sim *)ctx, current);
+    return 0;
+}
+
+fa_plant_io fa_sim_plant_io(fa_sim *s)
+{
+    fa_plant_io io;
+    io.ctx = s;
+    io.n_masses = s->n;
+    io.read = fa__sim_read;
+    io.command = fa__sim_command;
+    return io;
+}

@@ -1,0 +1,82 @@
+/* sim.h - the continuous plant simulator (motor + beam + friction + coupling), the
+ * simulated sensors, and the plant I/O interface shared with the rig session.
+ *
+ *   J θm'' = K sat(i) - V θm' - C_t - F_friction,   C_t = ℋΘ + h θm          (eqs. 14-15)
+ *   M Θ''  = A Θ + B θm - d M_nn θ'_n e_n                                      (eq. 72)
+ * Fixed-step RK4 with `substeps` steps per control period; zero-order hold on the
+ * current; amplifier saturation at ±i_max.  Friction: Coulomb (asymmetric) + viscous
+ * with a Karnopp stick/slip window: while |θm'| < window and the driving torque is
+ * below the Coulomb level the motor is held (velocity set to exactly 0 after each
+ * step), so it neither chatters nor creeps.
+ */
+#ifndef FLEXARM_SIM_H
+#define FLEXARM_SIM_H
+
+#include <gsl/gsl_rng.h>
+
+#include "arm.h"
+
+typedef struct {
+    double t;                        /* [s] */
+    double theta_m;                  /* measured motor angle (encoder-quantised) [rad] */
+    double theta[FA_MAX_MASSES];     /* measured mass angles (noisy) [rad]; theta[n-1] is the tip */
+    double current;                  /* current applied during the last period [A] */
+} fa_sample;
+
+/* The plant I/O: a simulator or a rig behind the same two calls. */
+typedef struct {
+    void *ctx;
+    int n_masses;
+    /* sample at the current instant */
+    int (*read)(void *ctx, fa_sample *out);
+    /* hand over the command computed from that sample and advance one period */
+    int (*command)(void *ctx, double current);
+} fa_plant_io;
+
+typedef struct {
+    fa_arm arm;                      /* as simulated (payload already applied) */
+    int n;
+    double T;                        /* control period [s] */
+    int substeps;
+    int delay;                       /* 0 or 1 sample of computation delay */
+    int clamp_tip;                   /* hold θn = 0 (the paper's motor experiments) */
+    double MinvA[FA_MAX_MASSES][FA_MAX_MASSES];
+    double MinvB[FA_MAX_MASSES];
+    double Minv_damp[FA_MAX_MASSES]; /* M^-1 (d M_nn e_n) */
+    /* state: θm, ωm, Θ, Θ' */
+    double t, theta_m, omega_m, theta[FA_MAX_MASSES], dtheta[FA_MAX_MASSES];
+    int stuck;
+    double i_pending;                /* command waiting for the next period (delay = 1) */
+    double i_applied;                /* saturated current held over the last period */
+    /* sensors */
+    double encoder_cpr;              /* 0 = ideal */
+    double tip_noise_std;
+    gsl_rng *rng;
+} fa_sim;
+
+typedef struct {
+    double T;
+    int substeps, delay, clamp_tip;
+    double encoder_cpr, tip_noise_std;
+    unsigned long seed;
+    double payload_scale;            /* scales row n of M (the tip mass) */
+} fa_sim_opts;
+
+int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, size_t errlen);
+void fa_sim_free(fa_sim *s);
+/* Set the state at rest at motor angle theta_m0 with the beam in static equilibrium. */
+void fa_sim_set_rest(fa_sim *s, double theta_m0);
+/* Advance one period with current command i (applied now, or next period with delay). */
+void fa_sim_step(fa_sim *s, double i_cmd);
+void fa_sim_measure(fa_sim *s, fa_sample *out);
+/* Mechanical energy; conserved without friction and damping when A is symmetric and H = -B' (test aid). */
+double fa_sim_beam_energy(const fa_sim *s);
+/* The plant I/O over a simulator. */
+fa_plant_io fa_sim_plant_io(fa_sim *s);
+
+/* Static deflection of every mass relative to the motor per unit rigid acceleration:
+ * under θm'' = Θ'' = a, the beam bends by δ = A^-1 M 1 a (Θ = θm 1 + δ); returns
+ * dtheta_per_acc[i] = (θm - θi)/a.  This is the quasi-static deflection behind eqs. 52 and 65. */
+int fa_beam_deflection_per_acceleration(const fa_beam *b, double *dtheta_per_acc);
+
+#endif
