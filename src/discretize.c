@@ -200,11 +200,11 @@ void fa_ztf_filter(const fa_ztf *g, const double *u, double *y, int n)
     }
 }
 
-int fa_inner_loop_ztf(double K_over_J, double V_over_J, const double *a, int na, const double *b,
-                      int nb, double T, int delay, fa_ztf *M)
+int fa_inner_loop_ztf_iir(double K_over_J, double V_over_J, const fa_ztf *a, const fa_ztf *b, double T,
+                          int delay, fa_ztf *M)
 {
-    if (!(K_over_J > 0.0) || !(V_over_J >= 0.0) || na < 1 || nb < 1 || delay < 0 ||
-        delay > 4)
+    if (!(K_over_J > 0.0) || !(V_over_J >= 0.0) || delay < 0 || delay > 4 || a->a.c[0] == 0.0 ||
+        b->a.c[0] == 0.0)
         return -1;
     fa_rat motor;
     const double md[3] = {0.0, V_over_J, 1.0};
@@ -216,16 +216,31 @@ int fa_inner_loop_ztf(double K_over_J, double V_over_J, const double *a, int na,
     dl.deg = delay;
     dl.c[delay] = 1.0;
     m.b = fa_poly_mul(&m.b, &dl);
-    fa_poly pa = fa_poly_from_coeffs(a, na - 1), pb = fa_poly_from_coeffs(b, nb - 1);
-    fa_poly an = fa_poly_mul(&pa, &m.b);          /* a(z) m_num */
-    fa_poly abn = fa_poly_mul(&an, &pb);          /* a(z) b(z) m_num */
-    M->b = an;
-    M->a = fa_poly_add(&m.a, &abn);
-    if (M->a.c[0] == 0.0) return -1;
-    double a0 = M->a.c[0];
-    M->b = fa_poly_scale(&M->b, 1.0 / a0);
-    M->a = fa_poly_scale(&M->a, 1.0 / a0);
+    /* a = an/ad, b = bn/bd:  M = an bd mn / (ad bd md + an bn mn) */
+    fa_poly an_mn = fa_poly_mul(&a->b, &m.b);
+    fa_poly num = fa_poly_mul(&an_mn, &b->a);
+    fa_poly adbd = fa_poly_mul(&a->a, &b->a);
+    fa_poly t1 = fa_poly_mul(&adbd, &m.a);
+    fa_poly t2 = fa_poly_mul(&an_mn, &b->b);
+    fa_poly den = fa_poly_add(&t1, &t2);
+    if (den.c[0] == 0.0) return -1;
+    double a0 = den.c[0];
+    M->b = fa_poly_scale(&num, 1.0 / a0);
+    M->a = fa_poly_scale(&den, 1.0 / a0);
+    M->a.c[0] = 1.0;
     return 0;
+}
+
+int fa_inner_loop_ztf(double K_over_J, double V_over_J, const double *a, int na, const double *b,
+                      int nb, double T, int delay, fa_ztf *M)
+{
+    if (!a || !b || na < 1 || nb < 1 || na > FA_POLY_MAX + 1 || nb > FA_POLY_MAX + 1) return -1;
+    fa_ztf za, zb;
+    za.b = fa_poly_from_coeffs(a, na - 1);
+    za.a = fa_poly_const(1.0);
+    zb.b = fa_poly_from_coeffs(b, nb - 1);
+    zb.a = fa_poly_const(1.0);
+    return fa_inner_loop_ztf_iir(K_over_J, V_over_J, &za, &zb, T, delay, M);
 }
 
 /* ---- second-order sections ---------------------------------------------------- */

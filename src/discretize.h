@@ -40,6 +40,9 @@ int fa_c2d_tustin(const fa_rat *g, double T, fa_ztf *out);
  * na, nb entries (eqs. 27-28). */
 int fa_inner_loop_ztf(double K_over_J, double V_over_J, const double *a, int na, const double *b,
                       int nb, double T, int delay, fa_ztf *M);
+/* The same with IIR a(z) = a->b/a->a and b(z) = b->b/b->a. */
+int fa_inner_loop_ztf_iir(double K_over_J, double V_over_J, const fa_ztf *a, const fa_ztf *b, double T,
+                          int delay, fa_ztf *M);
 
 /* Operations on z^-1 transfer functions. */
 fa_ztf fa_ztf_mul(const fa_ztf *x, const fa_ztf *y);
