@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "flexarm/state_feedback.h"
 #include "lqr.h"
 
 static fa_beam two_mass(void)
@@ -180,6 +181,78 @@ START_TEST(refuses_bad_problems)
 }
 END_TEST
 
+
+START_TEST(state_feedback_hand_computation)
+{
+    /* Λ of eq. 71 at T = 6 ms; errors and differences worked out by hand */
+    const double l1[2] = {0.4428, 0.5572}, l2[2] = {0.0534, 0.1828};
+    fa_state_feedback_coeffs c;
+    fa_state_feedback_state s;
+    ck_assert_int_eq(fa_state_feedback_init(&c, 2, l1, l2, 0.006), FA_OK);
+    fa_state_feedback_reset(&c, &s, NULL, NULL);
+    const double r[2] = {0.01, 0.02}, y1[2] = {0.004, 0.001}, y2[2] = {0.006, 0.004};
+    /* e = (0.006, 0.019): 0.4428*0.006 + 0.5572*0.019 + (0.0534*0.006 + 0.1828*0.019)/0.006 */
+    ck_assert_double_eq_tol(fa_state_feedback_step(&c, &s, r, y1), 0.64551027, 1e-8);
+    /* e = (0.004, 0.016), Δe = (-0.002, -0.003) */
+    ck_assert_double_eq_tol(fa_state_feedback_step(&c, &s, r, y2), -0.0985136, 1e-8);
+    const double bad[2] = {NAN, 0.0};
+    ck_assert_double_eq_tol(fa_state_feedback_step(&c, &s, r, bad), -0.0985136, 1e-8);
+    ck_assert_uint_eq(s.bad_inputs, 1);
+    /* the NaN sample did not enter the difference: same measurement again, Δe = 0 */
+    ck_assert_double_eq_tol(fa_state_feedback_step(&c, &s, r, y2), 0.4428 * 0.004 + 0.5572 * 0.016, 1e-12);
+    /* reset seeds the error: no derivative kick */
+    fa_state_feedback_reset(&c, &s, r, y1);
+    ck_assert_double_eq_tol(s.u, 0.4428 * 0.006 + 0.5572 * 0.019, 1e-12);
+    ck_assert_double_eq_tol(fa_state_feedback_step(&c, &s, r, y1), 0.4428 * 0.006 + 0.5572 * 0.019, 1e-12);
+    ck_assert_int_eq(fa_state_feedback_init(&c, 0, l1, l2, 0.006), FA_EORDER);
+    ck_assert_int_eq(fa_state_feedback_init(&c, FLEXARM_MAX_MASSES + 1, l1, l2, 0.006), FA_EORDER);
+    ck_assert_int_eq(fa_state_feedback_init(&c, 2, l1, l2, 0.0), FA_EINVAL);
+}
+END_TEST
+
+START_TEST(state_feedback_closes_the_loop)
+{
+    /* the LQR gain through the header at 6 ms on the continuous beam (RK4, γ held):
+     * an initial deflection decays at about the dominant rate 3.79 1/s */
+    fa_beam b = two_mass();
+    double R1[16] = {0}, lam[4], A[16], B[4];
+    R1[0] = 1.0; R1[5] = 2.0;
+    ck_assert_int_eq(fa_scheme3_lqr(&b, R1, 1.0, lam, NULL, NULL, NULL, 0), 0);
+    ck_assert_int_eq(fa_scheme3_model(&b, A, B, NULL, 0), 0);
+    fa_state_feedback_coeffs c;
+    fa_state_feedback_state s;
+    const double T = 0.006;
+    ck_assert_int_eq(fa_state_feedback_init(&c, 2, lam, lam + 2, T), FA_OK);
+    double x[4] = {0.01, 0.02, 0.0, 0.0}, zero[2] = {0.0, 0.0};
+    fa_state_feedback_reset(&c, &s, zero, x);
+    double peak_late = 0.0;
+    for (int k = 0; k < 500; k++) {   /* 3 s */
+        double g = fa_state_feedback_step(&c, &s, zero, x);
+        const int sub = 24;
+        double h = T / sub;
+        for (int m = 0; m < sub; m++) {
+            double k1[4], k2[4], k3[4], k4[4], t[4];
+            double *ks[4] = {k1, k2, k3, k4};
+            for (int st = 0; st < 4; st++) {
+                const double *src = st == 0 ? x : t;
+                for (int i = 0; i < 4; i++) {
+                    double d = B[i] * g;
+                    for (int j = 0; j < 4; j++) d += A[i * 4 + j] * src[j];
+                    ks[st][i] = d;
+                }
+                double f = st < 2 ? 0.5 : 1.0;
+                if (st < 3)
+                    for (int i = 0; i < 4; i++) t[i] = x[i] + f * h * ks[st][i];
+            }
+            for (int i = 0; i < 4; i++) x[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+        }
+        if (k >= 400) peak_late = fmax(peak_late, fmax(fabs(x[0]), fabs(x[1])));
+    }
+    /* exp(-3.79 * 2.4) = 1.1e-4 of the initial 0.02; allow for the sampled loop */
+    ck_assert_msg(peak_late < 0.02 * 2e-3, "late peak %g", peak_late);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("lqr");
@@ -191,6 +264,8 @@ int main(void)
     tcase_add_test(tc, gain_is_optimal);
     tcase_add_test(tc, lyapunov_known);
     tcase_add_test(tc, refuses_bad_problems);
+    tcase_add_test(tc, state_feedback_hand_computation);
+    tcase_add_test(tc, state_feedback_closes_the_loop);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
