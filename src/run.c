@@ -20,6 +20,7 @@ void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
     o->tip_noise_std = cfg->tip_noise_std;
     o->seed = cfg->seed;
     o->payload_scale = cfg->payload_scale;
+    o->theta_m0 = cfg->exp_kind == FA_EXP_TIP_TRAJECTORY ? cfg->traj_start : 0.0;
 }
 
 static int fa__build_inner(const fa_config *c, fa_inner_coeffs *in, char *err, size_t errlen)

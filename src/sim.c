@@ -68,7 +68,7 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
     s->rng = gsl_rng_alloc(gsl_rng_mt19937);
     if (!s->rng) { snprintf(err, errlen, "simulator: out of memory"); return -1; }
     gsl_rng_set(s->rng, o->seed);
-    fa_sim_set_rest(s, 0.0);
+    fa_sim_set_rest(s, o->theta_m0);
     return 0;
 }
 

@@ -60,6 +60,7 @@ typedef struct {
     double encoder_cpr, tip_noise_std;
     unsigned long seed;
     double payload_scale;            /* scales row n of M (the tip mass) */
+    double theta_m0;                 /* initial motor angle, beam at rest in equilibrium [rad] */
 } fa_sim_opts;
 
 int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, size_t errlen);
