@@ -1,0 +1,783 @@
+/* test_rig_logic.c - the portable rig logic (firmware/common/rig.c) against a mock HAL:
+ * a simulated clock, a motor plant integrated exactly between polls, and byte queues
+ * standing in for the UART.  The host side uses the protocol header's own decoder. */
+#include <check.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "flexarm/inner.h"
+#include "flexarm/protocol.h"
+#include "rig.h"
+
+#define CPR (1L << 24)          /* fine encoder: quantisation 3.7e-7 rad */
+#define POLL_US 100u            /* main-loop poll interval of the mock */
+#define MAX_MSGS 4096
+
+/* motor of the paper's inner loop (PAPER-NOTES: K/J, V/J from eq. 64) */
+#define KJ 394.8715
+#define VJ 2.209641
+
+typedef struct {
+    uint32_t t_us;
+    double theta, omega;        /* motor angle [rad], speed [rad/s] */
+    double i_set;               /* current the drive was last told [A] */
+    uint32_t i_set_t;           /* when it last changed */
+    double max_abs_i;
+    long set_calls;
+    int sensor_fail;
+    double tip_scale;           /* tip = tip_scale * theta, intermediates = k/10 * theta */
+
+    uint8_t to_rig[1 << 16];
+    size_t to_rig_len, to_rig_pos;
+    size_t write_limit;         /* bytes the UART accepts per write (0 = all) */
+
+    fa_proto_decoder host;      /* host side */
+    fa_msg msgs[MAX_MSGS];
+    uint32_t msg_t[MAX_MSGS];   /* mock time each message arrived */
+    int n_msgs;
+    uint16_t host_seq;
+} mock;
+
+static uint32_t m_micros(void *c) { return ((mock *)c)->t_us; }
+static int32_t m_encoder(void *c)
+{
+    return (int32_t)lround(((mock *)c)->theta * (double)CPR / (2.0 * M_PI));
+}
+static int m_sensors(void *c, fa_real *tip, fa_real *inter, int n)
+{
+    mock *m = (mock *)c;
+    int k;
+    *tip = (fa_real)(m->tip_scale * m->theta);
+    for (k = 0; k < n; k++) inter[k] = (fa_real)(0.1 * (k + 1) * m->theta);
+    return m->sensor_fail;
+}
+static fa_real m_current(void *c) { return (fa_real)(((mock *)c)->i_set * 0.99); }
+static void m_set_current(void *c, fa_real a)
+{
+    mock *m = (mock *)c;
+    if (a != m->i_set) m->i_set_t = m->t_us;
+    m->i_set = a;
+    m->set_calls++;
+    if (fabs(a) > m->max_abs_i) m->max_abs_i = fabs(a);
+}
+static size_t m_read(void *c, uint8_t *buf, size_t cap)
+{
+    mock *m = (mock *)c;
+    size_t n = m->to_rig_len - m->to_rig_pos;
+    if (n > cap) n = cap;
+    memcpy(buf, m->to_rig + m->to_rig_pos, n);
+    m->to_rig_pos += n;
+    return n;
+}
+static size_t m_write(void *c, const uint8_t *buf, size_t n)
+{
+    mock *m = (mock *)c;
+    size_t k;
+    if (m->write_limit && n > m->write_limit) n = m->write_limit;
+    for (k = 0; k < n; k++) {
+        fa_msg out;
+        if (fa_proto_decoder_push(&m->host, buf[k], &out) && m->n_msgs < MAX_MSGS) {
+            m->msg_t[m->n_msgs] = m->t_us;
+            m->msgs[m->n_msgs++] = out;
+        }
+    }
+    return n;
+}
+
+static fa_rig_hal mock_hal(mock *m)
+{
+    fa_rig_hal h;
+    h.ctx = m;
+    h.micros = m_micros;
+    h.read_encoder = m_encoder;
+    h.read_sensors = m_sensors;
+    h.read_current = m_current;
+    h.set_current = m_set_current;
+    h.uart_read = m_read;
+    h.uart_write = m_write;
+    return h;
+}
+
+static void mock_init(mock *m)
+{
+    memset(m, 0, sizeof *m);
+    m->t_us = 5000000u;   /* not zero: the rig must only use differences */
+    m->tip_scale = 0.9;
+    fa_proto_decoder_init(&m->host);
+}
+
+/* the motor K/J / (s (s + V/J)) under a current held over dt, integrated exactly */
+static void plant_advance(mock *m, double dt)
+{
+    double e = exp(-VJ * dt), w_inf = KJ * m->i_set / VJ;
+    m->theta += w_inf * dt + (m->omega - w_inf) * (1.0 - e) / VJ;
+    m->omega = w_inf + (m->omega - w_inf) * e;
+}
+
+static void host_send_bytes(mock *m, const uint8_t *p, size_t n)
+{
+    ck_assert_uint_le(m->to_rig_len + n, sizeof m->to_rig);
+    memcpy(m->to_rig + m->to_rig_len, p, n);
+    m->to_rig_len += n;
+}
+
+static void host_send(mock *m, fa_msg *msg)
+{
+    uint8_t f[FA_PROTO_MAX_FRAME];
+    size_t n;
+    msg->seq = m->host_seq++;
+    n = fa_proto_encode(msg, f, sizeof f);
+    ck_assert_uint_gt(n, 0);
+    host_send_bytes(m, f, n);
+}
+
+static fa_msg msg0(uint8_t type)
+{
+    fa_msg x;
+    memset(&x, 0, sizeof x);
+    x.type = type;
+    return x;
+}
+
+static void send_start(mock *m, uint32_t period, int mode, uint32_t watchdog)
+{
+    fa_msg x = msg0(FA_MSG_START);
+    x.u.start.period_us = period;
+    x.u.start.mode = (uint8_t)mode;
+    x.u.start.watchdog_us = watchdog;
+    host_send(m, &x);
+}
+
+static void send_cmd(mock *m, int mode, float v)
+{
+    fa_msg x = msg0(FA_MSG_COMMAND);
+    x.u.command.mode = (uint8_t)mode;
+    x.u.command.value = v;
+    host_send(m, &x);
+}
+
+static void send_simple(mock *m, uint8_t type)
+{
+    fa_msg x = msg0(type);
+    host_send(m, &x);
+}
+
+/* advance the mock by us microseconds, polling the rig every POLL_US */
+static void run(fa_rig *r, mock *m, uint32_t us)
+{
+    uint32_t t;
+    for (t = 0; t < us; t += POLL_US) {
+        plant_advance(m, POLL_US * 1e-6);
+        m->t_us += POLL_US;
+        fa_rig_poll(r);
+    }
+}
+
+static int count_type(const mock *m, int from, uint8_t type)
+{
+    int k, n = 0;
+    for (k = from; k < m->n_msgs; k++) n += m->msgs[k].type == type;
+    return n;
+}
+
+static int find_type(const mock *m, int from, uint8_t type)
+{
+    int k;
+    for (k = from; k < m->n_msgs; k++)
+        if (m->msgs[k].type == type) return k;
+    return -1;
+}
+
+static fa_rig_config base_config(void)
+{
+    fa_rig_config c;
+    memset(&c, 0, sizeof c);
+    c.name = "mock-rig";
+    c.sensors = FA_SENSOR_ENCODER | FA_SENSOR_TIP | FA_SENSOR_CURRENT;
+    c.n_intermediate = 0;
+    c.counts_per_rev = (uint32_t)CPR;
+    c.current_limit = FA_R(5.0);
+    c.angle_limit = FA_R(1.5);
+    c.min_period_us = 1000;
+    c.max_period_us = 20000;
+    c.watchdog_us = 10000;
+    return c;
+}
+
+static mock M;   /* large: keep it off the stack */
+static fa_rig R;
+
+static void boot(const fa_rig_config *c)
+{
+    fa_rig_hal h;
+    mock_init(&M);
+    h = mock_hal(&M);
+    ck_assert_int_eq(fa_rig_init(&R, c, &h), FA_OK);
+    ck_assert_int_eq(M.i_set, 0.0);
+    ck_assert_int_ge(M.set_calls, 1);
+}
+
+/* ---- tests --------------------------------------------------------------------------- */
+
+START_TEST(test_init_rejects_bad_config)
+{
+    fa_rig_config c = base_config();
+    fa_rig_hal h;
+    mock_init(&M);
+    h = mock_hal(&M);
+    c.counts_per_rev = 0;
+    ck_assert_int_eq(fa_rig_init(&R, &c, &h), FA_EINVAL);
+    c = base_config(); c.n_intermediate = FA_PROTO_MAX_INTER + 1;
+    ck_assert_int_eq(fa_rig_init(&R, &c, &h), FA_EINVAL);
+    c = base_config(); c.current_limit = FA_R(0.0);
+    ck_assert_int_eq(fa_rig_init(&R, &c, &h), FA_EINVAL);
+    c = base_config(); c.min_period_us = 5000; c.max_period_us = 4000;
+    ck_assert_int_eq(fa_rig_init(&R, &c, &h), FA_EINVAL);
+    c = base_config(); h.uart_write = NULL;
+    ck_assert_int_eq(fa_rig_init(&R, &c, &h), FA_EINVAL);
+    h = mock_hal(&M);
+    ck_assert_int_eq(fa_rig_init(&R, &c, &h), FA_OK);
+}
+END_TEST
+
+START_TEST(test_handshake)
+{
+    fa_rig_config c = base_config();
+    const fa_msg_hello *h;
+    int k;
+    c.n_intermediate = 2;
+    c.sensors |= FA_SENSOR_INTERMEDIATE;
+    boot(&c);
+    run(&R, &M, 1000);
+    ck_assert_int_eq(M.n_msgs, 1);                          /* HELLO on boot, unasked */
+    ck_assert_uint_eq(M.msgs[0].type, FA_MSG_HELLO);
+    ck_assert_uint_eq(fa_proto_dropped(&M.host.stats), 0);  /* the leading 0x00 is not an error */
+    h = &M.msgs[0].u.hello;
+    ck_assert_str_eq(h->name, "mock-rig");
+    ck_assert_uint_eq(h->sensors, c.sensors);
+    ck_assert_uint_eq(h->n_intermediate, 2);
+    ck_assert_uint_eq(h->modes, 1u << FA_MODE_CURRENT);     /* no inner coefficients */
+    ck_assert_uint_eq(h->counts_per_rev, (uint32_t)CPR);
+    ck_assert_float_eq(h->current_limit, 5.0f);
+    ck_assert_float_eq(h->angle_limit, 1.5f);
+    ck_assert_uint_eq(h->min_period_us, 1000);
+    ck_assert_uint_eq(h->max_period_us, 20000);
+    ck_assert_uint_eq(h->watchdog_us, 10000);
+    /* on request, again; STATUS reports the frames seen */
+    send_simple(&M, FA_MSG_HELLO_REQ);
+    send_simple(&M, FA_MSG_STATUS_REQ);
+    run(&R, &M, 1000);
+    ck_assert_int_eq(M.n_msgs, 3);
+    ck_assert_uint_eq(M.msgs[1].type, FA_MSG_HELLO);
+    ck_assert_uint_eq(M.msgs[2].type, FA_MSG_STATUS);
+    ck_assert_uint_eq(M.msgs[2].u.status.state, FA_RIG_IDLE);
+    ck_assert_uint_eq(M.msgs[2].u.status.frames_ok, 2);
+    ck_assert_uint_eq(M.msgs[2].u.status.frames_dropped, 0);
+    /* the rig numbers its frames */
+    for (k = 0; k < 3; k++) ck_assert_uint_eq(M.msgs[k].seq, k);
+    /* idle: no samples, current untouched at zero */
+    ck_assert_int_eq(count_type(&M, 0, FA_MSG_SAMPLE), 0);
+    ck_assert(M.i_set == 0.0);
+}
+END_TEST
+
+START_TEST(test_start_command_sample)
+{
+    fa_rig_config c = base_config();
+    int k, first, n_samples = 0, last_seen = 0;
+    uint32_t t_start;
+    boot(&c);
+    run(&R, &M, 500);
+    /* refused STARTs: period out of range, inner mode without coefficients */
+    send_start(&M, 500, FA_MODE_CURRENT, 0);
+    send_start(&M, 3000, FA_MODE_INNER, 0);
+    run(&R, &M, 500);
+    ck_assert_int_eq(M.n_msgs, 3);
+    ck_assert_uint_eq(M.msgs[1].u.ack.result, FA_FAULT_BAD_START);
+    ck_assert_uint_eq(M.msgs[2].u.ack.result, FA_FAULT_BAD_START);
+    ck_assert_uint_eq(M.msgs[2].u.ack.seq, 1);
+    /* accepted */
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    first = M.n_msgs;
+    t_start = M.t_us + POLL_US;
+    /* host loop: answer every SAMPLE k with a COMMAND of value 0.1 (k + 1) A */
+    while (n_samples < 20) {
+        run(&R, &M, POLL_US);
+        for (k = last_seen; k < M.n_msgs; k++)
+            if (M.msgs[k].type == FA_MSG_SAMPLE) {
+                send_cmd(&M, FA_MODE_CURRENT, 0.1f * (float)(M.msgs[k].u.sample.index + 1));
+                n_samples++;
+            }
+        last_seen = M.n_msgs;
+    }
+    ck_assert_uint_eq(M.msgs[first].type, FA_MSG_ACK);
+    ck_assert_uint_eq(M.msgs[first].u.ack.type, FA_MSG_START);
+    ck_assert_uint_eq(M.msgs[first].u.ack.result, FA_FAULT_NONE);
+    for (k = first + 1, n_samples = 0; k < M.n_msgs; k++) {
+        const fa_msg_sample *s = &M.msgs[k].u.sample;
+        ck_assert_uint_eq(M.msgs[k].type, FA_MSG_SAMPLE);
+        ck_assert_uint_eq(s->index, (uint32_t)n_samples);
+        ck_assert_uint_eq(s->t_us, t_start + 3000u * s->index);      /* exactly periodic */
+        ck_assert(s->status & FA_STATUS_RUNNING);
+        ck_assert(!(s->status & (FA_STATUS_FAULT | FA_STATUS_ESTOP | FA_STATUS_CMD_GAP)));
+        if (s->index == 0) {
+            ck_assert(s->current_cmd == 0.0f);
+        } else {
+            /* the answer to SAMPLE k-1 is applied at tick k: one period of delay */
+            ck_assert_float_eq_tol(s->current_cmd, 0.1f * (float)s->index, 1e-6);
+            ck_assert_uint_eq(s->cmd_seq, (uint16_t)(3 + s->index - 1));
+            ck_assert(!(s->status & FA_STATUS_CMD_STALE));
+            ck_assert_float_eq_tol(s->current, 0.99f * s->current_cmd, 1e-5);
+        }
+        n_samples++;
+    }
+    ck_assert_int_eq(n_samples, 20);
+    run(&R, &M, POLL_US);                       /* the rig reads the last answer */
+    ck_assert_int_eq(R.count.commands, 20);
+    ck_assert_int_eq(R.count.cmd_seq_gaps, 0);
+    /* the plant moved forwards, and the encoder reports it */
+    ck_assert_int_gt(M.msgs[M.n_msgs - 1].u.sample.encoder, M.msgs[first + 2].u.sample.encoder);
+    /* STOP: zero current, ACK, no more samples */
+    send_simple(&M, FA_MSG_STOP);
+    run(&R, &M, 300);
+    k = M.n_msgs;
+    ck_assert(M.i_set == 0.0);
+    ck_assert_int_ge(find_type(&M, k - 2, FA_MSG_ACK), 0);
+    run(&R, &M, 30000);
+    ck_assert_int_eq(M.n_msgs, k);
+}
+END_TEST
+
+/* host loop: a constant command now and in answer to the next n-1 SAMPLEs, then silence;
+ * returns the time the rig took the last one */
+static uint32_t command_for(int n, float v, uint32_t period, int mode)
+{
+    int k, last_seen = M.n_msgs, answered = 1;
+    uint32_t t_last = M.t_us + POLL_US;
+    send_cmd(&M, mode, v);
+    while (answered < n) {
+        run(&R, &M, POLL_US);
+        for (k = last_seen; k < M.n_msgs; k++)
+            if (M.msgs[k].type == FA_MSG_SAMPLE && answered < n) {
+                send_cmd(&M, mode, v);
+                t_last = M.t_us + POLL_US;   /* the rig reads it at the next poll */
+                answered++;
+            }
+        last_seen = M.n_msgs;
+    }
+    (void)period;
+    return t_last;
+}
+
+START_TEST(test_watchdog_trips_and_latches_until_stop)
+{
+    fa_rig_config c = base_config();
+    int k, f, after;
+    uint32_t t_last, t_trip, t0;
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 10000);
+    run(&R, &M, POLL_US);
+    t0 = M.t_us;                                   /* tick 0 */
+    t_last = command_for(5, 1.0f, 3000, FA_MODE_CURRENT);
+    ck_assert_int_eq(count_type(&M, 0, FA_MSG_FAULT), 0);
+    run(&R, &M, 30000);
+    f = find_type(&M, 0, FA_MSG_FAULT);
+    ck_assert_int_ge(f, 0);
+    ck_assert_uint_eq(M.msgs[f].u.fault.code, FA_FAULT_WATCHDOG);
+    /* trips at the first tick more than 10 ms after the last COMMAND */
+    t_trip = t0 + 3000u * ((t_last + 10000u - t0) / 3000u + 1u);
+    ck_assert_uint_eq(M.msg_t[f], t_trip);
+    ck_assert_float_eq_tol(M.msgs[f].u.fault.detail, (float)(t_trip - t_last), 0.5);
+    ck_assert_int_gt(t_trip - t_last, 10000);
+    ck_assert_int_le(t_trip - t_last, 13000);
+    ck_assert(M.i_set == 0.0);
+    ck_assert_uint_eq(M.i_set_t, t_trip);           /* zeroed at that very tick */
+    /* the ticks before had the 1 A applied */
+    for (k = 0; k < f; k++)
+        if (M.msgs[k].type == FA_MSG_SAMPLE && M.msgs[k].u.sample.index >= 1 && M.msg_t[k] < t_trip)
+            ck_assert_float_eq(M.msgs[k].u.sample.current_cmd, 1.0f);
+    /* latched: samples go on flagged, COMMANDs change nothing, START is refused */
+    after = M.n_msgs;
+    send_cmd(&M, FA_MODE_CURRENT, 1.0f);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    run(&R, &M, 20000);
+    for (k = after; k < M.n_msgs; k++) {
+        if (M.msgs[k].type == FA_MSG_SAMPLE) {
+            ck_assert(M.msgs[k].u.sample.status & FA_STATUS_FAULT);
+            ck_assert(M.msgs[k].u.sample.current_cmd == 0.0f);
+        }
+        if (M.msgs[k].type == FA_MSG_ACK) ck_assert_uint_eq(M.msgs[k].u.ack.result, FA_FAULT_LATCHED);
+    }
+    ck_assert_int_ge(count_type(&M, after, FA_MSG_SAMPLE), 6);
+    ck_assert_int_eq(count_type(&M, after, FA_MSG_FAULT), 0);   /* reported once */
+    ck_assert(M.max_abs_i <= 1.0);
+    ck_assert(M.i_set == 0.0);
+    /* STOP clears it; a new session drives current again */
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    run(&R, &M, POLL_US);
+    after = M.n_msgs;
+    ck_assert_int_eq(count_type(&M, after - 3, FA_MSG_ACK), 2);
+    ck_assert_uint_eq(M.msgs[find_type(&M, after - 3, FA_MSG_ACK) + 1].u.ack.result, FA_FAULT_NONE);
+    command_for(3, 0.5f, 3000, FA_MODE_CURRENT);
+    ck_assert(M.i_set == 0.5);
+    ck_assert_int_eq(R.fault, FA_FAULT_NONE);
+}
+END_TEST
+
+START_TEST(test_current_limit)
+{
+    fa_rig_config c = base_config();
+    int f;
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(3, 4.9f, 3000, FA_MODE_CURRENT);
+    run(&R, &M, 3000);
+    ck_assert(fabs(M.i_set - 4.9) < 1e-6);
+    command_for(1, -5.1f, 3000, FA_MODE_CURRENT);
+    run(&R, &M, 3000);
+    f = find_type(&M, 0, FA_MSG_FAULT);
+    ck_assert_int_ge(f, 0);
+    ck_assert_uint_eq(M.msgs[f].u.fault.code, FA_FAULT_CURRENT_LIMIT);
+    ck_assert_float_eq_tol(M.msgs[f].u.fault.detail, -5.1f, 1e-6);
+    ck_assert(M.i_set == 0.0);
+    ck_assert(M.max_abs_i < 4.9 + 1e-6);           /* the over-limit value never reached the drive */
+}
+END_TEST
+
+START_TEST(test_angle_limit)
+{
+    fa_rig_config c = base_config();
+    int f, k, prev = -1;
+    double lim = 0.5;
+    c.angle_limit = FA_R(0.5);
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(200, 0.2f, 3000, FA_MODE_CURRENT);   /* accelerates past 0.5 rad */
+    f = find_type(&M, 0, FA_MSG_FAULT);
+    ck_assert_int_ge(f, 0);
+    ck_assert_uint_eq(M.msgs[f].u.fault.code, FA_FAULT_ANGLE_LIMIT);
+    ck_assert_float_gt(M.msgs[f].u.fault.detail, lim);
+    ck_assert_float_lt(M.msgs[f].u.fault.detail, lim + 0.05);
+    ck_assert_uint_eq(M.i_set_t, M.msg_t[f]);
+    /* the sample before the fault was within the limit, the one of the fault beyond it */
+    for (k = 0; k < f; k++)
+        if (M.msgs[k].type == FA_MSG_SAMPLE) prev = k;
+    ck_assert_int_ge(prev, 0);
+    ck_assert_float_le(fa_rig_counts_to_rad(&R, M.msgs[prev].u.sample.encoder), lim);
+    ck_assert_uint_eq(M.msgs[f + 1].type, FA_MSG_SAMPLE);
+    ck_assert_float_gt(fa_rig_counts_to_rad(&R, M.msgs[f + 1].u.sample.encoder), lim);
+    ck_assert(M.msgs[f + 1].u.sample.status & FA_STATUS_FAULT);
+    ck_assert(M.i_set == 0.0);
+}
+END_TEST
+
+START_TEST(test_estop)
+{
+    fa_rig_config c = base_config();
+    int f, k, after;
+    uint32_t t;
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(4, 2.0f, 3000, FA_MODE_CURRENT);
+    run(&R, &M, 1000);
+    ck_assert(M.i_set == 2.0);
+    /* ESTOP mid-period: current zero at the very next poll, not at the next tick */
+    send_simple(&M, FA_MSG_ESTOP);
+    run(&R, &M, POLL_US);
+    t = M.t_us;
+    ck_assert(M.i_set == 0.0);
+    ck_assert_uint_eq(M.i_set_t, t);
+    f = find_type(&M, 0, FA_MSG_FAULT);
+    ck_assert_int_ge(f, 0);
+    ck_assert_uint_eq(M.msgs[f].u.fault.code, FA_FAULT_ESTOP);
+    /* latched: commands ignored, START refused, samples flagged */
+    after = M.n_msgs;
+    send_cmd(&M, FA_MODE_CURRENT, 2.0f);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    run(&R, &M, 15000);
+    ck_assert(M.i_set == 0.0);
+    for (k = after; k < M.n_msgs; k++) {
+        if (M.msgs[k].type == FA_MSG_SAMPLE) {
+            ck_assert(M.msgs[k].u.sample.status & FA_STATUS_ESTOP);
+            ck_assert(M.msgs[k].u.sample.current_cmd == 0.0f);
+        }
+        if (M.msgs[k].type == FA_MSG_ACK) ck_assert_uint_eq(M.msgs[k].u.ack.result, FA_FAULT_LATCHED);
+    }
+    ck_assert_int_eq(count_type(&M, after, FA_MSG_ACK), 1);
+    /* STOP clears; ESTOP while idle latches as well; the rig-side button does the same */
+    send_simple(&M, FA_MSG_STOP);
+    send_simple(&M, FA_MSG_ESTOP);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    run(&R, &M, 1000);
+    ck_assert_uint_eq(M.msgs[M.n_msgs - 1].type, FA_MSG_ACK);
+    ck_assert_uint_eq(M.msgs[M.n_msgs - 1].u.ack.result, FA_FAULT_LATCHED);
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    run(&R, &M, POLL_US);
+    command_for(2, 1.0f, 3000, FA_MODE_CURRENT);
+    ck_assert(M.i_set == 1.0);
+    fa_rig_estop(&R);
+    ck_assert(M.i_set == 0.0);
+    ck_assert(R.estop);
+}
+END_TEST
+
+START_TEST(test_corrupt_bytes_counted_and_ignored)
+{
+    fa_rig_config c = base_config();
+    uint8_t f[FA_PROTO_MAX_FRAME];
+    fa_msg x;
+    size_t n;
+    int s;
+    static const uint8_t junk[] = {0x13, 0x00, 0xFF, 0xFE, 0x01, 0x00, 0x02, 0x02, 0x81, 0x81, 0x80, 0x00};
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 100000);
+    command_for(3, 1.0f, 3000, FA_MODE_CURRENT);
+    run(&R, &M, 3000);
+    ck_assert(M.i_set == 1.0);
+    /* junk, and a COMMAND of 3 A with one bit flipped */
+    host_send_bytes(&M, junk, sizeof junk);
+    x = msg0(FA_MSG_COMMAND);
+    x.u.command.mode = FA_MODE_CURRENT;
+    x.u.command.value = 3.0f;
+    x.seq = M.host_seq++;
+    n = fa_proto_encode(&x, f, sizeof f);
+    f[6] ^= 0x10;
+    host_send_bytes(&M, f, n);
+    run(&R, &M, 6000);
+    ck_assert(M.i_set == 1.0);                     /* still the last good command */
+    ck_assert_uint_eq(fa_proto_dropped(&R.dec.stats), 4);
+    ck_assert_uint_eq(R.dec.stats.bad_crc, 1);
+    ck_assert_uint_eq(R.dec.stats.runt, 3);
+    ck_assert_int_eq(R.fault, FA_FAULT_NONE);      /* noise is not a fault */
+    /* the next good COMMAND is taken; the rig notices the lost seq */
+    command_for(1, 2.0f, 3000, FA_MODE_CURRENT);
+    run(&R, &M, 3000);
+    ck_assert(M.i_set == 2.0);
+    ck_assert_int_eq(R.count.cmd_seq_gaps, 1);
+    s = find_type(&M, M.n_msgs - 1, FA_MSG_SAMPLE);
+    ck_assert_int_ge(s, 0);
+    send_simple(&M, FA_MSG_STATUS_REQ);
+    run(&R, &M, POLL_US);
+    s = find_type(&M, 0, FA_MSG_STATUS);
+    ck_assert_int_ge(s, 0);
+    ck_assert_uint_eq(M.msgs[s].u.status.frames_dropped, 4);
+    ck_assert_uint_eq(M.msgs[s].u.status.state, FA_RIG_RUNNING);
+}
+END_TEST
+
+START_TEST(test_slow_uart_loses_nothing)
+{
+    fa_rig_config c = base_config();
+    int k, n = 0;
+    boot(&c);
+    M.write_limit = 7;    /* the UART takes 7 bytes per poll: frames are split across polls */
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(31, 0.3f, 3000, FA_MODE_CURRENT);
+    for (k = 0; k < M.n_msgs; k++)
+        if (M.msgs[k].type == FA_MSG_SAMPLE) ck_assert_uint_eq(M.msgs[k].u.sample.index, (uint32_t)n++);
+    ck_assert_int_ge(n, 30);
+    ck_assert_uint_eq(fa_proto_dropped(&M.host.stats), 0);
+    ck_assert_uint_eq(R.count.tx_dropped, 0);
+}
+END_TEST
+
+START_TEST(test_lockstep_one_sample_per_step)
+{
+    fa_rig_config c = base_config();
+    int k, before;
+    c.lockstep = 1;
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    run(&R, &M, 50000);                        /* the clock alone runs no period */
+    ck_assert_int_eq(count_type(&M, 0, FA_MSG_SAMPLE), 0);
+    ck_assert_int_eq(count_type(&M, 0, FA_MSG_ACK), 1);
+    for (k = 0; k < 10; k++) {
+        before = M.n_msgs;
+        send_cmd(&M, FA_MODE_CURRENT, 0.25f * (float)k);
+        M.t_us += 3000;
+        fa_rig_poll(&R);                       /* takes the COMMAND */
+        fa_rig_step_period(&R);                /* exactly one period */
+        fa_rig_poll(&R);                       /* flushes the SAMPLE */
+        ck_assert_int_eq(M.n_msgs, before + 1);
+        ck_assert_uint_eq(M.msgs[before].type, FA_MSG_SAMPLE);
+        ck_assert_uint_eq(M.msgs[before].u.sample.index, (uint32_t)k);
+        /* COMMAND k, taken before step k, is applied at its start: SAMPLE k is the first to see it */
+        ck_assert_float_eq_tol(M.msgs[before].u.sample.current_cmd, 0.25f * (float)k, 1e-7);
+    }
+}
+END_TEST
+
+/* paper's inner loop: a(z) = 17.442 - 2.442 z^-1, b(z) = 6.667 - 5.667 z^-1 (§4.1), K = 1 */
+static void paper_inner(fa_inner_coeffs *ic)
+{
+    const fa_real an[3] = {FA_R(17.442), FA_R(-2.442), FA_R(0.0)}, ad[2] = {FA_R(0.0), FA_R(0.0)};
+    const fa_real bn[3] = {FA_R(6.667), FA_R(-5.667), FA_R(0.0)}, bd[2] = {FA_R(0.0), FA_R(0.0)};
+    ck_assert_int_eq(fa_inner_loop_init(ic, an, ad, bn, bd, FA_R(1.0)), FA_OK);
+}
+
+/* The rig closing the inner loop on the paper's motor reproduces the closed loop M(z) of
+ * eq. 64: step peak 1.0670 (PAPER-NOTES), zero steady-state error since b(1) = 1. */
+START_TEST(test_inner_mode_closes_the_paper_loop)
+{
+    fa_rig_config c = base_config();
+    fa_inner_coeffs ic;
+    const double ref = 0.1;
+    double peak = 0.0, final_theta = 0.0;
+    int k, n = 0, last_seen;
+    paper_inner(&ic);
+    c.inner = &ic;
+    c.current_limit = FA_R(10.0);
+    boot(&c);
+    run(&R, &M, 1000);
+    ck_assert_uint_eq(M.msgs[0].u.hello.modes, (1u << FA_MODE_CURRENT) | (1u << FA_MODE_INNER));
+    send_start(&M, 3000, FA_MODE_INNER, 0);
+    send_cmd(&M, FA_MODE_INNER, (float)ref);   /* θmr step at once, then held */
+    last_seen = M.n_msgs;
+    while (n < 200) {                          /* 0.6 s */
+        run(&R, &M, POLL_US);
+        for (k = last_seen; k < M.n_msgs; k++)
+            if (M.msgs[k].type == FA_MSG_SAMPLE) {
+                double th = fa_rig_counts_to_rad(&R, M.msgs[k].u.sample.encoder);
+                ck_assert(!(M.msgs[k].u.sample.status & FA_STATUS_FAULT));
+                if (th > peak) peak = th;
+                final_theta = th;
+                send_cmd(&M, FA_MODE_INNER, (float)ref);
+                n++;
+            }
+        last_seen = M.n_msgs;
+    }
+    ck_assert_double_eq_tol(peak / ref, 1.0670, 0.0005);
+    ck_assert_double_eq_tol(final_theta / ref, 1.0, 1e-4);
+}
+END_TEST
+
+/* The rig applies exactly what the shared inner-loop header computes, one period late;
+ * a current beyond the limit faults before reaching the drive. */
+START_TEST(test_inner_mode_uses_header_and_limits)
+{
+    fa_rig_config c = base_config();
+    fa_inner_coeffs ic;
+    fa_inner_state ref_state;
+    fa_real expect_next = FA_R(0.0);
+    int k, n = 0, last_seen, f;
+    paper_inner(&ic);
+    c.inner = &ic;
+    c.current_limit = FA_R(5.0);
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_INNER, 0);
+    last_seen = M.n_msgs;
+    send_cmd(&M, FA_MODE_INNER, 0.05f);
+    while (n < 40) {
+        run(&R, &M, POLL_US);
+        for (k = last_seen; k < M.n_msgs; k++)
+            if (M.msgs[k].type == FA_MSG_SAMPLE) {
+                fa_real th = fa_rig_counts_to_rad(&R, M.msgs[k].u.sample.encoder);
+                ck_assert_float_eq_tol(M.msgs[k].u.sample.current_cmd, (float)expect_next, 1e-5);
+                if (n == 0) fa_inner_loop_reset(&ic, &ref_state, th);
+                expect_next = fa_inner_loop_step(&ic, &ref_state, FA_R(0.05), th, NULL);
+                send_cmd(&M, FA_MODE_INNER, 0.05f);
+                n++;
+            }
+        last_seen = M.n_msgs;
+    }
+    ck_assert_float_gt(M.max_abs_i, 0.5);   /* 17.442 * 0.05 = 0.87 A at first */
+    /* a 0.4 rad step asks for 17.442 * (0.4 - 0.05 + ...) A at once: over the 5 A limit */
+    send_cmd(&M, FA_MODE_INNER, 0.45f);
+    run(&R, &M, 3000);
+    f = find_type(&M, 0, FA_MSG_FAULT);
+    ck_assert_int_ge(f, 0);
+    ck_assert_uint_eq(M.msgs[f].u.fault.code, FA_FAULT_CURRENT_LIMIT);
+    ck_assert_float_gt(M.msgs[f].u.fault.detail, 5.0f);
+    ck_assert(M.max_abs_i <= 5.0);
+    ck_assert(M.i_set == 0.0);
+    /* a reference outside the angle limit or of the wrong kind is refused */
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_INNER, 0);
+    send_cmd(&M, FA_MODE_CURRENT, 0.1f);
+    run(&R, &M, 3000);
+    ck_assert_int_eq(R.fault, FA_FAULT_BAD_COMMAND);
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_INNER, 0);
+    send_cmd(&M, FA_MODE_INNER, 2.0f);
+    run(&R, &M, 3000);
+    ck_assert_int_eq(R.fault, FA_FAULT_ANGLE_LIMIT);
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_INNER, 0);
+    send_cmd(&M, FA_MODE_INNER, (float)NAN);
+    run(&R, &M, 3000);
+    ck_assert_int_eq(R.fault, FA_FAULT_BAD_COMMAND);
+    ck_assert(M.max_abs_i <= 5.0);
+}
+END_TEST
+
+START_TEST(test_sensor_failure_faults)
+{
+    fa_rig_config c = base_config();
+    int f;
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(3, 1.0f, 3000, FA_MODE_CURRENT);
+    M.sensor_fail = 1;
+    command_for(2, 1.0f, 3000, FA_MODE_CURRENT);
+    f = find_type(&M, 0, FA_MSG_FAULT);
+    ck_assert_int_ge(f, 0);
+    ck_assert_uint_eq(M.msgs[f].u.fault.code, FA_FAULT_SENSOR);
+    ck_assert(M.msgs[f + 1].u.sample.status & FA_STATUS_SENSOR_BAD);
+    ck_assert(M.i_set == 0.0);
+}
+END_TEST
+
+START_TEST(test_overrun_flagged_without_burst)
+{
+    fa_rig_config c = base_config();
+    int k, s0, n;
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 100000);
+    run(&R, &M, 9000);
+    s0 = M.n_msgs;
+    /* the main loop stalls for 10 ms */
+    plant_advance(&M, 0.01);
+    M.t_us += 10000;
+    fa_rig_poll(&R);
+    fa_rig_poll(&R);
+    n = count_type(&M, s0, FA_MSG_SAMPLE);
+    ck_assert_int_eq(n, 1);                            /* one late period, not four at once */
+    for (k = s0; k < M.n_msgs; k++)
+        if (M.msgs[k].type == FA_MSG_SAMPLE) ck_assert(M.msgs[k].u.sample.status & FA_STATUS_OVERRUN);
+    ck_assert_int_eq(R.count.overruns, 1);
+    run(&R, &M, 3000);
+    ck_assert(!(M.msgs[M.n_msgs - 1].u.sample.status & FA_STATUS_OVERRUN));
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("rig_logic");
+    TCase *tc = tcase_create("core");
+    SRunner *sr;
+    int failed;
+    tcase_set_timeout(tc, 60);
+    tcase_add_test(tc, test_init_rejects_bad_config);
+    tcase_add_test(tc, test_handshake);
+    tcase_add_test(tc, test_start_command_sample);
+    tcase_add_test(tc, test_watchdog_trips_and_latches_until_stop);
+    tcase_add_test(tc, test_current_limit);
+    tcase_add_test(tc, test_angle_limit);
+    tcase_add_test(tc, test_estop);
+    tcase_add_test(tc, test_corrupt_bytes_counted_and_ignored);
+    tcase_add_test(tc, test_slow_uart_loses_nothing);
+    tcase_add_test(tc, test_lockstep_one_sample_per_step);
+    tcase_add_test(tc, test_inner_mode_closes_the_paper_loop);
+    tcase_add_test(tc, test_inner_mode_uses_header_and_limits);
+    tcase_add_test(tc, test_sensor_failure_faults);
+    tcase_add_test(tc, test_overrun_flagged_without_burst);
+    suite_add_tcase(s, tc);
+    sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed == 0 ? 0 : 1;
+}
