@@ -56,7 +56,8 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
     }
     fprintf(f, "\nTrajectory\n  %s move %.6g -> %.6g rad from t = %.6g s: acceleration %.6g rad/s^2, duration %.6g s\n",
             c->traj_kind == FA_TRAJ_PARABOLIC ? "parabolic" : c->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? "quasi-parabolic" : "step",
-            c->traj_start, c->traj_end, c->traj_t0, ctl->acceleration, fa_parabola_duration(&ctl->parabola));
+            c->traj_start, c->traj_end, c->traj_t0, ctl->acceleration, fa_controllers_trajectory_duration(ctl));
+    if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) fprintf(f, "  bound on the acceleration's second derivative %.6g rad/s^4\n", ctl->acc_dd);
 }
 
 int fa_cli_design(int argc, char **argv)

@@ -563,8 +563,8 @@ static int fa__validate(fa_parse_ctx *p)
                                 "[trajectory] give acceleration or max_deflection, not both");
         if (!ga && !gd && c->traj_end != c->traj_start)
             return fa__fail(p, p->line, "missing required key 'acceleration' (or 'max_deflection') in [trajectory]"), -1;
-        if (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC && !fa__given(c, "trajectory", "acc_dd"))
-            return fa__fail(p, p->line, "missing required key 'acc_dd' in [trajectory] (type = quasi_parabolic)"), -1;
+        if (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC && !fa__given(c, "trajectory", "acc_dd") && !gd)
+            return fa__fail(p, p->line, "missing required key 'acc_dd' (or 'max_deflection') in [trajectory] (type = quasi_parabolic)"), -1;
     }
     if (c->exp_kind == FA_EXP_MOTOR_STEP && c->step_time >= c->sim_duration)
         return fa__fail_key(p, "experiment", "step_time", "[experiment] step_time (%g s) is not before the end of the simulation (%g s)",

@@ -167,7 +167,8 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
         fa__kv(f, "final_motor_rad", m->final_motor, "rad");
     } else {
         fa__kv(f, "trajectory_acceleration_rad_s2", ctl->acceleration, "rad/s^2");
-        fa__kv(f, "trajectory_duration_s", fa_parabola_duration(&ctl->parabola), "s");
+        fa__kv(f, "trajectory_duration_s", fa_controllers_trajectory_duration(ctl), "s");
+        if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) fa__kv(f, "trajectory_acc_dd_rad_s4", ctl->acc_dd, "rad/s^4");
         fa__kv(f, "tip_settling_time_2pct_s", m->tip_settling_2pct, "s, within 2 % of the move");
         fa__kv(f, "tip_settling_time_5pct_s", m->tip_settling_5pct, "s, within 5 % of the move");
         fa__kv(f, "tip_overshoot_pct", m->tip_overshoot_pct, "% of the move");
@@ -224,7 +225,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
     fa_inner_loop_reset(&ctl->inner, &in, smp.theta_m);
     fa_scheme1_reset(&ctl->scheme1, &s1);
     {
-        fa_traj_sample p0 = fa_parabola_eval(&ctl->parabola, 0.0);
+        fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
         if (ctl->use_feedforward) fa_feedforward_reset(&ctl->ff, &ffs, &p0);
         if (ctl->use_tip_filter) fa_tip_reference_reset(&ctl->tip_filter, &tfs, &p0);
     }
@@ -240,7 +241,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
             ff = theta_ref;
             fb = 0.0;
         } else {
-            fa_traj_sample p = fa_parabola_eval(&ctl->parabola, t);
+            fa_traj_sample p = fa_controllers_trajectory(ctl, t);
             theta_ref = p.pos;
             if (outer) {
                 theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &tfs, &p) : p.pos;
@@ -337,12 +338,29 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
         return fa_config_error_at(c, "trajectory", "max_deflection", err, errlen,
                                   "[trajectory] max_deflection: the design cannot size the move for this arm"), -1;
     }
-    if (fa_parabola_init(&ctl->parabola, c->traj_t0, c->traj_start, c->traj_end, ctl->acceleration) != FA_OK) {
+    ctl->traj_kind = c->traj_kind;
+    ctl->traj_t0 = c->traj_t0;
+    ctl->traj_start = c->traj_start;
+    ctl->traj_end = c->traj_end;
+    if (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC) {
+        if (fa_config_given(c, "trajectory", "acc_dd")) ctl->acc_dd = c->traj_acc_dd;
+        else if (d->qp_snap > 0) {
+            ctl->acc_dd = d->qp_snap;
+            if (!fa_config_given(c, "trajectory", "acceleration") && d->qp_acc > 0) ctl->acceleration = d->qp_acc;
+        } else {
+            free(d);
+            return fa_config_error_at(c, "trajectory", "type", err, errlen,
+                                      "[trajectory] quasi_parabolic needs acc_dd (the design could not size it)"), -1;
+        }
+    }
+    if (fa_parabola_init(&ctl->parabola, c->traj_t0, c->traj_start, c->traj_end, ctl->acceleration) != FA_OK ||
+        (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC &&
+         fa_qparabola_init(&ctl->qparabola, c->traj_t0, c->traj_start, c->traj_end, ctl->acceleration, ctl->acc_dd) != FA_OK)) {
         free(d);
         return fa_config_error_at(c, "trajectory", "end", err, errlen, "[trajectory] invalid move"), -1;
     }
     if (c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
-        double t_end = c->traj_t0 + fa_parabola_duration(&ctl->parabola);
+        double t_end = c->traj_t0 + fa_controllers_trajectory_duration(ctl);
         if (t_end > c->sim_duration) {
             free(d);
             return fa_config_error_at(c, "sim", "duration", err, errlen,
@@ -371,4 +389,23 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     if (ctl->use_tip_filter) ctl->tip_filter = d->tipref;
     free(d);
     return 0;
+}
+
+fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t)
+{
+    if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) return fa_qparabola_eval(&ctl->qparabola, t);
+    if (ctl->traj_kind == FA_TRAJ_STEP) {
+        fa_traj_sample s;
+        memset(&s, 0, sizeof s);
+        s.pos = t >= ctl->traj_t0 ? ctl->traj_end : ctl->traj_start;
+        return s;
+    }
+    return fa_parabola_eval(&ctl->parabola, t);
+}
+
+double fa_controllers_trajectory_duration(const fa_controllers *ctl)
+{
+    if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) return fa_qparabola_duration(&ctl->qparabola);
+    if (ctl->traj_kind == FA_TRAJ_STEP) return 0.0;
+    return fa_parabola_duration(&ctl->parabola);
 }

@@ -10,6 +10,7 @@
 #include "flexarm/feedforward.h"
 #include "flexarm/inner.h"
 #include "flexarm/scheme1.h"
+#include "flexarm/qparabola.h"
 #include "flexarm/trajectory.h"
 #include "sim.h"
 
@@ -21,8 +22,12 @@ typedef struct {
     fa_feedforward_coeffs ff;
     int use_tip_filter;              /* non-minimum-phase arms: θnr = f̂ P_p (eq. 45) */
     fa_tip_reference_coeffs tip_filter;
+    int traj_kind;                   /* fa_traj_kind */
     fa_parabola_coeffs parabola;
+    fa_qparabola_coeffs qparabola;
+    double traj_t0, traj_start, traj_end;
     double acceleration;             /* the move's acceleration [rad/s^2] (given or from max_deflection) */
+    double acc_dd;                   /* quasi-parabola: bound on d^2(acc)/dt^2 [rad/s^4] */
     int outer_ratio;                 /* outer period / inner period */
     int n_masses;
 } fa_controllers;
@@ -31,6 +36,10 @@ typedef struct {
 int fa_config_design(const fa_config *cfg, const fa_arm *arm, fa_design *d, char *err, size_t errlen);
 
 int fa_controllers_build(const fa_config *cfg, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen);
+
+/* The configured tip trajectory at time t, and its duration. */
+fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t);
+double fa_controllers_trajectory_duration(const fa_controllers *ctl);
 
 /* One traced row (all SI). */
 typedef struct {
