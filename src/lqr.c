@@ -108,10 +108,10 @@ int fa_lyap_solve(int n, const double *A, const double *Q, double *X, char *err,
         gsl_error_handler_t *old = gsl_set_error_handler_off();
         st = gsl_linalg_LU_decomp(L, p, &sg);
         if (st == GSL_SUCCESS) {
-            double det_ok = 1.0;
+            int singular = 0;
             for (size_t i = 0; i < N; i++)
-                if (gsl_matrix_get(L, i, i) == 0.0) det_ok = 0.0;
-            st = det_ok != 0.0 ? gsl_linalg_LU_solve(L, p, b, x) : GSL_ESING;
+                if (gsl_matrix_get(L, i, i) == 0.0) singular = 1;
+            st = singular ? GSL_ESING : gsl_linalg_LU_solve(L, p, b, x);
         }
         gsl_set_error_handler(old);
         if (st == GSL_SUCCESS) {
@@ -201,7 +201,7 @@ static int fa__care_hamiltonian(int n, const double *A, const double *S, const d
     }
     /* X1' P' = X2': one complex LU of X1', one solve per column of P' */
     int sg = 0;
-    gsl_matrix_complex *X1tlu = X1t;
+    gsl_matrix_complex *X1tlu = X1t;   /* factored in place */
     if (gsl_linalg_complex_LU_decomp(X1tlu, perm, &sg) != GSL_SUCCESS) {
         fa__lqr_fail(err, errlen, "lqr: stable subspace is not a graph (X1 singular)");
         goto out;
