@@ -37,6 +37,8 @@ HEADERS   := $(sort $(wildcard include/flexarm/*.h))
 LIB       := $(BUILD)/libflexarm.a
 CLI       := $(BUILD)/flexarm-run
 
+.SECONDARY:
+
 .PHONY: all deps demo check check-headers bench bench-rig install uninstall clean firmware reproduce
 
 all: $(CLI) $(LIB)

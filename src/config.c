@@ -166,7 +166,7 @@ typedef struct {
     char *err;
     size_t errlen;
     int failed;
-    char section[64];
+    int section_line;     /* line of the latest [section] header */
 } fa_parse_ctx;
 
 static void fa__diag(char *err, size_t errlen, const char *origin, int line, const char *fmt, va_list ap)
@@ -383,6 +383,7 @@ static int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
 static int fa__assign(fa_parse_ctx *p, const char *section, const char *name, const char *value, int line)
 {
     if (!fa__section_exists(section)) {
+        if (p->section_line > 0) line = p->section_line;   /* report at the [section] header */
         const char *near = fa__nearest_section(section);
         if (near) return fa__fail(p, line, "unknown section [%s] (did you mean [%s]?)", section, near);
         return fa__fail(p, line, "unknown section [%s]", section);
@@ -413,7 +414,12 @@ static char *fa__read_line(char *buf, int size, void *stream)
 {
     fa_reader *r = (fa_reader *)stream;
     char *s = fgets(buf, size, r->f);
-    if (s) r->ctx->line++;
+    if (s) {
+        const char *q = s;
+        r->ctx->line++;
+        while (*q == ' ' || *q == '\t') q++;
+        if (*q == '[') r->ctx->section_line = r->ctx->line;
+    }
     return s;
 }
 

@@ -1,0 +1,180 @@
+/* test_config_errors.c - a table of bad configs and command lines: each must exit 2 with
+ * "FILE:LINE: error: ..." (or "--set: error: ...") on stderr, and create no output. */
+#include <check.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "config.h"
+#include "support_run.h"
+
+/* A valid single-mass config, one key per line; cases replace one line (1-based). */
+static const char *const base[] = {
+    "[beam]",                    /* 1 */
+    "M = 0.12136",               /* 2 */
+    "A = -5.3095",               /* 3 */
+    "B = 5.3095",                /* 4 */
+    "tip_damping = 0.06",        /* 5 */
+    "[motor]",                   /* 6 */
+    "K = 0.112985",              /* 7 */
+    "J = 2.861311e-4",           /* 8 */
+    "V = 6.322469e-4",           /* 9 */
+    "current_limit = 6",         /* 10 */
+    "[inner]",                   /* 11 */
+    "period = 0.003",            /* 12 */
+    "a = 17.442 -2.442",         /* 13 */
+    "b = 6.667 -5.667",          /* 14 */
+    "[scheme]",                  /* 15 */
+    "R_num = 100 -197 97.02",    /* 16 */
+    "R_den = 1 -1.61 0.61",      /* 17 */
+    "[trajectory]",              /* 18 */
+    "start = -0.1",              /* 19 */
+    "end = 0.1",                 /* 20 */
+    "acceleration = 8.75",       /* 21 */
+    "[sim]",                     /* 22 */
+    "duration = 1.0",            /* 23 */
+    "substeps = 10",             /* 24 */
+};
+#define N_BASE ((int)(sizeof base / sizeof base[0]))
+
+typedef struct {
+    int line;             /* line to replace (0: none) */
+    const char *text;     /* replacement ("" deletes the key, leaving an empty line) */
+    const char *set;      /* --set argument, or NULL */
+    int want_line;        /* expected line in the message; 0: "FILE: error:"; -1: "--set: error:" */
+    const char *want;     /* substring of the message */
+} bad_case;
+
+static const bad_case cases[] = {
+    {6, "[motr]", NULL, 6, "unknown section [motr] (did you mean [motor]?)"},
+    {8, "Jm = 2.861311e-4", NULL, 8, "unknown key 'Jm' in [motor] (did you mean 'J'?)"},
+    {7, "", NULL, 24, "missing required key 'K' in [motor]"},
+    {8, "J = abc", NULL, 8, "[motor] J: 'abc' is not a number"},
+    {13, "a = 17.442 x", NULL, 13, "[inner] a: malformed list"},
+    {2, "M = 0.1 0; 0 0.1", NULL, 2, "[beam] M must be 1×1"},
+    {2, "M = -0.12136", NULL, 2, "mass 1 must be > 0"},
+    {12, "period = 0", NULL, 12, "[inner] period must be > 0"},
+    {24, "substeps = 0", NULL, 24, "[sim] substeps must be >= 1"},
+    {10, "current_limit = 0", NULL, 10, "[motor] current_limit must be > 0"},
+    {23, "duration = 0.2", NULL, 23, "the move ends at"},
+    {21, "acceleration = -1", NULL, 21, "[trajectory] acceleration must be > 0"},
+    {5, "tip_damping = nan", NULL, 5, "is not a number"},
+    {0, NULL, "motor.J=-1", -1, "[motor] J must be > 0"},
+    {0, NULL, "motor.J", -1, "is not section.key=value"},
+    {0, NULL, "moto.J=1", -1, "unknown section [moto]"},
+    {0, NULL, "inner.decoupling=full", -1, "is not one of none|constant|exact"},
+    {4, "B = 5.3095 1", NULL, 2, "[beam] M must be 2×2"},
+    {3, "A = -5.3095 1", NULL, 3, "[beam] A must be 1×1 for 1 mass (got 2 values in 1 row)"},
+    {3, "A = -5.3095 1; 2", NULL, 3, "[beam] A: malformed matrix: row 2 has 1 values, row 1 has 2"},
+    {20, "end", NULL, 20, "malformed line"},
+};
+
+static const char *write_case(const bad_case *c, const char *dir)
+{
+    static char path[512];
+    snprintf(path, sizeof path, "%s/bad.ini", dir);
+    FILE *f = fopen(path, "w");
+    ck_assert(f != NULL);
+    for (int i = 1; i <= N_BASE; i++) fprintf(f, "%s\n", i == c->line ? c->text : base[i - 1]);
+    fclose(f);
+    return path;
+}
+
+START_TEST(test_bad_config)
+{
+    const bad_case *c = &cases[_i];
+    char dir[] = "/tmp/flexarm-cfgerr-XXXXXX";
+    ck_assert(mkdtemp(dir) != NULL);
+    const char *path = write_case(c, dir);
+    char cmd[2048], out[4096] = "", outdir[600];
+    snprintf(outdir, sizeof outdir, "%s/out", dir);
+    snprintf(cmd, sizeof cmd, "build/flexarm-run run %s --out %s %s%s 2>&1 >/dev/null", path, outdir,
+             c->set ? "--set " : "", c->set ? c->set : "");
+    FILE *p = popen(cmd, "r");
+    ck_assert(p != NULL);
+    size_t n = fread(out, 1, sizeof out - 1, p);
+    out[n] = '\0';
+    int st = pclose(p);
+    ck_assert_msg(WIFEXITED(st) && WEXITSTATUS(st) == 2, "case %d: exit status %d, output: %s", _i, WEXITSTATUS(st), out);
+    char prefix[700];
+    if (c->want_line > 0) snprintf(prefix, sizeof prefix, "%s:%d: error: ", path, c->want_line);
+    else if (c->want_line == 0) snprintf(prefix, sizeof prefix, "%s: error: ", path);
+    else snprintf(prefix, sizeof prefix, "--set: error: ");
+    ck_assert_msg(strncmp(out, prefix, strlen(prefix)) == 0, "case %d: expected '%s...', got: %s", _i, prefix, out);
+    ck_assert_msg(strstr(out, c->want) != NULL, "case %d: expected '%s' in: %s", _i, c->want, out);
+    struct stat sb;
+    ck_assert_msg(stat(outdir, &sb) != 0, "case %d: output directory was created", _i);
+    unlink(path);
+    rmdir(dir);
+}
+END_TEST
+
+START_TEST(test_base_is_valid)
+{
+    bad_case ok = {0, NULL, NULL, 0, NULL};
+    char dir[] = "/tmp/flexarm-cfgok-XXXXXX";
+    ck_assert(mkdtemp(dir) != NULL);
+    const char *path = write_case(&ok, dir);
+    fa_config cfg;
+    char err[512];
+    ck_assert_msg(fa_config_load(&cfg, path, NULL, 0, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(fa_config_n_masses(&cfg), 1);
+    ck_assert_double_eq_tol(cfg.motor_J, 2.861311e-4, 1e-15);
+    unlink(path);
+    rmdir(dir);
+}
+END_TEST
+
+START_TEST(test_unreadable_and_usage)
+{
+    char out[2048] = "";
+    FILE *p = popen("build/flexarm-run run /nonexistent/x.ini 2>&1 >/dev/null", "r");
+    size_t n = fread(out, 1, sizeof out - 1, p);
+    out[n] = '\0';
+    int st = pclose(p);
+    ck_assert_int_eq(WEXITSTATUS(st), 2);
+    ck_assert_msg(strstr(out, "/nonexistent/x.ini: error: cannot read config") != NULL, "%s", out);
+    p = popen("build/flexarm-run run data/single_mass_scheme1.ini --bogus 2>&1 >/dev/null", "r");
+    n = fread(out, 1, sizeof out - 1, p);
+    out[n] = '\0';
+    st = pclose(p);
+    ck_assert_int_eq(WEXITSTATUS(st), 2);
+    ck_assert_msg(strstr(out, "unknown option '--bogus'") != NULL, "%s", out);
+    ck_assert_int_eq(WEXITSTATUS(system("build/flexarm-run --help >/dev/null")), 0);
+    ck_assert_int_eq(WEXITSTATUS(system("build/flexarm-run --version >/dev/null")), 0);
+}
+END_TEST
+
+/* docs/config.md is generated from the key table: it must be current. */
+START_TEST(test_config_doc_current)
+{
+    ck_assert_int_eq(WEXITSTATUS(system("build/flexarm-run config-doc > /tmp/flexarm-config-doc.md")), 0);
+    long la, lb;
+    char *a = fa_test_slurp("/tmp/flexarm-config-doc.md", &la), *b = fa_test_slurp("docs/config.md", &lb);
+    ck_assert_msg(b != NULL, "docs/config.md is missing");
+    ck_assert_msg(la == lb && memcmp(a, b, (size_t)la) == 0,
+                  "docs/config.md is stale: regenerate with build/flexarm-run config-doc > docs/config.md");
+    free(a);
+    free(b);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *su = suite_create("config_errors");
+    TCase *tc = tcase_create("core");
+    tcase_set_timeout(tc, 60);
+    tcase_add_test(tc, test_base_is_valid);
+    tcase_add_loop_test(tc, test_bad_config, 0, (int)(sizeof cases / sizeof cases[0]));
+    tcase_add_test(tc, test_unreadable_and_usage);
+    tcase_add_test(tc, test_config_doc_current);
+    suite_add_tcase(su, tc);
+    SRunner *sr = srunner_create(su);
+    srunner_run_all(sr, CK_NORMAL);
+    int nf = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return nf ? EXIT_FAILURE : EXIT_SUCCESS;
+}
