@@ -630,6 +630,7 @@ int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, in
         fa_parse_ctx q = p;
         q.origin = "--set";
         q.line = 0;
+        q.section_line = 0;
         if (!dot || !eq || dot > eq || dot == s || eq == dot + 1 || (size_t)(dot - s) >= sizeof sec ||
             (size_t)(eq - dot - 1) >= sizeof key) {
             snprintf(err, errlen, "--set: error: '%s' is not section.key=value", s);
