@@ -1,0 +1,40 @@
+/* rig_params.h - the rig's identity, limits and inner-loop coefficients.
+ *
+ * In a real build this file is generated at design time from the run configuration;
+ * this example holds the paper's inner loop (§4.1: a(z) = 17.442 - 2.442 z^-1,
+ * b(z) = 6.667 - 5.667 z^-1 at T = 3 ms) with the documented motor assumption
+ * K = 0.112985 N m/A and the identified Coulomb compensation of 0.132 A.
+ * Board-specific: the encoder resolution, limits and sensors.
+ */
+#ifndef FLEXARM_M4F_RIG_PARAMS_H
+#define FLEXARM_M4F_RIG_PARAMS_H
+
+#include "flexarm/inner.h"
+#include "rig.h"
+
+static inline int rig_params(fa_rig_config *c, fa_inner_coeffs *inner)
+{
+    const fa_real a_num[3] = {FA_R(17.442), FA_R(-2.442), FA_R(0.0)};
+    const fa_real b_num[3] = {FA_R(6.667), FA_R(-5.667), FA_R(0.0)};
+    const fa_real den[2] = {FA_R(0.0), FA_R(0.0)};
+    int r = fa_inner_loop_init(inner, a_num, den, b_num, den, FA_R(0.112985));
+    if (r != FA_OK) return r;
+    inner->coulomb_pos_A = FA_R(0.132);
+    inner->coulomb_neg_A = FA_R(0.132);
+    inner->sign_limit = FA_R(0.002);       /* 2 mrad rule */
+
+    c->name = "m4f-example";
+    c->sensors = FA_SENSOR_ENCODER | FA_SENSOR_TIP;
+    c->n_intermediate = 0;
+    c->counts_per_rev = 4000u;             /* 1000-line encoder, quadrature */
+    c->current_limit = FA_R(6.5);          /* paper: 6 A peak for a 400 mrad step */
+    c->angle_limit = FA_R(1.5);
+    c->min_period_us = 1000u;
+    c->max_period_us = 20000u;
+    c->watchdog_us = 30000u;               /* ten periods at 3 ms */
+    c->inner = inner;
+    c->lockstep = 0;
+    return FA_OK;
+}
+
+#endif /* FLEXARM_M4F_RIG_PARAMS_H */
