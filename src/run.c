@@ -87,65 +87,80 @@ void fa_trace_write(FILE *f, const fa_trace_row *r, int n)
             r->feedforward, r->feedback, r->deflection, r->outer_update);
 }
 
-/* ---------- metrics ---------- */
+/* ---------- metrics (incremental: no history needed, usable in a real-time loop) ---------- */
 
-/* Time (from t_start) after which |y - target| stays within tol; -1 if it never settles. */
-static double fa__settling(const double *t, const double *y, long n, double target, double tol, double t_start)
+void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
 {
-    long last_out = -1;
-    for (long k = 0; k < n; k++)
-        if (t[k] >= t_start && fabs(y[k] - target) > tol) last_out = k;
-    if (last_out == n - 1) return -1.0;
-    if (last_out < 0) return 0.0;
-    return t[last_out + 1] - t_start;
+    memset(a, 0, sizeof *a);
+    a->T = c->inner_period;
+    a->motor_step = c->exp_kind == FA_EXP_MOTOR_STEP;
+    if (a->motor_step) {
+        a->target = c->step_amplitude;
+        a->scale = fabs(c->step_amplitude) > 0 ? fabs(c->step_amplitude) : 1.0;
+        a->t_start = c->step_time;
+    } else {
+        a->target = c->traj_end;
+        a->scale = fabs(c->traj_end - c->traj_start) > 0 ? fabs(c->traj_end - c->traj_start) : 1.0;
+        a->t_start = c->traj_t0;
+    }
+    a->dir = a->target >= (a->motor_step ? 0.0 : c->traj_start) ? 1.0 : -1.0;
+    a->window = (int)(0.05 / a->T);
+    if (a->window < 1) a->window = 1;
+    if (a->window > FA_METRICS_WINDOW) a->window = FA_METRICS_WINDOW;
+    a->last_out_2 = a->last_out_5 = a->last_out_1 = -1.0;
 }
 
-static void fa__metrics(const fa_config *c, const fa_controllers *ctl, const double *t, const double *tip,
-                        const double *ref, const double *thm, const double *defl, const double *cur, long n,
-                        fa_metrics *m)
+void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
 {
-    double T = c->inner_period;
+    double tip = r->theta[n_masses - 1], y = a->motor_step ? r->theta_m : tip;
+    double e = a->motor_step ? 0.0 : tip - r->theta_ref;
+    a->ise += e * e * a->T;
+    if (fabs(r->deflection) > a->max_defl) a->max_defl = fabs(r->deflection);
+    if (fabs(r->current) > a->peak_current) a->peak_current = fabs(r->current);
+    if (r->t >= a->t_start) {
+        double dev = fabs(y - a->target);
+        if (dev > 0.01 * a->scale) a->last_out_1 = r->t;
+        if (dev > 0.02 * a->scale) a->last_out_2 = r->t;
+        if (dev > 0.05 * a->scale) a->last_out_5 = r->t;
+        double o = (y - a->target) * a->dir;
+        if (o > a->peak_over) a->peak_over = o;
+    }
+    a->ring_tip[a->n % a->window] = tip;
+    a->ring_motor[a->n % a->window] = r->theta_m;
+    a->t_last = r->t;
+    a->n++;
+}
+
+/* settling: time from the start after which the signal stays in its band; -1 if it was
+ * still outside at the last sample */
+static double fa__settled(const fa_metrics_acc *a, double last_out)
+{
+    if (last_out < 0) return 0.0;
+    if (last_out >= a->t_last) return -1.0;
+    return last_out + a->T - a->t_start;
+}
+
+void fa_metrics_finish(const fa_metrics_acc *a, fa_metrics *m)
+{
     memset(m, 0, sizeof *m);
-    m->n_rows = n;
-    m->motor_settling_1pct = -1;
-    if (n == 0) return;
-    for (long k = 0; k < n; k++) {
-        double e = tip[k] - ref[k];
-        m->tip_ise += e * e * T;
-        if (fabs(defl[k]) > m->max_deflection) m->max_deflection = fabs(defl[k]);
-        if (fabs(cur[k]) > m->peak_current) m->peak_current = fabs(cur[k]);
-    }
-    /* final values: mean over the last 50 ms (at least one sample) */
-    long w = (long)(0.05 / T);
-    if (w < 1) w = 1;
-    if (w > n) w = n;
-    for (long k = n - w; k < n; k++) { m->final_tip += tip[k] / (double)w; m->final_motor += thm[k] / (double)w; }
-    if (c->exp_kind == FA_EXP_MOTOR_STEP) {
-        double target = c->step_amplitude, amp = fabs(c->step_amplitude);
-        m->motor_settling_1pct = fa__settling(t, thm, n, target, 0.01 * amp, c->step_time);
-        m->motor_sse = target - m->final_motor;
-        double pk = 0;
-        for (long k = 0; k < n; k++) {
-            double o = (thm[k] - target) * (target >= 0 ? 1 : -1);
-            if (o > pk) pk = o;
-        }
-        m->motor_overshoot_pct = amp > 0 ? 100.0 * pk / amp : 0.0;
+    m->n_rows = a->n;
+    m->tip_ise = a->ise;
+    m->max_deflection = a->max_defl;
+    m->peak_current = a->peak_current;
+    long w = a->n < a->window ? a->n : a->window;
+    for (long k = 0; k < w; k++) { m->final_tip += a->ring_tip[k] / (double)w; m->final_motor += a->ring_motor[k] / (double)w; }
+    if (a->motor_step) {
+        m->motor_settling_1pct = fa__settled(a, a->last_out_1);
+        m->motor_sse = a->target - m->final_motor;
+        m->motor_overshoot_pct = 100.0 * a->peak_over / a->scale;
         m->tip_settling_2pct = m->tip_settling_5pct = -1;
-        return;
+    } else {
+        m->motor_settling_1pct = -1;
+        m->tip_settling_2pct = fa__settled(a, a->last_out_2);
+        m->tip_settling_5pct = fa__settled(a, a->last_out_5);
+        m->tip_overshoot_pct = 100.0 * a->peak_over / a->scale;
+        m->tip_sse = a->target - m->final_tip;
     }
-    double end = c->traj_end, move = fabs(c->traj_end - c->traj_start);
-    double t0 = c->traj_kind == FA_TRAJ_STEP ? c->traj_t0 : c->traj_t0;
-    double scale = move > 0 ? move : 1.0;
-    (void)ctl;
-    m->tip_settling_2pct = fa__settling(t, tip, n, end, 0.02 * scale, t0);
-    m->tip_settling_5pct = fa__settling(t, tip, n, end, 0.05 * scale, t0);
-    double pk = 0, dir = c->traj_end >= c->traj_start ? 1 : -1;
-    for (long k = 0; k < n; k++) {
-        double o = (tip[k] - end) * dir;
-        if (o > pk) pk = o;
-    }
-    m->tip_overshoot_pct = 100.0 * pk / scale;
-    m->tip_sse = end - m->final_tip;
 }
 
 static void fa__kv(FILE *f, const char *k, double v, const char *unit_comment)
@@ -197,101 +212,103 @@ void fa_metrics_print(FILE *f, const fa_config *c, const fa_metrics *m)
     fprintf(f, "  peak current              %.3f A\n", m->peak_current);
 }
 
-/* ---------- the experiment loop ---------- */
+/* ---------- one control period ---------- */
+
+void fa_runner_init(fa_runner *r, const fa_config *c, const fa_controllers *ctl, const fa_sample *first)
+{
+    memset(r, 0, sizeof *r);
+    r->cfg = c;
+    r->ctl = ctl;
+    fa_inner_loop_reset(&ctl->inner, &r->inner, first->theta_m);
+    fa_scheme1_reset(&ctl->scheme1, &r->s1);
+    fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
+    if (ctl->use_feedforward) fa_feedforward_reset(&ctl->ff, &r->ffs, &p0);
+    if (ctl->use_tip_filter) fa_tip_reference_reset(&ctl->tip_filter, &r->tfs, &p0);
+    r->theta_mr = first->theta_m;
+}
+
+double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
+{
+    const fa_config *c = r->cfg;
+    const fa_controllers *ctl = r->ctl;
+    int n = ctl->n_masses;
+    double t = r->k * c->inner_period, theta_ref;
+    int outer = (r->k % ctl->outer_ratio) == 0;
+    if (c->exp_kind == FA_EXP_MOTOR_STEP) {
+        theta_ref = t >= c->step_time ? c->step_amplitude : 0.0;
+        r->theta_mr = theta_ref;
+        r->theta_nr = 0.0;
+        r->ff = theta_ref;
+        r->fb = 0.0;
+    } else {
+        fa_traj_sample p = fa_controllers_trajectory(ctl, t);
+        theta_ref = p.pos;
+        if (outer) {
+            r->theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &r->tfs, &p) : p.pos;
+            r->ff = ctl->use_feedforward ? fa_feedforward_step(&ctl->ff, &r->ffs, &p) : 0.0;
+            r->fb = fa_scheme1_feedback(&ctl->scheme1, &r->s1, r->theta_nr, smp->theta[n - 1]);
+            r->theta_mr = r->ff + r->fb;
+        }
+    }
+    fa_real th[FLEXARM_MAX_MASSES];
+    for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
+    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, r->theta_mr, smp->theta_m, th);
+    row->t = t;
+    row->theta_ref = theta_ref;
+    row->theta_nr = r->theta_nr;
+    row->theta_mr = r->theta_mr;
+    row->theta_m = smp->theta_m;
+    for (int i = 0; i < n; i++) row->theta[i] = smp->theta[i];
+    row->current_cmd = i_cmd;
+    row->current = smp->current;
+    row->i_comp = r->inner.i_comp;
+    row->feedforward = r->ff;
+    row->feedback = r->fb;
+    row->deflection = smp->theta_m - smp->theta[n - 1];
+    row->outer_update = outer;
+    r->k++;
+    return i_cmd;
+}
+
+/* ---------- the simulation loop ---------- */
 
 int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const fa_run_opts *o, fa_metrics *m,
            char *err, size_t errlen)
 {
     int n = ctl->n_masses, rc = 0;
-    double T = c->inner_period;
-    long steps = (long)floor(c->sim_duration / T + 0.5) + 1;
-    double *buf = malloc(sizeof(double) * 6 * (size_t)steps);
-    if (!buf) { snprintf(err, errlen, "error: out of memory for %ld samples", steps); return 1; }
-    double *bt = buf, *btip = buf + steps, *bref = buf + 2 * steps, *bthm = buf + 3 * steps, *bdef = buf + 4 * steps,
-           *bcur = buf + 5 * steps;
-    fa_inner_state in;
-    fa_scheme1_state s1;
-    fa_feedforward_state ffs;
-    fa_tip_reference_state tfs;
+    long steps = (long)floor(c->sim_duration / c->inner_period + 0.5) + 1, k, next_progress = steps / 10;
+    fa_runner *r = malloc(sizeof *r);
+    fa_metrics_acc *acc = malloc(sizeof *acc);
     fa_sample smp;
     fa_trace_row row;
-    memset(&in, 0, sizeof in); memset(&s1, 0, sizeof s1); memset(&ffs, 0, sizeof ffs); memset(&tfs, 0, sizeof tfs);
-    memset(&smp, 0, sizeof smp); memset(&row, 0, sizeof row);
-    double theta_mr = 0.0, ff = 0.0, fb = 0.0, theta_nr = 0.0;
-    long k, next_progress = steps / 10;
-
+    if (!r || !acc) { free(r); free(acc); snprintf(err, errlen, "error: out of memory"); return 1; }
+    memset(&smp, 0, sizeof smp);
+    memset(&row, 0, sizeof row);
+    fa_metrics_init(acc, c);
     if (o->trace) fa_trace_header(o->trace, n);
-    io->read(io->ctx, &smp);
-    fa_inner_loop_reset(&ctl->inner, &in, smp.theta_m);
-    fa_scheme1_reset(&ctl->scheme1, &s1);
-    {
-        fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
-        if (ctl->use_feedforward) fa_feedforward_reset(&ctl->ff, &ffs, &p0);
-        if (ctl->use_tip_filter) fa_tip_reference_reset(&ctl->tip_filter, &tfs, &p0);
-    }
-    theta_mr = smp.theta_m;
     for (k = 0; k < steps; k++) {
-        double t = k * T, theta_ref;
-        int outer = (k % ctl->outer_ratio) == 0;
-        if (k > 0 && io->read(io->ctx, &smp)) { snprintf(err, errlen, "error: plant read failed at t = %.4f s", t); rc = 1; break; }
-        if (c->exp_kind == FA_EXP_MOTOR_STEP) {
-            theta_ref = t >= c->step_time ? c->step_amplitude : 0.0;
-            theta_mr = theta_ref;
-            theta_nr = 0.0;
-            ff = theta_ref;
-            fb = 0.0;
-        } else {
-            fa_traj_sample p = fa_controllers_trajectory(ctl, t);
-            theta_ref = p.pos;
-            if (outer) {
-                theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &tfs, &p) : p.pos;
-                ff = ctl->use_feedforward ? fa_feedforward_step(&ctl->ff, &ffs, &p) : 0.0;
-                fb = fa_scheme1_feedback(&ctl->scheme1, &s1, theta_nr, smp.theta[n - 1]);
-                theta_mr = ff + fb;
-            }
-        }
-        fa_real th[FLEXARM_MAX_MASSES];
-        for (int i = 0; i < n; i++) th[i] = (fa_real)smp.theta[i];
-        double i_cmd = fa_inner_loop_step(&ctl->inner, &in, theta_mr, smp.theta_m, th);
-
-        row.t = t;
-        row.theta_ref = theta_ref;
-        row.theta_nr = theta_nr;
-        row.theta_mr = theta_mr;
-        row.theta_m = smp.theta_m;
-        for (int i = 0; i < n; i++) row.theta[i] = smp.theta[i];
-        row.current_cmd = i_cmd;
-        row.current = smp.current;
-        row.i_comp = in.i_comp;
-        row.feedforward = ff;
-        row.feedback = fb;
-        row.deflection = smp.theta_m - smp.theta[n - 1];
-        row.outer_update = outer;
-        bt[k] = t;
-        btip[k] = smp.theta[n - 1];
-        bref[k] = c->exp_kind == FA_EXP_MOTOR_STEP ? 0.0 : theta_ref;
-        bthm[k] = smp.theta_m;
-        bdef[k] = row.deflection;
-        bcur[k] = smp.current;
+        if (io->read(io->ctx, &smp)) { snprintf(err, errlen, "error: plant read failed at t = %.4f s", k * c->inner_period); rc = 1; break; }
+        if (k == 0) fa_runner_init(r, c, ctl, &smp);
+        double i_cmd = fa_runner_step(r, &smp, &row);
+        fa_metrics_add(acc, &row, n);
         if (o->trace && k % o->decimate == 0) fa_trace_write(o->trace, &row, n);
         if (!isfinite(smp.theta_m) || !isfinite(smp.theta[n - 1]) || fabs(smp.theta_m) > 1e3) {
-            snprintf(err, errlen, "error: the simulation diverged at t = %.4f s (theta_m = %g rad)", t, smp.theta_m);
+            snprintf(err, errlen, "error: the simulation diverged at t = %.4f s (theta_m = %g rad)", row.t, smp.theta_m);
             rc = 1;
-            k++;
             break;
         }
         if (o->progress && k == next_progress) {
             fprintf(stderr, "\r%3ld %%", 100 * k / steps);
             next_progress += steps / 10;
         }
-        if (io->command(io->ctx, i_cmd)) { snprintf(err, errlen, "error: plant command failed at t = %.4f s", t); rc = 1; k++; break; }
+        if (io->command(io->ctx, i_cmd)) { snprintf(err, errlen, "error: plant command failed at t = %.4f s", row.t); rc = 1; break; }
     }
     if (o->progress) fprintf(stderr, "\r      \r");
-    fa__metrics(c, ctl, bt, btip, bref, bthm, bdef, bcur, k, m);
-    free(buf);
+    fa_metrics_finish(acc, m);
+    free(r);
+    free(acc);
     return rc;
 }
-
 
 /* ---------- controllers from the config ---------- */
 

@@ -54,6 +54,38 @@ typedef struct {
     long n_rows;
 } fa_metrics;
 
+/* Incremental metrics of a run (fixed size, no allocation: usable in a real-time loop). */
+#define FA_METRICS_WINDOW 4096
+typedef struct {
+    double T, target, scale, dir, t_start, t_last;
+    int motor_step, window;
+    double ise, max_defl, peak_current, peak_over, last_out_1, last_out_2, last_out_5;
+    long n;
+    double ring_tip[FA_METRICS_WINDOW], ring_motor[FA_METRICS_WINDOW];   /* last 50 ms */
+} fa_metrics_acc;
+
+void fa_metrics_init(fa_metrics_acc *a, const fa_config *cfg);
+void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses);
+void fa_metrics_finish(const fa_metrics_acc *a, fa_metrics *m);
+
+/* One control period of the configured experiment: the scheme and the inner loop, from
+ * one sample to one current command.  No allocation, no I/O: the simulation loop and the
+ * real-time rig loop both call it. */
+typedef struct {
+    const fa_config *cfg;
+    const fa_controllers *ctl;
+    fa_inner_state inner;
+    fa_scheme1_state s1;
+    fa_feedforward_state ffs;
+    fa_tip_reference_state tfs;
+    long k;                          /* inner samples so far */
+    double theta_mr, ff, fb, theta_nr;
+} fa_runner;
+
+void fa_runner_init(fa_runner *r, const fa_config *cfg, const fa_controllers *ctl, const fa_sample *first);
+/* Returns the current command [A] for this sample and fills the trace row. */
+double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row);
+
 typedef struct {
     FILE *trace;                     /* NULL: no trace */
     int decimate;
