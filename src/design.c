@@ -248,11 +248,26 @@ static int fa__rt_block(const fa_rat *g, double T, fa_rat_split *split, fa_ztf *
     fa_sos_coeffs sos;
     if (split) *split = s;
     if (s.poly.deg >= FLEXARM_FF_NPOLY) return -1;
-    if (fa__proper_to_sos(&s.proper, T, &z, &sos) != 0) return -1;
-    if (pz) *pz = z;
     double c[FLEXARM_FF_NPOLY] = {0};
     for (int k = 0; k <= s.poly.deg; k++) c[k] = s.poly.c[k];
-    return fa_feedforward_init(rt, c, FLEXARM_FF_NPOLY, &sos) == FA_OK ? 0 : -1;
+    /* R/den = R(0)/den(0) + s R1/den: c0 becomes g(0) and R1/den runs on the velocity
+     * (see include/flexarm/feedforward.h) */
+    fa_rat r1 = s.proper;
+    int input = 0;
+    if (s.proper.den.c[0] != 0.0 && s.proper.den.deg > 0) {
+        double t0 = s.proper.num.c[0] / s.proper.den.c[0];
+        c[0] += t0;
+        fa_poly td = fa_poly_scale(&s.proper.den, t0);
+        fa_poly rr = fa_poly_sub(&s.proper.num, &td);
+        r1.num = fa_poly_const(0.0);
+        r1.num.deg = rr.deg > 0 ? rr.deg - 1 : 0;
+        for (int k = 1; k <= rr.deg; k++) r1.num.c[k - 1] = rr.c[k];
+        if (r1.num.deg >= r1.den.deg) r1.num.deg = r1.den.deg - 1;   /* the cancelled top term */
+        input = 1;
+    }
+    if (fa__proper_to_sos(&r1, T, &z, &sos) != 0) return -1;
+    if (pz) *pz = z;
+    return fa_feedforward_init_ex(rt, c, FLEXARM_FF_NPOLY, &sos, input) == FA_OK ? 0 : -1;
 }
 
 /* eq. 46: N(z) = Z[ĝ/s^3] / Z[1/s^3], via Z[G/s^3] = ZOH(G/s^2)/(1 - z^-1).  Stored
@@ -423,14 +438,23 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
     /* feedforward */
     if (d->n_imag > 0) {
         d->has_ff = 0;
+        snprintf(d->ff_note, sizeof d->ff_note,
+                 "the tip has %d zero(s) on the imaginary axis, which no stable feedforward can invert", d->n_imag);
     } else {
         d->has_ff = 1;
         fa__feedforward(d);
-        if (fa__rt_block(&d->ghat, o->T, &d->ghat_split, &d->ghat_proper_z, &d->ff) != 0)
-            return fa__fail(err, errlen, "design: feedforward needs derivatives above the 4th or more than %d sections",
-                            FLEXARM_SOS_MAX);
-        if (fa__rt_block(&d->fhat, o->T, &d->fhat_split, &d->fhat_proper_z, &d->tipref) != 0)
-            return fa__fail(err, errlen, "design: tip reference filter does not fit the real-time block");
+        if (fa__rt_block(&d->ghat, o->T, &d->ghat_split, &d->ghat_proper_z, &d->ff) != 0) {
+            /* e.g. a chain of 3+ masses with B_n = 0: relative degree > 2 (Lemma 1) */
+            d->has_ff = 0;
+            snprintf(d->ff_note, sizeof d->ff_note,
+                     "feedforward needs derivative %d of the trajectory (the header block takes up to the 4th) "
+                     "or more than %d sections", d->ghat_split.poly.deg, FLEXARM_SOS_MAX);
+        } else if (fa__rt_block(&d->fhat, o->T, &d->fhat_split, &d->fhat_proper_z, &d->tipref) != 0) {
+            d->has_ff = 0;
+            snprintf(d->ff_note, sizeof d->ff_note, "tip reference filter does not fit the real-time block");
+        }
+    }
+    if (d->has_ff) {
         d->has_Nz = d->ghat_split.poly.deg <= 2 && fa__eq46(d, o->T, &d->Nz) == 0;
         for (int i = 0; i < n; i++) {
             d->upsilon[i].num = d->num[i];

@@ -81,7 +81,8 @@ typedef struct {
     double complex rho[FA_DESIGN_MAX_POLES];
     fa_ztf rho_factor;          /* prod (1 - rho z^-1)/(1 - rho) (§5.2.3) */
     /* -- feedforward (items 3) -- */
-    int has_ff;                 /* 0 when the tip has imaginary-axis zeros */
+    int has_ff;                 /* 0: no feedforward (reason in ff_note) */
+    char ff_note[200];
     double P[3];                /* Taylor part of prod (b_j + s)/(b_j - s) */
     fa_rat ghat;                /* ĝ_n(s) (eq. 48) */
     fa_rat fhat;                /* f̂(s) = g_n ĝ_n (eq. 49) */

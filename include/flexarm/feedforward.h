@@ -4,14 +4,16 @@
  * Both are rational functions of s whose numerator may exceed the denominator in
  * degree by up to 4 (Lemma 1), so both are realised as one block:
  *
- *   y = c0 p + c1 p' + c2 p'' + c3 p''' + c4 p''''  +  P(z) p      (eq. 50)
+ *   y = c0 p + c1 p' + c2 p'' + c3 p''' + c4 p''''  +  P(z) p^(m)      (eq. 50)
  *
  * the polynomial part applied to the trajectory's analytic derivatives
- * (fa_traj_sample: pos, vel, acc, jerk, snap) and the strictly proper part ĝ_np(s),
- * discretised with the triangle hold (exact when the position is piecewise linear
- * between samples, which a smooth trajectory is to O(T^2)) and realised as a cascade
- * of second-order sections driven by the sampled position.  The design (host,
- * src/design.c) computes the coefficients; this header only runs them.
+ * (fa_traj_sample: pos, vel, acc, jerk, snap) and a strictly proper part, realised as a
+ * cascade of second-order sections driven by the m-th derivative (`proper_input`).
+ * The design (src/design.c) uses m = 1: g = sum c_k s^k + s R(s), c0 = g(0) exactly, so
+ * the position (large) never passes through a filter whose output cancels against
+ * c0 p (in float that cancellation cost three digits), and R(s) is discretised with the
+ * triangle hold, exact when the velocity is piecewise linear - which a parabola's is.
+ * The design computes the coefficients; this header only runs them.
  *
  * A minimum-phase single-mode arm gives ĝ_1 = 1 + (c/p) s + (m/p) s^2: the same block
  * with c0..c2 and an empty proper part.  A minimum-phase arm has f̂ = 1: c0 = 1.
@@ -30,7 +32,8 @@
 
 typedef struct {
     fa_real c[FLEXARM_FF_NPOLY];   /* polynomial part, on pos, vel, acc, jerk, snap */
-    fa_sos_coeffs proper;          /* strictly proper part on pos; 0 sections, gain 0 = none */
+    fa_sos_coeffs proper;          /* strictly proper part; 0 sections, gain 0 = none */
+    int proper_input;              /* derivative driving it: 0 pos, 1 vel, .. 4 snap */
 } fa_feedforward_coeffs;
 
 typedef struct {
@@ -39,12 +42,15 @@ typedef struct {
     unsigned long bad_inputs;
 } fa_feedforward_state;
 
-/* poly: n_poly (0..5) coefficients c0.. (the rest are 0); proper: NULL for none. */
-static inline int fa_feedforward_init(fa_feedforward_coeffs *c, const fa_real *poly, int n_poly,
-                                      const fa_sos_coeffs *proper)
+/* poly: n_poly (0..5) coefficients c0.. (the rest are 0); proper: NULL for none, driven
+ * by derivative proper_input (0..4) of the trajectory. */
+static inline int fa_feedforward_init_ex(fa_feedforward_coeffs *c, const fa_real *poly, int n_poly,
+                                         const fa_sos_coeffs *proper, int proper_input)
 {
     int k;
     if (n_poly < 0 || n_poly > FLEXARM_FF_NPOLY || (n_poly > 0 && !poly)) return FA_EINVAL;
+    if (proper_input < 0 || proper_input >= FLEXARM_FF_NPOLY) return FA_EINVAL;
+    c->proper_input = proper_input;
     for (k = 0; k < FLEXARM_FF_NPOLY; k++) {
         c->c[k] = k < n_poly ? poly[k] : FA_R(0.0);
         if (!fa__is_finite(c->c[k])) return FA_EINVAL;
@@ -57,6 +63,24 @@ static inline int fa_feedforward_init(fa_feedforward_coeffs *c, const fa_real *p
         (void)fa_sos_init(&c->proper, FA_R(0.0));
     }
     return FA_OK;
+}
+
+/* The same with the proper part (if any) driven by the position. */
+static inline int fa_feedforward_init(fa_feedforward_coeffs *c, const fa_real *poly, int n_poly,
+                                      const fa_sos_coeffs *proper)
+{
+    return fa_feedforward_init_ex(c, poly, n_poly, proper, 0);
+}
+
+static inline fa_real fa__traj_deriv(const fa_traj_sample *p, int k)
+{
+    switch (k) {
+    case 1: return p->vel;
+    case 2: return p->acc;
+    case 3: return p->jerk;
+    case 4: return p->snap;
+    default: return p->pos;
+    }
 }
 
 static inline int fa__traj_sample_finite(const fa_traj_sample *p)
@@ -75,7 +99,8 @@ static inline fa_real fa__ff_poly(const fa_feedforward_coeffs *c, const fa_traj_
 static inline void fa_feedforward_reset(const fa_feedforward_coeffs *c, fa_feedforward_state *s,
                                         const fa_traj_sample *p0)
 {
-    fa_real x = fa__is_finite(p0->pos) ? p0->pos : FA_R(0.0);
+    fa_real x = fa__traj_deriv(p0, c->proper_input);
+    if (!fa__is_finite(x)) x = FA_R(0.0);
     fa_sos_reset(&c->proper, &s->proper, x);
     s->y_last = fa__traj_sample_finite(p0) ? fa__ff_poly(c, p0) + s->proper.y_last : FA_R(0.0);
     s->bad_inputs = 0;
@@ -85,7 +110,7 @@ static inline fa_real fa_feedforward_step(const fa_feedforward_coeffs *c, fa_fee
                                           const fa_traj_sample *p)
 {
     if (!fa__traj_sample_finite(p)) { s->bad_inputs++; return s->y_last; }
-    s->y_last = fa__ff_poly(c, p) + fa_sos_step(&c->proper, &s->proper, p->pos);
+    s->y_last = fa__ff_poly(c, p) + fa_sos_step(&c->proper, &s->proper, fa__traj_deriv(p, c->proper_input));
     return s->y_last;
 }
 

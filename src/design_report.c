@@ -1,0 +1,208 @@
+/* design_report.c - human-readable design report and the C header emitter (design.h). */
+#include <math.h>
+#include <string.h>
+
+#include "design.h"
+
+static void fa__print_poly(FILE *f, const fa_poly *p, const char *var)
+{
+    int first = 1;
+    for (int k = p->deg; k >= 0; k--) {
+        double c = p->c[k];
+        if (c == 0.0 && !(k == 0 && first)) continue;
+        if (first) fprintf(f, "%s", c < 0 ? "-" : "");
+        else fprintf(f, " %s ", c < 0 ? "-" : "+");
+        double a = fabs(c);
+        if (k == 0 || fabs(a - 1.0) > 1e-12) fprintf(f, "%.7g", a);
+        if (k > 0) fprintf(f, "%s%s", (k == 0 || fabs(a - 1.0) > 1e-12) ? " " : "", var);
+        if (k > 1) fprintf(f, "^%d", k);
+        first = 0;
+    }
+}
+
+static void fa__print_rat(FILE *f, const char *name, const fa_rat *g)
+{
+    fprintf(f, "  %s = (", name);
+    fa__print_poly(f, &g->num, "s");
+    fprintf(f, ") / (");
+    fa__print_poly(f, &g->den, "s");
+    fprintf(f, ")\n");
+}
+
+static void fa__print_ztf(FILE *f, const char *name, const fa_ztf *g)
+{
+    fprintf(f, "  %s = (", name);
+    for (int k = 0; k <= g->b.deg; k++) fprintf(f, "%s%.10g z^-%d", k ? " + " : "", g->b.c[k], k);
+    fprintf(f, ")\n      / (");
+    for (int k = 0; k <= g->a.deg; k++) fprintf(f, "%s%.10g z^-%d", k ? " + " : "", g->a.c[k], k);
+    fprintf(f, ")\n");
+}
+
+static void fa__print_c(FILE *f, double complex z)
+{
+    if (cimag(z) == 0.0) fprintf(f, "%.8g", creal(z));
+    else fprintf(f, "%.8g %c j%.8g", creal(z), cimag(z) < 0 ? '-' : '+', fabs(cimag(z)));
+}
+
+static void fa__print_zeros(FILE *f, const char *what, const double complex *z, int n)
+{
+    fprintf(f, "  %-28s", what);
+    if (n == 0) fprintf(f, "none");
+    for (int i = 0; i < n; i++) {
+        if (i) fprintf(f, ", ");
+        fa__print_c(f, z[i]);
+    }
+    fprintf(f, "  [rad/s]\n");
+}
+
+static void fa__print_block(FILE *f, const char *name, const fa_feedforward_coeffs *c)
+{
+    fprintf(f, "  %s: %.10g p + %.10g p' + %.10g p'' + %.10g p''' + %.10g p''''", name, c->c[0], c->c[1],
+            c->c[2], c->c[3], c->c[4]);
+    if (c->proper.n_sections > 0 || c->proper.gain != 0.0) {
+        fprintf(f, "\n      + SOS(p^(%d)), gain %.10g:", c->proper_input, c->proper.gain);
+        for (int k = 0; k < c->proper.n_sections; k++) {
+            const fa_biquad_coeffs *q = &c->proper.sec[k];
+            fprintf(f, "\n        [%.10g %.10g %.10g | 1 %.10g %.10g]", q->b0, q->b1, q->b2, q->a1, q->a2);
+        }
+    }
+    fprintf(f, "\n");
+}
+
+void fa_design_print(const fa_design *d, FILE *f)
+{
+    int n = d->n;
+    char name[64];
+    fprintf(f, "flexarm design: %d mass%s, T = %g ms\n\n", n, n == 1 ? "" : "es", 1e3 * d->T);
+    fprintf(f, "Beam (motor angle -> masses), d(s) monic:\n");
+    fprintf(f, "  d(s) = ");
+    fa__print_poly(f, &d->den, "s");
+    fprintf(f, "\n");
+    for (int i = 0; i < n; i++) {
+        fa_rat g = {d->num[i], d->den};
+        snprintf(name, sizeof name, "g_%d(s)%s", i + 1, i == n - 1 ? " [tip]" : "");
+        fa__print_rat(f, name, &g);
+    }
+    for (int i = 0; i < n; i++)
+        fprintf(f, "  g_%d(0) = %.9f%s\n", i + 1, d->dc_gain[i],
+                fabs(d->dc_gain[i] - 1.0) > 1e-6 ? "   WARNING: not 1 (rows of A should sum to -B)" : "");
+    fprintf(f, "\nVibration modes:\n");
+    for (int k = 0; k < d->n_modes; k++)
+        fprintf(f, "  omega_%d = %.8g rad/s (%.5g Hz), damping ratio %.4g\n", k + 1, d->omega[k],
+                d->omega[k] / (2 * M_PI), d->zeta[k]);
+    fprintf(f, "\nZeros of the tip g_n(s):\n");
+    fa__print_zeros(f, "minimum phase a_i:", d->zeros_mp, d->n_mp);
+    fa__print_zeros(f, "non-minimum phase b_j:", d->zeros_nmp, d->n_nmp);
+    fa__print_zeros(f, "on the imaginary axis:", d->zeros_imag, d->n_imag);
+    fprintf(f, "  K-bar = %.8g (eq. 48)\n", d->Kbar);
+    fprintf(f, "\nDiscrete tip model (triangle hold, eq. 34):\n");
+    fa__print_ztf(f, "g_n(z)", &d->gz);
+    if (d->has_inner) {
+        fprintf(f, "\nInner loop (eq. 36), delay D = %d:\n", d->Mz_delay);
+        fa__print_ztf(f, "M(z)", &d->Mz);
+        fprintf(f, "  DC gain %.9f\n", fa_ztf_dc(&d->Mz));
+        fa__print_zeros(f, "zeros to cancel (rho_i):", d->rho, d->n_rho);
+        fa__print_ztf(f, "prod(1 - rho z^-1)/(1 - rho)", &d->rho_factor);
+    }
+    if (!d->has_ff) {
+        fprintf(f, "\nNo feedforward: %s.\n", d->ff_note);
+        return;
+    }
+    fprintf(f, "\nOptimal feedforward for parabolas (eqs. 47-50):\n");
+    fprintf(f, "  P(s) = %.8g + %.8g s + %.8g s^2\n", d->P[0], d->P[1], d->P[2]);
+    fa__print_rat(f, "g^_n(s)", &d->ghat);
+    fprintf(f, "  polynomial part (eq. 50): ");
+    fa__print_poly(f, &d->ghat_split.poly, "s");
+    fprintf(f, "\n");
+    fa__print_rat(f, "proper part", &d->ghat_split.proper);
+    fa__print_rat(f, "f^(s) = g_n g^_n", &d->fhat);
+    fprintf(f, "  derivatives of the trajectory needed: up to %d\n", d->ghat_split.poly.deg);
+    if (d->has_Nz) fa__print_ztf(f, "z^-1 N(z) (eq. 46)", &d->Nz);
+    fprintf(f, "\nReferences of the masses, Upsilon(s) (eq. 61):\n");
+    for (int i = 0; i < n; i++) {
+        snprintf(name, sizeof name, "Upsilon_%d(s)", i + 1);
+        fa__print_rat(f, name, &d->upsilon[i]);
+    }
+    fprintf(f, "\nPayload (eq. 67), tip mass m_n = %g:\n  det(M) d(s) = ", d->tip_mass);
+    fa__print_poly(f, &d->d_fixed, "s");
+    fprintf(f, " + m_n (");
+    fa__print_poly(f, &d->d_mass, "s");
+    fprintf(f, ")\n");
+    fprintf(f, "\nTrajectory sizing (eqs. 51-52): deflection = ");
+    for (int k = 1; k <= 4; k++) fprintf(f, "%s%.6g p^(%d)", k > 1 ? " + " : "", d->defl_taylor[k], k);
+    fprintf(f, " + ...\n");
+    if (d->acc_max > 0.0) {
+        fprintf(f, "  deflection limit %.4g mrad -> parabola acceleration %.6g mrad/s^2\n", 1e3 * d->deflection_limit,
+                1e3 * d->acc_max);
+        if (d->ghat_split.poly.deg > 2)
+            fprintf(f, "  quasi-parabola: acceleration %.6g mrad/s^2, d^2acc/dt^2 <= %.6g mrad/s^4\n", 1e3 * d->qp_acc,
+                    1e3 * d->qp_snap);
+    }
+    fprintf(f, "\nReal-time blocks (include/flexarm/feedforward.h):\n");
+    fa__print_block(f, "feedforward", &d->ff);
+    fa__print_block(f, "tip reference", &d->tipref);
+}
+
+static void fa__emit_real(FILE *f, double x)
+{
+    fprintf(f, "FA_R(%.17e)", x);
+}
+
+static void fa__emit_block(FILE *f, const char *name, const char *type, const fa_feedforward_coeffs *c)
+{
+    fprintf(f, "static const %s %s = {\n    {", type, name);
+    for (int k = 0; k < FLEXARM_FF_NPOLY; k++) {
+        if (k) fprintf(f, ", ");
+        fa__emit_real(f, c->c[k]);
+    }
+    fprintf(f, "},\n    {%d, ", c->proper.n_sections);
+    fa__emit_real(f, c->proper.gain);
+    fprintf(f, ", {");
+    for (int k = 0; k < c->proper.n_sections; k++) {
+        const fa_biquad_coeffs *q = &c->proper.sec[k];
+        fprintf(f, "%s\n        {", k ? "," : "");
+        fa__emit_real(f, q->b0); fprintf(f, ", ");
+        fa__emit_real(f, q->b1); fprintf(f, ", ");
+        fa__emit_real(f, q->b2); fprintf(f, ", ");
+        fa__emit_real(f, q->a1); fprintf(f, ", ");
+        fa__emit_real(f, q->a2); fprintf(f, "}");
+    }
+    if (c->proper.n_sections == 0) fprintf(f, "{FA_R(1.0), FA_R(0.0), FA_R(0.0), FA_R(0.0), FA_R(0.0)}");
+    fprintf(f, "}},\n    %d\n};\n\n", c->proper_input);
+}
+
+int fa_design_emit_header(const fa_design *d, FILE *f)
+{
+    int maxsec = 1;
+    if (!d->has_ff) return -1;
+    if (d->ff.proper.n_sections > maxsec) maxsec = d->ff.proper.n_sections;
+    if (d->tipref.proper.n_sections > maxsec) maxsec = d->tipref.proper.n_sections;
+    for (int i = 0; i < d->n; i++)
+        if (d->mass_ref_ok[i] && d->mass_ref_rt[i].proper.n_sections > maxsec)
+            maxsec = d->mass_ref_rt[i].proper.n_sections;
+    fprintf(f, "/* Generated by flexarm-run design: feedforward coefficients for the header library.\n"
+               " * %d mass%s, T = %.17g s.  Do not edit; regenerate from the configuration. */\n",
+            d->n, d->n == 1 ? "" : "es", d->T);
+    fprintf(f, "#ifndef FLEXARM_DESIGN_COEFFS_H\n#define FLEXARM_DESIGN_COEFFS_H\n\n");
+    fprintf(f, "#include \"flexarm/feedforward.h\"\n\n");
+    fprintf(f, "#if FLEXARM_SOS_MAX < %d\n#error \"these coefficients need FLEXARM_SOS_MAX >= %d\"\n#endif\n\n", maxsec,
+            maxsec);
+    fprintf(f, "#define FLEXARM_DESIGN_N_MASSES %d\n#define FLEXARM_DESIGN_PERIOD ", d->n);
+    fa__emit_real(f, d->T);
+    fprintf(f, "\n\n/* theta_mr = g^_n(s) P_p (eqs. 48, 50) */\n");
+    fa__emit_block(f, "flexarm_design_feedforward", "fa_feedforward_coeffs", &d->ff);
+    fprintf(f, "/* theta_nr = f^(s) P_p (eqs. 45, 49) */\n");
+    fa__emit_block(f, "flexarm_design_tip_reference", "fa_tip_reference_coeffs", &d->tipref);
+    for (int i = 0; i < d->n; i++) {
+        char nm[64];
+        if (!d->mass_ref_ok[i]) {
+            fprintf(f, "/* mass %d reference: needs derivatives above the 4th, not emitted */\n\n", i + 1);
+            continue;
+        }
+        snprintf(nm, sizeof nm, "flexarm_design_mass_reference_%d", i + 1);
+        fprintf(f, "/* theta_%dr = g_%d(s) g^_n(s) P_p = Upsilon_%d f^ P_p (eqs. 60-61) */\n", i + 1, i + 1, i + 1);
+        fa__emit_block(f, nm, "fa_feedforward_coeffs", &d->mass_ref_rt[i]);
+    }
+    fprintf(f, "#endif\n");
+    return ferror(f) ? -1 : 0;
+}
