@@ -727,6 +727,17 @@ START_TEST(test_sensor_failure_faults)
     ck_assert_uint_eq(M.msgs[f].u.fault.code, FA_FAULT_SENSOR);
     ck_assert(M.msgs[f + 1].u.sample.status & FA_STATUS_SENSOR_BAD);
     ck_assert(M.i_set == 0.0);
+    /* a NaN reading counts as a failed one */
+    M.sensor_fail = 0;
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(3, 1.0f, 3000, FA_MODE_CURRENT);
+    ck_assert(M.i_set == 1.0);
+    ck_assert_int_eq(R.fault, FA_FAULT_NONE);
+    M.tip_scale = NAN;
+    command_for(2, 1.0f, 3000, FA_MODE_CURRENT);
+    ck_assert_int_eq(R.fault, FA_FAULT_SENSOR);
+    ck_assert(M.i_set == 0.0);
 }
 END_TEST
 

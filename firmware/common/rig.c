@@ -229,6 +229,9 @@ void fa_rig_step_period(fa_rig *rig)
     counts = r->hal.read_encoder(r->hal.ctx);
     for (k = 0; k < FA_PROTO_MAX_INTER; k++) inter[k] = FA_R(0.0);
     sensor_bad = r->hal.read_sensors(r->hal.ctx, &tip, inter, n_inter) != 0;
+    if (!fa__is_finite(tip)) sensor_bad = 1;   /* a NaN reading is a failed one */
+    for (k = 0; k < n_inter; k++)
+        if (!fa__is_finite(inter[k])) sensor_bad = 1;
     i_meas = r->hal.read_current(r->hal.ctx);
     theta_m = fa_rig_counts_to_rad(r, counts);
 
