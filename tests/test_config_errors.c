@@ -148,17 +148,11 @@ START_TEST(test_unreadable_and_usage)
 }
 END_TEST
 
-/* docs/config.md is generated from the key table: it must be current. */
+/* docs/config.md and the man page's key summary are generated from the key table: both current. */
 START_TEST(test_config_doc_current)
 {
-    ck_assert_int_eq(WEXITSTATUS(system("build/flexarm-run config-doc > /tmp/flexarm-config-doc.md")), 0);
-    long la, lb;
-    char *a = fa_test_slurp("/tmp/flexarm-config-doc.md", &la), *b = fa_test_slurp("docs/config.md", &lb);
-    ck_assert_msg(b != NULL, "docs/config.md is missing");
-    ck_assert_msg(la == lb && memcmp(a, b, (size_t)la) == 0,
-                  "docs/config.md is stale: regenerate with build/flexarm-run config-doc > docs/config.md");
-    free(a);
-    free(b);
+    ck_assert_msg(WEXITSTATUS(system("scripts/gen-docs --check")) == 0,
+                  "docs/config.md or docs/flexarm-run.1 is stale: run scripts/gen-docs");
 }
 END_TEST
 
