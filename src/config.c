@@ -13,7 +13,7 @@
 #include "flexarm/inner.h"
 #include "flexarm/pid.h"
 
-typedef enum { KT_REAL, KT_INT, KT_ULONG, KT_BOOL, KT_ENUM, KT_LIST, KT_MATRIX } fa_key_type;
+typedef enum { KT_REAL, KT_INT, KT_ULONG, KT_BOOL, KT_ENUM, KT_LIST, KT_MATRIX, KT_STRING } fa_key_type;
 
 /* range kinds */
 enum { R_ANY = 0, R_GT = 1, R_GE = 2 };
@@ -149,6 +149,28 @@ static const fa_key fa_keys[] = {
     {"sim", "duration", KT_REAL, OFF(sim_duration), "1.0", R_GT, 0, 3600, "s", NULL, "Simulated time."},
     {"sim", "substeps", KT_INT, OFF(sim_substeps), "10", R_GE, 1, 10000, NULL,
      NULL, "RK4 steps per inner period."},
+
+    {"rig", "device", KT_STRING, OFF(rig_device), "/dev/ttyACM0", R_ANY, 0, INF, NULL,
+     NULL, "Serial device of the rig (USB CDC or UART), or a pseudo-terminal of the virtual rig."},
+    {"rig", "baud", KT_INT, OFF(rig_baud), "115200", R_GT, 0, 4000000, "bit/s", NULL, "Serial line speed (ignored by USB CDC)."},
+    {"rig", "mode", KT_ENUM, OFF(rig_mode), "current", R_ANY, 0, INF, NULL,
+     "current|inner", "current: the host closes both loops and sends currents; inner: the rig closes the inner loop and the host sends θmr."},
+    {"rig", "hello_timeout", KT_REAL, OFF(rig_hello_timeout), "3", R_GT, 0, 600, "s",
+     NULL, "How long to wait for the rig's HELLO after opening the port (boards may reset on open)."},
+    {"rig", "sample_timeout_periods", KT_INT, OFF(rig_sample_timeout_periods), "5", R_GE, 1, 100000, "periods",
+     NULL, "Abort when no SAMPLE arrives for this many periods."},
+    {"rig", "max_corrupt_rate", KT_REAL, OFF(rig_max_corrupt_rate), "0.05", R_GE, 0, 1, "1",
+     NULL, "Abort when the share of corrupt frames over the last second exceeds this."},
+    {"rig", "max_motor_angle", KT_REAL, OFF(rig_max_motor_angle), "3.2", R_GT, 0, INF, "rad",
+     NULL, "Abort (zero current, STOP) when |θm| exceeds this."},
+    {"rig", "max_deflection", KT_REAL, OFF(rig_max_deflection), "0.4", R_GT, 0, INF, "rad",
+     NULL, "Abort when |θm − θn| exceeds this (the single-mass beam's 400 mrad limit)."},
+    {"rig", "max_current", KT_REAL, OFF(rig_max_current), NULL, R_GT, 0, INF, "A",
+     NULL, "Abort when the measured current exceeds this (default: [motor] current_limit)."},
+    {"rig", "watchdog", KT_REAL, OFF(rig_watchdog), "0.05", R_GT, 0, 60, "s",
+     NULL, "Rig side: no valid COMMAND for this long gives zero current and a latched fault."},
+    {"rig", "realtime", KT_BOOL, OFF(rig_realtime), "true", R_ANY, 0, INF, NULL,
+     NULL, "Try SCHED_FIFO and mlockall for the control loop (reports when not permitted)."},
 
     {"output", "trace", KT_BOOL, OFF(write_trace), "true", R_ANY, 0, INF, NULL, NULL, "Write trace.csv."},
     {"output", "decimate", KT_INT, OFF(trace_decimate), "1", R_GE, 1, 1000000, NULL,
@@ -371,6 +393,10 @@ static int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
         }
         return fa__fail(p, line, "%s: '%s' is not one of %s", lab, value, k->enums);
     }
+    case KT_STRING:
+        if (strlen(value) >= FA_NAME_MAX) return fa__fail(p, line, "%s: value longer than %d characters", lab, FA_NAME_MAX - 1);
+        snprintf(base, FA_NAME_MAX, "%s", value);
+        break;
     case KT_LIST:
     case KT_MATRIX:
         if (fa__parse_list(value, (fa_list *)base, k->type == KT_MATRIX, why, sizeof why))
@@ -530,6 +556,7 @@ static int fa__validate(fa_parse_ctx *p)
     if (!fa__given(c, "inner", "coulomb_comp_pos")) c->inner_coulomb_comp_pos = c->inner_coulomb_comp;
     if (!fa__given(c, "inner", "coulomb_comp_neg")) c->inner_coulomb_comp_neg = c->inner_coulomb_comp;
     if (!fa__given(c, "inner", "current_limit")) c->inner_current_limit = c->motor_current_limit;
+    if (!fa__given(c, "rig", "max_current")) c->rig_max_current = c->motor_current_limit;
     if (fa__given(c, "inner", "H")) {
         if (c->inner_H.n != n)
             return fa__fail_key(p, "inner", "H", "[inner] H needs %d value%s (one per mass), got %d", n, n > 1 ? "s" : "", c->inner_H.n);
@@ -679,6 +706,7 @@ static void fa__range_text(const fa_key *k, char *buf, size_t len)
 {
     if (k->type == KT_ENUM) { snprintf(buf, len, "%s", k->enums); return; }
     if (k->type == KT_BOOL) { snprintf(buf, len, "true|false"); return; }
+    if (k->type == KT_STRING) { snprintf(buf, len, "text"); return; }
     if (k->type == KT_LIST || k->type == KT_MATRIX) { snprintf(buf, len, k->type == KT_MATRIX ? "n×n matrix" : "list"); return; }
     if (k->lo_kind == R_ANY && !isfinite(k->hi)) { snprintf(buf, len, "any"); return; }
     char lo[32] = "", hi[32] = "";

@@ -25,6 +25,7 @@ typedef enum { FA_EXP_TIP_TRAJECTORY = 0, FA_EXP_MOTOR_STEP = 1 } fa_experiment_
 typedef enum { FA_TRAJ_PARABOLIC = 0, FA_TRAJ_QUASI_PARABOLIC = 1, FA_TRAJ_STEP = 2 } fa_traj_kind;
 typedef enum { FA_FF_DESIGN = 0, FA_FF_NONE = 1, FA_FF_EXPLICIT = 2 } fa_ff_kind;
 typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
+typedef enum { FA_RIG_MODE_CURRENT = 0, FA_RIG_MODE_INNER = 1 } fa_rig_mode_kind;
 
 typedef struct {
     char path[FA_NAME_MAX];    /* the file it came from */
@@ -73,6 +74,11 @@ typedef struct {
     /* [sim] */
     double sim_duration;
     int sim_substeps;
+    /* [rig] */
+    char rig_device[FA_NAME_MAX];
+    int rig_baud, rig_mode, rig_sample_timeout_periods, rig_realtime;
+    double rig_hello_timeout, rig_max_corrupt_rate, rig_max_motor_angle, rig_max_deflection, rig_max_current,
+        rig_watchdog;
     /* [output] */
     int write_trace;
     int trace_decimate;
