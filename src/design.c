@@ -1,6 +1,8 @@
 /* design.c - see design.h.  Printing and header emission are in design_report.c. */
 #include "design.h"
 
+#include "flexarm/qparabola.h"
+
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
@@ -510,6 +512,29 @@ double fa_design_parabola_peak_deflection(const fa_design *d, double distance, d
     long steps = (long)(tend / Tf) + 1;
     for (long k = 0; k <= steps; k++) {
         fa_traj_sample p = fa_parabola_eval(&pc, (double)k * Tf);
+        peak = fmax(peak, fabs(fa_feedforward_step(&rt, &st, &p)));
+    }
+    return peak;
+}
+
+double fa_design_qparabola_peak_deflection(const fa_design *d, double distance, double acc, double snap)
+{
+    if (!d->has_ff || !(acc > 0.0) || !(snap > 0.0)) return NAN;
+    const fa_design_opts *o = &d->opts;
+    int im = o->deflection_mass >= 1 && o->deflection_mass <= d->n ? o->deflection_mass - 1 : d->n - 1;
+    fa_rat dt = fa__deflection_tf(d, im);
+    double Tf = d->T / 10.0;
+    fa_feedforward_coeffs rt;
+    if (fa__rt_block(&dt, Tf, NULL, NULL, &rt) != 0) return NAN;
+    fa_qparabola_coeffs qc;
+    if (fa_qparabola_init(&qc, 0.0, 0.0, distance, acc, snap) != FA_OK) return NAN;
+    fa_feedforward_state st;
+    fa_traj_sample p0 = fa_qparabola_eval(&qc, 0.0);
+    fa_feedforward_reset(&rt, &st, &p0);
+    double tend = fa_qparabola_duration(&qc) + 10.0 / fmax(d->omega[0], 1e-3), peak = 0.0;
+    long steps = (long)(tend / Tf) + 1;
+    for (long k = 0; k <= steps; k++) {
+        fa_traj_sample p = fa_qparabola_eval(&qc, (double)k * Tf);
         peak = fmax(peak, fabs(fa_feedforward_step(&rt, &st, &p)));
     }
     return peak;

@@ -135,6 +135,10 @@ fa_rat_split fa_rat_split_proper(const fa_rat *g);
  * derivative (non-minimum phase): a parabola is not admissible there (Lemma 1). */
 double fa_design_parabola_peak_deflection(const fa_design *d, double distance, double acc);
 
+/* The same for the quasi-parabola of include/flexarm/qparabola.h (acceleration acc,
+ * snap bound `snap`), valid for every arm with a feedforward. */
+double fa_design_qparabola_peak_deflection(const fa_design *d, double distance, double acc, double snap);
+
 void fa_design_print(const fa_design *d, FILE *f);
 /* C header of static const coefficient structs for the header library. */
 int fa_design_emit_header(const fa_design *d, FILE *f);
