@@ -7,6 +7,7 @@
 
 #include "cli.h"
 #include "design.h"
+#include "emit.h"
 #include "run.h"
 
 static void print_sos(FILE *f, const char *name, const fa_sos_coeffs *c)
@@ -85,7 +86,7 @@ int fa_cli_design(int argc, char **argv)
     if (a.emit_header) {
         FILE *f = fopen(a.emit_header, "w");
         if (!f) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", a.emit_header, strerror(errno)); rc = 1; goto out; }
-        int e = fa_design_emit_header(d, f);
+        int e = fa_controllers_emit_header(cfg, &ctl, d, f);
         if (fclose(f) || e) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", a.emit_header); rc = 1; goto out; }
         if (!a.quiet) printf("\nwrote %s\n", a.emit_header);
     }

@@ -140,6 +140,12 @@ double fa_design_parabola_peak_deflection(const fa_design *d, double distance, d
 double fa_design_qparabola_peak_deflection(const fa_design *d, double distance, double acc, double snap);
 
 void fa_design_print(const fa_design *d, FILE *f);
+/* Pieces of the C-header emitters (here and src/emit.c): an fa_real literal, an
+ * fa_sos_coeffs initializer, and a static const feedforward-block definition. */
+void fa_emit_real(FILE *f, double x);
+void fa_emit_sos(FILE *f, const fa_sos_coeffs *c);
+void fa_emit_ff_block(FILE *f, const char *name, const char *type, const fa_feedforward_coeffs *c);
+
 /* C header of static const coefficient structs for the header library. */
 int fa_design_emit_header(const fa_design *d, FILE *f);
 

@@ -143,32 +143,39 @@ void fa_design_print(const fa_design *d, FILE *f)
     fa__print_block(f, "tip reference", &d->tipref);
 }
 
-static void fa__emit_real(FILE *f, double x)
+void fa_emit_real(FILE *f, double x)
 {
     fprintf(f, "FA_R(%.17e)", x);
 }
 
-static void fa__emit_block(FILE *f, const char *name, const char *type, const fa_feedforward_coeffs *c)
+void fa_emit_sos(FILE *f, const fa_sos_coeffs *c)
+{
+    fprintf(f, "{%d, ", c->n_sections);
+    fa_emit_real(f, c->gain);
+    fprintf(f, ", {");
+    for (int k = 0; k < c->n_sections; k++) {
+        const fa_biquad_coeffs *q = &c->sec[k];
+        fprintf(f, "%s\n        {", k ? "," : "");
+        fa_emit_real(f, q->b0); fprintf(f, ", ");
+        fa_emit_real(f, q->b1); fprintf(f, ", ");
+        fa_emit_real(f, q->b2); fprintf(f, ", ");
+        fa_emit_real(f, q->a1); fprintf(f, ", ");
+        fa_emit_real(f, q->a2); fprintf(f, "}");
+    }
+    if (c->n_sections == 0) fprintf(f, "{FA_R(1.0), FA_R(0.0), FA_R(0.0), FA_R(0.0), FA_R(0.0)}");
+    fprintf(f, "}}");
+}
+
+void fa_emit_ff_block(FILE *f, const char *name, const char *type, const fa_feedforward_coeffs *c)
 {
     fprintf(f, "static const %s %s = {\n    {", type, name);
     for (int k = 0; k < FLEXARM_FF_NPOLY; k++) {
         if (k) fprintf(f, ", ");
-        fa__emit_real(f, c->c[k]);
+        fa_emit_real(f, c->c[k]);
     }
-    fprintf(f, "},\n    {%d, ", c->proper.n_sections);
-    fa__emit_real(f, c->proper.gain);
-    fprintf(f, ", {");
-    for (int k = 0; k < c->proper.n_sections; k++) {
-        const fa_biquad_coeffs *q = &c->proper.sec[k];
-        fprintf(f, "%s\n        {", k ? "," : "");
-        fa__emit_real(f, q->b0); fprintf(f, ", ");
-        fa__emit_real(f, q->b1); fprintf(f, ", ");
-        fa__emit_real(f, q->b2); fprintf(f, ", ");
-        fa__emit_real(f, q->a1); fprintf(f, ", ");
-        fa__emit_real(f, q->a2); fprintf(f, "}");
-    }
-    if (c->proper.n_sections == 0) fprintf(f, "{FA_R(1.0), FA_R(0.0), FA_R(0.0), FA_R(0.0), FA_R(0.0)}");
-    fprintf(f, "}},\n    %d\n};\n\n", c->proper_input);
+    fprintf(f, "},\n    ");
+    fa_emit_sos(f, &c->proper);
+    fprintf(f, ",\n    %d\n};\n\n", c->proper_input);
 }
 
 int fa_design_emit_header(const fa_design *d, FILE *f)
@@ -188,11 +195,11 @@ int fa_design_emit_header(const fa_design *d, FILE *f)
     fprintf(f, "#if FLEXARM_SOS_MAX < %d\n#error \"these coefficients need FLEXARM_SOS_MAX >= %d\"\n#endif\n\n", maxsec,
             maxsec);
     fprintf(f, "#define FLEXARM_DESIGN_N_MASSES %d\n#define FLEXARM_DESIGN_PERIOD ", d->n);
-    fa__emit_real(f, d->T);
+    fa_emit_real(f, d->T);
     fprintf(f, "\n\n/* theta_mr = g^_n(s) P_p (eqs. 48, 50) */\n");
-    fa__emit_block(f, "flexarm_design_feedforward", "fa_feedforward_coeffs", &d->ff);
+    fa_emit_ff_block(f, "flexarm_design_feedforward", "fa_feedforward_coeffs", &d->ff);
     fprintf(f, "/* theta_nr = f^(s) P_p (eqs. 45, 49) */\n");
-    fa__emit_block(f, "flexarm_design_tip_reference", "fa_tip_reference_coeffs", &d->tipref);
+    fa_emit_ff_block(f, "flexarm_design_tip_reference", "fa_tip_reference_coeffs", &d->tipref);
     for (int i = 0; i < d->n; i++) {
         char nm[64];
         if (!d->mass_ref_ok[i]) {
@@ -201,7 +208,7 @@ int fa_design_emit_header(const fa_design *d, FILE *f)
         }
         snprintf(nm, sizeof nm, "flexarm_design_mass_reference_%d", i + 1);
         fprintf(f, "/* theta_%dr = g_%d(s) g^_n(s) P_p = Upsilon_%d f^ P_p (eqs. 60-61) */\n", i + 1, i + 1, i + 1);
-        fa__emit_block(f, nm, "fa_feedforward_coeffs", &d->mass_ref_rt[i]);
+        fa_emit_ff_block(f, nm, "fa_feedforward_coeffs", &d->mass_ref_rt[i]);
     }
     fprintf(f, "#endif\n");
     return ferror(f) ? -1 : 0;

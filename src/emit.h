@@ -1,0 +1,16 @@
+/* emit.h - the controllers of a run as a C header for the header library (firmware use).
+ *
+ * `flexarm-run design CONFIG --emit-header FILE` writes every real-time coefficient the
+ * run uses (inner loop, outer scheme, feedforward, tip reference filter, trajectory, mass
+ * references) as static const structs, so firmware needs no design code at run time.
+ * tests/test_emit.c replays a CLI trace through the emitted header and checks it. */
+#ifndef FLEXARM_EMIT_H
+#define FLEXARM_EMIT_H
+
+#include <stdio.h>
+
+#include "run.h"
+
+int fa_controllers_emit_header(const fa_config *cfg, const fa_controllers *ctl, const fa_design *d, FILE *f);
+
+#endif

@@ -1,0 +1,73 @@
+/* test_emit.c - `flexarm-run design --emit-header` writes a header that compiles (C99
+ * pedantic, float, Cortex-M4F when the cross compiler exists) and that, linked into a tiny
+ * program with only the header library, reproduces the CLI's own trace. */
+#include <check.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/wait.h>
+
+static int sh(const char *cmd)
+{
+    int st = system(cmd);
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+static const char *const configs[] = {"data/single_mass_scheme1.ini", "data/single_mass_motor_step.ini",
+                                      "data/two_mass_scheme1.ini"};
+
+START_TEST(test_emit_replay)
+{
+    const char *cfg = configs[_i];
+    char cmd[2048], out[256] = "";
+    FILE *probe = fopen(cfg, "r");
+    if (!probe) return;   /* a config not in this tree yet */
+    fclose(probe);
+    snprintf(cmd, sizeof cmd,
+             "set -e; d=/tmp/flexarm-emit-%d; rm -rf $d; mkdir -p $d; "
+             "build/flexarm-run design %s --emit-header $d/c.h --quiet; "
+             "build/flexarm-run run %s --out $d --quiet; "
+             "cc -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude -include $d/c.h tests/emit_replay.c -o $d/replay -lm; "
+             "$d/replay < $d/trace.csv > $d/result",
+             _i, cfg, cfg);
+    ck_assert_msg(sh(cmd) == 0, "emit/compile/replay failed for %s", cfg);
+    snprintf(cmd, sizeof cmd, "/tmp/flexarm-emit-%d/result", _i);
+    FILE *f = fopen(cmd, "r");
+    ck_assert(f && fgets(out, sizeof out, f));
+    fclose(f);
+    long rows;
+    double dmr, di;
+    ck_assert_int_eq(sscanf(out, "%ld %lf %lf", &rows, &dmr, &di), 3);
+    ck_assert_msg(rows > 50, "%s: only %ld rows", cfg, rows);
+    /* %.17g traces round-trip doubles exactly, and the same header code runs on both sides */
+    ck_assert_msg(dmr < 1e-9 && di < 1e-9, "%s: replay differs: theta_mr %g rad, current %g A", cfg, dmr, di);
+
+    /* the same header in single precision and for Cortex-M4F */
+    snprintf(cmd, sizeof cmd,
+             "d=/tmp/flexarm-emit-%d; cc -std=c99 -pedantic -Wall -Wextra -Werror -DFLEXARM_REAL_FLOAT -Iinclude "
+             "-include $d/c.h tests/emit_replay.c -o $d/replay_f -lm && $d/replay_f < $d/trace.csv > $d/result_f",
+             _i);
+    ck_assert_msg(sh(cmd) == 0, "float build of the emitted header failed for %s", cfg);
+    if (sh("command -v arm-none-eabi-gcc >/dev/null") == 0) {
+        snprintf(cmd, sizeof cmd,
+                 "arm-none-eabi-gcc -std=c99 -pedantic -Wall -Wextra -Werror -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 "
+                 "-mfloat-abi=hard -DFLEXARM_REAL_FLOAT -Iinclude -fsyntax-only -x c /tmp/flexarm-emit-%d/c.h",
+                 _i);
+        ck_assert_msg(sh(cmd) == 0, "Cortex-M4F build of the emitted header failed for %s", cfg);
+    }
+}
+END_TEST
+
+int main(void)
+{
+    Suite *su = suite_create("emit");
+    TCase *tc = tcase_create("core");
+    tcase_set_timeout(tc, 120);
+    tcase_add_loop_test(tc, test_emit_replay, 0, (int)(sizeof configs / sizeof configs[0]));
+    suite_add_tcase(su, tc);
+    SRunner *sr = srunner_create(su);
+    srunner_run_all(sr, CK_NORMAL);
+    int nf = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return nf ? EXIT_FAILURE : EXIT_SUCCESS;
+}
