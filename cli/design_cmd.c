@@ -1,6 +1,7 @@
 /* flexarm-run design: print the designed transfer functions and controller coefficients;
  * --emit-header writes them as a C header for the header library. */
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,7 +21,7 @@ static void print_sos(FILE *f, const char *name, const fa_sos_coeffs *c)
     }
 }
 
-static void print_controllers(FILE *f, const fa_config *c, const fa_controllers *ctl)
+static void print_controllers(FILE *f, const fa_config *c, const fa_controllers *ctl, const fa_design *d)
 {
     fprintf(f, "\nController coefficients\n");
     fprintf(f, "  inner period T = %.6g s, outer period = %.6g s (ratio %d), computation delay %d sample(s)\n",
@@ -48,6 +49,17 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->ff.c[k]);
         fprintf(f, "\n");
         print_sos(f, "feedforward proper part", &ctl->ff.proper);
+        if (c->ff_kind == FA_FF_EXPLICIT && d->has_ff) {
+            int differs = ctl->ff.proper.n_sections != d->ff.proper.n_sections;
+            for (int k = 0; k < FLEXARM_FF_NPOLY; k++)
+                if (fabs((double)ctl->ff.c[k] - (double)d->ff.c[k]) > 1e-9 * (fabs((double)d->ff.c[k]) + 1e-12)) differs = 1;
+            if (differs) {
+                fprintf(f, "  note: the explicit [scheme] ff_coeffs (used) differ from the designed feedforward:\n    designed:");
+                for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)d->ff.c[k]);
+                fprintf(f, "\n");
+                print_sos(f, "designed proper part", &d->ff.proper);
+            }
+        }
     } else fprintf(f, "  feedforward: none\n");
     if (ctl->use_tip_filter) {
         fprintf(f, "  tip reference filter f̂ polynomial part:");
@@ -81,7 +93,7 @@ int fa_cli_design(int argc, char **argv)
     if (!a.quiet) {
         printf("flexarm design of %s\n\n", cfg->path);
         fa_design_print(d, stdout);
-        print_controllers(stdout, cfg, &ctl);
+        print_controllers(stdout, cfg, &ctl, d);
     }
     if (a.emit_header) {
         FILE *f = fopen(a.emit_header, "w");
