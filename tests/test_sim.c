@@ -16,7 +16,7 @@ START_TEST(test_energy_conservation)
 {
     fa_arm arm;
     fa_sim sim;
-    fa_sim_opts o = {0.003, 10, 0, 0, 0, 0, 1, 1.0, 0.0};
+    fa_sim_opts o = {.T = 0.003, .substeps = 10, .seed = 1, .payload_scale = 1.0};
     char err[256];
     memset(&arm, 0, sizeof arm);
     arm.beam.n = 2;
@@ -46,7 +46,7 @@ START_TEST(test_stiction_holds)
 {
     fa_arm arm;
     fa_sim sim;
-    fa_sim_opts o = {0.003, 10, 0, 0, 0, 0, 1, 1.0, 0.0};
+    fa_sim_opts o = {.T = 0.003, .substeps = 10, .seed = 1, .payload_scale = 1.0};
     char err[256];
     memset(&arm, 0, sizeof arm);
     arm.beam.n = 1;
@@ -96,8 +96,16 @@ START_TEST(test_inner_loop_matches_Mz)
     fclose(f);
     /* the simulated motor uses K/J, V/J rounded to 7 digits and RK4: agreement to 1e-6 rad */
     ck_assert_msg(worst < 1e-6, "sim vs M(z): %g rad", worst);
-    /* PAPER-NOTES: the linear M(z) step peaks at 1.0670 */
+    /* PAPER-NOTES: the linear M(z) step peaks at 1.0670, is within 5 % after 42 ms and
+     * within 1 % after 69 ms (one 3 ms sample of tolerance) */
     ck_assert_double_eq_tol(peak / 0.2, 1.0670, 5e-4);
+    int last5 = -1, last1 = -1;
+    for (int k = 0; k <= 100; k++) {
+        if (fabs(y[k] / 0.2 - 1.0) > 0.05) last5 = k;
+        if (fabs(y[k] / 0.2 - 1.0) > 0.01) last1 = k;
+    }
+    ck_assert_double_eq_tol((last5 + 1) * 0.003, 0.042, 0.0031);
+    ck_assert_double_eq_tol((last1 + 1) * 0.003, 0.069, 0.0031);
 }
 END_TEST
 
