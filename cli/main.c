@@ -92,7 +92,12 @@ int fa_cli_parse_common(int argc, char **argv, fa_cli_args *a)
 int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
 {
     char err[1024];
+    struct stat sb;
     if (!a->config) { fprintf(stderr, "flexarm-run: error: no CONFIG given (see --help)\n"); return 2; }
+    if (stat(a->config, &sb) == 0 && S_ISDIR(sb.st_mode)) {
+        fprintf(stderr, "%s: error: is a directory, not a config file\n", a->config);
+        return 2;
+    }
     if (fa_config_load(cfg, a->config, a->sets, a->n_sets, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
         return 2;
