@@ -94,8 +94,10 @@ static const fa_key fa_keys[] = {
     {"inner", "current_limit", KT_REAL, OFF(inner_current_limit), NULL, R_GT, 0, INF, "A",
      NULL, "Clamp on the commanded current (default: [motor] current_limit)."},
 
-    {"scheme", "type", KT_INT, OFF(scheme_type), "1", R_GE, 1, 1, NULL,
-     NULL, "Outer-loop scheme: 1 = tip feedback PD/PID plus feedforward (§5.3.1)."},
+    {"scheme", "type", KT_INT, OFF(scheme_type), "1", R_GE, 1, 3, NULL,
+     NULL, "Outer-loop scheme: 1 = tip feedback R(z) plus feedforward (§5.3.1, Fig. 26); 2 = positive unity tip "
+           "feedback, compensator and PD on the reduced plant (§5.3.2, Figs. 27, 34); 3 = state feedback on every "
+           "mass (§5.3.3, Fig. 28)."},
     {"scheme", "period", KT_REAL, OFF(outer_period), NULL, R_GT, 0, 1.0, "s",
      NULL, "Outer-loop period; an integer multiple of [inner] period (default: the inner period)."},
     {"scheme", "R_num", KT_LIST, OFF(scheme_R_num), NULL, R_ANY, 0, INF, "1",
@@ -115,6 +117,32 @@ static const fa_key fa_keys[] = {
      "design|none|explicit", "Feedforward: designed from the arm (inverse dynamics / ISE-optimal), none, or explicit ff_coeffs."},
     {"scheme", "ff_coeffs", KT_LIST, OFF(ff_coeffs), NULL, R_ANY, 0, INF, "s^k",
      NULL, "Explicit feedforward polynomial c0 c1 c2 … applied to θ, θ', θ'' … of the trajectory (up to 5)."},
+
+    {"scheme", "controller", KT_ENUM, OFF(controller), "given", R_ANY, 0, INF, NULL,
+     "given|pole_placement|lqr", "Outer feedback: given (R_num/R_den or PID gains; scheme 3: lambda), pole_placement "
+     "(schemes 1, 2: R(s) from poles, Tustin at [scheme] period, §7.4) or lqr (scheme 3: eq. 58 with lqr_R1, lqr_R2)."},
+    {"scheme", "poles", KT_MATRIX, OFF(pp_poles), NULL, R_ANY, 0, INF, "rad/s",
+     NULL, "pole_placement: closed-loop poles to place, rows 're im' (im > 0 stands for the pair re ± j im), e.g. "
+           "`-3.79 7.375`; as many as the form designs: pp_num_deg + 1 + pp_den_deg."},
+    {"scheme", "pp_num_deg", KT_INT, OFF(pp_num_deg), "1", R_GE, 0, 6, NULL,
+     NULL, "pole_placement: degree of the numerator r0 + r1 s + … of R(s) (1 = PD, 2 with pp_integral = PID)."},
+    {"scheme", "pp_den_deg", KT_INT, OFF(pp_den_deg), "0", R_GE, 0, 6, NULL,
+     NULL, "pole_placement: degree of the designed denominator 1 + d1 s + … (e.g. 1 for the §7.4.2 R1)."},
+    {"scheme", "pp_integral", KT_BOOL, OFF(pp_integral), "false", R_ANY, 0, INF, NULL,
+     NULL, "pole_placement: integral action (a fixed 1/s in R(s))."},
+    {"scheme", "pp_filter_tau", KT_REAL, OFF(pp_filter_tau), "0", R_GE, 0, INF, "s",
+     NULL, "pole_placement: time constant of the fixed filter 1/(1 + τ s)^k that makes the realised loop proper "
+           "(Tustin needs it); 0 = none."},
+    {"scheme", "pp_filter_order", KT_INT, OFF(pp_filter_order), "-1", R_GE, -1, 4, NULL,
+     NULL, "pole_placement: k of the fixed filter; -1 = the least that makes the realised loop proper."},
+    {"scheme", "lambda", KT_LIST, OFF(lambda), NULL, R_ANY, 0, INF, "rad/rad, rad·s/rad",
+     NULL, "Scheme 3, controller = given: Λ1 (n gains on the position errors) then Λ2 (n on their derivatives), eq. 71."},
+    {"scheme", "lqr_R1", KT_MATRIX, OFF(lqr_R1), NULL, R_ANY, 0, INF, "1",
+     NULL, "Scheme 3, lqr: state weight R1 of eq. 58 on (Θ, Θ'): 2n diagonal values, or a 2n×2n matrix."},
+    {"scheme", "lqr_R2", KT_REAL, OFF(lqr_R2), "1", R_GT, 0, INF, "1", NULL, "Scheme 3, lqr: weight R2 on γ (eq. 58)."},
+    {"scheme", "retune_payload", KT_BOOL, OFF(retune_payload), "false", R_ANY, 0, INF, NULL,
+     NULL, "Retune the designed feedforward, tip filter and mass references to the simulated tip mass through its "
+           "payload coefficient (eq. 67, Fig. 39); the feedback keeps the nominal design."},
 
     {"trajectory", "type", KT_ENUM, OFF(traj_kind), "parabolic", R_ANY, 0, INF, NULL,
      "parabolic|quasi_parabolic|step", "Tip trajectory shape (§5.2.2)."},
@@ -137,6 +165,18 @@ static const fa_key fa_keys[] = {
      NULL, "motor_step: hold the tip at zero as in the paper's motor experiments."},
     {"experiment", "payload_scale", KT_REAL, OFF(payload_scale), "1", R_GT, 0, INF, "1",
      NULL, "Scale of the simulated tip mass relative to the designed one (controllers keep the design)."},
+    {"experiment", "tip_mass", KT_REAL, OFF(tip_mass), NULL, R_GT, 0, INF, "(model units)",
+     NULL, "Simulated tip mass (the last diagonal entry of ℳ); instead of payload_scale."},
+    {"experiment", "motor_disturbance", KT_REAL, OFF(motor_disturbance), "0", R_ANY, 0, INF, "rad",
+     NULL, "Step δ1 added to the motor-angle reference θmr from motor_disturbance_time on (eq. 74, §5.1.2): a "
+           "persistent motor positioning error that the outer loop does not see directly."},
+    {"experiment", "motor_disturbance_time", KT_REAL, OFF(motor_disturbance_time), "0.6", R_GE, 0, INF, "s",
+     NULL, "Time of the motor-angle step δ1."},
+    {"experiment", "tip_disturbance", KT_REAL, OFF(tip_disturbance), "0", R_ANY, 0, INF, "rad",
+     NULL, "Perturbation δ2 of the tip (§5.1.2: erroneous initial conditions): the simulated tip angle is displaced "
+           "by this much at tip_disturbance_time (simulation only)."},
+    {"experiment", "tip_disturbance_time", KT_REAL, OFF(tip_disturbance_time), "0.6", R_GE, 0, INF, "s",
+     NULL, "Time of the tip perturbation δ2."},
     {"experiment", "target", KT_ENUM, OFF(target), "sim", R_ANY, 0, INF, NULL,
      "sim|rig", "Run against the simulator or a rig over a serial port."},
 
@@ -509,6 +549,59 @@ static int fa__det_sign_ok(const fa_list *m, int n)
     return 1;
 }
 
+/* The outer-loop controller choice ([scheme] type, controller and their keys). */
+static int fa__validate_outer(fa_parse_ctx *p, int n)
+{
+    fa_config *c = p->cfg;
+    int ty = c->scheme_type;
+    if (c->controller == FA_CTRL_POLE_PLACEMENT && ty == 3)
+        return fa__fail_key(p, "scheme", "controller", "[scheme] controller = pole_placement is for schemes 1 and 2; "
+                            "scheme 3 takes lqr or given (lambda)");
+    if (c->controller == FA_CTRL_LQR && ty != 3)
+        return fa__fail_key(p, "scheme", "controller", "[scheme] controller = lqr is for scheme 3 (type = 3)");
+    if (c->controller == FA_CTRL_POLE_PLACEMENT) {
+        int np = 0;
+        if (!fa__given(c, "scheme", "poles"))
+            return fa__fail_key(p, "scheme", "controller", "[scheme] controller = pole_placement needs poles");
+        if (c->pp_poles.n != 2 * c->pp_poles.rows)
+            return fa__fail_key(p, "scheme", "poles", "[scheme] poles: each row is 're im' (got %d value%s in %d row%s)",
+                                c->pp_poles.n, c->pp_poles.n == 1 ? "" : "s", c->pp_poles.rows, c->pp_poles.rows == 1 ? "" : "s");
+        for (int r = 0; r < c->pp_poles.rows; r++) np += c->pp_poles.v[2 * r + 1] != 0.0 ? 2 : 1;
+        int want = c->pp_num_deg + 1 + c->pp_den_deg;
+        if (np != want)
+            return fa__fail_key(p, "scheme", "poles", "[scheme] poles: %d pole%s given, the form (pp_num_deg = %d, "
+                                "pp_den_deg = %d) places %d", np, np == 1 ? "" : "s", c->pp_num_deg, c->pp_den_deg, want);
+    }
+    if (ty == 3 && c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
+        if (c->controller == FA_CTRL_GIVEN) {
+            if (!fa__given(c, "scheme", "lambda"))
+                return fa__fail_key(p, "scheme", "type", "[scheme] type = 3 needs lambda (controller = given) or controller = lqr");
+            if (c->lambda.n != 2 * n)
+                return fa__fail_key(p, "scheme", "lambda", "[scheme] lambda needs %d values (Λ1 then Λ2), got %d", 2 * n, c->lambda.n);
+        } else {
+            if (!fa__given(c, "scheme", "lqr_R1"))
+                return fa__fail_key(p, "scheme", "controller", "[scheme] controller = lqr needs lqr_R1");
+            if (!(c->lqr_R1.n == 2 * n && c->lqr_R1.rows == 1) && !(c->lqr_R1.n == 4 * n * n && c->lqr_R1.rows == 2 * n))
+                return fa__fail_key(p, "scheme", "lqr_R1", "[scheme] lqr_R1 must be %d diagonal values or a %d×%d matrix", 2 * n,
+                                    2 * n, 2 * n);
+        }
+    }
+    if (fa__given(c, "experiment", "tip_mass")) {
+        if (fa__given(c, "experiment", "payload_scale"))
+            return fa__fail_key(p, "experiment", "tip_mass", "[experiment] give tip_mass or payload_scale, not both");
+        c->payload_scale = c->tip_mass / c->beam_M.v[n * n - 1];
+    }
+    if (c->motor_disturbance != 0.0 && c->motor_disturbance_time >= c->sim_duration)
+        return fa__fail_key(p, "experiment", "motor_disturbance_time",
+                            "[experiment] motor_disturbance_time (%g s) is not before the end of the simulation (%g s)",
+                            c->motor_disturbance_time, c->sim_duration);
+    if (c->tip_disturbance != 0.0 && c->tip_disturbance_time >= c->sim_duration)
+        return fa__fail_key(p, "experiment", "tip_disturbance_time",
+                            "[experiment] tip_disturbance_time (%g s) is not before the end of the simulation (%g s)",
+                            c->tip_disturbance_time, c->sim_duration);
+    return 0;
+}
+
 static int fa__validate(fa_parse_ctx *p)
 {
     fa_config *c = p->cfg;
@@ -579,6 +672,7 @@ static int fa__validate(fa_parse_ctx *p)
     } else if (fa__given(c, "scheme", "R_den")) {
         return fa__fail_key(p, "scheme", "R_den", "[scheme] R_den given without R_num");
     }
+    if (fa__validate_outer(p, n)) return -1;
     if (!(c->pid_out_min < c->pid_out_max))
         return fa__fail_key(p, "scheme", "out_max", "[scheme] out_max (%g) must be > out_min (%g)", c->pid_out_max, c->pid_out_min);
     if (c->ff_kind == FA_FF_EXPLICIT) {

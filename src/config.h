@@ -25,6 +25,8 @@ typedef enum { FA_EXP_TIP_TRAJECTORY = 0, FA_EXP_MOTOR_STEP = 1 } fa_experiment_
 typedef enum { FA_TRAJ_PARABOLIC = 0, FA_TRAJ_QUASI_PARABOLIC = 1, FA_TRAJ_STEP = 2 } fa_traj_kind;
 typedef enum { FA_FF_DESIGN = 0, FA_FF_NONE = 1, FA_FF_EXPLICIT = 2 } fa_ff_kind;
 typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
+/* how the outer-loop feedback is obtained */
+typedef enum { FA_CTRL_GIVEN = 0, FA_CTRL_POLE_PLACEMENT = 1, FA_CTRL_LQR = 2 } fa_controller_kind;
 typedef enum { FA_RIG_MODE_CURRENT = 0, FA_RIG_MODE_INNER = 1 } fa_rig_mode_kind;
 
 typedef struct {
@@ -59,6 +61,14 @@ typedef struct {
     int pid_antiwindup;            /* fa_antiwindup */
     int ff_kind;                   /* fa_ff_kind */
     fa_list ff_coeffs;             /* explicit: c0 c1 c2 .. on θ, θ', θ'' .. */
+    int controller;                /* fa_controller_kind */
+    fa_list pp_poles;              /* rows (re, im) [rad/s]; im != 0: the conjugate pair */
+    int pp_num_deg, pp_den_deg, pp_integral, pp_filter_order;
+    double pp_filter_tau;
+    fa_list lambda;                /* scheme 3: Λ1 then Λ2 (2n) */
+    fa_list lqr_R1;                /* 2n diagonal values or a 2n×2n matrix */
+    double lqr_R2;
+    int retune_payload;
     /* [trajectory] */
     int traj_kind;
     double traj_start, traj_end, traj_t0, traj_acceleration, traj_max_deflection, traj_acc_dd;
@@ -67,6 +77,8 @@ typedef struct {
     double step_amplitude, step_time;
     int clamp_tip;
     double payload_scale;
+    double tip_mass;               /* simulated tip mass (model units); 0 = payload_scale */
+    double motor_disturbance, motor_disturbance_time, tip_disturbance, tip_disturbance_time;
     int target;
     /* [sensors] */
     double encoder_cpr, tip_noise_std;
@@ -84,8 +96,8 @@ typedef struct {
     int trace_decimate;
 
     /* which keys were given explicitly (index = key table index) */
-    unsigned char given[160];
-    int line_of[160];
+    unsigned char given[192];
+    int line_of[192];
 } fa_config;
 
 /* Diagnostics: errors are formatted "FILE:LINE: error: ..." (or "--set: error: ...")

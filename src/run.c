@@ -8,6 +8,7 @@
 
 #include "design.h"
 #include "discretize.h"
+#include "schemes.h"
 
 void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
 {
@@ -21,6 +22,8 @@ void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
     o->seed = cfg->seed;
     o->payload_scale = cfg->payload_scale;
     o->theta_m0 = cfg->exp_kind == FA_EXP_TIP_TRAJECTORY ? cfg->traj_start : 0.0;
+    o->tip_perturb = cfg->tip_disturbance;
+    o->tip_perturb_time = cfg->tip_disturbance_time;
 }
 
 static int fa__build_inner(const fa_config *c, fa_inner_coeffs *in, char *err, size_t errlen)
@@ -76,7 +79,7 @@ void fa_trace_header(FILE *f, int n)
 {
     fprintf(f, "t_s,theta_ref_rad,theta_nr_rad,theta_mr_rad,theta_m_rad");
     for (int i = 0; i < n; i++) fprintf(f, ",theta_%d_rad", i + 1);
-    fprintf(f, ",tip_rad,current_cmd_A,current_A,i_comp_A,feedforward_rad,feedback_rad,deflection_rad,outer_update\n");
+    fprintf(f, ",tip_rad,current_cmd_A,current_A,i_comp_A,feedforward_rad,feedback_rad,deflection_rad,outer_update,motor_disturbance_rad\n");
 }
 
 void fa_trace_write(FILE *f, const fa_trace_row *r, int n)
@@ -108,6 +111,12 @@ void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
     if (a->window < 1) a->window = 1;
     if (a->window > FA_METRICS_WINDOW) a->window = FA_METRICS_WINDOW;
     a->last_out_2 = a->last_out_5 = a->last_out_1 = -1.0;
+    a->end_ref = c->traj_end;
+    a->err_04 = -1.0;
+    a->t_dist = INFINITY;
+    if (c->motor_disturbance != 0.0) a->t_dist = c->motor_disturbance_time;
+    if (c->tip_disturbance != 0.0 && c->tip_disturbance_time < a->t_dist) a->t_dist = c->tip_disturbance_time;
+    a->dist_peak = a->dist_ise = -1.0;
 }
 
 void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
@@ -124,6 +133,19 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
         if (dev > 0.05 * a->scale) a->last_out_5 = r->t;
         double o = (y - a->target) * a->dir;
         if (o > a->peak_over) a->peak_over = o;
+    }
+    if (!a->motor_step) {
+        double track = fabs(tip - r->theta_nr), dev = fabs(tip - a->end_ref);
+        if (track > a->max_track) a->max_track = track;
+        /* ripple: the largest deviation once the reference has arrived */
+        if (fabs(r->theta_ref - a->end_ref) > 1e-9 * a->scale) a->ripple = 0.0;
+        else if (dev > a->ripple) a->ripple = dev;
+        if (a->err_04 < 0.0 && r->t >= a->t_start + 0.4 - 0.5 * a->T) a->err_04 = dev;
+        if (r->t >= a->t_dist - 0.5 * a->T) {
+            if (a->dist_peak < 0.0) a->dist_peak = a->dist_ise = 0.0;
+            if (track > a->dist_peak) a->dist_peak = track;
+            a->dist_ise += (tip - r->theta_nr) * (tip - r->theta_nr) * a->T;
+        }
     }
     a->ring_tip[a->n % a->window] = tip;
     a->ring_motor[a->n % a->window] = r->theta_m;
@@ -161,6 +183,11 @@ void fa_metrics_finish(const fa_metrics_acc *a, fa_metrics *m)
         m->tip_overshoot_pct = 100.0 * a->peak_over / a->scale;
         m->tip_sse = a->target - m->final_tip;
     }
+    m->tip_error_at_0_4s = a->err_04;
+    m->tip_ripple_pct = 100.0 * a->ripple / a->scale;
+    m->tip_max_tracking_error = a->max_track;
+    m->dist_peak = a->dist_peak;
+    m->dist_ise = a->dist_ise;
 }
 
 static void fa__kv(FILE *f, const char *k, double v, const char *unit_comment)
@@ -189,6 +216,29 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
         fa__kv(f, "tip_overshoot_pct", m->tip_overshoot_pct, "% of the move");
         fa__kv(f, "tip_steady_state_error_rad", m->tip_sse, "rad, end - mean of the last 50 ms");
         fa__kv(f, "final_tip_rad", m->final_tip, "rad");
+        fa__kv(f, "tip_error_at_0_4s_rad", m->tip_error_at_0_4s, "rad, |tip - end| 0.4 s after the move started (-1: not reached)");
+        fa__kv(f, "tip_error_at_0_4s_pct", m->tip_error_at_0_4s < 0 ? -1.0 : 100.0 * m->tip_error_at_0_4s / fabs(c->traj_end - c->traj_start),
+               "% of the move");
+        fa__kv(f, "tip_ripple_pct", m->tip_ripple_pct, "% of the move, largest |tip - end| after the reference arrived");
+        fa__kv(f, "tip_max_tracking_error_rad", m->tip_max_tracking_error, "rad, max |tip - theta_nr|");
+        if (m->dist_peak >= 0) {
+            fa__kv(f, "disturbance_peak_error_rad", m->dist_peak, "rad, max |tip - theta_nr| from the first disturbance on");
+            fa__kv(f, "disturbance_ise", m->dist_ise, "rad^2 s, integral of (tip - theta_nr)^2 from the first disturbance on");
+        }
+        fprintf(f, "scheme = %d\n", ctl->scheme);
+        if (ctl->outer_note[0]) fprintf(f, "outer_design = %s\n", ctl->outer_note);
+        if (ctl->n_cl_poles) {
+            fprintf(f, "closed_loop_poles =");
+            for (int i = 0; i < ctl->n_cl_poles; i++)
+                fprintf(f, " %.6g%+.6gj", ctl->cl_pole_re[i], ctl->cl_pole_im[i]);
+            fprintf(f, "   ; rad/s, designed loop with M(s) = 1\n");
+        }
+        if (ctl->scheme == 3) {
+            fprintf(f, "lambda =");
+            for (int i = 0; i < 2 * ctl->n_masses; i++) fprintf(f, " %.7g", ctl->lambda[i]);
+            fprintf(f, "   ; Lambda1 then Lambda2\n");
+        }
+        fprintf(f, "payload_scale = %.6g\npayload_retuned = %s\n", c->payload_scale, ctl->payload_retuned ? "true" : "false");
     }
     fa__kv(f, "tip_ise", m->tip_ise, "rad^2 s, integral of (tip - desired)^2");
     fa__kv(f, "max_deflection_rad", m->max_deflection, "rad, max |theta_m - tip|");
@@ -216,6 +266,7 @@ void fa_metrics_print(FILE *f, const fa_config *c, const fa_metrics *m)
 
 void fa_runner_init(fa_runner *r, const fa_config *c, const fa_controllers *ctl, const fa_sample *first)
 {
+    int n = ctl->n_masses;
     memset(r, 0, sizeof *r);
     r->cfg = c;
     r->ctl = ctl;
@@ -225,6 +276,43 @@ void fa_runner_init(fa_runner *r, const fa_config *c, const fa_controllers *ctl,
     if (ctl->use_feedforward) fa_feedforward_reset(&ctl->ff, &r->ffs, &p0);
     if (ctl->use_tip_filter) fa_tip_reference_reset(&ctl->tip_filter, &r->tfs, &p0);
     r->theta_mr = first->theta_m;
+    if (ctl->scheme == 2) fa_scheme2_reset(&ctl->scheme2, &r->s2, (fa_real)first->theta[n - 1]);
+    if (ctl->scheme == 3 && c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
+        fa_real thr[FLEXARM_MAX_MASSES], th[FLEXARM_MAX_MASSES];
+        for (int i = 0; i < n; i++) {
+            fa_feedforward_reset(&ctl->mass_ref[i], &r->mrs[i], &p0);
+            thr[i] = r->mrs[i].y_last;
+            th[i] = (fa_real)first->theta[i];
+        }
+        fa_state_feedback_reset(&ctl->state_fb, &r->sfs, thr, th);
+    }
+}
+
+/* The outer scheme for one outer period: sets r->theta_nr, ff, fb, theta_mr. */
+static void fa__outer_step(fa_runner *r, const fa_traj_sample *p, const fa_sample *smp)
+{
+    const fa_controllers *ctl = r->ctl;
+    int n = ctl->n_masses;
+    double tip = smp->theta[n - 1];
+    r->theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &r->tfs, p) : p->pos;
+    r->ff = ctl->use_feedforward ? fa_feedforward_step(&ctl->ff, &r->ffs, p) : 0.0;
+    if (ctl->scheme == 2) {
+        if (ctl->scheme2_ff_minus_ref) r->ff -= r->theta_nr;   /* C ĝ'' P_p = ĝ_n P_p - f̂ P_p */
+        r->theta_mr = fa_scheme2_step(&ctl->scheme2, &r->s2, r->ff, r->theta_nr, tip);
+        r->fb = r->s2.feedback;
+    } else if (ctl->scheme == 3) {
+        fa_real thr[FLEXARM_MAX_MASSES], th[FLEXARM_MAX_MASSES];
+        for (int i = 0; i < n; i++) {
+            thr[i] = fa_feedforward_step(&ctl->mass_ref[i], &r->mrs[i], p);
+            th[i] = (fa_real)smp->theta[i];
+        }
+        r->theta_nr = thr[n - 1];   /* Υ_n = 1: the tip reference is f̂ P_p */
+        r->fb = fa_state_feedback_step(&ctl->state_fb, &r->sfs, thr, th);
+        r->theta_mr = r->ff + r->fb;
+    } else {
+        r->fb = fa_scheme1_feedback(&ctl->scheme1, &r->s1, r->theta_nr, tip);
+        r->theta_mr = r->ff + r->fb;
+    }
 }
 
 double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
@@ -243,20 +331,18 @@ double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
     } else {
         fa_traj_sample p = fa_controllers_trajectory(ctl, t);
         theta_ref = p.pos;
-        if (outer) {
-            r->theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &r->tfs, &p) : p.pos;
-            r->ff = ctl->use_feedforward ? fa_feedforward_step(&ctl->ff, &r->ffs, &p) : 0.0;
-            r->fb = fa_scheme1_feedback(&ctl->scheme1, &r->s1, r->theta_nr, smp->theta[n - 1]);
-            r->theta_mr = r->ff + r->fb;
-        }
+        if (outer) fa__outer_step(r, &p, smp);
     }
+    /* δ1 (eq. 74): the motor settles at θmr + δ1, an error the outer loop must remove */
+    double dist = ctl->motor_disturbance != 0.0 && t >= ctl->motor_disturbance_time - 0.5 * c->inner_period
+                      ? ctl->motor_disturbance : 0.0;
     fa_real th[FLEXARM_MAX_MASSES];
     for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
-    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, r->theta_mr, smp->theta_m, th);
+    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, r->theta_mr + dist, smp->theta_m, th);
     row->t = t;
     row->theta_ref = theta_ref;
     row->theta_nr = r->theta_nr;
-    row->theta_mr = r->theta_mr;
+    row->theta_mr = r->theta_mr + dist;
     row->theta_m = smp->theta_m;
     for (int i = 0; i < n; i++) row->theta[i] = smp->theta[i];
     row->current_cmd = i_cmd;
@@ -266,6 +352,7 @@ double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
     row->feedback = r->fb;
     row->deflection = smp->theta_m - smp->theta[n - 1];
     row->outer_update = outer;
+    row->motor_disturbance = dist;
     r->k++;
     return i_cmd;
 }
@@ -344,7 +431,7 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     ctl->outer_ratio = (int)floor(c->outer_period / c->inner_period + 0.5);
     if (fa__build_inner(c, &ctl->inner, err, errlen)) return -1;
     if (fa__build_scheme1(c, &ctl->scheme1, err, errlen)) return -1;
-    fa_design *d = malloc(sizeof *d);
+    fa_design *d = malloc(2 * sizeof *d);   /* nominal, and payload-retuned */
     if (!d) { snprintf(err, errlen, "error: out of memory"); return -1; }
     if (fa_config_design(c, arm, d, err, errlen)) { free(d); return -1; }
     if (fa_config_given(c, "trajectory", "acceleration")) ctl->acceleration = c->traj_acceleration;
@@ -385,6 +472,19 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
                                       "([sim] duration = %.4g s)", t_end, c->sim_duration), -1;
         }
     }
+    /* the feedforward parts for the simulated payload (eq. 67): only the tip mass in d(s)
+     * changes; the feedback keeps the nominal design */
+    const fa_design *dff = d;
+    if (c->retune_payload && c->payload_scale != 1.0) {
+        if (fa_design_retune_payload(d, c->payload_scale, d + 1, err, errlen)) {
+            free(d);
+            return fa_config_error_at(c, "scheme", "retune_payload", err, errlen, "[scheme] payload retuning failed"), -1;
+        }
+        dff = d + 1;
+        ctl->payload_retuned = 1;
+    }
+    ctl->motor_disturbance = c->motor_disturbance;
+    ctl->motor_disturbance_time = c->motor_disturbance_time;
     /* feedforward */
     ctl->use_feedforward = c->ff_kind != FA_FF_NONE;
     if (c->ff_kind == FA_FF_EXPLICIT) {
@@ -398,14 +498,15 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
                                       "[scheme] feedforward = design: the tip transfer function has zeros on the "
                                       "imaginary axis; give feedforward = explicit or none"), -1;
         }
-        ctl->ff = d->ff;
+        ctl->ff = dff->ff;
     }
     /* a non-minimum-phase arm cannot follow P_p itself: the feedback compares the tip with
      * the achievable reference θnr = f̂ P_p (eq. 45) */
-    ctl->use_tip_filter = c->ff_kind == FA_FF_DESIGN && d->n_nmp > 0;
-    if (ctl->use_tip_filter) ctl->tip_filter = d->tipref;
+    ctl->use_tip_filter = c->ff_kind == FA_FF_DESIGN && dff->n_nmp > 0;
+    if (ctl->use_tip_filter) ctl->tip_filter = dff->tipref;
+    int rc = fa_schemes_build(c, d, dff, ctl, err, errlen);
     free(d);
-    return 0;
+    return rc;
 }
 
 fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t)

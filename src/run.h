@@ -10,6 +10,8 @@
 #include "flexarm/feedforward.h"
 #include "flexarm/inner.h"
 #include "flexarm/scheme1.h"
+#include "flexarm/scheme2.h"
+#include "flexarm/state_feedback.h"
 #include "flexarm/qparabola.h"
 #include "flexarm/trajectory.h"
 #include "sim.h"
@@ -30,6 +32,23 @@ typedef struct {
     double acc_dd;                   /* quasi-parabola: bound on d^2(acc)/dt^2 [rad/s^4] */
     int outer_ratio;                 /* outer period / inner period */
     int n_masses;
+    int scheme;                      /* 1, 2, 3 ([scheme] type) */
+    /* scheme 2: θmr = θn + C ĝ'' P_p + C R2 (θnr - θn); with the designed feedforward
+     * C ĝ'' P_p = ĝ_n P_p - θnr (ff_minus_ref), with an explicit one C is a gain (folded into ff) */
+    fa_scheme2_coeffs scheme2;
+    int scheme2_ff_minus_ref;
+    /* scheme 3: γ = Λ1 (Θr - Θ) + Λ2 Δ(Θr - Θ)/T, Θr = mass_ref P_p (eqs. 60-61) */
+    fa_state_feedback_coeffs state_fb;
+    fa_feedforward_coeffs mass_ref[FA_MAX_MASSES];
+    double lambda[2 * FA_MAX_MASSES];
+    /* the designed outer loop (ideal inner loop, M = 1): every closed-loop pole */
+    int n_cl_poles;
+    double cl_pole_re[FA_POLY_MAX], cl_pole_im[FA_POLY_MAX];
+    char outer_note[256];            /* what was designed, one line */
+    double lqr_residual;
+    int payload_retuned;             /* feedforward parts retuned to the simulated tip mass (eq. 67) */
+    /* disturbance δ1 added to θmr (eq. 74) */
+    double motor_disturbance, motor_disturbance_time;
 } fa_controllers;
 
 /* Run the design engine for a config (outer period, inner model, deflection limit). */
@@ -44,13 +63,17 @@ double fa_controllers_trajectory_duration(const fa_controllers *ctl);
 /* One traced row (all SI). */
 typedef struct {
     double t, theta_ref, theta_nr, theta_mr, theta_m, theta[FA_MAX_MASSES], current_cmd, current, i_comp,
-        feedforward, feedback, deflection;
+        feedforward, feedback, deflection, motor_disturbance;
     int outer_update;
 } fa_trace_row;
 
 typedef struct {
     double tip_settling_2pct, tip_settling_5pct, tip_overshoot_pct, tip_sse, tip_ise, max_deflection, peak_current,
         motor_settling_1pct, motor_sse, motor_overshoot_pct, final_tip, final_motor;
+    double tip_error_at_0_4s;        /* |tip - end| 0.4 s after the move started (§6.2.4); -1 if not reached */
+    double tip_ripple_pct;           /* largest |tip - end| after the reference reached the end, % of the move */
+    double tip_max_tracking_error;   /* max |tip - θnr| [rad] */
+    double dist_peak, dist_ise;      /* max |tip - θnr| and its ISE from the first disturbance on; -1: none */
     long n_rows;
 } fa_metrics;
 
@@ -60,6 +83,7 @@ typedef struct {
     double T, target, scale, dir, t_start, t_last;
     int motor_step, window;
     double ise, max_defl, peak_current, peak_over, last_out_1, last_out_2, last_out_5;
+    double end_ref, err_04, ripple, max_track, t_dist, dist_peak, dist_ise;
     long n;
     double ring_tip[FA_METRICS_WINDOW], ring_motor[FA_METRICS_WINDOW];   /* last 50 ms */
 } fa_metrics_acc;
@@ -78,6 +102,9 @@ typedef struct {
     fa_scheme1_state s1;
     fa_feedforward_state ffs;
     fa_tip_reference_state tfs;
+    fa_scheme2_state s2;
+    fa_state_feedback_state sfs;
+    fa_feedforward_state mrs[FA_MAX_MASSES];
     long k;                          /* inner samples so far */
     double theta_mr, ff, fb, theta_nr;
 } fa_runner;

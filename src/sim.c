@@ -49,6 +49,8 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
     s->clamp_tip = o->clamp_tip;
     s->encoder_cpr = o->encoder_cpr;
     s->tip_noise_std = o->tip_noise_std;
+    s->tip_perturb = o->tip_perturb;
+    s->tip_perturb_time = o->tip_perturb_time;
     int n = s->n;
     if (o->payload_scale > 0 && o->payload_scale != 1.0)
         for (int j = 0; j < n; j++) s->arm.beam.M[n - 1][j] *= o->payload_scale;
@@ -181,6 +183,15 @@ void fa_sim_step(fa_sim *s, double i_cmd)
     memcpy(s->dtheta, x.dth, sizeof x.dth);
     s->stuck = x.om_m == 0.0;
     s->t += s->T;
+    if (s->tip_perturb != 0.0 && !s->tip_perturbed && s->t >= s->tip_perturb_time - 0.5 * s->T) {
+        fa_sim_perturb(s, s->n - 1, s->tip_perturb);
+        s->tip_perturbed = 1;
+    }
+}
+
+void fa_sim_perturb(fa_sim *s, int mass, double dtheta)
+{
+    if (mass >= 0 && mass < s->n && !s->clamp_tip) s->theta[mass] += dtheta;
 }
 
 void fa_sim_measure(fa_sim *s, fa_sample *out)

@@ -52,6 +52,8 @@ typedef struct {
     double encoder_cpr;              /* 0 = ideal */
     double tip_noise_std;
     gsl_rng *rng;
+    double tip_perturb, tip_perturb_time;
+    int tip_perturbed;
 } fa_sim;
 
 typedef struct {
@@ -61,6 +63,7 @@ typedef struct {
     unsigned long seed;
     double payload_scale;            /* scales row n of M (the tip mass) */
     double theta_m0;                 /* initial motor angle, beam at rest in equilibrium [rad] */
+    double tip_perturb, tip_perturb_time;  /* displace the tip by tip_perturb [rad] once, at that time (§5.1.2 δ2) */
 } fa_sim_opts;
 
 int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, size_t errlen);
@@ -70,6 +73,9 @@ void fa_sim_set_rest(fa_sim *s, double theta_m0);
 /* Advance one period with current command i (applied now, or next period with delay). */
 void fa_sim_step(fa_sim *s, double i_cmd);
 void fa_sim_measure(fa_sim *s, fa_sample *out);
+/* Displace mass i (0-based; n-1 the tip) by dtheta [rad], velocities unchanged: an
+ * erroneous initial condition / external tip disturbance (§5.1.2, δ2). */
+void fa_sim_perturb(fa_sim *s, int mass, double dtheta);
 /* Mechanical energy; conserved without friction and damping when A is symmetric and H = -B' (test aid). */
 double fa_sim_beam_energy(const fa_sim *s);
 /* The plant I/O over a simulator. */

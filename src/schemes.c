@@ -1,0 +1,237 @@
+/* schemes.c - see schemes.h */
+#include "schemes.h"
+
+#include <complex.h>
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "lqr.h"
+
+static void fa__add_poles(fa_controllers *ctl, const double complex *p, int n)
+{
+    for (int i = 0; i < n && ctl->n_cl_poles < FA_POLY_MAX; i++) {
+        ctl->cl_pole_re[ctl->n_cl_poles] = creal(p[i]);
+        ctl->cl_pole_im[ctl->n_cl_poles] = cimag(p[i]);
+        ctl->n_cl_poles++;
+    }
+}
+
+static void fa__poles_text(const double complex *p, int n, char *buf, size_t len)
+{
+    size_t k = 0;
+    buf[0] = '\0';
+    for (int i = 0; i < n && k < len; i++)
+        k += (size_t)snprintf(buf + k, len - k, "%s%.5g%+.5gj", i ? ", " : "", creal(p[i]), cimag(p[i]));
+}
+
+static int fa__trimmed_deg(const fa_poly *p)
+{
+    double m = 0.0;
+    int d = p->deg;
+    for (int i = 0; i <= p->deg; i++) m = fmax(m, fabs(p->c[i]));
+    while (d > 0 && fabs(p->c[d]) <= 1e-12 * m) d--;
+    return d;
+}
+
+int fa_scheme_pole_placement(const fa_config *c, const fa_rat *g, int extra_improper, fa_pp_result *out, char *err,
+                             size_t errlen)
+{
+    double complex poles[FA_POLY_MAX];
+    int np = 0;
+    for (int r = 0; r < c->pp_poles.rows && np < FA_POLY_MAX - 1; r++) {
+        double re = c->pp_poles.v[2 * r], im = fabs(c->pp_poles.v[2 * r + 1]);
+        poles[np++] = re + I * im;
+        if (im != 0.0) poles[np++] = re - I * im;
+    }
+    int k = c->pp_filter_order;
+    int den_deg = (c->pp_integral ? 1 : 0) + c->pp_den_deg;
+    int need = c->pp_num_deg + extra_improper - den_deg;   /* filter order for a proper C R */
+    if (k < 0) k = need > 0 ? need : 0;
+    if (k < need)
+        return fa_config_error_at(c, "scheme", "pp_filter_order", err, errlen,
+                                  "[scheme] pole placement: C(s) R(s) is improper with pp_filter_order = %d; the "
+                                  "realised loop needs at least %d", k, need), -1;
+    if (k > 0 && !(c->pp_filter_tau > 0.0))
+        return fa_config_error_at(c, "scheme", "poles", err, errlen,
+                                  "[scheme] pole placement: the realised loop needs a filter 1/(1 + τ s)^%d "
+                                  "(Tustin needs a proper transfer function): give pp_filter_tau > 0", k), -1;
+    fa_pp_form form;
+    form.num_deg = c->pp_num_deg;
+    form.den_free_deg = c->pp_den_deg;
+    form.den_fixed = fa_poly_const(1.0);
+    if (c->pp_integral) {
+        const double s1[2] = {0.0, 1.0};
+        fa_poly p = fa_poly_from_coeffs(s1, 1);
+        form.den_fixed = fa_poly_mul(&form.den_fixed, &p);
+    }
+    for (int j = 0; j < k; j++) {
+        const double f[2] = {1.0, c->pp_filter_tau};
+        fa_poly p = fa_poly_from_coeffs(f, 1);
+        form.den_fixed = fa_poly_mul(&form.den_fixed, &p);
+    }
+    char why[512], txt[512];
+    memset(out, 0, sizeof *out);
+    if (fa_pp_design(g, &form, poles, np, out, why, sizeof why)) {
+        fa__poles_text(out->poles, out->n_poles, txt, sizeof txt);
+        return fa_config_error_at(c, "scheme", "poles", err, errlen,
+                                  "[scheme] pole placement refused: %s (closed-loop poles: %s)", why,
+                                  out->n_poles ? txt : "none"), -1;
+    }
+    return 0;
+}
+
+fa_rat fa_scheme2_feedforward_s(const fa_design *d, const fa_scheme2_plant *sp)
+{
+    fa_rat r;
+    r.num = fa_poly_mul(&d->fhat.num, &sp->reduced.den);
+    r.den = fa_poly_mul(&d->fhat.den, &sp->reduced.num);
+    return r;
+}
+
+/* L(s) -> Tustin at T -> SOS */
+static int fa__tustin_sos(const fa_config *c, const fa_rat *L, fa_sos_coeffs *sos, char *err, size_t errlen)
+{
+    fa_ztf z;
+    if (fa_c2d_tustin(L, c->outer_period, &z) ||
+        fa_tf_to_sos(z.b.c, z.b.deg + 1, z.a.c, z.a.deg + 1, sos))
+        return fa_config_error_at(c, "scheme", "poles", err, errlen,
+                                  "[scheme] the designed loop cannot be discretised into second-order sections"), -1;
+    return 0;
+}
+
+static int fa__scheme1(const fa_config *c, const fa_design *d, fa_controllers *ctl, char *err, size_t errlen)
+{
+    if (c->controller != FA_CTRL_POLE_PLACEMENT) {
+        snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 1: given R(z)");
+        return 0;
+    }
+    fa_rat g = {d->num[d->n - 1], d->den};
+    fa_pp_result pp;
+    if (fa_scheme_pole_placement(c, &g, 0, &pp, err, errlen)) return -1;
+    memset(&ctl->scheme1, 0, sizeof ctl->scheme1);
+    ctl->scheme1.kind = FA_R_SOS;
+    if (fa__tustin_sos(c, &pp.R, &ctl->scheme1.r, err, errlen)) return -1;
+    fa__add_poles(ctl, pp.poles, pp.n_poles);
+    snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 1: R(s) by pole placement on g_n, Tustin at %g s",
+             c->outer_period);
+    return 0;
+}
+
+static int fa__scheme2(const fa_config *c, const fa_design *d, const fa_design *dff, fa_controllers *ctl, char *err,
+                       size_t errlen)
+{
+    fa_rat g = {d->num[d->n - 1], d->den};
+    fa_scheme2_plant sp;
+    char why[512];
+    if (fa_scheme2_reduce(&g, &sp, why, sizeof why))
+        return fa_config_error_at(c, "scheme", "type", err, errlen, "[scheme] type = 2: %s", why), -1;
+    int cn = fa__trimmed_deg(&sp.comp.num), cd = fa__trimmed_deg(&sp.comp.den);
+    int static_comp = cn == 0 && cd == 0;
+    double c0 = sp.comp.num.c[0] / sp.comp.den.c[0];
+    fa_sos_coeffs loop;
+    if (c->controller == FA_CTRL_POLE_PLACEMENT) {
+        fa_pp_result pp;
+        if (fa_scheme_pole_placement(c, &sp.reduced, cn - cd, &pp, err, errlen)) return -1;
+        fa_rat L;
+        L.num = fa_poly_mul(&sp.comp.num, &pp.R.num);
+        L.den = fa_poly_mul(&sp.comp.den, &pp.R.den);
+        if (fa__tustin_sos(c, &L, &loop, err, errlen)) return -1;
+        fa__add_poles(ctl, pp.poles, pp.n_poles);
+        snprintf(ctl->outer_note, sizeof ctl->outer_note,
+                 "scheme 2: R2(s) by pole placement on g'', C(s) R2(s) Tustin at %g s", c->outer_period);
+    } else {
+        if (!static_comp)
+            return fa_config_error_at(c, "scheme", "type", err, errlen,
+                                      "[scheme] type = 2 with a given R(z) needs a static compensator, but this arm's "
+                                      "C(s) is of order %d/%d (improper for more than one mode, §6.2.3): use "
+                                      "controller = pole_placement with pp_filter_tau", cn, cd), -1;
+        if (c->scheme_R_num.n == 0)
+            return fa_config_error_at(c, "scheme", "type", err, errlen,
+                                      "[scheme] type = 2 needs R_num/R_den (the PD R2(z)) or controller = pole_placement"), -1;
+        double num[17];
+        for (int k = 0; k < c->scheme_R_num.n; k++) num[k] = c0 * c->scheme_R_num.v[k];
+        if (fa_tf_to_sos(num, c->scheme_R_num.n, c->scheme_R_den.v, c->scheme_R_den.n, &loop))
+            return fa_config_error_at(c, "scheme", "R_num", err, errlen,
+                                      "[scheme] R(z) cannot be factored into second-order sections"), -1;
+        snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 2: given R2(z) behind the compensator C = %.6g", c0);
+    }
+    fa__add_poles(ctl, sp.fixed, sp.n_fixed);
+    if (fa_scheme2_init(&ctl->scheme2, &loop) != FA_OK)
+        return fa_config_error_at(c, "scheme", "type", err, errlen, "[scheme] scheme-2 loop coefficients are invalid"), -1;
+    /* feedforward C ĝ'' P_p */
+    if (c->ff_kind == FA_FF_DESIGN) {
+        ctl->scheme2_ff_minus_ref = 1;   /* C ĝ'' = ĝ_n - f̂: the scheme-1 blocks */
+        (void)dff;
+    } else if (c->ff_kind == FA_FF_EXPLICIT) {
+        if (!static_comp)
+            return fa_config_error_at(c, "scheme", "ff_coeffs", err, errlen,
+                                      "[scheme] type = 2: explicit ff_coeffs (ĝ'' on the reduced plant) need a static "
+                                      "compensator; use feedforward = design"), -1;
+        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) ctl->ff.c[k] *= c0;
+        ctl->ff.proper.gain *= c0;
+    }
+    return 0;
+}
+
+static int fa__scheme3(const fa_config *c, const fa_design *d, const fa_design *dff, fa_controllers *ctl, char *err,
+                       size_t errlen)
+{
+    int n = d->n;
+    double complex poles[2 * FA_MAX_MASSES];
+    char why[512];
+    if (c->exp_kind != FA_EXP_TIP_TRAJECTORY) return 0;
+    if (!dff->has_ff)
+        return fa_config_error_at(c, "scheme", "type", err, errlen, "[scheme] type = 3 needs the designed references: %s",
+                                  dff->ff_note), -1;
+    for (int i = 0; i < n; i++) {
+        if (!dff->mass_ref_ok[i])
+            return fa_config_error_at(c, "scheme", "type", err, errlen,
+                                      "[scheme] type = 3: the reference of mass %d does not fit the real-time block", i + 1), -1;
+        ctl->mass_ref[i] = dff->mass_ref_rt[i];
+    }
+    if (c->controller == FA_CTRL_LQR) {
+        double R1[4 * FA_MAX_MASSES * FA_MAX_MASSES];
+        int m = 2 * n;
+        memset(R1, 0, sizeof R1);
+        if (c->lqr_R1.rows == 1) for (int i = 0; i < m; i++) R1[i * m + i] = c->lqr_R1.v[i];
+        else for (int i = 0; i < m * m; i++) R1[i] = c->lqr_R1.v[i];
+        if (fa_scheme3_lqr(&d->arm.beam, R1, c->lqr_R2, ctl->lambda, poles, &ctl->lqr_residual, why, sizeof why))
+            return fa_config_error_at(c, "scheme", "lqr_R1", err, errlen, "[scheme] LQR failed: %s", why), -1;
+        snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 3: Λ by LQR (eq. 58), Riccati residual %.2g",
+                 ctl->lqr_residual);
+    } else {
+        double A[4 * FA_MAX_MASSES * FA_MAX_MASSES], B[2 * FA_MAX_MASSES];
+        for (int i = 0; i < 2 * n; i++) ctl->lambda[i] = c->lambda.v[i];
+        if (fa_scheme3_model(&d->arm.beam, A, B, why, sizeof why) ||
+            fa_state_fb_poles(2 * n, 1, A, B, ctl->lambda, poles, why, sizeof why))
+            return fa_config_error_at(c, "scheme", "lambda", err, errlen, "[scheme] lambda: %s", why), -1;
+        for (int i = 0; i < 2 * n; i++)
+            if (creal(poles[i]) >= 0.0) {
+                char txt[512];
+                fa__poles_text(poles, 2 * n, txt, sizeof txt);
+                return fa_config_error_at(c, "scheme", "lambda", err, errlen,
+                                          "[scheme] lambda gives an unstable closed loop (poles: %s)", txt), -1;
+            }
+        snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 3: given Λ");
+    }
+    fa__add_poles(ctl, poles, 2 * n);
+    fa_real l1[FLEXARM_MAX_MASSES], l2[FLEXARM_MAX_MASSES];
+    for (int i = 0; i < n; i++) { l1[i] = (fa_real)ctl->lambda[i]; l2[i] = (fa_real)ctl->lambda[n + i]; }
+    if (fa_state_feedback_init(&ctl->state_fb, n, l1, l2, (fa_real)c->outer_period) != FA_OK)
+        return fa_config_error_at(c, "scheme", "lambda", err, errlen, "[scheme] Λ is invalid"), -1;
+    return 0;
+}
+
+int fa_schemes_build(const fa_config *c, const fa_design *d, const fa_design *dff, fa_controllers *ctl, char *err,
+                     size_t errlen)
+{
+    ctl->scheme = c->scheme_type;
+    ctl->n_cl_poles = 0;
+    if (c->exp_kind != FA_EXP_TIP_TRAJECTORY) return 0;
+    switch (c->scheme_type) {
+    case 2: return fa__scheme2(c, d, dff, ctl, err, errlen);
+    case 3: return fa__scheme3(c, d, dff, ctl, err, errlen);
+    default: return fa__scheme1(c, d, ctl, err, errlen);
+    }
+}
