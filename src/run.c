@@ -86,8 +86,8 @@ void fa_trace_write(FILE *f, const fa_trace_row *r, int n)
 {
     fprintf(f, "%.6f,%.17g,%.17g,%.17g,%.17g", r->t, r->theta_ref, r->theta_nr, r->theta_mr, r->theta_m);
     for (int i = 0; i < n; i++) fprintf(f, ",%.17g", r->theta[i]);
-    fprintf(f, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d\n", r->theta[n - 1], r->current_cmd, r->current, r->i_comp,
-            r->feedforward, r->feedback, r->deflection, r->outer_update);
+    fprintf(f, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%.17g\n", r->theta[n - 1], r->current_cmd, r->current,
+            r->i_comp, r->feedforward, r->feedback, r->deflection, r->outer_update, r->motor_disturbance);
 }
 
 /* ---------- metrics (incremental: no history needed, usable in a real-time loop) ---------- */
