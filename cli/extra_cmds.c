@@ -1,5 +1,8 @@
 /* Registry of the subcommands beyond run/design/config-doc. */
 #include "cli.h"
 
-const fa_cli_command fa_cli_extra[] = {{"", 0}};
-const size_t fa_cli_n_extra = 0;
+int fa_cli_rig(int argc, char **argv);
+int fa_cli_virtual_rig(int argc, char **argv);
+
+const fa_cli_command fa_cli_extra[] = {{"rig", fa_cli_rig}, {"virtual-rig", fa_cli_virtual_rig}};
+const size_t fa_cli_n_extra = sizeof fa_cli_extra / sizeof fa_cli_extra[0];

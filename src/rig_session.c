@@ -1,0 +1,690 @@
+/* rig_session.c - see rig_session.h and docs/rig.md */
+#define _GNU_SOURCE   /* ppoll, sched_setscheduler, mlockall, fmemopen */
+#include "rig_session.h"
+
+#include <errno.h>
+#include <math.h>
+#include <pthread.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/mman.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include "serial.h"
+
+#define FA__TRACE_RING 16384       /* rows buffered between the loop and the writer (16 s at 1 kHz) */
+#define FA__HELLO_RETRY_NS 250000000LL
+#define FA__ACK_TIMEOUT_NS 1000000000LL
+#define FA__STOP_TIMEOUT_NS 300000000LL
+#define FA__CORRUPT_BINS 10         /* the corrupt-frame rate is taken over the last second */
+#define FA__CORRUPT_MIN_FRAMES 20   /* ... once it holds this many frames */
+
+uint32_t fa_rig_counts_per_rev(const fa_config *cfg)
+{
+    return cfg->encoder_cpr > 0 ? (uint32_t)floor(cfg->encoder_cpr + 0.5) : FA_RIG_DEFAULT_CPR;
+}
+
+void fa_rig_sample_convert(const fa_msg_sample *m, uint32_t cpr, int n, double T, fa_sample *out)
+{
+    double q = 2.0 * M_PI / (double)cpr;   /* the simulator's quantum, the same product */
+    memset(out, 0, sizeof *out);
+    out->t = (double)m->index * T;
+    out->theta_m = q * (double)m->encoder;
+    for (int k = 0; k + 1 < n && k < m->n_inter; k++) out->theta[k] = (double)m->inter[k];
+    out->theta[n - 1] = (double)m->tip;
+    out->current = (double)m->current;
+}
+
+/* ---------- outer-only step ---------- */
+
+int fa_outer_supported(const fa_config *c, char *err, size_t errlen)
+{
+    if (c->exp_kind == FA_EXP_MOTOR_STEP || c->scheme_type == 1) return 0;
+    snprintf(err, errlen, "%s: error: [rig] mode = inner runs scheme 1 or a motor step only ([scheme] type = %d)",
+             c->path, c->scheme_type);
+    return -1;
+}
+
+void fa_outer_init(fa_outer *o, const fa_config *c, const fa_controllers *ctl, const fa_sample *first)
+{
+    memset(o, 0, sizeof *o);
+    o->cfg = c;
+    o->ctl = ctl;
+    fa_scheme1_reset(&ctl->scheme1, &o->s1);
+    fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
+    if (ctl->use_feedforward) fa_feedforward_reset(&ctl->ff, &o->ffs, &p0);
+    if (ctl->use_tip_filter) fa_tip_reference_reset(&ctl->tip_filter, &o->tfs, &p0);
+    o->theta_mr = first->theta_m;
+}
+
+double fa_outer_step(fa_outer *o, const fa_sample *smp, fa_trace_row *row)
+{
+    const fa_config *c = o->cfg;
+    const fa_controllers *ctl = o->ctl;
+    int n = ctl->n_masses;
+    double t = o->k * c->inner_period, theta_ref;
+    int outer = (o->k % ctl->outer_ratio) == 0;
+    if (c->exp_kind == FA_EXP_MOTOR_STEP) {
+        theta_ref = t >= c->step_time ? c->step_amplitude : 0.0;
+        o->theta_mr = theta_ref;
+        o->theta_nr = 0.0;
+        o->ff = theta_ref;
+        o->fb = 0.0;
+    } else {
+        fa_traj_sample p = fa_controllers_trajectory(ctl, t);
+        theta_ref = p.pos;
+        if (outer) {
+            o->theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &o->tfs, &p) : p.pos;
+            o->ff = ctl->use_feedforward ? fa_feedforward_step(&ctl->ff, &o->ffs, &p) : 0.0;
+            o->fb = fa_scheme1_feedback(&ctl->scheme1, &o->s1, o->theta_nr, smp->theta[n - 1]);
+            o->theta_mr = o->ff + o->fb;
+        }
+    }
+    memset(row, 0, sizeof *row);
+    row->t = t;
+    row->theta_ref = theta_ref;
+    row->theta_nr = o->theta_nr;
+    row->theta_mr = o->theta_mr;
+    row->theta_m = smp->theta_m;
+    for (int i = 0; i < n; i++) row->theta[i] = smp->theta[i];
+    row->current = smp->current;
+    row->feedforward = o->ff;
+    row->feedback = o->fb;
+    row->deflection = smp->theta_m - smp->theta[n - 1];
+    row->outer_update = outer;
+    o->k++;
+    return o->theta_mr;
+}
+
+/* ---------- trace with rig columns ---------- */
+
+/* fa_trace_header/fa_trace_write end their line; print into a buffer, cut the newline,
+ * append the rig columns. */
+static size_t fa__line(char *buf, size_t cap, void (*fn)(FILE *, const void *, int), const void *arg, int n)
+{
+    FILE *m = fmemopen(buf, cap, "w");
+    long len;
+    if (!m) return 0;
+    fn(m, arg, n);
+    fflush(m);
+    len = ftell(m);
+    fclose(m);
+    if (len <= 0 || (size_t)len >= cap) return 0;
+    if (buf[len - 1] == '\n') len--;
+    buf[len] = '\0';
+    return (size_t)len;
+}
+
+static void fa__hdr(FILE *f, const void *arg, int n) { (void)arg; fa_trace_header(f, n); }
+static void fa__row(FILE *f, const void *arg, int n) { fa_trace_write(f, (const fa_trace_row *)arg, n); }
+
+void fa_rig_trace_header(FILE *f, int n)
+{
+    char buf[2048];
+    if (fa__line(buf, sizeof buf, fa__hdr, NULL, n)) fprintf(f, "%s,rig_time_us,seq\n", buf);
+}
+
+void fa_rig_trace_write(FILE *f, const fa_trace_row *r, int n, uint32_t rig_time_us, uint32_t seq)
+{
+    char buf[2048];
+    if (fa__line(buf, sizeof buf, fa__row, r, n)) fprintf(f, "%s,%lu,%lu\n", buf, (unsigned long)rig_time_us, (unsigned long)seq);
+}
+
+/* ---------- the trace writer thread ---------- */
+
+typedef struct {
+    fa_trace_row row;
+    uint32_t rig_time_us, seq;
+} fa__trace_entry;
+
+typedef struct {
+    fa__trace_entry *ring;
+    unsigned long head, tail;    /* head: written by the loop, tail: by the writer (atomics) */
+    int done;
+    long lost;
+    FILE *f;
+    int n_masses;
+    pthread_t thread;
+    int started;
+} fa__writer;
+
+static void *fa__writer_main(void *arg)
+{
+    fa__writer *w = (fa__writer *)arg;
+    for (;;) {
+        unsigned long head = __atomic_load_n(&w->head, __ATOMIC_ACQUIRE);
+        unsigned long tail = w->tail;
+        if (tail == head) {
+            if (__atomic_load_n(&w->done, __ATOMIC_ACQUIRE) && tail == __atomic_load_n(&w->head, __ATOMIC_ACQUIRE)) break;
+            struct timespec ts = {0, 5000000};
+            nanosleep(&ts, NULL);
+            continue;
+        }
+        while (tail != head) {
+            const fa__trace_entry *e = &w->ring[tail % FA__TRACE_RING];
+            if (w->f) fa_rig_trace_write(w->f, &e->row, w->n_masses, e->rig_time_us, e->seq);
+            tail++;
+            __atomic_store_n(&w->tail, tail, __ATOMIC_RELEASE);
+        }
+    }
+    return NULL;
+}
+
+/* Real-time side: never blocks; a full ring loses the row (counted). */
+static void fa__writer_push(fa__writer *w, const fa_trace_row *r, uint32_t t_us, uint32_t seq)
+{
+    unsigned long head = w->head, tail = __atomic_load_n(&w->tail, __ATOMIC_ACQUIRE);
+    if (head - tail >= FA__TRACE_RING) { w->lost++; return; }
+    fa__trace_entry *e = &w->ring[head % FA__TRACE_RING];
+    e->row = *r;
+    e->rig_time_us = t_us;
+    e->seq = seq;
+    __atomic_store_n(&w->head, head + 1, __ATOMIC_RELEASE);
+}
+
+/* ---------- the session ---------- */
+
+static volatile sig_atomic_t fa__signal;
+static void fa__on_signal(int sig) { fa__signal = sig; }
+
+typedef struct {
+    const fa_config *cfg;
+    const fa_controllers *ctl;
+    const char *device;
+    int fd, dead;
+    fa_proto_decoder dec;
+    uint8_t rx[512];
+    size_t rx_pos, rx_len;
+    uint16_t tx_seq;
+    sigset_t wait_mask;          /* the mask during waits: SIGINT/SIGTERM unblocked */
+    int n;
+    double T;
+    int64_t T_ns;
+    /* corrupt-frame rate over the last second */
+    long bin_ok[FA__CORRUPT_BINS], bin_bad[FA__CORRUPT_BINS];
+    int64_t bin_epoch;
+    uint32_t seen_ok, seen_bad;
+    char failure[512];
+    int rc;
+} fa__sess;
+
+static void fa__fail(fa__sess *s, int rc, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static void fa__fail(fa__sess *s, int rc, const char *fmt, ...)
+{
+    va_list ap;
+    if (s->rc) return;   /* the first reason is the one reported */
+    va_start(ap, fmt);
+    vsnprintf(s->failure, sizeof s->failure, fmt, ap);
+    va_end(ap);
+    s->rc = rc;
+}
+
+static void fa__corrupt_account(fa__sess *s)
+{
+    int64_t bin_ns = 1000000000LL / FA__CORRUPT_BINS, epoch = fa_now_ns() / bin_ns;
+    uint32_t ok = s->dec.stats.frames_ok, bad = fa_proto_dropped(&s->dec.stats);
+    if (epoch != s->bin_epoch) {
+        int64_t e;
+        for (e = s->bin_epoch + 1; e <= epoch && e <= s->bin_epoch + FA__CORRUPT_BINS; e++) {
+            s->bin_ok[e % FA__CORRUPT_BINS] = 0;
+            s->bin_bad[e % FA__CORRUPT_BINS] = 0;
+        }
+        s->bin_epoch = epoch;
+    }
+    s->bin_ok[epoch % FA__CORRUPT_BINS] += (long)(ok - s->seen_ok);
+    s->bin_bad[epoch % FA__CORRUPT_BINS] += (long)(bad - s->seen_bad);
+    s->seen_ok = ok;
+    s->seen_bad = bad;
+}
+
+static int fa__corrupt_rate_exceeded(const fa__sess *s, double *rate)
+{
+    long ok = 0, bad = 0;
+    for (int k = 0; k < FA__CORRUPT_BINS; k++) { ok += s->bin_ok[k]; bad += s->bin_bad[k]; }
+    *rate = ok + bad > 0 ? (double)bad / (double)(ok + bad) : 0.0;
+    return ok + bad >= FA__CORRUPT_MIN_FRAMES && bad > 0 && *rate > s->cfg->rig_max_corrupt_rate;
+}
+
+/* Next message before the absolute deadline: 1 got one, 0 deadline, -1 device gone,
+ * -2 signal. */
+static int fa__next_msg(fa__sess *s, int64_t deadline, fa_msg *m)
+{
+    for (;;) {
+        while (s->rx_pos < s->rx_len) {
+            size_t used = 0;
+            int got = fa_proto_decoder_feed(&s->dec, s->rx + s->rx_pos, s->rx_len - s->rx_pos, &used, m);
+            s->rx_pos += used;
+            if (got) return 1;
+        }
+        if (fa__signal) return -2;
+        if (s->dead) return -1;
+        int r = fa_wait_readable(s->fd, deadline, &s->wait_mask);
+        if (r == -2) return -2;
+        if (r < 0) { s->dead = 1; return -1; }
+        if (r == 0) return 0;
+        ssize_t got = read(s->fd, s->rx, sizeof s->rx);
+        if (got > 0) { s->rx_pos = 0; s->rx_len = (size_t)got; }
+        else if (got < 0 && errno != EAGAIN && errno != EINTR) { s->dead = 1; return -1; }
+        else if (got == 0 && fa_wait_readable(s->fd, fa_now_ns(), NULL) < 0) { s->dead = 1; return -1; }
+    }
+}
+
+static int fa__send(fa__sess *s, fa_msg *m)
+{
+    uint8_t f[FA_PROTO_MAX_FRAME];
+    size_t n;
+    if (s->dead) return -1;
+    m->seq = s->tx_seq++;
+    n = fa_proto_encode(m, f, sizeof f);
+    if (fa_write_all(s->fd, f, n, fa_now_ns() + 4 * s->T_ns + 10000000) != 0) {
+        if (errno != ETIMEDOUT) s->dead = 1;
+        return -1;
+    }
+    return 0;
+}
+
+static int fa__send_simple(fa__sess *s, int type)
+{
+    fa_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = (uint8_t)type;
+    return fa__send(s, &m);
+}
+
+static int fa__send_command(fa__sess *s, int mode, double value)
+{
+    fa_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_COMMAND;
+    m.u.command.mode = (uint8_t)mode;
+    m.u.command.value = (float)value;
+    return fa__send(s, &m);
+}
+
+static const char *fa__fault_name(int code)
+{
+    switch (code) {
+    case FA_FAULT_WATCHDOG: return "watchdog";
+    case FA_FAULT_CURRENT_LIMIT: return "current limit";
+    case FA_FAULT_ANGLE_LIMIT: return "angle limit";
+    case FA_FAULT_ESTOP: return "emergency stop";
+    case FA_FAULT_BAD_COMMAND: return "bad command";
+    case FA_FAULT_BAD_START: return "bad start";
+    case FA_FAULT_LATCHED: return "fault latched";
+    case FA_FAULT_SENSOR: return "sensor";
+    default: return "unknown";
+    }
+}
+
+/* Wait for HELLO, asking again every 250 ms (a board may reset when the port opens). */
+static int fa__handshake(fa__sess *s, fa_msg_hello *h)
+{
+    int64_t t0 = fa_now_ns(), deadline = t0 + (int64_t)(s->cfg->rig_hello_timeout * 1e9), next_req = t0;
+    fa_msg m;
+    for (;;) {
+        int64_t now = fa_now_ns();
+        if (now >= next_req) {
+            fa__send_simple(s, FA_MSG_HELLO_REQ);
+            next_req = now + FA__HELLO_RETRY_NS;
+        }
+        int r = fa__next_msg(s, next_req < deadline ? next_req : deadline, &m);
+        if (r == 1 && m.type == FA_MSG_HELLO) { *h = m.u.hello; return 0; }
+        if (r == -1) { fa__fail(s, 1, "rig device %s vanished during the handshake", s->device); return -1; }
+        if (r == -2) { fa__fail(s, 1, "interrupted by signal %d during the handshake", (int)fa__signal); return -1; }
+        if (fa_now_ns() >= deadline) {
+            if (s->dec.stats.bad_version)
+                fa__fail(s, 1, "the rig on %s speaks protocol version %d, this host version %d", s->device,
+                         s->dec.last_bad_version, FA_PROTO_VERSION);
+            else
+                fa__fail(s, 1, "no HELLO from a rig on %s within %g s ([rig] hello_timeout)", s->device,
+                         s->cfg->rig_hello_timeout);
+            return -1;
+        }
+    }
+}
+
+static int fa__check_hello(fa__sess *s, const fa_msg_hello *h, uint32_t period_us, int mode)
+{
+    uint32_t cpr = fa_rig_counts_per_rev(s->cfg);
+    if ((h->sensors & (FA_SENSOR_ENCODER | FA_SENSOR_TIP)) != (FA_SENSOR_ENCODER | FA_SENSOR_TIP)) {
+        fa__fail(s, 1, "rig '%s' on %s lacks a motor encoder or tip sensor (sensors 0x%02x)", h->name, s->device, h->sensors);
+        return -1;
+    }
+    if (h->n_intermediate + 1 != s->n) {
+        fa__fail(s, 1, "rig '%s' on %s measures %d masses, the config has %d", h->name, s->device, h->n_intermediate + 1, s->n);
+        return -1;
+    }
+    if (s->cfg->encoder_cpr > 0 && h->counts_per_rev != cpr) {
+        fa__fail(s, 1, "rig '%s' on %s has %lu encoder counts per revolution, the config says %lu", h->name, s->device,
+                 (unsigned long)h->counts_per_rev, (unsigned long)cpr);
+        return -1;
+    }
+    if (!(h->modes & (1u << mode))) {
+        fa__fail(s, 1, "rig '%s' on %s does not offer %s mode", h->name, s->device, mode == FA_MODE_INNER ? "inner" : "current");
+        return -1;
+    }
+    if (period_us < h->min_period_us || period_us > h->max_period_us) {
+        fa__fail(s, 1, "rig '%s' on %s accepts periods %lu..%lu us, the config needs %lu us", h->name, s->device,
+                 (unsigned long)h->min_period_us, (unsigned long)h->max_period_us, (unsigned long)period_us);
+        return -1;
+    }
+    return 0;
+}
+
+/* Make the motor safe and end the session: zero command, STOP, wait for its ACK. */
+static void fa__shutdown(fa__sess *s, int mode, int running)
+{
+    fa_msg m;
+    int64_t deadline = fa_now_ns() + FA__STOP_TIMEOUT_NS;
+    if (s->dead) return;
+    if (running && mode == FA_MODE_CURRENT) fa__send_command(s, mode, 0.0);
+    if (fa__send_simple(s, FA_MSG_STOP)) return;
+    for (;;) {
+        int r = fa__next_msg(s, deadline, &m);
+        if (r != 1) return;
+        if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_STOP) return;
+    }
+}
+
+static int fa__cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+/* nearest-rank percentiles of v[0..n) (sorted in place) */
+static void fa__percentiles(double *v, long n, double *p50, double *p99, double *max)
+{
+    if (n <= 0) { *p50 = *p99 = *max = 0.0; return; }
+    qsort(v, (size_t)n, sizeof *v, fa__cmp_double);
+    long i50 = (long)ceil(0.50 * (double)n) - 1, i99 = (long)ceil(0.99 * (double)n) - 1;
+    *p50 = v[i50 < 0 ? 0 : i50];
+    *p99 = v[i99 < 0 ? 0 : i99];
+    *max = v[n - 1];
+}
+
+static void fa__realtime(fa__sess *s, fa_rig_session_result *res, int quiet)
+{
+    struct sched_param sp;
+    (void)s;
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) res->mlocked = 1;
+    else if (!quiet) fprintf(stderr, "flexarm-run: note: mlockall not permitted (%s); page faults may delay the loop\n", strerror(errno));
+    memset(&sp, 0, sizeof sp);
+    sp.sched_priority = sched_get_priority_max(SCHED_FIFO) - 10;
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp) == 0) res->sched_fifo = 1;
+    else if (!quiet) fprintf(stderr, "flexarm-run: note: SCHED_FIFO not permitted; the control loop runs at normal priority\n");
+}
+
+static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controllers *ctl, const fa_rig_session_result *res,
+                              int rc)
+{
+    fa_metrics_write_ini(f, cfg, ctl, &res->metrics);
+    fprintf(f, "status = %s\n", rc ? "failed" : "ok");
+    if (rc) fprintf(f, "failure = %s\n", res->failure);
+    fprintf(f, "\n[rig]\nrig = %s\nmode = %s\nperiods = %ld\nsamples_missed = %ld\noverruns = %ld\n"
+               "frames_ok = %ld\nframes_corrupt = %ld\ntrace_rows_lost = %ld\nsched_fifo = %s\nmlockall = %s\n",
+            res->rig_name, cfg->rig_mode == FA_RIG_MODE_INNER ? "inner" : "current", res->periods, res->samples_missed,
+            res->overruns, res->frames_ok, res->frames_corrupt, res->trace_rows_lost, res->sched_fifo ? "yes" : "no",
+            res->mlocked ? "yes" : "no");
+    fprintf(f, "; |SAMPLE interval - T| at the host [us]\njitter_p50_us = %.1f\njitter_p99_us = %.1f\njitter_max_us = %.1f\n",
+            res->jitter_p50_us, res->jitter_p99_us, res->jitter_max_us);
+    fprintf(f, "; COMMAND written -> first SAMPLE that echoes it [us]\nlatency_p50_us = %.1f\nlatency_p99_us = %.1f\n"
+               "latency_max_us = %.1f\n", res->latency_p50_us, res->latency_p99_us, res->latency_max_us);
+    fprintf(f, "; SAMPLE received -> its COMMAND written [us]\nreaction_p50_us = %.1f\nreaction_p99_us = %.1f\n"
+               "reaction_max_us = %.1f\n", res->reaction_p50_us, res->reaction_p99_us, res->reaction_max_us);
+}
+
+int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa_rig_session_opts *o,
+                       fa_rig_session_result *res, char *err, size_t errlen)
+{
+    fa__sess *s = calloc(1, sizeof *s);
+    fa__writer w;
+    fa_runner *runner = NULL;
+    fa_outer *outer = NULL;
+    fa_metrics_acc *acc = NULL;
+    double *jit = NULL, *lat = NULL, *rea = NULL;
+    long n_jit = 0, n_lat = 0, n_rea = 0;
+    char path[FA_NAME_MAX * 3], operr[512];
+    int mode = cfg->rig_mode == FA_RIG_MODE_INNER ? FA_MODE_INNER : FA_MODE_CURRENT, not_found = 0, started = 0;
+    struct sigaction sa, old_int, old_term;
+    sigset_t block, old_mask;
+    long steps = (long)floor(cfg->sim_duration / cfg->inner_period + 0.5) + 1;
+    uint32_t period_us = (uint32_t)floor(cfg->inner_period * 1e6 + 0.5);
+    fa_msg_hello hello;
+
+    memset(res, 0, sizeof *res);
+    memset(&w, 0, sizeof w);
+    if (!s) { snprintf(err, errlen, "error: out of memory"); return 1; }
+    s->cfg = cfg;
+    s->ctl = ctl;
+    s->device = o->device ? o->device : cfg->rig_device;
+    s->n = ctl->n_masses;
+    s->T = cfg->inner_period;
+    s->T_ns = (int64_t)period_us * 1000;
+    s->fd = -1;
+    fa_proto_decoder_init(&s->dec);
+    if (mode == FA_MODE_INNER && fa_outer_supported(cfg, err, errlen)) { free(s); return 2; }
+
+    /* SIGINT/SIGTERM: blocked except while waiting (ppoll), so none is lost between a check and a wait */
+    fa__signal = 0;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = fa__on_signal;
+    sigemptyset(&sa.sa_mask);
+    sigaction(SIGINT, &sa, &old_int);
+    sigaction(SIGTERM, &sa, &old_term);
+    sigemptyset(&block);
+    sigaddset(&block, SIGINT);
+    sigaddset(&block, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &block, &old_mask);
+    s->wait_mask = old_mask;
+    sigdelset(&s->wait_mask, SIGINT);
+    sigdelset(&s->wait_mask, SIGTERM);
+
+    s->fd = fa_serial_open(s->device, cfg->rig_baud, &not_found, operr, sizeof operr);
+    if (s->fd < 0) { fa__fail(s, not_found ? 2 : 1, "%s", operr); goto done_early; }
+    if (fa__handshake(s, &hello) || fa__check_hello(s, &hello, period_us, mode)) goto done_early;
+    memcpy(res->rig_name, hello.name, sizeof res->rig_name);
+
+    /* everything the loop needs, allocated before it starts */
+    runner = calloc(1, sizeof *runner);
+    outer = calloc(1, sizeof *outer);
+    acc = calloc(1, sizeof *acc);
+    jit = calloc((size_t)steps, sizeof *jit);
+    lat = calloc((size_t)steps, sizeof *lat);
+    rea = calloc((size_t)steps, sizeof *rea);
+    w.ring = calloc(FA__TRACE_RING, sizeof *w.ring);
+    if (!runner || !outer || !acc || !jit || !lat || !rea || !w.ring) { fa__fail(s, 1, "out of memory"); goto done_early; }
+    fa_metrics_init(acc, cfg);
+    snprintf(path, sizeof path, "%s/trace.csv", o->out_dir);
+    w.n_masses = s->n;
+    if (cfg->write_trace) {
+        w.f = fopen(path, "w");
+        if (!w.f) { fa__fail(s, 1, "cannot write %s: %s", path, strerror(errno)); goto done_early; }
+        fa_rig_trace_header(w.f, s->n);
+    }
+    if (pthread_create(&w.thread, NULL, fa__writer_main, &w)) { fa__fail(s, 1, "cannot start the trace writer"); goto done_early; }
+    w.started = 1;
+    if (cfg->rig_realtime) fa__realtime(s, res, o->quiet);
+
+    {
+        fa_msg m;
+        memset(&m, 0, sizeof m);
+        m.type = FA_MSG_START;
+        m.u.start.period_us = period_us;
+        m.u.start.mode = (uint8_t)mode;
+        m.u.start.watchdog_us = (uint32_t)floor(cfg->rig_watchdog * 1e6 + 0.5);
+        uint16_t start_seq = s->tx_seq;
+        if (fa__send(s, &m)) { fa__fail(s, 1, "rig device %s: cannot send START", s->device); goto done; }
+        started = 1;
+        int64_t deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
+        for (;;) {
+            int r = fa__next_msg(s, deadline, &m);
+            if (r == 0) { fa__fail(s, 1, "rig on %s did not acknowledge START within 1 s", s->device); goto done; }
+            if (r == -1) { fa__fail(s, 1, "rig device %s vanished", s->device); goto done; }
+            if (r == -2) { fa__fail(s, 1, "interrupted by signal %d", (int)fa__signal); goto done; }
+            if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_START && m.u.ack.seq == start_seq) break;
+        }
+        if (m.u.ack.result != FA_FAULT_NONE) {
+            fa__fail(s, 1, "rig on %s refused START (%s)", s->device, fa__fault_name(m.u.ack.result));
+            goto done;
+        }
+    }
+
+    {
+        /* the control loop: nothing below allocates or prints */
+        int first = 1, stale_run = 0, latency_open = 0;
+        uint32_t last_index = 0;
+        uint16_t last_cmd_seq = 0;
+        int64_t last_rx = fa_now_ns(), last_tx = 0;
+        uint32_t last_corrupt_seen = 0;
+        fa_msg m;
+        fa_sample smp;
+        fa_trace_row row;
+        uint32_t cpr = hello.counts_per_rev ? hello.counts_per_rev : fa_rig_counts_per_rev(cfg);
+        int timeout_periods = cfg->rig_sample_timeout_periods;
+        for (;;) {
+            int64_t deadline = last_rx + (int64_t)timeout_periods * s->T_ns;
+            int r = fa__next_msg(s, deadline, &m);
+            if (r == 0) {
+                fa__fail(s, 1, "no SAMPLE from the rig for %d periods (%.1f ms)", timeout_periods, 1e-6 * (double)(timeout_periods * s->T_ns));
+                break;
+            }
+            if (r == -1) { fa__fail(s, 1, "rig device %s vanished (read error or hang-up)", s->device); break; }
+            if (r == -2) { fa__fail(s, 1, "stopped by signal %d", (int)fa__signal); break; }
+            if (fa_proto_dropped(&s->dec.stats) != last_corrupt_seen || m.type == FA_MSG_SAMPLE) {
+                double rate;
+                last_corrupt_seen = fa_proto_dropped(&s->dec.stats);
+                fa__corrupt_account(s);
+                if (fa__corrupt_rate_exceeded(s, &rate)) {
+                    fa__fail(s, 1, "corrupt frames at %.1f %% over the last second, above [rig] max_corrupt_rate = %g %%",
+                             100.0 * rate, 100.0 * cfg->rig_max_corrupt_rate);
+                    break;
+                }
+            }
+            if (m.type == FA_MSG_FAULT) {
+                fa__fail(s, 1, "the rig reported FAULT: %s (detail %g)", fa__fault_name(m.u.fault.code), (double)m.u.fault.detail);
+                break;
+            }
+            if (m.type != FA_MSG_SAMPLE) continue;
+            const fa_msg_sample *sm = &m.u.sample;
+            int64_t t_rx = fa_now_ns();
+            if (!first && sm->index <= last_index) continue;   /* stale or repeated */
+            long gap = first ? (long)sm->index : (long)(sm->index - last_index - 1);
+            res->samples_missed += gap;
+            if (sm->status & (FA_STATUS_FAULT | FA_STATUS_ESTOP)) {
+                fa__fail(s, 1, "the rig reports a latched %s (SAMPLE %lu)", (sm->status & FA_STATUS_ESTOP) ? "emergency stop" : "fault",
+                         (unsigned long)sm->index);
+                break;
+            }
+            if (!first) {
+                double dt_us = 1e-3 * (double)(t_rx - last_rx) - 1e-3 * (double)s->T_ns * (double)(sm->index - last_index);
+                jit[n_jit++] = fabs(dt_us);
+                if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) res->overruns++;
+                if (sm->cmd_seq == last_cmd_seq) {
+                    stale_run = 0;
+                    if (latency_open) { lat[n_lat++] = 1e-3 * (double)(t_rx - last_tx); latency_open = 0; }
+                } else if (++stale_run > timeout_periods) {
+                    fa__fail(s, 1, "the rig ignores COMMANDs: none taken for %d periods", stale_run);
+                    break;
+                }
+            }
+            fa_rig_sample_convert(sm, cpr, s->n, s->T, &smp);
+            double value;
+            if (mode == FA_MODE_CURRENT) {
+                if (first) fa_runner_init(runner, cfg, ctl, &smp);
+                runner->k = (long)sm->index;   /* the time base follows the rig across lost samples */
+                value = fa_runner_step(runner, &smp, &row);
+            } else {
+                if (first) fa_outer_init(outer, cfg, ctl, &smp);
+                outer->k = (long)sm->index;
+                value = fa_outer_step(outer, &smp, &row);
+                row.current_cmd = (double)sm->current_cmd;   /* chosen by the rig's inner loop */
+            }
+            first = 0;
+            last_index = sm->index;
+            last_rx = t_rx;
+            fa_metrics_add(acc, &row, s->n);
+            if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
+                fa__writer_push(&w, &row, sm->t_us, sm->index);
+            res->periods++;
+            /* safety limits on what the rig measured and what would be commanded */
+            double defl = smp.theta_m - smp.theta[s->n - 1];
+            if (fabs(smp.theta_m) > cfg->rig_max_motor_angle) {
+                fa__fail(s, 1, "motor angle %.4f rad beyond [rig] max_motor_angle = %g rad (SAMPLE %lu)", smp.theta_m,
+                         cfg->rig_max_motor_angle, (unsigned long)sm->index);
+                break;
+            }
+            if (fabs(defl) > cfg->rig_max_deflection) {
+                fa__fail(s, 1, "deflection %.4f rad beyond [rig] max_deflection = %g rad (SAMPLE %lu)", defl,
+                         cfg->rig_max_deflection, (unsigned long)sm->index);
+                break;
+            }
+            double i_check = mode == FA_MODE_CURRENT ? value : (double)sm->current_cmd;
+            if (fabs(smp.current) > cfg->rig_max_current || fabs(i_check) > cfg->rig_max_current || !isfinite(value)) {
+                fa__fail(s, 1, "current %.4f A beyond [rig] max_current = %g A (SAMPLE %lu)",
+                         fabs(smp.current) > fabs(i_check) ? smp.current : i_check, cfg->rig_max_current, (unsigned long)sm->index);
+                break;
+            }
+            if ((long)sm->index >= steps - 1) break;   /* the experiment is complete */
+            last_cmd_seq = s->tx_seq;
+            if (fa__send_command(s, mode, value)) {
+                fa__fail(s, 1, "rig device %s: writing a COMMAND failed (%s)", s->device, s->dead ? "device gone" : "timed out");
+                break;
+            }
+            last_tx = fa_now_ns();
+            latency_open = 1;
+            rea[n_rea] = 1e-3 * (double)(last_tx - t_rx);
+            if (rea[n_rea] > 1e-3 * (double)s->T_ns) res->overruns++;
+            n_rea++;
+        }
+    }
+
+done:
+    fa__shutdown(s, mode, started);
+done_early:
+    if (w.started) {
+        __atomic_store_n(&w.done, 1, __ATOMIC_RELEASE);
+        pthread_join(w.thread, NULL);
+    }
+    if (res->sched_fifo) {
+        struct sched_param sp;
+        memset(&sp, 0, sizeof sp);
+        pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
+    }
+    if (res->mlocked) munlockall();
+    res->trace_rows_lost = w.lost;
+    res->frames_ok = (long)s->dec.stats.frames_ok;
+    res->frames_corrupt = (long)fa_proto_dropped(&s->dec.stats);
+    if (acc) fa_metrics_finish(acc, &res->metrics);
+    fa__percentiles(jit, n_jit, &res->jitter_p50_us, &res->jitter_p99_us, &res->jitter_max_us);
+    fa__percentiles(lat, n_lat, &res->latency_p50_us, &res->latency_p99_us, &res->latency_max_us);
+    fa__percentiles(rea, n_rea, &res->reaction_p50_us, &res->reaction_p99_us, &res->reaction_max_us);
+    if (w.f && fclose(w.f)) fa__fail(s, 1, "writing %s failed", path);
+    if (s->fd >= 0) close(s->fd);
+    if (s->rc != 2 && acc) {
+        snprintf(path, sizeof path, "%s/summary.ini", o->out_dir);
+        FILE *sf = fopen(path, "w");
+        snprintf(res->failure, sizeof res->failure, "%s", s->failure);
+        if (!sf) fa__fail(s, 1, "cannot write %s: %s", path, strerror(errno));
+        else {
+            fa__write_summary(sf, cfg, ctl, res, s->rc);
+            if (fclose(sf)) fa__fail(s, 1, "writing %s failed", path);
+        }
+    }
+    snprintf(res->failure, sizeof res->failure, "%s", s->failure);
+    if (s->rc) snprintf(err, errlen, "%s: error: %s", cfg->path, s->failure);
+    pthread_sigmask(SIG_SETMASK, &old_mask, NULL);
+    sigaction(SIGINT, &old_int, NULL);
+    sigaction(SIGTERM, &old_term, NULL);
+    int rc = s->rc;
+    free(runner); free(outer); free(acc); free(jit); free(lat); free(rea); free(w.ring); free(s);
+    return rc;
+}

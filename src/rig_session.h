@@ -1,0 +1,87 @@
+/* rig_session.h - the host side of a rig session over a serial port (docs/rig.md).
+ *
+ * The rig sets the pace: it samples every period and sends a SAMPLE; the host answers
+ * each SAMPLE with one COMMAND (current [A], or θmr [rad] when the rig closes the inner
+ * loop).  The control loop allocates nothing and prints nothing: trace rows go to a
+ * preallocated ring drained by a writer thread, per-period timings to preallocated
+ * arrays that are summarised after the run. */
+#ifndef FLEXARM_RIG_SESSION_H
+#define FLEXARM_RIG_SESSION_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "config.h"
+#include "flexarm/protocol.h"
+#include "run.h"
+#include "sim.h"
+
+/* Encoder resolution used when the config's sensors are ideal (encoder_cpr = 0): 2^22
+ * counts per revolution, 1.5 µrad. */
+#define FA_RIG_DEFAULT_CPR 4194304u
+
+/* Encoder counts per revolution a rig for this config has (config value or the default). */
+uint32_t fa_rig_counts_per_rev(const fa_config *cfg);
+
+/* A SAMPLE as the controllers see it: θm from the counts (2π/cpr each, the encoder
+ * quantisation of the simulator), θ1..θn-1 from the intermediate sensors, θn the tip,
+ * t = index·T.  The one conversion used by the session and the reference simulations. */
+void fa_rig_sample_convert(const fa_msg_sample *m, uint32_t cpr, int n_masses, double T, fa_sample *out);
+
+/* ---- the outer part of a control period (firmware-inner-loop mode) ----------------------
+ * fa_runner_step runs outer and inner loops together; with the inner loop on the rig the
+ * host runs only the outer part.  This repeats the outer half of fa_runner_step (same
+ * header calls: trajectory, tip reference filter, feedforward, scheme-1 feedback);
+ * scheme 1 and motor-step experiments only. */
+typedef struct {
+    const fa_config *cfg;
+    const fa_controllers *ctl;
+    fa_scheme1_state s1;
+    fa_feedforward_state ffs;
+    fa_tip_reference_state tfs;
+    long k;
+    double theta_mr, ff, fb, theta_nr;
+} fa_outer;
+
+/* 0 when the configured experiment can run with the inner loop on the rig; else a message. */
+int fa_outer_supported(const fa_config *cfg, char *err, size_t errlen);
+void fa_outer_init(fa_outer *o, const fa_config *cfg, const fa_controllers *ctl, const fa_sample *first);
+/* θmr for this sample; fills the row except current_cmd and i_comp (the rig's business). */
+double fa_outer_step(fa_outer *o, const fa_sample *smp, fa_trace_row *row);
+
+/* ---- the session ------------------------------------------------------------------------ */
+typedef struct {
+    const char *device;          /* NULL: [rig] device */
+    const char *out_dir;         /* where trace.csv and summary.ini go (must exist) */
+    int quiet;
+} fa_rig_session_opts;
+
+typedef struct {
+    long periods;                /* SAMPLEs answered */
+    long samples_missed;         /* gaps in the SAMPLE index (dropped or corrupt frames) */
+    long overruns;               /* periods the rig ran without a fresh COMMAND, or answers later than T */
+    long frames_ok, frames_corrupt;
+    long trace_rows_lost;        /* rows the writer thread could not keep up with */
+    double jitter_p50_us, jitter_p99_us, jitter_max_us;     /* |SAMPLE interval - T| at the host */
+    double latency_p50_us, latency_p99_us, latency_max_us;  /* COMMAND written -> first SAMPLE echoing it */
+    double reaction_p50_us, reaction_p99_us, reaction_max_us; /* SAMPLE received -> its COMMAND written */
+    int sched_fifo, mlocked;
+    char rig_name[FA_PROTO_NAME_LEN];
+    fa_metrics metrics;
+    char failure[512];           /* empty on success */
+} fa_rig_session_result;
+
+/* Run the configured experiment on the rig.  Writes out_dir/trace.csv (the simulation's
+ * columns plus rig_time_us and seq) and out_dir/summary.ini.  Returns the exit code:
+ * 0 ok, 1 runtime failure or safety stop (message in err, also in res->failure),
+ * 2 the device does not exist or the config cannot run on a rig. */
+int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa_rig_session_opts *o,
+                       fa_rig_session_result *res, char *err, size_t errlen);
+
+/* Write the trace header with the rig columns. */
+void fa_rig_trace_header(FILE *f, int n_masses);
+/* One trace row with the rig columns. */
+void fa_rig_trace_write(FILE *f, const fa_trace_row *r, int n_masses, uint32_t rig_time_us, uint32_t seq);
+
+#endif
