@@ -67,6 +67,18 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
         fa__solve(n, &s->arm.beam.M[0][0], e, x);
         for (int i = 0; i < n; i++) s->Minv_damp[i] = x[i];
     }
+    s->nx = 2 + 2 * n;
+    s->inv_J = 1.0 / s->arm.motor.J;
+    memset(s->drive_row, 0, sizeof s->drive_row);
+    memset(s->acc_rows, 0, sizeof s->acc_rows);
+    s->drive_row[0] = -s->arm.coupling.h;
+    s->drive_row[1] = -(s->arm.motor.V + s->arm.friction.viscous);
+    for (int k = 0; k < n; k++) s->drive_row[2 + k] = -s->arm.coupling.H[k];
+    for (int r = 0; r < n; r++) {
+        s->acc_rows[r][0] = s->MinvB[r];
+        for (int k = 0; k < n; k++) s->acc_rows[r][2 + k] = s->MinvA[r][k];
+        s->acc_rows[r][2 + 2 * n - 1] = -s->Minv_damp[r];
+    }
     s->rng = gsl_rng_alloc(gsl_rng_mt19937);
     if (!s->rng) { snprintf(err, errlen, "simulator: out of memory"); return -1; }
     gsl_rng_set(s->rng, o->seed);
@@ -94,70 +106,88 @@ void fa_sim_set_rest(fa_sim *s, double theta_m0)
     s->stuck = 1;
 }
 
-typedef struct {
-    double th_m, om_m, th[FA_MAX_MASSES], dth[FA_MAX_MASSES];
-} fa__x;
+/* x = (θm, ωm, θ1..θn, θ'1..θ'n).  The step functions take n as an argument that the
+ * specialisations below make a compile-time constant, so the small loops unroll. */
+#if defined(__GNUC__)
+#define FA__HOT static inline __attribute__((always_inline))
+#else
+#define FA__HOT static inline
+#endif
+
+FA__HOT double fa__dot(const double *a, const double *x, int nx)
+{
+    double d = 0.0;
+    for (int k = 0; k < nx; k++) d += a[k] * x[k];
+    return d;
+}
 
 /* torque on the motor from everything but Coulomb friction */
-static double fa__drive_torque(const fa_sim *s, const fa__x *x, double i)
+FA__HOT double fa__drive_torque(const fa_sim *s, const double *x, double i, int nx)
 {
-    double ct = s->arm.coupling.h * x->th_m;
-    for (int k = 0; k < s->n; k++) ct += s->arm.coupling.H[k] * x->th[k];
-    return s->arm.motor.K * i - (s->arm.motor.V + s->arm.friction.viscous) * x->om_m - ct;
+    return fa__dot(s->drive_row, x, nx) + s->arm.motor.K * i;
 }
 
 /* Karnopp: inside the window, stick while |drive| <= Coulomb level of its direction. */
-static int fa__sticks(const fa_sim *s, const fa__x *x, double drive)
+FA__HOT int fa__sticks(const fa_sim *s, const double *x, double drive)
 {
     const fa_friction *f = &s->arm.friction;
-    if (fabs(x->om_m) >= f->stiction_window) return 0;
+    if (fabs(x[1]) >= f->stiction_window) return 0;
     double lvl = drive >= 0 ? f->coulomb_pos : f->coulomb_neg;
     return fabs(drive) <= lvl;
 }
 
-static void fa__deriv(const fa_sim *s, const fa__x *x, double i, fa__x *dx)
+FA__HOT void fa__deriv(const fa_sim *s, const double *x, double i, double *dx, int n)
 {
     const fa_friction *f = &s->arm.friction;
-    int n = s->n;
-    double drive = fa__drive_torque(s, x, i), fr;
-    if (fabs(x->om_m) < f->stiction_window) {
+    int nx = 2 + 2 * n;
+    double drive = fa__drive_torque(s, x, i, nx), fr;
+    if (fabs(x[1]) < f->stiction_window) {
         /* inside the window: static friction cancels the drive up to the Coulomb level */
         double lvl = drive >= 0 ? f->coulomb_pos : f->coulomb_neg;
         fr = fabs(drive) <= lvl ? drive : (drive >= 0 ? lvl : -lvl);
-    } else fr = x->om_m > 0 ? f->coulomb_pos : -f->coulomb_neg;
-    dx->th_m = x->om_m;
-    dx->om_m = (drive - fr) / s->arm.motor.J;
+    } else fr = x[1] > 0 ? f->coulomb_pos : -f->coulomb_neg;
+    dx[0] = x[1];
+    dx[1] = (drive - fr) * s->inv_J;
     for (int r = 0; r < n; r++) {
-        double a = s->MinvB[r] * x->th_m - s->Minv_damp[r] * x->dth[n - 1];
-        for (int c = 0; c < n; c++) a += s->MinvA[r][c] * x->th[c];
-        dx->th[r] = x->dth[r];
-        dx->dth[r] = a;
+        dx[2 + r] = x[2 + n + r];
+        dx[2 + n + r] = fa__dot(s->acc_rows[r], x, nx);
     }
-    if (s->clamp_tip) { dx->th[n - 1] = 0.0; dx->dth[n - 1] = 0.0; }
+    if (s->clamp_tip) { dx[1 + n] = 0.0; dx[1 + 2 * n] = 0.0; }
 }
 
-static void fa__axpy(int n, const fa__x *x, double h, const fa__x *d, fa__x *out)
+FA__HOT void fa__rk4(const fa_sim *s, double *x, double i, double h, int n)
 {
-    out->th_m = x->th_m + h * d->th_m;
-    out->om_m = x->om_m + h * d->om_m;
-    for (int k = 0; k < n; k++) { out->th[k] = x->th[k] + h * d->th[k]; out->dth[k] = x->dth[k] + h * d->dth[k]; }
+    double k1[FA_SIM_NX], k2[FA_SIM_NX], k3[FA_SIM_NX], k4[FA_SIM_NX], t[FA_SIM_NX];
+    int nx = 2 + 2 * n;
+    fa__deriv(s, x, i, k1, n);
+    for (int k = 0; k < nx; k++) t[k] = x[k] + 0.5 * h * k1[k];
+    fa__deriv(s, t, i, k2, n);
+    for (int k = 0; k < nx; k++) t[k] = x[k] + 0.5 * h * k2[k];
+    fa__deriv(s, t, i, k3, n);
+    for (int k = 0; k < nx; k++) t[k] = x[k] + h * k3[k];
+    fa__deriv(s, t, i, k4, n);
+    for (int k = 0; k < nx; k++) x[k] += h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k]);
 }
 
-static void fa__rk4(const fa_sim *s, fa__x *x, double i, double h)
+/* All substeps of one period. */
+FA__HOT void fa__period(const fa_sim *s, double *x, double i, double h, int n)
 {
-    fa__x k1, k2, k3, k4, t;
-    int n = s->n;
-    fa__deriv(s, x, i, &k1);
-    fa__axpy(n, x, h / 2, &k1, &t); fa__deriv(s, &t, i, &k2);
-    fa__axpy(n, x, h / 2, &k2, &t); fa__deriv(s, &t, i, &k3);
-    fa__axpy(n, x, h, &k3, &t);     fa__deriv(s, &t, i, &k4);
-    x->th_m += h / 6 * (k1.th_m + 2 * k2.th_m + 2 * k3.th_m + k4.th_m);
-    x->om_m += h / 6 * (k1.om_m + 2 * k2.om_m + 2 * k3.om_m + k4.om_m);
-    for (int k = 0; k < n; k++) {
-        x->th[k] += h / 6 * (k1.th[k] + 2 * k2.th[k] + 2 * k3.th[k] + k4.th[k]);
-        x->dth[k] += h / 6 * (k1.dth[k] + 2 * k2.dth[k] + 2 * k3.dth[k] + k4.dth[k]);
+    for (int k = 0; k < s->substeps; k++) {
+        fa__rk4(s, x, i, h, n);
+        /* hold a stuck motor exactly still (no creep inside the window) */
+        if (fa__sticks(s, x, fa__drive_torque(s, x, i, 2 + 2 * n))) x[1] = 0.0;
     }
 }
+
+#define FA__PERIOD_N(N) \
+    static void fa__period_##N(const fa_sim *s, double *x, double i, double h) { fa__period(s, x, i, h, N); }
+FA__PERIOD_N(1)
+FA__PERIOD_N(2)
+FA__PERIOD_N(3)
+FA__PERIOD_N(4)
+FA__PERIOD_N(5)
+FA__PERIOD_N(6)
+typedef char fa__period_covers_all[FA_MAX_MASSES == 6 ? 1 : -1];
 
 void fa_sim_step(fa_sim *s, double i_cmd)
 {
@@ -168,20 +198,24 @@ void fa_sim_step(fa_sim *s, double i_cmd)
     if (i < -lim) i = -lim;
     s->i_pending = i_cmd;
     s->i_applied = i;
-    fa__x x;
-    x.th_m = s->theta_m; x.om_m = s->omega_m;
-    memcpy(x.th, s->theta, sizeof x.th);
-    memcpy(x.dth, s->dtheta, sizeof x.dth);
+    int n = s->n;
+    double x[FA_SIM_NX];
+    x[0] = s->theta_m;
+    x[1] = s->omega_m;
+    for (int k = 0; k < n; k++) { x[2 + k] = s->theta[k]; x[2 + n + k] = s->dtheta[k]; }
     double h = s->T / s->substeps;
-    for (int k = 0; k < s->substeps; k++) {
-        fa__rk4(s, &x, i, h);
-        /* hold a stuck motor exactly still (no creep inside the window) */
-        if (fa__sticks(s, &x, fa__drive_torque(s, &x, i))) x.om_m = 0.0;
+    switch (n) {
+    case 1: fa__period_1(s, x, i, h); break;
+    case 2: fa__period_2(s, x, i, h); break;
+    case 3: fa__period_3(s, x, i, h); break;
+    case 4: fa__period_4(s, x, i, h); break;
+    case 5: fa__period_5(s, x, i, h); break;
+    default: fa__period_6(s, x, i, h); break;
     }
-    s->theta_m = x.th_m; s->omega_m = x.om_m;
-    memcpy(s->theta, x.th, sizeof x.th);
-    memcpy(s->dtheta, x.dth, sizeof x.dth);
-    s->stuck = x.om_m == 0.0;
+    s->theta_m = x[0];
+    s->omega_m = x[1];
+    for (int k = 0; k < n; k++) { s->theta[k] = x[2 + k]; s->dtheta[k] = x[2 + n + k]; }
+    s->stuck = x[1] == 0.0;
     s->t += s->T;
     if (s->tip_perturb != 0.0 && !s->tip_perturbed && s->t >= s->tip_perturb_time - 0.5 * s->T) {
         fa_sim_perturb(s, s->n - 1, s->tip_perturb);

@@ -16,6 +16,8 @@
 
 #include "arm.h"
 
+#define FA_SIM_NX (2 + 2 * FA_MAX_MASSES)
+
 typedef struct {
     double t;                        /* [s] */
     double theta_m;                  /* measured motor angle (encoder-quantised) [rad] */
@@ -43,6 +45,12 @@ typedef struct {
     double MinvA[FA_MAX_MASSES][FA_MAX_MASSES];
     double MinvB[FA_MAX_MASSES];
     double Minv_damp[FA_MAX_MASSES]; /* M^-1 (d M_nn e_n) */
+    /* the linear part in flat form over x = (θm, ωm, Θ, Θ'), nx = 2 + 2n, precomputed
+     * for speed: drive torque = drive_row·x + K i;  Θ''_r = acc_rows[r]·x */
+    int nx;
+    double drive_row[FA_SIM_NX];
+    double acc_rows[FA_MAX_MASSES][FA_SIM_NX];
+    double inv_J;
     /* state: θm, ωm, Θ, Θ' */
     double t, theta_m, omega_m, theta[FA_MAX_MASSES], dtheta[FA_MAX_MASSES];
     int stuck;
