@@ -39,7 +39,21 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, ", h = %.6g N m/rad", (double)ctl->inner.h);
     }
     fprintf(f, "\n");
-    if (ctl->scheme1.kind == FA_R_SOS) print_sos(f, "R(z) [rad/rad]", &ctl->scheme1.r);
+    fprintf(f, "  outer loop: %s\n", ctl->outer_note[0] ? ctl->outer_note : "scheme 1");
+    if (ctl->scheme == 3) {
+        fprintf(f, "  Λ = (Λ1 | Λ2):");
+        for (int i = 0; i < 2 * ctl->n_masses; i++) fprintf(f, "%s %.7g", i == ctl->n_masses ? " |" : "", ctl->lambda[i]);
+        fprintf(f, "  [rad/rad | rad s/rad]\n");
+    }
+    if (ctl->n_cl_poles > 0) {
+        fprintf(f, "  closed-loop poles of the designed outer loop (inner loop ideal, M = 1) [1/s]:\n   ");
+        for (int i = 0; i < ctl->n_cl_poles; i++)
+            fprintf(f, " %.6g%+.6gj", ctl->cl_pole_re[i], ctl->cl_pole_im[i]);
+        fprintf(f, "\n");
+    }
+    if (ctl->scheme == 2) print_sos(f, "scheme 2 loop C(z) R2(z) [rad/rad]", &ctl->scheme2.loop);
+    else if (ctl->scheme == 3) { /* Λ printed above */
+    } else if (ctl->scheme1.kind == FA_R_SOS) print_sos(f, "R(z) [rad/rad]", &ctl->scheme1.r);
     else
         fprintf(f, "  R: PID kp = %.6g, ki*T = %.6g, derivative pole %.6g gain %.6g, limits [%g, %g] rad\n",
                 (double)ctl->scheme1.pid.kp, (double)ctl->scheme1.pid.ki_T, (double)ctl->scheme1.pid.d_a,
