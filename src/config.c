@@ -446,15 +446,30 @@ static int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
     return 1;
 }
 
-static int fa__assign(fa_parse_ctx *p, const char *section, const char *name, const char *value, int line)
+/* Copy for a message: non-ASCII and control bytes become '?' and long names are cut, so a binary
+ * file yields a readable error. */
+static const char *fa__printable(const char *s, char *buf, size_t len)
 {
+    size_t k = 0;
+    for (; s[k] && k + 1 < len; k++) buf[k] = s[k] >= 32 && s[k] < 127 ? s[k] : '?';
+    buf[k] = '\0';
+    if (s[k] && len > 4) memcpy(buf + len - 4, "...", 4);
+    return buf;
+}
+
+static int fa__assign(fa_parse_ctx *p, const char *section_raw, const char *name_raw, const char *value, int line)
+{
+    char sec_buf[48], name_buf[48];
+    const char *section = section_raw, *name = name_raw;
+    if (!fa__section_exists(section_raw)) section = fa__printable(section_raw, sec_buf, sizeof sec_buf);
+    if (fa__find_key(section_raw, name_raw) < 0) name = fa__printable(name_raw, name_buf, sizeof name_buf);
     if (!fa__section_exists(section)) {
         if (p->section_line > 0) line = p->section_line;   /* report at the [section] header */
         const char *near = fa__nearest_section(section);
         if (near) return fa__fail(p, line, "unknown section [%s] (did you mean [%s]?)", section, near);
         return fa__fail(p, line, "unknown section [%s]", section);
     }
-    int ki = fa__find_key(section, name);
+    int ki = fa__find_key(section_raw, name_raw);
     if (ki < 0) {
         int same;
         const fa_key *near = fa__nearest_key(section, name, &same);
@@ -494,7 +509,10 @@ static int fa__ini_handler(void *user, const char *section, const char *name, co
     fa_parse_ctx *p = (fa_parse_ctx *)user;
     if (p->failed) return 0;
     if (!name) return 1;   /* section header (only with INI_CALL_HANDLER_ON_NEW_SECTION) */
-    if (!*section) return fa__fail(p, p->line, "key '%s' outside any [section]", name);
+    if (!*section) {
+        char buf[48];
+        return fa__fail(p, p->line, "key '%s' outside any [section]", fa__printable(name, buf, sizeof buf));
+    }
     return fa__assign(p, section, name, value ? value : "", p->line);
 }
 
