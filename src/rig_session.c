@@ -273,7 +273,7 @@ static int fa__next_msg(fa__sess *s, int64_t deadline, fa_msg *m)
         ssize_t got = read(s->fd, s->rx, sizeof s->rx);
         if (got > 0) { s->rx_pos = 0; s->rx_len = (size_t)got; }
         else if (got < 0 && errno != EAGAIN && errno != EINTR) { s->dead = 1; return -1; }
-        else if (got == 0 && fa_wait_readable(s->fd, fa_now_ns(), NULL) < 0) { s->dead = 1; return -1; }
+        else if ((got == 0 && fa_hung_up(s->fd)) || (got < 0 && errno == EIO)) { s->dead = 1; return -1; }
     }
 }
 
@@ -591,10 +591,7 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
                 if (sm->cmd_seq == last_cmd_seq) {
                     stale_run = 0;
                     if (latency_open) { lat[n_lat++] = 1e-3 * (double)(t_rx - last_tx); latency_open = 0; }
-                } else if (++stale_run > timeout_periods) {
-                    fa__fail(s, 1, "the rig ignores COMMANDs: none taken for %d periods", stale_run);
-                    break;
-                }
+                } else stale_run++;
             }
             fa_rig_sample_convert(sm, cpr, s->n, s->T, &smp);
             double value;
@@ -615,6 +612,10 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
             if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
                 fa__writer_push(&w, &row, sm->t_us, sm->index);
             res->periods++;
+            if (stale_run > timeout_periods) {
+                fa__fail(s, 1, "the rig ignores COMMANDs: none taken for %d periods", stale_run);
+                break;
+            }
             /* safety limits on what the rig measured and what would be commanded */
             double defl = smp.theta_m - smp.theta[s->n - 1];
             if (fabs(smp.theta_m) > cfg->rig_max_motor_angle) {

@@ -187,3 +187,13 @@ int fa_write_all(int fd, const uint8_t *buf, size_t n, int64_t deadline_ns)
     }
     return 0;
 }
+
+int fa_hung_up(int fd)
+{
+    struct pollfd p;
+    p.fd = fd;
+    p.events = POLLIN;
+    p.revents = 0;
+    if (poll(&p, 1, 0) < 0) return 0;
+    return (p.revents & (POLLHUP | POLLERR | POLLNVAL)) != 0;
+}

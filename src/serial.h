@@ -37,6 +37,10 @@ void fa_sleep_until_ns(int64_t deadline_ns);
  * (errno: EIO for a hang-up), -2 interrupted by a signal. */
 int fa_wait_readable(int fd, int64_t deadline_ns, const void *sigmask);
 
+/* 1 when the line has hung up (POLLHUP/POLLERR).  A raw tty with VMIN = VTIME = 0 reads 0
+ * bytes both when it is empty and after a hang-up: this tells the two apart. */
+int fa_hung_up(int fd);
+
 /* Write all n bytes to a non-blocking descriptor, waiting for room until the absolute
  * deadline.  Returns 0, or -1 (errno: ETIMEDOUT when the deadline passed). */
 int fa_write_all(int fd, const uint8_t *buf, size_t n, int64_t deadline_ns);

@@ -407,6 +407,23 @@ static void fa__vr_poll(fa__vrig *v)
     v->was_running = v->rig.running;
 }
 
+/* Wait (up to 200 ms) until the other end has read everything sent. */
+static void fa__vr_drain(fa__vrig *v)
+{
+    int64_t until = fa_now_ns() + 200000000;
+    int pending = 1;
+    /* written bytes reach the slave's input queue through the tty flip buffer a little later:
+     * an empty queue right after the write does not mean they were read */
+    fa__vr_flush(v);
+    fa_sleep_until_ns(fa_now_ns() + 5000000);
+    while (fa_now_ns() < until && (v->out_len || pending) && !v->hup) {
+        fa__vr_flush(v);
+        pending = 0;
+        if (v->slave_fd >= 0 && ioctl(v->slave_fd, FIONREAD, &pending) < 0) pending = 0;
+        if (v->out_len || pending) fa_sleep_until_ns(fa_now_ns() + 1000000);
+    }
+}
+
 static void fa__vr_realtime(int quiet)
 {
     struct sched_param sp;
@@ -503,6 +520,7 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
             break;
         }
         if (v->rig.running && fa__vr_active(v, FA_VFAULT_DISCONNECT, NULL)) {
+            fa__vr_drain(v);   /* the SAMPLEs sent so far arrive; a hang-up discards unread input */
             if (!o->quiet) fprintf(stderr, "virtual-rig: injected disconnect at period %lu\n", (unsigned long)v->rig.index);
             break;
         }
@@ -531,7 +549,7 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
             if (tick - now > 200000) fa_wait_readable(v->fd, tick - 100000, NULL);
             else if (tick > now) fa_sleep_until_ns(tick);   /* the last stretch: an absolute sleep, not a poll timeout */
         } else {
-            if (v->rig.running && o->lockstep) {
+            if (v->rig.running && o->lockstep && v->sampled) {
                 int64_t wd = v->last_sample_ns + (int64_t)v->rig.watchdog_us * 1000;
                 if (wd < wake) wake = wd;
             }
@@ -551,15 +569,7 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
         }
         fa__vr_flush(v);
         if (v->stop_seen && !v->rig.running) {
-            /* let the host read the ACK before the line goes away */
-            int64_t until = fa_now_ns() + 200000000;
-            int pending = 1;
-            while (fa_now_ns() < until && (v->out_len || pending)) {
-                fa__vr_flush(v);
-                pending = 0;
-                if (v->slave_fd >= 0 && ioctl(v->slave_fd, FIONREAD, &pending) < 0) pending = 0;
-                if (v->out_len || pending) fa_sleep_until_ns(fa_now_ns() + 1000000);
-            }
+            fa__vr_drain(v);   /* let the host read the ACK before the line goes away */
             if (!o->quiet) fprintf(stderr, "virtual-rig: STOP after %lu periods\n", (unsigned long)v->rig.count.samples);
             break;
         }

@@ -1,0 +1,780 @@
+/* test_rig_session.c - rig sessions over pseudo-terminals: the virtual rig (the rig logic
+ * of firmware/common on the simulator) against the host session, both as the built
+ * flexarm-run.  Lockstep sessions must reproduce the offline reference simulation to
+ * 1e-9 in every traced column; injected faults must produce their reaction, exit code,
+ * message and a CSV of exactly the samples received. */
+#define _GNU_SOURCE
+#include <check.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <poll.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include "flexarm/protocol.h"
+#include "rig_session.h"
+#include "serial.h"
+#include "support_run.h"
+#include "virtual_rig.h"
+
+#define BIN "build/flexarm-run"
+#define MAX_ARGS 48
+#define MAX_COLS 40
+#define MAX_ROWS 4000
+
+/* ---------- processes ---------- */
+
+typedef struct {
+    pid_t pid;
+    char pty[128];
+    char err_path[64];
+} vrig_proc;
+
+static void tmpname(char *buf, size_t n, const char *what)
+{
+    static int k;
+    snprintf(buf, n, "/tmp/flexarm-rigtest-%d-%d-%s", (int)getpid(), k++, what);
+}
+
+static void build_argv(const char **argv, int *argc, const char *const *extra)
+{
+    for (int i = 0; extra && extra[i]; i++) {
+        ck_assert(*argc + 2 < MAX_ARGS);
+        argv[(*argc)++] = extra[i];
+    }
+    argv[*argc] = NULL;
+}
+
+/* Start `flexarm-run virtual-rig CONFIG --pty ARGS...`; read the pty path from its stdout. */
+static void vrig_start(vrig_proc *v, const char *config, const char *const *args)
+{
+    const char *argv[MAX_ARGS];
+    int argc = 0, out[2];
+    argv[argc++] = BIN;
+    argv[argc++] = "virtual-rig";
+    argv[argc++] = config;
+    argv[argc++] = "--pty";
+    build_argv(argv, &argc, args);
+    tmpname(v->err_path, sizeof v->err_path, "vrig.err");
+    ck_assert_int_eq(pipe(out), 0);
+    v->pid = fork();
+    ck_assert(v->pid >= 0);
+    if (v->pid == 0) {
+        int e = open(v->err_path, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        dup2(out[1], 1);
+        dup2(e, 2);
+        close(out[0]);
+        execv(BIN, (char *const *)argv);
+        _exit(127);
+    }
+    close(out[1]);
+    size_t len = 0;
+    struct pollfd p = {out[0], POLLIN, 0};
+    while (len + 1 < sizeof v->pty && poll(&p, 1, 3000) == 1) {
+        char c;
+        if (read(out[0], &c, 1) != 1) break;
+        if (c == '\n') break;
+        v->pty[len++] = c;
+    }
+    v->pty[len] = '\0';
+    close(out[0]);
+    ck_assert_msg(len > 0 && !strncmp(v->pty, "/dev/", 5), "virtual rig printed no pty path");
+}
+
+/* Wait for a child up to timeout_s; kill it after that.  Returns its exit code (-1 killed). */
+static int wait_child(pid_t pid, double timeout_s)
+{
+    int st = 0;
+    int64_t deadline = fa_now_ns() + (int64_t)(timeout_s * 1e9);
+    while (waitpid(pid, &st, WNOHANG) == 0) {
+        if (fa_now_ns() > deadline) {
+            kill(pid, SIGKILL);
+            waitpid(pid, &st, 0);
+            return -1;
+        }
+        usleep(2000);
+    }
+    return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+typedef struct {
+    int rc;
+    double seconds;
+    char err[4096];
+    char dir[96];
+} host_result;
+
+static void slurp_into(const char *path, char *buf, size_t cap)
+{
+    long n = 0;
+    char *s = fa_test_slurp(path, &n);
+    snprintf(buf, cap, "%s", s ? s : "");
+    free(s);
+}
+
+/* Start `flexarm-run rig CONFIG --device DEV --out DIR ARGS...` (not waited for). */
+static pid_t host_start(host_result *h, const char *config, const char *device, const char *const *args)
+{
+    const char *argv[MAX_ARGS];
+    int argc = 0;
+    char errp[160];
+    tmpname(h->dir, sizeof h->dir, "out");
+    argv[argc++] = BIN;
+    argv[argc++] = "rig";
+    argv[argc++] = config;
+    argv[argc++] = "--device";
+    argv[argc++] = device;
+    argv[argc++] = "--out";
+    argv[argc++] = h->dir;
+    argv[argc++] = "--quiet";
+    build_argv(argv, &argc, args);
+    snprintf(errp, sizeof errp, "%s.err", h->dir);
+    pid_t pid = fork();
+    ck_assert(pid >= 0);
+    if (pid == 0) {
+        int e = open(errp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        dup2(e, 2);
+        execv(BIN, (char *const *)argv);
+        _exit(127);
+    }
+    return pid;
+}
+
+static void host_finish(host_result *h, pid_t pid, int64_t t0, double timeout_s)
+{
+    char errp[128];
+    h->rc = wait_child(pid, timeout_s);
+    h->seconds = 1e-9 * (double)(fa_now_ns() - t0);
+    snprintf(errp, sizeof errp, "%s.err", h->dir);
+    slurp_into(errp, h->err, sizeof h->err);
+}
+
+static void host_run(host_result *h, const char *config, const char *device, const char *const *args)
+{
+    int64_t t0 = fa_now_ns();
+    pid_t pid = host_start(h, config, device, args);
+    host_finish(h, pid, t0, 20.0);
+}
+
+/* ---------- CSV ---------- */
+
+typedef struct {
+    int n_cols;
+    long n_rows;
+    char names[MAX_COLS][40];
+    double *v;   /* n_rows x MAX_COLS */
+} csv;
+
+static int csv_load(csv *c, const char *path)
+{
+    long len;
+    char *text = fa_test_slurp(path, &len), *line, *save = NULL;
+    memset(c, 0, sizeof *c);
+    if (!text) return -1;
+    c->v = calloc((size_t)MAX_ROWS * MAX_COLS, sizeof *c->v);
+    line = strtok_r(text, "\n", &save);
+    for (char *p = line, *q; p && c->n_cols < MAX_COLS; p = q) {
+        q = strchr(p, ',');
+        if (q) *q++ = '\0';
+        snprintf(c->names[c->n_cols++], 40, "%s", p);
+    }
+    while ((line = strtok_r(NULL, "\n", &save)) && c->n_rows < MAX_ROWS) {
+        char *p = line;
+        for (int k = 0; k < c->n_cols; k++) {
+            c->v[c->n_rows * MAX_COLS + k] = strtod(p, &p);
+            if (*p == ',') p++;
+        }
+        c->n_rows++;
+    }
+    free(text);
+    return 0;
+}
+
+static int csv_col(const csv *c, const char *name)
+{
+    for (int k = 0; k < c->n_cols; k++)
+        if (!strcmp(c->names[k], name)) return k;
+    return -1;
+}
+
+static double csv_at(const csv *c, long row, int col) { return c->v[row * MAX_COLS + col]; }
+
+static long csv_rows_of(const char *dir)
+{
+    char p[160];
+    csv c;
+    snprintf(p, sizeof p, "%s/trace.csv", dir);
+    if (csv_load(&c, p)) return -1;
+    free(c.v);
+    return c.n_rows;
+}
+
+/* Every column of the reference must be in the session's trace and agree to tol. */
+static double csv_max_diff(const csv *ref, const csv *got, long *rows_compared)
+{
+    double worst = 0;
+    ck_assert_int_eq(got->n_rows, ref->n_rows);
+    for (int k = 0; k < ref->n_cols; k++) {
+        int g = csv_col(got, ref->names[k]);
+        ck_assert_msg(g >= 0, "column %s missing from the rig trace", ref->names[k]);
+        for (long r = 0; r < ref->n_rows; r++) {
+            double d = fabs(csv_at(ref, r, k) - csv_at(got, r, g));
+            ck_assert_msg(d <= 1e-9, "column %s row %ld: reference %.17g, rig %.17g", ref->names[k], r, csv_at(ref, r, k),
+                          csv_at(got, r, g));
+            if (d > worst) worst = d;
+        }
+    }
+    *rows_compared = ref->n_rows;
+    return worst;
+}
+
+static double summary_value(const char *dir, const char *key)
+{
+    char p[160], *s, *hit;
+    long len;
+    double v = NAN;
+    snprintf(p, sizeof p, "%s/summary.ini", dir);
+    s = fa_test_slurp(p, &len);
+    if (!s) return NAN;
+    char pat[80];
+    snprintf(pat, sizeof pat, "\n%s = ", key);
+    if ((hit = strstr(s, pat))) v = strtod(hit + strlen(pat), NULL);
+    free(s);
+    return v;
+}
+
+/* ---------- the reference simulation ---------- */
+
+static void reference_trace(const char *config, const char *const *sets, int n_sets, const char *path)
+{
+    fa_config *cfg = malloc(sizeof *cfg);
+    fa_controllers ctl;
+    fa_arm arm;
+    fa_metrics m;
+    char err[1024];
+    fa_test_load(cfg, config, sets, n_sets);
+    fa_config_arm(cfg, &arm);
+    ck_assert_msg(fa_controllers_build(cfg, &arm, &ctl, err, sizeof err) == 0, "%s", err);
+    FILE *f = fopen(path, "w");
+    ck_assert(f != NULL);
+    ck_assert_msg(fa_vrig_reference_run(cfg, &ctl, f, &m, err, sizeof err) == 0, "%s", err);
+    fclose(f);
+    free(cfg);
+}
+
+/* the --set list as command-line arguments */
+static int set_args(const char **argv, const char *const *sets, int n_sets)
+{
+    int k = 0;
+    for (int i = 0; i < n_sets; i++) { argv[k++] = "--set"; argv[k++] = sets[i]; }
+    argv[k] = NULL;
+    return k;
+}
+
+/* One lockstep session against the virtual rig; host result in h. */
+static void lockstep_session(host_result *h, const char *config, const char *const *sets, int n_sets,
+                             const char *const *faults, int *vrig_rc)
+{
+    const char *vargs[MAX_ARGS], *hargs[MAX_ARGS];
+    int k = set_args(vargs, sets, n_sets);
+    vargs[k++] = "--lockstep";
+    for (int i = 0; faults && faults[i]; i++) { vargs[k++] = "--fault"; vargs[k++] = faults[i]; }
+    vargs[k] = NULL;
+    set_args(hargs, sets, n_sets);
+    vrig_proc v;
+    vrig_start(&v, config, vargs);
+    host_run(h, config, v.pty, hargs);
+    *vrig_rc = wait_child(v.pid, 3.0);
+}
+
+static void compare_with_reference(const char *config, const char *const *sets, int n_sets)
+{
+    host_result h;
+    int vrc;
+    char ref_path[96], got_path[160];
+    csv ref, got;
+    long rows;
+    lockstep_session(&h, config, sets, n_sets, NULL, &vrc);
+    ck_assert_msg(h.rc == 0, "rig session failed (%d): %s", h.rc, h.err);
+    ck_assert_int_eq(vrc, 0);
+    tmpname(ref_path, sizeof ref_path, "ref.csv");
+    reference_trace(config, sets, n_sets, ref_path);
+    snprintf(got_path, sizeof got_path, "%s/trace.csv", h.dir);
+    ck_assert_int_eq(csv_load(&ref, ref_path), 0);
+    ck_assert_int_eq(csv_load(&got, got_path), 0);
+    ck_assert(ref.n_rows > 100);
+    double worst = csv_max_diff(&ref, &got, &rows);
+    /* the rig columns: seq counts the periods, rig_time_us increases */
+    int seq = csv_col(&got, "seq"), rt = csv_col(&got, "rig_time_us");
+    ck_assert(seq >= 0 && rt >= 0);
+    for (long r = 0; r < got.n_rows; r++) {
+        ck_assert_double_eq(csv_at(&got, r, seq), (double)r);
+        if (r) ck_assert(csv_at(&got, r, rt) >= csv_at(&got, r - 1, rt));
+    }
+    fprintf(stderr, "  %s: %ld rows, %d columns, largest difference %.3g\n", config, rows, ref.n_cols, worst);
+    free(ref.v);
+    free(got.v);
+}
+
+/* ---------- tests ---------- */
+
+static int read_msg(int fd, fa_proto_decoder *d, int type, fa_msg *m, double timeout_s)
+{
+    int64_t deadline = fa_now_ns() + (int64_t)(timeout_s * 1e9);
+    uint8_t b;
+    while (fa_now_ns() < deadline && fa_wait_readable(fd, deadline, NULL) == 1) {
+        ssize_t r;
+        while ((r = read(fd, &b, 1)) == 1)
+            if (fa_proto_decoder_push(d, b, m) && (type < 0 || m->type == type)) return 1;
+        if ((r == 0 && fa_hung_up(fd)) || (r < 0 && errno != EAGAIN)) return 0;   /* hung up */
+    }
+    return 0;
+}
+
+static void send_msg(int fd, fa_msg *m, uint16_t seq)
+{
+    uint8_t f[FA_PROTO_MAX_FRAME];
+    m->seq = seq;
+    size_t n = fa_proto_encode(m, f, sizeof f);
+    ck_assert(n > 0);
+    ck_assert_int_eq(fa_write_all(fd, f, n, fa_now_ns() + 1000000000), 0);
+}
+
+START_TEST(test_handshake)
+{
+    /* a watchdog longer than the test's pauses: in lockstep it would otherwise run a period */
+    const char *args[] = {"--lockstep", "--set", "rig.watchdog=2", NULL};
+    vrig_proc v;
+    char err[256];
+    int nf, fd;
+    fa_proto_decoder d;
+    fa_msg m;
+    vrig_start(&v, FA_TEST_DATA("two_mass_scheme1.ini"), args);
+    fd = fa_serial_open(v.pty, 115200, &nf, err, sizeof err);
+    ck_assert_msg(fd >= 0, "%s", err);
+    fa_proto_decoder_init(&d);
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_HELLO_REQ;
+    send_msg(fd, &m, 0);
+    ck_assert(read_msg(fd, &d, FA_MSG_HELLO, &m, 2.0));
+    ck_assert_str_eq(m.u.hello.name, "flexarm-virtual");
+    ck_assert_int_eq(m.u.hello.n_intermediate, 1);   /* two masses: θ1 and the tip */
+    ck_assert_uint_eq(m.u.hello.counts_per_rev, FA_RIG_DEFAULT_CPR);
+    ck_assert_uint_eq(m.u.hello.sensors & (FA_SENSOR_ENCODER | FA_SENSOR_TIP), FA_SENSOR_ENCODER | FA_SENSOR_TIP);
+    ck_assert_uint_eq(m.u.hello.modes, 3u);
+    ck_assert_uint_eq(m.u.hello.min_period_us, 3000u);
+    ck_assert_uint_eq(m.u.hello.watchdog_us, 2000000u);
+    /* a period the simulator does not run is refused */
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_START;
+    m.u.start.period_us = 1000;
+    send_msg(fd, &m, 1);
+    ck_assert(read_msg(fd, &d, FA_MSG_ACK, &m, 2.0));
+    ck_assert_int_eq(m.u.ack.result, FA_FAULT_BAD_START);
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_START;
+    m.u.start.period_us = 3000;
+    send_msg(fd, &m, 2);
+    ck_assert(read_msg(fd, &d, FA_MSG_ACK, &m, 2.0));
+    ck_assert_int_eq(m.u.ack.result, 0);
+    ck_assert_int_eq(m.u.ack.seq, 2);
+    /* lockstep: SAMPLE 0 at once, then exactly one per COMMAND */
+    ck_assert(read_msg(fd, &d, FA_MSG_SAMPLE, &m, 2.0));
+    ck_assert_uint_eq(m.u.sample.index, 0);
+    ck_assert(m.u.sample.status & FA_STATUS_CMD_STALE);
+    ck_assert_int_eq(m.u.sample.n_inter, 1);
+    /* the two-mass config starts at rest at -0.1 rad: the encoder and both masses say so */
+    ck_assert_double_eq_tol(m.u.sample.encoder * 2 * M_PI / FA_RIG_DEFAULT_CPR, -0.1, 2e-6);
+    ck_assert_double_eq_tol(m.u.sample.tip, -0.1, 1e-6);
+    ck_assert_double_eq_tol(m.u.sample.inter[0], -0.1, 1e-6);
+    ck_assert(!read_msg(fd, &d, FA_MSG_SAMPLE, &m, 0.1));
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_COMMAND;
+    m.u.command.value = 0.25f;
+    send_msg(fd, &m, 3);
+    ck_assert(read_msg(fd, &d, FA_MSG_SAMPLE, &m, 2.0));
+    ck_assert_uint_eq(m.u.sample.index, 1);
+    ck_assert_int_eq(m.u.sample.cmd_seq, 3);
+    ck_assert(m.u.sample.current_cmd == 0.25f);
+    ck_assert(!(m.u.sample.status & FA_STATUS_CMD_STALE));
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_STOP;
+    send_msg(fd, &m, 4);
+    ck_assert(read_msg(fd, &d, FA_MSG_ACK, &m, 2.0));
+    ck_assert_int_eq(m.u.ack.type, FA_MSG_STOP);
+    close(fd);
+    ck_assert_int_eq(wait_child(v.pid, 2.0), 0);   /* the virtual rig ends with STOP */
+}
+END_TEST
+
+static const char *const lock_sets[] = {"rig.max_deflection=1", "sensors.encoder_cpr=40000", "sensors.tip_noise_std=2e-5",
+                                        "sensors.seed=7"};
+
+START_TEST(test_lockstep_current_single)
+{
+    compare_with_reference(FA_TEST_DATA("single_mass_scheme1.ini"), lock_sets, 4);
+}
+END_TEST
+
+START_TEST(test_lockstep_current_two_mass)
+{
+    compare_with_reference(FA_TEST_DATA("two_mass_scheme1.ini"), lock_sets, 4);
+}
+END_TEST
+
+START_TEST(test_lockstep_inner)
+{
+    const char *sets[] = {"rig.max_deflection=1", "sensors.encoder_cpr=40000", "sensors.tip_noise_std=2e-5",
+                          "sensors.seed=7", "rig.mode=inner"};
+    compare_with_reference(FA_TEST_DATA("single_mass_scheme1.ini"), sets, 5);
+}
+END_TEST
+
+START_TEST(test_lockstep_inner_motor_step)
+{
+    const char *sets[] = {"rig.max_deflection=1", "rig.mode=inner"};
+    compare_with_reference(FA_TEST_DATA("single_mass_motor_step.ini"), sets, 2);
+}
+END_TEST
+
+/* The wire's binary32 rounding is the only thing between the reference and the plain
+ * simulation of the config: they agree to float precision, not better. */
+START_TEST(test_reference_is_the_simulation)
+{
+    fa_config *cfg = malloc(sizeof *cfg);
+    const char *sets[] = {"sensors.encoder_cpr=40000"};
+    char ref_path[96], sim_path[96];
+    csv ref, sim;
+    fa_metrics m;
+    tmpname(ref_path, sizeof ref_path, "ref.csv");
+    tmpname(sim_path, sizeof sim_path, "sim.csv");
+    reference_trace(FA_TEST_DATA("single_mass_scheme1.ini"), sets, 1, ref_path);
+    fa_test_load(cfg, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 1);
+    ck_assert_int_eq(fa_test_simulate(cfg, &m, sim_path), 0);
+    ck_assert_int_eq(csv_load(&ref, ref_path), 0);
+    ck_assert_int_eq(csv_load(&sim, sim_path), 0);
+    ck_assert_int_eq(ref.n_rows, sim.n_rows);
+    int tip = csv_col(&ref, "tip_rad");
+    double worst = 0;
+    for (long r = 0; r < ref.n_rows; r++) worst = fmax(worst, fabs(csv_at(&ref, r, tip) - csv_at(&sim, r, tip)));
+    ck_assert_msg(worst < 1e-5 && worst > 0, "tip: wire reference vs simulation differ by %g", worst);
+    free(ref.v);
+    free(sim.v);
+    free(cfg);
+}
+END_TEST
+
+static const char *const fault_sets[] = {"rig.max_deflection=1"};
+
+START_TEST(test_fault_drop)
+{
+    const char *faults[] = {"drop:10", NULL};
+    host_result h;
+    int vrc;
+    char p[160];
+    csv c;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    /* lost samples are counted, not fatal: every 10th SAMPLE (indices 9, 19, ...) is missing */
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    snprintf(p, sizeof p, "%s/trace.csv", h.dir);
+    ck_assert_int_eq(csv_load(&c, p), 0);
+    int seq = csv_col(&c, "seq");
+    long steps = 334, expect_missing = 33;   /* 1 s at 3 ms: indices 0..333 */
+    ck_assert_int_eq(c.n_rows, steps - expect_missing);
+    for (long r = 0; r < c.n_rows; r++) ck_assert((long)csv_at(&c, r, seq) % 10 != 9);
+    ck_assert_double_eq(summary_value(h.dir, "samples_missed"), (double)expect_missing);
+    free(c.v);
+}
+END_TEST
+
+START_TEST(test_fault_drop_random)
+{
+    const char *faults[] = {"drop:0.05", NULL};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    long rows = csv_rows_of(h.dir);
+    double missed = summary_value(h.dir, "samples_missed");
+    ck_assert_double_eq((double)rows + missed, 334.0);
+    ck_assert(missed >= 4 && missed <= 40);   /* 5 % of 334 = 16.7; 1e-4 tails */
+}
+END_TEST
+
+START_TEST(test_fault_corrupt)
+{
+    const char *faults[] = {"corrupt:2", NULL};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "corrupt frames") && strstr(h.err, "max_corrupt_rate"), "%s", h.err);
+    /* half the SAMPLEs corrupt: the 5 % limit trips once 20 frames are in the window */
+    long rows = csv_rows_of(h.dir);
+    ck_assert_msg(rows >= 5 && rows <= 12, "rows %ld", rows);
+    /* every corrupt frame was a SAMPLE; the last one may have tripped the limit before a gap showed */
+    double missed = summary_value(h.dir, "samples_missed"), corrupt = summary_value(h.dir, "frames_corrupt");
+    ck_assert_msg(corrupt - missed >= 0 && corrupt - missed <= 1, "missed %g, corrupt %g", missed, corrupt);
+    ck_assert_int_eq(vrc, 0);
+}
+END_TEST
+
+/* A fault at period 30: exactly the samples 0..29 reach the CSV. */
+static void fault_at_30(const char *fault, const char *msg1, const char *msg2, double max_seconds)
+{
+    const char *faults[] = {fault, NULL};
+    host_result h;
+    int vrc;
+    char p[160];
+    csv c;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, msg1) && (!msg2 || strstr(h.err, msg2)), "%s: %s", fault, h.err);
+    ck_assert_msg(h.seconds < max_seconds, "%s: host took %.2f s", fault, h.seconds);
+    snprintf(p, sizeof p, "%s/trace.csv", h.dir);
+    ck_assert_int_eq(csv_load(&c, p), 0);
+    ck_assert_int_eq(c.n_rows, 30);
+    for (long r = 0; r < c.n_rows; r++) ck_assert_double_eq(csv_at(&c, r, csv_col(&c, "seq")), (double)r);
+    free(c.v);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 30.0);
+    ck_assert_int_eq(vrc, 0);
+}
+
+START_TEST(test_fault_stall)
+{
+    /* 5 periods of 3 ms without a SAMPLE, then a STOP that goes unanswered for 0.3 s */
+    fault_at_30("stall:0.6@30", "no SAMPLE from the rig for 5 periods", NULL, 0.55);
+}
+END_TEST
+
+START_TEST(test_fault_disconnect)
+{
+    fault_at_30("disconnect@30", "vanished", NULL, 1.0);
+}
+END_TEST
+
+START_TEST(test_fault_sensor)
+{
+    fault_at_30("fault@30", "FAULT: sensor", NULL, 1.0);
+}
+END_TEST
+
+START_TEST(test_fault_estop)
+{
+    fault_at_30("fault:estop@30", "FAULT: emergency stop", NULL, 1.0);
+}
+END_TEST
+
+START_TEST(test_fault_ignore)
+{
+    const char *faults[] = {"ignore@30", NULL};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "ignores COMMANDs"), "%s", h.err);
+    /* COMMAND 29 is the first withheld; SAMPLEs 31..36 show it missing, the 6th trips */
+    ck_assert_int_eq(csv_rows_of(h.dir), 36);
+}
+END_TEST
+
+/* Safety limits: the session stops at the first sample beyond the limit, found in the
+ * reference trace; that sample is the CSV's last row. */
+static void limit_case(const char *set, const char *column, double limit, const char *msg)
+{
+    const char *sets[] = {"rig.max_deflection=1", set};
+    char ref_path[96];
+    csv ref;
+    host_result h;
+    int vrc;
+    tmpname(ref_path, sizeof ref_path, "ref.csv");
+    reference_trace(FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2, ref_path);
+    ck_assert_int_eq(csv_load(&ref, ref_path), 0);
+    long first = -1;
+    for (long r = 0; r < ref.n_rows && first < 0; r++) {
+        if (!strcmp(column, "current")) {
+            if (fabs(csv_at(&ref, r, csv_col(&ref, "current_cmd_A"))) > limit ||
+                fabs(csv_at(&ref, r, csv_col(&ref, "current_A"))) > limit)
+                first = r;
+        } else if (fabs(csv_at(&ref, r, csv_col(&ref, column))) > limit) first = r;
+    }
+    ck_assert_msg(first > 0, "the reference never crosses %s = %g", column, limit);
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2, NULL, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, msg), "%s", h.err);
+    ck_assert_int_eq(csv_rows_of(h.dir), first + 1);
+    free(ref.v);
+}
+
+START_TEST(test_limit_current)
+{
+    limit_case("rig.max_current=1.5", "current", 1.5, "max_current");
+}
+END_TEST
+
+START_TEST(test_limit_angle)
+{
+    limit_case("rig.max_motor_angle=0.11", "theta_m_rad", 0.11, "max_motor_angle");
+}
+END_TEST
+
+START_TEST(test_limit_deflection)
+{
+    limit_case("rig.max_deflection=0.3", "deflection_rad", 0.3, "max_deflection");
+}
+END_TEST
+
+/* SIGTERM to the host of a real-time session: exit 1, STOP sent (the rig exits), CSV
+ * of all samples answered. */
+START_TEST(test_signal)
+{
+    const char *sets[] = {"rig.max_deflection=1", "sim.duration=5", NULL};
+    const char *vargs[] = {"--set", sets[0], "--set", sets[1], NULL};
+    vrig_proc v;
+    host_result h;
+    vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), vargs);
+    int64_t t0 = fa_now_ns();
+    pid_t pid = host_start(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, vargs);
+    usleep(400000);
+    kill(pid, SIGTERM);
+    host_finish(&h, pid, t0, 3.0);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "signal 15"), "%s", h.err);
+    long rows = csv_rows_of(h.dir);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), (double)rows);
+    ck_assert_msg(rows > 50 && rows < 300, "rows %ld after 0.4 s", rows);
+    ck_assert_int_eq(wait_child(v.pid, 2.0), 0);   /* it got STOP */
+}
+END_TEST
+
+/* The host killed outright: the rig's watchdog zeroes the current on its own. */
+START_TEST(test_host_killed_watchdog)
+{
+    const char *vargs[] = {"--set", "rig.max_deflection=1", "--set", "sim.duration=5", NULL};
+    vrig_proc v;
+    host_result h;
+    char err[256];
+    int nf;
+    fa_msg m;
+    fa_proto_decoder d;
+    vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), vargs);
+    int64_t t0 = fa_now_ns();
+    pid_t pid = host_start(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, vargs);
+    usleep(300000);
+    kill(pid, SIGKILL);
+    int64_t t_kill = fa_now_ns();
+    host_finish(&h, pid, t0, 2.0);
+    int fd = fa_serial_open(v.pty, 115200, &nf, err, sizeof err);
+    ck_assert_msg(fd >= 0, "%s", err);
+    usleep(80000);   /* watchdog 50 ms (+ a period) after the last COMMAND */
+    tcflush(fd, TCIFLUSH);
+    fa_proto_decoder_init(&d);
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_STATUS_REQ;
+    send_msg(fd, &m, 0);
+    ck_assert(read_msg(fd, &d, FA_MSG_STATUS, &m, 1.0));
+    ck_assert_int_eq(m.u.status.fault, FA_FAULT_WATCHDOG);
+    ck_assert(read_msg(fd, &d, FA_MSG_SAMPLE, &m, 1.0));
+    ck_assert(m.u.sample.status & FA_STATUS_FAULT);
+    ck_assert(m.u.sample.current_cmd == 0.0f);
+    ck_assert(m.u.sample.current == 0.0f);   /* a period at zero current already passed */
+    ck_assert(1e-9 * (double)(fa_now_ns() - t_kill) < 0.5);
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_STOP;
+    send_msg(fd, &m, 1);
+    close(fd);
+    ck_assert_int_eq(wait_child(v.pid, 2.0), 0);
+}
+END_TEST
+
+/* A pty with nobody on the other end: the handshake times out, naming device and time. */
+START_TEST(test_silent_device)
+{
+    int master, slave;
+    char name[128], err[256];
+    host_result h;
+    const char *args[] = {"--set", "rig.hello_timeout=0.4", NULL};
+    ck_assert_int_eq(fa_pty_open(&master, &slave, name, sizeof name, err, sizeof err), 0);
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), name, args);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, name) && strstr(h.err, "no HELLO") && strstr(h.err, "0.4 s"), "%s", h.err);
+    ck_assert_msg(h.seconds > 0.35 && h.seconds < 1.5, "took %.2f s", h.seconds);
+    close(master);
+    close(slave);
+}
+END_TEST
+
+START_TEST(test_wrong_device)
+{
+    host_result h;
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), "/dev/flexarm-no-such-rig", NULL);
+    ck_assert_int_eq(h.rc, 2);
+    ck_assert_msg(strstr(h.err, "/dev/flexarm-no-such-rig"), "%s", h.err);
+    ck_assert(h.seconds < 1.0);
+}
+END_TEST
+
+/* A short real-time session completes, answers every period and reports its timing. */
+START_TEST(test_realtime_session)
+{
+    const char *vargs[] = {"--set", "rig.max_deflection=1", "--set", "sim.duration=0.6", NULL};
+    vrig_proc v;
+    host_result h;
+    vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), vargs);
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, vargs);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_int_eq(wait_child(v.pid, 2.0), 0);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 201.0);
+    ck_assert_int_eq(csv_rows_of(h.dir), 201);
+    ck_assert_double_eq(summary_value(h.dir, "samples_missed"), 0.0);
+    double p50 = summary_value(h.dir, "jitter_p50_us"), lat = summary_value(h.dir, "latency_p50_us");
+    /* the rig's clock sets the pace: intervals of 3 ms within a millisecond on a busy machine */
+    ck_assert_msg(p50 >= 0 && p50 < 1000, "jitter p50 %g us", p50);
+    ck_assert_msg(lat > 0 && lat < 3000, "latency p50 %g us (a COMMAND shows in the next SAMPLE)", lat);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("rig_session");
+    TCase *tc = tcase_create("lockstep");
+    tcase_set_timeout(tc, 30);
+    tcase_add_test(tc, test_handshake);
+    tcase_add_test(tc, test_lockstep_current_single);
+    tcase_add_test(tc, test_lockstep_current_two_mass);
+    tcase_add_test(tc, test_lockstep_inner);
+    tcase_add_test(tc, test_lockstep_inner_motor_step);
+    tcase_add_test(tc, test_reference_is_the_simulation);
+    suite_add_tcase(s, tc);
+    TCase *tf = tcase_create("faults");
+    tcase_set_timeout(tf, 30);
+    tcase_add_test(tf, test_fault_drop);
+    tcase_add_test(tf, test_fault_drop_random);
+    tcase_add_test(tf, test_fault_corrupt);
+    tcase_add_test(tf, test_fault_stall);
+    tcase_add_test(tf, test_fault_disconnect);
+    tcase_add_test(tf, test_fault_sensor);
+    tcase_add_test(tf, test_fault_estop);
+    tcase_add_test(tf, test_fault_ignore);
+    tcase_add_test(tf, test_limit_current);
+    tcase_add_test(tf, test_limit_angle);
+    tcase_add_test(tf, test_limit_deflection);
+    tcase_add_test(tf, test_signal);
+    tcase_add_test(tf, test_host_killed_watchdog);
+    tcase_add_test(tf, test_silent_device);
+    tcase_add_test(tf, test_wrong_device);
+    tcase_add_test(tf, test_realtime_session);
+    suite_add_tcase(s, tf);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int failed = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return failed ? 1 : 0;
+}
