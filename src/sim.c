@@ -38,6 +38,92 @@ int fa_beam_deflection_per_acceleration(const fa_beam *b, double *out)
     return 0;
 }
 
+/* One RK4 substep of x' = A x + b u (u constant) is exactly x+ = P x + q u.  Build the
+ * stages t_j = T_j x + tau_j u:  T_1 = I, T_j = I + c_j h A T_{j-1}, tau_j = c_j h (A tau_{j-1} + b),
+ * c = (1/2, 1/2, 1), and P = I + h/6 A (T_1 + 2 T_2 + 2 T_3 + T_4), q = h/6 sum w_j (A tau_j + b). */
+static void fa__rk4_closed_form(fa_sim *s, double h, int stuck)
+{
+    enum { NX = FA_SIM_NX };
+    int n = s->n, nx = s->nx;
+    double A[NX][NX], b[NX], T[4][NX][NX], tau[4][NX];
+    static const double c[4] = {0.0, 0.5, 0.5, 1.0}, w[4] = {1.0, 2.0, 2.0, 1.0};
+    memset(A, 0, sizeof A);
+    memset(b, 0, sizeof b);
+    A[0][1] = 1.0;
+    for (int j = 0; j < nx; j++) A[1][j] = s->drive_row[j] * s->inv_J;
+    b[1] = s->inv_J;
+    for (int r = 0; r < n; r++) {
+        A[2 + r][2 + n + r] = 1.0;
+        for (int j = 0; j < nx; j++) A[2 + n + r][j] = s->acc_rows[r][j];
+    }
+    if (s->clamp_tip)
+        for (int j = 0; j < nx; j++) { A[1 + n][j] = 0.0; A[1 + 2 * n][j] = 0.0; }
+    if (stuck) {   /* static friction balances the drive: ω' = 0, and ω = 0 keeps θm still */
+        for (int j = 0; j < nx; j++) A[1][j] = 0.0;
+        A[0][1] = 0.0;
+        b[1] = 0.0;
+    }
+    memset(T, 0, sizeof T);
+    memset(tau, 0, sizeof tau);
+    for (int i = 0; i < nx; i++) T[0][i][i] = 1.0;
+    for (int st = 1; st < 4; st++)
+        for (int i = 0; i < nx; i++) {
+            double at = 0.0;
+            for (int k = 0; k < nx; k++) at += A[i][k] * tau[st - 1][k];
+            tau[st][i] = c[st] * h * (at + b[i]);
+            for (int j = 0; j < nx; j++) {
+                double a = 0.0;
+                for (int k = 0; k < nx; k++) a += A[i][k] * T[st - 1][k][j];
+                T[st][i][j] = (i == j ? 1.0 : 0.0) + c[st] * h * a;
+            }
+        }
+    if (stuck) {
+        for (int st = 0; st < 4; st++)
+            for (int j = 0; j < nx; j++) {
+                double d = 0.0;
+                for (int k = 0; k < nx; k++) d += s->drive_row[k] * T[st][k][j];
+                s->stuck_drive_row[st][j] = d;
+            }
+        for (int i = 0; i < nx; i++)
+            for (int j = 0; j < nx; j++) {
+                double a = 0.0;
+                for (int k = 0; k < nx; k++)
+                    a += A[i][k] * (T[0][k][j] + 2.0 * T[1][k][j] + 2.0 * T[2][k][j] + T[3][k][j]);
+                s->Ps[i][j] = (i == j ? 1.0 : 0.0) + h / 6.0 * a;
+            }
+        return;
+    }
+    for (int i = 0; i < nx; i++) {
+        double qi = 0.0;
+        for (int st = 0; st < 4; st++) {
+            double at = 0.0;
+            for (int k = 0; k < nx; k++) at += A[i][k] * tau[st][k];
+            qi += w[st] * (at + b[i]);
+        }
+        s->q[i] = h / 6.0 * qi;
+        for (int j = 0; j < nx; j++) {
+            double a = 0.0;
+            for (int k = 0; k < nx; k++)
+                a += A[i][k] * (T[0][k][j] + 2.0 * T[1][k][j] + 2.0 * T[2][k][j] + T[3][k][j]);
+            s->P[i][j] = (i == j ? 1.0 : 0.0) + h / 6.0 * a;
+        }
+    }
+    for (int st = 1; st < 4; st++) {
+        for (int j = 0; j < nx; j++) s->stage_row[st - 1][j] = T[st][1][j];
+        s->stage_u[st - 1] = tau[st][1];
+    }
+    for (int st = 0; st < 4; st++) {
+        double du = 0.0;
+        for (int j = 0; j < nx; j++) {
+            double d = 0.0;
+            for (int k = 0; k < nx; k++) d += s->drive_row[k] * T[st][k][j];
+            s->stage_drive_row[st][j] = d;
+        }
+        for (int k = 0; k < nx; k++) du += s->drive_row[k] * tau[st][k];
+        s->stage_drive_u[st] = du;
+    }
+}
+
 int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, size_t errlen)
 {
     memset(s, 0, sizeof *s);
@@ -79,6 +165,9 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
         for (int k = 0; k < n; k++) s->acc_rows[r][2 + k] = s->MinvA[r][k];
         s->acc_rows[r][2 + 2 * n - 1] = -s->Minv_damp[r];
     }
+    s->closed_form = 1;
+    fa__rk4_closed_form(s, s->T / s->substeps, 0);
+    fa__rk4_closed_form(s, s->T / s->substeps, 1);
     s->rng = gsl_rng_alloc(gsl_rng_mt19937);
     if (!s->rng) { snprintf(err, errlen, "simulator: out of memory"); return -1; }
     gsl_rng_set(s->rng, o->seed);
@@ -169,18 +258,63 @@ FA__HOT void fa__rk4(const fa_sim *s, double *x, double i, double h, int n)
     for (int k = 0; k < nx; k++) x[k] += h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k]);
 }
 
+/* The closed-form substep, when the Coulomb force is the same at all four RK4 stages (then
+ * it is the same arithmetic as fa__rk4, up to rounding); returns 0 when it does not apply. */
+FA__HOT int fa__rk4_fast(const fa_sim *s, double *x, double i, int n)
+{
+    const fa_friction *f = &s->arm.friction;
+    int nx = 2 + 2 * n;
+    double w = x[1], y[FA_SIM_NX];
+    if (w == 0.0) {   /* stuck: stays stuck while every stage's drive is within the Coulomb level */
+        double ki = s->arm.motor.K * i;
+        for (int st = 0; st < 4; st++) {
+            double d = fa__dot(s->stuck_drive_row[st], x, nx) + ki;
+            if (!(fabs(d) <= (d >= 0 ? f->coulomb_pos : f->coulomb_neg))) return 0;
+        }
+        if (!(f->stiction_window > 0)) return 0;
+        for (int r = 0; r < nx; r++) y[r] = fa__dot(s->Ps[r], x, nx);
+        for (int r = 0; r < nx; r++) x[r] = y[r];
+        return 1;
+    }
+    double ki = s->arm.motor.K * i, u;
+    if (fabs(w) >= f->stiction_window) {
+        /* sliding: F = ±F_c by the sign of ω, at every stage */
+        u = ki - (w > 0 ? f->coulomb_pos : -f->coulomb_neg);
+        for (int st = 0; st < 3; st++) {
+            double ws = fa__dot(s->stage_row[st], x, nx) + s->stage_u[st] * u;
+            if (fabs(ws) < f->stiction_window || (ws > 0) != (w > 0)) return 0;
+        }
+    } else {
+        /* breaking away inside the window: F = ±F_c by the sign of the drive, at every stage */
+        double d0 = fa__dot(s->drive_row, x, nx) + ki;
+        double lvl = d0 >= 0 ? f->coulomb_pos : f->coulomb_neg;
+        if (!(fabs(d0) > lvl)) return 0;
+        u = ki - (d0 >= 0 ? lvl : -lvl);
+        for (int st = 0; st < 3; st++) {
+            double ws = fa__dot(s->stage_row[st], x, nx) + s->stage_u[st] * u;
+            double ds = fa__dot(s->stage_drive_row[st + 1], x, nx) + s->stage_drive_u[st + 1] * u + ki;
+            if (!(fabs(ws) < f->stiction_window) || (ds >= 0) != (d0 >= 0) || !(fabs(ds) > lvl)) return 0;
+        }
+    }
+    for (int r = 0; r < nx; r++) y[r] = fa__dot(s->P[r], x, nx) + s->q[r] * u;
+    for (int r = 0; r < nx; r++) x[r] = y[r];
+    return 1;
+}
+
 /* All substeps of one period. */
-FA__HOT void fa__period(const fa_sim *s, double *x, double i, double h, int n)
+FA__HOT void fa__period(fa_sim *s, double *x, double i, double h, int n)
 {
     for (int k = 0; k < s->substeps; k++) {
-        fa__rk4(s, x, i, h, n);
+        if (s->closed_form && fa__rk4_fast(s, x, i, n)) s->fast_substeps++;
+        else { fa__rk4(s, x, i, h, n); s->slow_substeps++; }
         /* hold a stuck motor exactly still (no creep inside the window) */
-        if (fa__sticks(s, x, fa__drive_torque(s, x, i, 2 + 2 * n))) x[1] = 0.0;
+        if (fabs(x[1]) < s->arm.friction.stiction_window && fa__sticks(s, x, fa__drive_torque(s, x, i, 2 + 2 * n)))
+            x[1] = 0.0;
     }
 }
 
 #define FA__PERIOD_N(N) \
-    static void fa__period_##N(const fa_sim *s, double *x, double i, double h) { fa__period(s, x, i, h, N); }
+    static void fa__period_##N(fa_sim *s, double *x, double i, double h) { fa__period(s, x, i, h, N); }
 FA__PERIOD_N(1)
 FA__PERIOD_N(2)
 FA__PERIOD_N(3)

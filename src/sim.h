@@ -51,6 +51,18 @@ typedef struct {
     double drive_row[FA_SIM_NX];
     double acc_rows[FA_MAX_MASSES][FA_SIM_NX];
     double inv_J;
+    /* RK4 over one substep in closed form while the Coulomb force is constant (all four
+     * stages outside the stick window with one sign of ω): x+ = P x + q u, u = K i - F;
+     * the stages' ω are stage_row[j]·x + stage_u[j] u (j = stages 2..4) */
+    double P[FA_SIM_NX][FA_SIM_NX], q[FA_SIM_NX];
+    double stage_row[3][FA_SIM_NX], stage_u[3];
+    double stage_drive_row[4][FA_SIM_NX], stage_drive_u[4];  /* drive torque at the stages 1..4 */
+    /* the same while the motor is stuck (ω = 0, ω' = 0): x+ = Ps x, and the drive torque at
+     * the four stages is stuck_drive_row[j]·x + K i, which must stay within the Coulomb level */
+    double Ps[FA_SIM_NX][FA_SIM_NX];
+    double stuck_drive_row[4][FA_SIM_NX];
+    int closed_form;                 /* 1 (default): use the closed form where it applies; 0: plain RK4 */
+    long fast_substeps, slow_substeps;  /* how often each path ran (diagnostics) */
     /* state: θm, ωm, Θ, Θ' */
     double t, theta_m, omega_m, theta[FA_MAX_MASSES], dtheta[FA_MAX_MASSES];
     int stuck;

@@ -184,6 +184,60 @@ START_TEST(test_motor_step_compensation)
 }
 END_TEST
 
+/* The closed-form substep (RK4 of the linear segments between friction events) is the same
+ * method as the plain RK4 step: both paths agree to rounding over whole experiments, with
+ * sliding, sticking and break-away all exercised, and the closed form does most of the work. */
+static void run_both_paths(const char *cfg_path, const char *const *sets, int n_sets, double *worst, long *fast, long *slow)
+{
+    fa_config cfg;
+    fa_arm arm;
+    fa_controllers ctl;
+    fa_sim a, b;
+    fa_sim_opts so;
+    char err[256];
+    fa_test_load(&cfg, cfg_path, sets, n_sets);
+    fa_config_arm(&cfg, &arm);
+    ck_assert_int_eq(fa_controllers_build(&cfg, &arm, &ctl, err, sizeof err), 0);
+    fa_config_sim_opts(&cfg, &so);
+    ck_assert_int_eq(fa_sim_init(&a, &arm, &so, err, sizeof err), 0);
+    ck_assert_int_eq(fa_sim_init(&b, &arm, &so, err, sizeof err), 0);
+    b.closed_form = 0;
+    /* drive both with the same current sequence (from a), so any difference is the integrator */
+    fa_runner r;
+    fa_sample smp;
+    fa_trace_row row;
+    *worst = 0;
+    for (long k = 0; k < (long)(cfg.sim_duration / cfg.inner_period); k++) {
+        fa_sim_measure(&a, &smp);
+        if (k == 0) fa_runner_init(&r, &cfg, &ctl, &smp);
+        double i = fa_runner_step(&r, &smp, &row);
+        fa_sim_step(&a, i);
+        fa_sim_step(&b, i);
+        *worst = fmax(*worst, fabs(a.theta_m - b.theta_m));
+        for (int m = 0; m < a.n; m++) *worst = fmax(*worst, fabs(a.theta[m] - b.theta[m]));
+    }
+    *fast = a.fast_substeps;
+    *slow = a.slow_substeps;
+    ck_assert_int_eq(b.fast_substeps, 0);
+    fa_sim_free(&a);
+    fa_sim_free(&b);
+}
+
+START_TEST(test_closed_form_equals_rk4)
+{
+    double worst;
+    long fast, slow;
+    run_both_paths(FA_TEST_DATA("single_mass_scheme1.ini"), NULL, 0, &worst, &fast, &slow);
+    ck_assert_msg(worst < 1e-9, "scheme 1: closed form vs RK4 differ by %g rad", worst);
+    ck_assert_msg(fast > 4 * slow, "closed form used for %ld of %ld substeps", fast, fast + slow);
+    run_both_paths(FA_TEST_DATA("single_mass_motor_step.ini"), NULL, 0, &worst, &fast, &slow);
+    ck_assert_msg(worst < 1e-9, "motor step: closed form vs RK4 differ by %g rad", worst);
+    const char *asym[] = {"friction.coulomb_pos=0.02", "friction.coulomb_neg=0.012", "inner.coulomb_comp=0.1"};
+    run_both_paths(FA_TEST_DATA("two_mass_scheme1.ini"), asym, 3, &worst, &fast, &slow);
+    ck_assert_msg(worst < 1e-9, "two-mass, asymmetric friction: closed form vs RK4 differ by %g rad", worst);
+}
+END_TEST
+
 /* The same config and seed give byte-identical traces (with sensor noise on). */
 START_TEST(test_determinism)
 {
@@ -240,6 +294,7 @@ int main(void)
     tcase_add_test(tc, test_inner_loop_matches_Mz);
     tcase_add_test(tc, test_motor_step_compensation);
     tcase_add_test(tc, test_determinism);
+    tcase_add_test(tc, test_closed_form_equals_rk4);
     tcase_add_test(tc, test_single_mass_scheme1);
     suite_add_tcase(su, tc);
     SRunner *sr = srunner_create(su);
