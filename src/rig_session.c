@@ -436,6 +436,9 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
             res->mlocked ? "yes" : "no");
     fprintf(f, "; |SAMPLE interval - T| at the host [us]\njitter_p50_us = %.1f\njitter_p99_us = %.1f\njitter_max_us = %.1f\n",
             res->jitter_p50_us, res->jitter_p99_us, res->jitter_max_us);
+    fprintf(f, "; |interval between SAMPLE timestamps - T| on the rig's clock [us]\nrig_jitter_p50_us = %.1f\n"
+               "rig_jitter_p99_us = %.1f\nrig_jitter_max_us = %.1f\n", res->rig_jitter_p50_us, res->rig_jitter_p99_us,
+            res->rig_jitter_max_us);
     fprintf(f, "; COMMAND written -> first SAMPLE that echoes it [us]\nlatency_p50_us = %.1f\nlatency_p99_us = %.1f\n"
                "latency_max_us = %.1f\n", res->latency_p50_us, res->latency_p99_us, res->latency_max_us);
     fprintf(f, "; SAMPLE received -> its COMMAND written [us]\nreaction_p50_us = %.1f\nreaction_p99_us = %.1f\n"
@@ -450,8 +453,8 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     fa_runner *runner = NULL;
     fa_outer *outer = NULL;
     fa_metrics_acc *acc = NULL;
-    double *jit = NULL, *lat = NULL, *rea = NULL;
-    long n_jit = 0, n_lat = 0, n_rea = 0;
+    double *jit = NULL, *lat = NULL, *rea = NULL, *rjit = NULL;
+    long n_jit = 0, n_lat = 0, n_rea = 0, n_rjit = 0;
     char path[FA_NAME_MAX * 3], operr[512];
     int mode = cfg->rig_mode == FA_RIG_MODE_INNER ? FA_MODE_INNER : FA_MODE_CURRENT, not_found = 0, started = 0;
     struct sigaction sa, old_int, old_term;
@@ -500,8 +503,9 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     jit = calloc((size_t)steps, sizeof *jit);
     lat = calloc((size_t)steps, sizeof *lat);
     rea = calloc((size_t)steps, sizeof *rea);
+    rjit = calloc((size_t)steps, sizeof *rjit);
     w.ring = calloc(FA__TRACE_RING, sizeof *w.ring);
-    if (!runner || !outer || !acc || !jit || !lat || !rea || !w.ring) { fa__fail(s, 1, "out of memory"); goto done_early; }
+    if (!runner || !outer || !acc || !jit || !lat || !rea || !rjit || !w.ring) { fa__fail(s, 1, "out of memory"); goto done_early; }
     fa_metrics_init(acc, cfg);
     snprintf(path, sizeof path, "%s/trace.csv", o->out_dir);
     w.n_masses = s->n;
@@ -541,7 +545,7 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     {
         /* the control loop: nothing below allocates or prints */
         int first = 1, stale_run = 0, latency_open = 0;
-        uint32_t last_index = 0;
+        uint32_t last_index = 0, last_t_us = 0;
         uint16_t last_cmd_seq = 0;
         int64_t last_rx = fa_now_ns(), last_tx = 0;
         uint32_t last_corrupt_seen = 0;
@@ -587,6 +591,7 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
             if (!first) {
                 double dt_us = 1e-3 * (double)(t_rx - last_rx) - 1e-3 * (double)s->T_ns * (double)(sm->index - last_index);
                 jit[n_jit++] = fabs(dt_us);
+                rjit[n_rjit++] = fabs((double)(uint32_t)(sm->t_us - last_t_us) - 1e-3 * (double)s->T_ns * (double)(sm->index - last_index));
                 if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) res->overruns++;
                 if (sm->cmd_seq == last_cmd_seq) {
                     stale_run = 0;
@@ -607,6 +612,7 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
             }
             first = 0;
             last_index = sm->index;
+            last_t_us = sm->t_us;
             last_rx = t_rx;
             fa_metrics_add(acc, &row, s->n);
             if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
@@ -667,6 +673,7 @@ done_early:
     if (acc) fa_metrics_finish(acc, &res->metrics);
     fa__percentiles(jit, n_jit, &res->jitter_p50_us, &res->jitter_p99_us, &res->jitter_max_us);
     fa__percentiles(lat, n_lat, &res->latency_p50_us, &res->latency_p99_us, &res->latency_max_us);
+    fa__percentiles(rjit, n_rjit, &res->rig_jitter_p50_us, &res->rig_jitter_p99_us, &res->rig_jitter_max_us);
     fa__percentiles(rea, n_rea, &res->reaction_p50_us, &res->reaction_p99_us, &res->reaction_max_us);
     if (w.f && fclose(w.f)) fa__fail(s, 1, "writing %s failed", path);
     if (s->fd >= 0) close(s->fd);
@@ -686,6 +693,6 @@ done_early:
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
     int rc = s->rc;
-    free(runner); free(outer); free(acc); free(jit); free(lat); free(rea); free(w.ring); free(s);
+    free(runner); free(outer); free(acc); free(jit); free(lat); free(rea); free(rjit); free(w.ring); free(s);
     return rc;
 }

@@ -64,6 +64,7 @@ typedef struct {
     long frames_ok, frames_corrupt;
     long trace_rows_lost;        /* rows the writer thread could not keep up with */
     double jitter_p50_us, jitter_p99_us, jitter_max_us;     /* |SAMPLE interval - T| at the host */
+    double rig_jitter_p50_us, rig_jitter_p99_us, rig_jitter_max_us; /* the same on the rig's SAMPLE timestamps */
     double latency_p50_us, latency_p99_us, latency_max_us;  /* COMMAND written -> first SAMPLE echoing it */
     double reaction_p50_us, reaction_p99_us, reaction_max_us; /* SAMPLE received -> its COMMAND written */
     int sched_fifo, mlocked;
