@@ -737,7 +737,8 @@ START_TEST(test_realtime_session)
     double p50 = summary_value(h.dir, "jitter_p50_us"), lat = summary_value(h.dir, "latency_p50_us");
     /* the rig's clock sets the pace: intervals of 3 ms within a millisecond on a busy machine */
     ck_assert_msg(p50 >= 0 && p50 < 1000, "jitter p50 %g us", p50);
-    ck_assert_msg(lat > 0 && lat < 3000, "latency p50 %g us (a COMMAND shows in the next SAMPLE)", lat);
+    /* a COMMAND shows in the SAMPLE of the rig's next tick: about one period after it is written */
+    ck_assert_msg(lat > 1500 && lat < 4500, "latency p50 %g us", lat);
 }
 END_TEST
 
