@@ -40,7 +40,7 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
     }
     fprintf(f, "\n");
     fprintf(f, "  outer loop: %s\n", ctl->outer_note[0] ? ctl->outer_note : "scheme 1");
-    if (ctl->scheme == 3) {
+    if (ctl->outer.scheme == 3) {
         fprintf(f, "  Λ = (Λ1 | Λ2):");
         for (int i = 0; i < 2 * ctl->n_masses; i++) fprintf(f, "%s %.7g", i == ctl->n_masses ? " |" : "", ctl->lambda[i]);
         fprintf(f, "  [rad/rad | rad s/rad]\n");
@@ -51,22 +51,22 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
             fprintf(f, " %.6g%+.6gj", ctl->cl_pole_re[i], ctl->cl_pole_im[i]);
         fprintf(f, "\n");
     }
-    if (ctl->scheme == 2) print_sos(f, "scheme 2 loop C(z) R2(z) [rad/rad]", &ctl->scheme2.loop);
-    else if (ctl->scheme == 3) { /* Λ printed above */
-    } else if (ctl->scheme1.kind == FA_R_SOS) print_sos(f, "R(z) [rad/rad]", &ctl->scheme1.r);
+    if (ctl->outer.scheme == 2) print_sos(f, "scheme 2 loop C(z) R2(z) [rad/rad]", &ctl->outer.scheme2.loop);
+    else if (ctl->outer.scheme == 3) { /* Λ printed above */
+    } else if (ctl->outer.scheme1.kind == FA_R_SOS) print_sos(f, "R(z) [rad/rad]", &ctl->outer.scheme1.r);
     else
         fprintf(f, "  R: PID kp = %.6g, ki*T = %.6g, derivative pole %.6g gain %.6g, limits [%g, %g] rad\n",
-                (double)ctl->scheme1.pid.kp, (double)ctl->scheme1.pid.ki_T, (double)ctl->scheme1.pid.d_a,
-                (double)ctl->scheme1.pid.d_b, (double)ctl->scheme1.pid.u_min, (double)ctl->scheme1.pid.u_max);
-    if (ctl->use_feedforward) {
+                (double)ctl->outer.scheme1.pid.kp, (double)ctl->outer.scheme1.pid.ki_T, (double)ctl->outer.scheme1.pid.d_a,
+                (double)ctl->outer.scheme1.pid.d_b, (double)ctl->outer.scheme1.pid.u_min, (double)ctl->outer.scheme1.pid.u_max);
+    if (ctl->outer.use_feedforward) {
         fprintf(f, "  feedforward polynomial part (on θ, θ', θ'', θ''', θ''''):");
-        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->ff.c[k]);
+        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->outer.ff.c[k]);
         fprintf(f, "\n");
-        print_sos(f, "feedforward proper part", &ctl->ff.proper);
+        print_sos(f, "feedforward proper part", &ctl->outer.ff.proper);
         if (c->ff_kind == FA_FF_EXPLICIT && d->has_ff) {
-            int differs = ctl->ff.proper.n_sections != d->ff.proper.n_sections;
+            int differs = ctl->outer.ff.proper.n_sections != d->ff.proper.n_sections;
             for (int k = 0; k < FLEXARM_FF_NPOLY; k++)
-                if (fabs((double)ctl->ff.c[k] - (double)d->ff.c[k]) > 1e-9 * (fabs((double)d->ff.c[k]) + 1e-12)) differs = 1;
+                if (fabs((double)ctl->outer.ff.c[k] - (double)d->ff.c[k]) > 1e-9 * (fabs((double)d->ff.c[k]) + 1e-12)) differs = 1;
             if (differs) {
                 fprintf(f, "  note: the explicit [scheme] ff_coeffs (used) differ from the designed feedforward:\n    designed:");
                 for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)d->ff.c[k]);
@@ -75,11 +75,11 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
             }
         }
     } else fprintf(f, "  feedforward: none\n");
-    if (ctl->use_tip_filter) {
+    if (ctl->outer.use_tip_filter) {
         fprintf(f, "  tip reference filter f̂ polynomial part:");
-        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->tip_filter.c[k]);
+        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->outer.tip_filter.c[k]);
         fprintf(f, "\n");
-        print_sos(f, "tip reference filter proper part", &ctl->tip_filter.proper);
+        print_sos(f, "tip reference filter proper part", &ctl->outer.tip_filter.proper);
     }
     fprintf(f, "\nTrajectory\n  %s move %.6g -> %.6g rad from t = %.6g s: acceleration %.6g rad/s^2, duration %.6g s\n",
             c->traj_kind == FA_TRAJ_PARABOLIC ? "parabolic" : c->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? "quasi-parabolic" : "step",

@@ -144,6 +144,7 @@ void fa_design_print(const fa_design *d, FILE *f);
  * fa_sos_coeffs initializer, and a static const feedforward-block definition. */
 void fa_emit_real(FILE *f, double x);
 void fa_emit_sos(FILE *f, const fa_sos_coeffs *c);
+void fa_emit_ff_init(FILE *f, const fa_feedforward_coeffs *c);   /* the initializer alone */
 void fa_emit_ff_block(FILE *f, const char *name, const char *type, const fa_feedforward_coeffs *c);
 
 /* C header of static const coefficient structs for the header library. */

@@ -166,16 +166,23 @@ void fa_emit_sos(FILE *f, const fa_sos_coeffs *c)
     fprintf(f, "}}");
 }
 
-void fa_emit_ff_block(FILE *f, const char *name, const char *type, const fa_feedforward_coeffs *c)
+void fa_emit_ff_init(FILE *f, const fa_feedforward_coeffs *c)
 {
-    fprintf(f, "static const %s %s = {\n    {", type, name);
+    fprintf(f, "{\n    {");
     for (int k = 0; k < FLEXARM_FF_NPOLY; k++) {
         if (k) fprintf(f, ", ");
         fa_emit_real(f, c->c[k]);
     }
     fprintf(f, "},\n    ");
     fa_emit_sos(f, &c->proper);
-    fprintf(f, ",\n    %d\n};\n\n", c->proper_input);
+    fprintf(f, ",\n    %d\n}", c->proper_input);
+}
+
+void fa_emit_ff_block(FILE *f, const char *name, const char *type, const fa_feedforward_coeffs *c)
+{
+    fprintf(f, "static const %s %s = ", type, name);
+    fa_emit_ff_init(f, c);
+    fprintf(f, ";\n\n");
 }
 
 int fa_design_emit_header(const fa_design *d, FILE *f)

@@ -39,67 +39,6 @@ void fa_rig_sample_convert(const fa_msg_sample *m, uint32_t cpr, int n, double T
     out->current = (double)m->current;
 }
 
-/* ---------- outer-only step ---------- */
-
-int fa_outer_supported(const fa_config *c, char *err, size_t errlen)
-{
-    if (c->exp_kind == FA_EXP_MOTOR_STEP || c->scheme_type == 1) return 0;
-    snprintf(err, errlen, "%s: error: [rig] mode = inner runs scheme 1 or a motor step only ([scheme] type = %d)",
-             c->path, c->scheme_type);
-    return -1;
-}
-
-void fa_outer_init(fa_outer *o, const fa_config *c, const fa_controllers *ctl, const fa_sample *first)
-{
-    memset(o, 0, sizeof *o);
-    o->cfg = c;
-    o->ctl = ctl;
-    fa_scheme1_reset(&ctl->scheme1, &o->s1);
-    fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
-    if (ctl->use_feedforward) fa_feedforward_reset(&ctl->ff, &o->ffs, &p0);
-    if (ctl->use_tip_filter) fa_tip_reference_reset(&ctl->tip_filter, &o->tfs, &p0);
-    o->theta_mr = first->theta_m;
-}
-
-double fa_outer_step(fa_outer *o, const fa_sample *smp, fa_trace_row *row)
-{
-    const fa_config *c = o->cfg;
-    const fa_controllers *ctl = o->ctl;
-    int n = ctl->n_masses;
-    double t = o->k * c->inner_period, theta_ref;
-    int outer = (o->k % ctl->outer_ratio) == 0;
-    if (c->exp_kind == FA_EXP_MOTOR_STEP) {
-        theta_ref = t >= c->step_time ? c->step_amplitude : 0.0;
-        o->theta_mr = theta_ref;
-        o->theta_nr = 0.0;
-        o->ff = theta_ref;
-        o->fb = 0.0;
-    } else {
-        fa_traj_sample p = fa_controllers_trajectory(ctl, t);
-        theta_ref = p.pos;
-        if (outer) {
-            o->theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &o->tfs, &p) : p.pos;
-            o->ff = ctl->use_feedforward ? fa_feedforward_step(&ctl->ff, &o->ffs, &p) : 0.0;
-            o->fb = fa_scheme1_feedback(&ctl->scheme1, &o->s1, o->theta_nr, smp->theta[n - 1]);
-            o->theta_mr = o->ff + o->fb;
-        }
-    }
-    memset(row, 0, sizeof *row);
-    row->t = t;
-    row->theta_ref = theta_ref;
-    row->theta_nr = o->theta_nr;
-    row->theta_mr = o->theta_mr;
-    row->theta_m = smp->theta_m;
-    for (int i = 0; i < n; i++) row->theta[i] = smp->theta[i];
-    row->current = smp->current;
-    row->feedforward = o->ff;
-    row->feedback = o->fb;
-    row->deflection = smp->theta_m - smp->theta[n - 1];
-    row->outer_update = outer;
-    o->k++;
-    return o->theta_mr;
-}
-
 /* ---------- trace with rig columns ---------- */
 
 /* fa_trace_header/fa_trace_write end their line; print into a buffer, cut the newline,
@@ -451,7 +390,6 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     fa__sess *s = calloc(1, sizeof *s);
     fa__writer w;
     fa_runner *runner = NULL;
-    fa_outer *outer = NULL;
     fa_metrics_acc *acc = NULL;
     double *jit = NULL, *lat = NULL, *rea = NULL, *rjit = NULL;
     long n_jit = 0, n_lat = 0, n_rea = 0, n_rjit = 0;
@@ -474,7 +412,6 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     s->T_ns = (int64_t)period_us * 1000;
     s->fd = -1;
     fa_proto_decoder_init(&s->dec);
-    if (mode == FA_MODE_INNER && fa_outer_supported(cfg, err, errlen)) { free(s); return 2; }
 
     /* SIGINT/SIGTERM: blocked except while waiting (ppoll), so none is lost between a check and a wait */
     fa__signal = 0;
@@ -498,14 +435,13 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
 
     /* everything the loop needs, allocated before it starts */
     runner = calloc(1, sizeof *runner);
-    outer = calloc(1, sizeof *outer);
     acc = calloc(1, sizeof *acc);
     jit = calloc((size_t)steps, sizeof *jit);
     lat = calloc((size_t)steps, sizeof *lat);
     rea = calloc((size_t)steps, sizeof *rea);
     rjit = calloc((size_t)steps, sizeof *rjit);
     w.ring = calloc(FA__TRACE_RING, sizeof *w.ring);
-    if (!runner || !outer || !acc || !jit || !lat || !rea || !rjit || !w.ring) { fa__fail(s, 1, "out of memory"); goto done_early; }
+    if (!runner || !acc || !jit || !lat || !rea || !rjit || !w.ring) { fa__fail(s, 1, "out of memory"); goto done_early; }
     fa_metrics_init(acc, cfg);
     snprintf(path, sizeof path, "%s/trace.csv", o->out_dir);
     w.n_masses = s->n;
@@ -605,9 +541,9 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
                 runner->k = (long)sm->index;   /* the time base follows the rig across lost samples */
                 value = fa_runner_step(runner, &smp, &row);
             } else {
-                if (first) fa_outer_init(outer, cfg, ctl, &smp);
-                outer->k = (long)sm->index;
-                value = fa_outer_step(outer, &smp, &row);
+                if (first) fa_runner_init(runner, cfg, ctl, &smp);
+                runner->k = (long)sm->index;
+                value = fa_runner_outer_step(runner, &smp, &row);
                 row.current_cmd = (double)sm->current_cmd;   /* chosen by the rig's inner loop */
             }
             first = 0;
@@ -693,6 +629,6 @@ done_early:
     sigaction(SIGINT, &old_int, NULL);
     sigaction(SIGTERM, &old_term, NULL);
     int rc = s->rc;
-    free(runner); free(outer); free(acc); free(jit); free(lat); free(rea); free(rjit); free(w.ring); free(s);
+    free(runner); free(acc); free(jit); free(lat); free(rea); free(rjit); free(w.ring); free(s);
     return rc;
 }

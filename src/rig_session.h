@@ -29,27 +29,6 @@ uint32_t fa_rig_counts_per_rev(const fa_config *cfg);
  * t = index·T.  The one conversion used by the session and the reference simulations. */
 void fa_rig_sample_convert(const fa_msg_sample *m, uint32_t cpr, int n_masses, double T, fa_sample *out);
 
-/* ---- the outer part of a control period (firmware-inner-loop mode) ----------------------
- * fa_runner_step runs outer and inner loops together; with the inner loop on the rig the
- * host runs only the outer part.  This repeats the outer half of fa_runner_step (same
- * header calls: trajectory, tip reference filter, feedforward, scheme-1 feedback);
- * scheme 1 and motor-step experiments only. */
-typedef struct {
-    const fa_config *cfg;
-    const fa_controllers *ctl;
-    fa_scheme1_state s1;
-    fa_feedforward_state ffs;
-    fa_tip_reference_state tfs;
-    long k;
-    double theta_mr, ff, fb, theta_nr;
-} fa_outer;
-
-/* 0 when the configured experiment can run with the inner loop on the rig; else a message. */
-int fa_outer_supported(const fa_config *cfg, char *err, size_t errlen);
-void fa_outer_init(fa_outer *o, const fa_config *cfg, const fa_controllers *ctl, const fa_sample *first);
-/* θmr for this sample; fills the row except current_cmd and i_comp (the rig's business). */
-double fa_outer_step(fa_outer *o, const fa_sample *smp, fa_trace_row *row);
-
 /* ---- the session ------------------------------------------------------------------------ */
 typedef struct {
     const char *device;          /* NULL: [rig] device */

@@ -225,7 +225,7 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
             fa__kv(f, "disturbance_peak_error_rad", m->dist_peak, "rad, max |tip - theta_nr| from the first disturbance on");
             fa__kv(f, "disturbance_ise", m->dist_ise, "rad^2 s, integral of (tip - theta_nr)^2 from the first disturbance on");
         }
-        fprintf(f, "scheme = %d\n", ctl->scheme);
+        fprintf(f, "scheme = %d\n", ctl->outer.scheme);
         if (ctl->outer_note[0]) fprintf(f, "outer_design = %s\n", ctl->outer_note);
         if (ctl->n_cl_poles) {
             fprintf(f, "closed_loop_poles =");
@@ -233,7 +233,7 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
                 fprintf(f, " %.6g%+.6gj", ctl->cl_pole_re[i], ctl->cl_pole_im[i]);
             fprintf(f, "   ; rad/s, designed loop with M(s) = 1\n");
         }
-        if (ctl->scheme == 3) {
+        if (ctl->outer.scheme == 3) {
             fprintf(f, "lambda =");
             for (int i = 0; i < 2 * ctl->n_masses; i++) fprintf(f, " %.7g", ctl->lambda[i]);
             fprintf(f, "   ; Lambda1 then Lambda2\n");
@@ -267,55 +267,18 @@ void fa_metrics_print(FILE *f, const fa_config *c, const fa_metrics *m)
 void fa_runner_init(fa_runner *r, const fa_config *c, const fa_controllers *ctl, const fa_sample *first)
 {
     int n = ctl->n_masses;
+    fa_real th[FLEXARM_MAX_MASSES];
     memset(r, 0, sizeof *r);
     r->cfg = c;
     r->ctl = ctl;
     fa_inner_loop_reset(&ctl->inner, &r->inner, first->theta_m);
-    fa_scheme1_reset(&ctl->scheme1, &r->s1);
+    for (int i = 0; i < n; i++) th[i] = (fa_real)first->theta[i];
     fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
-    if (ctl->use_feedforward) fa_feedforward_reset(&ctl->ff, &r->ffs, &p0);
-    if (ctl->use_tip_filter) fa_tip_reference_reset(&ctl->tip_filter, &r->tfs, &p0);
+    fa_outer_reset(&ctl->outer, &r->outer, &p0, th);
     r->theta_mr = first->theta_m;
-    if (ctl->scheme == 2) fa_scheme2_reset(&ctl->scheme2, &r->s2, (fa_real)first->theta[n - 1]);
-    if (ctl->scheme == 3 && c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
-        fa_real thr[FLEXARM_MAX_MASSES], th[FLEXARM_MAX_MASSES];
-        for (int i = 0; i < n; i++) {
-            fa_feedforward_reset(&ctl->mass_ref[i], &r->mrs[i], &p0);
-            thr[i] = r->mrs[i].y_last;
-            th[i] = (fa_real)first->theta[i];
-        }
-        fa_state_feedback_reset(&ctl->state_fb, &r->sfs, thr, th);
-    }
 }
 
-/* The outer scheme for one outer period: sets r->theta_nr, ff, fb, theta_mr. */
-static void fa__outer_step(fa_runner *r, const fa_traj_sample *p, const fa_sample *smp)
-{
-    const fa_controllers *ctl = r->ctl;
-    int n = ctl->n_masses;
-    double tip = smp->theta[n - 1];
-    r->theta_nr = ctl->use_tip_filter ? fa_tip_reference_step(&ctl->tip_filter, &r->tfs, p) : p->pos;
-    r->ff = ctl->use_feedforward ? fa_feedforward_step(&ctl->ff, &r->ffs, p) : 0.0;
-    if (ctl->scheme == 2) {
-        if (ctl->scheme2_ff_minus_ref) r->ff -= r->theta_nr;   /* C ĝ'' P_p = ĝ_n P_p - f̂ P_p */
-        r->theta_mr = fa_scheme2_step(&ctl->scheme2, &r->s2, r->ff, r->theta_nr, tip);
-        r->fb = r->s2.feedback;
-    } else if (ctl->scheme == 3) {
-        fa_real thr[FLEXARM_MAX_MASSES], th[FLEXARM_MAX_MASSES];
-        for (int i = 0; i < n; i++) {
-            thr[i] = fa_feedforward_step(&ctl->mass_ref[i], &r->mrs[i], p);
-            th[i] = (fa_real)smp->theta[i];
-        }
-        r->theta_nr = thr[n - 1];   /* Υ_n = 1: the tip reference is f̂ P_p */
-        r->fb = fa_state_feedback_step(&ctl->state_fb, &r->sfs, thr, th);
-        r->theta_mr = r->ff + r->fb;
-    } else {
-        r->fb = fa_scheme1_feedback(&ctl->scheme1, &r->s1, r->theta_nr, tip);
-        r->theta_mr = r->ff + r->fb;
-    }
-}
-
-double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
+double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
 {
     const fa_config *c = r->cfg;
     const fa_controllers *ctl = r->ctl;
@@ -331,29 +294,45 @@ double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
     } else {
         fa_traj_sample p = fa_controllers_trajectory(ctl, t);
         theta_ref = p.pos;
-        if (outer) fa__outer_step(r, &p, smp);
+        if (outer) {
+            fa_real th[FLEXARM_MAX_MASSES];
+            for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
+            r->theta_mr = fa_outer_step(&ctl->outer, &r->outer, &p, th);
+            r->theta_nr = r->outer.theta_nr;
+            r->ff = r->outer.ff;
+            r->fb = r->outer.fb;
+        }
     }
     /* δ1 (eq. 74): the motor settles at θmr + δ1, an error the outer loop must remove */
     double dist = ctl->motor_disturbance != 0.0 && t >= ctl->motor_disturbance_time - 0.5 * c->inner_period
                       ? ctl->motor_disturbance : 0.0;
-    fa_real th[FLEXARM_MAX_MASSES];
-    for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
-    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, r->theta_mr + dist, smp->theta_m, th);
+    memset(row, 0, sizeof *row);
     row->t = t;
     row->theta_ref = theta_ref;
     row->theta_nr = r->theta_nr;
     row->theta_mr = r->theta_mr + dist;
     row->theta_m = smp->theta_m;
     for (int i = 0; i < n; i++) row->theta[i] = smp->theta[i];
-    row->current_cmd = i_cmd;
     row->current = smp->current;
-    row->i_comp = r->inner.i_comp;
     row->feedforward = r->ff;
     row->feedback = r->fb;
     row->deflection = smp->theta_m - smp->theta[n - 1];
     row->outer_update = outer;
     row->motor_disturbance = dist;
     r->k++;
+    return row->theta_mr;
+}
+
+double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
+{
+    const fa_controllers *ctl = r->ctl;
+    int n = ctl->n_masses;
+    double theta_mr = fa_runner_outer_step(r, smp, row);
+    fa_real th[FLEXARM_MAX_MASSES];
+    for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
+    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, theta_mr, smp->theta_m, th);
+    row->current_cmd = i_cmd;
+    row->i_comp = r->inner.i_comp;
     return i_cmd;
 }
 
@@ -428,9 +407,10 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
 {
     memset(ctl, 0, sizeof *ctl);
     ctl->n_masses = arm->beam.n;
+    ctl->outer.n_masses = arm->beam.n;
     ctl->outer_ratio = (int)floor(c->outer_period / c->inner_period + 0.5);
     if (fa__build_inner(c, &ctl->inner, err, errlen)) return -1;
-    if (fa__build_scheme1(c, &ctl->scheme1, err, errlen)) return -1;
+    if (fa__build_scheme1(c, &ctl->outer.scheme1, err, errlen)) return -1;
     fa_design *d = malloc(2 * sizeof *d);   /* nominal, and payload-retuned */
     if (!d) { snprintf(err, errlen, "error: out of memory"); return -1; }
     if (fa_config_design(c, arm, d, err, errlen)) { free(d); return -1; }
@@ -486,11 +466,11 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     ctl->motor_disturbance = c->motor_disturbance;
     ctl->motor_disturbance_time = c->motor_disturbance_time;
     /* feedforward */
-    ctl->use_feedforward = c->ff_kind != FA_FF_NONE;
+    ctl->outer.use_feedforward = c->ff_kind != FA_FF_NONE;
     if (c->ff_kind == FA_FF_EXPLICIT) {
         fa_real poly[FLEXARM_FF_NPOLY];
         for (int k = 0; k < c->ff_coeffs.n; k++) poly[k] = c->ff_coeffs.v[k];
-        fa_feedforward_init(&ctl->ff, poly, c->ff_coeffs.n, NULL);
+        fa_feedforward_init(&ctl->outer.ff, poly, c->ff_coeffs.n, NULL);
     } else if (c->ff_kind == FA_FF_DESIGN) {
         if (!d->has_ff) {
             free(d);
@@ -498,12 +478,12 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
                                       "[scheme] feedforward = design: the tip transfer function has zeros on the "
                                       "imaginary axis; give feedforward = explicit or none"), -1;
         }
-        ctl->ff = dff->ff;
+        ctl->outer.ff = dff->ff;
     }
     /* a non-minimum-phase arm cannot follow P_p itself: the feedback compares the tip with
      * the achievable reference θnr = f̂ P_p (eq. 45) */
-    ctl->use_tip_filter = c->ff_kind == FA_FF_DESIGN && dff->n_nmp > 0;
-    if (ctl->use_tip_filter) ctl->tip_filter = dff->tipref;
+    ctl->outer.use_tip_filter = c->ff_kind == FA_FF_DESIGN && dff->n_nmp > 0;
+    if (ctl->outer.use_tip_filter) ctl->outer.tip_filter = dff->tipref;
     int rc = fa_schemes_build(c, d, dff, ctl, err, errlen);
     free(d);
     return rc;

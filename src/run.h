@@ -9,6 +9,7 @@
 #include "design.h"
 #include "flexarm/feedforward.h"
 #include "flexarm/inner.h"
+#include "flexarm/outer.h"
 #include "flexarm/scheme1.h"
 #include "flexarm/scheme2.h"
 #include "flexarm/state_feedback.h"
@@ -19,11 +20,12 @@
 /* The controllers of one run, all in the header library's own types. */
 typedef struct {
     fa_inner_coeffs inner;
-    fa_scheme1_coeffs scheme1;
-    int use_feedforward;
-    fa_feedforward_coeffs ff;
-    int use_tip_filter;              /* non-minimum-phase arms: θnr = f̂ P_p (eq. 45) */
-    fa_tip_reference_coeffs tip_filter;
+    /* the outer loop of the configured scheme (include/flexarm/outer.h): feedforward, tip
+     * reference filter (non-minimum-phase arms: θnr = f̂ P_p, eq. 45), and scheme 1
+     * (R(z)), 2 (θmr = θn + C ĝ'' P_p + C R2 (θnr - θn); with the designed feedforward
+     * C ĝ'' P_p = ĝ_n P_p - θnr, with an explicit one C is a gain folded into ff) or 3
+     * (γ = Λ1 (Θr - Θ) + Λ2 Δ(Θr - Θ)/T, Θr = mass_ref P_p, eqs. 60-61) */
+    fa_outer_coeffs outer;
     int traj_kind;                   /* fa_traj_kind */
     fa_parabola_coeffs parabola;
     fa_qparabola_coeffs qparabola;
@@ -32,14 +34,6 @@ typedef struct {
     double acc_dd;                   /* quasi-parabola: bound on d^2(acc)/dt^2 [rad/s^4] */
     int outer_ratio;                 /* outer period / inner period */
     int n_masses;
-    int scheme;                      /* 1, 2, 3 ([scheme] type) */
-    /* scheme 2: θmr = θn + C ĝ'' P_p + C R2 (θnr - θn); with the designed feedforward
-     * C ĝ'' P_p = ĝ_n P_p - θnr (ff_minus_ref), with an explicit one C is a gain (folded into ff) */
-    fa_scheme2_coeffs scheme2;
-    int scheme2_ff_minus_ref;
-    /* scheme 3: γ = Λ1 (Θr - Θ) + Λ2 Δ(Θr - Θ)/T, Θr = mass_ref P_p (eqs. 60-61) */
-    fa_state_feedback_coeffs state_fb;
-    fa_feedforward_coeffs mass_ref[FA_MAX_MASSES];
     double lambda[2 * FA_MAX_MASSES];
     /* the designed outer loop (ideal inner loop, M = 1): every closed-loop pole */
     int n_cl_poles;
@@ -99,12 +93,7 @@ typedef struct {
     const fa_config *cfg;
     const fa_controllers *ctl;
     fa_inner_state inner;
-    fa_scheme1_state s1;
-    fa_feedforward_state ffs;
-    fa_tip_reference_state tfs;
-    fa_scheme2_state s2;
-    fa_state_feedback_state sfs;
-    fa_feedforward_state mrs[FA_MAX_MASSES];
+    fa_outer_state outer;
     long k;                          /* inner samples so far */
     double theta_mr, ff, fb, theta_nr;
 } fa_runner;
@@ -112,6 +101,10 @@ typedef struct {
 void fa_runner_init(fa_runner *r, const fa_config *cfg, const fa_controllers *ctl, const fa_sample *first);
 /* Returns the current command [A] for this sample and fills the trace row. */
 double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row);
+/* The outer part alone (trajectory, outer scheme at the outer rate, δ1): returns the motor
+ * reference θmr [rad] and fills the row but for current_cmd and i_comp.  For a rig that
+ * closes the inner loop itself; fa_runner_step is this followed by the inner loop. */
+double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row);
 
 typedef struct {
     FILE *trace;                     /* NULL: no trace */

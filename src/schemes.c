@@ -109,9 +109,9 @@ static int fa__scheme1(const fa_config *c, const fa_design *d, fa_controllers *c
     fa_rat g = {d->num[d->n - 1], d->den};
     fa_pp_result pp;
     if (fa_scheme_pole_placement(c, &g, 0, &pp, err, errlen)) return -1;
-    memset(&ctl->scheme1, 0, sizeof ctl->scheme1);
-    ctl->scheme1.kind = FA_R_SOS;
-    if (fa__tustin_sos(c, &pp.R, &ctl->scheme1.r, err, errlen)) return -1;
+    memset(&ctl->outer.scheme1, 0, sizeof ctl->outer.scheme1);
+    ctl->outer.scheme1.kind = FA_R_SOS;
+    if (fa__tustin_sos(c, &pp.R, &ctl->outer.scheme1.r, err, errlen)) return -1;
     fa__add_poles(ctl, pp.poles, pp.n_poles);
     snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 1: R(s) by pole placement on g_n, Tustin at %g s",
              c->outer_period);
@@ -157,19 +157,19 @@ static int fa__scheme2(const fa_config *c, const fa_design *d, const fa_design *
         snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 2: given R2(z) behind the compensator C = %.6g", c0);
     }
     fa__add_poles(ctl, sp.fixed, sp.n_fixed);
-    if (fa_scheme2_init(&ctl->scheme2, &loop) != FA_OK)
+    if (fa_scheme2_init(&ctl->outer.scheme2, &loop) != FA_OK)
         return fa_config_error_at(c, "scheme", "type", err, errlen, "[scheme] scheme-2 loop coefficients are invalid"), -1;
     /* feedforward C ĝ'' P_p */
     if (c->ff_kind == FA_FF_DESIGN) {
-        ctl->scheme2_ff_minus_ref = 1;   /* C ĝ'' = ĝ_n - f̂: the scheme-1 blocks */
+        ctl->outer.scheme2_ff_minus_ref = 1;   /* C ĝ'' = ĝ_n - f̂: the scheme-1 blocks */
         (void)dff;
     } else if (c->ff_kind == FA_FF_EXPLICIT) {
         if (!static_comp)
             return fa_config_error_at(c, "scheme", "ff_coeffs", err, errlen,
                                       "[scheme] type = 2: explicit ff_coeffs (ĝ'' on the reduced plant) need a static "
                                       "compensator; use feedforward = design"), -1;
-        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) ctl->ff.c[k] *= c0;
-        ctl->ff.proper.gain *= c0;
+        for (int k = 0; k < FLEXARM_FF_NPOLY; k++) ctl->outer.ff.c[k] *= c0;
+        ctl->outer.ff.proper.gain *= c0;
     }
     return 0;
 }
@@ -188,7 +188,7 @@ static int fa__scheme3(const fa_config *c, const fa_design *d, const fa_design *
         if (!dff->mass_ref_ok[i])
             return fa_config_error_at(c, "scheme", "type", err, errlen,
                                       "[scheme] type = 3: the reference of mass %d does not fit the real-time block", i + 1), -1;
-        ctl->mass_ref[i] = dff->mass_ref_rt[i];
+        ctl->outer.mass_ref[i] = dff->mass_ref_rt[i];
     }
     if (c->controller == FA_CTRL_LQR) {
         double R1[4 * FA_MAX_MASSES * FA_MAX_MASSES];
@@ -218,7 +218,7 @@ static int fa__scheme3(const fa_config *c, const fa_design *d, const fa_design *
     fa__add_poles(ctl, poles, 2 * n);
     fa_real l1[FLEXARM_MAX_MASSES], l2[FLEXARM_MAX_MASSES];
     for (int i = 0; i < n; i++) { l1[i] = (fa_real)ctl->lambda[i]; l2[i] = (fa_real)ctl->lambda[n + i]; }
-    if (fa_state_feedback_init(&ctl->state_fb, n, l1, l2, (fa_real)c->outer_period) != FA_OK)
+    if (fa_state_feedback_init(&ctl->outer.state_fb, n, l1, l2, (fa_real)c->outer_period) != FA_OK)
         return fa_config_error_at(c, "scheme", "lambda", err, errlen, "[scheme] Λ is invalid"), -1;
     return 0;
 }
@@ -226,7 +226,7 @@ static int fa__scheme3(const fa_config *c, const fa_design *d, const fa_design *
 int fa_schemes_build(const fa_config *c, const fa_design *d, const fa_design *dff, fa_controllers *ctl, char *err,
                      size_t errlen)
 {
-    ctl->scheme = c->scheme_type;
+    ctl->outer.scheme = c->scheme_type;
     ctl->n_cl_poles = 0;
     if (c->exp_kind != FA_EXP_TIP_TRAJECTORY) return 0;
     switch (c->scheme_type) {

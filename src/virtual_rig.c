@@ -128,7 +128,7 @@ static int fa__reference_inner(const fa_config *cfg, const fa_controllers *ctl, 
 {
     int n = ctl->n_masses, have_cmd = 0, started = 0;
     long steps = (long)floor(cfg->sim_duration / cfg->inner_period + 0.5) + 1;
-    fa_outer *outer = malloc(sizeof *outer);
+    fa_runner *outer = malloc(sizeof *outer);
     fa_metrics_acc *acc = malloc(sizeof *acc);
     fa_inner_state inner;
     fa_plant_io io = fa_wire_plant_io(w);
@@ -149,8 +149,8 @@ static int fa__reference_inner(const fa_config *cfg, const fa_controllers *ctl, 
             if (!started) { fa_inner_loop_reset(&ctl->inner, &inner, smp.theta_m); started = 1; }
             i_next = fa_inner_loop_step(&ctl->inner, &inner, theta_mr_wire, smp.theta_m, th);
         }
-        if (k == 0) fa_outer_init(outer, cfg, ctl, &smp);
-        double theta_mr = fa_outer_step(outer, &smp, &row);
+        if (k == 0) fa_runner_init(outer, cfg, ctl, &smp);
+        double theta_mr = fa_runner_outer_step(outer, &smp, &row);
         row.current_cmd = (double)(float)applied;
         fa_metrics_add(acc, &row, n);
         if (trace && k % cfg->trace_decimate == 0) fa_trace_write(trace, &row, n);
@@ -181,7 +181,6 @@ int fa_vrig_reference_run(const fa_config *cfg, const fa_controllers *ctl, FILE 
     w.cpr = fa_rig_counts_per_rev(cfg);
     w.T = cfg->inner_period;
     if (cfg->rig_mode == FA_RIG_MODE_INNER) {
-        if (fa_outer_supported(cfg, err, errlen)) { fa_sim_free(&sim); return 1; }
         rc = fa__reference_inner(cfg, ctl, &sim, &w, trace, m);
     } else {
         fa_plant_io io = fa_wire_plant_io(&w);

@@ -36,10 +36,8 @@ int main(void)
     if (c_thm < 0 || c_mr < 0 || c_cmd < 0) return 2;
 
     fa_inner_state in;
-    fa_scheme1_state s1;
-    fa_feedforward_state ffs;
-    fa_tip_reference_state tfs;
-    fa_real theta_mr = 0, theta_nr = 0, ff = 0, fb = 0;
+    fa_outer_state out;
+    fa_real theta_mr = 0;
     double worst_mr = 0, worst_i = 0;
     long k = 0;
     while (fgets(line, sizeof line, stdin)) {
@@ -51,25 +49,22 @@ int main(void)
         if (k == 0) {
             fa_traj_sample p0 = flexarm_trajectory(FA_R(0.0));
             fa_inner_loop_reset(&flexarm_inner, &in, thm);
-            fa_scheme1_reset(&flexarm_scheme1, &s1);
-            fa_feedforward_reset(&flexarm_feedforward, &ffs, &p0);
-            fa_tip_reference_reset(&flexarm_tip_reference, &tfs, &p0);
-            theta_mr = thm;
+            fa_outer_reset(&flexarm_outer, &out, &p0, th);
         }
 #if FLEXARM_EXPERIMENT_MOTOR_STEP
         theta_mr = t >= FLEXARM_STEP_TIME ? FLEXARM_STEP_AMPLITUDE : FA_R(0.0);
-        (void)theta_nr; (void)ff; (void)fb;
 #else
         if (k % FLEXARM_OUTER_RATIO == 0) {
             fa_traj_sample p = flexarm_trajectory(t);
-            theta_nr = FLEXARM_USE_TIP_FILTER ? fa_tip_reference_step(&flexarm_tip_reference, &tfs, &p) : p.pos;
-            ff = FLEXARM_USE_FEEDFORWARD ? fa_feedforward_step(&flexarm_feedforward, &ffs, &p) : FA_R(0.0);
-            fb = fa_scheme1_feedback(&flexarm_scheme1, &s1, theta_nr, th[FLEXARM_N_MASSES - 1]);
-            theta_mr = ff + fb;
+            theta_mr = fa_outer_step(&flexarm_outer, &out, &p, th);
         }
 #endif
-        fa_real i = fa_inner_loop_step(&flexarm_inner, &in, theta_mr, thm, th);
-        worst_mr = fmax(worst_mr, fabs((double)theta_mr - v[c_mr]));
+        fa_real dist = FLEXARM_MOTOR_DISTURBANCE != FA_R(0.0) &&
+                               t >= FLEXARM_MOTOR_DISTURBANCE_TIME - FA_R(0.5) * FLEXARM_INNER_PERIOD
+                           ? FLEXARM_MOTOR_DISTURBANCE
+                           : FA_R(0.0);
+        fa_real i = fa_inner_loop_step(&flexarm_inner, &in, theta_mr + dist, thm, th);
+        worst_mr = fmax(worst_mr, fabs((double)(theta_mr + dist) - v[c_mr]));
         worst_i = fmax(worst_i, fabs((double)i - v[c_cmd]));
         k++;
     }

@@ -14,22 +14,23 @@ static int sh(const char *cmd)
 }
 
 static const char *const configs[] = {"data/single_mass_scheme1.ini", "data/single_mass_motor_step.ini",
-                                      "data/two_mass_scheme1.ini"};
+                                      "data/single_mass_scheme2.ini", "data/two_mass_scheme1.ini",
+                                      "data/two_mass_scheme2.ini", "data/two_mass_scheme3.ini"};
+/* overrides per config (a disturbance, so δ1 is replayed too) */
+static const char *const extra[] = {"", "", "", "--set experiment.motor_disturbance=0.01 --set experiment.motor_disturbance_time=0.6",
+                                    "", ""};
 
 START_TEST(test_emit_replay)
 {
     const char *cfg = configs[_i];
     char cmd[2048], out[256] = "";
-    FILE *probe = fopen(cfg, "r");
-    if (!probe) return;   /* a config not in this tree yet */
-    fclose(probe);
     snprintf(cmd, sizeof cmd,
              "set -e; d=/tmp/flexarm-emit-%d; rm -rf $d; mkdir -p $d; "
-             "build/flexarm-run design %s --emit-header $d/c.h --quiet; "
-             "build/flexarm-run run %s --out $d --quiet; "
+             "build/flexarm-run design %s %s --emit-header $d/c.h --quiet; "
+             "build/flexarm-run run %s %s --out $d --quiet; "
              "cc -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude -include $d/c.h tests/emit_replay.c -o $d/replay -lm; "
              "$d/replay < $d/trace.csv > $d/result",
-             _i, cfg, cfg);
+             _i, cfg, extra[_i], cfg, extra[_i]);
     ck_assert_msg(sh(cmd) == 0, "emit/compile/replay failed for %s", cfg);
     snprintf(cmd, sizeof cmd, "/tmp/flexarm-emit-%d/result", _i);
     FILE *f = fopen(cmd, "r");

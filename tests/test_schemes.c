@@ -274,8 +274,8 @@ START_TEST(test_payload_retune)
         double complex P = 1.0 + 0.0560486 * s + 0.00157072 * s * s, den = 0.6697676 * cpow(s + 35.683342, 2);
         double complex g15 = (0.12136 * k * m2 * s * s * s * s + (176.6032 * k * m2 + 2.6791) * s * s + 852.81575) * P / den;
         double complex g1 = (0.12136 * m2 * s * s * s * s + (176.6032 * m2 + 2.6791) * s * s + 852.81575) * P / den;
-        double complex a = block_at(&ctl->ff, c->outer_period, s), b = block_at(&ref->ff, c->outer_period, s);
-        double complex e = block_at(&nom->ff, c->outer_period, s);
+        double complex a = block_at(&ctl->outer.ff, c->outer_period, s), b = block_at(&ref->outer.ff, c->outer_period, s);
+        double complex e = block_at(&nom->outer.ff, c->outer_period, s);
         ck_assert_double_lt(cabs(a - b), 1e-9 * cabs(b));
         /* the paper's coefficients are rounded to 4-5 digits */
         ck_assert_double_lt(cabs(a - g15), 5e-3 * cabs(g15));
@@ -283,7 +283,7 @@ START_TEST(test_payload_retune)
         if (j > 0) ck_assert_double_gt(cabs(a - e), 1e-2 * cabs(e));   /* the s^2, s^4 terms matter */
     }
     /* the tip filter f̂ does not depend on the payload (zero invariance) */
-    for (int i = 0; i < FLEXARM_FF_NPOLY; i++) ck_assert_double_eq_tol(ctl->tip_filter.c[i], nom->tip_filter.c[i], 1e-12);
+    for (int i = 0; i < FLEXARM_FF_NPOLY; i++) ck_assert_double_eq_tol(ctl->outer.tip_filter.c[i], nom->outer.tip_filter.c[i], 1e-12);
     /* and in the design: d(s) det(M) = d_fixed + m2 d_mass, d_mass = m1 s^4 + 176.6032 s^2 */
     fa_test_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), NULL, 0);
     fa_config_arm(c, &arm);
@@ -329,10 +329,10 @@ START_TEST(test_scheme2_feedforward)
     fa_test_load(c, FA_TEST_DATA("single_mass_scheme2.ini"), NULL, 0);
     fa_config_arm(c, &arm);
     ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
-    ck_assert_int_eq(ctl->scheme, 2);
-    double dc = (double)fa_sos_dc_gain(&ctl->scheme2.loop);
+    ck_assert_int_eq(ctl->outer.scheme, 2);
+    double dc = (double)fa_sos_dc_gain(&ctl->outer.scheme2.loop);
     ck_assert_double_eq_tol(dc, 3281.25 * (1 - 0.987) / (1 - 0.74) / 43.75, 1e-9);
-    ck_assert_double_eq_tol((double)ctl->ff.c[2], 1.0 / 43.75, 1e-12);   /* acceleration × C */
+    ck_assert_double_eq_tol((double)ctl->outer.ff.c[2], 1.0 / 43.75, 1e-12);   /* acceleration × C */
     free(c); free(d); free(ctl);
 }
 END_TEST
