@@ -437,6 +437,14 @@ START_TEST(test_lockstep_inner)
 }
 END_TEST
 
+/* the rig closes the inner loop while the host runs scheme 3 at 6 ms over both masses */
+START_TEST(test_lockstep_inner_scheme3)
+{
+    const char *sets[] = {"rig.max_deflection=1", "rig.max_motor_angle=10", "sensors.encoder_cpr=40000", "rig.mode=inner"};
+    compare_with_reference(FA_TEST_DATA("two_mass_scheme3.ini"), sets, 4);
+}
+END_TEST
+
 START_TEST(test_lockstep_inner_motor_step)
 {
     const char *sets[] = {"rig.max_deflection=1", "rig.mode=inner"};
@@ -752,6 +760,7 @@ int main(void)
     tcase_add_test(tc, test_lockstep_current_two_mass);
     tcase_add_test(tc, test_lockstep_inner);
     tcase_add_test(tc, test_lockstep_inner_motor_step);
+    tcase_add_test(tc, test_lockstep_inner_scheme3);
     tcase_add_test(tc, test_reference_is_the_simulation);
     suite_add_tcase(s, tc);
     TCase *tf = tcase_create("faults");
