@@ -492,50 +492,44 @@ int fa_design_retune_payload(const fa_design *base, double k, fa_design *out, ch
     return fa_design_arm(&arm, &o, out, err, errlen);
 }
 
-double fa_design_parabola_peak_deflection(const fa_design *d, double distance, double acc)
+/* Peak |deflection| along a trajectory (a parabola when qc is NULL): the deflection
+ * transfer function run as a real-time block at T/10 on the trajectory's derivatives. */
+static double fa__peak_deflection(const fa_design *d, const fa_parabola_coeffs *pc, const fa_qparabola_coeffs *qc)
 {
-    /* a parabola's jerk and snap are impulses: only arms needing derivatives up to the
-     * 2nd (minimum phase) have a bounded deflection for it */
-    if (!d->has_ff || !(acc > 0.0) || d->ghat_split.poly.deg > 2) return NAN;
     const fa_design_opts *o = &d->opts;
     int im = o->deflection_mass >= 1 && o->deflection_mass <= d->n ? o->deflection_mass - 1 : d->n - 1;
     fa_rat dt = fa__deflection_tf(d, im);
     double Tf = d->T / 10.0;
     fa_feedforward_coeffs rt;
     if (fa__rt_block(&dt, Tf, NULL, NULL, &rt) != 0) return NAN;
-    fa_parabola_coeffs pc;
-    if (fa_parabola_init(&pc, 0.0, 0.0, distance, acc) != FA_OK) return NAN;
     fa_feedforward_state st;
-    fa_traj_sample p0 = fa_parabola_eval(&pc, 0.0);
+    fa_traj_sample p0 = qc ? fa_qparabola_eval(qc, 0.0) : fa_parabola_eval(pc, 0.0);
     fa_feedforward_reset(&rt, &st, &p0);
-    double tend = fa_parabola_duration(&pc) + 10.0 / fmax(d->omega[0], 1e-3), peak = 0.0;
+    double dur = qc ? fa_qparabola_duration(qc) : fa_parabola_duration(pc);
+    double tend = dur + 10.0 / fmax(d->omega[0], 1e-3), peak = 0.0;
     long steps = (long)(tend / Tf) + 1;
     for (long k = 0; k <= steps; k++) {
-        fa_traj_sample p = fa_parabola_eval(&pc, (double)k * Tf);
+        double t = (double)k * Tf;
+        fa_traj_sample p = qc ? fa_qparabola_eval(qc, t) : fa_parabola_eval(pc, t);
         peak = fmax(peak, fabs(fa_feedforward_step(&rt, &st, &p)));
     }
     return peak;
 }
 
+double fa_design_parabola_peak_deflection(const fa_design *d, double distance, double acc)
+{
+    /* a parabola's jerk and snap are impulses: only arms needing derivatives up to the
+     * 2nd (minimum phase) have a bounded deflection for it */
+    if (!d->has_ff || !(acc > 0.0) || d->ghat_split.poly.deg > 2) return NAN;
+    fa_parabola_coeffs pc;
+    if (fa_parabola_init(&pc, 0.0, 0.0, distance, acc) != FA_OK) return NAN;
+    return fa__peak_deflection(d, &pc, NULL);
+}
+
 double fa_design_qparabola_peak_deflection(const fa_design *d, double distance, double acc, double snap)
 {
     if (!d->has_ff || !(acc > 0.0) || !(snap > 0.0)) return NAN;
-    const fa_design_opts *o = &d->opts;
-    int im = o->deflection_mass >= 1 && o->deflection_mass <= d->n ? o->deflection_mass - 1 : d->n - 1;
-    fa_rat dt = fa__deflection_tf(d, im);
-    double Tf = d->T / 10.0;
-    fa_feedforward_coeffs rt;
-    if (fa__rt_block(&dt, Tf, NULL, NULL, &rt) != 0) return NAN;
     fa_qparabola_coeffs qc;
     if (fa_qparabola_init(&qc, 0.0, 0.0, distance, acc, snap) != FA_OK) return NAN;
-    fa_feedforward_state st;
-    fa_traj_sample p0 = fa_qparabola_eval(&qc, 0.0);
-    fa_feedforward_reset(&rt, &st, &p0);
-    double tend = fa_qparabola_duration(&qc) + 10.0 / fmax(d->omega[0], 1e-3), peak = 0.0;
-    long steps = (long)(tend / Tf) + 1;
-    for (long k = 0; k <= steps; k++) {
-        fa_traj_sample p = fa_qparabola_eval(&qc, (double)k * Tf);
-        peak = fmax(peak, fabs(fa_feedforward_step(&rt, &st, &p)));
-    }
-    return peak;
+    return fa__peak_deflection(d, NULL, &qc);
 }
