@@ -95,9 +95,18 @@ bench-rig: deps all
 reproduce: deps all
 	@scripts/reproduce
 
+# make firmware [CONFIG=data/x.ini]: with CONFIG, the rig's inner loop comes from that config's design
 firmware:
-	@if [ -f firmware/Makefile ]; then $(MAKE) --no-print-directory -C firmware; \
-	 else echo "firmware: no firmware/Makefile yet"; fi
+ifneq ($(CONFIG),)
+	@$(MAKE) --no-print-directory all
+	@mkdir -p $(BUILD)/firmware
+	$(CLI) design $(CONFIG) --emit-header $(BUILD)/firmware/controllers.h --quiet
+	@rm -rf $(BUILD)/firmware/obj
+	@$(MAKE) --no-print-directory -C firmware FW_CONTROLLERS=$(abspath $(BUILD)/firmware/controllers.h)
+else
+	@rm -rf $(BUILD)/firmware/obj
+	@$(MAKE) --no-print-directory -C firmware
+endif
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/flexarm \

@@ -14,6 +14,11 @@ FW_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 FW_CFLAGS := -std=c99 -pedantic -Wall -Wextra -Werror -Wdouble-promotion -Wshadow \
              -Os -g -ffunction-sections -fdata-sections $(FW_ARCH) -DFLEXARM_REAL_FLOAT $(FW_EXTRA_CFLAGS)
 FW_CPPFLAGS := -I$(FW_TOP)/include -Icommon -Im4f
+# FW_CONTROLLERS: a header from `flexarm-run design --emit-header` (the top-level
+# `make firmware CONFIG=...` writes one) that supplies the rig's inner loop
+ifneq ($(FW_CONTROLLERS),)
+FW_CPPFLAGS += -DFLEXARM_RIG_CONTROLLERS='"$(FW_CONTROLLERS)"'
+endif
 FW_LDFLAGS := $(FW_ARCH) -T m4f/m4f.ld -nostartfiles --specs=nano.specs --specs=nosys.specs \
               -Wl,--gc-sections -Wl,-Map=$(FW_BUILD)/rig-m4f.map
 FW_SRC    := common/rig.c m4f/startup.c m4f/board.c m4f/main.c

@@ -12,8 +12,18 @@
 #include "flexarm/inner.h"
 #include "rig.h"
 
+/* `make firmware CONFIG=data/x.ini` generates the controllers of that config with
+ * `flexarm-run design --emit-header` and passes the header here as FLEXARM_RIG_CONTROLLERS:
+ * the rig's inner loop is then exactly the host's. */
+#ifdef FLEXARM_RIG_CONTROLLERS
+#include FLEXARM_RIG_CONTROLLERS
+#endif
+
 static inline int rig_params(fa_rig_config *c, fa_inner_coeffs *inner)
 {
+#ifdef FLEXARM_RIG_CONTROLLERS
+    *inner = flexarm_inner;
+#else
     const fa_real a_num[3] = {FA_R(17.442), FA_R(-2.442), FA_R(0.0)};
     const fa_real b_num[3] = {FA_R(6.667), FA_R(-5.667), FA_R(0.0)};
     const fa_real den[2] = {FA_R(0.0), FA_R(0.0)};
@@ -22,6 +32,7 @@ static inline int rig_params(fa_rig_config *c, fa_inner_coeffs *inner)
     inner->coulomb_pos_A = FA_R(0.132);
     inner->coulomb_neg_A = FA_R(0.132);
     inner->sign_limit = FA_R(0.002);       /* 2 mrad rule */
+#endif
 
     c->name = "m4f-example";
     c->sensors = FA_SENSOR_ENCODER | FA_SENSOR_TIP;
