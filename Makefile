@@ -39,7 +39,7 @@ CLI       := $(BUILD)/flexarm-run
 
 .SECONDARY:
 
-.PHONY: all deps demo check check-headers bench bench-rig install uninstall clean firmware reproduce
+.PHONY: all deps demo check check-sanitize check-headers bench bench-rig install uninstall clean firmware reproduce
 
 all: $(CLI) $(LIB)
 
@@ -82,6 +82,14 @@ check: deps
 	@$(MAKE) --no-print-directory all $(TEST_BIN)
 	@scripts/run-tests $(TEST_BIN)
 
+# The Check programs again under AddressSanitizer and UndefinedBehaviorSanitizer.
+SAN_BUILD ?= build-sanitize
+check-sanitize: deps
+	@$(MAKE) --no-print-directory all
+	@$(MAKE) --no-print-directory BUILD=$(SAN_BUILD) OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" \
+	    $(patsubst $(BUILD)/%,$(SAN_BUILD)/%,$(TEST_BIN))
+	@ASAN_OPTIONS=detect_leaks=1 scripts/run-tests --no-extra $(patsubst $(BUILD)/%,$(SAN_BUILD)/%,$(TEST_BIN))
+
 check-headers:
 	@scripts/check-headers
 
@@ -102,10 +110,10 @@ ifneq ($(CONFIG),)
 	@mkdir -p $(BUILD)/firmware
 	$(CLI) design $(CONFIG) --emit-header $(BUILD)/firmware/controllers.h --quiet
 	@rm -rf $(BUILD)/firmware/obj
-	@$(MAKE) --no-print-directory -C firmware FW_CONTROLLERS=$(abspath $(BUILD)/firmware/controllers.h)
+	@$(MAKE) --no-print-directory -C firmware FW_BUILD=$(abspath $(BUILD)/firmware) FW_CONTROLLERS=$(abspath $(BUILD)/firmware/controllers.h)
 else
 	@rm -rf $(BUILD)/firmware/obj
-	@$(MAKE) --no-print-directory -C firmware
+	@$(MAKE) --no-print-directory -C firmware FW_BUILD=$(abspath $(BUILD)/firmware)
 endif
 
 install: all
@@ -128,4 +136,4 @@ uninstall:
 	rm -rf $(DESTDIR)$(PREFIX)/include/flexarm $(DESTDIR)$(PREFIX)/share/flexarm
 
 clean:
-	rm -rf $(BUILD) out
+	rm -rf $(BUILD) build-sanitize out
