@@ -106,6 +106,28 @@ static double max_diff(const run_rec *a, const run_rec *b)
  * Measured: 2-4 mrad between schemes, 4-6 mrad from θnr.  Bound: 3 % of the 200 mrad
  * move between any two schemes, 3.5 % from θnr; a wrong sign or gain in any scheme is far
  * outside it (unstable, or the 20 mrad errors of the fast move). */
+/* §6.2.2, Fig. 40: the shipped two-mass scheme-1 experiment (friction, compensation,
+ * quasi-parabola, the paper's PD) tracks the move and holds the target.  The paper reports
+ * 0.3 s settling and a largest residual ripple < 3 % (experiment); the model's figures are
+ * printed beside them and explained in docs/reproduction.md (the inner loop is not M = 1
+ * and the snap term of ĝ_n saturates the amplifier). */
+START_TEST(test_two_mass_scheme1_tracks)
+{
+    fa_config c;
+    fa_metrics m;
+    fa_test_load(&c, FA_TEST_DATA("two_mass_scheme1.ini"), NULL, 0);
+    ck_assert_int_eq(fa_test_simulate(&c, &m, NULL), 0);
+    printf("two-mass scheme 1: settling 5 %% %.3f s, 2 %% %.3f s (paper 0.3 s); ripple %.2f %% (paper < 3 %%); "
+           "error at 0.4 s %.2f %%\n",
+           m.tip_settling_5pct, m.tip_settling_2pct, m.tip_ripple_pct, 100.0 * m.tip_error_at_0_4s / 0.2);
+    ck_assert_msg(m.tip_settling_5pct > 0 && m.tip_settling_5pct < 0.8, "5 %% settling %g s", m.tip_settling_5pct);
+    ck_assert_msg(m.tip_settling_2pct > 0 && m.tip_settling_2pct < 1.0, "2 %% settling %g s", m.tip_settling_2pct);
+    ck_assert_msg(fabs(m.tip_sse) < 1e-3, "steady-state error %g rad", m.tip_sse);
+    ck_assert_msg(m.tip_ripple_pct < 10.0, "ripple %g %%", m.tip_ripple_pct);
+    ck_assert_msg(m.tip_max_tracking_error < 0.03, "largest |tip - θnr| %g rad", m.tip_max_tracking_error);
+}
+END_TEST
+
 START_TEST(test_ideal_same_response)
 {
     static run_rec r[3];
@@ -342,6 +364,7 @@ int main(void)
     Suite *s = suite_create("schemes");
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 60);
+    tcase_add_test(tc, test_two_mass_scheme1_tracks);
     tcase_add_test(tc, test_ideal_same_response);
     tcase_add_test(tc, test_motor_disturbance_ranking);
     tcase_add_test(tc, test_multirate_scheme3);
