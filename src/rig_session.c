@@ -535,6 +535,19 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
                 } else stale_run++;
             }
             fa_rig_sample_convert(sm, cpr, s->n, s->T, &smp);
+            /* a sensor that reads NaN or Inf leaves the controllers blind: stop, and keep the
+             * trace to the last good sample */
+            {
+                int bad = !isfinite(smp.current) ? -2 : -1;
+                for (int i = 0; i < s->n && bad == -1; i++)
+                    if (!isfinite(smp.theta[i])) bad = i;
+                if (bad != -1) {
+                    fa__fail(s, 1, "the rig sent a non-finite %s%s (SAMPLE %lu)",
+                             bad == -2 ? "current" : bad == s->n - 1 ? "tip angle" : "mass angle",
+                             bad >= 0 && bad < s->n - 1 ? " of an intermediate mass" : "", (unsigned long)sm->index);
+                    break;
+                }
+            }
             double value;
             if (mode == FA_MODE_CURRENT) {
                 if (first) fa_runner_init(runner, cfg, ctl, &smp);

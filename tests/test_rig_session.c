@@ -702,6 +702,60 @@ START_TEST(test_host_killed_watchdog)
 }
 END_TEST
 
+/* The test plays the rig: a SAMPLE with a NaN tip stops the session with exit 1, the
+ * message names it, and the trace holds exactly the good samples before it. */
+START_TEST(test_nan_sample)
+{
+    int master, slave;
+    char name[128], err[256];
+    host_result h;
+    const char *args[] = {"--set", "rig.realtime=false", NULL};
+    fa_proto_decoder d;
+    fa_msg m;
+    ck_assert_int_eq(fa_pty_open(&master, &slave, name, sizeof name, err, sizeof err), 0);
+    int64_t t0 = fa_now_ns();
+    pid_t pid = host_start(&h, FA_TEST_DATA("single_mass_scheme1.ini"), name, args);
+    fa_proto_decoder_init(&d);
+    ck_assert(read_msg(master, &d, FA_MSG_HELLO_REQ, &m, 3.0));
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_HELLO;
+    snprintf(m.u.hello.name, sizeof m.u.hello.name, "test-rig");
+    m.u.hello.sensors = FA_SENSOR_ENCODER | FA_SENSOR_TIP;
+    m.u.hello.modes = 3;
+    m.u.hello.counts_per_rev = FA_RIG_DEFAULT_CPR;
+    m.u.hello.current_limit = 10.0f;
+    m.u.hello.angle_limit = 10.0f;
+    m.u.hello.min_period_us = 1000;
+    m.u.hello.max_period_us = 20000;
+    m.u.hello.watchdog_us = 100000;
+    send_msg(master, &m, 0);
+    ck_assert(read_msg(master, &d, FA_MSG_START, &m, 3.0));
+    uint16_t start_seq = m.seq;
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_ACK;
+    m.u.ack.type = FA_MSG_START;
+    m.u.ack.seq = start_seq;
+    send_msg(master, &m, 1);
+    /* at rest at the start of the move (-0.1 rad); the 6th sample's tip is NaN */
+    for (uint32_t k = 0; k < 6; k++) {
+        memset(&m, 0, sizeof m);
+        m.type = FA_MSG_SAMPLE;
+        m.u.sample.index = k;
+        m.u.sample.t_us = 3000u * k;
+        m.u.sample.encoder = (int32_t)lround(-0.1 / (2 * M_PI) * FA_RIG_DEFAULT_CPR);
+        m.u.sample.tip = k == 5 ? NAN : -0.1f;
+        send_msg(master, &m, (uint16_t)(2 + k));
+        if (k < 5) ck_assert(read_msg(master, &d, FA_MSG_COMMAND, &m, 2.0));
+    }
+    host_finish(&h, pid, t0, 5.0);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "non-finite tip angle") && strstr(h.err, "SAMPLE 5"), "%s", h.err);
+    ck_assert_int_eq(csv_rows_of(h.dir), 5);
+    close(master);
+    close(slave);
+}
+END_TEST
+
 /* A pty with nobody on the other end: the handshake times out, naming device and time. */
 START_TEST(test_silent_device)
 {
@@ -779,6 +833,7 @@ int main(void)
     tcase_add_test(tf, test_signal);
     tcase_add_test(tf, test_host_killed_watchdog);
     tcase_add_test(tf, test_silent_device);
+    tcase_add_test(tf, test_nan_sample);
     tcase_add_test(tf, test_wrong_device);
     tcase_add_test(tf, test_realtime_session);
     suite_add_tcase(s, tf);
