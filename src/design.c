@@ -1,4 +1,5 @@
 /* design.c - see design.h.  Printing and header emission are in design_report.c. */
+#include "errmsg.h"
 #include "design.h"
 
 #include "flexarm/qparabola.h"
@@ -19,16 +20,6 @@ void fa_design_opts_default(fa_design_opts *o)
     o->inner_delay = 1;
 }
 
-static int fa__fail(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return -1;
-}
 
 /* Characteristic polynomial (monic, real) of a square matrix, from its eigenvalues. */
 static int fa__charpoly(const gsl_matrix *A, fa_poly *p, double complex *eig)
@@ -360,25 +351,25 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
 {
     const fa_beam *b = &arm->beam;
     memset(d, 0, sizeof *d);
-    if (b->n < 1 || b->n > FA_MAX_MASSES) return fa__fail(err, errlen, "design: number of masses %d not in 1..%d", b->n, FA_MAX_MASSES);
-    if (!(o->T > 0.0) || !isfinite(o->T)) return fa__fail(err, errlen, "design: sample period T must be > 0 (got %g)", o->T);
+    if (b->n < 1 || b->n > FA_MAX_MASSES) return fa_errf(err, errlen, "design: number of masses %d not in 1..%d", b->n, FA_MAX_MASSES);
+    if (!(o->T > 0.0) || !isfinite(o->T)) return fa_errf(err, errlen, "design: sample period T must be > 0 (got %g)", o->T);
     for (int i = 0; i < b->n; i++) {
-        if (!isfinite(b->B[i])) return fa__fail(err, errlen, "design: beam B[%d] is not finite", i + 1);
+        if (!isfinite(b->B[i])) return fa_errf(err, errlen, "design: beam B[%d] is not finite", i + 1);
         for (int j = 0; j < b->n; j++)
             if (!isfinite(b->M[i][j]) || !isfinite(b->A[i][j]))
-                return fa__fail(err, errlen, "design: beam M or A (%d,%d) is not finite", i + 1, j + 1);
-        if (!(b->M[i][i] > 0.0)) return fa__fail(err, errlen, "design: beam M(%d,%d) must be > 0", i + 1, i + 1);
+                return fa_errf(err, errlen, "design: beam M or A (%d,%d) is not finite", i + 1, j + 1);
+        if (!(b->M[i][i] > 0.0)) return fa_errf(err, errlen, "design: beam M(%d,%d) must be > 0", i + 1, i + 1);
     }
-    if (!(b->tip_damping >= 0.0)) return fa__fail(err, errlen, "design: tip damping must be >= 0 (got %g)", b->tip_damping);
+    if (!(b->tip_damping >= 0.0)) return fa_errf(err, errlen, "design: tip damping must be >= 0 (got %g)", b->tip_damping);
     d->n = b->n;
     d->T = o->T;
     int n = b->n;
-    if (fa__beam_tfs(b, d) != 0) return fa__fail(err, errlen, "design: eigenproblem of the beam failed (is M singular?)");
+    if (fa__beam_tfs(b, d) != 0) return fa_errf(err, errlen, "design: eigenproblem of the beam failed (is M singular?)");
     for (int i = 0; i < d->n_poles; i++)
         if (creal(d->poles[i]) > 1e-9 * fmax(1.0, cabs(d->poles[i])))
-            return fa__fail(err, errlen, "design: the beam is unstable (pole %g%+gj); A must be negative definite",
+            return fa_errf(err, errlen, "design: the beam is unstable (pole %g%+gj); A must be negative definite",
                             creal(d->poles[i]), cimag(d->poles[i]));
-    if (d->den.c[0] == 0.0) return fa__fail(err, errlen, "design: the beam has a pole at s = 0 (A singular)");
+    if (d->den.c[0] == 0.0) return fa_errf(err, errlen, "design: the beam has a pole at s = 0 (A singular)");
     /* modes: one per conjugate pair, ascending natural frequency */
     for (int i = 0; i < d->n_poles; i++) {
         double complex p = d->poles[i];
@@ -390,19 +381,19 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
             d->zeta[k] = z;
         }
     }
-    if (fa__classify_zeros(d) != 0) return fa__fail(err, errlen, "design: root finding of the tip numerator failed");
+    if (fa__classify_zeros(d) != 0) return fa_errf(err, errlen, "design: root finding of the tip numerator failed");
     fa_rat gn = {d->num[n - 1], d->den};
-    if (fa_c2d_triangle(&gn, o->T, &d->gz) != 0) return fa__fail(err, errlen, "design: discretisation of g_n failed");
-    if (fa__payload_split(b, d) != 0) return fa__fail(err, errlen, "design: payload split failed");
+    if (fa_c2d_triangle(&gn, o->T, &d->gz) != 0) return fa_errf(err, errlen, "design: discretisation of g_n failed");
+    if (fa__payload_split(b, d) != 0) return fa_errf(err, errlen, "design: payload split failed");
 
     if (o->inner_model) {
         const fa_motor *m = &arm->motor;
         if (!(m->J > 0.0) || !(m->K > 0.0) || !(m->V >= 0.0))
-            return fa__fail(err, errlen, "design: inner model needs motor K > 0, J > 0, V >= 0");
+            return fa_errf(err, errlen, "design: inner model needs motor K > 0, J > 0, V >= 0");
         if (o->n_inner_a < 1 || o->n_inner_b < 1 || o->n_inner_a > FA_DESIGN_MAX_INNER ||
             o->n_inner_b > FA_DESIGN_MAX_INNER || o->n_inner_a_den > FA_DESIGN_MAX_INNER ||
             o->n_inner_b_den > FA_DESIGN_MAX_INNER)
-            return fa__fail(err, errlen, "design: inner a(z), b(z) need 1..%d coefficients", FA_DESIGN_MAX_INNER);
+            return fa_errf(err, errlen, "design: inner a(z), b(z) need 1..%d coefficients", FA_DESIGN_MAX_INNER);
         fa_ztf za, zb;
         za.b = fa_poly_from_coeffs(o->inner_a, o->n_inner_a - 1);
         za.a = o->n_inner_a_den ? fa_poly_from_coeffs(o->inner_a_den, o->n_inner_a_den - 1) : fa_poly_const(1.0);
@@ -410,7 +401,7 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
         zb.a = o->n_inner_b_den ? fa_poly_from_coeffs(o->inner_b_den, o->n_inner_b_den - 1) : fa_poly_const(1.0);
         double Ti = o->T_inner > 0.0 ? o->T_inner : o->T;
         if (fa_inner_loop_ztf_iir(m->K / m->J, m->V / m->J, &za, &zb, Ti, o->inner_delay, &d->Mz) != 0)
-            return fa__fail(err, errlen, "design: inner loop M(z) failed (check a(z), b(z), delay)");
+            return fa_errf(err, errlen, "design: inner loop M(z) failed (check a(z), b(z), delay)");
         d->has_inner = 1;
         d->Mz_delay = fa_ztf_delay(&d->Mz, 1e-12);
         /* zeros of M that cannot be inverted smoothly: Re < 0 or outside the unit circle */
@@ -485,7 +476,7 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
 
 int fa_design_retune_payload(const fa_design *base, double k, fa_design *out, char *err, size_t errlen)
 {
-    if (!(k > 0.0) || !isfinite(k)) return fa__fail(err, errlen, "design: tip mass scale must be > 0 (got %g)", k);
+    if (!(k > 0.0) || !isfinite(k)) return fa_errf(err, errlen, "design: tip mass scale must be > 0 (got %g)", k);
     fa_arm arm = base->arm;
     fa_design_opts o = base->opts;
     arm.beam.M[arm.beam.n - 1][arm.beam.n - 1] *= k;

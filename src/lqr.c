@@ -1,4 +1,5 @@
 /* lqr.c - see lqr.h */
+#include "errmsg.h"
 #include "lqr.h"
 
 #include <gsl/gsl_eigen.h>
@@ -11,16 +12,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static int fa__lqr_fail(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return -1;
-}
 
 static double fa__fro(int r, int c, const double *X)
 {
@@ -75,20 +66,20 @@ int fa_state_fb_poles(int n, int m, const double *A, const double *B, const doub
 {
     double Acl[FA_LQR_MAX_STATES * FA_LQR_MAX_STATES], BK[FA_LQR_MAX_STATES * FA_LQR_MAX_STATES];
     if (n < 1 || n > FA_LQR_MAX_STATES || m < 1 || m > n)
-        return fa__lqr_fail(err, errlen, "state feedback: need 1 <= m <= n <= %d (got n=%d, m=%d)",
+        return fa_errf(err, errlen, "state feedback: need 1 <= m <= n <= %d (got n=%d, m=%d)",
                             FA_LQR_MAX_STATES, n, m);
     fa__matmul(n, m, n, B, K, BK);
     for (int i = 0; i < n * n; i++) Acl[i] = A[i] - BK[i];
     gsl_error_handler_t *old = gsl_set_error_handler_off();
     int st = fa__eig(n, Acl, poles);
     gsl_set_error_handler(old);
-    return st ? fa__lqr_fail(err, errlen, "state feedback: eigensolver failed") : 0;
+    return st ? fa_errf(err, errlen, "state feedback: eigensolver failed") : 0;
 }
 
 int fa_lyap_solve(int n, const double *A, const double *Q, double *X, char *err, size_t errlen)
 {
     if (n < 1 || n > FA_LQR_MAX_STATES)
-        return fa__lqr_fail(err, errlen, "lyapunov: need 1 <= n <= %d (got %d)", FA_LQR_MAX_STATES, n);
+        return fa_errf(err, errlen, "lyapunov: need 1 <= n <= %d (got %d)", FA_LQR_MAX_STATES, n);
     size_t N = (size_t)n * (size_t)n;
     gsl_matrix *L = gsl_matrix_calloc(N, N);
     gsl_vector *b = gsl_vector_alloc(N), *x = gsl_vector_alloc(N);
@@ -128,7 +119,7 @@ int fa_lyap_solve(int n, const double *A, const double *Q, double *X, char *err,
     if (b) gsl_vector_free(b);
     if (L) gsl_matrix_free(L);
     return st == GSL_SUCCESS ? 0
-                             : fa__lqr_fail(err, errlen, "lyapunov: singular (A has eigenvalues λi + λj = 0)");
+                             : fa_errf(err, errlen, "lyapunov: singular (A has eigenvalues λi + λj = 0)");
 }
 
 /* relative Riccati residual for P, with S = B R^-1 B' */
@@ -161,7 +152,7 @@ static int fa__care_hamiltonian(int n, const double *A, const double *S, const d
     gsl_permutation *perm = gsl_permutation_alloc((size_t)n);
     int rc = -1;
     if (!H || !ev || !V || !w || !X1t || !rhs || !sol || !perm) {
-        fa__lqr_fail(err, errlen, "lqr: out of memory");
+        fa_errf(err, errlen, "lqr: out of memory");
         goto out;
     }
     for (int i = 0; i < n; i++)
@@ -175,14 +166,14 @@ static int fa__care_hamiltonian(int n, const double *A, const double *S, const d
     for (size_t i = 0; i < N * N; i++) hnorm = fmax(hnorm, fabs(H->data[i]));
     gsl_eigen_nonsymmv_params(1, w);   /* balance: the arm's entries span several decades */
     if (gsl_eigen_nonsymmv(H, ev, V, w) != GSL_SUCCESS) {
-        fa__lqr_fail(err, errlen, "lqr: Hamiltonian eigensolver failed");
+        fa_errf(err, errlen, "lqr: Hamiltonian eigensolver failed");
         goto out;
     }
     int ns = 0;
     for (size_t k = 0; k < N; k++) {
         double re = GSL_REAL(gsl_vector_complex_get(ev, k));
         if (fabs(re) <= 1e-10 * (hnorm > 1.0 ? hnorm : 1.0)) {
-            fa__lqr_fail(err, errlen,
+            fa_errf(err, errlen,
                          "lqr: Hamiltonian eigenvalue on the imaginary axis (re = %g): (A,B) not "
                          "stabilisable or (Q,A) not detectable", re);
             goto out;
@@ -196,20 +187,20 @@ static int fa__care_hamiltonian(int n, const double *A, const double *S, const d
         }
     }
     if (ns != n) {
-        fa__lqr_fail(err, errlen, "lqr: found %d stable Hamiltonian eigenvalues, need %d", ns, n);
+        fa_errf(err, errlen, "lqr: found %d stable Hamiltonian eigenvalues, need %d", ns, n);
         goto out;
     }
     /* X1' P' = X2': one complex LU of X1', one solve per column of P' */
     int sg = 0;
     gsl_matrix_complex *X1tlu = X1t;   /* factored in place */
     if (gsl_linalg_complex_LU_decomp(X1tlu, perm, &sg) != GSL_SUCCESS) {
-        fa__lqr_fail(err, errlen, "lqr: stable subspace is not a graph (X1 singular)");
+        fa_errf(err, errlen, "lqr: stable subspace is not a graph (X1 singular)");
         goto out;
     }
     for (int i = 0; i < n; i++) {
         gsl_complex d = gsl_matrix_complex_get(X1tlu, (size_t)i, (size_t)i);
         if (GSL_REAL(d) == 0.0 && GSL_IMAG(d) == 0.0) {
-            fa__lqr_fail(err, errlen, "lqr: stable subspace is not a graph (X1 singular)");
+            fa_errf(err, errlen, "lqr: stable subspace is not a graph (X1 singular)");
             goto out;
         }
     }
@@ -232,7 +223,7 @@ static int fa__care_hamiltonian(int n, const double *A, const double *S, const d
         }
     }
     if (imag_max > 1e-6 * (real_max > 0.0 ? real_max : 1.0)) {
-        fa__lqr_fail(err, errlen, "lqr: Riccati solution is not real (imag/real = %g)", imag_max / real_max);
+        fa_errf(err, errlen, "lqr: Riccati solution is not real (imag/real = %g)", imag_max / real_max);
         goto out;
     }
     for (int i = 0; i < n; i++)
@@ -279,22 +270,22 @@ int fa_lqr_solve(int n, int m, const double *A, const double *B, const double *Q
         KtRK[NN], Qs[NN];
     double complex poles[FA_LQR_MAX_STATES];
     if (n < 1 || n > FA_LQR_MAX_STATES || m < 1 || m > n)
-        return fa__lqr_fail(err, errlen, "lqr: need 1 <= m <= n <= %d (got n=%d, m=%d)", FA_LQR_MAX_STATES,
+        return fa_errf(err, errlen, "lqr: need 1 <= m <= n <= %d (got n=%d, m=%d)", FA_LQR_MAX_STATES,
                             n, m);
     for (int i = 0; i < n * n; i++)
-        if (!isfinite(A[i]) || !isfinite(Q[i])) return fa__lqr_fail(err, errlen, "lqr: A or Q not finite");
+        if (!isfinite(A[i]) || !isfinite(Q[i])) return fa_errf(err, errlen, "lqr: A or Q not finite");
     for (int i = 0; i < n * m; i++)
-        if (!isfinite(B[i])) return fa__lqr_fail(err, errlen, "lqr: B not finite");
+        if (!isfinite(B[i])) return fa_errf(err, errlen, "lqr: B not finite");
     for (int i = 0; i < n; i++)
         for (int j = 0; j < n; j++) {
             if (fabs(Q[i * n + j] - Q[j * n + i]) > 1e-12 * (fabs(Q[i * n + j]) + fabs(Q[j * n + i])))
-                return fa__lqr_fail(err, errlen, "lqr: Q is not symmetric");
+                return fa_errf(err, errlen, "lqr: Q is not symmetric");
             Qs[i * n + j] = 0.5 * (Q[i * n + j] + Q[j * n + i]);
         }
     gsl_error_handler_t *old = gsl_set_error_handler_off();
     int rc = 0;
     if (fa__spd_inverse(m, R, Rinv)) {
-        rc = fa__lqr_fail(err, errlen, "lqr: R is not symmetric positive definite");
+        rc = fa_errf(err, errlen, "lqr: R is not symmetric positive definite");
         goto out;
     }
     for (int i = 0; i < n; i++)
@@ -327,7 +318,7 @@ int fa_lqr_solve(int n, int m, const double *A, const double *B, const double *Q
     fa__matmul(m, n, n, RinvBt, P, K);
     if (fa_state_fb_poles(n, m, A, B, K, poles, err, errlen)) { rc = -1; goto out; }
     if (creal(poles[0]) >= 0.0) {
-        rc = fa__lqr_fail(err, errlen, "lqr: closed loop not stable (pole %g%+gj)", creal(poles[0]),
+        rc = fa_errf(err, errlen, "lqr: closed loop not stable (pole %g%+gj)", creal(poles[0]),
                           cimag(poles[0]));
         goto out;
     }
@@ -342,12 +333,12 @@ int fa_scheme3_model(const fa_beam *beam, double *A, double *B, char *err, size_
 {
     int n = beam ? beam->n : 0;
     if (n < 1 || n > FA_MAX_MASSES)
-        return fa__lqr_fail(err, errlen, "scheme-3 model: beam needs 1..%d masses (got %d)", FA_MAX_MASSES, n);
+        return fa_errf(err, errlen, "scheme-3 model: beam needs 1..%d masses (got %d)", FA_MAX_MASSES, n);
     int N = 2 * n;
     gsl_matrix *M = gsl_matrix_alloc((size_t)n, (size_t)n), *Mi = gsl_matrix_alloc((size_t)n, (size_t)n);
     gsl_permutation *p = gsl_permutation_alloc((size_t)n);
     int rc = -1, sg = 0;
-    if (!M || !Mi || !p) { fa__lqr_fail(err, errlen, "scheme-3 model: out of memory"); goto out; }
+    if (!M || !Mi || !p) { fa_errf(err, errlen, "scheme-3 model: out of memory"); goto out; }
     for (int i = 0; i < n; i++)
         for (int j = 0; j < n; j++) gsl_matrix_set(M, (size_t)i, (size_t)j, beam->M[i][j]);
     gsl_error_handler_t *old = gsl_set_error_handler_off();
@@ -355,7 +346,7 @@ int fa_scheme3_model(const fa_beam *beam, double *A, double *B, char *err, size_
     if (st == GSL_SUCCESS && gsl_linalg_LU_det(M, sg) != 0.0) st = gsl_linalg_LU_invert(M, p, Mi);
     else st = GSL_ESING;
     gsl_set_error_handler(old);
-    if (st != GSL_SUCCESS) { fa__lqr_fail(err, errlen, "scheme-3 model: mass matrix is singular"); goto out; }
+    if (st != GSL_SUCCESS) { fa_errf(err, errlen, "scheme-3 model: mass matrix is singular"); goto out; }
     for (int i = 0; i < N * N; i++) A[i] = 0.0;
     for (int i = 0; i < n; i++) {
         A[i * N + n + i] = 1.0;
@@ -385,6 +376,6 @@ int fa_scheme3_lqr(const fa_beam *beam, const double *R1, double R2, double *lam
 {
     double A[FA_LQR_MAX_STATES * FA_LQR_MAX_STATES], B[FA_LQR_MAX_STATES], P[FA_LQR_MAX_STATES * FA_LQR_MAX_STATES];
     if (fa_scheme3_model(beam, A, B, err, errlen)) return -1;
-    if (!(R2 > 0.0) || !isfinite(R2)) return fa__lqr_fail(err, errlen, "scheme-3 lqr: R2 must be > 0 (got %g)", R2);
+    if (!(R2 > 0.0) || !isfinite(R2)) return fa_errf(err, errlen, "scheme-3 lqr: R2 must be > 0 (got %g)", R2);
     return fa_lqr_solve(2 * beam->n, 1, A, B, R1, &R2, lambda, P, cl_poles, residual, err, errlen);
 }

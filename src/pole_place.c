@@ -1,4 +1,5 @@
 /* pole_place.c - see pole_place.h */
+#include "errmsg.h"
 #include "pole_place.h"
 
 #include <gsl/gsl_blas.h>
@@ -10,16 +11,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-static int fa__pp_fail(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err && errlen) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(err, errlen, fmt, ap);
-        va_end(ap);
-    }
-    return -1;
-}
 
 static fa_pp_form fa__form(int nn, int integrator, int k)
 {
@@ -68,13 +59,13 @@ static int fa__closed_loop(const fa_rat *g, const fa_rat *R, fa_pp_result *out, 
     fa_poly_trim(&out->charpoly, 1e-13);
     out->n_poles = 0;
     if (fa__is_zero_poly(&out->charpoly))
-        return fa__pp_fail(err, errlen, "pole placement: characteristic polynomial is zero");
+        return fa_errf(err, errlen, "pole placement: characteristic polynomial is zero");
     int n = fa_poly_roots(&out->charpoly, out->poles);
-    if (n < 0) return fa__pp_fail(err, errlen, "pole placement: root finding failed");
+    if (n < 0) return fa_errf(err, errlen, "pole placement: root finding failed");
     out->n_poles = n;
     qsort(out->poles, (size_t)n, sizeof out->poles[0], fa__cmp_poles);
     if (n > 0 && !(creal(out->poles[0]) < 0.0)) {
-        fa__pp_fail(err, errlen, "pole placement: closed loop unstable (pole %.6g%+.6gj)", creal(out->poles[0]),
+        fa_errf(err, errlen, "pole placement: closed loop unstable (pole %.6g%+.6gj)", creal(out->poles[0]),
                     cimag(out->poles[0]));
         return 1;
     }
@@ -85,7 +76,7 @@ int fa_pp_analyse(const fa_rat *g, const fa_rat *R, fa_pp_result *out, char *err
 {
     if (!g || !R || !out || !fa__poly_ok(&g->num) || !fa__poly_ok(&g->den) || !fa__poly_ok(&R->num) ||
         !fa__poly_ok(&R->den) || fa__is_zero_poly(&g->den) || fa__is_zero_poly(&R->den))
-        return fa__pp_fail(err, errlen, "pole placement: bad plant or controller polynomials");
+        return fa_errf(err, errlen, "pole placement: bad plant or controller polynomials");
     return fa__closed_loop(g, R, out, err, errlen);
 }
 
@@ -109,19 +100,19 @@ int fa_pp_design(const fa_rat *g, const fa_pp_form *form, const double complex *
 {
     if (!g || !form || !out || !fa__poly_ok(&g->num) || !fa__poly_ok(&g->den) || !fa__poly_ok(&form->den_fixed) ||
         fa__is_zero_poly(&g->den) || fa__is_zero_poly(&g->num) || fa__is_zero_poly(&form->den_fixed))
-        return fa__pp_fail(err, errlen, "pole placement: bad plant or controller form");
+        return fa_errf(err, errlen, "pole placement: bad plant or controller form");
     int nn = form->num_deg, k = form->den_free_deg;
-    if (nn < 0 || k < 0) return fa__pp_fail(err, errlen, "pole placement: negative controller degree");
+    if (nn < 0 || k < 0) return fa_errf(err, errlen, "pole placement: negative controller degree");
     if (n_poles != nn + 1 + k)
-        return fa__pp_fail(err, errlen, "pole placement: this form designs %d parameters, so it takes %d poles (got %d)",
+        return fa_errf(err, errlen, "pole placement: this form designs %d parameters, so it takes %d poles (got %d)",
                            nn + 1 + k, nn + 1 + k, n_poles);
     if (!poles || !fa__paired(poles, n_poles))
-        return fa__pp_fail(err, errlen, "pole placement: poles must be finite, real or in conjugate pairs");
+        return fa_errf(err, errlen, "pole placement: poles must be finite, real or in conjugate pairs");
     fa_poly e = fa_poly_mul(&g->den, &form->den_fixed);
     int N = e.deg + k > g->num.deg + nn ? e.deg + k : g->num.deg + nn;
-    if (N > FA_POLY_MAX) return fa__pp_fail(err, errlen, "pole placement: closed loop of degree %d too large", N);
+    if (N > FA_POLY_MAX) return fa_errf(err, errlen, "pole placement: closed loop of degree %d too large", N);
     if (N < n_poles)
-        return fa__pp_fail(err, errlen, "pole placement: closed loop has degree %d < %d requested poles", N, n_poles);
+        return fa_errf(err, errlen, "pole placement: closed loop has degree %d < %d requested poles", N, n_poles);
     int dq = N - n_poles, nu = N + 1;
     fa_poly D = fa_poly_from_roots(poles, n_poles);
 
@@ -131,7 +122,7 @@ int fa_pp_design(const fa_rat *g, const fa_pp_form *form, const double complex *
     gsl_vector *rhs = gsl_vector_alloc((size_t)nu), *x = gsl_vector_alloc((size_t)nu);
     double colscale[FA_POLY_MAX + 1];
     int rc = -1;
-    if (!M || !V || !S || !w || !rhs || !x) { fa__pp_fail(err, errlen, "pole placement: out of memory"); goto out; }
+    if (!M || !V || !S || !w || !rhs || !x) { fa_errf(err, errlen, "pole placement: out of memory"); goto out; }
     int col = 0;
     for (int j = 0; j <= nn; j++, col++)
         for (int i = 0; i <= g->num.deg; i++) gsl_matrix_set(M, (size_t)(i + j), (size_t)col, g->num.c[i]);
@@ -153,7 +144,7 @@ int fa_pp_design(const fa_rat *g, const fa_pp_form *form, const double complex *
     if (st == GSL_SUCCESS && smin > 1e-12 * smax) st = gsl_linalg_SV_solve(M, V, S, rhs, x);
     gsl_set_error_handler(old);
     if (st != GSL_SUCCESS || !(smin > 1e-12 * smax)) {
-        fa__pp_fail(err, errlen,
+        fa_errf(err, errlen,
                     "pole placement: singular equations (condition %.3g): the form cannot place these poles on "
                     "this plant (common factor, or too few parameters)",
                     smin > 0.0 ? smax / smin : INFINITY);
@@ -191,17 +182,17 @@ static fa_poly fa__unit_dc_product(const double complex *z, int n)
 int fa_scheme2_reduce(const fa_rat *g, fa_scheme2_plant *out, char *err, size_t errlen)
 {
     if (!g || !out || !fa__poly_ok(&g->num) || !fa__poly_ok(&g->den) || fa__is_zero_poly(&g->den))
-        return fa__pp_fail(err, errlen, "scheme 2: bad plant polynomials");
+        return fa_errf(err, errlen, "scheme 2: bad plant polynomials");
     double n0 = g->num.c[0], d0 = g->den.c[0];
     if (!(fabs(n0 - d0) <= 1e-6 * fabs(d0)) || d0 == 0.0)
-        return fa__pp_fail(err, errlen, "scheme 2: needs g(0) = 1 (got num(0) = %.9g, den(0) = %.9g)", n0, d0);
+        return fa_errf(err, errlen, "scheme 2: needs g(0) = 1 (got num(0) = %.9g, den(0) = %.9g)", n0, d0);
     fa_poly p = fa_poly_sub(&g->den, &g->num);
     p.c[0] = 0.0;   /* g(0) = 1: the positive feedback always puts a pole at the origin */
     fa_poly_trim(&p, 1e-13);
-    if (p.deg < 2) return fa__pp_fail(err, errlen, "scheme 2: den - num must have degree >= 2 (got %d)", p.deg);
+    if (p.deg < 2) return fa_errf(err, errlen, "scheme 2: den - num must have degree >= 2 (got %d)", p.deg);
     double complex rp[FA_POLY_MAX];
     int np = fa_poly_roots(&p, rp);
-    if (np != p.deg) return fa__pp_fail(err, errlen, "scheme 2: root finding failed on den - num");
+    if (np != p.deg) return fa_errf(err, errlen, "scheme 2: root finding failed on den - num");
     /* the two roots nearest the origin stay in the loop; the rest are cancelled */
     int i0 = 0, i1 = -1;
     for (int i = 1; i < np; i++)
@@ -210,7 +201,7 @@ int fa_scheme2_reduce(const fa_rat *g, fa_scheme2_plant *out, char *err, size_t 
         if (i != i0 && (i1 < 0 || cabs(rp[i]) < cabs(rp[i1]))) i1 = i;
     double complex kept[2] = {rp[i0], rp[i1]};
     if (fabs(cimag(kept[0]) + cimag(kept[1])) > 1e-9 * (1.0 + cabs(kept[0]) + cabs(kept[1])))
-        return fa__pp_fail(err, errlen, "scheme 2: the two poles nearest the origin are not a real pair");
+        return fa_errf(err, errlen, "scheme 2: the two poles nearest the origin are not a real pair");
     if (fabs(cimag(rp[i0])) > 0.0) {   /* a conjugate pair */
         kept[0] = rp[i0];
         kept[1] = conj(rp[i0]);
@@ -229,7 +220,7 @@ int fa_scheme2_reduce(const fa_rat *g, fa_scheme2_plant *out, char *err, size_t 
     fa_poly num = g->num;
     fa_poly_trim(&num, 1e-13);
     int nz = num.deg > 0 ? fa_poly_roots(&num, zr) : 0, nmp = 0, nnmp = 0;
-    if (nz < 0) return fa__pp_fail(err, errlen, "scheme 2: root finding failed on the plant zeros");
+    if (nz < 0) return fa_errf(err, errlen, "scheme 2: root finding failed on the plant zeros");
     for (int i = 0; i < nz; i++) {
         if (creal(zr[i]) < 0.0) zmp[nmp++] = zr[i];
         else znmp[nnmp++] = zr[i];
