@@ -258,7 +258,12 @@ void fa_metrics_print(FILE *f, const fa_config *c, const fa_metrics *m)
         fprintf(f, "  tip steady-state error    %.3g mrad\n", 1e3 * m->tip_sse);
     }
     fprintf(f, "  tip ISE                   %.4g rad^2 s\n", m->tip_ise);
-    fprintf(f, "  max deflection            %.1f mrad\n", 1e3 * m->max_deflection);
+    fprintf(f, "  max deflection            %.1f mrad", 1e3 * m->max_deflection);
+    if (c->exp_kind == FA_EXP_TIP_TRAJECTORY && fa_config_given(c, "trajectory", "max_deflection") &&
+        m->max_deflection > c->traj_max_deflection)
+        fprintf(f, "  (%.2f x the %.0f mrad the move was sized for: feedback and the inner loop's lag add to it)",
+                m->max_deflection / c->traj_max_deflection, 1e3 * c->traj_max_deflection);
+    fprintf(f, "\n");
     fprintf(f, "  peak current              %.3f A\n", m->peak_current);
 }
 
