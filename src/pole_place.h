@@ -58,7 +58,7 @@ int fa_pp_analyse(const fa_rat *g, const fa_rat *R, fa_pp_result *out, char *err
  * cancels r (its roots are the fixed closed-loop poles) and the minimum-phase zeros, and
  * leaves   g''(s) = N_nmp(s) / P0(s),
  * with N_mp, N_nmp the products of (1 - s/z) over the zeros with Re < 0 and Re >= 0: both
- * normalised to N(0) = 1, so g'' = (1 - s/αz)/s^2 for the two-mass arm (PAPER-NOTES) and
+ * normalised to N(0) = 1, so g'' = (1 - s/αz)/s^2 for the two-mass arm (docs/paper-numbers.md) and
  * 1/s^2 for an undamped single mass (C = 1/ω1^2, §6.1.4).  The feedforward designed on
  * g'' must use the same normalisation.  Fails if g(0) != 1 (relative 1e-6). */
 typedef struct {

@@ -1,4 +1,4 @@
-/* test_design.c - the design engine against the paper's figures (PAPER-NOTES) and
+/* test_design.c - the design engine against the paper's figures (docs/paper-numbers.md) and
  * independent properties on random stable arms. */
 #include <check.h>
 #include <gsl/gsl_complex.h>

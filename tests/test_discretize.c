@@ -42,7 +42,7 @@ START_TEST(triangle_hold_single_mass_golden)
 }
 END_TEST
 
-/* eq. 64 from the motor model of PAPER-NOTES */
+/* eq. 64 from the motor model of docs/paper-numbers.md */
 START_TEST(inner_loop_single_mass_golden)
 {
     const double a[2] = {17.442, -2.442}, b[2] = {6.667, -5.667};

@@ -52,7 +52,7 @@ END_TEST
 
 START_TEST(paper_rounded_gain_poles)
 {
-    /* the paper's printed Λ (eq. 71) places its own, slightly different poles (PAPER-NOTES) */
+    /* the paper's printed Λ (eq. 71) places its own, slightly different poles (docs/paper-numbers.md) */
     fa_beam b = two_mass();
     double A[16], B[4];
     ck_assert_int_eq(fa_scheme3_model(&b, A, B, NULL, 0), 0);

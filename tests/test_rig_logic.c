@@ -14,7 +14,7 @@
 #define POLL_US 100u            /* main-loop poll interval of the mock */
 #define MAX_MSGS 4096
 
-/* motor of the paper's inner loop (PAPER-NOTES: K/J, V/J from eq. 64) */
+/* motor of the paper's inner loop (docs/paper-numbers.md: K/J, V/J from eq. 64) */
 #define KJ 394.8715
 #define VJ 2.209641
 
@@ -619,7 +619,7 @@ static void paper_inner(fa_inner_coeffs *ic)
 }
 
 /* The rig closing the inner loop on the paper's motor reproduces the closed loop M(z) of
- * eq. 64: step peak 1.0670 (PAPER-NOTES), zero steady-state error since b(1) = 1. */
+ * eq. 64: step peak 1.0670 (docs/paper-numbers.md), zero steady-state error since b(1) = 1. */
 START_TEST(test_inner_mode_closes_the_paper_loop)
 {
     fa_rig_config c = base_config();

@@ -101,7 +101,7 @@ static double max_diff(const run_rec *a, const run_rec *b)
 
 /* §7.2: "in the ideal case, when there are no perturbations, these three control schemes
  * produce the same dynamic behaviour": θn = f̂ P_p for each, up to the inner loop's own
- * dynamics (M(z) is not 1: PAPER-NOTES, 6.7 % overshoot, ~40 ms; its lag alone is about
+ * dynamics (M(z) is not 1: docs/paper-numbers.md, 6.7 % overshoot, ~40 ms; its lag alone is about
  * 4 mrad of tracking error on this move) that each feedback corrects differently.
  * Measured: 2-4 mrad between schemes, 4-6 mrad from θnr.  Bound: 3 % of the 200 mrad
  * move between any two schemes, 3.5 % from θnr; a wrong sign or gain in any scheme is far

@@ -96,7 +96,7 @@ START_TEST(test_inner_loop_matches_Mz)
     fclose(f);
     /* the simulated motor uses K/J, V/J rounded to 7 digits and RK4: agreement to 1e-6 rad */
     ck_assert_msg(worst < 1e-6, "sim vs M(z): %g rad", worst);
-    /* PAPER-NOTES: the linear M(z) step peaks at 1.0670, is within 5 % after 42 ms and
+    /* docs/paper-numbers.md: the linear M(z) step peaks at 1.0670, is within 5 % after 42 ms and
      * within 1 % after 69 ms (one 3 ms sample of tolerance) */
     ck_assert_double_eq_tol(peak / 0.2, 1.0670, 5e-4);
     int last5 = -1, last1 = -1;
