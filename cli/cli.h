@@ -9,7 +9,7 @@
 #define FA_CLI_MAX_SETS 64
 
 typedef struct {
-    const char *config, *out, *emit_header;
+    const char *config, *out, *emit_header, *device;
     const char *sets[FA_CLI_MAX_SETS];
     int n_sets, quiet, man;
 } fa_cli_args;
@@ -18,6 +18,9 @@ typedef struct {
 int fa_cli_parse_common(int argc, char **argv, fa_cli_args *a);
 /* Load and validate the config named by the arguments; prints FILE:LINE errors; 0 or 2. */
 int fa_cli_load(const fa_cli_args *a, fa_config *cfg);
+
+/* mkdir -p; 0 or -1 with errno set */
+int fa_cli_mkdir_p(const char *path);
 
 /* flexarm-run design */
 int fa_cli_design(int argc, char **argv);
@@ -29,5 +32,8 @@ typedef struct {
 } fa_cli_command;
 extern const fa_cli_command fa_cli_extra[];
 extern const size_t fa_cli_n_extra;
+
+/* flexarm-run rig (cli/rig_cmd.c): also what `run` does when [experiment] target = rig */
+int fa_cli_rig(int argc, char **argv);
 
 #endif

@@ -1,7 +1,6 @@
 /* Registry of the subcommands beyond run/design/config-doc. */
 #include "cli.h"
 
-int fa_cli_rig(int argc, char **argv);
 int fa_cli_virtual_rig(int argc, char **argv);
 
 const fa_cli_command fa_cli_extra[] = {{"rig", fa_cli_rig}, {"virtual-rig", fa_cli_virtual_rig}};

@@ -52,22 +52,17 @@ static void usage(FILE *f)
             "See flexarm-run(1) and docs/config.md.\n");
 }
 
-static int mkdir_p(const char *path, char *err, size_t errlen)
+int fa_cli_mkdir_p(const char *path)
 {
     char tmp[FA_NAME_MAX * 2];
     snprintf(tmp, sizeof tmp, "%s", path);
     for (char *p = tmp + 1; *p; p++) {
-        if (*p == '/') {
-            *p = '\0';
-            if (mkdir(tmp, 0777) && errno != EEXIST) goto fail;
-            *p = '/';
-        }
+        if (*p != '/') continue;
+        *p = '\0';
+        if (mkdir(tmp, 0777) && errno != EEXIST) return -1;
+        *p = '/';
     }
-    if (mkdir(tmp, 0777) && errno != EEXIST) goto fail;
-    return 0;
-fail:
-    snprintf(err, errlen, "error: cannot create output directory '%s': %s", tmp, strerror(errno));
-    return -1;
+    return mkdir(tmp, 0777) && errno != EEXIST ? -1 : 0;
 }
 
 int fa_cli_parse_common(int argc, char **argv, fa_cli_args *a)
@@ -75,10 +70,11 @@ int fa_cli_parse_common(int argc, char **argv, fa_cli_args *a)
     memset(a, 0, sizeof *a);
     for (int i = 0; i < argc; i++) {
         const char *s = argv[i];
-        if (!strcmp(s, "--out") || !strcmp(s, "--set") || !strcmp(s, "--emit-header")) {
+        if (!strcmp(s, "--out") || !strcmp(s, "--set") || !strcmp(s, "--emit-header") || !strcmp(s, "--device")) {
             if (i + 1 >= argc) { fprintf(stderr, "flexarm-run: error: %s needs a value\n", s); return 2; }
             const char *v = argv[++i];
             if (!strcmp(s, "--out")) a->out = v;
+            else if (!strcmp(s, "--device")) a->device = v;
             else if (!strcmp(s, "--emit-header")) a->emit_header = v;
             else {
                 if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
@@ -131,8 +127,12 @@ static int cmd_run(int argc, char **argv)
     if (a.emit_header) { fprintf(stderr, "flexarm-run: error: --emit-header belongs to 'design'\n"); free(cfg); return 2; }
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); free(cfg); return 2; }
-    if (cfg->target == FA_TARGET_RIG) {
-        fprintf(stderr, "%s: error: [experiment] target = rig: use 'flexarm-run rig %s'\n", cfg->path, cfg->path);
+    if (cfg->target == FA_TARGET_RIG) {   /* the same experiment against the rig of [rig] device */
+        free(cfg);
+        return fa_cli_rig(argc, argv);
+    }
+    if (a.device) {
+        fprintf(stderr, "flexarm-run: error: --device needs [experiment] target = rig (or 'flexarm-run rig')\n");
         free(cfg);
         return 2;
     }
@@ -140,7 +140,12 @@ static int cmd_run(int argc, char **argv)
     if (fa_sim_init(&sim, &arm, &so, err, sizeof err)) { fprintf(stderr, "%s: %s\n", cfg->path, err); free(cfg); return 1; }
     if (a.out) snprintf(dir, sizeof dir, "%s", a.out);
     else snprintf(dir, sizeof dir, "out/%s", cfg->name);
-    if (mkdir_p(dir, err, sizeof err)) { fprintf(stderr, "flexarm-run: %s\n", err); fa_sim_free(&sim); free(cfg); return 1; }
+    if (fa_cli_mkdir_p(dir)) {
+        fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno));
+        fa_sim_free(&sim);
+        free(cfg);
+        return 1;
+    }
     FILE *trace = NULL;
     if (cfg->write_trace) {
         snprintf(path, sizeof path, "%s/trace.csv", dir);

@@ -13,19 +13,6 @@
 
 #define FA__MAX_ARGS 256
 
-static int mkdir_p(const char *path)
-{
-    char tmp[FA_NAME_MAX * 2];
-    snprintf(tmp, sizeof tmp, "%s", path);
-    for (char *p = tmp + 1; *p; p++) {
-        if (*p != '/') continue;
-        *p = '\0';
-        if (mkdir(tmp, 0777) && errno != EEXIST) return -1;
-        *p = '/';
-    }
-    return mkdir(tmp, 0777) && errno != EEXIST ? -1 : 0;
-}
-
 /* Split off the options of these commands; the rest goes to the common parser. */
 static int split_args(int argc, char **argv, char **rest, int *n_rest, const char **device, int *pty, int *lockstep,
                       fa_vrig_opts *vo, int virtual_rig)
@@ -69,7 +56,7 @@ static int cmd_rig(int argc, char **argv)
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 2; goto out; }
     if (a.out) snprintf(dir, sizeof dir, "%s", a.out);
     else snprintf(dir, sizeof dir, "out/%s", cfg->name);
-    if (mkdir_p(dir)) { fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno)); rc = 1; goto out; }
+    if (fa_cli_mkdir_p(dir)) { fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno)); rc = 1; goto out; }
     memset(&so, 0, sizeof so);
     so.device = device;
     so.out_dir = dir;
