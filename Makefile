@@ -22,7 +22,7 @@ CHECK_CFLAGS = $(shell $(PKG_CONFIG) --cflags check 2>/dev/null)
 CHECK_LIBS   = $(shell $(PKG_CONFIG) --libs check 2>/dev/null || echo -lcheck -lsubunit -lrt -lpthread -lm)
 LDLIBS    = $(GSL_LIBS) $(INIH_LIBS) -lutil -lm
 
-LIB_SRC   := $(sort $(wildcard src/*.c) $(wildcard firmware/common/*.c))
+LIB_SRC   := $(sort $(wildcard src/*/*.c) $(wildcard firmware/common/*.c))
 LIB_OBJ   := $(patsubst %.c,$(BUILD)/obj/%.o,$(LIB_SRC))
 CLI_SRC   := $(sort $(wildcard cli/*.c))
 CLI_OBJ   := $(patsubst %.c,$(BUILD)/obj/%.o,$(CLI_SRC))

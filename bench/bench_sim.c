@@ -13,9 +13,9 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "config.h"
-#include "run.h"
-#include "sim.h"
+#include "config/config.h"
+#include "run/run.h"
+#include "sim/sim.h"
 
 static double now_s(void)
 {

@@ -23,9 +23,9 @@
 #include <string.h>
 #include <time.h>
 
-#include "config.h"
-#include "run.h"
-#include "sim.h"
+#include "config/config.h"
+#include "run/run.h"
+#include "sim/sim.h"
 #include "flexarm/feedforward.h"
 #include "flexarm/inner.h"
 #include "flexarm/scheme1.h"

@@ -7,9 +7,9 @@
 #include <string.h>
 
 #include "cli.h"
-#include "design.h"
-#include "emit.h"
-#include "run.h"
+#include "design/design.h"
+#include "emit/emit.h"
+#include "run/run.h"
 
 static void print_sos(FILE *f, const char *name, const fa_sos_coeffs *c)
 {

@@ -7,10 +7,10 @@
 #include <unistd.h>
 
 #include "cli.h"
-#include "config.h"
+#include "config/config.h"
 #include "flexarm/types.h"
-#include "run.h"
-#include "sim.h"
+#include "run/run.h"
+#include "sim/sim.h"
 
 #define MAX_SETS 64
 

@@ -7,9 +7,9 @@
 #include <sys/stat.h>
 
 #include "cli.h"
-#include "rig_session.h"
-#include "run.h"
-#include "virtual_rig.h"
+#include "rig/rig_session.h"
+#include "run/run.h"
+#include "rig/virtual_rig.h"
 
 #define FA__MAX_ARGS 256
 

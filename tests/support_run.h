@@ -2,8 +2,8 @@
 #ifndef FLEXARM_TEST_SUPPORT_RUN_H
 #define FLEXARM_TEST_SUPPORT_RUN_H
 
-#include "config.h"
-#include "run.h"
+#include "config/config.h"
+#include "run/run.h"
 
 /* Path of a data file or built binary relative to the repository root (tests run from it). */
 #define FA_TEST_DATA(name) ("data/" name)

@@ -8,7 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include "config.h"
+#include "config/config.h"
 #include "support_run.h"
 
 /* A valid single-mass config, one key per line; cases replace one line (1-based). */

@@ -11,7 +11,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "design.h"
+#include "design/design.h"
 
 static fa_design D;   /* large: keep off the stack */
 static fa_design D2;

@@ -6,7 +6,7 @@
 #include <math.h>
 #include <stdlib.h>
 
-#include "discretize.h"
+#include "model/discretize.h"
 
 static fa_rat single_mass(void)
 {

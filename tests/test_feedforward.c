@@ -8,7 +8,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#include "design.h"
+#include "design/design.h"
 
 static fa_design D;
 

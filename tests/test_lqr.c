@@ -6,7 +6,7 @@
 #include <string.h>
 
 #include "flexarm/state_feedback.h"
-#include "lqr.h"
+#include "design/lqr.h"
 
 static fa_beam two_mass(void)
 {

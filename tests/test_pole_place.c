@@ -5,7 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "pole_place.h"
+#include "design/pole_place.h"
 
 static const double T_INNER = 0.003;
 static const double ALPHA_Z = 35.683342;

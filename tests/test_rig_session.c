@@ -19,10 +19,10 @@
 #include <unistd.h>
 
 #include "flexarm/protocol.h"
-#include "rig_session.h"
-#include "serial.h"
+#include "rig/rig_session.h"
+#include "rig/serial.h"
 #include "support_run.h"
-#include "virtual_rig.h"
+#include "rig/virtual_rig.h"
 
 #define BIN "build/flexarm-run"
 #define MAX_ARGS 48

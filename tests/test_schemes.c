@@ -7,12 +7,12 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "config.h"
-#include "design.h"
-#include "pole_place.h"
-#include "run.h"
-#include "schemes.h"
-#include "sim.h"
+#include "config/config.h"
+#include "design/design.h"
+#include "design/pole_place.h"
+#include "run/run.h"
+#include "design/schemes.h"
+#include "sim/sim.h"
 #include "support_run.h"
 
 #define MAXN 1000

@@ -6,8 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "discretize.h"
-#include "sim.h"
+#include "model/discretize.h"
+#include "sim/sim.h"
 #include "support_run.h"
 
 /* A conservative two-mass plant: symmetric A, coupling = the beam's own reaction (H = -B'),

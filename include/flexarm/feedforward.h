@@ -9,7 +9,7 @@
  * the polynomial part applied to the trajectory's analytic derivatives
  * (fa_traj_sample: pos, vel, acc, jerk, snap) and a strictly proper part, realised as a
  * cascade of second-order sections driven by the m-th derivative (`proper_input`).
- * The design (src/design.c) uses m = 1: g = sum c_k s^k + s R(s), c0 = g(0) exactly, so
+ * The design (src/design/design.c) uses m = 1: g = sum c_k s^k + s R(s), c0 = g(0) exactly, so
  * the position (large) never passes through a filter whose output cancels against
  * c0 p (in float that cancellation cost three digits), and R(s) is discretised with the
  * triangle hold, exact when the velocity is piecewise linear - which a parabola's is.

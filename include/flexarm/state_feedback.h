@@ -7,7 +7,7 @@
  * The velocities are the backward difference of the position errors, not of the
  * positions (Fig. 28), so the reference's own velocity enters without a separate
  * signal.  θmr = feedforward + γ is formed by the caller.  Λ = (Λ1, Λ2) is the LQR gain
- * of the state model with the motor angle as input (src/lqr.h, fa_scheme3_lqr).
+ * of the state model with the motor angle as input (src/design/lqr.h, fa_scheme3_lqr).
  * Non-finite input (any entry of Θr or Θ): the last output is held, the state is left
  * untouched, and bad_inputs counts the sample.
  */

@@ -1,5 +1,5 @@
 /* poly.c - see poly.h */
-#include "poly.h"
+#include "model/poly.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_poly.h>

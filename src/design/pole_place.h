@@ -13,8 +13,8 @@
 #include <complex.h>
 #include <stddef.h>
 
-#include "discretize.h"
-#include "poly.h"
+#include "model/discretize.h"
+#include "model/poly.h"
 
 /* Controller structure  R(s) = (r0 + r1 s + ... + r_nn s^nn) / (F(s) (1 + d1 s + ... + d_k s^k)).
  * All r_j and d_i are designed; F is fixed (1; s for integral action; a filter chosen

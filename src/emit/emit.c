@@ -1,5 +1,5 @@
 /* emit.c - see emit.h */
-#include "emit.h"
+#include "emit/emit.h"
 
 #include <string.h>
 

@@ -1,6 +1,6 @@
 /* rig_session.c - see rig_session.h and docs/rig.md */
 #define _GNU_SOURCE   /* ppoll, sched_setscheduler, mlockall, fmemopen */
-#include "rig_session.h"
+#include "rig/rig_session.h"
 
 #include <errno.h>
 #include <math.h>
@@ -14,7 +14,7 @@
 #include <termios.h>
 #include <unistd.h>
 
-#include "serial.h"
+#include "rig/serial.h"
 
 #define FA__TRACE_RING 16384       /* rows buffered between the loop and the writer (16 s at 1 kHz) */
 #define FA__HELLO_RETRY_NS 250000000LL

@@ -8,9 +8,9 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#include "config.h"
-#include "run.h"
-#include "sim.h"
+#include "config/config.h"
+#include "run/run.h"
+#include "sim/sim.h"
 
 typedef enum {
     FA_VFAULT_DROP = 0,        /* drop SAMPLE frames: every N-th, or with probability P */

@@ -19,7 +19,7 @@
 #include <complex.h>
 
 #include "flexarm/filter.h"
-#include "poly.h"
+#include "model/poly.h"
 
 typedef struct {
     fa_poly num, den;   /* G(s) = num(s)/den(s), ascending powers of s */

@@ -1,5 +1,5 @@
 /* errmsg.c - see errmsg.h */
-#include "errmsg.h"
+#include "config/errmsg.h"
 
 #include <stdarg.h>
 #include <stdio.h>

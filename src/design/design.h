@@ -21,10 +21,10 @@
 #include <stddef.h>
 #include <stdio.h>
 
-#include "arm.h"
-#include "discretize.h"
+#include "model/arm.h"
+#include "model/discretize.h"
 #include "flexarm/feedforward.h"
-#include "poly.h"
+#include "model/poly.h"
 
 #define FA_DESIGN_MAX_POLES (2 * FA_MAX_MASSES)
 #define FA_DESIGN_MAX_INNER 6   /* coefficients of each inner-loop polynomial */
@@ -140,7 +140,7 @@ double fa_design_parabola_peak_deflection(const fa_design *d, double distance, d
 double fa_design_qparabola_peak_deflection(const fa_design *d, double distance, double acc, double snap);
 
 void fa_design_print(const fa_design *d, FILE *f);
-/* Pieces of the C-header emitters (here and src/emit.c): an fa_real literal, an
+/* Pieces of the C-header emitters (here and src/emit/emit.c): an fa_real literal, an
  * fa_sos_coeffs initializer, and a static const feedforward-block definition. */
 void fa_emit_real(FILE *f, double x);
 void fa_emit_sos(FILE *f, const fa_sos_coeffs *c);

@@ -1,6 +1,6 @@
 /* virtual_rig.c - see virtual_rig.h and docs/rig.md */
 #define _GNU_SOURCE   /* ppoll, prctl, sched_setscheduler */
-#include "virtual_rig.h"
+#include "rig/virtual_rig.h"
 
 #include <errno.h>
 #include <gsl/gsl_rng.h>
@@ -15,8 +15,8 @@
 #include <unistd.h>
 
 #include "rig.h"
-#include "rig_session.h"
-#include "serial.h"
+#include "rig/rig_session.h"
+#include "rig/serial.h"
 
 /* ---------- fault specifications ---------- */
 

@@ -12,10 +12,10 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#include "config.h"
+#include "config/config.h"
 #include "flexarm/protocol.h"
-#include "run.h"
-#include "sim.h"
+#include "run/run.h"
+#include "sim/sim.h"
 
 /* Encoder resolution used when the config's sensors are ideal (encoder_cpr = 0): 2^22
  * counts per revolution, 1.5 µrad. */

@@ -1,5 +1,5 @@
 /* config.c - INI loading, defaults, validation and the single key reference. */
-#include "config.h"
+#include "config/config.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -832,7 +832,7 @@ void fa_config_write_doc_markdown(FILE *f)
 {
     const char *sec = "";
     fprintf(f, "# flexarm configuration reference\n\n"
-               "Generated from the key table in `src/config.c` by `flexarm-run config-doc`; do not edit by hand.\n\n"
+               "Generated from the key table in `src/config/config.c` by `flexarm-run config-doc`; do not edit by hand.\n\n"
                "A config is an INI file. SI units (rad, s, A, N·m) unless a key says otherwise. Lists are\n"
                "space-separated numbers; matrix rows are separated by `;` written *without* a space before it\n"
                "(`1 0; 0 1` — in INI, ` ;` starts a comment) or by `|`. `--set section.key=value` overrides a key.\n"

@@ -5,8 +5,8 @@
 
 #include <stdio.h>
 
-#include "config.h"
-#include "design.h"
+#include "config/config.h"
+#include "design/design.h"
 #include "flexarm/feedforward.h"
 #include "flexarm/inner.h"
 #include "flexarm/outer.h"
@@ -15,7 +15,7 @@
 #include "flexarm/state_feedback.h"
 #include "flexarm/qparabola.h"
 #include "flexarm/trajectory.h"
-#include "sim.h"
+#include "sim/sim.h"
 
 /* The controllers of one run, all in the header library's own types. */
 typedef struct {

@@ -2,7 +2,7 @@
 #include <math.h>
 #include <string.h>
 
-#include "design.h"
+#include "design/design.h"
 
 static void fa__print_poly(FILE *f, const fa_poly *p, const char *var)
 {

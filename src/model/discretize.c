@@ -1,5 +1,5 @@
 /* discretize.c - see discretize.h */
-#include "discretize.h"
+#include "model/discretize.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>

@@ -1,7 +1,7 @@
 /* serial.c - see serial.h */
 /* posix_openpt/ptsname (XSI) and ppoll (Linux) */
 #define _GNU_SOURCE
-#include "serial.h"
+#include "rig/serial.h"
 
 #include <errno.h>
 #include <fcntl.h>

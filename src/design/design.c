@@ -1,6 +1,6 @@
 /* design.c - see design.h.  Printing and header emission are in design_report.c. */
-#include "errmsg.h"
-#include "design.h"
+#include "config/errmsg.h"
+#include "design/design.h"
 
 #include "flexarm/qparabola.h"
 

@@ -9,7 +9,7 @@
 
 #include <stdio.h>
 
-#include "run.h"
+#include "run/run.h"
 
 int fa_controllers_emit_header(const fa_config *cfg, const fa_controllers *ctl, const fa_design *d, FILE *f);
 

@@ -14,7 +14,7 @@
 
 #include <gsl/gsl_rng.h>
 
-#include "arm.h"
+#include "model/arm.h"
 
 #define FA_SIM_NX (2 + 2 * FA_MAX_MASSES)
 

@@ -10,7 +10,7 @@
 #include <complex.h>
 #include <stddef.h>
 
-#include "arm.h"
+#include "model/arm.h"
 
 #define FA_LQR_MAX_STATES (2 * FA_MAX_MASSES)
 

@@ -1,5 +1,5 @@
 /* sim.c - see sim.h */
-#include "sim.h"
+#include "sim/sim.h"
 
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_randist.h>

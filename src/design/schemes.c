@@ -1,12 +1,12 @@
 /* schemes.c - see schemes.h */
-#include "schemes.h"
+#include "design/schemes.h"
 
 #include <complex.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
-#include "lqr.h"
+#include "design/lqr.h"
 
 static void fa__add_poles(fa_controllers *ctl, const double complex *p, int n)
 {

@@ -10,7 +10,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
-#include "arm.h"
+#include "model/arm.h"
 
 #define FA_LIST_MAX (FA_MAX_MASSES * FA_MAX_MASSES)
 #define FA_NAME_MAX 256

@@ -1,14 +1,14 @@
 /* run.c - controllers from a config, the experiment loop, trace and summary. */
-#include "run.h"
+#include "run/run.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
 
-#include "design.h"
-#include "discretize.h"
-#include "schemes.h"
+#include "design/design.h"
+#include "model/discretize.h"
+#include "design/schemes.h"
 
 void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
 {

@@ -1,6 +1,6 @@
 /* lqr.c - see lqr.h */
-#include "errmsg.h"
-#include "lqr.h"
+#include "config/errmsg.h"
+#include "design/lqr.h"
 
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>

@@ -1,6 +1,6 @@
 /* pole_place.c - see pole_place.h */
-#include "errmsg.h"
-#include "pole_place.h"
+#include "config/errmsg.h"
+#include "design/pole_place.h"
 
 #include <gsl/gsl_blas.h>
 #include <gsl/gsl_errno.h>
