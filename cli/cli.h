@@ -19,19 +19,20 @@ int fa_cli_parse_common(int argc, char **argv, fa_cli_args *a);
 /* Load and validate the config named by the arguments; prints FILE:LINE errors; 0 or 2. */
 int fa_cli_load(const fa_cli_args *a, fa_config *cfg);
 
-/* mkdir -p; 0 or -1 with errno set */
+/* mkdir -p; 0 or -1 with errno set (cli/common.c, like the two above) */
 int fa_cli_mkdir_p(const char *path);
 
-/* flexarm-run design */
-int fa_cli_design(int argc, char **argv);
+/* The subcommands; each takes the arguments after its name. */
+int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */
+int fa_cli_config_doc(int argc, char **argv); /* cli/run_cmd.c */
+int fa_cli_design(int argc, char **argv);     /* cli/design_cmd.c */
+int fa_cli_virtual_rig(int argc, char **argv); /* cli/rig_cmd.c */
 
-/* further subcommands (rig, virtual-rig) register here */
+/* one subcommand of main.c's table */
 typedef struct {
     const char *name;
     int (*fn)(int argc, char **argv);
 } fa_cli_command;
-extern const fa_cli_command fa_cli_extra[];
-extern const size_t fa_cli_n_extra;
 
 /* flexarm-run rig (cli/rig_cmd.c): also what `run` does when [experiment] target = rig */
 int fa_cli_rig(int argc, char **argv);
