@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexarm - top-level build.  `make` builds build/flexarm-run and build/libflexarm.a;
 # `make demo`, `make check`, `make bench`, `make install PREFIX=...`, `make firmware`.
 # New sources are picked up by wildcard: src/*.c and firmware/common/*.c go into the

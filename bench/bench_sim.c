@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* bench_sim - simulation speed: simulated seconds per wall-clock second of a whole run
  * (controllers + RK4 plant + metrics, as `flexarm-run` does it) for one config, with the
  * trace off and with the trace written to a file in /tmp.

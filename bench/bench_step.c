@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* bench_step - cost of one control step of the header library.
  *
  *   inner:    fa_inner_loop_step alone (paper a(z), b(z), Coulomb compensation 0.132 A,

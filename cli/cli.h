@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* cli.h - shared pieces of the flexarm-run subcommands. */
 #ifndef FLEXARM_CLI_H
 #define FLEXARM_CLI_H

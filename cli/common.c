@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* common.c - what every flexarm-run subcommand shares: option parsing, config loading,
  * output directories. The subcommands depend on this file and main.c on them, never back. */
 #include <errno.h>

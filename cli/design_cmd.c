@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* flexarm-run design: print the designed transfer functions and controller coefficients;
  * --emit-header writes them as a C header for the header library. */
 #include <errno.h>

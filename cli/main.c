@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* flexarm-run - command-line front end over the flexarm host library. */
 #include <stdio.h>
 #include <stdlib.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* flexarm-run rig / virtual-rig: a real-time session against a rig over a serial port,
  * and the simulated rig that serves one over a pseudo-terminal (docs/rig.md). */
 #include <errno.h>

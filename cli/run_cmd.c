@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* run_cmd.c - flexarm-run run (simulate the experiment) and config-doc. */
 #include <errno.h>
 #include <stdio.h>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: MIT
 # firmware/Makefile - cross-build of the rig firmware for a Cortex-M4F (example board).
 # `make` (or `make firmware` at the top) builds build/firmware/rig-m4f.elf and .bin and
 # prints the flash/RAM use; without arm-none-eabi-gcc it says so and succeeds.

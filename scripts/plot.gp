@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
 # flexarm trace plots (gnuplot >= 5, pngcairo).
 #   gnuplot -e "trace='out/demo/trace.csv'; outdir='out/demo'" scripts/plot.gp
 # Writes outdir/tip.png, motor.png, current.png, deflection.png and overview.png.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* emit_replay.c - a firmware-style program built only from the header library and a header
  * emitted by `flexarm-run design --emit-header`.  It reads a trace.csv written by
  * `flexarm-run run` for the same config on stdin, feeds each row's measurements through the

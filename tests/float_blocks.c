@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* float_blocks.c - drives every header block with the same deterministic inputs for 1e5
  * steps at T = 3 ms and prints the outputs, one line per step.  tests/test_float.c builds
  * it twice (double, and -DFLEXARM_REAL_FLOAT) and compares the two runs. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* support_run.c - see support_run.h */
 #include "support_run.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* support_run.h - helpers shared by the test programs (linked into every test). */
 #ifndef FLEXARM_TEST_SUPPORT_RUN_H
 #define FLEXARM_TEST_SUPPORT_RUN_H

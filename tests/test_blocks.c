@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_blocks.c - header blocks against their analytic responses: SOS cascades, PID
  * (anti-windup, bumpless reset), parabolic trajectory, inner-loop logic, scheme-1 step. */
 #include <check.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_config_errors.c - a table of bad configs and command lines: each must exit 2 with
  * "FILE:LINE: error: ..." (or "--set: error: ...") on stderr, and create no output. */
 #include <check.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_design.c - the design engine against the paper's figures (docs/paper-numbers.md) and
  * independent properties on random stable arms. */
 #include <check.h>

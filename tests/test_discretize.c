@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_discretize.c - exact discretisations (eqs. 33-36), Tustin, SOS conversion. */
 #include <check.h>
 #include <gsl/gsl_errno.h>

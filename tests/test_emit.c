@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_emit.c - `flexarm-run design --emit-header` writes a header that compiles (C99
  * pedantic, float, Cortex-M4F when the cross compiler exists) and that, linked into a tiny
  * program with only the header library, reproduces the CLI's own trace. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_feedforward.c - the real-time feedforward / tip reference block
  * (include/flexarm/feedforward.h): exactness against the continuous ĝ_n, float against
  * double over 1e5 steps (through the emitted header), NaN handling. */

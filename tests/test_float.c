@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_float.c - every header block in single precision against double over 1e5 steps at
  * T = 3 ms (poles near z = 1), with the bounds stated below (relative to each output's range). */
 #include <check.h>

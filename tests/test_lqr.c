@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_lqr.c - continuous LQR (eq. 58) and the scheme-3 state model (eq. 59). */
 #include <check.h>
 #include <complex.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_pole_place.c - outer-loop controllers by pole placement (§6.1.4, §6.2.3, §7.4). */
 #include <check.h>
 #include <complex.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_protocol.c - the rig wire protocol (include/flexarm/protocol.h).
  *
  * References independent of the code under test: the catalogued CRC-16/CCITT-FALSE

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_qparabola.c - the quasi-parabolic trajectory (Fig. 25, §5.2.2, §6.2.1.1). */
 #include <check.h>
 #include <math.h>

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_rig_logic.c - the portable rig logic (firmware/common/rig.c) against a mock HAL:
  * a simulated clock, a motor plant integrated exactly between polls, and byte queues
  * standing in for the UART.  The host side uses the protocol header's own decoder. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_rig_session.c - rig sessions over pseudo-terminals: the virtual rig (the rig logic
  * of firmware/common on the simulator) against the host session, both as the built
  * flexarm-run.  Lockstep sessions must reproduce the offline reference simulation to

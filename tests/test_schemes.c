@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_schemes.c - the three outer-loop schemes (§5.3, §6.1.4, §6.2.2-6.2.4, §7.3-7.4):
  * ideal-case equivalence, motor-disturbance ranking, multirate, refused pole placement,
  * payload retuning (eq. 67), the scheme-2 feedforward on the reduced plant. */

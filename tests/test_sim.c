@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_sim.c - the plant simulator and the experiment loop: energy conservation of the
  * undamped friction-free plant, Karnopp sticking, determinism, the inner loop's motor-step
  * experiments (Figs. 13-15) and single-mass scheme 1 (Fig. 32). */

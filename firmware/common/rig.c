@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* rig.c - the portable rig logic (see rig.h for the per-period sequence). */
 #include "rig.h"
 

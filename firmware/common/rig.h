@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* rig.h - the portable rig logic: the rig side of the wire protocol (docs/firmware.md).
  *
  * Per sampling period (tick), in this order:

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* rig_hal.h - what the portable rig logic needs from the hardware.
  *
  * A struct of function pointers plus a context pointer, so the same rig logic runs on

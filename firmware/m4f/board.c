@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* board.c - example HAL for a Cortex-M4F board (see board.h for what is a placeholder). */
 #include "board.h"
 

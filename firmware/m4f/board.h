@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* board.h - the example Cortex-M4F board: SysTick clock and the rig HAL.
  *
  * Everything here except SysTick and the FPU is a BOARD-SPECIFIC PLACEHOLDER.  By

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* m4f.ld - example memory map for a generic Cortex-M4F part: 256 KiB flash at
  * 0x08000000, 64 KiB SRAM at 0x20000000 (the STM32F4 family's layout, for example).
  * Board-specific: change ORIGIN/LENGTH to the part on your rig. */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* main.c - rig firmware entry point: set up the board, then poll the rig forever. */
 #include "board.h"
 #include "rig.h"

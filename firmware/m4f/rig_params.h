@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* rig_params.h - the rig's identity, limits and inner-loop coefficients.
  *
  * In a real build this file is generated at design time from the run configuration;

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* startup.c - generic Cortex-M4F start-up: vector table, reset handler, default handlers.
  *
  * Core exceptions are the same on every Cortex-M4; the external interrupt slots that

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/feedforward.h - the real-time feedforward ĝ_n(s) (paper eqs. 48, 50) and the
  * tip reference filter f̂(s) = g_n(s) ĝ_n(s) (eqs. 45, 49).
  *

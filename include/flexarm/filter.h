@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/filter.h - discrete transfer-function blocks: biquads and cascades of
  * second-order sections (SOS), in transposed direct form II.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/inner.h - the inner motor-angle loop (paper Fig. 4, eqs. 22, 27-29).
  *
  *   e   = θmr - b(z) θm                      (b(z): phase-lead on the measured angle)

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/outer.h - the outer (tip) loop of any of the three schemes, as one block:
  * trajectory sample -> feedforward, achievable tip reference, feedback -> θmr.
  *

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/pid.h - discrete PID/PD with output limits, anti-windup and bumpless reset.
  *
  *   u[k] = kp e[k] + I[k] + D[k]

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/protocol.h - the rig wire protocol: framing, messages, incremental decoder.
  *
  * Shared by the host (serial rig session) and the rig firmware; no heap, no stdio.

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/qparabola.h - quasi-parabolic trajectory (paper Fig. 25, §5.2.2, §6.2.1.1), analytic.
  *
  * The parabola's bang-bang acceleration (+A, then -A) with its three corners rounded

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/scheme1.h - outer-loop scheme 1: tip-position feedback PD/PID plus feedforward
  * (paper §5.3.1, Fig. 26):
  *

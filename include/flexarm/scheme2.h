@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/scheme2.h - outer-loop scheme 2: positive unity tip feedback that removes the
  * first vibration mode, a compensator C(s) that cancels the remaining poles and the
  * minimum-phase zeros, and a PD R2 on the reduced plant g''(s) (paper §5.3.2, §6.1.4,

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/state_feedback.h - scheme-3 outer-loop feedback on the measured positions of
  * all lumped masses (paper §5.3.3, Fig. 28, eq. 71):
  *

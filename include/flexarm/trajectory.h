@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/trajectory.h - parabolic (bang-bang acceleration) tip trajectories, analytic.
  *
  * A move from p0 to p1 with acceleration magnitude A: +A for the first half of the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: MIT */
 /* flexarm/types.h - scalar type and shared conventions of the header library.
  *
  * fa_real is double unless FLEXARM_REAL_FLOAT is defined (then float, for

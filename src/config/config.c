@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* config.c - INI loading, defaults, validation and the single key reference. */
 #include "config/config.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* config.h - the flexarm run configuration (INI, parsed with inih) and its validation.
  *
  * Every key is described once, in the key table of config.c (type, unit, default,

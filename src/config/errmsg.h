@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* errmsg.h - the one way host functions report an error: format into the caller's
  * buffer (which may be NULL) and return -1. */
 #ifndef FLEXARM_ERRMSG_H

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* design.h - the design engine (paper §5.1-5.2, §5.3.3, eqs. 33-52, 61, 63-68, 70).
  *
  * From an arm (the beam M Θ'' = A Θ + B θm - d_tip M_nn θ'_n e_n, and the motor for the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* design_report.c - human-readable design report and the C header emitter (design.h). */
 #include <math.h>
 #include <string.h>

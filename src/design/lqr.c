@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* lqr.c - see lqr.h */
 #include "config/errmsg.h"
 #include "design/lqr.h"

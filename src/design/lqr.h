@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* lqr.h - continuous-time LQR (paper eq. 58) and the scheme-3 state model (eq. 59).
  *
  * All matrices are dense, row-major, double.  Functions return 0 on success and a

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* pole_place.c - see pole_place.h */
 #include "config/errmsg.h"
 #include "design/pole_place.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* pole_place.h - outer-loop controllers R(s) by pole placement (paper §5.3.1-5.3.2,
  * §6.1.4, §6.2.3, §7.4) and the scheme-2 reduced plant.
  *

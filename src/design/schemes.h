@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* schemes.h - design of the outer-loop feedback of schemes 1-3 from a config (paper §5.3,
  * §6.1.4, §6.2.3-6.2.4, §7.4): pole placement of R(s) on g_n (scheme 1) or on the
  * reduced plant g'' (scheme 2), Tustin at the outer period; LQR or given Λ (scheme 3). */

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* emit.c - see emit.h */
 #include "emit/emit.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* emit.h - the controllers of a run as a C header for the header library (firmware use).
  *
  * `flexarm-run design CONFIG --emit-header FILE` writes every real-time coefficient the

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* arm.h - the physical description of one single-link flexible arm (host side).
  *
  * Beam (paper eq. 72):  M Θ'' = A Θ + B θm - d_tip M_nn θ'_n e_n

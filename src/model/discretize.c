@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* discretize.c - see discretize.h */
 #include "model/discretize.h"
 

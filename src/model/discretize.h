@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* discretize.h - continuous-to-discrete equivalents (paper eqs. 33-36) and the
  * conversion of z^-1 transfer functions into second-order-section cascades.
  *

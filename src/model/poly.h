@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* poly.h - real polynomials for design-time computations (host side, double).
  *
  * Coefficients in ASCENDING powers: p(x) = c[0] + c[1] x + ... + c[deg] x^deg.

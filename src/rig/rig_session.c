@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* rig_session.c - see rig_session.h and docs/rig.md */
 #define _GNU_SOURCE   /* ppoll, sched_setscheduler, mlockall, fmemopen */
 #include "rig/rig_session.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* rig_session.h - the host side of a rig session over a serial port (docs/rig.md).
  *
  * The rig sets the pace: it samples every period and sends a SAMPLE; the host answers

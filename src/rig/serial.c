@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* serial.c - see serial.h */
 /* posix_openpt/ptsname (XSI) and ppoll (Linux) */
 #define _GNU_SOURCE

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* serial.h - raw serial ports and pseudo-terminals for rig sessions.
  *
  * Both ends are configured the same way: no echo, no canonical mode, no signals, no

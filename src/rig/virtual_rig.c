@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* virtual_rig.c - see virtual_rig.h and docs/rig.md */
 #define _GNU_SOURCE   /* ppoll, prctl, sched_setscheduler */
 #include "rig/virtual_rig.h"

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* virtual_rig.h - the rig logic (firmware/common/rig.c) on a simulated plant, served over
  * a pseudo-terminal or serial device, with fault injection; and the offline reference
  * simulations a lockstep session against it must reproduce (docs/rig.md). */

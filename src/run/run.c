@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* run.c - controllers from a config, the experiment loop, trace and summary. */
 #include "run/run.h"
 

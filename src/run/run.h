@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* run.h - one experiment: controllers built from a config, run against a plant I/O
  * (simulator or rig), traced to CSV and summarised. */
 #ifndef FLEXARM_RUN_H

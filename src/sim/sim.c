@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* sim.c - see sim.h */
 #include "sim/sim.h"
 

@@ -1,3 +1,4 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
 /* sim.h - the continuous plant simulator (motor + beam + friction + coupling), the
  * simulated sensors, and the plant I/O interface shared with the rig session.
  *
