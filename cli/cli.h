@@ -8,15 +8,25 @@
 #include "config/config.h"
 
 #define FA_CLI_MAX_SETS 64
+#define FA_CLI_MAX_FAULTS 16
 
 typedef struct {
     const char *config, *out, *emit_header, *device;
     const char *sets[FA_CLI_MAX_SETS];
-    int n_sets, quiet, man;
+    const char *faults[FA_CLI_MAX_FAULTS];
+    int n_sets, n_faults, quiet, man, pty, lockstep, list_keys;
 } fa_cli_args;
 
-/* Parse the options shared by the subcommands; returns 0 or the exit code 2. */
-int fa_cli_parse_common(int argc, char **argv, fa_cli_args *a);
+/* what a subcommand accepts (fa_cli_parse_common's `allowed`) */
+enum {
+    FA_OPT_CONFIG = 1u << 0, FA_OPT_OUT = 1u << 1, FA_OPT_SET = 1u << 2, FA_OPT_QUIET = 1u << 3,
+    FA_OPT_EMIT_HEADER = 1u << 4, FA_OPT_DEVICE = 1u << 5, FA_OPT_MAN = 1u << 6, FA_OPT_PTY = 1u << 7,
+    FA_OPT_LOCKSTEP = 1u << 8, FA_OPT_FAULT = 1u << 9, FA_OPT_LIST_KEYS = 1u << 10
+};
+
+/* Parse a subcommand's words (those after its name) with getopt_long; an option outside
+ * `allowed` is an error naming cmd.  Returns 0 or the exit code 2. */
+int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed, fa_cli_args *a);
 /* Load and validate the config named by the arguments; prints FILE:LINE errors; 0 or 2. */
 int fa_cli_load(const fa_cli_args *a, fa_config *cfg);
 

@@ -1,7 +1,9 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* common.c - what every flexarm-run subcommand shares: option parsing, config loading,
- * output directories. The subcommands depend on this file and main.c on them, never back. */
+ * output directories.  Options follow getopt_long: --opt VALUE, --opt=VALUE, unique prefixes,
+ * `--` ends the options. The subcommands depend on this file and main.c on them, never back. */
 #include <errno.h>
+#include <getopt.h>
 #include <stdio.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -22,32 +24,94 @@ int fa_cli_mkdir_p(const char *path)
     return mkdir(tmp, 0777) && errno != EEXIST ? -1 : 0;
 }
 
-int fa_cli_parse_common(int argc, char **argv, fa_cli_args *a)
+static const struct option fa__long_opts[] = {
+    {"out", required_argument, NULL, 'o'},         {"set", required_argument, NULL, 's'},
+    {"emit-header", required_argument, NULL, 'e'}, {"device", required_argument, NULL, 'd'},
+    {"quiet", no_argument, NULL, 'q'},             {"man", no_argument, NULL, 'm'},
+    {"pty", no_argument, NULL, 'p'},               {"lockstep", no_argument, NULL, 'l'},
+    {"fault", required_argument, NULL, 'f'},       {"list-keys", no_argument, NULL, 'k'},
+    {NULL, 0, NULL, 0},
+};
+
+static unsigned fa__opt_bit(int c)
 {
+    switch (c) {
+    case 'o': return FA_OPT_OUT;
+    case 's': return FA_OPT_SET;
+    case 'e': return FA_OPT_EMIT_HEADER;
+    case 'd': return FA_OPT_DEVICE;
+    case 'q': return FA_OPT_QUIET;
+    case 'm': return FA_OPT_MAN;
+    case 'p': return FA_OPT_PTY;
+    case 'l': return FA_OPT_LOCKSTEP;
+    case 'f': return FA_OPT_FAULT;
+    case 'k': return FA_OPT_LIST_KEYS;
+    default: return 0;
+    }
+}
+
+/* The option as the user wrote it, without any =VALUE, for messages. */
+static const char *fa__opt_text(const char *arg, char *buf, size_t len)
+{
+    snprintf(buf, len, "%.*s", (int)strcspn(arg, "="), arg);
+    return buf;
+}
+
+int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed, fa_cli_args *a)
+{
+    char name[64];
     memset(a, 0, sizeof *a);
-    for (int i = 0; i < argc; i++) {
-        const char *s = argv[i];
-        if (!strcmp(s, "--out") || !strcmp(s, "--set") || !strcmp(s, "--emit-header") || !strcmp(s, "--device")) {
-            if (i + 1 >= argc) { fprintf(stderr, "flexarm-run: error: %s needs a value\n", s); return 2; }
-            const char *v = argv[++i];
-            if (!strcmp(s, "--out")) a->out = v;
-            else if (!strcmp(s, "--device")) a->device = v;
-            else if (!strcmp(s, "--emit-header")) a->emit_header = v;
-            else {
-                if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
-                a->sets[a->n_sets++] = v;
-            }
-        } else if (!strncmp(s, "--out=", 6)) a->out = s + 6;
-        else if (!strncmp(s, "--set=", 6)) {
-            if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
-            a->sets[a->n_sets++] = s + 6;
-        } else if (!strcmp(s, "--quiet") || !strcmp(s, "-q")) a->quiet = 1;
-        else if (!strcmp(s, "--man")) a->man = 1;
-        else if (s[0] == '-' && s[1]) {
-            fprintf(stderr, "flexarm-run: error: unknown option '%s' (see --help)\n", s);
+    /* getopt_long wants argv[0] to be a program name: argv[-1] is the command word (or the
+     * program itself for the implicit `run`) */
+    char **av = argv - 1;
+    int ac = argc + 1, c;
+    optind = 0;   /* full re-initialisation: `run` may hand the same words to `rig` */
+    opterr = 0;
+    while ((c = getopt_long(ac, av, ":q", fa__long_opts, NULL)) != -1) {
+        const char *word = av[optind - 1];
+        if (c == '?') {
+            fprintf(stderr, "flexarm-run: error: unknown option '%s' (see --help)\n",
+                    optopt && optopt != '?' ? (snprintf(name, sizeof name, "-%c", optopt), name) : fa__opt_text(word, name, sizeof name));
             return 2;
-        } else if (!a->config) a->config = s;
-        else { fprintf(stderr, "flexarm-run: error: unexpected argument '%s' (one CONFIG only)\n", s); return 2; }
+        }
+        if (c == ':') {
+            fprintf(stderr, "flexarm-run: error: %s needs a value\n", fa__opt_text(word, name, sizeof name));
+            return 2;
+        }
+        if (!(allowed & fa__opt_bit(c))) {
+            fprintf(stderr, "flexarm-run: error: %s does not apply to '%s' (see --help)\n", fa__opt_text(word, name, sizeof name), cmd);
+            return 2;
+        }
+        if (optarg && !*optarg && c != 's') {
+            fprintf(stderr, "flexarm-run: error: %s needs a value\n", fa__opt_text(word, name, sizeof name));
+            return 2;
+        }
+        switch (c) {
+        case 'o': a->out = optarg; break;
+        case 'e': a->emit_header = optarg; break;
+        case 'd': a->device = optarg; break;
+        case 'q': a->quiet = 1; break;
+        case 'm': a->man = 1; break;
+        case 'p': a->pty = 1; break;
+        case 'l': a->lockstep = 1; break;
+        case 'k': a->list_keys = 1; break;
+        case 's':
+            if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
+            a->sets[a->n_sets++] = optarg;
+            break;
+        case 'f':
+            if (a->n_faults >= FA_CLI_MAX_FAULTS) { fprintf(stderr, "--fault: error: at most %d faults\n", FA_CLI_MAX_FAULTS); return 2; }
+            a->faults[a->n_faults++] = optarg;
+            break;
+        }
+    }
+    for (int i = optind; i < ac; i++) {
+        if (!(allowed & FA_OPT_CONFIG)) {
+            fprintf(stderr, "flexarm-run: error: '%s' takes no CONFIG (unexpected argument '%s')\n", cmd, av[i]);
+            return 2;
+        }
+        if (!a->config) a->config = av[i];
+        else { fprintf(stderr, "flexarm-run: error: unexpected argument '%s' (one CONFIG only)\n", av[i]); return 2; }
     }
     return 0;
 }

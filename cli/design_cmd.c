@@ -98,7 +98,7 @@ int fa_cli_design(int argc, char **argv)
     char err[1024];
     int rc = 0;
     if (!cfg || !d) { free(cfg); free(d); return 1; }
-    if ((rc = fa_cli_parse_common(argc, argv, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
+    if ((rc = fa_cli_parse_common(argc, argv, "design", FA_OPT_CONFIG | FA_OPT_EMIT_HEADER | FA_OPT_SET | FA_OPT_QUIET, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
     fa_config_arm(cfg, &arm);
     if (fa_config_design(cfg, &arm, d, err, sizeof err) || fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);

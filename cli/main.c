@@ -11,11 +11,11 @@ static void usage(FILE *f)
 {
     fprintf(f,
             "usage: flexarm-run [run] CONFIG [--out DIR] [--set section.key=value]... [--quiet]\n"
-            "       flexarm-run design CONFIG [--emit-header FILE] [--set ...]\n"
+            "       flexarm-run design CONFIG [--emit-header FILE] [--set ...] [--quiet]\n"
             "       flexarm-run config-doc [--man]\n"
             "       flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--quiet]\n"
             "       flexarm-run virtual-rig CONFIG [--pty | --device PATH] [--lockstep] [--fault KIND[:ARG][@PERIOD]]...\n"
-            "       flexarm-run --help | --version\n"
+            "       flexarm-run help | version | --help | --version\n"
             "\n"
             "Designs the controllers of a single-link flexible arm described by CONFIG (INI),\n"
             "runs the configured experiment in simulation and writes DIR/trace.csv and\n"
@@ -26,6 +26,7 @@ static void usage(FILE *f)
             "  design       print the designed transfer functions and controller coefficients;\n"
             "               --emit-header FILE writes them as a C header for the header library\n"
             "  config-doc   print the reference of every config key (Markdown, or man-page roff)\n"
+            "  help         print this text;  version: print the version\n"
             "  rig          run the experiment in real time against a rig on a serial port\n"
             "               ([rig] device, mode = current | inner); same trace.csv, plus timing\n"
             "               figures in summary.ini (docs/rig.md)\n"
@@ -34,11 +35,12 @@ static void usage(FILE *f)
             "               advances one period per COMMAND; --fault drop:N|P, corrupt:N|P,\n"
             "               stall:S, disconnect, fault[:sensor|estop], ignore (@PERIOD: from then)\n"
             "\n"
-            "options:\n"
+            "options (--opt VALUE or --opt=VALUE; `--` ends the options):\n"
             "  --out DIR               output directory\n"
             "  --device PATH           serial device (rig, virtual-rig)\n"
             "  --set section.key=value override a config key (repeatable)\n"
-            "  --quiet                 print nothing on success\n"
+            "  --emit-header FILE      write the design as a C header (design)\n"
+            "  --quiet, -q             print nothing on success\n"
             "  --help, --version\n"
             "\n"
             "exit status: 0 success, 1 runtime failure, 2 bad command line or config.\n"
@@ -48,9 +50,12 @@ static void usage(FILE *f)
 int main(int argc, char **argv)
 {
     if (argc < 2) { usage(stderr); return 2; }
-    for (int i = 1; i < argc; i++) {
-        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h")) { usage(stdout); return 0; }
-        if (!strcmp(argv[i], "--version")) { printf("flexarm-run %s\n", FLEXARM_VERSION_STRING); return 0; }
+    for (int i = 1; i < argc && strcmp(argv[i], "--"); i++) {
+        if (!strcmp(argv[i], "--help") || !strcmp(argv[i], "-h") || (i == 1 && !strcmp(argv[i], "help"))) { usage(stdout); return 0; }
+        if (!strcmp(argv[i], "--version") || (i == 1 && !strcmp(argv[i], "version"))) {
+            printf("flexarm-run %s\n", FLEXARM_VERSION_STRING);
+            return 0;
+        }
     }
     static const fa_cli_command commands[] = {
         {"run", fa_cli_run},       {"design", fa_cli_design}, {"config-doc", fa_cli_config_doc},

@@ -23,8 +23,8 @@ int fa_cli_run(int argc, char **argv)
     char err[1024], dir[FA_NAME_MAX * 2], path[FA_NAME_MAX * 3];
     int rc;
     if (!cfg) return 1;
-    if ((rc = fa_cli_parse_common(argc, argv, &a)) || (rc = fa_cli_load(&a, cfg))) { free(cfg); return rc; }
-    if (a.emit_header) { fprintf(stderr, "flexarm-run: error: --emit-header belongs to 'design'\n"); free(cfg); return 2; }
+    if ((rc = fa_cli_parse_common(argc, argv, "run", FA_OPT_CONFIG | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_DEVICE, &a)) ||
+        (rc = fa_cli_load(&a, cfg))) { free(cfg); return rc; }
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); free(cfg); return 2; }
     if (cfg->target == FA_TARGET_RIG) {   /* the same experiment against the rig of [rig] device */
@@ -77,9 +77,10 @@ int fa_cli_run(int argc, char **argv)
 int fa_cli_config_doc(int argc, char **argv)
 {
     fa_cli_args a;
-    int rc = fa_cli_parse_common(argc, argv, &a);
+    int rc = fa_cli_parse_common(argc, argv, "config-doc", FA_OPT_MAN | FA_OPT_LIST_KEYS, &a);
     if (rc) return rc;
-    if (a.man) fa_config_write_doc_man(stdout);
+    if (a.list_keys) fa_config_write_key_list(stdout);
+    else if (a.man) fa_config_write_doc_man(stdout);
     else fa_config_write_doc_markdown(stdout);
     return 0;
 }

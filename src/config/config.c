@@ -865,6 +865,11 @@ void fa_config_write_doc_man(FILE *f)
     }
 }
 
+void fa_config_write_key_list(FILE *f)
+{
+    for (int i = 0; i < N_KEYS; i++) fprintf(f, "%s.%s\n", fa_keys[i].section, fa_keys[i].name);
+}
+
 int fa_config_error_at(const fa_config *cfg, const char *section, const char *key, char *err, size_t errlen,
                        const char *fmt, ...)
 {

@@ -123,6 +123,8 @@ void fa_config_arm(const fa_config *cfg, fa_arm *arm);
 /* Write the key reference as Markdown (docs/config.md) or as man-page roff rows. */
 void fa_config_write_doc_markdown(FILE *f);
 void fa_config_write_doc_man(FILE *f);
+/* Every key as section.key, one per line (shell completion of --set). */
+void fa_config_write_key_list(FILE *f);
 
 /* Number of masses of a loaded config. */
 static inline int fa_config_n_masses(const fa_config *cfg) { return cfg->beam_B.n; }
