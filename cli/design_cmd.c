@@ -17,8 +17,12 @@ static void print_sos(FILE *f, const char *name, const fa_sos_coeffs *c)
     fprintf(f, "  %s: gain %.10g, %d section%s\n", name, (double)c->gain, c->n_sections, c->n_sections == 1 ? "" : "s");
     for (int k = 0; k < c->n_sections; k++) {
         const fa_biquad_coeffs *q = &c->sec[k];
-        fprintf(f, "    (%.10g %+.10g z^-1 %+.10g z^-2) / (1 %+.10g z^-1 %+.10g z^-2)\n", (double)q->b0, (double)q->b1,
-                (double)q->b2, (double)q->a1, (double)q->a2);
+        double b[3] = {q->b0, q->b1, q->b2}, a[3] = {1.0, q->a1, q->a2};
+        fprintf(f, "    (");
+        fa_poly_fprint(f, b, 3, "z", -1, 0, 10);
+        fprintf(f, ") / (");
+        fa_poly_fprint(f, a, 3, "z", -1, 0, 10);
+        fprintf(f, ")\n");
     }
 }
 
@@ -47,7 +51,7 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, "  [rad/rad | rad s/rad]\n");
     }
     if (ctl->n_cl_poles > 0) {
-        fprintf(f, "  closed-loop poles of the designed outer loop (inner loop ideal, M = 1) [1/s]:\n   ");
+        fprintf(f, "  closed-loop poles of the designed outer loop (inner loop ideal, M = 1) [rad/s]:\n   ");
         for (int i = 0; i < ctl->n_cl_poles; i++)
             fprintf(f, " %.6g%+.6gj", ctl->cl_pole_re[i], ctl->cl_pole_im[i]);
         fprintf(f, "\n");

@@ -404,6 +404,7 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
         if (fa_inner_loop_ztf_iir(m->K / m->J, m->V / m->J, &za, &zb, Ti, o->inner_delay, &d->Mz) != 0)
             return fa_errf(err, errlen, "design: inner loop M(z) failed (check a(z), b(z), delay)");
         d->has_inner = 1;
+        d->T_inner = Ti;
         d->Mz_delay = fa_ztf_delay(&d->Mz, 1e-12);
         /* zeros of M that cannot be inverted smoothly: Re < 0 or outside the unit circle */
         fa_poly rev = fa_poly_const(0.0);

@@ -57,6 +57,7 @@ typedef struct {
 typedef struct {
     int n;                      /* masses */
     double T;
+    double T_inner;             /* period of M(z) [s] (has_inner) */
     /* -- transfer functions (item 1) -- */
     fa_poly den;                /* d(s), monic, degree 2n */
     fa_poly num[FA_MAX_MASSES]; /* g_i = num[i]/den (i = 0 .. n-1; n-1 is the tip) */

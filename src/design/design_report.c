@@ -7,18 +7,7 @@
 
 static void fa__print_poly(FILE *f, const fa_poly *p, const char *var)
 {
-    int first = 1;
-    for (int k = p->deg; k >= 0; k--) {
-        double c = p->c[k];
-        if (c == 0.0 && !(k == 0 && first)) continue;
-        if (first) fprintf(f, "%s", c < 0 ? "-" : "");
-        else fprintf(f, " %s ", c < 0 ? "-" : "+");
-        double a = fabs(c);
-        if (k == 0 || fabs(a - 1.0) > 1e-12) fprintf(f, "%.7g", a);
-        if (k > 0) fprintf(f, "%s%s", (k == 0 || fabs(a - 1.0) > 1e-12) ? " " : "", var);
-        if (k > 1) fprintf(f, "^%d", k);
-        first = 0;
-    }
+    fa_poly_fprint(f, p->c, p->deg + 1, var, 1, 1, 7);
 }
 
 static void fa__print_rat(FILE *f, const char *name, const fa_rat *g)
@@ -30,22 +19,24 @@ static void fa__print_rat(FILE *f, const char *name, const fa_rat *g)
     fprintf(f, ")\n");
 }
 
-static void fa__print_ztf(FILE *f, const char *name, const fa_ztf *g)
+static void fa__print_ztf(FILE *f, const char *name, const fa_ztf *g, double T)
 {
     fprintf(f, "  %s = (", name);
-    for (int k = 0; k <= g->b.deg; k++) fprintf(f, "%s%.10g z^-%d", k ? " + " : "", g->b.c[k], k);
+    fa_poly_fprint(f, g->b.c, g->b.deg + 1, "z", -1, 0, 10);
     fprintf(f, ")\n      / (");
-    for (int k = 0; k <= g->a.deg; k++) fprintf(f, "%s%.10g z^-%d", k ? " + " : "", g->a.c[k], k);
-    fprintf(f, ")\n");
+    fa_poly_fprint(f, g->a.c, g->a.deg + 1, "z", -1, 0, 10);
+    fprintf(f, ")   [T = %g ms]\n", 1e3 * T);
 }
 
 static void fa__print_c(FILE *f, double complex z)
 {
-    if (cimag(z) == 0.0) fprintf(f, "%.8g", creal(z));
-    else fprintf(f, "%.8g %c j%.8g", creal(z), cimag(z) < 0 ? '-' : '+', fabs(cimag(z)));
+    double tiny = 1e-12 * cabs(z), re = fa_print_clean(creal(z), tiny), im = fa_print_clean(cimag(z), tiny);
+    if (im == 0.0) fprintf(f, "%.8g", re);
+    else fprintf(f, "%.8g %s j%.8g", re, im < 0 ? "−" : "+", fabs(im));
 }
 
-static void fa__print_zeros(FILE *f, const char *what, const double complex *z, int n)
+/* unit: "rad/s" for s-plane roots, "z-plane" for roots in z */
+static void fa__print_zeros(FILE *f, const char *what, const double complex *z, int n, const char *unit)
 {
     fprintf(f, "  %-28s", what);
     if (n == 0) fprintf(f, "none");
@@ -53,18 +44,33 @@ static void fa__print_zeros(FILE *f, const char *what, const double complex *z, 
         if (i) fprintf(f, ", ");
         fa__print_c(f, z[i]);
     }
-    fprintf(f, "  [rad/s]\n");
+    fprintf(f, "  [%s]\n", unit);
 }
 
 static void fa__print_block(FILE *f, const char *name, const fa_feedforward_coeffs *c)
 {
-    fprintf(f, "  %s: %.10g p + %.10g p' + %.10g p'' + %.10g p''' + %.10g p''''", name, c->c[0], c->c[1],
-            c->c[2], c->c[3], c->c[4]);
+    static const char *const dp[FLEXARM_FF_NPOLY] = {"p", "p'", "p''", "p'''", "p''''"};
+    double scale = 0.0;
+    int first = 1;
+    for (int k = 0; k < FLEXARM_FF_NPOLY; k++) scale = fmax(scale, fabs((double)c->c[k]));
+    fprintf(f, "  %s: ", name);
+    for (int k = 0; k < FLEXARM_FF_NPOLY; k++) {
+        double v = fa_print_clean(c->c[k], 1e-12 * scale);
+        if (v == 0.0) continue;
+        fprintf(f, "%s%.10g %s", first ? (v < 0 ? "−" : "") : (v < 0 ? " − " : " + "), fabs(v), dp[k]);
+        first = 0;
+    }
+    if (first) fprintf(f, "0");
     if (c->proper.n_sections > 0 || c->proper.gain != 0.0) {
         fprintf(f, "\n      + SOS(p^(%d)), gain %.10g:", c->proper_input, c->proper.gain);
         for (int k = 0; k < c->proper.n_sections; k++) {
             const fa_biquad_coeffs *q = &c->proper.sec[k];
-            fprintf(f, "\n        [%.10g %.10g %.10g | 1 %.10g %.10g]", q->b0, q->b1, q->b2, q->a1, q->a2);
+            double b[3] = {q->b0, q->b1, q->b2}, a[3] = {1.0, q->a1, q->a2};
+            fprintf(f, "\n        (");
+            fa_poly_fprint(f, b, 3, "z", -1, 0, 10);
+            fprintf(f, ") / (");
+            fa_poly_fprint(f, a, 3, "z", -1, 0, 10);
+            fprintf(f, ")");
         }
     }
     fprintf(f, "\n");
@@ -74,7 +80,9 @@ void fa_design_print(const fa_design *d, FILE *f)
 {
     int n = d->n;
     char name[64];
-    fprintf(f, "flexarm design: %d mass%s, T = %g ms\n\n", n, n == 1 ? "" : "es", 1e3 * d->T);
+    fprintf(f, "flexarm design: %d mass%s, outer period %g ms", n, n == 1 ? "" : "es", 1e3 * d->T);
+    if (d->has_inner) fprintf(f, ", inner period %g ms", 1e3 * d->T_inner);
+    fprintf(f, "\n\n");
     fprintf(f, "Beam (motor angle -> masses), d(s) monic:\n");
     fprintf(f, "  d(s) = ");
     fa__print_poly(f, &d->den, "s");
@@ -90,27 +98,29 @@ void fa_design_print(const fa_design *d, FILE *f)
     fprintf(f, "\nVibration modes:\n");
     for (int k = 0; k < d->n_modes; k++)
         fprintf(f, "  omega_%d = %.8g rad/s (%.5g Hz), damping ratio %.4g\n", k + 1, d->omega[k],
-                d->omega[k] / (2 * M_PI), d->zeta[k]);
+                d->omega[k] / (2 * M_PI), fa_print_clean(d->zeta[k], 1e-12));
     fprintf(f, "\nZeros of the tip g_n(s):\n");
-    fa__print_zeros(f, "minimum phase a_i:", d->zeros_mp, d->n_mp);
-    fa__print_zeros(f, "non-minimum phase b_j:", d->zeros_nmp, d->n_nmp);
-    fa__print_zeros(f, "on the imaginary axis:", d->zeros_imag, d->n_imag);
+    fa__print_zeros(f, "minimum phase a_i:", d->zeros_mp, d->n_mp, "rad/s");
+    fa__print_zeros(f, "non-minimum phase b_j:", d->zeros_nmp, d->n_nmp, "rad/s");
+    fa__print_zeros(f, "on the imaginary axis:", d->zeros_imag, d->n_imag, "rad/s");
     fprintf(f, "  K-bar = %.8g (eq. 48)\n", d->Kbar);
     fprintf(f, "\nDiscrete tip model (triangle hold, eq. 34):\n");
-    fa__print_ztf(f, "g_n(z)", &d->gz);
+    fa__print_ztf(f, "g_n(z)", &d->gz, d->T);
     if (d->has_inner) {
         fprintf(f, "\nInner loop (eq. 36), delay D = %d:\n", d->Mz_delay);
-        fa__print_ztf(f, "M(z)", &d->Mz);
+        fa__print_ztf(f, "M(z)", &d->Mz, d->T_inner);
         fprintf(f, "  DC gain %.9f\n", fa_ztf_dc(&d->Mz));
-        fa__print_zeros(f, "zeros to cancel (rho_i):", d->rho, d->n_rho);
-        fa__print_ztf(f, "prod(1 - rho z^-1)/(1 - rho)", &d->rho_factor);
+        fa__print_zeros(f, "zeros to cancel (rho_i):", d->rho, d->n_rho, "z-plane");
+        fa__print_ztf(f, "prod(1 - rho z⁻¹)/(1 - rho)", &d->rho_factor, d->T_inner);
     }
     if (!d->has_ff) {
         fprintf(f, "\nNo feedforward: %s.\n", d->ff_note);
         return;
     }
     fprintf(f, "\nOptimal feedforward for parabolas (eqs. 47-50):\n");
-    fprintf(f, "  P(s) = %.8g + %.8g s + %.8g s^2\n", d->P[0], d->P[1], d->P[2]);
+    fprintf(f, "  P(s) = ");
+    fa_poly_fprint(f, d->P, 3, "s", 1, 0, 8);
+    fprintf(f, "\n");
     fa__print_rat(f, "g^_n(s)", &d->ghat);
     fprintf(f, "  polynomial part (eq. 50): ");
     fa__print_poly(f, &d->ghat_split.poly, "s");
@@ -118,7 +128,7 @@ void fa_design_print(const fa_design *d, FILE *f)
     fa__print_rat(f, "proper part", &d->ghat_split.proper);
     fa__print_rat(f, "f^(s) = g_n g^_n", &d->fhat);
     fprintf(f, "  derivatives of the trajectory needed: up to %d\n", d->ghat_split.poly.deg);
-    if (d->has_Nz) fa__print_ztf(f, "z^-1 N(z) (eq. 46)", &d->Nz);
+    if (d->has_Nz) fa__print_ztf(f, "z⁻¹ N(z) (eq. 46)", &d->Nz, d->T);
     fprintf(f, "\nReferences of the masses, Upsilon(s) (eq. 61):\n");
     for (int i = 0; i < n; i++) {
         snprintf(name, sizeof name, "Upsilon_%d(s)", i + 1);
@@ -129,9 +139,19 @@ void fa_design_print(const fa_design *d, FILE *f)
     fprintf(f, " + m_n (");
     fa__print_poly(f, &d->d_mass, "s");
     fprintf(f, ")\n");
-    fprintf(f, "\nTrajectory sizing (eqs. 51-52): deflection = ");
-    for (int k = 1; k <= 4; k++) fprintf(f, "%s%.6g p^(%d)", k > 1 ? " + " : "", d->defl_taylor[k], k);
-    fprintf(f, " + ...\n");
+    fprintf(f, "\nTrajectory sizing (eqs. 51-52): deflection =");
+    {
+        double scale = 0.0;
+        int first = 1;
+        for (int k = 1; k <= 4; k++) scale = fmax(scale, fabs(d->defl_taylor[k]));
+        for (int k = 1; k <= 4; k++) {
+            double v = fa_print_clean(d->defl_taylor[k], 1e-12 * scale);
+            if (v == 0.0) continue;
+            fprintf(f, " %s%.6g p^(%d)", first ? (v < 0 ? "−" : "") : (v < 0 ? "− " : "+ "), fabs(v), k);
+            first = 0;
+        }
+        fprintf(f, "%s + ...\n", first ? " 0" : "");
+    }
     if (d->acc_max > 0.0) {
         fprintf(f, "  deflection limit %.4g mrad -> parabola acceleration %.6g mrad/s^2\n", 1e3 * d->deflection_limit,
                 1e3 * d->acc_max);
@@ -195,7 +215,7 @@ int fa_design_emit_header(const fa_design *d, FILE *f)
     for (int i = 0; i < d->n; i++)
         if (d->mass_ref_ok[i] && d->mass_ref_rt[i].proper.n_sections > maxsec)
             maxsec = d->mass_ref_rt[i].proper.n_sections;
-    fprintf(f, "/* Generated by flexarm-run design: feedforward coefficients for the header library.\n"
+    fprintf(f, "/* SPDX-License-Identifier: MIT */\n/* Generated by flexarm-run design: feedforward coefficients for the header library.\n"
                " * %d mass%s, T = %.17g s.  Do not edit; regenerate from the configuration. */\n",
             d->n, d->n == 1 ? "" : "es", d->T);
     fprintf(f, "#ifndef FLEXARM_DESIGN_COEFFS_H\n#define FLEXARM_DESIGN_COEFFS_H\n\n");

@@ -161,3 +161,40 @@ fa_poly fa_poly_scale_arg(const fa_poly *a, double k)
     for (int i = 0; i <= r.deg; i++) { r.c[i] *= f; f *= k; }
     return r;
 }
+
+/* ---------- printing ---------- */
+
+double fa_print_clean(double x, double tiny)
+{
+    return fabs(x) <= tiny ? 0.0 : x;
+}
+
+static void fa__superscript(FILE *f, int k)
+{
+    static const char *const digit[10] = {"⁰", "¹", "²", "³", "⁴", "⁵", "⁶", "⁷", "⁸", "⁹"};
+    char buf[16];
+    if (k < 0) fputs("⁻", f);
+    snprintf(buf, sizeof buf, "%d", k < 0 ? -k : k);
+    for (const char *p = buf; *p; p++) fputs(digit[*p - '0'], f);
+}
+
+void fa_poly_fprint(FILE *f, const double *c, int n, const char *var, int dir, int descending, int prec)
+{
+    double scale = 0.0;
+    int first = 1;
+    for (int k = 0; k < n; k++) scale = fmax(scale, fabs(c[k]));
+    for (int j = 0; j < n; j++) {
+        int k = descending ? n - 1 - j : j;
+        double v = fa_print_clean(c[k], 1e-12 * scale), a = fabs(v);
+        if (v == 0.0) continue;
+        if (first) fputs(v < 0 ? "−" : "", f);
+        else fputs(v < 0 ? " − " : " + ", f);
+        first = 0;
+        int unit = k != 0 && fabs(a - 1.0) <= 1e-12;
+        if (!unit) fprintf(f, "%.*g", prec, a);
+        if (k == 0) continue;
+        fprintf(f, "%s%s", unit ? "" : " ", var);
+        if (dir * k != 1) fa__superscript(f, dir * k);
+    }
+    if (first) fputs("0", f);
+}

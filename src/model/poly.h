@@ -9,6 +9,7 @@
 #define FLEXARM_POLY_H
 
 #include <complex.h>
+#include <stdio.h>
 
 #define FA_POLY_MAX 24   /* maximum degree */
 
@@ -36,5 +37,14 @@ fa_poly fa_poly_from_roots(const double complex *roots, int n);
 int fa_poly_roots(const fa_poly *a, double complex *roots);
 /* p(x) -> p(k x) */
 fa_poly fa_poly_scale_arg(const fa_poly *a, double k);
+
+/* Print c[0] + c[1] x^(dir) + ... (n coefficients) for reading: "s⁴ + 1637.1 s² + 57903.4"
+ * (descending, dir = +1, var "s") or "0.03 z⁻² − 0.0043 z⁻⁴" (ascending, dir = -1, var "z").
+ * Terms below 1e-12 of the largest coefficient are left out, a minus is U+2212 between
+ * terms, unit coefficients of x^k (k != 0) are implied and -0 prints 0; all zero prints 0.
+ * prec: significant digits. */
+void fa_poly_fprint(FILE *f, const double *c, int n, const char *var, int dir, int descending, int prec);
+/* A number for reading: 0 when |x| <= tiny (also for -0), else x. */
+double fa_print_clean(double x, double tiny);
 
 #endif
