@@ -119,8 +119,8 @@ START_TEST(test_two_mass_scheme1_tracks)
     fa_test_load(&c, FA_TEST_DATA("two_mass_scheme1.ini"), NULL, 0);
     ck_assert_int_eq(fa_test_simulate(&c, &m, NULL), 0);
     printf("two-mass scheme 1: settling 5 %% %.3f s, 2 %% %.3f s (paper 0.3 s); ripple %.2f %% (paper < 3 %%); "
-           "error at 0.4 s %.2f %%\n",
-           m.tip_settling_5pct, m.tip_settling_2pct, m.tip_ripple_pct, 100.0 * m.tip_error_at_0_4s / 0.2);
+           "error %.3f s after the start %.2f %%\n",
+           m.tip_settling_5pct, m.tip_settling_2pct, m.tip_ripple_pct, m.tip_error_check_time, 100.0 * m.tip_error_at_check / 0.2);
     ck_assert_msg(m.tip_settling_5pct > 0 && m.tip_settling_5pct < 0.8, "5 %% settling %g s", m.tip_settling_5pct);
     ck_assert_msg(m.tip_settling_2pct > 0 && m.tip_settling_2pct < 1.0, "2 %% settling %g s", m.tip_settling_2pct);
     ck_assert_msg(fabs(m.tip_sse) < 1e-3, "steady-state error %g rad", m.tip_sse);
@@ -204,11 +204,12 @@ START_TEST(test_multirate_scheme3)
         if (k % 2) ck_assert_double_eq(r.mr[k], r.mr[k - 1]);
     }
     fprintf(stderr, "multirate scheme 3: max tracking error %.3g mrad, error at 0.4 s %.3g mrad\n",
-            1e3 * r.m.tip_max_tracking_error, 1e3 * r.m.tip_error_at_0_4s);
+            1e3 * r.m.tip_max_tracking_error, 1e3 * r.m.tip_error_at_check);
     ck_assert_double_lt(r.m.tip_max_tracking_error, 25e-3);
     ck_assert_double_lt(fabs(r.m.tip_sse), 2e-4);
-    ck_assert_double_ge(r.m.tip_error_at_0_4s, 0.0);
-    ck_assert_double_lt(r.m.tip_error_at_0_4s, 0.05 * 0.2);
+    ck_assert_double_eq_tol(r.m.tip_error_check_time, 0.4, 1e-12);   /* the shipped config sets the paper's time */
+    ck_assert_double_ge(r.m.tip_error_at_check, 0.0);
+    ck_assert_double_lt(r.m.tip_error_at_check, 0.05 * 0.2);
     free(c);
 }
 END_TEST

@@ -178,6 +178,13 @@ static const fa_key fa_keys[] = {
            "by this much at tip_disturbance_time (simulation only)."},
     {"experiment", "tip_disturbance_time", KT_REAL, OFF(tip_disturbance_time), "0.6", R_GE, 0, INF, "s",
      NULL, "Time of the tip perturbation δ2."},
+    {"experiment", "tip_error_check_time", KT_REAL, OFF(tip_error_check_time), NULL, R_GT, 0, INF, "s",
+     NULL, "Time after the start of the move at which the summary reads the tip's distance from the target, "
+           "tip_error_at_check (the paper's §6.2.4 figure is at 0.4 s); default: the end of the move plus "
+           "settling_allowance."},
+    {"experiment", "settling_allowance", KT_REAL, OFF(settling_allowance), "0.1", R_GE, 0, INF, "s",
+     NULL, "Time allowed after the end of the move before tip_error_at_check is read (when tip_error_check_time "
+           "is not given)."},
     {"experiment", "target", KT_ENUM, OFF(target), "sim", R_ANY, 0, INF, NULL,
      "sim|rig", "Run against the simulator or a rig over a serial port."},
 

@@ -80,6 +80,7 @@ typedef struct {
     double payload_scale;
     double tip_mass;               /* simulated tip mass (model units); 0 = payload_scale */
     double motor_disturbance, motor_disturbance_time, tip_disturbance, tip_disturbance_time;
+    double tip_error_check_time, settling_allowance;   /* summary's tip_error_at_check (run.c) */
     int target;
     /* [sensors] */
     double encoder_cpr, tip_noise_std;

@@ -113,7 +113,9 @@ void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
     if (a->window > FA_METRICS_WINDOW) a->window = FA_METRICS_WINDOW;
     a->last_out_2 = a->last_out_5 = a->last_out_1 = -1.0;
     a->end_ref = c->traj_end;
-    a->err_04 = -1.0;
+    a->err_check = a->t_arrive = -1.0;
+    a->t_check = c->tip_error_check_time > 0.0 ? a->t_start + c->tip_error_check_time : -1.0;   /* -1: on arrival */
+    a->allowance = c->settling_allowance;
     a->t_dist = INFINITY;
     if (c->motor_disturbance != 0.0) a->t_dist = c->motor_disturbance_time;
     if (c->tip_disturbance != 0.0 && c->tip_disturbance_time < a->t_dist) a->t_dist = c->tip_disturbance_time;
@@ -139,9 +141,13 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
         double track = fabs(tip - r->theta_nr), dev = fabs(tip - a->end_ref);
         if (track > a->max_track) a->max_track = track;
         /* ripple: the largest deviation once the reference has arrived */
-        if (fabs(r->theta_ref - a->end_ref) > 1e-9 * a->scale) a->ripple = 0.0;
-        else if (dev > a->ripple) a->ripple = dev;
-        if (a->err_04 < 0.0 && r->t >= a->t_start + 0.4 - 0.5 * a->T) a->err_04 = dev;
+        if (fabs(r->theta_ref - a->end_ref) > 1e-9 * a->scale) a->ripple = 0.0, a->t_arrive = -1.0;
+        else {
+            if (dev > a->ripple) a->ripple = dev;
+            if (a->t_arrive < 0.0) a->t_arrive = r->t;
+        }
+        double tc = a->t_check >= 0.0 ? a->t_check : a->t_arrive >= 0.0 ? a->t_arrive + a->allowance : INFINITY;
+        if (a->err_check < 0.0 && r->t >= tc - 0.5 * a->T) a->err_check = dev;
         if (r->t >= a->t_dist - 0.5 * a->T) {
             if (a->dist_peak < 0.0) a->dist_peak = a->dist_ise = 0.0;
             if (track > a->dist_peak) a->dist_peak = track;
@@ -184,7 +190,9 @@ void fa_metrics_finish(const fa_metrics_acc *a, fa_metrics *m)
         m->tip_overshoot_pct = 100.0 * a->peak_over / a->scale;
         m->tip_sse = a->target - m->final_tip;
     }
-    m->tip_error_at_0_4s = a->err_04;
+    m->tip_error_at_check = a->err_check;
+    m->tip_error_check_time = a->t_check >= 0.0 ? a->t_check - a->t_start
+                              : a->t_arrive >= 0.0 ? a->t_arrive + a->allowance - a->t_start : -1.0;
     m->tip_ripple_pct = 100.0 * a->ripple / a->scale;
     m->tip_max_tracking_error = a->max_track;
     m->dist_peak = a->dist_peak;
@@ -217,8 +225,11 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
         fa__kv(f, "tip_overshoot_pct", m->tip_overshoot_pct, "% of the move");
         fa__kv(f, "tip_steady_state_error_rad", m->tip_sse, "rad, end - mean of the last 50 ms");
         fa__kv(f, "final_tip_rad", m->final_tip, "rad");
-        fa__kv(f, "tip_error_at_0_4s_rad", m->tip_error_at_0_4s, "rad, |tip - end| 0.4 s after the move started (-1: not reached)");
-        fa__kv(f, "tip_error_at_0_4s_pct", m->tip_error_at_0_4s < 0 ? -1.0 : 100.0 * m->tip_error_at_0_4s / fabs(c->traj_end - c->traj_start),
+        fa__kv(f, "tip_error_check_time_s", m->tip_error_check_time,
+               c->tip_error_check_time > 0.0 ? "s after the move started ([experiment] tip_error_check_time)"
+                                             : "s after the move started (end of the move + settling_allowance)");
+        fa__kv(f, "tip_error_at_check_rad", m->tip_error_at_check, "rad, |tip - end| at tip_error_check_time_s (-1: not reached)");
+        fa__kv(f, "tip_error_at_check_pct", m->tip_error_at_check < 0 ? -1.0 : 100.0 * m->tip_error_at_check / fabs(c->traj_end - c->traj_start),
                "% of the move");
         fa__kv(f, "tip_ripple_pct", m->tip_ripple_pct, "% of the move, largest |tip - end| after the reference arrived");
         fa__kv(f, "tip_max_tracking_error_rad", m->tip_max_tracking_error, "rad, max |tip - theta_nr|");

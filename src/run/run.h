@@ -65,7 +65,9 @@ typedef struct {
 typedef struct {
     double tip_settling_2pct, tip_settling_5pct, tip_overshoot_pct, tip_sse, tip_ise, max_deflection, peak_current,
         motor_settling_1pct, motor_sse, motor_overshoot_pct, final_tip, final_motor;
-    double tip_error_at_0_4s;        /* |tip - end| 0.4 s after the move started (§6.2.4); -1 if not reached */
+    double tip_error_at_check;       /* |tip - end| at tip_error_check_time; -1 if not reached */
+    double tip_error_check_time;     /* [s] after the move started: [experiment] tip_error_check_time, or the
+                                        end of the move + settling_allowance; -1: the move did not end */
     double tip_ripple_pct;           /* largest |tip - end| after the reference reached the end, % of the move */
     double tip_max_tracking_error;   /* max |tip - θnr| [rad] */
     double dist_peak, dist_ise;      /* max |tip - θnr| and its ISE from the first disturbance on; -1: none */
@@ -78,7 +80,7 @@ typedef struct {
     double T, target, scale, dir, t_start, t_last;
     int motor_step, window;
     double ise, max_defl, peak_current, peak_over, last_out_1, last_out_2, last_out_5;
-    double end_ref, err_04, ripple, max_track, t_dist, dist_peak, dist_ise;
+    double end_ref, err_check, t_check, allowance, t_arrive, ripple, max_track, t_dist, dist_peak, dist_ise;
     long n;
     double ring_tip[FA_METRICS_WINDOW], ring_motor[FA_METRICS_WINDOW];   /* last 50 ms */
 } fa_metrics_acc;
