@@ -129,6 +129,7 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
         fprintf(stderr, "%s\n", err);
         return 2;
     }
+    fputs(cfg->warnings, stderr);
     return 0;
 }
 

@@ -104,7 +104,9 @@ START_TEST(test_bad_config)
     if (c->want_line > 0) snprintf(prefix, sizeof prefix, "%s:%d: error: ", path, c->want_line);
     else if (c->want_line == 0) snprintf(prefix, sizeof prefix, "%s: error: ", path);
     else snprintf(prefix, sizeof prefix, "--set: error: ");
-    ck_assert_msg(strncmp(out, prefix, strlen(prefix)) == 0, "case %d: expected '%s...', got: %s", _i, prefix, out);
+    const char *msg = out;   /* warnings ("FILE:LINE: warning: ...") may come first */
+    for (const char *nl; (nl = strchr(msg, '\n')) && strstr(msg, ": warning: ") && strstr(msg, ": warning: ") < nl;) msg = nl + 1;
+    ck_assert_msg(strncmp(msg, prefix, strlen(prefix)) == 0, "case %d: expected '%s...', got: %s", _i, prefix, out);
     ck_assert_msg(strstr(out, c->want) != NULL, "case %d: expected '%s' in: %s", _i, c->want, out);
     struct stat sb;
     ck_assert_msg(stat(outdir, &sb) != 0, "case %d: output directory was created", _i);

@@ -13,6 +13,7 @@
 
 #include "flexarm/inner.h"
 #include "flexarm/pid.h"
+#include "model/beam_build.h"
 
 typedef enum { KT_REAL, KT_INT, KT_ULONG, KT_BOOL, KT_ENUM, KT_LIST, KT_MATRIX, KT_STRING } fa_key_type;
 
@@ -36,14 +37,42 @@ typedef struct {
 
 /* The one reference of every key.  Order: as documented. */
 static const fa_key fa_keys[] = {
+    {"beam", "model", KT_ENUM, OFF(beam_model), "matrix", R_ANY, 0, INF, NULL,
+     "matrix|lumped_cantilever|transfer_function|state_space", "Where ℳ, 𝒜, ℬ come from: matrix (M, A, B as "
+     "given), lumped_cantilever (built from EI, length, positions, masses, hub_radius, with the coupling ℋ, h; "
+     "docs/model.md), transfer_function (num, den) or state_space (ss_A, ss_B, ss_C) for arms identified elsewhere."},
     {"beam", "M", KT_MATRIX, OFF(beam_M), NULL, R_ANY, 0, INF, "(model units)",
-     NULL, "Mass matrix ℳ (eq. 72), n×n, rows separated by ';'. Must be non-singular. Required."},
+     NULL, "Mass matrix ℳ (eq. 72), n×n, rows separated by ';'. Must be non-singular. Required with model = matrix."},
     {"beam", "A", KT_MATRIX, OFF(beam_A), NULL, R_ANY, 0, INF, "(model units)",
-     NULL, "Stiffness matrix 𝒜 (eq. 72), n×n. Required."},
+     NULL, "Stiffness matrix 𝒜 (eq. 72), n×n. Required with model = matrix."},
     {"beam", "B", KT_LIST, OFF(beam_B), NULL, R_ANY, 0, INF, "(model units)",
-     NULL, "Motor-angle input vector ℬ (eq. 72); its length sets the number of masses n (1..6). Required."},
+     NULL, "Motor-angle input vector ℬ (eq. 72); its length sets the number of masses n (1..6). Required with model = matrix."},
     {"beam", "tip_damping", KT_REAL, OFF(tip_damping), "0", R_GE, 0, INF, "1/s",
      NULL, "Damping of the tip's absolute velocity per unit tip mass (the 0.06 s of the single-mass g1)."},
+    {"beam", "EI", KT_REAL, OFF(beam_EI), NULL, R_GT, 0, INF, "N·m²",
+     NULL, "lumped_cantilever: bending stiffness E·I of the beam (E Young's modulus, I the section's second moment)."},
+    {"beam", "length", KT_REAL, OFF(beam_length), NULL, R_GT, 0, INF, "m",
+     NULL, "lumped_cantilever: length of the beam from the clamp on the hub."},
+    {"beam", "hub_radius", KT_REAL, OFF(beam_hub_radius), "0", R_GE, 0, INF, "m",
+     NULL, "lumped_cantilever: distance of the clamp from the motor axis."},
+    {"beam", "positions", KT_LIST, OFF(beam_positions), NULL, R_ANY, 0, INF, "m",
+     NULL, "lumped_cantilever: distance of each mass from the clamp, increasing, the last one the tip (default: "
+           "equally spaced, the last at length)."},
+    {"beam", "masses", KT_LIST, OFF(beam_masses), NULL, R_ANY, 0, INF, "kg",
+     NULL, "lumped_cantilever: the point masses, clamp to tip; their number sets n (1..6). Lump the beam's own mass "
+           "into them (33/140 of it at the tip of a single-mass arm)."},
+    {"beam", "num", KT_MATRIX, OFF(beam_num), NULL, R_ANY, 0, INF, "1",
+     NULL, "transfer_function: numerators of g_1(s) … g_n(s) (motor angle → mass i), one row each, descending powers of "
+           "s, rows padded with leading zeros to the same length; the last row is the tip."},
+    {"beam", "den", KT_LIST, OFF(beam_den), NULL, R_ANY, 0, INF, "1",
+     NULL, "transfer_function: the common denominator, descending powers of s, degree 2n, even in s (undamped; "
+           "a single mass may have the s term, which becomes tip_damping)."},
+    {"beam", "ss_A", KT_MATRIX, OFF(beam_ss_A), NULL, R_ANY, 0, INF, "1/s, 1/s²",
+     NULL, "state_space: A of x' = A x + B θm, 2n×2n."},
+    {"beam", "ss_B", KT_LIST, OFF(beam_ss_B), NULL, R_ANY, 0, INF, "1/s²",
+     NULL, "state_space: B, 2n values."},
+    {"beam", "ss_C", KT_MATRIX, OFF(beam_ss_C), NULL, R_ANY, 0, INF, "1",
+     NULL, "state_space: C of Θ = C x, n×2n (row i: mass i, the last the tip)."},
 
     {"motor", "K", KT_REAL, OFF(motor_K), NULL, R_GT, 0, INF, "N·m/A", NULL, "Torque constant. Required."},
     {"motor", "J", KT_REAL, OFF(motor_J), NULL, R_GT, 0, INF, "kg·m²", NULL, "Rotor and hub inertia. Required."},
@@ -256,6 +285,24 @@ static int fa__fail(fa_parse_ctx *p, int line, const char *fmt, ...)
     va_end(ap);
     p->failed = 1;
     return 0;
+}
+
+/* A warning "FILE:LINE: warning: ..." appended to cfg->warnings (one per line). */
+static void fa__warn(fa_parse_ctx *p, int line, const char *fmt, ...)
+{
+    char *w = p->cfg->warnings;
+    size_t used = strlen(w), cap = sizeof p->cfg->warnings;
+    va_list ap;
+    if (used + 2 >= cap) return;
+    if (line > 0) used += (size_t)snprintf(w + used, cap - used, "%s:%d: warning: ", p->origin, line);
+    else used += (size_t)snprintf(w + used, cap - used, "%s: warning: ", p->origin);
+    if (used >= cap - 2) { w[cap - 2] = '\n'; w[cap - 1] = '\0'; return; }
+    va_start(ap, fmt);
+    used += (size_t)vsnprintf(w + used, cap - used, fmt, ap);
+    va_end(ap);
+    if (used >= cap - 2) used = cap - 2;
+    w[used] = '\n';
+    w[used + 1] = '\0';
 }
 
 /* Levenshtein distance for "did you mean" (short strings only). */
@@ -628,12 +675,156 @@ static int fa__validate_outer(fa_parse_ctx *p, int n)
     return 0;
 }
 
+/* A warning at the line of section.key (as --set when it came from there). */
+static void fa__warn_key(fa_parse_ctx *p, const char *section, const char *name, const char *fmt, ...)
+{
+    char msg[512];
+    va_list ap;
+    int k = fa__key_index(section, name), line = k >= 0 ? p->cfg->line_of[k] : 0;
+    const char *origin = p->origin;
+    if (k >= 0 && p->cfg->given[k] == 2) { p->origin = "--set"; line = 0; }
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    fa__warn(p, line, "%s", msg);
+    p->origin = origin;
+}
+
+/* Copy a beam into the config's [beam] M, A, B (and the coupling when cpl is given). */
+static void fa__store_beam(fa_config *c, const fa_beam *b, const fa_coupling *cpl)
+{
+    int n = b->n;
+    c->beam_M.n = c->beam_A.n = n * n;
+    c->beam_M.rows = c->beam_A.rows = n;
+    c->beam_B.n = n;
+    c->beam_B.rows = 1;
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) {
+            c->beam_M.v[i * n + j] = b->M[i][j];
+            c->beam_A.v[i * n + j] = b->A[i][j];
+        }
+        c->beam_B.v[i] = b->B[i];
+    }
+    if (cpl) {
+        c->coupling_H.n = n;
+        c->coupling_H.rows = 1;
+        for (int i = 0; i < n; i++) c->coupling_H.v[i] = cpl->H[i];
+        c->coupling_h = cpl->h;
+    }
+}
+
+/* [beam] model: build ℳ, 𝒜, ℬ (and for the cantilever ℋ, h) from the physical data or an
+ * imported model (src/model/beam_build.c). */
+static int fa__build_beam(fa_parse_ctx *p)
+{
+    fa_config *c = p->cfg;
+    static const char *const per_model[][6] = {
+        {"M", "A", "B", NULL},
+        {"EI", "length", "hub_radius", "positions", "masses", NULL},
+        {"num", "den", NULL},
+        {"ss_A", "ss_B", "ss_C", NULL},
+    };
+    static const char *const model_name[] = {"matrix", "lumped_cantilever", "transfer_function", "state_space"};
+    char why[256];
+    fa_beam b;
+    memset(&b, 0, sizeof b);
+    /* a key of another model is a mistake (and would be ignored) */
+    for (int m = 0; m < 4; m++) {
+        if (m == c->beam_model) continue;
+        for (int k = 0; per_model[m][k]; k++)
+            if (fa__given(c, "beam", per_model[m][k]))
+                return fa__fail_key(p, "beam", per_model[m][k], "[beam] %s belongs to model = %s, but model = %s",
+                                    per_model[m][k], model_name[m], model_name[c->beam_model]);
+    }
+    for (int k = 0; per_model[c->beam_model][k]; k++) {
+        const char *key = per_model[c->beam_model][k];
+        if (!strcmp(key, "hub_radius") || !strcmp(key, "positions")) continue;
+        if (!fa__given(c, "beam", key))
+            return fa__fail(p, p->line, "missing required key '%s' in [beam] (model = %s)", key, model_name[c->beam_model]), -1;
+    }
+    if (c->beam_model == FA_BEAM_MATRIX) return 0;
+    if (c->beam_model == FA_BEAM_LUMPED_CANTILEVER) {
+        fa_cantilever cl;
+        fa_coupling cpl;
+        int n = c->beam_masses.n;
+        if (fa__given(c, "coupling", "H") || fa__given(c, "coupling", "h"))
+            return fa__fail_key(p, "coupling", fa__given(c, "coupling", "H") ? "H" : "h",
+                                "[coupling] H and h follow from [beam] model = lumped_cantilever (the hub torque from the "
+                                "same stiffness); remove them");
+        if (n < 1 || n > FA_MAX_MASSES || c->beam_masses.rows != 1)
+            return fa__fail_key(p, "beam", "masses", "[beam] masses has %d values; 1 to %d masses are supported", n, FA_MAX_MASSES);
+        memset(&cl, 0, sizeof cl);
+        cl.EI = c->beam_EI;
+        cl.length = c->beam_length;
+        cl.hub_radius = c->beam_hub_radius;
+        cl.n = n;
+        if (fa__given(c, "beam", "positions") && c->beam_positions.n != n)
+            return fa__fail_key(p, "beam", "positions", "[beam] positions needs %d value%s (one per mass), got %d", n,
+                                n > 1 ? "s" : "", c->beam_positions.n);
+        for (int i = 0; i < n; i++) {
+            cl.m[i] = c->beam_masses.v[i];
+            cl.x[i] = fa__given(c, "beam", "positions") ? c->beam_positions.v[i] : c->beam_length * (i + 1) / n;
+        }
+        if (fa_beam_lumped_cantilever(&cl, &b, &cpl, why, sizeof why))
+            return fa__fail_key(p, "beam", strstr(why, "mass ") ? "masses" : strstr(why, "position") ? "positions" : "EI",
+                                "[beam] %s", why);
+        fa__store_beam(c, &b, &cpl);
+        return 0;
+    }
+    {
+        fa_poly num[FA_MAX_MASSES], den;
+        int n;
+        const char *at = c->beam_model == FA_BEAM_STATE_SPACE ? "ss_A" : "num";
+        if (c->beam_model == FA_BEAM_TRANSFER_FUNCTION) {
+            int w = c->beam_num.n / c->beam_num.rows;
+            n = c->beam_num.rows;
+            if (n > FA_MAX_MASSES)
+                return fa__fail_key(p, "beam", "num", "[beam] num has %d rows; 1 to %d masses are supported", n, FA_MAX_MASSES);
+            if (c->beam_den.n > FA_POLY_MAX + 1 || w > FA_POLY_MAX + 1)
+                return fa__fail_key(p, "beam", "den", "[beam] den and num are limited to degree %d", FA_POLY_MAX);
+            den = fa_poly_const(0.0);
+            den.deg = c->beam_den.n - 1;
+            for (int k = 0; k < c->beam_den.n; k++) den.c[den.deg - k] = c->beam_den.v[k];
+            for (int i = 0; i < n; i++) {
+                num[i] = fa_poly_const(0.0);
+                num[i].deg = w - 1;
+                for (int k = 0; k < w; k++) num[i].c[w - 1 - k] = c->beam_num.v[i * w + k];
+                fa_poly_trim(&num[i], 0.0);
+            }
+            fa_poly_trim(&den, 0.0);
+            if (den.c[den.deg] == 0.0) return fa__fail_key(p, "beam", "den", "[beam] den is zero");
+        } else {
+            int ns = c->beam_ss_B.n;
+            n = c->beam_ss_C.rows;
+            if (c->beam_ss_A.rows != ns || c->beam_ss_A.n != ns * ns)
+                return fa__fail_key(p, "beam", "ss_A", "[beam] ss_A must be %d×%d (as many states as ss_B has values)", ns, ns);
+            if (c->beam_ss_C.n != n * ns)
+                return fa__fail_key(p, "beam", "ss_C", "[beam] ss_C must have %d columns (one per state)", ns);
+            if (ns != 2 * n || n > FA_MAX_MASSES)
+                return fa__fail_key(p, "beam", "ss_C", "[beam] ss_C has %d rows (masses) for %d states; a beam of n masses "
+                                    "(1..%d) has 2n states", n, ns, FA_MAX_MASSES);
+            if (fa_ss_to_tf(ns, n, c->beam_ss_A.v, c->beam_ss_B.v, c->beam_ss_C.v, num, &den, why, sizeof why))
+                return fa__fail_key(p, "beam", "ss_A", "[beam] %s", why);
+        }
+        if (fa_beam_from_tf(n, num, &den, &b, why, sizeof why)) return fa__fail_key(p, "beam", at, "[beam] %s", why);
+        if (b.tip_damping != 0.0) {
+            if (fa__given(c, "beam", "tip_damping"))
+                return fa__fail_key(p, "beam", "tip_damping", "[beam] tip_damping given, but the denominator already "
+                                    "has the damping term (%g 1/s)", b.tip_damping);
+            c->tip_damping = b.tip_damping;
+        }
+        fa__store_beam(c, &b, NULL);
+    }
+    return 0;
+}
+
 static int fa__validate(fa_parse_ctx *p)
 {
     fa_config *c = p->cfg;
     int n;
-    static const char *const req[][2] = {{"beam", "M"}, {"beam", "A"}, {"beam", "B"}, {"motor", "K"},
-                                         {"motor", "J"}, {"motor", "current_limit"}, {"inner", "a"}, {"inner", "b"}};
+    static const char *const req[][2] = {{"motor", "K"}, {"motor", "J"}, {"motor", "current_limit"},
+                                         {"inner", "a"}, {"inner", "b"}};
+    if (fa__build_beam(p)) return -1;
     for (size_t r = 0; r < sizeof req / sizeof req[0]; r++)
         if (!fa__given(c, req[r][0], req[r][1]))
             return fa__fail(p, p->line, "missing required key '%s' in [%s]", req[r][1], req[r][0]), -1;
@@ -659,9 +850,17 @@ static int fa__validate(fa_parse_ctx *p)
         if (c->coupling_H.n != n)
             return fa__fail_key(p, "coupling", "H", "[coupling] H needs %d value%s (one per mass), got %d", n, n > 1 ? "s" : "",
                                 c->coupling_H.n);
-    } else {
+    } else if (c->beam_model != FA_BEAM_LUMPED_CANTILEVER) {
         c->coupling_H.n = n; c->coupling_H.rows = 1;
         for (int i = 0; i < n; i++) c->coupling_H.v[i] = 0.0;
+    }
+    {
+        int zero = c->coupling_h == 0.0;
+        for (int i = 0; i < n; i++) zero = zero && c->coupling_H.v[i] == 0.0;
+        if (zero)
+            fa__warn_key(p, "beam", c->beam_model == FA_BEAM_MATRIX ? "B" : "model",
+                         "[coupling] H and h are zero: the beam puts no torque on the motor (C_t = 0, eq. 15); give "
+                         "them, or describe the beam with [beam] model = lumped_cantilever, which computes them");
     }
     if (!fa__given(c, "friction", "coulomb_pos")) c->coulomb_pos = c->coulomb;
     if (!fa__given(c, "friction", "coulomb_neg")) c->coulomb_neg = c->coulomb;

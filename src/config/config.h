@@ -13,7 +13,7 @@
 
 #include "model/arm.h"
 
-#define FA_LIST_MAX (FA_MAX_MASSES * FA_MAX_MASSES)
+#define FA_LIST_MAX (4 * FA_MAX_MASSES * FA_MAX_MASSES)   /* a 2n x 2n state-space matrix */
 #define FA_NAME_MAX 256
 
 typedef struct {
@@ -29,6 +29,8 @@ typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
 /* how the outer-loop feedback is obtained */
 typedef enum { FA_CTRL_GIVEN = 0, FA_CTRL_POLE_PLACEMENT = 1, FA_CTRL_LQR = 2 } fa_controller_kind;
 typedef enum { FA_RIG_MODE_CURRENT = 0, FA_RIG_MODE_INNER = 1 } fa_rig_mode_kind;
+/* where [beam] M, A, B come from */
+typedef enum { FA_BEAM_MATRIX = 0, FA_BEAM_LUMPED_CANTILEVER = 1, FA_BEAM_TRANSFER_FUNCTION = 2, FA_BEAM_STATE_SPACE = 3 } fa_beam_model_kind;
 
 typedef struct {
     char path[FA_NAME_MAX];    /* the file it came from */
@@ -37,6 +39,11 @@ typedef struct {
     /* [beam] */
     fa_list beam_M, beam_A, beam_B;
     double tip_damping;
+    int beam_model;                /* fa_beam_model_kind */
+    double beam_EI, beam_length, beam_hub_radius;   /* lumped_cantilever [N m^2, m, m] */
+    fa_list beam_positions, beam_masses;            /* lumped_cantilever [m, kg] */
+    fa_list beam_num, beam_den;    /* transfer_function: rows of g_i numerators, common den (descending s) */
+    fa_list beam_ss_A, beam_ss_B, beam_ss_C;        /* state_space: x' = A x + B θm, Θ = C x */
     /* [motor] */
     double motor_K, motor_J, motor_V, motor_current_limit;
     /* [friction] */
@@ -100,6 +107,8 @@ typedef struct {
     /* which keys were given explicitly (index = key table index) */
     unsigned char given[192];
     int line_of[192];
+    /* "FILE:LINE: warning: ..." lines found while loading (printed by the CLI) */
+    char warnings[2048];
 } fa_config;
 
 /* Diagnostics: errors are formatted "FILE:LINE: error: ..." (or "--set: error: ...")
