@@ -36,6 +36,16 @@ int fa_cli_run(int argc, char **argv)
         free(cfg);
         return 2;
     }
+    {   /* a loop that does not suit the motor is worth a word before a long run */
+        fa_inner_step_figures fig;
+        if (fa_config_inner_figures(cfg, cfg->inner_design_step, &fig) == 0 &&
+            (fig.pole_radius >= 1.0 || fig.overshoot_pct > FA_INNER_WARN_OVERSHOOT_PCT))
+            fprintf(stderr, "%s: warning: the inner loop %s (%.4g mrad step: overshoot %.3g %%); "
+                    "[inner] design = paper or lead designs a(z), b(z) for this motor\n", cfg->path,
+                    fig.pole_radius >= 1.0 ? "is unstable" : "overshoots", 1e3 * fig.step, fig.overshoot_pct);
+        if (cfg->inner_design && !cfg->inner_design_met)
+            fprintf(stderr, "%s: warning: [inner] design: %s\n", cfg->path, cfg->inner_design_note);
+    }
     fa_config_sim_opts(cfg, &so);
     if (fa_sim_init(&sim, &arm, &so, err, sizeof err)) { fprintf(stderr, "%s: %s\n", cfg->path, err); free(cfg); return 1; }
     if (a.out) snprintf(dir, sizeof dir, "%s", a.out);

@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "flexarm/inner.h"
+#include "design/inner_design.h"
 #include "flexarm/pid.h"
 #include "model/beam_build.h"
 
@@ -97,11 +98,11 @@ static const fa_key fa_keys[] = {
 
     {"inner", "period", KT_REAL, OFF(inner_period), "0.003", R_GT, 0, 1.0, "s", NULL, "Inner-loop sampling period T."},
     {"inner", "a", KT_LIST, OFF(inner_a), NULL, R_ANY, 0, INF, "A/rad",
-     NULL, "Numerator of a(z) in powers of z⁻¹ (eq. 27: 17.442 -2.442). Required."},
+     NULL, "Numerator of a(z) in powers of z⁻¹ (eq. 27: 17.442 -2.442). Required unless design is given (which replaces it)."},
     {"inner", "a_den", KT_LIST, OFF(inner_a_den), "1", R_ANY, 0, INF, "1",
      NULL, "Denominator of a(z) in powers of z⁻¹, leading 1."},
     {"inner", "b", KT_LIST, OFF(inner_b), NULL, R_ANY, 0, INF, "1",
-     NULL, "Numerator of b(z) in powers of z⁻¹ (eq. 28: 6.667 -5.667); b(1) should be 1. Required."},
+     NULL, "Numerator of b(z) in powers of z⁻¹ (eq. 28: 6.667 -5.667); b(1) should be 1. Required unless design is given (which replaces it)."},
     {"inner", "b_den", KT_LIST, OFF(inner_b_den), "1", R_ANY, 0, INF, "1",
      NULL, "Denominator of b(z) in powers of z⁻¹, leading 1."},
     {"inner", "delay", KT_INT, OFF(inner_delay), "1", R_GE, 0, 1, "samples",
@@ -123,6 +124,16 @@ static const fa_key fa_keys[] = {
      NULL, "h used by the exact decoupling (default: [coupling] h)."},
     {"inner", "current_limit", KT_REAL, OFF(inner_current_limit), NULL, R_GT, 0, INF, "A",
      NULL, "Clamp on the commanded current (default: [motor] current_limit)."},
+    {"inner", "design", KT_ENUM, OFF(inner_design), "none", R_ANY, 0, INF, NULL, "none|paper|lead",
+     "Design a(z), b(z) from K, J, V, period and delay (§4.1): minimum 1 % settling of a step in θmr with at most "
+     "max_overshoot and the current within the limit for design_step. paper: a0 + a1 z⁻¹, b0 + b1 z⁻¹ (eqs. 27-28); "
+     "lead: a pole in each (first-order phase-lead sections). none: a, b as given. See docs/design.md."},
+    {"inner", "design_step", KT_REAL, OFF(inner_design_step), "0.2", R_GT, 0, INF, "rad",
+     NULL, "design: the θmr step whose peak current must stay within [inner] current_limit; the step figures are printed for it."},
+    {"inner", "max_overshoot", KT_REAL, OFF(inner_max_overshoot), "0", R_GE, 0, INF, "%",
+     NULL, "design: overshoot bound of the motor step (0: none)."},
+    {"inner", "settling_time", KT_REAL, OFF(inner_settling_target), "0", R_GE, 0, INF, "s",
+     NULL, "design: required 1 % settling time of the motor step; 0 = minimise only. A target the design cannot reach is reported with the reason."},
 
     {"scheme", "type", KT_INT, OFF(scheme_type), "1", R_GE, 1, 3, NULL,
      NULL, "Outer-loop scheme: 1 = tip feedback R(z) plus feedforward (§5.3.1, Fig. 26); 2 = positive unity tip "
@@ -818,6 +829,54 @@ static int fa__build_beam(fa_parse_ctx *p)
     return 0;
 }
 
+/* [inner] design: a(z), b(z) from the motor (src/design/inner_design.c) replace a, b */
+static int fa__design_inner(fa_parse_ctx *p)
+{
+    fa_config *c = p->cfg;
+    /* the Coulomb compensation current comes on top of a(z) e: design within what is left */
+    double i_lim = fmin(c->inner_current_limit, c->motor_current_limit) -
+                   fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg);
+    fa_inner_plant pl = {c->motor_K, c->motor_J, c->motor_V, c->inner_period, c->inner_delay, i_lim};
+    if (!(i_lim > 0.0))
+        return fa__fail_key(p, "inner", "design", "[inner] design: the Coulomb compensation (%g A) leaves no current "
+                            "within the limit (%g A)", fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg),
+                            fmin(c->inner_current_limit, c->motor_current_limit));
+    fa_inner_design_opts o = {c->inner_design - 1, c->inner_design_step, c->inner_max_overshoot, c->inner_settling_target};
+    fa_inner_design_result *r = malloc(sizeof *r);
+    char why[256];
+    if (!r) return fa__fail_key(p, "inner", "design", "[inner] design: out of memory");
+    if (fa_inner_design(&pl, &o, r, why, sizeof why)) {
+        free(r);
+        return fa__fail_key(p, "inner", "design", "[inner] design: %s", why);
+    }
+    c->inner_a.n = c->inner_a_den.n = c->inner_b.n = c->inner_b_den.n = 2;
+    c->inner_a.rows = c->inner_a_den.rows = c->inner_b.rows = c->inner_b_den.rows = 1;
+    for (int k = 0; k < 2; k++) {
+        c->inner_a.v[k] = r->ctrl.an[k];
+        c->inner_a_den.v[k] = r->ctrl.n_ad > k ? r->ctrl.ad[k] : 0.0;
+        c->inner_b.v[k] = r->ctrl.bn[k];
+        c->inner_b_den.v[k] = r->ctrl.n_bd > k ? r->ctrl.bd[k] : 0.0;
+    }
+    c->inner_design_met = r->met;
+    snprintf(c->inner_design_note, sizeof c->inner_design_note, "%s", r->note);
+    free(r);
+    return 0;
+}
+
+int fa_config_inner_figures(const fa_config *c, double step, fa_inner_step_figures *f)
+{
+    fa_inner_plant pl = {c->motor_K, c->motor_J, c->motor_V, c->inner_period, c->inner_delay,
+                         fmin(c->inner_current_limit, c->motor_current_limit)};
+    fa_inner_ctrl ic;
+    memset(&ic, 0, sizeof ic);
+    ic.n_an = c->inner_a.n; ic.n_ad = c->inner_a_den.n; ic.n_bn = c->inner_b.n; ic.n_bd = c->inner_b_den.n;
+    for (int k = 0; k < 3; k++) {
+        ic.an[k] = c->inner_a.v[k]; ic.ad[k] = c->inner_a_den.v[k];
+        ic.bn[k] = c->inner_b.v[k]; ic.bd[k] = c->inner_b_den.v[k];
+    }
+    return fa_inner_step_eval(&pl, &ic, step, 0.0, f);
+}
+
 static int fa__validate(fa_parse_ctx *p)
 {
     fa_config *c = p->cfg;
@@ -826,7 +885,7 @@ static int fa__validate(fa_parse_ctx *p)
                                          {"inner", "a"}, {"inner", "b"}};
     if (fa__build_beam(p)) return -1;
     for (size_t r = 0; r < sizeof req / sizeof req[0]; r++)
-        if (!fa__given(c, req[r][0], req[r][1]))
+        if (!fa__given(c, req[r][0], req[r][1]) && !(c->inner_design && !strcmp(req[r][0], "inner")))
             return fa__fail(p, p->line, "missing required key '%s' in [%s]", req[r][1], req[r][0]), -1;
 
     n = c->beam_B.n;
@@ -880,6 +939,7 @@ static int fa__validate(fa_parse_ctx *p)
             return fa__fail_key(p, "inner", "H", "[inner] H needs %d value%s (one per mass), got %d", n, n > 1 ? "s" : "", c->inner_H.n);
     } else c->inner_H = c->coupling_H;
     if (!fa__given(c, "inner", "h")) c->inner_h = c->coupling_h;
+    if (c->inner_design && fa__design_inner(p)) return -1;
 
     /* outer loop */
     if (!fa__given(c, "scheme", "period")) c->outer_period = c->inner_period;

@@ -11,6 +11,7 @@
 #include <stddef.h>
 #include <stdio.h>
 
+#include "design/inner_design.h"
 #include "model/arm.h"
 
 #define FA_LIST_MAX (4 * FA_MAX_MASSES * FA_MAX_MASSES)   /* a 2n x 2n state-space matrix */
@@ -61,6 +62,10 @@ typedef struct {
     fa_list inner_H;               /* exact decoupling estimate (default: [coupling] H) */
     double inner_h;
     double inner_current_limit;
+    int inner_design;              /* 0 none, else fa_inner_structure + 1 */
+    double inner_design_step, inner_max_overshoot, inner_settling_target;
+    int inner_design_met;          /* design: every target reached */
+    char inner_design_note[512];   /* design: what was reached, and why a target was missed */
     /* [scheme] */
     int scheme_type;
     double outer_period;
@@ -135,6 +140,10 @@ void fa_config_write_doc_markdown(FILE *f);
 void fa_config_write_doc_man(FILE *f);
 /* Every key as section.key, one per line (shell completion of --set). */
 void fa_config_write_key_list(FILE *f);
+
+/* Step figures of the configured (or designed) inner loop for a θmr step of `step` rad
+ * (src/design/inner_design.c: linear loop, friction and coupling compensated). */
+int fa_config_inner_figures(const fa_config *cfg, double step, fa_inner_step_figures *f);
 
 /* Number of masses of a loaded config. */
 static inline int fa_config_n_masses(const fa_config *cfg) { return cfg->beam_B.n; }
