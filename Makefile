@@ -16,12 +16,11 @@ CPPFLAGS  += -Iinclude -Isrc -Ifirmware/common -D_POSIX_C_SOURCE=200809L -D_DEFA
 CFLAGS    ?=
 CFLAGS    += $(WARN) $(OPT)
 
-DEPS_PKGS := gsl inih
+DEPS_PKGS := gsl
 GSL_LIBS  = $(shell $(PKG_CONFIG) --libs gsl 2>/dev/null || echo -lgsl -lgslcblas)
-INIH_LIBS = $(shell $(PKG_CONFIG) --libs inih 2>/dev/null || echo -linih)
 CHECK_CFLAGS = $(shell $(PKG_CONFIG) --cflags check 2>/dev/null)
 CHECK_LIBS   = $(shell $(PKG_CONFIG) --libs check 2>/dev/null || echo -lcheck -lsubunit -lrt -lpthread -lm)
-LDLIBS    = $(GSL_LIBS) $(INIH_LIBS) -lutil -lm
+LDLIBS    = $(GSL_LIBS) -lutil -lm
 
 LIB_SRC   := $(sort $(wildcard src/*/*.c) $(wildcard firmware/common/*.c))
 LIB_OBJ   := $(patsubst %.c,$(BUILD)/obj/%.o,$(LIB_SRC))

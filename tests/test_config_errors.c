@@ -57,7 +57,7 @@ static const bad_case cases[] = {
     {13, "a = 17.442 x", NULL, 13, "[inner] a: malformed list"},
     {2, "M = 0.1 0; 0 0.1", NULL, 2, "[beam] M must be 1×1"},
     {2, "M = -0.12136", NULL, 2, "mass 1 must be > 0"},
-    {12, "period = 0", NULL, 12, "[inner] period must be > 0"},
+    {12, "period = 0", NULL, 12, "[inner] period must be >= 1e-05 (got 0)"},
     {24, "substeps = 0", NULL, 24, "[sim] substeps must be >= 1"},
     {10, "current_limit = 0", NULL, 10, "[motor] current_limit must be > 0"},
     {23, "duration = 0.2", NULL, 23, "the move ends at"},
@@ -71,6 +71,24 @@ static const bad_case cases[] = {
     {3, "A = -5.3095 1", NULL, 3, "[beam] A must be 1×1 for 1 mass (got 2 values in 1 row)"},
     {3, "A = -5.3095 1; 2", NULL, 3, "[beam] A: malformed matrix: row 2 has 1 values, row 1 has 2"},
     {20, "end", NULL, 20, "malformed line"},
+    /* what is read is what was written: duplicates, stray indentation, continuation lines */
+    {8, "J = 2.861311e-4\nJ = 1", NULL, 9, "duplicate key 'J' in [motor] (first given at line 8)"},
+    {11, "[motor]", NULL, 11, "duplicate section [motor] (first at line 6)"},
+    {7, "  K = 0.112985", NULL, 7, "indented line continues no value"},
+    {5, "\n  tip_damping = 0.06", NULL, 6, "indented line continues no value"},
+    {20, "end = 0.1\n  0.2", NULL, 20, "[trajectory] end: '0.1 0.2' is not a number"},
+    {14, "b = 6.667\n   -5.667\nbogus = 1", NULL, 16, "unknown key 'bogus' in [inner]"},
+    {20, "end = 0.1 ; a comment\n  ; a commented-out continuation\nstart = 0", NULL, 22, "duplicate key 'start'"},
+    /* bounded periods, sample counts, period ratio, trace size, model scale */
+    {12, "period = 1e-300", NULL, 12, "[inner] period must be >= 1e-05 (got 1e-300)"},
+    {12, "period = 1e-10", NULL, 12, "[inner] period must be >= 1e-05"},
+    {12, "period = 1e-5", "scheme.period=1", -1, "[scheme] period (1 s) is 100000 inner periods; at most 10000"},
+    {12, "period = 1e-5", "sim.duration=2000", -1, "200000001 samples; at most 100000000"},
+    {0, NULL, "output.max_trace_bytes=10000", 23, "above [output] max_trace_bytes = 10000"},
+    {0, NULL, "sensors.encoder_cpr=1e300", -1, "[sensors] encoder_cpr must be <= 1.07374e+09"},
+    {2, "M = 1e300", NULL, 2, "[beam] M"},
+    {3, "A = -1e300", NULL, 3, "[beam] A"},
+    {3, "A = 5.3095", NULL, 3, "design failed ([beam] A): design: the beam is unstable"},
 };
 
 static const char *write_case(const bad_case *c, const char *dir)

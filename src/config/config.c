@@ -5,12 +5,12 @@
 #include <ctype.h>
 #include <errno.h>
 #include <float.h>
-#include <ini.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "config/ini.h"
 #include "flexarm/inner.h"
 #include "design/inner_design.h"
 #include "flexarm/pid.h"
@@ -96,7 +96,9 @@ static const fa_key fa_keys[] = {
      NULL, "Coupling row ℋ of C_t = ℋΘ + h θm (eq. 15), one value per mass (default: zeros)."},
     {"coupling", "h", KT_REAL, OFF(coupling_h), "0", R_ANY, 0, INF, "N·m/rad", NULL, "Coupling coefficient h_{n+1} (eq. 15)."},
 
-    {"inner", "period", KT_REAL, OFF(inner_period), "0.003", R_GT, 0, 1.0, "s", NULL, "Inner-loop sampling period T."},
+    {"inner", "period", KT_REAL, OFF(inner_period), "0.003", R_GE, FA_MIN_PERIOD, 1.0, "s", NULL,
+     "Inner-loop sampling period T; at least 10 µs (the floor keeps the sample count and the rig's microsecond "
+     "periods bounded), at most 100 000 000 samples per run."},
     {"inner", "a", KT_LIST, OFF(inner_a), NULL, R_ANY, 0, INF, "A/rad",
      NULL, "Numerator of a(z) in powers of z⁻¹ (eq. 27: 17.442 -2.442). Required unless design is given (which replaces it)."},
     {"inner", "a_den", KT_LIST, OFF(inner_a_den), "1", R_ANY, 0, INF, "1",
@@ -139,8 +141,8 @@ static const fa_key fa_keys[] = {
      NULL, "Outer-loop scheme: 1 = tip feedback R(z) plus feedforward (§5.3.1, Fig. 26); 2 = positive unity tip "
            "feedback, compensator and PD on the reduced plant (§5.3.2, Figs. 27, 34); 3 = state feedback on every "
            "mass (§5.3.3, Fig. 28)."},
-    {"scheme", "period", KT_REAL, OFF(outer_period), NULL, R_GT, 0, 1.0, "s",
-     NULL, "Outer-loop period; an integer multiple of [inner] period (default: the inner period)."},
+    {"scheme", "period", KT_REAL, OFF(outer_period), NULL, R_GE, FA_MIN_PERIOD, 1.0, "s",
+     NULL, "Outer-loop period; an integer multiple of [inner] period, at most 10000 of them (default: the inner period)."},
     {"scheme", "R_num", KT_LIST, OFF(scheme_R_num), NULL, R_ANY, 0, INF, "1",
      NULL, "Numerator of R(z) in powers of z⁻¹ (with R_den); wins over the PID gains."},
     {"scheme", "R_den", KT_LIST, OFF(scheme_R_den), "1", R_ANY, 0, INF, "1",
@@ -228,7 +230,7 @@ static const fa_key fa_keys[] = {
     {"experiment", "target", KT_ENUM, OFF(target), "sim", R_ANY, 0, INF, NULL,
      "sim|rig", "Run against the simulator or a rig over a serial port."},
 
-    {"sensors", "encoder_cpr", KT_REAL, OFF(encoder_cpr), "0", R_GE, 0, INF, "counts/rev",
+    {"sensors", "encoder_cpr", KT_REAL, OFF(encoder_cpr), "0", R_GE, 0, FA_MAX_ENCODER_CPR, "counts/rev",
      NULL, "Motor encoder resolution; 0 = ideal (no quantisation)."},
     {"sensors", "tip_noise_std", KT_REAL, OFF(tip_noise_std), "0", R_GE, 0, INF, "rad",
      NULL, "Standard deviation of Gaussian noise on the tip (and mass) measurements."},
@@ -249,6 +251,8 @@ static const fa_key fa_keys[] = {
      NULL, "Abort when no SAMPLE arrives for this many periods."},
     {"rig", "max_corrupt_rate", KT_REAL, OFF(rig_max_corrupt_rate), "0.05", R_GE, 0, 1, "1",
      NULL, "Abort when the share of corrupt frames over the last second exceeds this."},
+    {"rig", "max_loss_rate", KT_REAL, OFF(rig_max_loss_rate), "0.05", R_GE, 0, 1, "1",
+     NULL, "Abort when the share of lost SAMPLEs (gaps in their index) over the last second exceeds this."},
     {"rig", "max_motor_angle", KT_REAL, OFF(rig_max_motor_angle), "3.2", R_GT, 0, INF, "rad",
      NULL, "Abort (zero current, STOP) when |θm| exceeds this."},
     {"rig", "max_deflection", KT_REAL, OFF(rig_max_deflection), "0.4", R_GT, 0, INF, "rad",
@@ -263,6 +267,9 @@ static const fa_key fa_keys[] = {
     {"output", "trace", KT_BOOL, OFF(write_trace), "true", R_ANY, 0, INF, NULL, NULL, "Write trace.csv."},
     {"output", "decimate", KT_INT, OFF(trace_decimate), "1", R_GE, 1, 1000000, NULL,
      NULL, "Write every k-th inner sample to the trace."},
+    {"output", "max_trace_bytes", KT_REAL, OFF(max_trace_bytes), "1073741824", R_GT, 0, INF, "bytes",
+     NULL, "Refuse a run whose trace.csv could grow beyond this (estimated from the duration, period, decimate and "
+           "columns before the run), or whose rig timing arrays (32 bytes per period) would; default 1 GiB."},
 };
 #define N_KEYS ((int)(sizeof fa_keys / sizeof fa_keys[0]))
 typedef char fa__keys_fit[(sizeof fa_keys / sizeof fa_keys[0]) <= sizeof(((fa_config *)0)->given) ? 1 : -1];
@@ -394,8 +401,9 @@ static int fa__parse_list(const char *s, fa_list *out, int allow_rows, char *why
     out->n = 0;
     const char *p = s;
     for (;;) {
-        while (*p == ' ' || *p == '\t' || *p == ',') p++;
-        if (*p == ';' || *p == '|' || *p == '\0') {
+        /* a line break (continuation lines, ini.h) ends a matrix row; elsewhere it is a space */
+        while (*p == ' ' || *p == '\t' || *p == ',' || (*p == '\n' && !(allow_rows && in_row))) p++;
+        if (*p == ';' || *p == '|' || *p == '\n' || *p == '\0') {
             if (*p && !allow_rows) { snprintf(why, whylen, "expected a list of numbers, not a matrix"); return -1; }
             if (in_row || *p) {
                 if (row_len >= 0 && cur != row_len) {
@@ -416,11 +424,11 @@ static int fa__parse_list(const char *s, fa_list *out, int allow_rows, char *why
         errno = 0;
         double v = strtod(p, &end);
         if (end == p || errno == ERANGE || !isfinite(v)) {
-            snprintf(why, whylen, "'%.*s' is not a number", (int)strcspn(p, " \t,;|"), p);
+            snprintf(why, whylen, "'%.*s' is not a number", (int)strcspn(p, " \t\n,;|"), p);
             return -1;
         }
-        if (*end && !strchr(" \t,;|", *end)) {
-            snprintf(why, whylen, "'%.*s' is not a number", (int)strcspn(p, " \t,;|"), p);
+        if (*end && !strchr(" \t\n,;|", *end)) {
+            snprintf(why, whylen, "'%.*s' is not a number", (int)strcspn(p, " \t\n,;|"), p);
             return -1;
         }
         if (out->n >= FA_LIST_MAX) { snprintf(why, whylen, "more than %d values", FA_LIST_MAX); return -1; }
@@ -550,36 +558,34 @@ static int fa__assign(fa_parse_ctx *p, const char *section_raw, const char *name
     return 1;
 }
 
-/* ---------- inih glue (line numbers via a counting reader) ---------- */
+/* ---------- the INI reader's handlers (src/config/ini.c) ---------- */
 
-typedef struct {
-    FILE *f;
-    fa_parse_ctx *ctx;
-} fa_reader;
-
-static char *fa__read_line(char *buf, int size, void *stream)
-{
-    fa_reader *r = (fa_reader *)stream;
-    char *s = fgets(buf, size, r->f);
-    if (s) {
-        const char *q = s;
-        r->ctx->line++;
-        while (*q == ' ' || *q == '\t') q++;
-        if (*q == '[') r->ctx->section_line = r->ctx->line;
-    }
-    return s;
-}
-
-static int fa__ini_handler(void *user, const char *section, const char *name, const char *value)
+static int fa__on_section(void *user, const char *name, int line)
 {
     fa_parse_ctx *p = (fa_parse_ctx *)user;
-    if (p->failed) return 0;
-    if (!name) return 1;   /* section header (only with INI_CALL_HANDLER_ON_NEW_SECTION) */
-    if (!*section) {
-        char buf[48];
-        return fa__fail(p, p->line, "key '%s' outside any [section]", fa__printable(name, buf, sizeof buf));
+    char buf[48];
+    p->section_line = line;
+    if (fa__section_exists(name)) return 0;
+    name = fa__printable(name, buf, sizeof buf);
+    const char *near = fa__nearest_section(name);
+    if (near) return !fa__fail(p, line, "unknown section [%s] (did you mean [%s]?)", name, near);
+    return !fa__fail(p, line, "unknown section [%s]", name);
+}
+
+static int fa__on_entry(void *user, const char *section, const char *name, const char *value, int line)
+{
+    fa_parse_ctx *p = (fa_parse_ctx *)user;
+    int ki = fa__find_key(section, name);
+    if (ki >= 0 && fa_keys[ki].type != KT_LIST && fa_keys[ki].type != KT_MATRIX && strchr(value, '\n')) {
+        /* continuation lines of a single value: one line of text */
+        char *v = strdup(value);
+        if (!v) return !fa__fail(p, line, "out of memory");
+        for (char *q = v; *q; q++) if (*q == '\n') *q = ' ';
+        int ok = fa__assign(p, section, name, v, line);
+        free(v);
+        return !ok;
     }
-    return fa__assign(p, section, name, value ? value : "", p->line);
+    return !fa__assign(p, section, name, value, line);
 }
 
 /* ---------- validation ---------- */
@@ -877,6 +883,46 @@ int fa_config_inner_figures(const fa_config *c, double step, fa_inner_step_figur
     return fa_inner_step_eval(&pl, &ic, step, 0.0, f);
 }
 
+/* The model's numbers within what the design's double-precision polynomial algebra carries:
+ * products of the entries (characteristic polynomials up to degree 2n) must neither
+ * overflow nor underflow. */
+#define FA__SCALE_MAX 1e12
+static int fa__check_scale(fa_parse_ctx *p, const char *section, const char *key, const fa_list *l)
+{
+    if (!fa__given(p->cfg, section, key)) return 0;
+    for (int k = 0; k < l->n; k++) {
+        double a = fabs(l->v[k]);
+        if (a != 0.0 && (a > FA__SCALE_MAX || a < 1.0 / FA__SCALE_MAX))
+            return fa__fail_key(p, section, key, "[%s] %s: entry %d (%g) is outside the supported magnitudes %g..%g (rescale "
+                                "the model units)", section, key, k + 1, l->v[k], 1.0 / FA__SCALE_MAX, FA__SCALE_MAX);
+    }
+    return 0;
+}
+
+/* Samples of the run and the size of what it writes, before anything runs. */
+static int fa__validate_size(fa_parse_ctx *p)
+{
+    const fa_config *c = p->cfg;
+    double samples = floor(c->sim_duration / c->inner_period + 0.5) + 1.0;
+    if (!(samples <= (double)FA_MAX_SAMPLES))
+        return fa__fail_key(p, "sim", "duration", "[sim] duration (%g s) at [inner] period %g s is %.0f samples; at most %ld",
+                            c->sim_duration, c->inner_period, samples, FA_MAX_SAMPLES);
+    if (c->write_trace) {
+        /* every column at its widest: t (%.6f), 13 + n reals (%.17g), outer_update, and the
+         * rig's rig_time_us and seq */
+        int n = c->beam_B.n;
+        double rows = floor((samples - 1.0) / c->trace_decimate) + 1.0;
+        double row_bytes = 16.0 + (13.0 + n) * 25.0 + 2.0 + (c->target == FA_TARGET_RIG ? 22.0 : 0.0);
+        double bytes = rows * row_bytes;
+        if (bytes > c->max_trace_bytes)
+            return fa__fail_key(p, "sim", "duration", "[sim] duration (%g s): trace.csv could take %.4g bytes (%.0f rows of up to "
+                                "%.0f bytes), above [output] max_trace_bytes = %.10g; raise it, write every k-th sample "
+                                "([output] decimate) or set [output] trace = false", c->sim_duration, bytes, rows, row_bytes,
+                                c->max_trace_bytes);
+    }
+    return 0;
+}
+
 static int fa__validate(fa_parse_ctx *p)
 {
     fa_config *c = p->cfg;
@@ -902,6 +948,9 @@ static int fa__validate(fa_parse_ctx *p)
     for (int i = 0; i < n; i++)
         if (!(c->beam_M.v[i * n + i] > 0.0))
             return fa__fail_key(p, "beam", "M", "[beam] M: mass %d must be > 0 (got %g)", i + 1, c->beam_M.v[i * n + i]);
+    if (fa__check_scale(p, "beam", "M", &c->beam_M) || fa__check_scale(p, "beam", "A", &c->beam_A) ||
+        fa__check_scale(p, "beam", "B", &c->beam_B) || fa__check_scale(p, "coupling", "H", &c->coupling_H))
+        return -1;
     if (!fa__det_sign_ok(&c->beam_M, n)) return fa__fail_key(p, "beam", "M", "[beam] M is singular");
     if (!fa__det_sign_ok(&c->beam_A, n)) return fa__fail_key(p, "beam", "A", "[beam] A is singular (the beam has no static stiffness)");
 
@@ -948,7 +997,11 @@ static int fa__validate(fa_parse_ctx *p)
         if (fabs(ratio - floor(ratio + 0.5)) > 1e-9 * ratio || ratio < 0.5)
             return fa__fail_key(p, "scheme", "period", "[scheme] period (%g s) must be an integer multiple of [inner] period (%g s)",
                                 c->outer_period, c->inner_period);
+        if (ratio > FA_MAX_PERIOD_RATIO + 0.5)
+            return fa__fail_key(p, "scheme", "period", "[scheme] period (%g s) is %.0f inner periods; at most %d", c->outer_period,
+                                ratio, FA_MAX_PERIOD_RATIO);
     }
+    if (fa__validate_size(p)) return -1;
     if (fa__given(c, "scheme", "R_num")) {
         if (c->scheme_R_den.v[0] == 0.0)
             return fa__fail_key(p, "scheme", "R_den", "[scheme] R_den must start with a non-zero coefficient");
@@ -1018,14 +1071,11 @@ int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, in
         snprintf(err, errlen, "%s: error: cannot read config: %s", path, strerror(errno));
         return 2;
     }
-    fa_reader rd = {f, &p};
-    int r = ini_parse_stream(fa__read_line, &rd, fa__ini_handler, &p);
-    int read_err = ferror(f);
+    fa_ini_handler h = {&p, fa__on_section, fa__on_entry, &p.line};
+    int r = fa_ini_parse(f, path, &h, err, errlen);
     fclose(f);
     if (p.failed) return 2;
-    if (read_err) { snprintf(err, errlen, "%s: error: read error", path); return 2; }
-    if (r > 0) { snprintf(err, errlen, "%s:%d: error: malformed line (expected [section] or key = value)", path, r); return 2; }
-    if (r < 0) { snprintf(err, errlen, "%s: error: cannot parse config", path); return 2; }
+    if (r) return 2;
     int last_line = p.line;
 
     /* --set overrides */
@@ -1052,6 +1102,13 @@ int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, in
     if (fa__validate(&p)) return 2;
     if (p.failed) return 2;
     return 0;
+}
+
+long fa_config_samples(const fa_config *c)
+{
+    double s = floor(c->sim_duration / c->inner_period + 0.5) + 1.0;
+    if (!(s >= 1.0 && s <= (double)FA_MAX_SAMPLES)) return -1;
+    return (long)s;
 }
 
 void fa_config_arm(const fa_config *c, fa_arm *arm)
@@ -1102,8 +1159,21 @@ void fa_config_write_doc_markdown(FILE *f)
                "Generated from the key table in `src/config/config.c` by `flexarm-run config-doc`; do not edit by hand.\n\n"
                "A config is an INI file. SI units (rad, s, A, N·m) unless a key says otherwise. Lists are\n"
                "space-separated numbers; matrix rows are separated by `;` written *without* a space before it\n"
-               "(`1 0; 0 1` — in INI, ` ;` starts a comment) or by `|`. `--set section.key=value` overrides a key.\n"
-               "Errors name the file and line: `data/x.ini:12: error: [motor] J must be > 0 (got -1)`.\n");
+               "(`1 0; 0 1` — in INI, ` ;` starts a comment), by `|`, or by putting each row on its own line.\n"
+               "`--set section.key=value` overrides a key.\n"
+               "Errors name the file and line: `data/x.ini:12: error: [motor] J must be > 0 (got -1)`.\n\n"
+               "## File format\n\n"
+               "- `[section]` headers and `key = value` lines; `;` or `#` starts a comment line, and ` ;` (after a\n"
+               "  space or tab) an inline comment.\n"
+               "- A value continues on the following indented lines, as in Python's configparser; a blank line\n"
+               "  ends it. In a matrix each line is a row:\n\n"
+               "  ```ini\n  M = 0.12136 0\n      0 0.12136\n  ```\n\n"
+               "- Errors, each at its own `FILE:LINE`: a line longer than 4096 bytes, a NUL byte, a section or\n"
+               "  key given twice (the message names the first), an indented line that continues no value, a\n"
+               "  key outside a section.\n"
+               "- Model entries ([beam] M, A, B, [coupling] H) must lie within 1e-12..1e12 in magnitude (or be 0),\n"
+               "  periods at least 10 µs, a run at most 100 000 000 samples, the outer period at most 10000 inner\n"
+               "  periods, and the estimated trace at most `[output] max_trace_bytes`.\n");
     for (int i = 0; i < N_KEYS; i++) {
         const fa_key *k = &fa_keys[i];
         char range[96];

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* config.h - the flexarm run configuration (INI, parsed with inih) and its validation.
+/* config.h - the flexarm run configuration (INI, read by src/config/ini.c) and its validation.
  *
  * Every key is described once, in the key table of config.c (type, unit, default,
  * range, documentation); docs/config.md and the man page's key summary are generated
@@ -17,6 +17,14 @@
 #define FA_LIST_MAX (4 * FA_MAX_MASSES * FA_MAX_MASSES)   /* a 2n x 2n state-space matrix */
 #define FA_NAME_MAX 256
 
+/* Bounds on what a config may ask for (docs/config.md): the shortest period, the most
+ * samples of one run, the largest outer/inner period ratio.  They keep every computed count
+ * far inside int/long/uint32 (samples, microsecond periods, FLEXARM_OUTER_RATIO). */
+#define FA_MIN_PERIOD 1e-5
+#define FA_MAX_SAMPLES 100000000L
+#define FA_MAX_PERIOD_RATIO 10000
+/* the largest encoder resolution (counts/rev) a rig's uint32 counters carry with room */
+#define FA_MAX_ENCODER_CPR 1073741824.0
 typedef struct {
     int n;                     /* number of values */
     int rows;                  /* number of ';'-separated rows (1 for a plain list) */
@@ -105,9 +113,11 @@ typedef struct {
     int rig_baud, rig_mode, rig_sample_timeout_periods, rig_realtime;
     double rig_hello_timeout, rig_max_corrupt_rate, rig_max_motor_angle, rig_max_deflection, rig_max_current,
         rig_watchdog;
+    double rig_max_loss_rate;      /* lost SAMPLEs over the last second, share */
     /* [output] */
     int write_trace;
     int trace_decimate;
+    double max_trace_bytes;        /* refuse a run whose trace (or rig timing arrays) would exceed this */
 
     /* which keys were given explicitly (index = key table index) */
     unsigned char given[192];
@@ -131,6 +141,10 @@ int fa_config_error_at(const fa_config *cfg, const char *section, const char *ke
     ;
 /* 1 when section.key was given in the file or by --set */
 int fa_config_given(const fa_config *cfg, const char *section, const char *key);
+
+/* Inner samples of the run, floor(duration / period + 0.5) + 1, or -1 when outside
+ * 1..FA_MAX_SAMPLES (never for a loaded config): the one conversion of that count. */
+long fa_config_samples(const fa_config *cfg);
 
 /* Build the physical arm (beam, motor, friction, coupling) from a validated config. */
 void fa_config_arm(const fa_config *cfg, fa_arm *arm);

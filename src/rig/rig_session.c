@@ -398,12 +398,21 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     int mode = cfg->rig_mode == FA_RIG_MODE_INNER ? FA_MODE_INNER : FA_MODE_CURRENT, not_found = 0, started = 0;
     struct sigaction sa, old_int, old_term;
     sigset_t block, old_mask;
-    long steps = (long)floor(cfg->sim_duration / cfg->inner_period + 0.5) + 1;
+    long steps = fa_config_samples(cfg);
+    /* [inner] period is 10 us..1 s (config.h): the microseconds fit a uint32 */
     uint32_t period_us = (uint32_t)floor(cfg->inner_period * 1e6 + 0.5);
     fa_msg_hello hello;
 
     memset(res, 0, sizeof *res);
     memset(&w, 0, sizeof w);
+    /* the four timing arrays are preallocated: bounded like the trace */
+    if (steps < 0 || 4.0 * sizeof(double) * (double)steps > cfg->max_trace_bytes) {
+        free(s);
+        return fa_config_error_at(cfg, "sim", "duration", err, errlen, "[sim] duration (%g s): the rig session's timing arrays "
+                                  "would take %.4g bytes (32 per period), above [output] max_trace_bytes = %.10g",
+                                  cfg->sim_duration, 4.0 * sizeof(double) * (double)(steps < 0 ? FA_MAX_SAMPLES : steps),
+                                  cfg->max_trace_bytes);
+    }
     if (!s) { snprintf(err, errlen, "error: out of memory"); return 1; }
     s->cfg = cfg;
     s->ctl = ctl;

@@ -44,12 +44,12 @@ int fa_vfault_parse(const char *spec, fa_vfault *f, char *err, size_t errlen)
         double v = strtod(arg, &e);
         if (!arg[0] || *e || !(v > 0)) goto bad;
         if (v < 1) f->prob = v;
-        else if (v == floor(v) && v >= 2) f->every = (long)v;
+        else if (v == floor(v) && v >= 2 && v <= 1e9) f->every = (long)v;
         else goto bad;
     } else if (!strcmp(kind, "stall")) {
         f->kind = FA_VFAULT_STALL;
         f->seconds = arg[0] ? strtod(arg, &e) : 1.0;
-        if ((arg[0] && *e) || !(f->seconds > 0)) goto bad;
+        if ((arg[0] && *e) || !(f->seconds > 0 && f->seconds <= 3600)) goto bad;
     } else if (!strcmp(kind, "disconnect") || !strcmp(kind, "ignore")) {
         f->kind = kind[0] == 'd' ? FA_VFAULT_DISCONNECT : FA_VFAULT_IGNORE;
         if (arg[0]) goto bad;
@@ -59,14 +59,16 @@ int fa_vfault_parse(const char *spec, fa_vfault *f, char *err, size_t errlen)
         else if (arg[0] && strcmp(arg, "sensor")) goto bad;
     } else goto bad;
     if (at) {
-        long p = strtol(at + 1, &e, 10);
-        if (!at[1] || *e || p < 0) goto bad;
+        long p;
+        errno = 0;
+        p = strtol(at + 1, &e, 10);
+        if (!at[1] || *e || p < 0 || errno == ERANGE) goto bad;
         f->at = p;
     }
     return 0;
 bad:
     snprintf(err, errlen, "virtual-rig: error: bad --fault '%s' (drop:N|P, corrupt:N|P, stall:SECONDS, disconnect, "
-             "fault[:sensor|estop], ignore; optional @PERIOD; N >= 2 integer, 0 < P < 1)", spec);
+             "fault[:sensor|estop], ignore; optional @PERIOD; N an integer 2..1e9, 0 < P < 1, 0 < SECONDS <= 3600)", spec);
     return -1;
 }
 
@@ -128,8 +130,8 @@ static int fa__reference_inner(const fa_config *cfg, const fa_controllers *ctl, 
                                FILE *trace, fa_metrics *m)
 {
     int n = ctl->n_masses, have_cmd = 0, started = 0;
-    long steps = (long)floor(cfg->sim_duration / cfg->inner_period + 0.5) + 1;
-    fa_runner *outer = malloc(sizeof *outer);
+    long steps = fa_config_samples(cfg);
+    fa_runner *outer = steps > 0 ? malloc(sizeof *outer) : NULL;
     fa_metrics_acc *acc = malloc(sizeof *acc);
     fa_inner_state inner;
     fa_plant_io io = fa_wire_plant_io(w);

@@ -359,11 +359,16 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
            char *err, size_t errlen)
 {
     int n = ctl->n_masses, rc = 0;
-    long steps = (long)floor(c->sim_duration / c->inner_period + 0.5) + 1, k, next_progress = steps / 10;
+    long steps = fa_config_samples(c), k, next_progress = steps / 10;
     fa_runner *r = malloc(sizeof *r);
     fa_metrics_acc *acc = malloc(sizeof *acc);
     fa_sample smp;
     fa_trace_row row;
+    if (steps < 0 || ctl->outer_ratio < 1) {
+        free(r); free(acc);
+        snprintf(err, errlen, "error: the run's sample count or period ratio is out of bounds");
+        return 1;
+    }
     if (!r || !acc) { free(r); free(acc); snprintf(err, errlen, "error: out of memory"); return 1; }
     memset(&smp, 0, sizeof smp);
     memset(&row, 0, sizeof row);
@@ -395,6 +400,21 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
 
 /* ---------- controllers from the config ---------- */
 
+/* The config key a design error is about, from its message: {substring, section, key}. */
+static const char *const *fa__design_key(const char *why)
+{
+    static const char *const map[][3] = {
+        {"beam B", "beam", "B"},          {"beam M or A", "beam", "M"},    {"beam M", "beam", "M"},
+        {"is M singular", "beam", "M"},   {"A singular", "beam", "A"},     {"A must", "beam", "A"},
+        {"tip damping", "beam", "tip_damping"}, {"sample period", "scheme", "period"}, {"motor K", "motor", "K"},
+        {"inner a(z)", "inner", "a"},     {"inner loop M(z)", "inner", "b"}, {"tip numerator", "beam", "A"},
+        {"discretisation of g_n", "scheme", "period"}, {"tip mass scale", "experiment", "payload_scale"},
+    };
+    for (size_t k = 0; k < sizeof map / sizeof map[0]; k++)
+        if (strstr(why, map[k][0])) return map[k];
+    return NULL;
+}
+
 /* Design the feedforward, the tip reference filter and the trajectory sizing for the
  * arm as configured (the controllers are designed for the nominal payload). */
 int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *err, size_t errlen)
@@ -414,6 +434,8 @@ int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *
     o.inner_delay = c->inner_delay;
     if (fa_config_given(c, "trajectory", "max_deflection")) o.deflection_limit = c->traj_max_deflection;
     if (fa_design_arm(arm, &o, d, why, sizeof why)) {
+        const char *const *k = fa__design_key(why);
+        if (k) return fa_config_error_at(c, k[1], k[2], err, errlen, "design failed ([%s] %s): %s", k[1], k[2], why), -1;
         snprintf(err, errlen, "%s: error: design failed: %s", c->path, why);
         return -1;
     }
@@ -425,7 +447,13 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     memset(ctl, 0, sizeof *ctl);
     ctl->n_masses = arm->beam.n;
     ctl->outer.n_masses = arm->beam.n;
-    ctl->outer_ratio = (int)floor(c->outer_period / c->inner_period + 0.5);
+    {
+        double ratio = floor(c->outer_period / c->inner_period + 0.5);
+        if (!(ratio >= 1.0 && ratio <= FA_MAX_PERIOD_RATIO))   /* fa_config_load bounds it; never cast out of range */
+            return fa_config_error_at(c, "scheme", "period", err, errlen, "[scheme] period: ratio to [inner] period out of "
+                                      "bounds"), -1;
+        ctl->outer_ratio = (int)ratio;
+    }
     if (fa__build_inner(c, &ctl->inner, err, errlen)) return -1;
     if (fa__build_scheme1(c, &ctl->outer.scheme1, err, errlen)) return -1;
     fa_design *d = malloc(2 * sizeof *d);   /* nominal, and payload-retuned */
