@@ -50,6 +50,9 @@ static const fa_key fa_keys[] = {
      NULL, "Motor-angle input vector ℬ (eq. 72); its length sets the number of masses n (1..6). Required with model = matrix."},
     {"beam", "tip_damping", KT_REAL, OFF(tip_damping), "0", R_GE, 0, INF, "1/s",
      NULL, "Damping of the tip's absolute velocity per unit tip mass (the 0.06 s of the single-mass g1)."},
+    {"beam", "modal_damping", KT_LIST, OFF(beam_modal_damping), NULL, R_GE, 0, 1.0, "1",
+     NULL, "Structural damping ratio of each beam mode with the motor held, ascending frequency (missing modes: 0). "
+           "A plant assumption: the paper's models have none; the designs keep the undamped model. See docs/model.md."},
     {"beam", "EI", KT_REAL, OFF(beam_EI), NULL, R_GT, 0, INF, "N·m²",
      NULL, "lumped_cantilever: bending stiffness E·I of the beam (E Young's modulus, I the section's second moment)."},
     {"beam", "length", KT_REAL, OFF(beam_length), NULL, R_GT, 0, INF, "m",
@@ -952,6 +955,13 @@ static int fa__validate(fa_parse_ctx *p)
         fa__check_scale(p, "beam", "B", &c->beam_B) || fa__check_scale(p, "coupling", "H", &c->coupling_H))
         return -1;
     if (!fa__det_sign_ok(&c->beam_M, n)) return fa__fail_key(p, "beam", "M", "[beam] M is singular");
+    if (c->beam_modal_damping.n > n)
+        return fa__fail_key(p, "beam", "modal_damping", "[beam] modal_damping has %d values for %d mode%s",
+                            c->beam_modal_damping.n, n, n > 1 ? "s" : "");
+    for (int k = 0; k < c->beam_modal_damping.n; k++)
+        if (!(c->beam_modal_damping.v[k] >= 0.0 && c->beam_modal_damping.v[k] < 1.0))
+            return fa__fail_key(p, "beam", "modal_damping", "[beam] modal_damping: ratio %d must be in [0, 1) (got %g)", k + 1,
+                                c->beam_modal_damping.v[k]);
     if (!fa__det_sign_ok(&c->beam_A, n)) return fa__fail_key(p, "beam", "A", "[beam] A is singular (the beam has no static stiffness)");
 
     if (fa__given(c, "coupling", "H")) {
@@ -1125,6 +1135,8 @@ void fa_config_arm(const fa_config *c, fa_arm *arm)
         arm->coupling.H[i] = c->coupling_H.v[i];
     }
     arm->beam.tip_damping = c->tip_damping;
+    arm->beam.n_modal_zeta = c->beam_modal_damping.n;
+    for (int k = 0; k < c->beam_modal_damping.n && k < FA_MAX_MASSES; k++) arm->beam.modal_zeta[k] = c->beam_modal_damping.v[k];
     arm->coupling.h = c->coupling_h;
     arm->motor.K = c->motor_K;
     arm->motor.J = c->motor_J;

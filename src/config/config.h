@@ -48,6 +48,7 @@ typedef struct {
     /* [beam] */
     fa_list beam_M, beam_A, beam_B;
     double tip_damping;
+    fa_list beam_modal_damping;    /* per-mode damping ratios (plant assumption) */
     int beam_model;                /* fa_beam_model_kind */
     double beam_EI, beam_length, beam_hub_radius;   /* lumped_cantilever [N m^2, m, m] */
     fa_list beam_positions, beam_masses;            /* lumped_cantilever [m, kg] */

@@ -20,6 +20,8 @@ typedef struct {
     double A[FA_MAX_MASSES][FA_MAX_MASSES];  /* stiffness matrix 𝒜 */
     double B[FA_MAX_MASSES];                 /* motor-angle input ℬ */
     double tip_damping;                      /* [1/s], on the tip's absolute velocity */
+    double modal_zeta[FA_MAX_MASSES];        /* structural damping ratio per mode (model/damping.h) */
+    int n_modal_zeta;                        /* 0: undamped (the paper's models) */
 } fa_beam;
 
 typedef struct {

@@ -180,6 +180,7 @@ void fa_metrics_finish(const fa_metrics_acc *a, fa_metrics *m)
     for (long k = 0; k < w; k++) { m->final_tip += a->ring_tip[k] / (double)w; m->final_motor += a->ring_motor[k] / (double)w; }
     if (a->motor_step) {
         m->motor_settling_1pct = fa__settled(a, a->last_out_1);
+        m->motor_settling_5pct = fa__settled(a, a->last_out_5);
         m->motor_sse = a->target - m->final_motor;
         m->motor_overshoot_pct = 100.0 * a->peak_over / a->scale;
         m->tip_settling_2pct = m->tip_settling_5pct = -1;
@@ -213,6 +214,7 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
     fa__kv(f, "outer_period_s", c->outer_period, "s");
     if (c->exp_kind == FA_EXP_MOTOR_STEP) {
         fa__kv(f, "motor_settling_time_1pct_s", m->motor_settling_1pct, "s, within 1 % of the step");
+        fa__kv(f, "motor_settling_time_5pct_s", m->motor_settling_5pct, "s, within 5 % of the step");
         fa__kv(f, "motor_steady_state_error_rad", m->motor_sse, "rad, step - mean of the last 50 ms");
         fa__kv(f, "motor_overshoot_pct", m->motor_overshoot_pct, "% of the step");
         fa__kv(f, "final_motor_rad", m->final_motor, "rad");

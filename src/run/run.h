@@ -64,7 +64,7 @@ typedef struct {
 
 typedef struct {
     double tip_settling_2pct, tip_settling_5pct, tip_overshoot_pct, tip_sse, tip_ise, max_deflection, peak_current,
-        motor_settling_1pct, motor_sse, motor_overshoot_pct, final_tip, final_motor;
+        motor_settling_1pct, motor_settling_5pct, motor_sse, motor_overshoot_pct, final_tip, final_motor;
     double tip_error_at_check;       /* |tip - end| at tip_error_check_time; -1 if not reached */
     double tip_error_check_time;     /* [s] after the move started: [experiment] tip_error_check_time, or the
                                         end of the move + settling_allowance; -1: the move did not end */

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* sim.c - see sim.h */
 #include "sim/sim.h"
+#include "model/damping.h"
 
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_randist.h>
@@ -165,6 +166,23 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
         s->acc_rows[r][0] = s->MinvB[r];
         for (int k = 0; k < n; k++) s->acc_rows[r][2 + k] = s->MinvA[r][k];
         s->acc_rows[r][2 + 2 * n - 1] = -s->Minv_damp[r];
+    }
+    if (s->arm.beam.n_modal_zeta > 0) {   /* structural damping (model/damping.h) */
+        double G[FA_MAX_MASSES][FA_MAX_MASSES];
+        if (fa_beam_damping_matrix(&s->arm.beam, s->arm.beam.modal_zeta, s->arm.beam.n_modal_zeta, G, err, errlen))
+            return -1;
+        for (int k = 0; k < n; k++) {
+            double hg = 0.0;
+            for (int j = 0; j < n; j++) hg += s->arm.coupling.H[j] * G[j][k];
+            s->drive_row[2 + n + k] -= hg;
+            s->drive_row[1] += hg;
+            for (int r = 0; r < n; r++) {
+                double ag = 0.0;
+                for (int j = 0; j < n; j++) ag += s->MinvA[r][j] * G[j][k];
+                s->acc_rows[r][2 + n + k] += ag;
+                s->acc_rows[r][1] -= ag;
+            }
+        }
     }
     s->closed_form = 1;
     fa__rk4_closed_form(s, s->T / s->substeps, 0);
