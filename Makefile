@@ -39,7 +39,8 @@ CLI       := $(BUILD)/flexarm-run
 
 .SECONDARY:
 
-.PHONY: all deps demo check check-sanitize check-headers bench bench-rig install uninstall clean firmware reproduce
+.PHONY: all deps demo check check-sanitize check-headers bench bench-rig install uninstall clean firmware reproduce \
+        check-firmware bench-firmware
 
 all: $(CLI) $(LIB)
 
@@ -79,7 +80,7 @@ demo: deps
 
 # The test suite: every Check program, then the header variant builds and CLI tests.
 check: deps
-	@$(MAKE) --no-print-directory all $(TEST_BIN)
+	@$(MAKE) --no-print-directory all $(TEST_BIN) $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
 	@scripts/run-tests $(TEST_BIN)
 
 # The Check programs again under AddressSanitizer and UndefinedBehaviorSanitizer.
@@ -103,18 +104,33 @@ bench-rig: deps all
 reproduce: deps all
 	@scripts/reproduce
 
-# make firmware [CONFIG=data/x.ini]: with CONFIG, the rig's inner loop comes from that config's design
+# make firmware [BOARD=m4f|stm32f405] [HAL=sim] [CONFIG=data/x.ini]: with CONFIG, the rig's inner
+# loop (and, for HAL=sim, the simulated arm) comes from that config
+BOARD ?= m4f
+FW_DIR = $(BUILD)/firmware
 firmware:
 ifneq ($(CONFIG),)
-	@$(MAKE) --no-print-directory all
-	@mkdir -p $(BUILD)/firmware
-	$(CLI) design $(CONFIG) --emit-header $(BUILD)/firmware/controllers.h --quiet
-	@rm -rf $(BUILD)/firmware/obj
-	@$(MAKE) --no-print-directory -C firmware FW_BUILD=$(abspath $(BUILD)/firmware) FW_CONTROLLERS=$(abspath $(BUILD)/firmware/controllers.h)
+	@$(MAKE) --no-print-directory all $(if $(HAL),$(BUILD)/tests/emit_plant)
+	@mkdir -p $(FW_DIR)
+	$(CLI) design $(CONFIG) --emit-header $(FW_DIR)/controllers.h --quiet
+	$(if $(HAL),$(BUILD)/tests/emit_plant $(CONFIG) $(FW_DIR)/plant.h)
+	@rm -rf $(FW_DIR)/obj
+	@$(MAKE) --no-print-directory -C firmware FW_BOARD=$(BOARD) FW_BUILD=$(abspath $(FW_DIR)) \
+	    FW_CONTROLLERS=$(abspath $(FW_DIR)/controllers.h) $(if $(HAL),FW_SIM_PLANT=$(abspath $(FW_DIR)/plant.h))
 else
-	@rm -rf $(BUILD)/firmware/obj
-	@$(MAKE) --no-print-directory -C firmware FW_BUILD=$(abspath $(BUILD)/firmware)
+	@rm -rf $(FW_DIR)/obj
+	@$(MAKE) --no-print-directory -C firmware FW_BOARD=$(BOARD) FW_BUILD=$(abspath $(FW_DIR))
 endif
+
+$(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog: $(BUILD)/tests/%: tests/firmware/%.c $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(CPPFLAGS) $(WARN) -O2 -g -o $@ $< $(LIB) $(LDLIBS)
+
+# Firmware in the loop: the STM32F405 image with the sim HAL under qemu-system-arm
+# (skipped with a reason when qemu-system-arm or arm-none-eabi-gcc is missing)
+check-firmware: deps
+	@$(MAKE) --no-print-directory all $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
+	@scripts/check-firmware
 
 install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/flexarm \

@@ -10,6 +10,7 @@
 #include "flexarm/inner.h"
 #include "flexarm/protocol.h"
 #include "rig.h"
+#include "rig_clock.h"
 
 #define CPR (1L << 24)          /* fine encoder: quantisation 3.7e-7 rad */
 #define POLL_US 100u            /* main-loop poll interval of the mock */
@@ -611,6 +612,61 @@ START_TEST(test_lockstep_one_sample_per_step)
 }
 END_TEST
 
+/* A clock that steps back a little (a SysTick wrap read before its interrupt counted it)
+ * right after a COMMAND must not look like a watchdog timeout: the gap is a signed
+ * modulo-2^32 difference. */
+START_TEST(test_watchdog_clock_step_back_is_not_a_timeout)
+{
+    fa_rig_config c = base_config();
+    int k;
+    c.lockstep = 1;
+    boot(&c);
+    M.t_us = 0xFFFFF000u;   /* and across the 2^32 wrap */
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    fa_rig_poll(&R);
+    for (k = 0; k < 10; k++) {
+        send_cmd(&M, FA_MODE_CURRENT, 0.1f);
+        M.t_us += 3000;
+        fa_rig_poll(&R);        /* COMMAND stamped at t */
+        M.t_us -= 1000;         /* the clock steps back by 1 ms before the period reads it */
+        fa_rig_step_period(&R);
+        fa_rig_poll(&R);
+        M.t_us += 1000;
+    }
+    ck_assert_uint_eq(R.fault, FA_FAULT_NONE);
+    ck_assert_int_eq(count_type(&M, 0, FA_MSG_FAULT), 0);
+    /* a real gap past the watchdog across the wrap still trips it */
+    M.t_us += c.watchdog_us + 1000u;
+    fa_rig_step_period(&R);
+    ck_assert_uint_eq(R.fault, FA_FAULT_WATCHDOG);
+}
+END_TEST
+
+/* The SysTick µs clock (firmware/common/rig_clock.h) read at every tick of a 1 ms SysTick
+ * whose interrupt is taken up to 0.3 ms late is monotonic and within 1 µs of the truth. */
+START_TEST(test_systick_clock_monotonic_across_late_interrupts)
+{
+    const uint32_t reload = 168000u - 1u, tpu = 168u;   /* 168 MHz core */
+    uint32_t prev = 0, t, ms_isr = 0;
+    long tick;
+    int first = 1;
+    for (tick = 0; tick < 5L * 168000L; tick += 7) {
+        uint32_t true_ms = (uint32_t)(tick / 168000L), in_ms = (uint32_t)(tick % 168000L);
+        uint32_t cvr = reload - in_ms;
+        int pending;
+        /* the interrupt for ms boundary true_ms runs 0.3 ms after it */
+        if (in_ms >= 50400u) ms_isr = true_ms;
+        else if (true_ms > 0) ms_isr = true_ms - 1u;
+        pending = ms_isr != true_ms;
+        t = fa_systick_micros(ms_isr, cvr, pending, reload, tpu);
+        ck_assert_uint_eq(t, (uint32_t)(tick / 168));
+        if (!first) ck_assert_int_ge((int32_t)(t - prev), 0);
+        prev = t;
+        first = 0;
+    }
+}
+END_TEST
+
 /* paper's inner loop: a(z) = 17.442 - 2.442 z^-1, b(z) = 6.667 - 5.667 z^-1 (§4.1), K = 1 */
 static void paper_inner(fa_inner_coeffs *ic)
 {
@@ -786,6 +842,8 @@ int main(void)
     tcase_add_test(tc, test_inner_mode_uses_header_and_limits);
     tcase_add_test(tc, test_sensor_failure_faults);
     tcase_add_test(tc, test_overrun_flagged_without_burst);
+    tcase_add_test(tc, test_watchdog_clock_step_back_is_not_a_timeout);
+    tcase_add_test(tc, test_systick_clock_monotonic_across_late_interrupts);
     suite_add_tcase(s, tc);
     sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

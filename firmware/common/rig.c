@@ -238,10 +238,12 @@ void fa_rig_step_period(fa_rig *rig)
 
     /* 3. angle limit and watchdog */
     if (!rig_latched(r)) {
-        uint32_t since_cmd = now - r->last_cmd_us;
+        /* a signed modulo-2^32 difference: a clock that steps back a little reads as a
+         * negative gap, not as 4295 s (watchdogs are below 2^31 µs) */
+        int32_t since_cmd = (int32_t)(now - r->last_cmd_us);
         if (sensor_bad) rig_latch(r, FA_FAULT_SENSOR, FA_R(0.0));
         else if (FA__FABS(theta_m) > r->cfg.angle_limit) rig_latch(r, FA_FAULT_ANGLE_LIMIT, theta_m);
-        else if (since_cmd > r->watchdog_us) rig_latch(r, FA_FAULT_WATCHDOG, (fa_real)since_cmd);
+        else if (since_cmd > (int32_t)r->watchdog_us) rig_latch(r, FA_FAULT_WATCHDOG, (fa_real)since_cmd);
     }
 
     /* 4. inner mode: the current for the next tick */

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* board.c - example HAL for a Cortex-M4F board (see board.h for what is a placeholder). */
 #include "board.h"
+#include "rig_clock.h"
 
 #include <stddef.h>
 
@@ -17,16 +18,22 @@ static board_ctx *board_irq_ctx;
 
 void SysTick_Handler(void) { board_ms++; }
 
+#define SCB_ICSR (*(volatile uint32_t *)0xE000ED04u)
+#define SCB_ICSR_PENDSTSET (1u << 26)
+
 static uint32_t hal_micros(void *ctx)
 {
     uint32_t ms, cvr;
+    int pending;
     (void)ctx;
-    /* a millisecond boundary between the two reads shows as a changed board_ms: retry */
+    /* a millisecond boundary between the reads shows as a changed board_ms: retry; a reload
+     * not yet counted by the interrupt shows as the pending bit (rig_clock.h) */
     do {
         ms = board_ms;
         cvr = SYST_CVR;
+        pending = (SCB_ICSR & SCB_ICSR_PENDSTSET) != 0;
     } while (ms != board_ms);
-    return ms * 1000u + (SYST_RVR - cvr) / TICKS_PER_US;
+    return fa_systick_micros(ms, cvr, pending, SYST_RVR, TICKS_PER_US);
 }
 
 static int32_t hal_read_encoder(void *ctx)

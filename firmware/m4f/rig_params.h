@@ -36,8 +36,14 @@ static inline int rig_params(fa_rig_config *c, fa_inner_coeffs *inner)
 #endif
 
     c->name = "m4f-example";
+#ifdef FLEXARM_N_MASSES
+    /* the sensor layout the config's inner loop needs: every mass angle */
+    c->sensors = (uint8_t)(FA_SENSOR_ENCODER | FA_SENSOR_TIP | (FLEXARM_N_MASSES > 1 ? FA_SENSOR_INTERMEDIATE : 0u));
+    c->n_intermediate = FLEXARM_N_MASSES - 1;
+#else
     c->sensors = FA_SENSOR_ENCODER | FA_SENSOR_TIP;
     c->n_intermediate = 0;
+#endif
     c->counts_per_rev = 4000u;             /* 1000-line encoder, quadrature */
     c->current_limit = FA_R(6.5);          /* paper: 6 A peak for a 400 mrad step */
     c->angle_limit = FA_R(1.5);

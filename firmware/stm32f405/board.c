@@ -149,14 +149,20 @@ void SysTick_Handler(void) { systick_ms++; }
 
 uint32_t board_micros(void)
 {
-    uint32_t ms, cvr;
+    static uint32_t last;
+    uint32_t ms, cvr, t;
     int pending;
     do {   /* a count between the reads changes systick_ms: read again */
         ms = systick_ms;
         cvr = SYST_CVR;
         pending = (SCB_ICSR & SCB_ICSR_PENDSTSET) != 0;
     } while (ms != systick_ms);
-    return fa_systick_micros(ms, cvr, pending, systick_reload, systick_ticks_per_us);
+    t = fa_systick_micros(ms, cvr, pending, systick_reload, systick_ticks_per_us);
+    /* never behind an earlier reading (an emulator may report the counter and the
+     * pending bit inconsistently for a moment) */
+    if ((int32_t)(t - last) < 0) t = last;
+    last = t;
+    return t;
 }
 
 static uint32_t hal_micros(void *ctx)

@@ -11,8 +11,8 @@
 
 static void fa__f32(FILE *f, double v)
 {
-    /* %.9g round-trips binary32 */
-    fprintf(f, "%.9gf", (double)(float)v);
+    /* %.9g round-trips binary32; %#.9g keeps a decimal point for the f suffix */
+    fprintf(f, "%#.9gf", (double)(float)v);
 }
 
 static void fa__row(FILE *f, const double *v, int n)
@@ -45,9 +45,9 @@ int fa_rig_emit_plant_header(const fa_config *cfg, FILE *f, char *err, size_t er
                "#ifndef FLEXARM_SIM_PLANT_DATA_H\n#define FLEXARM_SIM_PLANT_DATA_H\n\n#include \"sim_plant.h\"\n\n",
             cfg->path);
     fprintf(f, "#define FLEXARM_RIG_CPR %uu\n", (unsigned)fa_rig_counts_per_rev(cfg));
-    fprintf(f, "#define FLEXARM_RIG_CURRENT_LIMIT FA_R(");
+    fprintf(f, "#define FLEXARM_RIG_CURRENT_LIMIT ((fa_real)");
     fa__f32(f, ilim);
-    fprintf(f, ")\n#define FLEXARM_RIG_ANGLE_LIMIT FA_R(");
+    fprintf(f, ")\n#define FLEXARM_RIG_ANGLE_LIMIT ((fa_real)");
     fa__f32(f, 1.25 * cfg->rig_max_motor_angle);
     fprintf(f, ")\n#define FLEXARM_RIG_WATCHDOG_US %uu\n\n", (unsigned)floor(cfg->rig_watchdog * 1e6 + 0.5));
     fprintf(f, "static const float flexarm_plant_P[%d] = {\n", nx * nx);
