@@ -132,24 +132,44 @@ check-firmware: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
 	@scripts/check-firmware
 
+# make install: the MIT header library (include/flexarm, flexarm.pc) and, separately named, the
+# GPL host library that links GSL and inih (libflexarm-host.a, its headers under
+# include/flexarm-host/, flexarm-host.pc); the CLI, plot-trace and its gnuplot script, the man
+# page, the docs it cites, the licences and bash completion.  make uninstall removes all of it.
+VERSION      = $(shell sed -n 's/.*FLEXARM_VERSION_STRING "\(.*\)"/\1/p' include/flexarm/types.h)
+HOST_HEADERS := $(sort $(wildcard src/*/*.h))
+MAN_DOCS     := $(sort $(shell grep -o 'docs/[a-z0-9_-]*\.md' docs/flexarm-run.1.in))
+DOC_FILES    := README.md CHANGELOG.md LICENSE $(MAN_DOCS)
+BINDIR       = $(DESTDIR)$(PREFIX)/bin
+INCDIR       = $(DESTDIR)$(PREFIX)/include
+LIBDIR       = $(DESTDIR)$(PREFIX)/lib
+SHAREDIR     = $(DESTDIR)$(PREFIX)/share/flexarm
+DOCDIR       = $(DESTDIR)$(PREFIX)/share/doc/flexarm
+COMPDIR      = $(DESTDIR)$(PREFIX)/share/bash-completion/completions
+
 install: all
-	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/include/flexarm \
-	           $(DESTDIR)$(PREFIX)/lib/pkgconfig $(DESTDIR)$(PREFIX)/share/man/man1 \
-	           $(DESTDIR)$(PREFIX)/share/flexarm/data $(DESTDIR)$(PREFIX)/share/flexarm/scripts
-	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/flexarm-run
-	install -m 644 $(HEADERS) $(DESTDIR)$(PREFIX)/include/flexarm/
-	install -m 644 $(LIB) $(DESTDIR)$(PREFIX)/lib/
-	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(shell sed -n 's/.*FLEXARM_VERSION_STRING "\(.*\)"/\1/p' include/flexarm/types.h)|g' \
-	    flexarm.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/flexarm.pc
+	install -d $(BINDIR) $(INCDIR)/flexarm $(LIBDIR)/pkgconfig $(DESTDIR)$(PREFIX)/share/man/man1 \
+	           $(SHAREDIR)/data $(SHAREDIR)/scripts $(DOCDIR)/LICENSES $(COMPDIR)
+	install -m 755 $(CLI) $(BINDIR)/flexarm-run
+	install -m 755 scripts/plot-trace $(BINDIR)/flexarm-plot-trace
+	install -m 644 scripts/plot.gp $(SHAREDIR)/scripts/
+	install -m 644 $(HEADERS) $(INCDIR)/flexarm/
+	for h in $(HOST_HEADERS); do install -D -m 644 $$h $(INCDIR)/flexarm-host/$${h#src/} || exit 1; done
+	install -m 644 $(LIB) $(LIBDIR)/libflexarm-host.a
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' flexarm.pc.in > $(LIBDIR)/pkgconfig/flexarm.pc
+	sed -e 's|@PREFIX@|$(PREFIX)|g' -e 's|@VERSION@|$(VERSION)|g' flexarm-host.pc.in > $(LIBDIR)/pkgconfig/flexarm-host.pc
 	install -m 644 docs/flexarm-run.1 $(DESTDIR)$(PREFIX)/share/man/man1/flexarm-run.1
-	install -m 644 data/*.ini $(DESTDIR)$(PREFIX)/share/flexarm/data/
-	install -m 644 scripts/plot.gp $(DESTDIR)$(PREFIX)/share/flexarm/scripts/
-	install -m 755 scripts/plot-trace $(DESTDIR)$(PREFIX)/share/flexarm/scripts/
+	install -m 644 data/*.ini $(SHAREDIR)/data/
+	install -m 644 $(DOC_FILES) $(DOCDIR)/
+	install -m 644 LICENSES/*.txt $(DOCDIR)/LICENSES/
+	install -m 644 scripts/completion/flexarm-run.bash $(COMPDIR)/flexarm-run
+	ln -sf flexarm-run $(COMPDIR)/flexarm-plot-trace
 
 uninstall:
-	rm -f $(DESTDIR)$(PREFIX)/bin/flexarm-run $(DESTDIR)$(PREFIX)/lib/libflexarm.a \
-	      $(DESTDIR)$(PREFIX)/lib/pkgconfig/flexarm.pc $(DESTDIR)$(PREFIX)/share/man/man1/flexarm-run.1
-	rm -rf $(DESTDIR)$(PREFIX)/include/flexarm $(DESTDIR)$(PREFIX)/share/flexarm
+	rm -f $(BINDIR)/flexarm-run $(BINDIR)/flexarm-plot-trace $(LIBDIR)/libflexarm-host.a $(LIBDIR)/libflexarm.a \
+	      $(LIBDIR)/pkgconfig/flexarm.pc $(LIBDIR)/pkgconfig/flexarm-host.pc \
+	      $(DESTDIR)$(PREFIX)/share/man/man1/flexarm-run.1 $(COMPDIR)/flexarm-run $(COMPDIR)/flexarm-plot-trace
+	rm -rf $(INCDIR)/flexarm $(INCDIR)/flexarm-host $(SHAREDIR) $(DOCDIR)
 
 clean:
 	rm -rf $(BUILD) build-sanitize out
