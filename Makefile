@@ -138,7 +138,7 @@ check-firmware: deps
 # page, the docs it cites, the licences and bash completion.  make uninstall removes all of it.
 VERSION      = $(shell sed -n 's/.*FLEXARM_VERSION_STRING "\(.*\)"/\1/p' include/flexarm/types.h)
 HOST_HEADERS := $(sort $(wildcard src/*/*.h))
-MAN_DOCS     := $(sort $(shell grep -o 'docs/[a-z0-9_-]*\.md' docs/flexarm-run.1.in))
+MAN_DOCS     := $(sort $(shell grep -o 'docs/[a-z0-9_-]*\.md' docs/flexarm-run.1))
 DOC_FILES    := README.md CHANGELOG.md LICENSE $(MAN_DOCS)
 BINDIR       = $(DESTDIR)$(PREFIX)/bin
 INCDIR       = $(DESTDIR)$(PREFIX)/include
