@@ -91,7 +91,7 @@ static void bench_ctl_init(bench_ctl *b)
     if (fa_sos_init(&b->s1_c.r, FA_R(100.0)) != FA_OK ||
         fa_sos_set_section(&b->s1_c.r, 0, FA_R(1.0), FA_R(-1.97), FA_R(0.9702), FA_R(-1.61), FA_R(0.61)) != FA_OK)
         abort();
-    if (fa_feedforward_init(&b->ff_c, ff_poly, 3, NULL) != FA_OK) abort();
+    if (fa_feedforward_init(&b->ff_c, ff_poly, 3) != FA_OK) abort();
     if (fa_parabola_init(&b->traj[0], FA_R(0.05), FA_R(-0.1), FA_R(0.1), (fa_real)MOVE_A) != FA_OK ||
         fa_parabola_init(&b->traj[1], (fa_real)(0.05 + TABLE_LEN / 2 * PERIOD), FA_R(0.1), FA_R(-0.1),
                          (fa_real)MOVE_A) != FA_OK)

@@ -53,7 +53,7 @@ int main(void)
     const fa_real ffc[3] = {FA_R(1.0), FA_R(0.001371428571), FA_R(0.02285714286)};
     fa_feedforward_coeffs ff;
     fa_feedforward_state ffs;
-    fa_feedforward_init(&ff, ffc, 3, NULL);
+    fa_feedforward_init(&ff, ffc, 3);
     /* trajectories, repeated back and forth every 2 s (time kept small so float t stays exact-ish) */
     fa_parabola_coeffs par;
     fa_qparabola_coeffs qp;

@@ -91,10 +91,9 @@ START_TEST(single_mass_golden)
     REL(D.ff.c[1], 0.06 / 43.75, 1e-9);
     REL(D.ff.c[2], 1.0 / 43.75, 1e-12);
     ck_assert(D.ff.c[3] == 0.0 && D.ff.c[4] == 0.0);
-    ck_assert_int_eq(D.ff.proper.n_sections, 0);
-    ck_assert(D.ff.proper.gain == 0.0);
+    ck_assert_int_eq(D.ff.n_taps, 0);
     REL(D.tipref.c[0], 1.0, 1e-15);
-    ck_assert_int_eq(D.tipref.proper.n_sections, 0);
+    ck_assert_int_eq(D.tipref.n_taps, 0);
     /* eq. 65: 200 mrad -> 8750 mrad/s^2 */
     REL(D.acc_max, 8.75, 1e-9);
     /* the sizing rule ignores the (small) velocity term: the simulated peak of a 400 mrad
@@ -147,7 +146,12 @@ START_TEST(two_mass_golden)
     REL(D.ghat.den.c[0] / D.ghat.den.c[2], 35.6833 * 35.6833, 1e-4);
     /* non-minimum phase: the 4th derivative is needed (Lemma 1) */
     ck_assert_int_eq(D.ghat_split.poly.deg, 4);
-    REL(D.ff.c[4], 0.00157072 / 45.475, 1e-4);
+    REL(D.ghat_split.poly.c[4], 0.00157072 / 45.475, 1e-4);
+    /* the real-time block carries the Taylor coefficients of ĝ_n (feedforward.h) */
+    double tg[5];
+    ck_assert_int_eq(fa_rat_taylor(&D.ghat, 4, tg), 0);
+    for (int k = 0; k < 5; k++) REL(D.ff.c[k], tg[k], 1e-12);
+    REL(tg[0], 1.0, 1e-12);
     /* eq. 70: Υ numerators 545.7 (s^2 + 106.108), -45.475 (s^2 - 1273.30), over the latter */
     REL(D.upsilon[0].num.c[2], 545.7, 1e-4);
     REL(D.upsilon[0].num.c[0] / D.upsilon[0].num.c[2], 106.108, 1e-4);

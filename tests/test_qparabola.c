@@ -29,6 +29,7 @@
 #define fa_qparabola_init fa_qparabola_init_f
 #define fa_qparabola_duration fa_qparabola_duration_f
 #define fa_qparabola_eval fa_qparabola_eval_f
+#define fa_qparabola_breaks fa_qparabola_breaks_f
 typedef struct { float pos, vel, acc, jerk, snap; } fa_traj_sample_f;
 static inline int fa__is_finite_f(float x) { return isfinite(x) ? 1 : 0; }
 #include "flexarm/qparabola.h"
@@ -38,6 +39,7 @@ static inline int fa__is_finite_f(float x) { return isfinite(x) ? 1 : 0; }
 #undef fa_qparabola_coeffs
 #undef fa__qp_advance
 #undef fa__qp_build
+#undef fa_qparabola_breaks
 #undef fa_qparabola_init
 #undef fa_qparabola_duration
 #undef fa_qparabola_eval

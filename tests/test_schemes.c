@@ -253,18 +253,16 @@ START_TEST(test_pole_placement_refused)
 }
 END_TEST
 
-/* Transfer function of a feedforward block at s (continuous parts only: polynomial part
- * and the triangle-hold proper part, evaluated through its SOS in z = e^{sT}). */
-static double complex block_at(const fa_feedforward_coeffs *f, double T, double complex s)
+/* Taylor coefficients at s = 0 of (n4 s^4 + n2 s^2 + n0)(1 + 0.0560486 s + 0.00157072 s^2)/(0.6697676 (s + αz)^2) */
+static void paper_ghat_taylor(double n4, double n2, double n0, double *t)
 {
-    double complex z = cexp(s * T), zi = 1.0 / z, g = f->proper.gain, poly = 0.0, sk = 1.0;
-    for (int k = 0; k < f->proper.n_sections; k++) {
-        const fa_biquad_coeffs *q = &f->proper.sec[k];
-        g *= (q->b0 + q->b1 * zi + q->b2 * zi * zi) / (1.0 + q->a1 * zi + q->a2 * zi * zi);
-    }
-    for (int k = 0; k < FLEXARM_FF_NPOLY; k++) { poly += f->c[k] * sk; sk *= s; }
-    for (int k = 0; k < f->proper_input; k++) g *= s;
-    return poly + g;
+    const double P[3] = {1.0, 0.0560486, 0.00157072}, N[5] = {n0, 0.0, n2, 0.0, n4};
+    const double az = 35.683342, Dd[3] = {0.6697676 * az * az, 0.6697676 * 2.0 * az, 0.6697676};
+    fa_rat g;
+    fa_poly pn = fa_poly_from_coeffs(N, 4), pp = fa_poly_from_coeffs(P, 2);
+    g.num = fa_poly_mul(&pn, &pp);
+    g.den = fa_poly_from_coeffs(Dd, 2);
+    ck_assert_int_eq(fa_rat_taylor(&g, 4, t), 0);
 }
 
 /* eq. 67: retuning to another payload changes only the tip mass multiplying d_mass in the
@@ -293,18 +291,18 @@ START_TEST(test_payload_retune)
     ck_assert_int_eq(nom->payload_retuned, 0);
     /* ĝ_n (eq. 67) in the paper's form: numerator (0.12136 m2 s^4 + (176.6032 m2 + 2.6791) s^2
      * + 852.81575)(1 + 0.05605 s + 0.00157075 s^2) over 0.6697676 (s + 35.68333)^2 */
-    for (int j = 0; j < 3; j++) {
-        double complex s = I * (0.5 + 7.0 * j);
-        double complex P = 1.0 + 0.0560486 * s + 0.00157072 * s * s, den = 0.6697676 * cpow(s + 35.683342, 2);
-        double complex g15 = (0.12136 * k * m2 * s * s * s * s + (176.6032 * k * m2 + 2.6791) * s * s + 852.81575) * P / den;
-        double complex g1 = (0.12136 * m2 * s * s * s * s + (176.6032 * m2 + 2.6791) * s * s + 852.81575) * P / den;
-        double complex a = block_at(&ctl->outer.ff, c->outer_period, s), b = block_at(&ref->outer.ff, c->outer_period, s);
-        double complex e = block_at(&nom->outer.ff, c->outer_period, s);
-        ck_assert_double_lt(cabs(a - b), 1e-9 * cabs(b));
+    /* the real-time block's Taylor part c_0..c_4 (include/flexarm/feedforward.h) carries the
+     * payload: the s^2 and s^4 terms */
+    double t15[5], t1[5];
+    paper_ghat_taylor(0.12136 * k * m2, 176.6032 * k * m2 + 2.6791, 852.81575, t15);
+    paper_ghat_taylor(0.12136 * m2, 176.6032 * m2 + 2.6791, 852.81575, t1);
+    for (int j = 0; j < FLEXARM_FF_NPOLY; j++) {
+        double a = ctl->outer.ff.c[j], b = ref->outer.ff.c[j], e = nom->outer.ff.c[j];
+        ck_assert_double_le(fabs(a - b), 1e-9 * fmax(fabs(b), 1e-6));
         /* the paper's coefficients are rounded to 4-5 digits */
-        ck_assert_double_lt(cabs(a - g15), 5e-3 * cabs(g15));
-        ck_assert_double_lt(cabs(e - g1), 5e-3 * cabs(g1));
-        if (j > 0) ck_assert_double_gt(cabs(a - e), 1e-2 * cabs(e));   /* the s^2, s^4 terms matter */
+        ck_assert_msg(fabs(a - t15[j]) <= 5e-3 * fmax(fabs(t15[j]), 1e-4), "c%d %g vs %g", j, a, t15[j]);
+        ck_assert_msg(fabs(e - t1[j]) <= 5e-3 * fmax(fabs(t1[j]), 1e-4), "c%d %g vs %g", j, e, t1[j]);
+        if (j == 2 || j == 4) ck_assert_double_gt(fabs(a - e), 1e-2 * fabs(e));   /* the s^2, s^4 terms matter */
     }
     /* the tip filter f̂ does not depend on the payload (zero invariance) */
     for (int i = 0; i < FLEXARM_FF_NPOLY; i++) ck_assert_double_eq_tol(ctl->outer.tip_filter.c[i], nom->outer.tip_filter.c[i], 1e-12);

@@ -130,4 +130,31 @@ static inline fa_traj_sample fa_qparabola_eval(const fa_qparabola_coeffs *c, fa_
     return s;
 }
 
+/* Breakpoints of the move: the snap (order 4, piecewise constant) jumps by jump[b] at
+ * absolute time t[b], in time order; coinciding boundaries (no plateau) are merged and
+ * zero jumps left out.  Returns their number (0..FLEXARM_QPARABOLA_MAX_BREAKS). */
+#define FLEXARM_QPARABOLA_ORDER 4
+#define FLEXARM_QPARABOLA_MAX_BREAKS 9
+static inline int fa_qparabola_breaks(const fa_qparabola_coeffs *c, fa_real *t, fa_real *jump)
+{
+    /* segment boundaries over [0, T] and the snap that starts at each */
+    fa_real tb[10], sn[10], prev = FA_R(0.0);
+    int k, n = 0, nb = 0;
+    if (!(c->t_end > FA_R(0.0))) return 0;
+    for (k = 0; k < 4; k++) { tb[n] = c->seg_t[k]; sn[n] = c->dir * c->seg_s[k]; n++; }
+    for (k = 3; k >= 0; k--) { tb[n] = c->t_end - (k < 3 ? c->seg_t[k + 1] : FA_R(0.5) * c->t_end); sn[n] = -c->dir * c->seg_s[k]; n++; }
+    tb[n] = c->t_end; sn[n] = FA_R(0.0); n++;
+    for (k = 0; k < n; k++) {
+        /* a zero-length segment: the next boundary at the same time takes over */
+        if (k + 1 < n && !(tb[k + 1] > tb[k])) continue;
+        if (sn[k] != prev) {
+            t[nb] = c->t0 + tb[k];
+            jump[nb] = sn[k] - prev;
+            nb++;
+            prev = sn[k];
+        }
+    }
+    return nb;
+}
+
 #endif /* FLEXARM_QPARABOLA_H */

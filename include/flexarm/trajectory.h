@@ -59,4 +59,21 @@ static inline fa_traj_sample fa_parabola_eval(const fa_parabola_coeffs *c, fa_re
     return s;
 }
 
+/* Breakpoints of the move: the acceleration (the derivative of order 2, piecewise
+ * constant) jumps by jump[b] at absolute time t[b].  Returns their number (0..3); the
+ * arrays need room for 3.  The feedforward schedule is built from these
+ * (include/flexarm/feedforward.h). */
+#define FLEXARM_PARABOLA_ORDER 2
+static inline int fa_parabola_breaks(const fa_parabola_coeffs *c, fa_real *t, fa_real *jump)
+{
+    if (!(c->t_half > FA_R(0.0))) return 0;
+    t[0] = c->t0;                            jump[0] = c->acc;
+    t[1] = c->t0 + c->t_half;                jump[1] = -FA_R(2.0) * c->acc;
+    t[2] = c->t0 + FA_R(2.0) * c->t_half;    jump[2] = c->acc;
+    return 3;
+}
+
+/* A step from p0 to p1 at t0: the position (order 0) jumps once. */
+#define FLEXARM_STEP_ORDER 0
+
 #endif /* FLEXARM_TRAJECTORY_H */

@@ -9,6 +9,7 @@
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_matrix.h>
+#include <limits.h>
 #include <math.h>
 #include <stdarg.h>
 #include <string.h>
@@ -19,6 +20,7 @@ void fa_design_opts_default(fa_design_opts *o)
     memset(o, 0, sizeof *o);
     o->T = 0.003;
     o->inner_delay = 1;
+    o->traj_order = -1;
 }
 
 
@@ -207,61 +209,73 @@ fa_rat_split fa_rat_split_proper(const fa_rat *g)
     return s;
 }
 
-/* Triangle-hold equivalent of a strictly proper part as SOS, with the poles mapped
- * exactly (exp(p T)) rather than found again from the z^-1 polynomial. */
-static int fa__proper_to_sos(const fa_rat *proper, double T, fa_ztf *z, fa_sos_coeffs *sos)
+/* Real-time block of a rational G for trajectories whose derivative `order` is
+ * piecewise constant (include/flexarm/feedforward.h): the Taylor coefficients c_0..c_m
+ * of G at 0 and the remainder R = (G - sum c_k s^k)/s^(m+1), strictly proper, whose
+ * poles become an all-pole SOS cascade (mapped exactly, z = e^{pT}).  The breakpoint
+ * taps come later from fa_feedforward_schedule.  -1 when G needs derivatives above
+ * `order` (its relative degree exceeds it) or R does not fit the block. */
+static int fa__rt_block(const fa_rat *g, double T, int order, fa_rat *rem, fa_feedforward_coeffs *rt)
 {
-    double m = 0.0;
-    for (int i = 0; i <= proper->num.deg; i++) m = fmax(m, fabs(proper->num.c[i]));
-    if (m == 0.0 || proper->den.deg == 0) {
-        z->b = fa_poly_const(0.0);
-        z->a = fa_poly_const(1.0);
-        return fa_sos_init(sos, 0.0) == FA_OK ? 0 : -1;
+    fa_poly num = g->num, den = g->den;
+    fa_poly_trim(&num, 0.0);
+    fa_poly_trim(&den, 0.0);
+    if (order < 0 || order >= FLEXARM_FF_NPOLY || den.c[0] == 0.0 || num.deg - den.deg > order) return -1;
+    double c[FLEXARM_FF_NPOLY] = {0};
+    if (fa_rat_taylor(g, order, c) != 0) return -1;
+    fa_poly tm = fa_poly_from_coeffs(c, order);
+    fa_poly dt = fa_poly_mul(&den, &tm);
+    fa_poly r = fa_poly_sub(&num, &dt);
+    /* r vanishes to order m (rounding aside) by the Taylor construction: divide by s^(m+1) */
+    fa_rat R;
+    R.den = den;
+    R.num = fa_poly_const(0.0);
+    R.num.deg = r.deg > order ? r.deg - order - 1 : 0;
+    for (int k = 0; k <= R.num.deg && k + order + 1 <= r.deg; k++) R.num.c[k] = r.c[k + order + 1];
+    if (R.num.deg >= den.deg) R.num.deg = den.deg > 0 ? den.deg - 1 : 0;   /* cancelled top terms */
+    double big = 0.0;
+    for (int k = 0; k <= R.num.deg; k++) big = fmax(big, fabs(R.num.c[k]));
+    if (den.deg == 0 || big == 0.0) {
+        R.num = fa_poly_const(0.0);
+        R.den = fa_poly_const(1.0);
     }
-    if (fa_c2d_triangle(proper, T, z) != 0) return -1;
-    double complex cp[FA_POLY_MAX], zz[FA_POLY_MAX];
-    int np = proper->den.deg;
-    if (fa_poly_roots(&proper->den, cp) != np) return -1;
+    if (rem) *rem = R;
+    if (fa_feedforward_init(rt, c, FLEXARM_FF_NPOLY) != FA_OK) return -1;
+    rt->order = order;
+    if (R.den.deg == 0) return 0;
+    double complex cp[FA_POLY_MAX];
+    int np = den.deg;
+    if (np > FLEXARM_FF_MAX_TAPS || fa_poly_roots(&den, cp) != np) return -1;
     for (int i = 0; i < np; i++) cp[i] = cexp(cp[i] * T);
-    int delay = fa_ztf_delay(z, 1e-14);
-    fa_poly rev = fa_poly_const(0.0);
-    int nb = z->b.deg - delay;
-    rev.deg = nb;
-    for (int j = 0; j <= nb; j++) rev.c[j] = z->b.c[z->b.deg - j];
-    int nz = nb > 0 ? fa_poly_roots(&rev, zz) : 0;
-    if (nz != nb) return -1;
-    return fa_zpk_to_sos(zz, nz, cp, np, z->b.c[delay], delay, sos) == 0 ? 0 : -1;
+    if (fa_zpk_to_sos(NULL, 0, cp, np, 1.0, 0, &rt->poles) != 0) return -1;
+    rt->n_taps = np;
+    return 0;
 }
 
-/* Real-time block of a rational function: polynomial part on the derivatives, proper
- * part as triangle-hold SOS.  Returns -1 if the polynomial part exceeds s^4. */
-static int fa__rt_block(const fa_rat *g, double T, fa_rat_split *split, fa_ztf *pz, fa_feedforward_coeffs *rt)
+int fa_feedforward_schedule(fa_feedforward_coeffs *rt, const fa_rat *rem, double T, int order, int n_breaks,
+                            const double *t_b, const double *jump)
 {
-    fa_rat_split s = fa_rat_split_proper(g);
-    fa_ztf z;
-    fa_sos_coeffs sos;
-    if (split) *split = s;
-    if (s.poly.deg >= FLEXARM_FF_NPOLY) return -1;
-    double c[FLEXARM_FF_NPOLY] = {0};
-    for (int k = 0; k <= s.poly.deg; k++) c[k] = s.poly.c[k];
-    /* R/den = R(0)/den(0) + s R1/den: c0 becomes g(0) and R1/den runs on the velocity
-     * (see include/flexarm/feedforward.h) */
-    fa_rat r1 = s.proper;
-    int input = 0;
-    if (s.proper.den.c[0] != 0.0 && s.proper.den.deg > 0) {
-        double t0 = s.proper.num.c[0] / s.proper.den.c[0];
-        c[0] += t0;
-        fa_poly td = fa_poly_scale(&s.proper.den, t0);
-        fa_poly rr = fa_poly_sub(&s.proper.num, &td);
-        r1.num = fa_poly_const(0.0);
-        r1.num.deg = rr.deg > 0 ? rr.deg - 1 : 0;
-        for (int k = 1; k <= rr.deg; k++) r1.num.c[k - 1] = rr.c[k];
-        if (r1.num.deg >= r1.den.deg) r1.num.deg = r1.den.deg - 1;   /* the cancelled top term */
-        input = 1;
+    rt->n_events = 0;
+    if (rt->order == FLEXARM_FF_NPOLY) return 0;   /* polynomial only: nothing to schedule */
+    if (rt->order != order || n_breaks < 0 || n_breaks > FLEXARM_FF_MAX_EVENTS || !(T > 0.0)) return -1;
+    for (int b = 0; b < n_breaks; b++) {
+        if (!(t_b[b] >= 0.0) || !isfinite(jump[b])) return -1;
+        /* the first sample at or after the breakpoint (a breakpoint within rounding of a
+         * sample belongs to it), and how long before it the jump happened */
+        double kb = ceil(t_b[b] / T - 1e-9);
+        if (kb > (double)LONG_MAX / 2) return -1;
+        double theta = fmax(0.0, kb * T - t_b[b]);
+        rt->event_k[b] = (long)kb;
+        rt->event_jump[b] = jump[b];
+        for (int j = 0; j < FLEXARM_FF_MAX_TAPS; j++) rt->event_taps[b][j] = 0.0;
+        if (rt->n_taps > 0) {
+            fa_ztf z;
+            if (fa_c2d_impulse_delayed(rem, T, theta, &z) != 0 || z.b.deg + 1 > rt->n_taps) return -1;
+            for (int j = 0; j <= z.b.deg; j++) rt->event_taps[b][j] = jump[b] * z.b.c[j];
+        }
+        rt->n_events++;
     }
-    if (fa__proper_to_sos(&r1, T, &z, &sos) != 0) return -1;
-    if (pz) *pz = z;
-    return fa_feedforward_init_ex(rt, c, FLEXARM_FF_NPOLY, &sos, input) == FA_OK ? 0 : -1;
+    return 0;
 }
 
 /* eq. 46: N(z) = Z[ĝ/s^3] / Z[1/s^3], via Z[G/s^3] = ZOH(G/s^2)/(1 - z^-1).  Stored
@@ -438,13 +452,24 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
     } else {
         d->has_ff = 1;
         fa__feedforward(d);
-        if (fa__rt_block(&d->ghat, o->T, &d->ghat_split, &d->ghat_proper_z, &d->ff) != 0) {
-            /* e.g. a chain of 3+ masses with B_n = 0: relative degree > 2 (Lemma 1) */
+        d->ghat_split = fa_rat_split_proper(&d->ghat);
+        d->fhat_split = fa_rat_split_proper(&d->fhat);
+        d->ff_min_order = d->ghat_split.poly.deg > 0 ? d->ghat_split.poly.deg : 0;
+        d->traj_order = o->traj_order >= 0 ? o->traj_order : (d->ff_min_order <= 2 ? 2 : 4);
+        if (d->ff_min_order > d->traj_order) {
             d->has_ff = 0;
             snprintf(d->ff_note, sizeof d->ff_note,
-                     "feedforward needs derivative %d of the trajectory (the header block takes up to the 4th) "
-                     "or more than %d sections", d->ghat_split.poly.deg, FLEXARM_SOS_MAX);
-        } else if (fa__rt_block(&d->fhat, o->T, &d->fhat_split, &d->fhat_proper_z, &d->tipref) != 0) {
+                     d->ff_min_order < FLEXARM_FF_NPOLY
+                         ? "the feedforward needs derivative %d of the trajectory, and a move of order %d has "
+                           "impulses there (Lemma 1): use a quasi-parabolic move"
+                         : "the feedforward needs derivative %d of the trajectory (the header block takes up to "
+                           "the 4th; order %d)",
+                     d->ff_min_order, d->traj_order);
+        } else if (fa__rt_block(&d->ghat, o->T, d->traj_order, &d->ff_rem, &d->ff) != 0) {
+            d->has_ff = 0;
+            snprintf(d->ff_note, sizeof d->ff_note, "the feedforward does not fit the real-time block (more than %d poles)",
+                     FLEXARM_FF_MAX_TAPS);
+        } else if (fa__rt_block(&d->fhat, o->T, d->traj_order, &d->tipref_rem, &d->tipref) != 0) {
             d->has_ff = 0;
             snprintf(d->ff_note, sizeof d->ff_note, "tip reference filter does not fit the real-time block");
         }
@@ -457,7 +482,8 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
             fa_poly Pp = fa_poly_from_coeffs(d->P, 2);
             d->mass_ref[i].num = fa_poly_mul(&Pp, &d->num[i]);
             d->mass_ref[i].den = d->ghat.den;
-            d->mass_ref_ok[i] = fa__rt_block(&d->mass_ref[i], o->T, NULL, NULL, &d->mass_ref_rt[i]) == 0;
+            d->mass_ref_ok[i] =
+                fa__rt_block(&d->mass_ref[i], o->T, d->traj_order, &d->mass_ref_rem[i], &d->mass_ref_rt[i]) == 0;
         }
         /* trajectory sizing (eq. 52): deflection ~ sum c_k P_p^(k) */
         int im = o->deflection_mass >= 1 && o->deflection_mass <= n ? o->deflection_mass - 1 : n - 1;
@@ -492,9 +518,13 @@ static double fa__peak_deflection(const fa_design *d, const fa_parabola_coeffs *
     const fa_design_opts *o = &d->opts;
     int im = o->deflection_mass >= 1 && o->deflection_mass <= d->n ? o->deflection_mass - 1 : d->n - 1;
     fa_rat dt = fa__deflection_tf(d, im);
-    double Tf = d->T / 10.0;
+    double Tf = d->T / 10.0, tb[FLEXARM_FF_MAX_EVENTS], jb[FLEXARM_FF_MAX_EVENTS];
     fa_feedforward_coeffs rt;
-    if (fa__rt_block(&dt, Tf, NULL, NULL, &rt) != 0) return NAN;
+    fa_rat rem;
+    int order = qc ? FLEXARM_QPARABOLA_ORDER : FLEXARM_PARABOLA_ORDER;
+    int nb = qc ? fa_qparabola_breaks(qc, tb, jb) : fa_parabola_breaks(pc, tb, jb);
+    if (fa__rt_block(&dt, Tf, order, &rem, &rt) != 0 || fa_feedforward_schedule(&rt, &rem, Tf, order, nb, tb, jb) != 0)
+        return NAN;
     fa_feedforward_state st;
     fa_traj_sample p0 = qc ? fa_qparabola_eval(qc, 0.0) : fa_parabola_eval(pc, 0.0);
     fa_feedforward_reset(&rt, &st, &p0);

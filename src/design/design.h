@@ -25,6 +25,7 @@
 #include "model/arm.h"
 #include "model/discretize.h"
 #include "flexarm/feedforward.h"
+#include "flexarm/qparabola.h"
 #include "model/poly.h"
 
 #define FA_DESIGN_MAX_POLES (2 * FA_MAX_MASSES)
@@ -44,6 +45,9 @@ typedef struct {
     double deflection_limit;    /* [rad], 0 = no sizing */
     int deflection_mass;        /* deflection = θm - θ_i for this mass (1..n); 0 = tip */
     double corner_fraction;     /* quasi-parabola: share of the limit left to jerk/snap, 0 = 0.1 */
+    /* the trajectory's piecewise-constant derivative the real-time blocks are built for:
+     * 0 step, 2 parabola, 4 quasi-parabola; -1 = 2 when the arm allows it, else 4 */
+    int traj_order;
 } fa_design_opts;
 
 /* defaults: T = 3 ms, no inner model, tip deflection, no limit */
@@ -88,8 +92,10 @@ typedef struct {
     double P[3];                /* Taylor part of prod (b_j + s)/(b_j - s) */
     fa_rat ghat;                /* ĝ_n(s) (eq. 48) */
     fa_rat fhat;                /* f̂(s) = g_n ĝ_n (eq. 49) */
-    fa_rat_split ghat_split, fhat_split;
-    fa_ztf ghat_proper_z, fhat_proper_z;   /* triangle hold at T */
+    fa_rat_split ghat_split, fhat_split;   /* eq. 50, for the report */
+    int ff_min_order;           /* derivatives of the trajectory ĝ_n needs (its relative degree) */
+    int traj_order;             /* what the real-time blocks are built for (fa_design_opts) */
+    fa_rat ff_rem, tipref_rem;  /* their remainders R (feedforward.h), for the schedule */
     int has_Nz;                 /* eq. 46 (only when ĝ_n has polynomial part <= s^2) */
     fa_ztf Nz;                  /* z^-1 N(z): N(z) itself is non-causal by one sample */
     /* -- Υ(s) and mass references (eqs. 60-61, 70) -- */
@@ -97,6 +103,7 @@ typedef struct {
     fa_rat mass_ref[FA_MAX_MASSES];   /* g_i ĝ_n: Θ_ir = mass_ref_i P_p */
     int mass_ref_ok[FA_MAX_MASSES];   /* polynomial part within s^4 and SOS fit */
     fa_feedforward_coeffs mass_ref_rt[FA_MAX_MASSES];
+    fa_rat mass_ref_rem[FA_MAX_MASSES];
     /* -- payload (eq. 67): det(M) d(s) = d_fixed(s) + m_n d_mass(s) -- */
     double tip_mass, detM;
     fa_poly d_fixed, d_mass;
@@ -140,6 +147,13 @@ double fa_design_parabola_peak_deflection(const fa_design *d, double distance, d
 /* The same for the quasi-parabola of include/flexarm/qparabola.h (acceleration acc,
  * snap bound `snap`), valid for every arm with a feedforward. */
 double fa_design_qparabola_peak_deflection(const fa_design *d, double distance, double acc, double snap);
+
+/* The breakpoint taps of a real-time block for one move (include/flexarm/feedforward.h):
+ * the trajectory's derivative `order` jumps by jump[b] at t_b[b] >= 0 [s], time 0 being
+ * the block's reset and T its step period; rem is the block's remainder from the design.
+ * 0, or -1 (order differs from the block's, too many breakpoints, bad input). */
+int fa_feedforward_schedule(fa_feedforward_coeffs *rt, const fa_rat *rem, double T, int order, int n_breaks,
+                            const double *t_b, const double *jump);
 
 void fa_design_print(const fa_design *d, FILE *f);
 /* Pieces of the C-header emitters (here and src/emit/emit.c): an fa_real literal, an

@@ -170,7 +170,6 @@ static int fa__scheme2(const fa_config *c, const fa_design *d, const fa_design *
                                       "[scheme] type = 2: explicit ff_coeffs (ĝ'' on the reduced plant) need a static "
                                       "compensator; use feedforward = design"), -1;
         for (int k = 0; k < FLEXARM_FF_NPOLY; k++) ctl->outer.ff.c[k] *= c0;
-        ctl->outer.ff.proper.gain *= c0;
     }
     return 0;
 }

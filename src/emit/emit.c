@@ -125,12 +125,12 @@ static void fa__emit_trajectory(FILE *f, const fa_controllers *ctl)
 int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, const fa_design *d, FILE *f)
 {
     int maxsec = ctl->inner.a.n_sections;
-    const fa_sos_coeffs *all[] = {&ctl->inner.b, &ctl->outer.scheme1.r, &ctl->outer.ff.proper,
-                                  &ctl->outer.tip_filter.proper, &ctl->outer.scheme2.loop};
+    const fa_sos_coeffs *all[] = {&ctl->inner.b, &ctl->outer.scheme1.r, &ctl->outer.ff.poles,
+                                  &ctl->outer.tip_filter.poles, &ctl->outer.scheme2.loop};
     for (size_t k = 0; k < sizeof all / sizeof all[0]; k++)
         if (all[k]->n_sections > maxsec) maxsec = all[k]->n_sections;
     for (int i = 0; i < ctl->n_masses; i++)
-        if (ctl->outer.mass_ref[i].proper.n_sections > maxsec) maxsec = ctl->outer.mass_ref[i].proper.n_sections;
+        if (ctl->outer.mass_ref[i].poles.n_sections > maxsec) maxsec = ctl->outer.mass_ref[i].poles.n_sections;
     (void)d;
     if (maxsec < 1) maxsec = 1;
     /* the header goes into firmware: MIT, like include/flexarm (LICENSE) */

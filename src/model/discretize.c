@@ -39,6 +39,69 @@ static int fa__mapped_den(const fa_poly *den, double T, fa_poly *a)
     return 0;
 }
 
+/* Balanced controllable canonical form of a proper G = num/den (den monic, degree n > 0):
+ * x' = A x + B u, y = C x + D u.  Balancing keeps the exponentials accurate when the
+ * coefficients spread widely.  A is n x n (caller frees); 0 or -1. */
+static int fa__rat_ss(const fa_poly *num, const fa_poly *den, gsl_matrix **A, double *B, double *C, double *D)
+{
+    int n = den->deg;
+    *D = num->deg == n ? num->c[n] : 0.0;
+    fa_poly np = *num;
+    if (num->deg == n) {
+        fa_poly t = fa_poly_scale(den, *D);
+        np = fa_poly_sub(num, &t);
+    }
+    gsl_matrix *Ab = gsl_matrix_calloc((size_t)n, (size_t)n);
+    gsl_vector *Dbal = gsl_vector_alloc((size_t)n);
+    if (!Ab || !Dbal) {
+        if (Ab) gsl_matrix_free(Ab);
+        if (Dbal) gsl_vector_free(Dbal);
+        return -1;
+    }
+    for (int i = 0; i + 1 < n; i++) gsl_matrix_set(Ab, (size_t)i, (size_t)i + 1, 1.0);
+    for (int j = 0; j < n; j++) gsl_matrix_set(Ab, (size_t)n - 1, (size_t)j, -den->c[j]);
+    gsl_linalg_balance_matrix(Ab, Dbal);
+    for (int i = 0; i < n; i++) {
+        double di = gsl_vector_get(Dbal, (size_t)i);
+        B[i] = (i == n - 1 ? 1.0 : 0.0) / di;
+        C[i] = (i <= np.deg ? np.c[i] : 0.0) * di;
+    }
+    gsl_vector_free(Dbal);
+    *A = Ab;
+    return 0;
+}
+
+static int fa__expm(const gsl_matrix *M, gsl_matrix *E)
+{
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    int st = gsl_linalg_exponential_ss(M, E, GSL_PREC_DOUBLE);
+    gsl_set_error_handler(old);
+    return st == GSL_SUCCESS ? 0 : -1;
+}
+
+/* y = M x (n x n) */
+static void fa__matvec(const gsl_matrix *M, const double *x, double *y, int n)
+{
+    for (int i = 0; i < n; i++) {
+        double acc = 0.0;
+        for (int j = 0; j < n; j++) acc += gsl_matrix_get(M, (size_t)i, (size_t)j) * x[j];
+        y[i] = acc;
+    }
+}
+
+/* b = a(z^-1) * sum_k h_k z^-k truncated at degree deg (exact when the series is b/a) */
+static fa_poly fa__num_from_impulse(const fa_poly *a, const double *h, int deg)
+{
+    fa_poly b = fa_poly_const(0.0);
+    b.deg = deg;
+    for (int k = 0; k <= deg; k++) {
+        double s = 0.0;
+        for (int j = 0; j <= k && j <= a->deg; j++) s += a->c[j] * h[k - j];
+        b.c[k] = s;
+    }
+    return b;
+}
+
 /* Exact hold equivalent by the augmented matrix exponential.  hold: 0 = ZOH,
  * 1 = triangle (non-causal first-order) hold. */
 static int fa__c2d_hold(const fa_rat *g, double T, int hold, fa_ztf *out)
@@ -51,86 +114,88 @@ static int fa__c2d_hold(const fa_rat *g, double T, int hold, fa_ztf *out)
         out->a = fa_poly_const(1.0);
         return 0;
     }
-    /* controllable canonical form: x' = A x + B u, y = C x + D u */
-    double Dft = num.deg == n ? num.c[n] : 0.0;
-    fa_poly np = num;
-    if (num.deg == n) {
-        fa_poly t = fa_poly_scale(&den, Dft);
-        np = fa_poly_sub(&num, &t);
-    }
+    double Bv[FA_POLY_MAX], Cv[FA_POLY_MAX], Dft;
+    gsl_matrix *Ab = NULL;
+    if (fa__rat_ss(&num, &den, &Ab, Bv, Cv, &Dft)) return -1;
     int ext = hold == 0 ? 1 : 2;
     int N = n + ext;
     gsl_matrix *Aug = gsl_matrix_calloc((size_t)N, (size_t)N);
     gsl_matrix *E = gsl_matrix_alloc((size_t)N, (size_t)N);
-    gsl_matrix *Ab = gsl_matrix_calloc((size_t)n, (size_t)n);
-    gsl_vector *Dbal = gsl_vector_alloc((size_t)n);
-    if (!Aug || !E || !Ab || !Dbal) goto fail;
-    for (int i = 0; i + 1 < n; i++) gsl_matrix_set(Ab, (size_t)i, (size_t)i + 1, 1.0);
-    for (int j = 0; j < n; j++) gsl_matrix_set(Ab, (size_t)n - 1, (size_t)j, -den.c[j]);
-    /* balancing keeps the exponential accurate when the coefficients spread widely */
-    gsl_linalg_balance_matrix(Ab, Dbal);
-    double Bv[FA_POLY_MAX], Cv[FA_POLY_MAX];
-    for (int i = 0; i < n; i++) {
-        double di = gsl_vector_get(Dbal, (size_t)i);
-        Bv[i] = (i == n - 1 ? 1.0 : 0.0) / di;
-        Cv[i] = (i <= np.deg ? np.c[i] : 0.0) * di;
-    }
+    gsl_matrix_view Ev;
+    if (!Aug || !E) goto fail;
     for (int i = 0; i < n; i++) {
         for (int j = 0; j < n; j++) gsl_matrix_set(Aug, (size_t)i, (size_t)j, gsl_matrix_get(Ab, (size_t)i, (size_t)j) * T);
         gsl_matrix_set(Aug, (size_t)i, (size_t)n, Bv[i] * T);
     }
     if (hold == 1) gsl_matrix_set(Aug, (size_t)n, (size_t)n + 1, T);
-    {
-        gsl_error_handler_t *old = gsl_set_error_handler_off();
-        int st = gsl_linalg_exponential_ss(Aug, E, GSL_PREC_DOUBLE);
-        gsl_set_error_handler(old);
-        if (st != GSL_SUCCESS) goto fail;
-    }
+    if (fa__expm(Aug, E)) goto fail;
     /* x_{k+1} = Φ x_k + Γa u_k + Γb u_{k+1}; with w = x - Γb u:
      * w_{k+1} = Φ w_k + (Γa + Φ Γb) u_k,  y_k = C w_k + (D + C Γb) u_k */
-    double G1[FA_POLY_MAX], Gb[FA_POLY_MAX], Gw[FA_POLY_MAX], v[FA_POLY_MAX], t[FA_POLY_MAX];
+    double G1[FA_POLY_MAX], Gb[FA_POLY_MAX], v[FA_POLY_MAX], t[FA_POLY_MAX];
     for (int i = 0; i < n; i++) {
         G1[i] = gsl_matrix_get(E, (size_t)i, (size_t)n);
         Gb[i] = hold == 1 ? gsl_matrix_get(E, (size_t)i, (size_t)n + 1) / T : 0.0;
     }
-    for (int i = 0; i < n; i++) {
-        double s = G1[i] - Gb[i];
-        for (int j = 0; j < n; j++) s += gsl_matrix_get(E, (size_t)i, (size_t)j) * Gb[j];
-        Gw[i] = s;
-    }
+    Ev = gsl_matrix_submatrix(E, 0, 0, (size_t)n, (size_t)n);
+    fa__matvec(&Ev.matrix, Gb, t, n);
+    for (int i = 0; i < n; i++) v[i] = G1[i] - Gb[i] + t[i];
     double h[FA_POLY_MAX + 1];
     h[0] = Dft;
     for (int i = 0; i < n; i++) h[0] += Cv[i] * Gb[i];
-    memcpy(v, Gw, sizeof(double) * (size_t)n);
     for (int k = 1; k <= n; k++) {
         double s = 0.0;
         for (int i = 0; i < n; i++) s += Cv[i] * v[i];
         h[k] = s;
-        for (int i = 0; i < n; i++) {
-            double acc = 0.0;
-            for (int j = 0; j < n; j++) acc += gsl_matrix_get(E, (size_t)i, (size_t)j) * v[j];
-            t[i] = acc;
-        }
+        fa__matvec(&Ev.matrix, v, t, n);
         memcpy(v, t, sizeof(double) * (size_t)n);
     }
-    gsl_matrix_free(Aug); gsl_matrix_free(E); gsl_matrix_free(Ab); gsl_vector_free(Dbal);
-    Aug = E = Ab = NULL; Dbal = NULL;
+    gsl_matrix_free(Aug); gsl_matrix_free(E); gsl_matrix_free(Ab);
     if (fa__mapped_den(&den, T, &out->a) != 0) return -1;
     /* numerator = a(z^-1) * sum h_k z^-k, truncated at order n (exact: the rest is 0) */
-    out->b = fa_poly_const(0.0);
-    out->b.deg = n;
-    for (int k = 0; k <= n; k++) {
-        double s = 0.0;
-        for (int j = 0; j <= k; j++) s += out->a.c[j] * h[k - j];
-        out->b.c[k] = s;
-    }
+    out->b = fa__num_from_impulse(&out->a, h, n);
     return 0;
 fail:
     if (Aug) gsl_matrix_free(Aug);
     if (E) gsl_matrix_free(E);
-    if (Ab) gsl_matrix_free(Ab);
-    if (Dbal) gsl_vector_free(Dbal);
+    gsl_matrix_free(Ab);
     return -1;
+}
+
+int fa_c2d_impulse_delayed(const fa_rat *g, double T, double theta, fa_ztf *out)
+{
+    fa_poly num, den;
+    if (!(T > 0.0) || !(theta >= 0.0) || fa__rat_norm(g, &num, &den) != 0) return -1;
+    int n = den.deg;
+    if (n == 0 || num.deg >= n) return -1;   /* strictly proper only: h has no impulse */
+    double Bv[FA_POLY_MAX], Cv[FA_POLY_MAX], Dft, v[FA_POLY_MAX], t[FA_POLY_MAX], h[FA_POLY_MAX];
+    gsl_matrix *Ab = NULL;
+    if (fa__rat_ss(&num, &den, &Ab, Bv, Cv, &Dft)) return -1;
+    gsl_matrix *M = gsl_matrix_alloc((size_t)n, (size_t)n), *E = gsl_matrix_alloc((size_t)n, (size_t)n);
+    int rc = -1;
+    if (!M || !E) goto done;
+    /* v = e^{A θ} B, then h_k = C e^{A T k} v */
+    gsl_matrix_memcpy(M, Ab);
+    gsl_matrix_scale(M, theta);
+    if (fa__expm(M, E)) goto done;
+    fa__matvec(E, Bv, v, n);
+    gsl_matrix_memcpy(M, Ab);
+    gsl_matrix_scale(M, T);
+    if (fa__expm(M, E)) goto done;
+    for (int k = 0; k < n; k++) {
+        double s = 0.0;
+        for (int i = 0; i < n; i++) s += Cv[i] * v[i];
+        h[k] = s;
+        fa__matvec(E, v, t, n);
+        memcpy(v, t, sizeof(double) * (size_t)n);
+    }
+    if (fa__mapped_den(&den, T, &out->a) != 0) goto done;
+    out->b = fa__num_from_impulse(&out->a, h, n - 1);
+    rc = 0;
+done:
+    if (M) gsl_matrix_free(M);
+    if (E) gsl_matrix_free(E);
+    gsl_matrix_free(Ab);
+    return rc;
 }
 
 int fa_c2d_zoh(const fa_rat *g, double T, fa_ztf *out) { return fa__c2d_hold(g, T, 0, out); }

@@ -35,6 +35,11 @@ typedef struct {
 int fa_c2d_zoh(const fa_rat *g, double T, fa_ztf *out);
 int fa_c2d_triangle(const fa_rat *g, double T, fa_ztf *out);
 int fa_c2d_tustin(const fa_rat *g, double T, fa_ztf *out);
+/* The modified z-transform of a strictly proper G delayed by θ within a sample:
+ * b(z^-1)/a(z^-1) = sum_k h(k T + θ) z^-k, h the impulse response of G, θ >= 0;
+ * a = prod(1 - e^{p T} z^-1) exactly, b of degree deg(den) - 1.  It is the sampled
+ * response to an impulse at θ before a sampling instant. */
+int fa_c2d_impulse_delayed(const fa_rat *g, double T, double theta, fa_ztf *out);
 
 /* Inner motor loop (eq. 36): M(z) = a(z) m(z) / (1 + a(z) b(z) m(z)), with
  * m(z) = z^-delay * ZOH[(K/J) / (s (s + V/J))].  a, b: z^-1 coefficient arrays of

@@ -435,6 +435,7 @@ int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *
     o.n_inner_b = c->inner_b.n; o.n_inner_b_den = c->inner_b_den.n;
     o.inner_delay = c->inner_delay;
     if (fa_config_given(c, "trajectory", "max_deflection")) o.deflection_limit = c->traj_max_deflection;
+    o.traj_order = fa_traj_kind_order(c->traj_kind);
     if (fa_design_arm(arm, &o, d, why, sizeof why)) {
         const char *const *k = fa__design_key(why);
         if (k) return fa_config_error_at(c, k[1], k[2], err, errlen, "design failed ([%s] %s): %s", k[1], k[2], why), -1;
@@ -443,6 +444,8 @@ int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *
     }
     return 0;
 }
+
+static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa_controllers *ctl);
 
 int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
 {
@@ -517,13 +520,15 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     if (c->ff_kind == FA_FF_EXPLICIT) {
         fa_real poly[FLEXARM_FF_NPOLY];
         for (int k = 0; k < c->ff_coeffs.n; k++) poly[k] = c->ff_coeffs.v[k];
-        fa_feedforward_init(&ctl->outer.ff, poly, c->ff_coeffs.n, NULL);
+        fa_feedforward_init(&ctl->outer.ff, poly, c->ff_coeffs.n);
     } else if (c->ff_kind == FA_FF_DESIGN) {
         if (!d->has_ff) {
+            int move = d->ff_min_order > d->traj_order && d->n_imag == 0;
+            int rc = fa_config_error_at(c, move ? "trajectory" : "scheme", move ? "type" : "feedforward", err, errlen,
+                                        "[scheme] feedforward = design: %s%s", d->ff_note,
+                                        move ? "" : "; give feedforward = explicit or none");
             free(d);
-            return fa_config_error_at(c, "scheme", "feedforward", err, errlen,
-                                      "[scheme] feedforward = design: the tip transfer function has zeros on the "
-                                      "imaginary axis; give feedforward = explicit or none"), -1;
+            return rc;
         }
         ctl->outer.ff = dff->ff;
     }
@@ -532,8 +537,52 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     ctl->outer.use_tip_filter = c->ff_kind == FA_FF_DESIGN && dff->n_nmp > 0;
     if (ctl->outer.use_tip_filter) ctl->outer.tip_filter = dff->tipref;
     int rc = fa_schemes_build(c, d, dff, ctl, err, errlen);
+    if (rc == 0 && c->exp_kind == FA_EXP_TIP_TRAJECTORY && fa__schedule_feedforward(c, dff, ctl) != 0)
+        rc = fa_config_error_at(c, "trajectory", "type", err, errlen,
+                                "[trajectory] the feedforward cannot be scheduled for this move (more than %d "
+                                "breakpoints, or a move starting before t = 0)", FLEXARM_FF_MAX_EVENTS);
     free(d);
     return rc;
+}
+
+int fa_traj_kind_order(int kind)
+{
+    return kind == FA_TRAJ_QUASI_PARABOLIC ? FLEXARM_QPARABOLA_ORDER
+         : kind == FA_TRAJ_STEP            ? FLEXARM_STEP_ORDER
+                                           : FLEXARM_PARABOLA_ORDER;
+}
+
+int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, double *jump)
+{
+    fa_real tb[FLEXARM_QPARABOLA_MAX_BREAKS], jb[FLEXARM_QPARABOLA_MAX_BREAKS];
+    int n;
+    if (ctl->traj_kind == FA_TRAJ_STEP) {
+        if (ctl->traj_end == ctl->traj_start) return 0;
+        t[0] = ctl->traj_t0;
+        jump[0] = ctl->traj_end - ctl->traj_start;
+        return 1;
+    }
+    n = ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? fa_qparabola_breaks(&ctl->qparabola, tb, jb)
+                                                   : fa_parabola_breaks(&ctl->parabola, tb, jb);
+    for (int b = 0; b < n; b++) { t[b] = tb[b]; jump[b] = jb[b]; }
+    return n;
+}
+
+/* The breakpoint taps of every trajectory-fed block for the configured move: the blocks
+ * step at the outer period from t = 0 (fa_runner_outer_step). */
+static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa_controllers *ctl)
+{
+    double t[FLEXARM_QPARABOLA_MAX_BREAKS], jump[FLEXARM_QPARABOLA_MAX_BREAKS];
+    double T = ctl->outer_ratio * c->inner_period;
+    int order = fa_traj_kind_order(ctl->traj_kind);
+    int n = fa_controllers_trajectory_breaks(ctl, t, jump);
+    fa_outer_coeffs *o = &ctl->outer;
+    if (o->use_feedforward && fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, t, jump)) return -1;
+    if (o->use_tip_filter && fa_feedforward_schedule(&o->tip_filter, &dff->tipref_rem, T, order, n, t, jump)) return -1;
+    if (o->scheme == 3)
+        for (int i = 0; i < ctl->n_masses; i++)
+            if (fa_feedforward_schedule(&o->mass_ref[i], &dff->mass_ref_rem[i], T, order, n, t, jump)) return -1;
+    return 0;
 }
 
 fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t)

@@ -52,6 +52,11 @@ int fa_config_design(const fa_config *cfg, const fa_arm *arm, fa_design *d, char
 int fa_controllers_build(const fa_config *cfg, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen);
 
 /* The configured tip trajectory at time t, and its duration. */
+/* The piecewise-constant derivative of a trajectory kind (0 step, 2 parabola, 4 quasi-parabola). */
+int fa_traj_kind_order(int kind);
+/* The configured move's breakpoints: that derivative jumps by jump[b] at t[b] [s]; their
+ * number (room for FLEXARM_QPARABOLA_MAX_BREAKS). */
+int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, double *jump);
 fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t);
 double fa_controllers_trajectory_duration(const fa_controllers *ctl);
 
