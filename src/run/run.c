@@ -435,7 +435,8 @@ int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *
     o.n_inner_b = c->inner_b.n; o.n_inner_b_den = c->inner_b_den.n;
     o.inner_delay = c->inner_delay;
     if (fa_config_given(c, "trajectory", "max_deflection")) o.deflection_limit = c->traj_max_deflection;
-    o.traj_order = fa_traj_kind_order(c->traj_kind);
+    /* blocks for the configured move; a motor step has none, so the arm picks */
+    o.traj_order = c->exp_kind == FA_EXP_TIP_TRAJECTORY ? fa_traj_kind_order(c->traj_kind) : -1;
     if (fa_design_arm(arm, &o, d, why, sizeof why)) {
         const char *const *k = fa__design_key(why);
         if (k) return fa_config_error_at(c, k[1], k[2], err, errlen, "design failed ([%s] %s): %s", k[1], k[2], why), -1;
