@@ -127,6 +127,18 @@ static int fa__scheme2(const fa_config *c, const fa_design *d, const fa_design *
     char why[512];
     if (fa_scheme2_reduce(&g, &sp, why, sizeof why))
         return fa_config_error_at(c, "scheme", "type", err, errlen, "[scheme] type = 2: %s", why), -1;
+    /* Scheme 2 cannot move its fixed poles (the zeros of 1 - g_n).  For an undamped beam they
+     * lie on the imaginary axis; with the exact decoupling the motor no longer feels the
+     * beam, nothing damps them, and the inner loop's lag drives them unstable (the two-mass
+     * arm: a 6.5 Hz oscillation that grows to the current limit; docs/reproduction.md). */
+    if (c->inner_decoupling == FA_DECOUPLE_EXACT && c->exp_kind == FA_EXP_TIP_TRAJECTORY)
+        for (int i = 0; i < sp.n_fixed; i++)
+            if (cimag(sp.fixed[i]) != 0.0 && fabs(creal(sp.fixed[i])) <= 1e-9 * cabs(sp.fixed[i]))
+                return fa_config_error_at(c, "inner", "decoupling", err, errlen,
+                                          "[inner] decoupling = exact with [scheme] type = 2: the scheme's fixed poles "
+                                          "(±j%.4g rad/s) are undamped, and without the coupling to the motor the inner "
+                                          "loop's lag makes them unstable; use decoupling = constant or another scheme",
+                                          fabs(cimag(sp.fixed[i]))), -1;
     int cn = fa__trimmed_deg(&sp.comp.num), cd = fa__trimmed_deg(&sp.comp.den);
     int static_comp = cn == 0 && cd == 0;
     double c0 = sp.comp.num.c[0] / sp.comp.den.c[0];
