@@ -139,7 +139,8 @@ START_TEST(test_ideal_same_response)
     for (int i = 0; i < N_SLOW; i++) sets[k++] = slow[i];
     load_sets(c, FA_TEST_DATA("two_mass_scheme1.ini"), sets, k, NULL, 0, NULL);   /* §6.2.2 PD */
     simulate(c, &r[0]);
-    load_sets(c, FA_TEST_DATA("two_mass_scheme2.ini"), sets, k, NULL, 0, NULL);
+    /* scheme 2 refuses the exact decoupling on this arm (its fixed poles, tests/test_scheme2_decoupling.c) */
+    load_sets(c, FA_TEST_DATA("two_mass_scheme2.ini"), sets, k, NULL, 0, "inner.decoupling=constant");
     simulate(c, &r[1]);
     load_sets(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, k, NULL, 0, "scheme.period=0.003");
     simulate(c, &r[2]);
@@ -153,10 +154,7 @@ START_TEST(test_ideal_same_response)
     for (int i = 0; i < 3; i++) {
         ck_assert_double_lt(r[i].m.peak_current, 1.0);
         ck_assert_double_lt(r[i].m.tip_max_tracking_error, 7e-3);
-        /* scheme 2's fixed poles ±j41.02 sit on the imaginary axis for this undamped beam; the
-         * real inner loop pushes them slightly to the right and the 41 rad/s mode grows over
-         * seconds (docs/reproduction.md), so its end value is not a steady state */
-        if (i != 1) ck_assert_double_lt(fabs(r[i].m.tip_sse), 5e-4);
+        ck_assert_double_lt(fabs(r[i].m.tip_sse), 5e-4);
     }
     free(c);
 }
