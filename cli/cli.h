@@ -32,6 +32,9 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg);
 
 /* mkdir -p; 0 or -1 with errno set (cli/common.c, like the two above) */
 int fa_cli_mkdir_p(const char *path);
+/* The output directory: --out, or out/<config name>; 0, or 2 with a message when it does not
+ * fit dir (len >= FA_PATH_MAX: never cut, so the output never lands elsewhere). */
+int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t len);
 
 /* The subcommands; each takes the arguments after its name. */
 int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */

@@ -5,23 +5,38 @@
 #include <errno.h>
 #include <getopt.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
 #include "cli.h"
 #include "config/config.h"
 
+int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t len)
+{
+    int n = a->out ? snprintf(dir, len, "%s", a->out) : snprintf(dir, len, "out/%s", cfg->name);
+    if (n < 0 || (size_t)n >= len || (size_t)n + 32 > FA_PATH_MAX) {
+        fprintf(stderr, "flexarm-run: error: the output directory is longer than %d characters\n", FA_PATH_MAX - 32);
+        return 2;
+    }
+    if (!dir[0]) { fprintf(stderr, "flexarm-run: error: --out is empty\n"); return 2; }
+    return 0;
+}
+
 int fa_cli_mkdir_p(const char *path)
 {
-    char tmp[FA_NAME_MAX * 2];
-    snprintf(tmp, sizeof tmp, "%s", path);
+    char *tmp = strdup(path);
+    int rc;
+    if (!tmp) return -1;
     for (char *p = tmp + 1; *p; p++) {
         if (*p != '/') continue;
         *p = '\0';
-        if (mkdir(tmp, 0777) && errno != EEXIST) return -1;
+        if (mkdir(tmp, 0777) && errno != EEXIST) { free(tmp); return -1; }
         *p = '/';
     }
-    return mkdir(tmp, 0777) && errno != EEXIST ? -1 : 0;
+    rc = mkdir(tmp, 0777) && errno != EEXIST ? -1 : 0;
+    free(tmp);
+    return rc;
 }
 
 static const struct option fa__long_opts[] = {

@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 
 #include "cli.h"
+#include "config/ini.h"
 #include "rig/rig_session.h"
 #include "run/run.h"
 #include "rig/virtual_rig.h"
@@ -17,7 +18,7 @@
 
 static int cmd_rig(int argc, char **argv)
 {
-    char err[1024], dir[FA_NAME_MAX * 2];
+    char err[1024], dir[FA_PATH_MAX], name[4 * FA_PROTO_NAME_LEN];
     int rc;
     fa_cli_args a;
     fa_arm arm;
@@ -29,8 +30,7 @@ static int cmd_rig(int argc, char **argv)
     if ((rc = fa_cli_parse_common(argc, argv, "rig", FA__RIG_OPTS, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 2; goto out; }
-    if (a.out) snprintf(dir, sizeof dir, "%s", a.out);
-    else snprintf(dir, sizeof dir, "out/%s", cfg->name);
+    if ((rc = fa_cli_out_dir(&a, cfg, dir, sizeof dir))) goto out;
     if (fa_cli_mkdir_p(dir)) { fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno)); rc = 1; goto out; }
     memset(&so, 0, sizeof so);
     so.device = a.device;
@@ -40,7 +40,7 @@ static int cmd_rig(int argc, char **argv)
     if (rc) fprintf(stderr, "%s\n", err);
     if (!a.quiet && (rc == 0 || res->periods > 0)) {
         if (rc == 0) fa_metrics_print(stdout, cfg, &res->metrics);
-        printf("  rig %s: %ld periods, %ld overruns, %ld samples missed, %ld corrupt frames\n", res->rig_name, res->periods,
+        printf("  rig %s: %ld periods, %ld overruns, %ld samples missed, %ld corrupt frames\n", fa_ini_escape(res->rig_name, name, sizeof name), res->periods,
                res->overruns, res->samples_missed, res->frames_corrupt);
         printf("  jitter p50/p99/max %.1f/%.1f/%.1f us, latency p50/p99/max %.1f/%.1f/%.1f us\n", res->jitter_p50_us,
                res->jitter_p99_us, res->jitter_max_us, res->latency_p50_us, res->latency_p99_us, res->latency_max_us);

@@ -20,7 +20,7 @@ int fa_cli_run(int argc, char **argv)
     fa_sim sim;
     fa_sim_opts so;
     fa_metrics m;
-    char err[1024], dir[FA_NAME_MAX * 2], path[FA_NAME_MAX * 3];
+    char err[1024] = "", dir[FA_PATH_MAX], path[FA_PATH_MAX + 32];
     int rc;
     if (!cfg) return 1;
     if ((rc = fa_cli_parse_common(argc, argv, "run", FA_OPT_CONFIG | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_DEVICE, &a)) ||
@@ -48,13 +48,11 @@ int fa_cli_run(int argc, char **argv)
     }
     fa_config_sim_opts(cfg, &so);
     if (fa_sim_init(&sim, &arm, &so, err, sizeof err)) { fprintf(stderr, "%s: %s\n", cfg->path, err); free(cfg); return 1; }
-    if (a.out) snprintf(dir, sizeof dir, "%s", a.out);
-    else snprintf(dir, sizeof dir, "out/%s", cfg->name);
-    if (fa_cli_mkdir_p(dir)) {
-        fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno));
+    if ((rc = fa_cli_out_dir(&a, cfg, dir, sizeof dir)) || fa_cli_mkdir_p(dir)) {
+        if (!rc) fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno));
         fa_sim_free(&sim);
         free(cfg);
-        return 1;
+        return rc ? rc : 1;
     }
     FILE *trace = NULL;
     if (cfg->write_trace) {
@@ -65,17 +63,17 @@ int fa_cli_run(int argc, char **argv)
     fa_plant_io io = fa_sim_plant_io(&sim);
     fa_run_opts ro = {trace, cfg->trace_decimate, a.quiet, !a.quiet && isatty(2) && cfg->sim_duration > 20.0};
     rc = fa_run(cfg, &ctl, &io, &ro, &m, err, sizeof err);
-    if (trace && fclose(trace)) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", path); rc = 1; }
+    if (rc) fprintf(stderr, "%s: %s\n", cfg->path, err);   /* err is set exactly when fa_run failed */
+    if (trace && (ferror(trace) | fclose(trace))) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", path); rc = 1; }
     snprintf(path, sizeof path, "%s/summary.ini", dir);
     FILE *sf = fopen(path, "w");
     if (!sf) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", path, strerror(errno)); rc = 1; }
     else {
         fa_metrics_write_ini(sf, cfg, &ctl, &m);
         fprintf(sf, "status = %s\n", rc ? "failed" : "ok");
-        if (fclose(sf)) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", path); rc = 1; }
+        if (ferror(sf) | fclose(sf)) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", path); rc = 1; }
     }
-    if (rc) fprintf(stderr, "%s: %s\n", cfg->path, err);
-    else if (!a.quiet) {
+    if (!rc && !a.quiet) {
         fa_metrics_print(stdout, cfg, &m);
         printf("  wrote %s/trace.csv and %s/summary.ini\n", dir, dir);
     }

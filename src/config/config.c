@@ -1067,8 +1067,19 @@ int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, in
     p.err = err;
     p.errlen = errlen;
     if (errlen) err[0] = '\0';
+    if (strlen(path) >= sizeof cfg->path) {
+        snprintf(err, errlen, "%.64s...: error: config path longer than %d characters", path, FA_PATH_MAX - 1);
+        return 2;
+    }
     snprintf(cfg->path, sizeof cfg->path, "%s", path);
     fa__config_name(path, cfg->name, sizeof cfg->name);
+    /* the name is the default output directory out/<name>: it must stay one directory below out/ */
+    if (!cfg->name[0] || !strcmp(cfg->name, ".") || !strcmp(cfg->name, "..") || strchr(cfg->name, '\\')) {
+        char shown[64];
+        snprintf(err, errlen, "%s: error: the config's name '%s' (its file name without .ini) cannot name an output "
+                 "directory; rename the file", path, fa_ini_escape(cfg->name, shown, sizeof shown));
+        return 2;
+    }
 
     /* defaults through the same parser */
     p.origin = "(defaults)";

@@ -16,6 +16,7 @@
 
 #define FA_LIST_MAX (4 * FA_MAX_MASSES * FA_MAX_MASSES)   /* a 2n x 2n state-space matrix */
 #define FA_NAME_MAX 256
+#define FA_PATH_MAX 4096           /* longest config path and output directory */
 
 /* Bounds on what a config may ask for (docs/config.md): the shortest period, the most
  * samples of one run, the largest outer/inner period ratio.  They keep every computed count
@@ -42,7 +43,7 @@ typedef enum { FA_RIG_MODE_CURRENT = 0, FA_RIG_MODE_INNER = 1 } fa_rig_mode_kind
 typedef enum { FA_BEAM_MATRIX = 0, FA_BEAM_LUMPED_CANTILEVER = 1, FA_BEAM_TRANSFER_FUNCTION = 2, FA_BEAM_STATE_SPACE = 3 } fa_beam_model_kind;
 
 typedef struct {
-    char path[FA_NAME_MAX];    /* the file it came from */
+    char path[FA_PATH_MAX];    /* the file it came from */
     char name[FA_NAME_MAX];    /* config name: file name without directory and .ini */
 
     /* [beam] */

@@ -221,3 +221,37 @@ int fa_ini_parse(FILE *f, const char *origin, const fa_ini_handler *h, char *err
     free(r);
     return rc;
 }
+
+const char *fa_ini_escape(const char *s, char *buf, size_t len)
+{
+    size_t k = 0, n = strlen(s);
+    if (!len) return buf;
+    for (size_t i = 0; i < n; i++) {
+        unsigned char c = (unsigned char)s[i];
+        char e[5];
+        if (c == '\\') snprintf(e, sizeof e, "\\\\");
+        else if (c < 0x20 || c == 0x7f || c == ';' || c == '#' || (c == ' ' && (i == 0 || i + 1 == n)))
+            snprintf(e, sizeof e, "\\x%02x", c);
+        else { e[0] = (char)c; e[1] = '\0'; }
+        size_t l = strlen(e);
+        if (k + l + 1 > len) break;
+        memcpy(buf + k, e, l);
+        k += l;
+    }
+    buf[k] = '\0';
+    return buf;
+}
+
+const char *fa_c_comment_escape(const char *s, char *buf, size_t len)
+{
+    size_t k = 0;
+    if (!len) return buf;
+    for (size_t i = 0; s[i] && k + 3 < len; i++) {
+        unsigned char c = (unsigned char)s[i];
+        if (c == '*' && s[i + 1] == '/') { buf[k++] = '*'; buf[k++] = '\\'; }
+        else if (c == '/' && s[i + 1] == '*') { buf[k++] = '/'; buf[k++] = '\\'; }
+        else buf[k++] = (char)(c >= 0x20 && c < 0x7f ? c : '?');
+    }
+    buf[k] = '\0';
+    return buf;
+}

@@ -36,4 +36,13 @@ typedef struct {
  * "ORIGIN:LINE: error: ..." in err); -1 on a read error or out of memory (message in err). */
 int fa_ini_parse(FILE *f, const char *origin, const fa_ini_handler *h, char *err, size_t errlen);
 
+/* A string as an INI value that reads back as one line, the same text: control bytes, DEL,
+ * '\\', ';', '#' and leading or trailing spaces become \xHH (a backslash as \\).  Used for
+ * every string flexarm writes into summary.ini (config names and paths, the rig's name,
+ * failure messages) and for showing such strings on a terminal.  Returns buf (cut to len,
+ * which 4 * strlen(s) + 1 always holds). */
+const char *fa_ini_escape(const char *s, char *buf, size_t len);
+/* The same as C comment text: no "* /" (becomes "*\/"), no control or non-ASCII bytes. */
+const char *fa_c_comment_escape(const char *s, char *buf, size_t len);
+
 #endif

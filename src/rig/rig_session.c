@@ -15,6 +15,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include "config/ini.h"
 #include "rig/serial.h"
 
 #define FA__TRACE_RING 16384       /* rows buffered between the loop and the writer (16 s at 1 kHz) */
@@ -294,25 +295,27 @@ static int fa__handshake(fa__sess *s, fa_msg_hello *h)
 static int fa__check_hello(fa__sess *s, const fa_msg_hello *h, uint32_t period_us, int mode)
 {
     uint32_t cpr = fa_rig_counts_per_rev(s->cfg);
+    char name[4 * FA_PROTO_NAME_LEN];   /* the rig's name is the rig's to choose: shown escaped */
+    fa_ini_escape(h->name, name, sizeof name);
     if ((h->sensors & (FA_SENSOR_ENCODER | FA_SENSOR_TIP)) != (FA_SENSOR_ENCODER | FA_SENSOR_TIP)) {
-        fa__fail(s, 1, "rig '%s' on %s lacks a motor encoder or tip sensor (sensors 0x%02x)", h->name, s->device, h->sensors);
+        fa__fail(s, 1, "rig '%s' on %s lacks a motor encoder or tip sensor (sensors 0x%02x)", name, s->device, h->sensors);
         return -1;
     }
     if (h->n_intermediate + 1 != s->n) {
-        fa__fail(s, 1, "rig '%s' on %s measures %d masses, the config has %d", h->name, s->device, h->n_intermediate + 1, s->n);
+        fa__fail(s, 1, "rig '%s' on %s measures %d masses, the config has %d", name, s->device, h->n_intermediate + 1, s->n);
         return -1;
     }
     if (s->cfg->encoder_cpr > 0 && h->counts_per_rev != cpr) {
-        fa__fail(s, 1, "rig '%s' on %s has %lu encoder counts per revolution, the config says %lu", h->name, s->device,
+        fa__fail(s, 1, "rig '%s' on %s has %lu encoder counts per revolution, the config says %lu", name, s->device,
                  (unsigned long)h->counts_per_rev, (unsigned long)cpr);
         return -1;
     }
     if (!(h->modes & (1u << mode))) {
-        fa__fail(s, 1, "rig '%s' on %s does not offer %s mode", h->name, s->device, mode == FA_MODE_INNER ? "inner" : "current");
+        fa__fail(s, 1, "rig '%s' on %s does not offer %s mode", name, s->device, mode == FA_MODE_INNER ? "inner" : "current");
         return -1;
     }
     if (period_us < h->min_period_us || period_us > h->max_period_us) {
-        fa__fail(s, 1, "rig '%s' on %s accepts periods %lu..%lu us, the config needs %lu us", h->name, s->device,
+        fa__fail(s, 1, "rig '%s' on %s accepts periods %lu..%lu us, the config needs %lu us", name, s->device,
                  (unsigned long)h->min_period_us, (unsigned long)h->max_period_us, (unsigned long)period_us);
         return -1;
     }
@@ -368,10 +371,11 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
 {
     fa_metrics_write_ini(f, cfg, ctl, &res->metrics);
     fprintf(f, "status = %s\n", rc ? "failed" : "ok");
-    if (rc) fprintf(f, "failure = %s\n", res->failure);
+    char esc[4 * sizeof res->failure], name[4 * FA_PROTO_NAME_LEN];   /* as INI values (ini.h) */
+    if (rc) fprintf(f, "failure = %s\n", fa_ini_escape(res->failure, esc, sizeof esc));
     fprintf(f, "\n[rig]\nrig = %s\nmode = %s\nperiods = %ld\nsamples_missed = %ld\noverruns = %ld\n"
                "frames_ok = %ld\nframes_corrupt = %ld\ntrace_rows_lost = %ld\nsched_fifo = %s\nmlockall = %s\n",
-            res->rig_name, cfg->rig_mode == FA_RIG_MODE_INNER ? "inner" : "current", res->periods, res->samples_missed,
+            fa_ini_escape(res->rig_name, name, sizeof name), cfg->rig_mode == FA_RIG_MODE_INNER ? "inner" : "current", res->periods, res->samples_missed,
             res->overruns, res->frames_ok, res->frames_corrupt, res->trace_rows_lost, res->sched_fifo ? "yes" : "no",
             res->mlocked ? "yes" : "no");
     fprintf(f, "; |SAMPLE interval - T| at the host [us]\njitter_p50_us = %.1f\njitter_p99_us = %.1f\njitter_max_us = %.1f\n",
@@ -394,7 +398,7 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     fa_metrics_acc *acc = NULL;
     double *jit = NULL, *lat = NULL, *rea = NULL, *rjit = NULL;
     long n_jit = 0, n_lat = 0, n_rea = 0, n_rjit = 0;
-    char path[FA_NAME_MAX * 3], operr[512];
+    char path[FA_PATH_MAX + 32], operr[512];
     int mode = cfg->rig_mode == FA_RIG_MODE_INNER ? FA_MODE_INNER : FA_MODE_CURRENT, not_found = 0, started = 0;
     struct sigaction sa, old_int, old_term;
     sigset_t block, old_mask;

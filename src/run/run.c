@@ -7,6 +7,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "config/ini.h"
 #include "design/design.h"
 #include "model/discretize.h"
 #include "design/schemes.h"
@@ -208,8 +209,12 @@ static void fa__kv(FILE *f, const char *k, double v, const char *unit_comment)
 void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl, const fa_metrics *m)
 {
     fprintf(f, "; flexarm-run summary (times from the start of the move or step; -1 = did not settle)\n");
-    fprintf(f, "[summary]\nconfig = %s\nconfig_file = %s\nexperiment = %s\nsamples = %ld\n", c->name, c->path,
+    char *esc = malloc(8 * FA_PATH_MAX);   /* strings as INI values (ini.h): no key can be added */
+    if (!esc) return;
+    fprintf(f, "[summary]\nconfig = %s\n", fa_ini_escape(c->name, esc, 8 * FA_PATH_MAX));
+    fprintf(f, "config_file = %s\nexperiment = %s\nsamples = %ld\n", fa_ini_escape(c->path, esc, 8 * FA_PATH_MAX),
             c->exp_kind == FA_EXP_MOTOR_STEP ? "motor_step" : "tip_trajectory", m->n_rows);
+    free(esc);
     fa__kv(f, "inner_period_s", c->inner_period, "s");
     fa__kv(f, "outer_period_s", c->outer_period, "s");
     if (c->exp_kind == FA_EXP_MOTOR_STEP) {
@@ -261,7 +266,8 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
 
 void fa_metrics_print(FILE *f, const fa_config *c, const fa_metrics *m)
 {
-    fprintf(f, "%s: %ld samples\n", c->name, m->n_rows);
+    char name[4 * FA_NAME_MAX];
+    fprintf(f, "%s: %ld samples\n", fa_ini_escape(c->name, name, sizeof name), m->n_rows);
     if (c->exp_kind == FA_EXP_MOTOR_STEP) {
         fprintf(f, "  motor settling (1 %%)      %.4f s\n", m->motor_settling_1pct);
         fprintf(f, "  motor steady-state error  %.3g mrad\n", 1e3 * m->motor_sse);
