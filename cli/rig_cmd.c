@@ -38,6 +38,7 @@ static int cmd_rig(int argc, char **argv)
     so.quiet = a.quiet;
     rc = fa_rig_session_run(cfg, &ctl, &so, res, err, sizeof err);
     if (rc) fprintf(stderr, "%s\n", err);
+    else fa_verdict_warn(stderr, cfg->name, &res->metrics.verdict);
     if (!a.quiet && (rc == 0 || res->periods > 0)) {
         if (rc == 0) fa_metrics_print(stdout, cfg, &res->metrics);
         printf("  rig %s: %ld periods, %ld overruns, %ld samples missed, %ld corrupt frames\n", fa_ini_escape(res->rig_name, name, sizeof name), res->periods,

@@ -70,9 +70,10 @@ int fa_cli_run(int argc, char **argv)
     if (!sf) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", path, strerror(errno)); rc = 1; }
     else {
         fa_metrics_write_ini(sf, cfg, &ctl, &m);
-        fprintf(sf, "status = %s\n", rc ? "failed" : "ok");
+        fa_verdict_write_ini(sf, &m.verdict, rc);
         if (ferror(sf) | fclose(sf)) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", path); rc = 1; }
     }
+    if (!rc) fa_verdict_warn(stderr, cfg->name, &m.verdict);
     if (!rc && !a.quiet) {
         fa_metrics_print(stdout, cfg, &m);
         printf("  wrote %s/trace.csv and %s/summary.ini\n", dir, dir);

@@ -77,6 +77,9 @@ static const fa_key fa_keys[] = {
      NULL, "state_space: B, 2n values."},
     {"beam", "ss_C", KT_MATRIX, OFF(beam_ss_C), NULL, R_ANY, 0, INF, "1",
      NULL, "state_space: C of Θ = C x, n×2n (row i: mass i, the last the tip)."},
+    {"beam", "max_deflection", KT_REAL, OFF(beam_max_deflection), "0.4", R_GT, 0, INF, "rad",
+     NULL, "The beam's physical limit on the deflection θm − θn (the paper's beam: 400 mrad, §6.1.2.1). A run whose "
+           "peak deflection exceeds it has status `limit`; closed-loop sizing and [rig] max_deflection default to it."},
 
     {"motor", "K", KT_REAL, OFF(motor_K), NULL, R_GT, 0, INF, "N·m/A", NULL, "Torque constant. Required."},
     {"motor", "J", KT_REAL, OFF(motor_J), NULL, R_GT, 0, INF, "kg·m²", NULL, "Rotor and hub inertia. Required."},
@@ -201,6 +204,11 @@ static const fa_key fa_keys[] = {
      NULL, "Deflection limit θm − θn from which the acceleration follows (eqs. 52, 65)."},
     {"trajectory", "acc_dd", KT_REAL, OFF(traj_acc_dd), NULL, R_GT, 0, INF, "rad/s⁴",
      NULL, "Quasi-parabola: bound on the second derivative of the acceleration."},
+    {"trajectory", "sizing", KT_ENUM, OFF(traj_sizing), "feedforward", R_ANY, 0, INF, NULL,
+     "feedforward|closed_loop", "How max_deflection sizes the move: feedforward (eq. 52: the feedforward's deflection "
+     "alone) or closed_loop (eq. 52 as the first guess, then bisection on simulations of the designed loop, friction, "
+     "inner loop, delay and saturation included: the largest move whose peak deflection stays within max_deflection, "
+     "default [beam] max_deflection, and whose commanded current stays within the current limit; see docs/model.md)."},
 
     {"experiment", "type", KT_ENUM, OFF(exp_kind), "tip_trajectory", R_ANY, 0, INF, NULL,
      "tip_trajectory|motor_step", "tip_trajectory: outer scheme follows [trajectory]; motor_step: inner loop alone, step in θmr (Figs. 5–15)."},
@@ -258,8 +266,8 @@ static const fa_key fa_keys[] = {
      NULL, "Abort when the share of lost SAMPLEs (gaps in their index) over the last second exceeds this."},
     {"rig", "max_motor_angle", KT_REAL, OFF(rig_max_motor_angle), "3.2", R_GT, 0, INF, "rad",
      NULL, "Abort (zero current, STOP) when |θm| exceeds this."},
-    {"rig", "max_deflection", KT_REAL, OFF(rig_max_deflection), "0.4", R_GT, 0, INF, "rad",
-     NULL, "Abort when |θm − θn| exceeds this (the single-mass beam's 400 mrad limit)."},
+    {"rig", "max_deflection", KT_REAL, OFF(rig_max_deflection), NULL, R_GT, 0, INF, "rad",
+     NULL, "Abort when |θm − θn| exceeds this (default: [beam] max_deflection)."},
     {"rig", "max_current", KT_REAL, OFF(rig_max_current), NULL, R_GT, 0, INF, "A",
      NULL, "Abort when the measured current exceeds this (default: [motor] current_limit)."},
     {"rig", "watchdog", KT_REAL, OFF(rig_watchdog), "0.05", R_GT, 0, 60, "s",
@@ -993,6 +1001,7 @@ static int fa__validate(fa_parse_ctx *p)
     if (!fa__given(c, "inner", "coulomb_comp_neg")) c->inner_coulomb_comp_neg = c->inner_coulomb_comp;
     if (!fa__given(c, "inner", "current_limit")) c->inner_current_limit = c->motor_current_limit;
     if (!fa__given(c, "rig", "max_current")) c->rig_max_current = c->motor_current_limit;
+    if (!fa__given(c, "rig", "max_deflection")) c->rig_max_deflection = c->beam_max_deflection;
     if (fa__given(c, "inner", "H")) {
         if (c->inner_H.n != n)
             return fa__fail_key(p, "inner", "H", "[inner] H needs %d value%s (one per mass), got %d", n, n > 1 ? "s" : "", c->inner_H.n);
@@ -1033,6 +1042,13 @@ static int fa__validate(fa_parse_ctx *p)
     /* trajectory */
     if (c->exp_kind == FA_EXP_TIP_TRAJECTORY && c->traj_kind != FA_TRAJ_STEP) {
         int ga = fa__given(c, "trajectory", "acceleration"), gd = fa__given(c, "trajectory", "max_deflection");
+        if (c->traj_sizing == FA_SIZING_CLOSED_LOOP) {
+            if (ga || fa__given(c, "trajectory", "acc_dd"))
+                return fa__fail_key(p, "trajectory", ga ? "acceleration" : "acc_dd",
+                                    "[trajectory] sizing = closed_loop sizes the move itself; remove %s",
+                                    ga ? "acceleration" : "acc_dd");
+            gd = 1;   /* the limit defaults to [beam] max_deflection */
+        }
         if (ga && gd)
             return fa__fail_key(p, "trajectory", "max_deflection",
                                 "[trajectory] give acceleration or max_deflection, not both");

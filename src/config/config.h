@@ -36,6 +36,7 @@ typedef enum { FA_EXP_TIP_TRAJECTORY = 0, FA_EXP_MOTOR_STEP = 1 } fa_experiment_
 typedef enum { FA_TRAJ_PARABOLIC = 0, FA_TRAJ_QUASI_PARABOLIC = 1, FA_TRAJ_STEP = 2 } fa_traj_kind;
 typedef enum { FA_FF_DESIGN = 0, FA_FF_NONE = 1, FA_FF_EXPLICIT = 2 } fa_ff_kind;
 typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
+typedef enum { FA_SIZING_FEEDFORWARD = 0, FA_SIZING_CLOSED_LOOP = 1 } fa_sizing_kind;
 /* how the outer-loop feedback is obtained */
 typedef enum { FA_CTRL_GIVEN = 0, FA_CTRL_POLE_PLACEMENT = 1, FA_CTRL_LQR = 2 } fa_controller_kind;
 typedef enum { FA_RIG_MODE_CURRENT = 0, FA_RIG_MODE_INNER = 1 } fa_rig_mode_kind;
@@ -55,6 +56,7 @@ typedef struct {
     fa_list beam_positions, beam_masses;            /* lumped_cantilever [m, kg] */
     fa_list beam_num, beam_den;    /* transfer_function: rows of g_i numerators, common den (descending s) */
     fa_list beam_ss_A, beam_ss_B, beam_ss_C;        /* state_space: x' = A x + B θm, Θ = C x */
+    double beam_max_deflection;    /* physical limit on |θm − θn| [rad] */
     /* [motor] */
     double motor_K, motor_J, motor_V, motor_current_limit;
     /* [friction] */
@@ -95,6 +97,7 @@ typedef struct {
     /* [trajectory] */
     int traj_kind;
     double traj_start, traj_end, traj_t0, traj_acceleration, traj_max_deflection, traj_acc_dd;
+    int traj_sizing;               /* fa_sizing_kind */
     /* [experiment] */
     int exp_kind;
     double step_amplitude, step_time;

@@ -370,7 +370,7 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
                               int rc)
 {
     fa_metrics_write_ini(f, cfg, ctl, &res->metrics);
-    fprintf(f, "status = %s\n", rc ? "failed" : "ok");
+    fa_verdict_write_ini(f, &res->metrics.verdict, rc);
     char esc[4 * sizeof res->failure], name[4 * FA_PROTO_NAME_LEN];   /* as INI values (ini.h) */
     if (rc) fprintf(f, "failure = %s\n", fa_ini_escape(res->failure, esc, sizeof esc));
     fprintf(f, "\n[rig]\nrig = %s\nmode = %s\nperiods = %ld\nsamples_missed = %ld\noverruns = %ld\n"

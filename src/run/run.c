@@ -121,6 +121,7 @@ void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
     if (c->motor_disturbance != 0.0) a->t_dist = c->motor_disturbance_time;
     if (c->tip_disturbance != 0.0 && c->tip_disturbance_time < a->t_dist) a->t_dist = c->tip_disturbance_time;
     a->dist_peak = a->dist_ise = -1.0;
+    fa_verdict_init(&a->verdict, c);
 }
 
 void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
@@ -155,6 +156,8 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
             a->dist_ise += (tip - r->theta_nr) * (tip - r->theta_nr) * a->T;
         }
     }
+    fa_verdict_add(&a->verdict, r->t, r->theta_ref, a->motor_step ? r->theta_m - r->theta_mr : tip - r->theta_nr, y,
+                   r->current);
     a->ring_tip[a->n % a->window] = tip;
     a->ring_motor[a->n % a->window] = r->theta_m;
     a->t_last = r->t;
@@ -199,6 +202,7 @@ void fa_metrics_finish(const fa_metrics_acc *a, fa_metrics *m)
     m->tip_max_tracking_error = a->max_track;
     m->dist_peak = a->dist_peak;
     m->dist_ise = a->dist_ise;
+    fa_verdict_finish(&a->verdict, a->max_defl, &m->verdict);
 }
 
 static void fa__kv(FILE *f, const char *k, double v, const char *unit_comment)

@@ -8,6 +8,7 @@
 
 #include "config/config.h"
 #include "design/design.h"
+#include "run/verdict.h"
 #include "flexarm/feedforward.h"
 #include "flexarm/inner.h"
 #include "flexarm/outer.h"
@@ -77,6 +78,7 @@ typedef struct {
     double tip_max_tracking_error;   /* max |tip - θnr| [rad] */
     double dist_peak, dist_ise;      /* max |tip - θnr| and its ISE from the first disturbance on; -1: none */
     long n_rows;
+    fa_verdict verdict;              /* status: unstable / limit / saturated / ok (verdict.h) */
 } fa_metrics;
 
 /* Incremental metrics of a run (fixed size, no allocation: usable in a real-time loop). */
@@ -88,6 +90,7 @@ typedef struct {
     double end_ref, err_check, t_check, allowance, t_arrive, ripple, max_track, t_dist, dist_peak, dist_ise;
     long n;
     double ring_tip[FA_METRICS_WINDOW], ring_motor[FA_METRICS_WINDOW];   /* last 50 ms */
+    fa_verdict_acc verdict;
 } fa_metrics_acc;
 
 void fa_metrics_init(fa_metrics_acc *a, const fa_config *cfg);
