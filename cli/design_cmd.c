@@ -98,6 +98,7 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
             c->traj_kind == FA_TRAJ_PARABOLIC ? "parabolic" : c->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? "quasi-parabolic" : "step",
             c->traj_start, c->traj_end, c->traj_t0, ctl->acceleration, fa_controllers_trajectory_duration(ctl));
     if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) fprintf(f, "  bound on the acceleration's second derivative %.6g rad/s^4\n", ctl->acc_dd);
+    fa_sizing_print(f, c, &ctl->sizing);
 }
 
 int fa_cli_design(int argc, char **argv)
@@ -112,7 +113,8 @@ int fa_cli_design(int argc, char **argv)
     if (!cfg || !d) { free(cfg); free(d); return 1; }
     if ((rc = fa_cli_parse_common(argc, argv, "design", FA_OPT_CONFIG | FA_OPT_EMIT_HEADER | FA_OPT_SET | FA_OPT_QUIET, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
     fa_config_arm(cfg, &arm);
-    if (fa_config_design(cfg, &arm, d, err, sizeof err) || fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) {
+    if (fa_config_design(cfg, &arm, d, err, sizeof err) || fa_controllers_build(cfg, &arm, &ctl, err, sizeof err) ||
+        fa_sizing_predict(cfg, &arm, d, &ctl, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
         rc = 2;
         goto out;

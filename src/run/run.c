@@ -445,6 +445,7 @@ int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *
     o.n_inner_b = c->inner_b.n; o.n_inner_b_den = c->inner_b_den.n;
     o.inner_delay = c->inner_delay;
     if (fa_config_given(c, "trajectory", "max_deflection")) o.deflection_limit = c->traj_max_deflection;
+    else if (c->traj_sizing == FA_SIZING_CLOSED_LOOP) o.deflection_limit = c->beam_max_deflection;   /* first guess */
     /* blocks for the configured move; a motor step has none, so the arm picks */
     o.traj_order = c->exp_kind == FA_EXP_TIP_TRAJECTORY ? fa_traj_kind_order(c->traj_kind) : -1;
     if (fa_design_arm(arm, &o, d, why, sizeof why)) {
@@ -498,9 +499,11 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
                                       "[trajectory] quasi_parabolic needs acc_dd (the design could not size it)"), -1;
         }
     }
-    if (fa_parabola_init(&ctl->parabola, c->traj_t0, c->traj_start, c->traj_end, ctl->acceleration) != FA_OK ||
-        (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC &&
-         fa_qparabola_init(&ctl->qparabola, c->traj_t0, c->traj_start, c->traj_end, ctl->acceleration, ctl->acc_dd) != FA_OK)) {
+    ctl->sizing.method = fa_config_given(c, "trajectory", "acceleration") ? -1 : c->traj_sizing;
+    ctl->sizing.defl_limit = d->deflection_limit;
+    ctl->sizing.acc_guess = d->acc_max;
+    ctl->sizing.snap_guess = d->qp_snap;
+    if (fa_controllers_set_move(ctl, ctl->acceleration, ctl->acc_dd) != FA_OK) {
         free(d);
         return fa_config_error_at(c, "trajectory", "end", err, errlen, "[trajectory] invalid move"), -1;
     }
@@ -552,6 +555,17 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
         rc = fa_config_error_at(c, "trajectory", "type", err, errlen,
                                 "[trajectory] the feedforward cannot be scheduled for this move (more than %d "
                                 "breakpoints, or a move starting before t = 0)", FLEXARM_FF_MAX_EVENTS);
+    /* the whole loop sizes the move (src/run/sizing.c) */
+    if (rc == 0 && c->traj_sizing == FA_SIZING_CLOSED_LOOP && c->exp_kind == FA_EXP_TIP_TRAJECTORY &&
+        c->traj_kind != FA_TRAJ_STEP && c->traj_end != c->traj_start) {
+        rc = fa_sizing_closed_loop(c, arm, d, dff, ctl, err, errlen);
+        double t_end = c->traj_t0 + fa_controllers_trajectory_duration(ctl);
+        if (rc == 0 && t_end > c->sim_duration) {
+            fa_config_error_at(c, "sim", "duration", err, errlen, "[trajectory] the move sized by the closed loop ends "
+                               "at %.4g s, after the end of the simulation ([sim] duration = %.4g s)", t_end, c->sim_duration);
+            rc = -1;
+        }
+    }
     free(d);
     return rc;
 }
@@ -594,6 +608,12 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
         for (int i = 0; i < ctl->n_masses; i++)
             if (fa_feedforward_schedule(&o->mass_ref[i], &dff->mass_ref_rem[i], T, order, n, t, jump)) return -1;
     return 0;
+}
+
+int fa_controllers_resize(const fa_config *c, const fa_design *dff, fa_controllers *ctl, double acc, double snap)
+{
+    if (fa_controllers_set_move(ctl, acc, snap) != FA_OK) return -1;
+    return c->exp_kind == FA_EXP_TIP_TRAJECTORY ? fa__schedule_feedforward(c, dff, ctl) : 0;
 }
 
 fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t)

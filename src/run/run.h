@@ -8,6 +8,7 @@
 
 #include "config/config.h"
 #include "design/design.h"
+#include "run/sizing.h"
 #include "run/verdict.h"
 #include "flexarm/feedforward.h"
 #include "flexarm/inner.h"
@@ -45,12 +46,29 @@ typedef struct {
     int payload_retuned;             /* feedforward parts retuned to the simulated tip mass (eq. 67) */
     /* disturbance δ1 added to θmr (eq. 74) */
     double motor_disturbance, motor_disturbance_time;
+    fa_sizing sizing;                /* how the move was sized, and its simulated peaks (sizing.h) */
 } fa_controllers;
 
 /* Run the design engine for a config (outer period, inner model, deflection limit). */
 int fa_config_design(const fa_config *cfg, const fa_arm *arm, fa_design *d, char *err, size_t errlen);
 
 int fa_controllers_build(const fa_config *cfg, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen);
+
+/* Sizing by the whole loop (src/run/sizing.c, docs/model.md).  fa_sizing_closed_loop sets
+ * the move of ctl (built with the eq. 52 guess) to the largest one within the limits;
+ * fa_sizing_predict simulates ctl's move and fills ctl->sizing's peaks.  0, or -1 with a
+ * FILE:LINE: error in err. */
+int fa_sizing_closed_loop(const fa_config *cfg, const fa_arm *arm, const fa_design *d, const fa_design *dff,
+                          fa_controllers *ctl, char *err, size_t errlen);
+int fa_sizing_predict(const fa_config *cfg, const fa_arm *arm, const fa_design *d, fa_controllers *ctl, char *err,
+                      size_t errlen);
+/* How the move was sized and what the simulation predicts, for `design` (two or three lines). */
+void fa_sizing_print(FILE *f, const fa_config *cfg, const fa_sizing *s);
+/* Set ctl's trajectory to acceleration acc (and snap for a quasi-parabola): 0, or FA_EINVAL.
+ * The feedforward blocks are scheduled on the move's breakpoints: fa_controllers_resize sets
+ * the move of built controllers and reschedules them with the feedforward design dff (0 or -1). */
+int fa_controllers_set_move(fa_controllers *ctl, double acc, double snap);
+int fa_controllers_resize(const fa_config *cfg, const fa_design *dff, fa_controllers *ctl, double acc, double snap);
 
 /* The configured tip trajectory at time t, and its duration. */
 /* The piecewise-constant derivative of a trajectory kind (0 step, 2 parabola, 4 quasi-parabola). */

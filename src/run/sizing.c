@@ -1,0 +1,187 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* sizing.c - moves sized by simulating the whole designed loop (see sizing.h, docs/model.md). */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "run/run.h"
+#include "run/verdict.h"
+#include "sim/sim.h"
+
+#define FA_SIZING_REL_TOL 1e-3   /* bisection stops when hi / lo < 1 + this */
+#define FA_SIZING_MAX_STEPS 24   /* doublings / halvings from the eq. 52 guess */
+
+int fa_controllers_set_move(fa_controllers *ctl, double acc, double snap)
+{
+    if (fa_parabola_init(&ctl->parabola, ctl->traj_t0, ctl->traj_start, ctl->traj_end, acc) != FA_OK) return FA_EINVAL;
+    ctl->acceleration = acc;
+    if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) {
+        if (fa_qparabola_init(&ctl->qparabola, ctl->traj_t0, ctl->traj_start, ctl->traj_end, acc, snap) != FA_OK)
+            return FA_EINVAL;
+        ctl->acc_dd = snap;
+        /* a move too short for a plateau peaks lower (qparabola.h): report what it reaches */
+        if (ctl->traj_end != ctl->traj_start) ctl->acceleration = (double)ctl->qparabola.acc_peak;
+    }
+    return FA_OK;
+}
+
+/* The settling horizon after the move: two periods of the slowest mode and 0.1 s. */
+static double fa__settle(const fa_design *d)
+{
+    double w = d->n_modes > 0 && d->omega[0] > 0.0 ? d->omega[0] : 1.0;
+    return 2.0 * (2.0 * M_PI / w) + 0.1;
+}
+
+/* Simulate ctl's move to t_end + settle, without the experiment's disturbances (they are not
+ * part of the move).  Returns 0 when the run completed, 1 when it failed (diverged). */
+static int fa__simulate(const fa_config *c, const fa_arm *arm, const fa_design *d, const fa_controllers *ctl,
+                        fa_sizing *out, char *err, size_t errlen)
+{
+    fa_config *cc = malloc(sizeof *cc);
+    fa_controllers *cl = malloc(sizeof *cl);
+    fa_sim sim;
+    fa_sim_opts so;
+    fa_metrics m;
+    char why[512];
+    int rc;
+    if (!cc || !cl) { free(cc); free(cl); snprintf(err, errlen, "error: out of memory"); return -1; }
+    *cc = *c;
+    *cl = *ctl;
+    double horizon = ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) + fa__settle(d);
+    cc->sim_duration = horizon > c->sim_duration ? horizon : c->sim_duration;
+    cc->motor_disturbance = cc->tip_disturbance = 0.0;
+    cl->motor_disturbance = 0.0;
+    fa_config_sim_opts(cc, &so);
+    if (fa_sim_init(&sim, arm, &so, why, sizeof why)) {
+        snprintf(err, errlen, "%s: error: sizing simulation: %s", c->path, why);
+        free(cc); free(cl);
+        return -1;
+    }
+    fa_plant_io io = fa_sim_plant_io(&sim);
+    fa_run_opts ro = {NULL, 1, 1, 0};
+    rc = fa_run(cc, cl, &io, &ro, &m, why, sizeof why);
+    fa_sim_free(&sim);
+    out->predicted = 1;
+    out->peak_deflection = rc ? HUGE_VAL : m.max_deflection;
+    out->peak_current = m.peak_current;
+    out->sim_duration = cc->sim_duration;
+    free(cc);
+    free(cl);
+    return rc ? 1 : 0;
+}
+
+static double fa__i_limit(const fa_config *c)
+{
+    return c->inner_current_limit < c->motor_current_limit ? c->inner_current_limit : c->motor_current_limit;
+}
+
+int fa_sizing_predict(const fa_config *c, const fa_arm *arm, const fa_design *d, fa_controllers *ctl, char *err,
+                      size_t errlen)
+{
+    if (c->exp_kind != FA_EXP_TIP_TRAJECTORY) return 0;
+    ctl->sizing.i_limit = fa__i_limit(c);
+    return fa__simulate(c, arm, d, ctl, &ctl->sizing, err, errlen) < 0 ? -1 : 0;
+}
+
+/* 1: within the limits, 0: not, -1: error.  *why: 1 deflection, 2 current. */
+static int fa__feasible(const fa_config *c, const fa_arm *arm, const fa_design *d, const fa_design *dff,
+                        fa_controllers *ctl, double acc, double ratio, fa_sizing *s, int *why, char *err, size_t errlen)
+{
+    if (fa_controllers_resize(c, dff, ctl, acc, acc * ratio))
+        return fa_config_error_at(c, "trajectory", "sizing", err, errlen, "[trajectory] sizing: invalid move at "
+                                  "acceleration %g rad/s^2", acc), -1;
+    int r = fa__simulate(c, arm, d, ctl, s, err, errlen);
+    if (r < 0) return -1;
+    s->evaluations++;
+    *why = 0;
+    if (r || !(s->peak_deflection <= s->defl_limit)) *why = 1;
+    else if (!(s->peak_current < FA_VERDICT_SAT_LEVEL * s->i_limit)) *why = 2;
+    return *why == 0;
+}
+
+int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design *d, const fa_design *dff,
+                          fa_controllers *ctl, char *err, size_t errlen)
+{
+    fa_sizing s, best;
+    double a_g = ctl->acceleration, snap_g = ctl->acc_dd, ratio = 0.0, lo, hi;
+    int why = 0, why_hi = 0, f, k;
+    memset(&s, 0, sizeof s);
+    s.method = FA_SIZING_CLOSED_LOOP;
+    s.defl_limit = fa_config_given(c, "trajectory", "max_deflection") ? c->traj_max_deflection : c->beam_max_deflection;
+    s.i_limit = fa__i_limit(c);
+    /* the eq. 52 guess as built (for a quasi-parabola its nominal plateau acceleration) */
+    if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) {
+        a_g = d->qp_acc > 0.0 ? d->qp_acc : ctl->acceleration;
+        ratio = snap_g / a_g;
+    }
+    s.acc_guess = a_g;
+    s.snap_guess = ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? snap_g : 0.0;
+    if (!(a_g > 0.0) || !isfinite(a_g))
+        return fa_config_error_at(c, "trajectory", "sizing", err, errlen, "[trajectory] sizing = closed_loop: eq. 52 "
+                                  "gives no first guess for this arm"), -1;
+    f = fa__feasible(c, arm, d, dff, ctl, a_g, ratio, &s, &why, err, errlen);
+    if (f < 0) return -1;
+    best = s;
+    if (f) {
+        lo = a_g;
+        hi = 2.0 * a_g;
+        for (k = 0; k < FA_SIZING_MAX_STEPS; k++) {
+            f = fa__feasible(c, arm, d, dff, ctl, hi, ratio, &s, &why, err, errlen);
+            if (f < 0) return -1;
+            if (!f) { why_hi = why; break; }
+            best = s;
+            lo = hi;
+            hi *= 2.0;
+        }
+        if (f) hi = lo;   /* nothing bounds it within 2^24 x the guess: keep the largest tried */
+    } else {
+        why_hi = why;
+        hi = a_g;
+        lo = 0.5 * a_g;
+        for (k = 0; k < FA_SIZING_MAX_STEPS; k++) {
+            f = fa__feasible(c, arm, d, dff, ctl, lo, ratio, &s, &why, err, errlen);
+            if (f < 0) return -1;
+            if (f) { best = s; break; }
+            why_hi = why;
+            hi = lo;
+            lo *= 0.5;
+        }
+        if (!f) {
+            fa_controllers_resize(c, dff, ctl, a_g, a_g * ratio);
+            return fa_config_error_at(c, "trajectory", "sizing", err, errlen,
+                                      "[trajectory] sizing = closed_loop: no move within the limits down to %.3g "
+                                      "rad/s^2 (%.3g x the eq. 52 guess): the loop exceeds %s even then; is it stable?",
+                                      lo, lo / a_g, why == 2 ? "the current limit" : "the deflection limit"), -1;
+        }
+    }
+    while (hi > lo * (1.0 + FA_SIZING_REL_TOL)) {
+        double mid = sqrt(lo * hi);
+        f = fa__feasible(c, arm, d, dff, ctl, mid, ratio, &s, &why, err, errlen);
+        if (f < 0) return -1;
+        if (f) { lo = mid; best = s; best.evaluations = s.evaluations; }
+        else { hi = mid; why_hi = why; }
+    }
+    best.evaluations = s.evaluations;
+    best.bound = why_hi;
+    if (fa_controllers_resize(c, dff, ctl, lo, lo * ratio))
+        return fa_config_error_at(c, "trajectory", "sizing", err, errlen, "[trajectory] sizing: invalid move"), -1;
+    ctl->sizing = best;
+    return 0;
+}
+
+void fa_sizing_print(FILE *f, const fa_config *c, const fa_sizing *s)
+{
+    if (c->exp_kind != FA_EXP_TIP_TRAJECTORY) return;
+    if (s->method == FA_SIZING_CLOSED_LOOP)
+        fprintf(f, "  sized by simulating the closed loop: largest move with peak deflection <= %.4g mrad and current "
+                   "< %.4g A (eq. 52 guess %.6g rad/s^2, %d simulations; %s)\n", 1e3 * s->defl_limit,
+                FA_VERDICT_SAT_LEVEL * s->i_limit, s->acc_guess, s->evaluations,
+                s->bound == 1 ? "the deflection limits it" : s->bound == 2 ? "the current limits it" : "nothing limits it");
+    else if (s->method == FA_SIZING_FEEDFORWARD && s->defl_limit > 0.0)
+        fprintf(f, "  sized by eq. 52: the feedforward alone deflects the beam by %.4g mrad\n", 1e3 * s->defl_limit);
+    else fprintf(f, "  acceleration as given\n");
+    if (s->predicted)
+        fprintf(f, "  predicted by the simulated loop (to t = %.4g s): peak deflection %.4g mrad ([beam] max_deflection "
+                   "%.4g mrad), peak current %.4g A (limit %.4g A)\n", s->sim_duration, 1e3 * s->peak_deflection,
+                1e3 * c->beam_max_deflection, s->peak_current, s->i_limit);
+}
