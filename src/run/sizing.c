@@ -32,8 +32,10 @@ static double fa__settle(const fa_design *d)
     return 2.0 * (2.0 * M_PI / w) + 0.1;
 }
 
-/* Simulate ctl's move to t_end + settle, without the experiment's disturbances (they are not
- * part of the move).  Returns 0 when the run completed, 1 when it failed (diverged). */
+/* Simulate ctl's move to t_end + settle on the plant the controllers were designed for: the
+ * configured arm without the experiment's deliberate mismatches (payload_scale / tip_mass,
+ * [friction] viscous) and without its disturbances (they are not part of the move).
+ * Returns 0 when the run completed, 1 when it failed (diverged), -1 on an error. */
 static int fa__simulate(const fa_config *c, const fa_arm *arm, const fa_design *d, const fa_controllers *ctl,
                         fa_sizing *out, char *err, size_t errlen)
 {
@@ -51,8 +53,11 @@ static int fa__simulate(const fa_config *c, const fa_arm *arm, const fa_design *
     cc->sim_duration = horizon > c->sim_duration ? horizon : c->sim_duration;
     cc->motor_disturbance = cc->tip_disturbance = 0.0;
     cl->motor_disturbance = 0.0;
+    cc->payload_scale = 1.0;
+    fa_arm nominal = *arm;
+    nominal.friction.viscous = 0.0;
     fa_config_sim_opts(cc, &so);
-    if (fa_sim_init(&sim, arm, &so, why, sizeof why)) {
+    if (fa_sim_init(&sim, &nominal, &so, why, sizeof why)) {
         snprintf(err, errlen, "%s: error: sizing simulation: %s", c->path, why);
         free(cc); free(cl);
         return -1;
