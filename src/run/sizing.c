@@ -34,7 +34,8 @@ static double fa__settle(const fa_design *d)
 
 /* Simulate ctl's move to t_end + settle on the plant the controllers were designed for: the
  * configured arm without the experiment's deliberate mismatches (payload_scale / tip_mass,
- * [friction] viscous) and without its disturbances (they are not part of the move).
+ * [friction] viscous), without its disturbances and without sensor noise (neither is part of
+ * the move; the noise's peaks would bound every move alike).
  * Returns 0 when the run completed, 1 when it failed (diverged), -1 on an error. */
 static int fa__simulate(const fa_config *c, const fa_arm *arm, const fa_design *d, const fa_controllers *ctl,
                         fa_sizing *out, char *err, size_t errlen)
@@ -54,6 +55,7 @@ static int fa__simulate(const fa_config *c, const fa_arm *arm, const fa_design *
     cc->motor_disturbance = cc->tip_disturbance = 0.0;
     cl->motor_disturbance = 0.0;
     cc->payload_scale = 1.0;
+    cc->tip_noise_std = 0.0;
     fa_arm nominal = *arm;
     nominal.friction.viscous = 0.0;
     fa_config_sim_opts(cc, &so);

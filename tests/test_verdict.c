@@ -1,0 +1,341 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* test_verdict.c - run verdicts (status unstable / limit / saturated / ok, src/run/verdict.c)
+ * and moves sized by the closed loop (src/run/sizing.c): the rules on synthetic signals, runs
+ * made to diverge, to over-deflect and to starve of current, the shipped configs, bisection
+ * optimality on perturbed arms, and the acceleration a quasi-parabola really reaches. */
+#include <check.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "config/config.h"
+#include "run/run.h"
+#include "run/verdict.h"
+#include "sim/sim.h"
+#include "support_run.h"
+
+/* ---------- the rules on synthetic signals ---------- */
+
+/* Feed a verdict accumulator a move that arrives at t_arr, then an error
+ * amp exp(sigma (t - t_arr)) sin(40 t); the current sits at the limit over [t0, t0 + t_sat). */
+static fa_verdict synthetic(const fa_config *c, double t_arr, double amp, double sigma, double t_sat, double defl)
+{
+    fa_verdict_acc a;
+    fa_verdict v;
+    fa_verdict_init(&a, c);
+    long steps = (long)floor(c->sim_duration / c->inner_period + 0.5) + 1;
+    for (long k = 0; k < steps; k++) {
+        double t = k * c->inner_period, moving = t < t_arr;
+        double ref = moving ? c->traj_start + (c->traj_end - c->traj_start) * (t > c->traj_t0 ? (t - c->traj_t0) / (t_arr - c->traj_t0) : 0.0)
+                            : c->traj_end;
+        double e = moving ? 0.0 : amp * exp(sigma * (t - t_arr)) * sin(40.0 * t);
+        double i = t >= c->traj_t0 && t < c->traj_t0 + t_sat ? -c->motor_current_limit : 0.3;
+        fa_verdict_add(&a, t, ref, e, ref + e, i);
+    }
+    fa_verdict_finish(&a, defl, &v);
+    return v;
+}
+
+START_TEST(test_rules_synthetic)
+{
+    fa_config c;
+    fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), NULL, 0);   /* 0.2 rad move, 1 s, 6 A, 400 mrad */
+    ck_assert(c.beam_max_deflection == 0.4);
+    /* a growing oscillation after the move: unstable; the same decaying: ok */
+    fa_verdict v = synthetic(&c, 0.35, 5e-3, 3.0, 0.0, 0.1);
+    ck_assert_int_eq(v.status, FA_STATUS_UNSTABLE);
+    ck_assert_msg(v.growth > 2.5 && v.growth < 5.0, "growth %g", v.growth);
+    v = synthetic(&c, 0.35, 5e-3, -3.0, 0.0, 0.1);
+    ck_assert_int_eq(v.status, FA_STATUS_OK);
+    ck_assert_msg(v.growth < 0.4, "growth %g", v.growth);
+    /* constant amplitude (a friction limit cycle, noise): not growth */
+    v = synthetic(&c, 0.35, 5e-3, 0.0, 0.0, 0.1);
+    ck_assert_int_eq(v.status, FA_STATUS_OK);
+    /* growth far below the floor (0.5 % of the move) is rounding, not instability */
+    v = synthetic(&c, 0.35, 1e-7, 3.0, 0.0, 0.1);
+    ck_assert_int_eq(v.unstable, 0);
+    ck_assert_double_eq_tol(v.floor, 1e-3, 1e-15);
+    /* held by saturation but larger than the move: a bounded divergence */
+    v = synthetic(&c, 0.35, 0.5, 0.0, 0.0, 0.1);
+    ck_assert_int_eq(v.status, FA_STATUS_UNSTABLE);
+    /* the windows start after the last disturbance: growth that ends before it does not count */
+    c.motor_disturbance = 0.01;
+    c.motor_disturbance_time = 0.7;
+    v = synthetic(&c, 0.35, 5e-3, 3.0, 0.0, 0.1);
+    ck_assert_msg(v.window_start >= 0.7 - 1e-9, "window from %g s", v.window_start);
+    c.motor_disturbance = 0.0;
+    /* limit: strictly above [beam] max_deflection */
+    ck_assert_int_eq(synthetic(&c, 0.35, 1e-4, -3.0, 0.0, 0.4001).status, FA_STATUS_LIMIT);
+    ck_assert_int_eq(synthetic(&c, 0.35, 1e-4, -3.0, 0.0, 0.4).status, FA_STATUS_OK);
+    /* saturated: at the limit for >= 20 % of the move (t0 = 0.05 to the arrival at 0.35 s) */
+    v = synthetic(&c, 0.35, 1e-4, -3.0, 0.08, 0.1);
+    ck_assert_int_eq(v.status, FA_STATUS_SATURATED);
+    ck_assert_msg(fabs(v.sat_share - 0.08 / 0.303) < 0.02, "share %g", v.sat_share);
+    ck_assert_int_eq(synthetic(&c, 0.35, 1e-4, -3.0, 0.04, 0.1).status, FA_STATUS_OK);
+    /* every rule at once: the most severe names the status, all are listed */
+    v = synthetic(&c, 0.35, 5e-3, 3.0, 0.08, 0.5);
+    ck_assert_int_eq(v.status, FA_STATUS_UNSTABLE);
+    ck_assert(v.limit && v.saturated && v.unstable);
+    FILE *f = tmpfile();
+    ck_assert_int_eq(fa_verdict_warn(f, "x", &v), 3);
+    fa_verdict_write_ini(f, &v, 0);
+    rewind(f);
+    char buf[4096];
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    buf[n] = '\0';
+    fclose(f);
+    ck_assert_msg(strstr(buf, "status = unstable\n") && strstr(buf, "verdicts = unstable limit saturated"), "%s", buf);
+    ck_assert_str_eq(fa_status_name(FA_STATUS_FAILED), "failed");
+}
+END_TEST
+
+/* ---------- runs ---------- */
+
+/* Build and simulate; the run's verdict (also checks fa_run succeeded). */
+static fa_verdict run_cfg(const char *path, const char *const *sets, int n, fa_metrics *mo)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_metrics m;
+    fa_test_load(c, path, sets, n);
+    ck_assert_int_eq(fa_test_simulate(c, &m, NULL), 0);
+    if (mo) *mo = m;
+    free(c);
+    return m.verdict;
+}
+
+/* data/single_mass_scheme1.ini with R(z) replaced by the PID gains of sets */
+static const char *pid_config(void)
+{
+    long len;
+    char *txt = fa_test_slurp(FA_TEST_DATA("single_mass_scheme1.ini"), &len), *out = malloc((size_t)len + 1), *o = out;
+    ck_assert(txt && out);
+    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
+        if (strncmp(line, "R_num", 5) && strncmp(line, "R_den", 5)) o += sprintf(o, "%s\n", line);
+    const char *p = fa_test_tmpfile(out, ".ini");
+    free(txt);
+    free(out);
+    return p;
+}
+
+START_TEST(test_run_unstable)
+{
+    /* scheme 1 with a tip PID whose gain is raised until the loop diverges */
+    const char *pid = pid_config();
+    const char *hi[] = {"scheme.kp=12", "scheme.ki=2", "trajectory.sizing=feedforward", "trajectory.max_deflection=0.2"};
+    fa_verdict v = run_cfg(pid, hi, 4, NULL);
+    ck_assert_msg(v.status == FA_STATUS_UNSTABLE, "status %s, growth %g", fa_status_name(v.status), v.growth);
+    ck_assert_msg(v.growth > 3.0, "growth %g", v.growth);
+    /* the two-mass R(z) at three times its gain: grows until the current holds it */
+    const char *r3[] = {"scheme.R_num=14 -13.79154"};
+    v = run_cfg(FA_TEST_DATA("two_mass_scheme1.ini"), r3, 1, NULL);
+    ck_assert_msg(v.status == FA_STATUS_UNSTABLE, "status %s, growth %g", fa_status_name(v.status), v.growth);
+}
+END_TEST
+
+START_TEST(test_run_limit_and_saturated)
+{
+    fa_metrics m;
+    /* too large a move: eq. 52 for 300 mrad of feedforward deflection alone */
+    const char *big[] = {"trajectory.sizing=feedforward", "trajectory.max_deflection=0.3"};
+    fa_verdict v = run_cfg(FA_TEST_DATA("single_mass_scheme1.ini"), big, 2, &m);
+    ck_assert_msg(v.status == FA_STATUS_LIMIT, "status %s", fa_status_name(v.status));
+    ck_assert_msg(m.max_deflection > 0.4 && !v.unstable, "peak %g rad", m.max_deflection);
+    /* the same with a beam that allows it */
+    const char *big_ok[] = {"trajectory.sizing=feedforward", "trajectory.max_deflection=0.3", "beam.max_deflection=2"};
+    v = run_cfg(FA_TEST_DATA("single_mass_scheme1.ini"), big_ok, 3, NULL);
+    ck_assert_int_eq(v.limit, 0);
+    /* current-starved: a 1.5 A amplifier under the paper's two-mass move */
+    const char *starved[] = {"motor.current_limit=1.5"};
+    v = run_cfg(FA_TEST_DATA("two_mass_scheme1.ini"), starved, 1, &m);
+    ck_assert_msg(v.status == FA_STATUS_SATURATED, "status %s (share %g)", fa_status_name(v.status), v.sat_share);
+    ck_assert_msg(v.sat_share > 0.3 && v.sat_share < 0.6, "share %g", v.sat_share);
+    ck_assert(v.i_limit == 1.5);
+}
+END_TEST
+
+static const char *const shipped[] = {"single_mass_motor_step.ini", "single_mass_scheme1.ini", "single_mass_scheme2.ini",
+                                      "two_mass_scheme1.ini", "two_mass_scheme2.ini", "two_mass_scheme3.ini"};
+
+/* Every shipped config: status ok, within its beam limit; the current-limit exceptions are the
+ * two-mass files that keep the paper's move (their comments say why). */
+START_TEST(test_shipped_verdicts)
+{
+    for (size_t k = 0; k < sizeof shipped / sizeof shipped[0]; k++) {
+        char path[128];
+        fa_metrics m;
+        snprintf(path, sizeof path, "data/%s", shipped[k]);
+        fa_verdict v = run_cfg(path, NULL, 0, &m);
+        ck_assert_msg(v.status == FA_STATUS_OK, "%s: status %s", path, fa_status_name(v.status));
+        ck_assert_msg(m.max_deflection <= v.defl_limit, "%s: %g rad", path, m.max_deflection);
+        ck_assert_msg(v.growth >= 0.0 && v.growth < 1.0, "%s: growth %g", path, v.growth);
+        if (strncmp(shipped[k], "two_mass", 8))
+            ck_assert_msg(m.peak_current < FA_VERDICT_SAT_LEVEL * v.i_limit, "%s: %g A", path, m.peak_current);
+        else ck_assert_msg(v.sat_share < 0.1, "%s: share %g", path, v.sat_share);
+    }
+}
+END_TEST
+
+/* ---------- sizing ---------- */
+
+static int simulate_ctl(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, double duration, fa_metrics *m)
+{
+    fa_config *cc = malloc(sizeof *cc);
+    fa_sim sim;
+    fa_sim_opts so;
+    char err[512];
+    *cc = *c;
+    cc->sim_duration = duration;
+    fa_config_sim_opts(cc, &so);
+    ck_assert_int_eq(fa_sim_init(&sim, arm, &so, err, sizeof err), 0);
+    fa_plant_io io = fa_sim_plant_io(&sim);
+    fa_run_opts ro = {NULL, 1, 1, 0};
+    int rc = fa_run(cc, ctl, &io, &ro, m, err, sizeof err);
+    fa_sim_free(&sim);
+    free(cc);
+    return rc;
+}
+
+/* The closed-loop sized move is within both limits, and a slightly faster one is not: the
+ * peak deflection is a sawtooth in the acceleration (the trajectory's corners move across the
+ * sampling grid: a tooth is 2T/t_half, 3.6 % for the demo), so the bisection's 0.1 % lands on
+ * a crossing, and a move at most a tooth or two faster crosses a bound. */
+static void check_sized(const fa_config *c)
+{
+    fa_arm arm;
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_metrics m;
+    char err[1024];
+    fa_config_arm(c, &arm);
+    ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+    const fa_sizing *s = &ctl->sizing;
+    ck_assert_int_eq(s->method, FA_SIZING_CLOSED_LOOP);
+    double dur = s->sim_duration, acc = ctl->acceleration, snap = ctl->acc_dd;
+    ck_assert_int_eq(simulate_ctl(c, &arm, ctl, dur, &m), 0);
+    ck_assert_msg(m.max_deflection <= s->defl_limit, "%g > %g rad", m.max_deflection, s->defl_limit);
+    ck_assert_msg(m.peak_current < FA_VERDICT_SAT_LEVEL * s->i_limit, "%g A", m.peak_current);
+    ck_assert_double_eq_tol(m.max_deflection, s->peak_deflection, 1e-12);
+    /* one bound is active: within 10 % faster, in 0.5 % steps, a move crosses it */
+    double a_nom = ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? snap / (s->snap_guess / s->acc_guess) : acc;
+    int crossed = 0;
+    for (int j = 1; j <= 20 && !crossed; j++) {
+        double k = 1.0 + 0.005 * j;
+        ck_assert_int_eq(fa_controllers_set_move(ctl, a_nom * k, snap * k), FA_OK);
+        int rc = simulate_ctl(c, &arm, ctl, dur, &m);
+        crossed = rc != 0 || m.max_deflection > s->defl_limit || m.peak_current >= FA_VERDICT_SAT_LEVEL * s->i_limit;
+    }
+    ck_assert_msg(crossed, "%s: 10 %% faster still within the limits", c->path);
+    ck_assert(s->bound == 1 || s->bound == 2);
+    free(ctl);
+}
+
+START_TEST(test_closed_loop_sizing_largest)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_test_load(c, FA_TEST_DATA("single_mass_scheme1.ini"), NULL, 0);
+    check_sized(c);
+    /* quasi-parabolas on the two-mass arm, three schemes (snap in eq. 52's ratio) */
+    static const char *const qp[] = {"two_mass_scheme1.ini", "two_mass_scheme2.ini", "two_mass_scheme3.ini"};
+    for (int k = 0; k < 3; k++) {
+        char path[128];
+        long len;
+        snprintf(path, sizeof path, "data/%s", qp[k]);
+        char *txt = fa_test_slurp(path, &len), *out = malloc((size_t)len + 64), *o = out;
+        for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
+            if (strncmp(line, "acceleration", 12) && strncmp(line, "acc_dd", 6)) o += sprintf(o, "%s\n", line);
+        const char *tmp = fa_test_tmpfile(out, ".ini");
+        const char *sets[] = {"trajectory.sizing=closed_loop", "trajectory.max_deflection=0.3"};
+        fa_test_load(c, tmp, sets, 2);
+        check_sized(c);
+        free(txt);
+        free(out);
+    }
+    free(c);
+}
+END_TEST
+
+/* Perturbed arms: the single-mass beam with its stiffness, mass and motor inertia scaled at
+ * random by 0.6..1.6 (the loop keeps its R(z)), sized against random limits. */
+START_TEST(test_closed_loop_sizing_random_arms)
+{
+    unsigned long seed = 12345;
+    fa_config *c = malloc(sizeof *c);
+    for (int trial = 0; trial < 6; trial++) {
+        double r[4];
+        for (int k = 0; k < 4; k++) {
+            seed = seed * 6364136223846793005UL + 1442695040888963407UL;
+            r[k] = (double)((seed >> 33) & 0xffffff) / (double)0x1000000;
+        }
+        double ks = 0.6 + r[0], ms = 0.6 + r[1], js = 0.8 + 0.4 * r[2], lim = 0.1 + 0.3 * r[3];
+        char s_m[64], s_a[64], s_b[64], s_j[64], s_h[64], s_hh[64], s_c0[64], s_l[64];
+        snprintf(s_m, sizeof s_m, "beam.M=%.9g", 0.12136 * ms);
+        snprintf(s_a, sizeof s_a, "beam.A=%.9g", -5.3095 * ks);
+        snprintf(s_b, sizeof s_b, "beam.B=%.9g", 5.3095 * ks);
+        snprintf(s_j, sizeof s_j, "motor.J=%.9g", 2.861311e-4 * js);
+        snprintf(s_h, sizeof s_h, "coupling.H=%.9g", -0.0761519 * ks);
+        snprintf(s_hh, sizeof s_hh, "coupling.h=%.9g", 0.0761519 * ks);
+        snprintf(s_c0, sizeof s_c0, "inner.c0=%.9g", 0.0761519 * ks);
+        snprintf(s_l, sizeof s_l, "trajectory.max_deflection=%.9g", lim);
+        const char *sets[] = {s_m, s_a, s_b, s_j, s_h, s_hh, s_c0, s_l, "sim.duration=3"};
+        fa_test_load(c, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 9);
+        check_sized(c);
+    }
+    free(c);
+}
+END_TEST
+
+/* A sized quasi-parabola too short for its plateau peaks below the nominal acceleration
+ * (qparabola.h): what the controllers report is what the trajectory reaches. */
+START_TEST(test_qparabola_reports_reached_acceleration)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_arm arm;
+    char err[1024];
+    long len;
+    char *txt = fa_test_slurp(FA_TEST_DATA("two_mass_scheme1.ini"), &len), *out = malloc((size_t)len + 1), *o = out;
+    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
+        if (strncmp(line, "acceleration", 12) && strncmp(line, "acc_dd", 6)) o += sprintf(o, "%s\n", line);
+    const char *tmp = fa_test_tmpfile(out, ".ini");
+    static const char *const lims[] = {"trajectory.max_deflection=0.05", "trajectory.max_deflection=0.2",
+                                       "trajectory.max_deflection=0.5"};
+    int lowered = 0;
+    for (int k = 0; k < 3; k++) {
+        const char *sets[] = {lims[k], "sim.duration=2"};
+        fa_test_load(c, tmp, sets, 2);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        double peak = 0.0, dur = fa_controllers_trajectory_duration(ctl);
+        for (long i = 0; i <= 200000; i++) {
+            fa_traj_sample p = fa_controllers_trajectory(ctl, c->traj_t0 + dur * (double)i / 200000.0);
+            peak = fmax(peak, fabs((double)p.acc));
+        }
+        ck_assert_msg(fabs(peak - ctl->acceleration) <= 1e-6 * peak, "%s: reports %g rad/s^2, peaks at %g", lims[k],
+                      ctl->acceleration, peak);
+        /* eq. 52's nominal plateau 0.9 acc_max, which a short move does not reach */
+        if (ctl->sizing.acc_guess > 0 && peak < 0.9 * 0.9 * ctl->sizing.acc_guess) lowered++;
+    }
+    ck_assert_msg(lowered >= 1, "no case exercised the short-move branch");
+    free(txt); free(out); free(c); free(ctl);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("verdict");
+    TCase *tc = tcase_create("core");
+    tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, test_rules_synthetic);
+    tcase_add_test(tc, test_run_unstable);
+    tcase_add_test(tc, test_run_limit_and_saturated);
+    tcase_add_test(tc, test_shipped_verdicts);
+    tcase_add_test(tc, test_closed_loop_sizing_largest);
+    tcase_add_test(tc, test_closed_loop_sizing_random_arms);
+    tcase_add_test(tc, test_qparabola_reports_reached_acceleration);
+    suite_add_tcase(s, tc);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int nf = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return nf ? 1 : 0;
+}
