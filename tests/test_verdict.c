@@ -206,8 +206,10 @@ static void check_sized(const fa_config *c)
     fa_controllers *ctl = malloc(sizeof *ctl);
     fa_metrics m;
     char err[1024];
+    fa_design *d = malloc(sizeof *d);
     fa_config_arm(c, &arm);
     ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(fa_config_design(c, &arm, d, err, sizeof err), 0);
     const fa_sizing *s = &ctl->sizing;
     ck_assert_int_eq(s->method, FA_SIZING_CLOSED_LOOP);
     double dur = s->sim_duration, acc = ctl->acceleration, snap = ctl->acc_dd;
@@ -220,13 +222,14 @@ static void check_sized(const fa_config *c)
     int crossed = 0;
     for (int j = 1; j <= 20 && !crossed; j++) {
         double k = 1.0 + 0.005 * j;
-        ck_assert_int_eq(fa_controllers_set_move(ctl, a_nom * k, snap * k), FA_OK);
+        ck_assert_int_eq(fa_controllers_resize(c, d, ctl, a_nom * k, snap * k), 0);
         int rc = simulate_ctl(c, &arm, ctl, dur, &m);
         crossed = rc != 0 || m.max_deflection > s->defl_limit || m.peak_current >= FA_VERDICT_SAT_LEVEL * s->i_limit;
     }
     ck_assert_msg(crossed, "%s: 10 %% faster still within the limits", c->path);
     ck_assert(s->bound == 1 || s->bound == 2);
     free(ctl);
+    free(d);
 }
 
 START_TEST(test_closed_loop_sizing_largest)
