@@ -482,6 +482,8 @@ END_TEST
 
 static const char *const fault_sets[] = {"rig.max_deflection=1"};
 
+static const char *const loss_sets[] = {"rig.max_deflection=1", "rig.max_loss_rate=0.2"};
+
 START_TEST(test_fault_drop)
 {
     const char *faults[] = {"drop:10", NULL};
@@ -489,7 +491,7 @@ START_TEST(test_fault_drop)
     int vrc;
     char p[160];
     csv c;
-    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), loss_sets, 2, faults, &vrc);
     /* lost samples are counted, not fatal: every 10th SAMPLE (indices 9, 19, ...) is missing */
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
     snprintf(p, sizeof p, "%s/trace.csv", h.dir);
@@ -499,7 +501,25 @@ START_TEST(test_fault_drop)
     ck_assert_int_eq(c.n_rows, steps - expect_missing);
     for (long r = 0; r < c.n_rows; r++) ck_assert((long)csv_at(&c, r, seq) % 10 != 9);
     ck_assert_double_eq(summary_value(h.dir, "samples_missed"), (double)expect_missing);
+    ck_assert_double_eq_tol(summary_value(h.dir, "loss_rate"), 33.0 / 334.0, 1e-6);
     free(c.v);
+}
+END_TEST
+
+/* A third (or half) of the SAMPLEs lost: above the default 5 % budget, the session stops. */
+START_TEST(test_fault_drop_budget)
+{
+    const char *faults[] = {_i ? "drop:2" : "drop:3", NULL};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "lost SAMPLEs at ") && strstr(h.err, "above [rig] max_loss_rate = 5 %"), "%s", h.err);
+    /* once the window holds 20 SAMPLEs (answered + lost) */
+    long rows = csv_rows_of(h.dir);
+    ck_assert_msg(rows >= 10 && rows <= 15, "rows %ld", rows);
+    ck_assert(summary_value(h.dir, "loss_rate") > 0.3);
+    ck_assert_int_eq(vrc, 0);
 }
 END_TEST
 
@@ -508,7 +528,7 @@ START_TEST(test_fault_drop_random)
     const char *faults[] = {"drop:0.05", NULL};
     host_result h;
     int vrc;
-    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), loss_sets, 2, faults, &vrc);
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
     long rows = csv_rows_of(h.dir);
     double missed = summary_value(h.dir, "samples_missed");
@@ -559,7 +579,8 @@ static void fault_at_30(const char *fault, const char *msg1, const char *msg2, d
 START_TEST(test_fault_stall)
 {
     /* 5 periods of 3 ms without a SAMPLE, then a STOP that goes unanswered for 0.3 s */
-    fault_at_30("stall:0.6@30", "no SAMPLE from the rig for 5 periods", NULL, 0.55);
+    /* the default timeout: the 50 ms watchdog in 3 ms periods */
+    fault_at_30("stall:0.6@30", "no SAMPLE from the rig for 17 periods", NULL, 0.55);
 }
 END_TEST
 
@@ -589,8 +610,10 @@ START_TEST(test_fault_ignore)
     lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
     ck_assert_int_eq(h.rc, 1);
     ck_assert_msg(strstr(h.err, "ignores COMMANDs"), "%s", h.err);
-    /* COMMAND 29 is the first withheld; SAMPLEs 31..36 show it missing, the 6th trips */
-    ck_assert_int_eq(csv_rows_of(h.dir), 36);
+    /* COMMAND 29 is the first withheld; SAMPLEs 31..47 show it missing, the 18th trips (the
+     * default sample_timeout_periods: 17, the 50 ms watchdog in 3 ms periods) */
+    ck_assert_int_eq(csv_rows_of(h.dir), 48);
+    ck_assert_double_eq(summary_value(h.dir, "sample_timeout_periods"), 17.0);
 }
 END_TEST
 
@@ -752,6 +775,104 @@ START_TEST(test_nan_sample)
     ck_assert_int_eq(h.rc, 1);
     ck_assert_msg(strstr(h.err, "non-finite tip angle") && strstr(h.err, "SAMPLE 5"), "%s", h.err);
     ck_assert_int_eq(csv_rows_of(h.dir), 5);
+    /* the abort after START: zero current, ESTOP, STOP, in that order */
+    ck_assert(read_msg(master, &d, -1, &m, 1.0));
+    ck_assert_int_eq(m.type, FA_MSG_COMMAND);
+    ck_assert(m.u.command.value == 0.0f);
+    ck_assert(read_msg(master, &d, -1, &m, 1.0));
+    ck_assert_int_eq(m.type, FA_MSG_ESTOP);
+    ck_assert(read_msg(master, &d, -1, &m, 1.0));
+    ck_assert_int_eq(m.type, FA_MSG_STOP);
+    close(master);
+    close(slave);
+}
+END_TEST
+
+/* The test plays the rig: HELLO and the ACK of START; returns the host's pid. */
+static pid_t play_rig_start(host_result *h, int *master, int *slave, fa_proto_decoder *d, const char *const *args)
+{
+    char name[128], err[256];
+    fa_msg m;
+    ck_assert_int_eq(fa_pty_open(master, slave, name, sizeof name, err, sizeof err), 0);
+    pid_t pid = host_start(h, FA_TEST_DATA("single_mass_scheme1.ini"), name, args);
+    fa_proto_decoder_init(d);
+    ck_assert(read_msg(*master, d, FA_MSG_HELLO_REQ, &m, 3.0));
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_HELLO;
+    snprintf(m.u.hello.name, sizeof m.u.hello.name, "test-rig");
+    m.u.hello.sensors = FA_SENSOR_ENCODER | FA_SENSOR_TIP;
+    m.u.hello.modes = 3;
+    m.u.hello.counts_per_rev = FA_RIG_DEFAULT_CPR;
+    m.u.hello.current_limit = 10.0f;
+    m.u.hello.angle_limit = 10.0f;
+    m.u.hello.min_period_us = 1000;
+    m.u.hello.max_period_us = 20000;
+    m.u.hello.watchdog_us = 100000;
+    send_msg(*master, &m, 0);
+    ck_assert(read_msg(*master, d, FA_MSG_START, &m, 3.0));
+    uint16_t start_seq = m.seq;
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_ACK;
+    m.u.ack.type = FA_MSG_START;
+    m.u.ack.seq = start_seq;
+    send_msg(*master, &m, 1);
+    return pid;
+}
+
+static void play_sample(int master, uint32_t k, uint16_t echo)
+{
+    fa_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_SAMPLE;
+    m.u.sample.index = k;
+    m.u.sample.t_us = 3000u * k;
+    m.u.sample.cmd_seq = echo;
+    m.u.sample.encoder = (int32_t)lround(-0.1 / (2 * M_PI) * FA_RIG_DEFAULT_CPR);
+    m.u.sample.tip = -0.1f;
+    send_msg(master, &m, (uint16_t)(2 + k));
+}
+
+/* A host that did not run for a while finds the rig's SAMPLEs queued: none of them can echo
+ * the COMMANDs it sends while catching up.  That is "the host fell N commands behind", not
+ * "the rig ignores COMMANDs"; a burst within the timeout does not abort. */
+START_TEST(test_host_behind)
+{
+    int master, slave, n_burst = _i ? 5 : 9;
+    host_result h;
+    const char *args[] = {"--set", "rig.realtime=false", "--set", "rig.sample_timeout_periods=5", "--set", "sim.duration=0.06",
+                          "--set", "trajectory.end=-0.1", NULL};
+    fa_proto_decoder d;
+    fa_msg m;
+    int64_t t0 = fa_now_ns();
+    pid_t pid = play_rig_start(&h, &master, &slave, &d, args);
+    uint16_t echo = 0;
+    uint32_t k = 0;
+    for (; k < 3; k++) {   /* in step: each SAMPLE echoes the COMMAND answering the one before */
+        play_sample(master, k, echo);
+        ck_assert(read_msg(master, &d, FA_MSG_COMMAND, &m, 2.0));
+        echo = m.seq;
+    }
+    /* the burst: n_burst SAMPLEs at once, generated while the host's answers were not yet there */
+    for (int b = 0; b < n_burst; b++, k++) play_sample(master, k, echo);
+    for (int b = 0; b < n_burst; b++) {
+        if (!read_msg(master, &d, FA_MSG_COMMAND, &m, 2.0)) break;
+        echo = m.seq;
+    }
+    /* back in step until the end (0.06 s at 3 ms: SAMPLEs 0..20) */
+    for (; k <= 20 && kill(pid, 0) == 0; k++) {
+        play_sample(master, k, echo);
+        if (k < 20 && !read_msg(master, &d, FA_MSG_COMMAND, &m, 1.0)) break;
+        echo = m.seq;
+    }
+    host_finish(&h, pid, t0, 5.0);
+    if (n_burst > 5) {
+        ck_assert_int_eq(h.rc, 1);
+        ck_assert_msg(strstr(h.err, "the host fell 6 commands behind") && !strstr(h.err, "ignores"), "%s", h.err);
+    } else {
+        ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+        ck_assert_double_eq(summary_value(h.dir, "host_behind_max"), 4.0);
+        ck_assert_double_eq(summary_value(h.dir, "periods"), 21.0);
+    }
     close(master);
     close(slave);
 }
@@ -822,6 +943,8 @@ int main(void)
     tcase_set_timeout(tf, 30);
     tcase_add_test(tf, test_fault_drop);
     tcase_add_test(tf, test_fault_drop_random);
+    tcase_add_loop_test(tf, test_fault_drop_budget, 0, 2);
+    tcase_add_loop_test(tf, test_host_behind, 0, 2);
     tcase_add_test(tf, test_fault_corrupt);
     tcase_add_test(tf, test_fault_stall);
     tcase_add_test(tf, test_fault_disconnect);

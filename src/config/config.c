@@ -258,8 +258,11 @@ static const fa_key fa_keys[] = {
      "current|inner", "current: the host closes both loops and sends currents; inner: the rig closes the inner loop and the host sends θmr."},
     {"rig", "hello_timeout", KT_REAL, OFF(rig_hello_timeout), "3", R_GT, 0, 600, "s",
      NULL, "How long to wait for the rig's HELLO after opening the port (boards may reset on open)."},
-    {"rig", "sample_timeout_periods", KT_INT, OFF(rig_sample_timeout_periods), "5", R_GE, 1, 100000, "periods",
-     NULL, "Abort when no SAMPLE arrives for this many periods."},
+    {"rig", "sample_timeout_periods", KT_INT, OFF(rig_sample_timeout_periods), NULL, R_GE, 1, 100000, "periods",
+     NULL, "Abort when no SAMPLE arrives for this many periods, when the rig takes no COMMAND for this many SAMPLEs, or "
+           "when the host falls this many COMMANDs behind (default: [rig] watchdog in periods, at least 5: the "
+           "host's stalls of up to 20 ms measured in docs/rig.md do not abort a session, and the rig's watchdog "
+           "cuts the current before the host gives up)."},
     {"rig", "max_corrupt_rate", KT_REAL, OFF(rig_max_corrupt_rate), "0.05", R_GE, 0, 1, "1",
      NULL, "Abort when the share of corrupt frames over the last second exceeds this."},
     {"rig", "max_loss_rate", KT_REAL, OFF(rig_max_loss_rate), "0.05", R_GE, 0, 1, "1",
@@ -1002,6 +1005,10 @@ static int fa__validate(fa_parse_ctx *p)
     if (!fa__given(c, "inner", "current_limit")) c->inner_current_limit = c->motor_current_limit;
     if (!fa__given(c, "rig", "max_current")) c->rig_max_current = c->motor_current_limit;
     if (!fa__given(c, "rig", "max_deflection")) c->rig_max_deflection = c->beam_max_deflection;
+    if (!fa__given(c, "rig", "sample_timeout_periods")) {
+        double periods = ceil(c->rig_watchdog / c->inner_period - 1e-9);   /* watchdog <= 60 s, period >= 10 us */
+        c->rig_sample_timeout_periods = periods < 5 ? 5 : periods > 100000 ? 100000 : (int)periods;
+    }
     if (fa__given(c, "inner", "H")) {
         if (c->inner_H.n != n)
             return fa__fail_key(p, "inner", "H", "[inner] H needs %d value%s (one per mass), got %d", n, n > 1 ? "s" : "", c->inner_H.n);

@@ -5,6 +5,7 @@
 
 #include <errno.h>
 #include <math.h>
+#include <poll.h>
 #include <pthread.h>
 #include <sched.h>
 #include <signal.h>
@@ -132,23 +133,72 @@ static void fa__writer_push(fa__writer *w, const fa_trace_row *r, uint32_t t_us,
 static volatile sig_atomic_t fa__signal;
 static void fa__on_signal(int sig) { fa__signal = sig; }
 
+/* A share over the last second, in 100 ms bins (corrupt frames, lost SAMPLEs). */
+typedef struct {
+    long ok[FA__CORRUPT_BINS], bad[FA__CORRUPT_BINS];
+    int64_t epoch;
+} fa__window;
+
+static void fa__window_add(fa__window *w, long ok, long bad)
+{
+    int64_t bin_ns = 1000000000LL / FA__CORRUPT_BINS, epoch = fa_now_ns() / bin_ns;
+    if (epoch != w->epoch) {
+        for (int64_t e = w->epoch + 1; e <= epoch && e <= w->epoch + FA__CORRUPT_BINS; e++) {
+            w->ok[e % FA__CORRUPT_BINS] = 0;
+            w->bad[e % FA__CORRUPT_BINS] = 0;
+        }
+        w->epoch = epoch;
+    }
+    w->ok[epoch % FA__CORRUPT_BINS] += ok;
+    w->bad[epoch % FA__CORRUPT_BINS] += bad;
+}
+
+/* 1 when the window holds enough events and the bad share exceeds limit */
+static int fa__window_exceeds(const fa__window *w, double limit, double *rate)
+{
+    long ok = 0, bad = 0;
+    for (int k = 0; k < FA__CORRUPT_BINS; k++) { ok += w->ok[k]; bad += w->bad[k]; }
+    *rate = ok + bad > 0 ? (double)bad / (double)(ok + bad) : 0.0;
+    return ok + bad >= FA__CORRUPT_MIN_FRAMES && bad > 0 && *rate > limit;
+}
+
+/* The control loop's own state between samples. */
+typedef struct {
+    int first, stale_run, behind_run, latency_open, queued_at_send, timeout_periods;
+    uint32_t last_index, last_t_us, last_corrupt_seen, cpr;
+    uint16_t last_cmd_seq;
+    int64_t last_rx, last_tx;
+} fa__loop;
+
 typedef struct {
     const fa_config *cfg;
     const fa_controllers *ctl;
+    const fa_rig_session_opts *o;
+    fa_rig_session_result *res;
     const char *device;
     int fd, dead;
     fa_proto_decoder dec;
     uint8_t rx[512];
     size_t rx_pos, rx_len;
     uint16_t tx_seq;
-    sigset_t wait_mask;          /* the mask during waits: SIGINT/SIGTERM unblocked */
-    int n;
+    sigset_t wait_mask, old_mask; /* during waits: SIGINT/SIGTERM unblocked; and the caller's */
+    struct sigaction old_int, old_term;
+    int n, mode, started;
+    long steps;
+    uint32_t period_us;
     double T;
     int64_t T_ns;
-    /* corrupt-frame rate over the last second */
-    long bin_ok[FA__CORRUPT_BINS], bin_bad[FA__CORRUPT_BINS];
-    int64_t bin_epoch;
+    fa_msg_hello hello;
+    /* corrupt frames and lost SAMPLEs over the last second */
+    fa__window corrupt, loss;
     uint32_t seen_ok, seen_bad;
+    /* preallocated before START */
+    fa__writer w;
+    fa_runner *runner;
+    fa_metrics_acc *acc;
+    double *jit, *lat, *rea, *rjit;
+    long n_jit, n_lat, n_rea, n_rjit;
+    char path[FA_PATH_MAX + 32];
     char failure[512];
     int rc;
 } fa__sess;
@@ -170,28 +220,17 @@ static void fa__fail(fa__sess *s, int rc, const char *fmt, ...)
 
 static void fa__corrupt_account(fa__sess *s)
 {
-    int64_t bin_ns = 1000000000LL / FA__CORRUPT_BINS, epoch = fa_now_ns() / bin_ns;
     uint32_t ok = s->dec.stats.frames_ok, bad = fa_proto_dropped(&s->dec.stats);
-    if (epoch != s->bin_epoch) {
-        int64_t e;
-        for (e = s->bin_epoch + 1; e <= epoch && e <= s->bin_epoch + FA__CORRUPT_BINS; e++) {
-            s->bin_ok[e % FA__CORRUPT_BINS] = 0;
-            s->bin_bad[e % FA__CORRUPT_BINS] = 0;
-        }
-        s->bin_epoch = epoch;
-    }
-    s->bin_ok[epoch % FA__CORRUPT_BINS] += (long)(ok - s->seen_ok);
-    s->bin_bad[epoch % FA__CORRUPT_BINS] += (long)(bad - s->seen_bad);
+    fa__window_add(&s->corrupt, (long)(ok - s->seen_ok), (long)(bad - s->seen_bad));
     s->seen_ok = ok;
     s->seen_bad = bad;
 }
 
-static int fa__corrupt_rate_exceeded(const fa__sess *s, double *rate)
+/* 1 when bytes of a further frame have already arrived (the host is behind the rig) */
+static int fa__queued(fa__sess *s)
 {
-    long ok = 0, bad = 0;
-    for (int k = 0; k < FA__CORRUPT_BINS; k++) { ok += s->bin_ok[k]; bad += s->bin_bad[k]; }
-    *rate = ok + bad > 0 ? (double)bad / (double)(ok + bad) : 0.0;
-    return ok + bad >= FA__CORRUPT_MIN_FRAMES && bad > 0 && *rate > s->cfg->rig_max_corrupt_rate;
+    struct pollfd pf = {s->fd, POLLIN, 0};
+    return s->rx_pos < s->rx_len || s->dec.len > 0 || (poll(&pf, 1, 0) == 1 && (pf.revents & POLLIN));
 }
 
 /* Next message before the absolute deadline: 1 got one, 0 deadline, -1 device gone,
@@ -322,13 +361,15 @@ static int fa__check_hello(fa__sess *s, const fa_msg_hello *h, uint32_t period_u
     return 0;
 }
 
-/* Make the motor safe and end the session: zero command, STOP, wait for its ACK. */
-static void fa__shutdown(fa__sess *s, int mode, int running)
+/* Make the motor safe and end the session: zero command, ESTOP when the session was
+ * aborted, STOP, wait for its ACK. */
+static void fa__shutdown(fa__sess *s)
 {
     fa_msg m;
     int64_t deadline = fa_now_ns() + FA__STOP_TIMEOUT_NS;
     if (s->dead) return;
-    if (running && mode == FA_MODE_CURRENT) fa__send_command(s, mode, 0.0);
+    if (s->started && s->mode == FA_MODE_CURRENT) fa__send_command(s, s->mode, 0.0);
+    if (s->started && s->rc) fa__send_simple(s, FA_MSG_ESTOP);   /* latched at zero current until the STOP */
     if (fa__send_simple(s, FA_MSG_STOP)) return;
     for (;;) {
         int r = fa__next_msg(s, deadline, &m);
@@ -375,9 +416,14 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
     if (rc) fprintf(f, "failure = %s\n", fa_ini_escape(res->failure, esc, sizeof esc));
     fprintf(f, "\n[rig]\nrig = %s\nmode = %s\nperiods = %ld\nsamples_missed = %ld\noverruns = %ld\n"
                "frames_ok = %ld\nframes_corrupt = %ld\ntrace_rows_lost = %ld\nsched_fifo = %s\nmlockall = %s\n",
-            fa_ini_escape(res->rig_name, name, sizeof name), cfg->rig_mode == FA_RIG_MODE_INNER ? "inner" : "current", res->periods, res->samples_missed,
-            res->overruns, res->frames_ok, res->frames_corrupt, res->trace_rows_lost, res->sched_fifo ? "yes" : "no",
-            res->mlocked ? "yes" : "no");
+            fa_ini_escape(res->rig_name, name, sizeof name), cfg->rig_mode == FA_RIG_MODE_INNER ? "inner" : "current",
+            res->periods, res->samples_missed, res->overruns, res->frames_ok, res->frames_corrupt, res->trace_rows_lost,
+            res->sched_fifo ? "yes" : "no", res->mlocked ? "yes" : "no");
+    fprintf(f, "loss_rate = %.6g   ; SAMPLEs missed / (answered + missed)\nhost_behind_max = %ld   ; most SAMPLEs queued "
+               "unanswered at once\nsample_timeout_periods = %d\n",
+            res->periods + res->samples_missed > 0 ? (double)res->samples_missed / (double)(res->periods + res->samples_missed)
+                                                   : 0.0,
+            res->host_behind_max, cfg->rig_sample_timeout_periods);
     fprintf(f, "; |SAMPLE interval - T| at the host [us]\njitter_p50_us = %.1f\njitter_p99_us = %.1f\njitter_max_us = %.1f\n",
             res->jitter_p50_us, res->jitter_p99_us, res->jitter_max_us);
     fprintf(f, "; |interval between SAMPLE timestamps - T| on the rig's clock [us]\nrig_jitter_p50_us = %.1f\n"
@@ -389,240 +435,276 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
                "reaction_max_us = %.1f\n", res->reaction_p50_us, res->reaction_p99_us, res->reaction_max_us);
 }
 
-int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa_rig_session_opts *o,
-                       fa_rig_session_result *res, char *err, size_t errlen)
+/* ---------- the session, phase by phase ---------- */
+
+/* SIGINT/SIGTERM: blocked except while waiting (ppoll), so none is lost between a check and a wait */
+static void fa__signals_take(fa__sess *s)
 {
-    fa__sess *s = calloc(1, sizeof *s);
-    fa__writer w;
-    fa_runner *runner = NULL;
-    fa_metrics_acc *acc = NULL;
-    double *jit = NULL, *lat = NULL, *rea = NULL, *rjit = NULL;
-    long n_jit = 0, n_lat = 0, n_rea = 0, n_rjit = 0;
-    char path[FA_PATH_MAX + 32], operr[512];
-    int mode = cfg->rig_mode == FA_RIG_MODE_INNER ? FA_MODE_INNER : FA_MODE_CURRENT, not_found = 0, started = 0;
-    struct sigaction sa, old_int, old_term;
-    sigset_t block, old_mask;
-    long steps = fa_config_samples(cfg);
-    /* [inner] period is 10 us..1 s (config.h): the microseconds fit a uint32 */
-    uint32_t period_us = (uint32_t)floor(cfg->inner_period * 1e6 + 0.5);
-    fa_msg_hello hello;
-
-    memset(res, 0, sizeof *res);
-    memset(&w, 0, sizeof w);
-    /* the four timing arrays are preallocated: bounded like the trace */
-    if (steps < 0 || 4.0 * sizeof(double) * (double)steps > cfg->max_trace_bytes) {
-        free(s);
-        return fa_config_error_at(cfg, "sim", "duration", err, errlen, "[sim] duration (%g s): the rig session's timing arrays "
-                                  "would take %.4g bytes (32 per period), above [output] max_trace_bytes = %.10g",
-                                  cfg->sim_duration, 4.0 * sizeof(double) * (double)(steps < 0 ? FA_MAX_SAMPLES : steps),
-                                  cfg->max_trace_bytes);
-    }
-    if (!s) { snprintf(err, errlen, "error: out of memory"); return 1; }
-    s->cfg = cfg;
-    s->ctl = ctl;
-    s->device = o->device ? o->device : cfg->rig_device;
-    s->n = ctl->n_masses;
-    s->T = cfg->inner_period;
-    s->T_ns = (int64_t)period_us * 1000;
-    s->fd = -1;
-    fa_proto_decoder_init(&s->dec);
-
-    /* SIGINT/SIGTERM: blocked except while waiting (ppoll), so none is lost between a check and a wait */
+    struct sigaction sa;
+    sigset_t block;
     fa__signal = 0;
     memset(&sa, 0, sizeof sa);
     sa.sa_handler = fa__on_signal;
     sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, &old_int);
-    sigaction(SIGTERM, &sa, &old_term);
+    sigaction(SIGINT, &sa, &s->old_int);
+    sigaction(SIGTERM, &sa, &s->old_term);
     sigemptyset(&block);
     sigaddset(&block, SIGINT);
     sigaddset(&block, SIGTERM);
-    pthread_sigmask(SIG_BLOCK, &block, &old_mask);
-    s->wait_mask = old_mask;
+    pthread_sigmask(SIG_BLOCK, &block, &s->old_mask);
+    s->wait_mask = s->old_mask;
     sigdelset(&s->wait_mask, SIGINT);
     sigdelset(&s->wait_mask, SIGTERM);
+}
 
-    s->fd = fa_serial_open(s->device, cfg->rig_baud, &not_found, operr, sizeof operr);
-    if (s->fd < 0) { fa__fail(s, not_found ? 2 : 1, "%s", operr); goto done_early; }
-    if (fa__handshake(s, &hello) || fa__check_hello(s, &hello, period_us, mode)) goto done_early;
-    memcpy(res->rig_name, hello.name, sizeof res->rig_name);
+static void fa__signals_restore(fa__sess *s)
+{
+    pthread_sigmask(SIG_SETMASK, &s->old_mask, NULL);
+    sigaction(SIGINT, &s->old_int, NULL);
+    sigaction(SIGTERM, &s->old_term, NULL);
+}
 
-    /* everything the loop needs, allocated before it starts */
-    runner = calloc(1, sizeof *runner);
-    acc = calloc(1, sizeof *acc);
-    jit = calloc((size_t)steps, sizeof *jit);
-    lat = calloc((size_t)steps, sizeof *lat);
-    rea = calloc((size_t)steps, sizeof *rea);
-    rjit = calloc((size_t)steps, sizeof *rjit);
-    w.ring = calloc(FA__TRACE_RING, sizeof *w.ring);
-    if (!runner || !acc || !jit || !lat || !rea || !rjit || !w.ring) { fa__fail(s, 1, "out of memory"); goto done_early; }
-    fa_metrics_init(acc, cfg);
-    snprintf(path, sizeof path, "%s/trace.csv", o->out_dir);
-    w.n_masses = s->n;
-    if (cfg->write_trace) {
-        w.f = fopen(path, "w");
-        if (!w.f) { fa__fail(s, 1, "cannot write %s: %s", path, strerror(errno)); goto done_early; }
-        fa_rig_trace_header(w.f, s->n);
+/* Phase 1: the device and the rig's HELLO. */
+static int fa__phase_open(fa__sess *s)
+{
+    char operr[512];
+    int not_found = 0;
+    s->fd = fa_serial_open(s->device, s->cfg->rig_baud, &not_found, operr, sizeof operr);
+    if (s->fd < 0) { fa__fail(s, not_found ? 2 : 1, "%s", operr); return -1; }
+    if (fa__handshake(s, &s->hello) || fa__check_hello(s, &s->hello, s->period_us, s->mode)) return -1;
+    memcpy(s->res->rig_name, s->hello.name, sizeof s->res->rig_name);
+    return 0;
+}
+
+/* Phase 2: everything the loop needs, allocated before it starts; the trace writer. */
+static int fa__phase_prepare(fa__sess *s)
+{
+    size_t steps = (size_t)s->steps;   /* bounded by fa_rig_session_run against max_trace_bytes */
+    s->runner = calloc(1, sizeof *s->runner);
+    s->acc = calloc(1, sizeof *s->acc);
+    s->jit = calloc(steps, sizeof *s->jit);
+    s->lat = calloc(steps, sizeof *s->lat);
+    s->rea = calloc(steps, sizeof *s->rea);
+    s->rjit = calloc(steps, sizeof *s->rjit);
+    s->w.ring = calloc(FA__TRACE_RING, sizeof *s->w.ring);
+    if (!s->runner || !s->acc || !s->jit || !s->lat || !s->rea || !s->rjit || !s->w.ring) {
+        fa__fail(s, 1, "out of memory");
+        return -1;
     }
-    if (pthread_create(&w.thread, NULL, fa__writer_main, &w)) { fa__fail(s, 1, "cannot start the trace writer"); goto done_early; }
-    w.started = 1;
-    if (cfg->rig_realtime) fa__realtime(s, res, o->quiet);
-
-    {
-        fa_msg m;
-        memset(&m, 0, sizeof m);
-        m.type = FA_MSG_START;
-        m.u.start.period_us = period_us;
-        m.u.start.mode = (uint8_t)mode;
-        m.u.start.watchdog_us = (uint32_t)floor(cfg->rig_watchdog * 1e6 + 0.5);
-        uint16_t start_seq = s->tx_seq;
-        if (fa__send(s, &m)) { fa__fail(s, 1, "rig device %s: cannot send START", s->device); goto done; }
-        started = 1;
-        int64_t deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
-        for (;;) {
-            int r = fa__next_msg(s, deadline, &m);
-            if (r == 0) { fa__fail(s, 1, "rig on %s did not acknowledge START within 1 s", s->device); goto done; }
-            if (r == -1) { fa__fail(s, 1, "rig device %s vanished", s->device); goto done; }
-            if (r == -2) { fa__fail(s, 1, "interrupted by signal %d", (int)fa__signal); goto done; }
-            if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_START && m.u.ack.seq == start_seq) break;
-        }
-        if (m.u.ack.result != FA_FAULT_NONE) {
-            fa__fail(s, 1, "rig on %s refused START (%s)", s->device, fa__fault_name(m.u.ack.result));
-            goto done;
-        }
+    fa_metrics_init(s->acc, s->cfg);
+    snprintf(s->path, sizeof s->path, "%s/trace.csv", s->o->out_dir);
+    s->w.n_masses = s->n;
+    if (s->cfg->write_trace) {
+        s->w.f = fopen(s->path, "w");
+        if (!s->w.f) { fa__fail(s, 1, "cannot write %s: %s", s->path, strerror(errno)); return -1; }
+        fa_rig_trace_header(s->w.f, s->n);
     }
+    if (pthread_create(&s->w.thread, NULL, fa__writer_main, &s->w)) { fa__fail(s, 1, "cannot start the trace writer"); return -1; }
+    s->w.started = 1;
+    if (s->cfg->rig_realtime) fa__realtime(s, s->res, s->o->quiet);
+    return 0;
+}
 
-    {
-        /* the control loop: nothing below allocates or prints */
-        int first = 1, stale_run = 0, latency_open = 0;
-        uint32_t last_index = 0, last_t_us = 0;
-        uint16_t last_cmd_seq = 0;
-        int64_t last_rx = fa_now_ns(), last_tx = 0;
-        uint32_t last_corrupt_seen = 0;
-        fa_msg m;
-        fa_sample smp;
-        fa_trace_row row;
-        uint32_t cpr = hello.counts_per_rev ? hello.counts_per_rev : fa_rig_counts_per_rev(cfg);
-        int timeout_periods = cfg->rig_sample_timeout_periods;
-        for (;;) {
-            int64_t deadline = last_rx + (int64_t)timeout_periods * s->T_ns;
-            int r = fa__next_msg(s, deadline, &m);
-            if (r == 0) {
-                fa__fail(s, 1, "no SAMPLE from the rig for %d periods (%.1f ms)", timeout_periods, 1e-6 * (double)(timeout_periods * s->T_ns));
-                break;
-            }
-            if (r == -1) { fa__fail(s, 1, "rig device %s vanished (read error or hang-up)", s->device); break; }
-            if (r == -2) { fa__fail(s, 1, "stopped by signal %d", (int)fa__signal); break; }
-            if (fa_proto_dropped(&s->dec.stats) != last_corrupt_seen || m.type == FA_MSG_SAMPLE) {
-                double rate;
-                last_corrupt_seen = fa_proto_dropped(&s->dec.stats);
-                fa__corrupt_account(s);
-                if (fa__corrupt_rate_exceeded(s, &rate)) {
-                    fa__fail(s, 1, "corrupt frames at %.1f %% over the last second, above [rig] max_corrupt_rate = %g %%",
-                             100.0 * rate, 100.0 * cfg->rig_max_corrupt_rate);
-                    break;
-                }
-            }
-            if (m.type == FA_MSG_FAULT) {
-                fa__fail(s, 1, "the rig reported FAULT: %s (detail %g)", fa__fault_name(m.u.fault.code), (double)m.u.fault.detail);
-                break;
-            }
-            if (m.type != FA_MSG_SAMPLE) continue;
-            const fa_msg_sample *sm = &m.u.sample;
-            int64_t t_rx = fa_now_ns();
-            if (!first && sm->index <= last_index) continue;   /* stale or repeated */
-            long gap = first ? (long)sm->index : (long)(sm->index - last_index - 1);
-            res->samples_missed += gap;
-            if (sm->status & (FA_STATUS_FAULT | FA_STATUS_ESTOP)) {
-                fa__fail(s, 1, "the rig reports a latched %s (SAMPLE %lu)", (sm->status & FA_STATUS_ESTOP) ? "emergency stop" : "fault",
-                         (unsigned long)sm->index);
-                break;
-            }
-            if (!first) {
-                double dt_us = 1e-3 * (double)(t_rx - last_rx) - 1e-3 * (double)s->T_ns * (double)(sm->index - last_index);
-                jit[n_jit++] = fabs(dt_us);
-                rjit[n_rjit++] = fabs((double)(uint32_t)(sm->t_us - last_t_us) - 1e-3 * (double)s->T_ns * (double)(sm->index - last_index));
-                if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) res->overruns++;
-                if (sm->cmd_seq == last_cmd_seq) {
-                    stale_run = 0;
-                    if (latency_open) { lat[n_lat++] = 1e-3 * (double)(t_rx - last_tx); latency_open = 0; }
-                } else stale_run++;
-            }
-            fa_rig_sample_convert(sm, cpr, s->n, s->T, &smp);
-            /* a sensor that reads NaN or Inf leaves the controllers blind: stop, and keep the
-             * trace to the last good sample */
-            {
-                int bad = !isfinite(smp.current) ? -2 : -1;
-                for (int i = 0; i < s->n && bad == -1; i++)
-                    if (!isfinite(smp.theta[i])) bad = i;
-                if (bad != -1) {
-                    fa__fail(s, 1, "the rig sent a non-finite %s%s (SAMPLE %lu)",
-                             bad == -2 ? "current" : bad == s->n - 1 ? "tip angle" : "mass angle",
-                             bad >= 0 && bad < s->n - 1 ? " of an intermediate mass" : "", (unsigned long)sm->index);
-                    break;
-                }
-            }
-            double value;
-            if (mode == FA_MODE_CURRENT) {
-                if (first) fa_runner_init(runner, cfg, ctl, &smp);
-                runner->k = (long)sm->index;   /* the time base follows the rig across lost samples */
-                value = fa_runner_step(runner, &smp, &row);
-            } else {
-                if (first) fa_runner_init(runner, cfg, ctl, &smp);
-                runner->k = (long)sm->index;
-                value = fa_runner_outer_step(runner, &smp, &row);
-                row.current_cmd = (double)sm->current_cmd;   /* chosen by the rig's inner loop */
-            }
-            first = 0;
-            last_index = sm->index;
-            last_t_us = sm->t_us;
-            last_rx = t_rx;
-            fa_metrics_add(acc, &row, s->n);
-            if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
-                fa__writer_push(&w, &row, sm->t_us, sm->index);
-            res->periods++;
-            if (stale_run > timeout_periods) {
-                fa__fail(s, 1, "the rig ignores COMMANDs: none taken for %d periods", stale_run);
-                break;
-            }
-            /* safety limits on what the rig measured and what would be commanded */
-            double defl = smp.theta_m - smp.theta[s->n - 1];
-            if (fabs(smp.theta_m) > cfg->rig_max_motor_angle) {
-                fa__fail(s, 1, "motor angle %.4f rad beyond [rig] max_motor_angle = %g rad (SAMPLE %lu)", smp.theta_m,
-                         cfg->rig_max_motor_angle, (unsigned long)sm->index);
-                break;
-            }
-            if (fabs(defl) > cfg->rig_max_deflection) {
-                fa__fail(s, 1, "deflection %.4f rad beyond [rig] max_deflection = %g rad (SAMPLE %lu)", defl,
-                         cfg->rig_max_deflection, (unsigned long)sm->index);
-                break;
-            }
-            double i_check = mode == FA_MODE_CURRENT ? value : (double)sm->current_cmd;
-            if (fabs(smp.current) > cfg->rig_max_current || fabs(i_check) > cfg->rig_max_current || !isfinite(value)) {
-                fa__fail(s, 1, "current %.4f A beyond [rig] max_current = %g A (SAMPLE %lu)",
-                         fabs(smp.current) > fabs(i_check) ? smp.current : i_check, cfg->rig_max_current, (unsigned long)sm->index);
-                break;
-            }
-            if ((long)sm->index >= steps - 1) break;   /* the experiment is complete */
-            last_cmd_seq = s->tx_seq;
-            if (fa__send_command(s, mode, value)) {
-                fa__fail(s, 1, "rig device %s: writing a COMMAND failed (%s)", s->device, s->dead ? "device gone" : "timed out");
-                break;
-            }
-            last_tx = fa_now_ns();
-            latency_open = 1;
-            rea[n_rea] = 1e-3 * (double)(last_tx - t_rx);
-            if (rea[n_rea] > 1e-3 * (double)s->T_ns) res->overruns++;
-            n_rea++;
+/* Phase 3: START and its ACK. */
+static int fa__phase_start(fa__sess *s)
+{
+    fa_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_START;
+    m.u.start.period_us = s->period_us;
+    m.u.start.mode = (uint8_t)s->mode;
+    m.u.start.watchdog_us = (uint32_t)floor(s->cfg->rig_watchdog * 1e6 + 0.5);   /* <= 60 s */
+    uint16_t start_seq = s->tx_seq;
+    if (fa__send(s, &m)) { fa__fail(s, 1, "rig device %s: cannot send START", s->device); return -1; }
+    s->started = 1;
+    int64_t deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
+    for (;;) {
+        int r = fa__next_msg(s, deadline, &m);
+        if (r == 0) { fa__fail(s, 1, "rig on %s did not acknowledge START within 1 s", s->device); return -1; }
+        if (r == -1) { fa__fail(s, 1, "rig device %s vanished", s->device); return -1; }
+        if (r == -2) { fa__fail(s, 1, "interrupted by signal %d", (int)fa__signal); return -1; }
+        if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_START && m.u.ack.seq == start_seq) break;
+    }
+    if (m.u.ack.result != FA_FAULT_NONE) {
+        fa__fail(s, 1, "rig on %s refused START (%s)", s->device, fa__fault_name(m.u.ack.result));
+        return -1;
+    }
+    return 0;
+}
+
+/* The loop, per message: corrupt-frame rate and FAULT.  1: stop. */
+static int fa__loop_frame(fa__sess *s, fa__loop *L, const fa_msg *m)
+{
+    if (fa_proto_dropped(&s->dec.stats) != L->last_corrupt_seen || m->type == FA_MSG_SAMPLE) {
+        double rate;
+        L->last_corrupt_seen = fa_proto_dropped(&s->dec.stats);
+        fa__corrupt_account(s);
+        if (fa__window_exceeds(&s->corrupt, s->cfg->rig_max_corrupt_rate, &rate)) {
+            fa__fail(s, 1, "corrupt frames at %.1f %% over the last second, above [rig] max_corrupt_rate = %g %%", 100.0 * rate,
+                     100.0 * s->cfg->rig_max_corrupt_rate);
+            return 1;
         }
     }
+    if (m->type == FA_MSG_FAULT) {
+        fa__fail(s, 1, "the rig reported FAULT: %s (detail %g)", fa__fault_name(m->u.fault.code), (double)m->u.fault.detail);
+        return 1;
+    }
+    return 0;
+}
 
-done:
-    fa__shutdown(s, mode, started);
-done_early:
-    if (w.started) {
-        __atomic_store_n(&w.done, 1, __ATOMIC_RELEASE);
-        pthread_join(w.thread, NULL);
+/* Per SAMPLE: losses, the rig's status, timings, whether the rig takes the COMMANDs.  1: stop. */
+static int fa__loop_account(fa__sess *s, fa__loop *L, const fa_msg_sample *sm, int64_t t_rx)
+{
+    fa_rig_session_result *res = s->res;
+    long gap = L->first ? (long)sm->index : (long)(sm->index - L->last_index - 1);
+    double rate;
+    res->samples_missed += gap;
+    fa__window_add(&s->loss, 1, gap);
+    if (fa__window_exceeds(&s->loss, s->cfg->rig_max_loss_rate, &rate)) {
+        fa__fail(s, 1, "lost SAMPLEs at %.1f %% over the last second, above [rig] max_loss_rate = %g %% (SAMPLE %lu)",
+                 100.0 * rate, 100.0 * s->cfg->rig_max_loss_rate, (unsigned long)sm->index);
+        return 1;
+    }
+    if (sm->status & (FA_STATUS_FAULT | FA_STATUS_ESTOP)) {
+        fa__fail(s, 1, "the rig reports a latched %s (SAMPLE %lu)", (sm->status & FA_STATUS_ESTOP) ? "emergency stop" : "fault",
+                 (unsigned long)sm->index);
+        return 1;
+    }
+    if (L->first) return 0;
+    double dt_us = 1e-3 * (double)(t_rx - L->last_rx) - 1e-3 * (double)s->T_ns * (double)(sm->index - L->last_index);
+    s->jit[s->n_jit++] = fabs(dt_us);
+    s->rjit[s->n_rjit++] = fabs((double)(uint32_t)(sm->t_us - L->last_t_us) -
+                                1e-3 * (double)s->T_ns * (double)(sm->index - L->last_index));
+    if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) res->overruns++;
+    if (sm->cmd_seq == L->last_cmd_seq) {
+        L->stale_run = L->behind_run = 0;
+        if (L->latency_open) { s->lat[s->n_lat++] = 1e-3 * (double)(t_rx - L->last_tx); L->latency_open = 0; }
+    } else if (L->queued_at_send) {
+        /* this SAMPLE was already waiting when the last COMMAND went out: it cannot echo it.
+         * The host is behind (it did not run for a while), not the rig deaf. */
+        L->behind_run++;
+        if (L->behind_run > res->host_behind_max) res->host_behind_max = L->behind_run;
+    } else L->stale_run++;
+    return 0;
+}
+
+/* Per SAMPLE: a sensor that reads NaN or Inf leaves the controllers blind: stop, and keep
+ * the trace to the last good sample.  1: stop. */
+static int fa__loop_nonfinite(fa__sess *s, const fa_sample *smp, uint32_t index)
+{
+    int bad = !isfinite(smp->current) ? -2 : -1;
+    for (int i = 0; i < s->n && bad == -1; i++)
+        if (!isfinite(smp->theta[i])) bad = i;
+    if (bad == -1) return 0;
+    fa__fail(s, 1, "the rig sent a non-finite %s%s (SAMPLE %lu)", bad == -2 ? "current" : bad == s->n - 1 ? "tip angle" : "mass angle",
+             bad >= 0 && bad < s->n - 1 ? " of an intermediate mass" : "", (unsigned long)index);
+    return 1;
+}
+
+/* Per SAMPLE: safety limits on what the rig measured and what would be commanded.  1: stop. */
+static int fa__loop_limits(fa__sess *s, const fa_sample *smp, const fa_msg_sample *sm, double value)
+{
+    const fa_config *cfg = s->cfg;
+    double defl = smp->theta_m - smp->theta[s->n - 1];
+    if (fabs(smp->theta_m) > cfg->rig_max_motor_angle) {
+        fa__fail(s, 1, "motor angle %.4f rad beyond [rig] max_motor_angle = %g rad (SAMPLE %lu)", smp->theta_m,
+                 cfg->rig_max_motor_angle, (unsigned long)sm->index);
+        return 1;
+    }
+    if (fabs(defl) > cfg->rig_max_deflection) {
+        fa__fail(s, 1, "deflection %.4f rad beyond [rig] max_deflection = %g rad (SAMPLE %lu)", defl, cfg->rig_max_deflection,
+                 (unsigned long)sm->index);
+        return 1;
+    }
+    double i_check = s->mode == FA_MODE_CURRENT ? value : (double)sm->current_cmd;
+    if (fabs(smp->current) > cfg->rig_max_current || fabs(i_check) > cfg->rig_max_current || !isfinite(value)) {
+        fa__fail(s, 1, "current %.4f A beyond [rig] max_current = %g A (SAMPLE %lu)",
+                 fabs(smp->current) > fabs(i_check) ? smp->current : i_check, cfg->rig_max_current, (unsigned long)sm->index);
+        return 1;
+    }
+    return 0;
+}
+
+/* Phase 4: the control loop.  Nothing here allocates or prints. */
+static void fa__phase_loop(fa__sess *s)
+{
+    const fa_config *cfg = s->cfg;
+    fa__loop L;
+    fa_msg m;
+    fa_sample smp;
+    fa_trace_row row;
+    memset(&L, 0, sizeof L);
+    L.first = 1;
+    L.last_rx = fa_now_ns();
+    L.cpr = s->hello.counts_per_rev ? s->hello.counts_per_rev : fa_rig_counts_per_rev(cfg);
+    L.timeout_periods = cfg->rig_sample_timeout_periods;
+    for (;;) {
+        int64_t deadline = L.last_rx + (int64_t)L.timeout_periods * s->T_ns;
+        int r = fa__next_msg(s, deadline, &m);
+        if (r == 0) {
+            fa__fail(s, 1, "no SAMPLE from the rig for %d periods (%.1f ms)", L.timeout_periods,
+                     1e-6 * (double)((int64_t)L.timeout_periods * s->T_ns));
+            return;
+        }
+        if (r == -1) { fa__fail(s, 1, "rig device %s vanished (read error or hang-up)", s->device); return; }
+        if (r == -2) { fa__fail(s, 1, "stopped by signal %d", (int)fa__signal); return; }
+        if (fa__loop_frame(s, &L, &m)) return;
+        if (m.type != FA_MSG_SAMPLE) continue;
+        const fa_msg_sample *sm = &m.u.sample;
+        int64_t t_rx = fa_now_ns();
+        if (!L.first && sm->index <= L.last_index) continue;   /* stale or repeated */
+        if (fa__loop_account(s, &L, sm, t_rx)) return;
+        fa_rig_sample_convert(sm, L.cpr, s->n, s->T, &smp);
+        if (fa__loop_nonfinite(s, &smp, sm->index)) return;
+        double value;
+        if (L.first) fa_runner_init(s->runner, cfg, s->ctl, &smp);
+        s->runner->k = (long)sm->index;   /* the time base follows the rig across lost samples */
+        if (s->mode == FA_MODE_CURRENT) value = fa_runner_step(s->runner, &smp, &row);
+        else {
+            value = fa_runner_outer_step(s->runner, &smp, &row);
+            row.current_cmd = (double)sm->current_cmd;   /* chosen by the rig's inner loop */
+        }
+        L.first = 0;
+        L.last_index = sm->index;
+        L.last_t_us = sm->t_us;
+        L.last_rx = t_rx;
+        fa_metrics_add(s->acc, &row, s->n);
+        if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
+            fa__writer_push(&s->w, &row, sm->t_us, sm->index);
+        s->res->periods++;
+        if (L.behind_run > L.timeout_periods) {
+            fa__fail(s, 1, "the host fell %d commands behind the rig (SAMPLEs queued while it did not run; "
+                     "[rig] sample_timeout_periods = %d)", L.behind_run, L.timeout_periods);
+            return;
+        }
+        if (L.stale_run > L.timeout_periods) {
+            fa__fail(s, 1, "the rig ignores COMMANDs: none taken for %d periods", L.stale_run);
+            return;
+        }
+        if (fa__loop_limits(s, &smp, sm, value)) return;
+        if ((long)sm->index >= s->steps - 1) return;   /* the experiment is complete */
+        L.last_cmd_seq = s->tx_seq;
+        if (fa__send_command(s, s->mode, value)) {
+            fa__fail(s, 1, "rig device %s: writing a COMMAND failed (%s)", s->device, s->dead ? "device gone" : "timed out");
+            return;
+        }
+        L.last_tx = fa_now_ns();
+        L.queued_at_send = fa__queued(s);
+        L.latency_open = 1;
+        s->rea[s->n_rea] = 1e-3 * (double)(L.last_tx - t_rx);
+        if (s->rea[s->n_rea] > 1e-3 * (double)s->T_ns) s->res->overruns++;
+        s->n_rea++;
+    }
+}
+
+/* Phase 5: the writer drained, timings summarised, summary.ini written, the caller's
+ * scheduling and signals back. */
+static void fa__phase_finish(fa__sess *s)
+{
+    fa_rig_session_result *res = s->res;
+    if (s->w.started) {
+        __atomic_store_n(&s->w.done, 1, __ATOMIC_RELEASE);
+        pthread_join(s->w.thread, NULL);
     }
     if (res->sched_fifo) {
         struct sched_param sp;
@@ -630,32 +712,66 @@ done_early:
         pthread_setschedparam(pthread_self(), SCHED_OTHER, &sp);
     }
     if (res->mlocked) munlockall();
-    res->trace_rows_lost = w.lost;
+    res->trace_rows_lost = s->w.lost;
     res->frames_ok = (long)s->dec.stats.frames_ok;
     res->frames_corrupt = (long)fa_proto_dropped(&s->dec.stats);
-    if (acc) fa_metrics_finish(acc, &res->metrics);
-    fa__percentiles(jit, n_jit, &res->jitter_p50_us, &res->jitter_p99_us, &res->jitter_max_us);
-    fa__percentiles(lat, n_lat, &res->latency_p50_us, &res->latency_p99_us, &res->latency_max_us);
-    fa__percentiles(rjit, n_rjit, &res->rig_jitter_p50_us, &res->rig_jitter_p99_us, &res->rig_jitter_max_us);
-    fa__percentiles(rea, n_rea, &res->reaction_p50_us, &res->reaction_p99_us, &res->reaction_max_us);
-    if (w.f && fclose(w.f)) fa__fail(s, 1, "writing %s failed", path);
+    if (s->acc) fa_metrics_finish(s->acc, &res->metrics);
+    fa__percentiles(s->jit, s->n_jit, &res->jitter_p50_us, &res->jitter_p99_us, &res->jitter_max_us);
+    fa__percentiles(s->lat, s->n_lat, &res->latency_p50_us, &res->latency_p99_us, &res->latency_max_us);
+    fa__percentiles(s->rjit, s->n_rjit, &res->rig_jitter_p50_us, &res->rig_jitter_p99_us, &res->rig_jitter_max_us);
+    fa__percentiles(s->rea, s->n_rea, &res->reaction_p50_us, &res->reaction_p99_us, &res->reaction_max_us);
+    if (s->w.f && fclose(s->w.f)) fa__fail(s, 1, "writing %s failed", s->path);
     if (s->fd >= 0) close(s->fd);
-    if (s->rc != 2 && acc) {
-        snprintf(path, sizeof path, "%s/summary.ini", o->out_dir);
-        FILE *sf = fopen(path, "w");
+    if (s->rc != 2 && s->acc) {
+        snprintf(s->path, sizeof s->path, "%s/summary.ini", s->o->out_dir);
+        FILE *sf = fopen(s->path, "w");
         snprintf(res->failure, sizeof res->failure, "%s", s->failure);
-        if (!sf) fa__fail(s, 1, "cannot write %s: %s", path, strerror(errno));
+        if (!sf) fa__fail(s, 1, "cannot write %s: %s", s->path, strerror(errno));
         else {
-            fa__write_summary(sf, cfg, ctl, res, s->rc);
-            if (fclose(sf)) fa__fail(s, 1, "writing %s failed", path);
+            fa__write_summary(sf, s->cfg, s->ctl, res, s->rc);
+            if (ferror(sf) | fclose(sf)) fa__fail(s, 1, "writing %s failed", s->path);
         }
     }
     snprintf(res->failure, sizeof res->failure, "%s", s->failure);
+}
+
+int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa_rig_session_opts *o,
+                       fa_rig_session_result *res, char *err, size_t errlen)
+{
+    long steps = fa_config_samples(cfg);
+    fa__sess *s;
+    int rc;
+    memset(res, 0, sizeof *res);
+    /* the four timing arrays are preallocated: bounded like the trace */
+    if (steps < 0 || 4.0 * sizeof(double) * (double)steps > cfg->max_trace_bytes)
+        return fa_config_error_at(cfg, "sim", "duration", err, errlen, "[sim] duration (%g s): the rig session's timing arrays "
+                                  "would take %.4g bytes (32 per period), above [output] max_trace_bytes = %.10g",
+                                  cfg->sim_duration, 4.0 * sizeof(double) * (double)(steps < 0 ? FA_MAX_SAMPLES : steps),
+                                  cfg->max_trace_bytes);
+    if (!(s = calloc(1, sizeof *s))) { snprintf(err, errlen, "error: out of memory"); return 1; }
+    s->cfg = cfg;
+    s->ctl = ctl;
+    s->o = o;
+    s->res = res;
+    s->device = o->device ? o->device : cfg->rig_device;
+    s->n = ctl->n_masses;
+    s->mode = cfg->rig_mode == FA_RIG_MODE_INNER ? FA_MODE_INNER : FA_MODE_CURRENT;
+    s->steps = steps;
+    s->period_us = (uint32_t)floor(cfg->inner_period * 1e6 + 0.5);   /* [inner] period is 10 us..1 s (config.h) */
+    s->T = cfg->inner_period;
+    s->T_ns = (int64_t)s->period_us * 1000;
+    s->fd = -1;
+    fa_proto_decoder_init(&s->dec);
+    fa__signals_take(s);
+    if (fa__phase_open(s) == 0 && fa__phase_prepare(s) == 0) {
+        if (fa__phase_start(s) == 0) fa__phase_loop(s);
+        fa__shutdown(s);
+    }
+    fa__phase_finish(s);
     if (s->rc) snprintf(err, errlen, "%s: error: %s", cfg->path, s->failure);
-    pthread_sigmask(SIG_SETMASK, &old_mask, NULL);
-    sigaction(SIGINT, &old_int, NULL);
-    sigaction(SIGTERM, &old_term, NULL);
-    int rc = s->rc;
-    free(runner); free(acc); free(jit); free(lat); free(rea); free(rjit); free(w.ring); free(s);
+    fa__signals_restore(s);
+    rc = s->rc;
+    free(s->runner); free(s->acc); free(s->jit); free(s->lat); free(s->rea); free(s->rjit); free(s->w.ring);
+    free(s);
     return rc;
 }

@@ -43,6 +43,7 @@ typedef struct {
     long overruns;               /* periods the rig ran without a fresh COMMAND, or answers later than T */
     long frames_ok, frames_corrupt;
     long trace_rows_lost;        /* rows the writer thread could not keep up with */
+    long host_behind_max;        /* most SAMPLEs answered in a row that were queued before the last COMMAND */
     double jitter_p50_us, jitter_p99_us, jitter_max_us;     /* |SAMPLE interval - T| at the host */
     double rig_jitter_p50_us, rig_jitter_p99_us, rig_jitter_max_us; /* the same on the rig's SAMPLE timestamps */
     double latency_p50_us, latency_p99_us, latency_max_us;  /* COMMAND written -> first SAMPLE echoing it */
