@@ -6,6 +6,7 @@
 #include <stddef.h>
 
 #include "config/config.h"
+#include "run/run.h"
 
 #define FA_CLI_MAX_SETS 64
 #define FA_CLI_MAX_FAULTS 16
@@ -35,6 +36,10 @@ int fa_cli_mkdir_p(const char *path);
 /* The output directory: --out, or out/<config name>; 0, or 2 with a message when it does not
  * fit dir (len >= FA_PATH_MAX: never cut, so the output never lands elsewhere). */
 int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t len);
+
+/* Refuse a loop that is unstable as it runs (src/analysis/loop_model.h): 0, or 2 with the
+ * FILE:LINE error printed. */
+int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl);
 
 /* The subcommands; each takes the arguments after its name. */
 int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */

@@ -9,6 +9,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "analysis/loop_model.h"
 #include "cli.h"
 #include "config/config.h"
 
@@ -148,3 +149,19 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
     return 0;
 }
 
+
+int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl)
+{
+    char err[1024];
+    fa_loop_model *m = malloc(sizeof *m);
+    int rc = 0;
+    if (!m) return 1;
+    if (fa_loop_model_build(cfg, arm, ctl, m, err, sizeof err)) {
+        fprintf(stderr, "%s: warning: the loop could not be modelled, so its stability is not checked: %s\n", cfg->path, err);
+    } else if (fa_loop_model_check(cfg, m, err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
+        rc = 2;
+    }
+    free(m);
+    return rc;
+}

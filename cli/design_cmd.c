@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "analysis/loop_model.h"
 #include "cli.h"
 #include "design/design.h"
 #include "emit/emit.h"
@@ -123,6 +124,15 @@ int fa_cli_design(int argc, char **argv)
         printf("flexarm design of %s\n\n", cfg->path);
         fa_design_print(d, stdout);
         print_controllers(stdout, cfg, &ctl, d);
+        fa_loop_model *lm = malloc(sizeof *lm);
+        if (lm && fa_loop_model_build(cfg, &arm, &ctl, lm, err, sizeof err) == 0) {
+            fa_loop_model_print(lm, stdout);
+            if (lm->rho >= 1.0)
+                fprintf(stderr, "%s: warning: the loop as it runs is unstable (spectral radius %.6f); `run` refuses it "
+                                "unless [scheme] allow_unstable = true\n", cfg->path, lm->rho);
+        } else if (lm)
+            printf("\nThe loop as it runs: not modelled (%s)\n", err);
+        free(lm);
     }
     if (a.emit_header) {
         FILE *f = fopen(a.emit_header, "w");

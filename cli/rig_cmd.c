@@ -30,6 +30,7 @@ static int cmd_rig(int argc, char **argv)
     if ((rc = fa_cli_parse_common(argc, argv, "rig", FA__RIG_OPTS, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 2; goto out; }
+    if ((rc = fa_cli_check_loop(cfg, &arm, &ctl))) goto out;
     if ((rc = fa_cli_out_dir(&a, cfg, dir, sizeof dir))) goto out;
     if (fa_cli_mkdir_p(dir)) { fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno)); rc = 1; goto out; }
     memset(&so, 0, sizeof so);

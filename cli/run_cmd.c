@@ -27,6 +27,7 @@ int fa_cli_run(int argc, char **argv)
         (rc = fa_cli_load(&a, cfg))) { free(cfg); return rc; }
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); free(cfg); return 2; }
+    if ((rc = fa_cli_check_loop(cfg, &arm, &ctl))) { free(cfg); return rc; }
     if (cfg->target == FA_TARGET_RIG) {   /* the same experiment against the rig of [rig] device */
         free(cfg);
         return fa_cli_rig(argc, argv);

@@ -192,6 +192,9 @@ static const fa_key fa_keys[] = {
     {"scheme", "retune_payload", KT_BOOL, OFF(retune_payload), "false", R_ANY, 0, INF, NULL,
      NULL, "Retune the designed feedforward, tip filter and mass references to the simulated tip mass through its "
            "payload coefficient (eq. 67, Fig. 39); the feedback keeps the nominal design."},
+    {"scheme", "allow_unstable", KT_BOOL, OFF(allow_unstable), "false", R_ANY, 0, INF, NULL,
+     NULL, "Run a config whose loop as it runs (inner loop, delay, sampling; `design` prints it) is unstable, on "
+           "purpose; without it `run` refuses such a config."},
 
     {"trajectory", "type", KT_ENUM, OFF(traj_kind), "parabolic", R_ANY, 0, INF, NULL,
      "parabolic|quasi_parabolic|step", "Tip trajectory shape (§5.2.2)."},

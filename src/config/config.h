@@ -94,6 +94,7 @@ typedef struct {
     fa_list lqr_R1;                /* 2n diagonal values or a 2n×2n matrix */
     double lqr_R2;
     int retune_payload;
+    int allow_unstable;            /* run an unstable loop anyway */
     /* [trajectory] */
     int traj_kind;
     double traj_start, traj_end, traj_t0, traj_acceleration, traj_max_deflection, traj_acc_dd;

@@ -40,26 +40,34 @@ int fa_beam_deflection_per_acceleration(const fa_beam *b, double *out)
     return 0;
 }
 
+void fa_sim_linear_model(const fa_sim *s, double *A, int lda, double *b)
+{
+    int n = s->n, nx = s->nx;
+    for (int i = 0; i < nx; i++) {
+        b[i] = 0.0;
+        for (int j = 0; j < nx; j++) A[i * lda + j] = 0.0;
+    }
+    A[0 * lda + 1] = 1.0;
+    for (int j = 0; j < nx; j++) A[1 * lda + j] = s->drive_row[j] * s->inv_J;
+    b[1] = s->inv_J;
+    for (int r = 0; r < n; r++) {
+        A[(2 + r) * lda + 2 + n + r] = 1.0;
+        for (int j = 0; j < nx; j++) A[(2 + n + r) * lda + j] = s->acc_rows[r][j];
+    }
+    if (s->clamp_tip)
+        for (int j = 0; j < nx; j++) { A[(1 + n) * lda + j] = 0.0; A[(1 + 2 * n) * lda + j] = 0.0; }
+}
+
 /* One RK4 substep of x' = A x + b u (u constant) is exactly x+ = P x + q u.  Build the
  * stages t_j = T_j x + tau_j u:  T_1 = I, T_j = I + c_j h A T_{j-1}, tau_j = c_j h (A tau_{j-1} + b),
  * c = (1/2, 1/2, 1), and P = I + h/6 A (T_1 + 2 T_2 + 2 T_3 + T_4), q = h/6 sum w_j (A tau_j + b). */
 static void fa__rk4_closed_form(fa_sim *s, double h, int stuck)
 {
     enum { NX = FA_SIM_NX };
-    int n = s->n, nx = s->nx;
+    int nx = s->nx;
     double A[NX][NX], b[NX], T[4][NX][NX], tau[4][NX];
     static const double c[4] = {0.0, 0.5, 0.5, 1.0}, w[4] = {1.0, 2.0, 2.0, 1.0};
-    memset(A, 0, sizeof A);
-    memset(b, 0, sizeof b);
-    A[0][1] = 1.0;
-    for (int j = 0; j < nx; j++) A[1][j] = s->drive_row[j] * s->inv_J;
-    b[1] = s->inv_J;
-    for (int r = 0; r < n; r++) {
-        A[2 + r][2 + n + r] = 1.0;
-        for (int j = 0; j < nx; j++) A[2 + n + r][j] = s->acc_rows[r][j];
-    }
-    if (s->clamp_tip)
-        for (int j = 0; j < nx; j++) { A[1 + n][j] = 0.0; A[1 + 2 * n][j] = 0.0; }
+    fa_sim_linear_model(s, &A[0][0], NX, b);
     if (stuck) {   /* static friction balances the drive: ω' = 0, and ω = 0 keeps θm still */
         for (int j = 0; j < nx; j++) A[1][j] = 0.0;
         A[0][1] = 0.0;

@@ -99,6 +99,11 @@ void fa_sim_measure(fa_sim *s, fa_sample *out);
 void fa_sim_perturb(fa_sim *s, int mass, double dtheta);
 /* Mechanical energy; conserved without friction and damping when A is symmetric and H = -B' (test aid). */
 double fa_sim_beam_energy(const fa_sim *s);
+/* The plant's linear part, x' = A x + b u with x = (θm, ωm, Θ, Θ') (nx = 2 + 2n) and u the
+ * motor torque K i minus friction: what the simulator integrates between friction
+ * events, and the plant of the loop model (src/analysis/loop_model.h).  A is row-major
+ * with leading dimension lda >= nx. */
+void fa_sim_linear_model(const fa_sim *s, double *A, int lda, double *b);
 /* The plant I/O over a simulator. */
 fa_plant_io fa_sim_plant_io(fa_sim *s);
 

@@ -1,0 +1,490 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* loop_model.c - see loop_model.h */
+#include "analysis/loop_model.h"
+
+#include <gsl/gsl_complex_math.h>
+#include <gsl/gsl_eigen.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_linalg.h>
+#include <gsl/gsl_matrix.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "config/errmsg.h"
+#include "flexarm/inner.h"
+#include "flexarm/outer.h"
+#include "sim/sim.h"
+
+#define NXP FA_SIM_NX
+
+/* The loop being modelled: linearised controllers and the plant over one inner period. */
+typedef struct {
+    fa_controllers ctl;         /* copy: no Coulomb compensation, no clamps, no move */
+    int n, nx, delay, ratio, has_outer, clamp_tip;
+    double Phi_p[NXP * NXP], Gam_p[NXP];
+    int brk;                    /* -1: closed; else the break (loop_model.h) */
+    double gain_at_break;       /* for closed-loop runs with a real gain at brk */
+} fa__loop;
+
+typedef struct {
+    double x[NXP];
+    double i_pending;
+    fa_inner_state inner;
+    fa_outer_state outer;
+} fa__loop_state;
+
+/* Pointers to every dynamic variable of the stacked state, in a fixed order. */
+static int fa__state_ptrs(const fa__loop *L, fa__loop_state *s, double **p, int inner_only)
+{
+    int k = 0, n = L->n;
+    for (int i = 0; i < L->nx; i++) {
+        /* a clamped tip is not a state: θn = θn' = 0 for ever */
+        if (L->clamp_tip && (i == 1 + n || i == 1 + 2 * n)) continue;
+        p[k++] = &s->x[i];
+    }
+    if (L->delay) p[k++] = &s->i_pending;
+    for (int j = 0; j < L->ctl.inner.a.n_sections; j++) { p[k++] = &s->inner.a.s1[j]; p[k++] = &s->inner.a.s2[j]; }
+    for (int j = 0; j < L->ctl.inner.b.n_sections; j++) { p[k++] = &s->inner.b.s1[j]; p[k++] = &s->inner.b.s2[j]; }
+    if (inner_only || !L->has_outer) return k;
+    const fa_outer_coeffs *o = &L->ctl.outer;
+    if (o->scheme == 2) {
+        for (int j = 0; j < o->scheme2.loop.n_sections; j++) { p[k++] = &s->outer.s2.loop.s1[j]; p[k++] = &s->outer.s2.loop.s2[j]; }
+    } else if (o->scheme == 3) {
+        for (int i = 0; i < n; i++) p[k++] = &s->outer.sfs.e_prev[i];
+    } else if (o->scheme1.kind == FA_R_PID) {
+        p[k++] = &s->outer.s1.pid.integ;
+        p[k++] = &s->outer.s1.pid.deriv;
+        p[k++] = &s->outer.s1.pid.e_prev;
+    } else {
+        for (int j = 0; j < o->scheme1.r.n_sections; j++) { p[k++] = &s->outer.s1.r.s1[j]; p[k++] = &s->outer.s1.r.s2[j]; }
+    }
+    return k;
+}
+
+/* One outer period (or one inner period with inner_only, θmr held at 0) exactly as the
+ * runner sequences it: sample, outer update on the first inner period, inner step,
+ * command with the computation delay, plant over the period.  w replaces the signal at
+ * the break (y receives what the controller produced there); NULL when closed. */
+static void fa__period(const fa__loop *L, fa__loop_state *s, const double *w, double *y, int inner_only)
+{
+    int n = L->n, steps = inner_only || !L->has_outer ? 1 : L->ratio;
+    fa_traj_sample p0;
+    fa_real theta_mr = FA_R(0.0);
+    memset(&p0, 0, sizeof p0);
+    for (int j = 0; j < steps; j++) {
+        fa_real th[FLEXARM_MAX_MASSES];
+        for (int i = 0; i < n; i++) th[i] = (fa_real)s->x[2 + i];
+        if (!inner_only && L->has_outer && j == 0) {
+            theta_mr = fa_outer_step(&L->ctl.outer, &s->outer, &p0, th);
+            if (L->brk == FA_BREAK_THETA_MR) {
+                if (y) y[0] = theta_mr;
+                theta_mr = w ? w[0] : L->gain_at_break * theta_mr;
+            }
+        }
+        double i = fa_inner_loop_step(&L->ctl.inner, &s->inner, theta_mr, (fa_real)s->x[0], th);
+        if (L->brk == FA_BREAK_CURRENT) {
+            if (y) y[j] = i;
+            i = w ? w[j] : L->gain_at_break * i;
+        }
+        double ia = L->delay ? s->i_pending : i;
+        if (L->delay) s->i_pending = i;
+        double xn[NXP];
+        for (int r = 0; r < L->nx; r++) {
+            double acc = L->Gam_p[r] * ia;
+            for (int c = 0; c < L->nx; c++) acc += L->Phi_p[r * NXP + c] * s->x[c];
+            xn[r] = acc;
+        }
+        memcpy(s->x, xn, sizeof(double) * (size_t)L->nx);
+    }
+}
+
+/* The period map by probing: Phi (nz x nz) and, with a break of m signals, Gam (nz x m),
+ * C (m x nz), D (m x m).  Row-major, leading dimension = column count. */
+static int fa__probe(const fa__loop *L, int inner_only, int m, double *Phi, double *Gam, double *C, double *D)
+{
+    fa__loop_state s;
+    double *p[FA_LOOP_MAX_STATE + 8];
+    int nz = fa__state_ptrs(L, &s, p, inner_only);
+    double w[FA_LOOP_MAX_STATE] = {0}, y[FA_LOOP_MAX_STATE];
+    for (int j = 0; j < nz + m; j++) {
+        memset(&s, 0, sizeof s);
+        (void)fa__state_ptrs(L, &s, p, inner_only);
+        memset(w, 0, sizeof w);
+        memset(y, 0, sizeof y);
+        if (j < nz) *p[j] = 1.0;
+        else w[j - nz] = 1.0;
+        fa__period(L, &s, m ? w : NULL, m ? y : NULL, inner_only);
+        for (int i = 0; i < nz; i++) {
+            if (j < nz) Phi[i * nz + j] = *p[i];
+            else Gam[i * m + (j - nz)] = *p[i];
+        }
+        for (int i = 0; i < m; i++) {
+            if (j < nz) C[i * nz + j] = y[i];
+            else D[i * m + (j - nz)] = y[i];
+        }
+    }
+    return nz;
+}
+
+static int fa__eig(const double *A, int n, double complex *ev)
+{
+    gsl_matrix *W = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_vector_complex *e = gsl_vector_complex_alloc((size_t)n);
+    gsl_eigen_nonsymm_workspace *ws = gsl_eigen_nonsymm_alloc((size_t)n);
+    int rc = -1;
+    if (W && e && ws) {
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) gsl_matrix_set(W, (size_t)i, (size_t)j, A[i * n + j]);
+        gsl_eigen_nonsymm_params(0, 1, ws);
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        int st = gsl_eigen_nonsymm(W, e, ws);
+        gsl_set_error_handler(old);
+        if (st == GSL_SUCCESS) {
+            for (int i = 0; i < n; i++) {
+                gsl_complex z = gsl_vector_complex_get(e, (size_t)i);
+                ev[i] = GSL_REAL(z) + I * GSL_IMAG(z);
+            }
+            rc = 0;
+        }
+    }
+    if (W) gsl_matrix_free(W);
+    if (e) gsl_vector_complex_free(e);
+    if (ws) gsl_eigen_nonsymm_free(ws);
+    return rc;
+}
+
+static double fa__rho(const double *A, int n)
+{
+    double complex ev[2 * FA_LOOP_MAX_STATE];
+    if (n == 0) return 0.0;
+    if (fa__eig(A, n, ev)) return NAN;
+    double r = 0.0;
+    for (int i = 0; i < n; i++) r = fmax(r, cabs(ev[i]));
+    return r;
+}
+
+/* The broken loop, and the spectral radius of Φo + g Γo (I - g Do)^-1 Co for complex g
+ * (a complex matrix M has the spectral radius of its real form [[Re M, -Im M], [Im M, Re M]]). */
+typedef struct {
+    int nz, m;
+    double Phi[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], Gam[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    double C[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], D[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+} fa__broken;
+
+static double fa__rho_gain(const fa__broken *b, double complex g)
+{
+    int nz = b->nz, m = b->m;
+    double complex K[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    /* K = g (I - g D)^-1: D is strictly lower triangular (causal within the period) */
+    for (int c = 0; c < m; c++)
+        for (int r = 0; r < m; r++) {
+            double complex v = r == c ? 1.0 : 0.0;
+            for (int k = 0; k < r; k++) v += g * b->D[r * m + k] * K[k * m + c];
+            K[r * m + c] = v;
+        }
+    for (int i = 0; i < m * m; i++) K[i] *= g;
+    static double R[4 * FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    int real = cimag(g) == 0.0, N = real ? nz : 2 * nz;
+    for (int i = 0; i < nz; i++)
+        for (int j = 0; j < nz; j++) {
+            double complex v = b->Phi[i * nz + j];
+            for (int r = 0; r < m; r++) {
+                double complex kc = 0.0;
+                for (int c = 0; c < m; c++) kc += K[r * m + c] * b->C[c * nz + j];
+                v += b->Gam[i * m + r] * kc;
+            }
+            if (real) R[i * N + j] = creal(v);
+            else {
+                R[i * N + j] = creal(v);
+                R[i * N + nz + j] = -cimag(v);
+                R[(nz + i) * N + j] = cimag(v);
+                R[(nz + i) * N + nz + j] = creal(v);
+            }
+        }
+    return fa__rho(R, N);
+}
+
+/* first g along g = g0 * step^k (k = 1..) with ρ >= 1, refined by bisection on log g */
+static double fa__gain_crossing(const fa__broken *b, double step, double g_end)
+{
+    double lo = 1.0, g = 1.0;
+    while ((step > 1.0 ? g < g_end : g > g_end)) {
+        double gn = g * step;
+        if (fa__rho_gain(b, gn) >= 1.0) {
+            double a = log(g), c = log(gn);
+            for (int it = 0; it < 40; it++) {
+                double mid = 0.5 * (a + c);
+                if (fa__rho_gain(b, exp(mid)) >= 1.0) c = mid; else a = mid;
+            }
+            return exp(0.5 * (a + c));
+        }
+        g = gn;
+        lo = g;
+    }
+    (void)lo;
+    return step > 1.0 ? INFINITY : 0.0;
+}
+
+static void fa__margins(const fa__broken *b, double T, fa_loop_margins *mg)
+{
+    mg->valid = 1;
+    mg->gm_up = fa__gain_crossing(b, 1.05, 1e3);
+    mg->gm_down = fa__gain_crossing(b, 1.0 / 1.05, 1e-3);
+    /* phase: g = e^{jφ}, φ in (0, 180] degrees (−φ gives the conjugate loop) */
+    mg->pm_deg = 180.0;
+    for (int d = 1; d <= 180; d++) {
+        if (fa__rho_gain(b, cexp(I * d * M_PI / 180.0)) >= 1.0) {
+            double a = d - 1, c = d;
+            for (int it = 0; it < 30; it++) {
+                double mid = 0.5 * (a + c);
+                if (fa__rho_gain(b, cexp(I * mid * M_PI / 180.0)) >= 1.0) c = mid; else a = mid;
+            }
+            mg->pm_deg = 0.5 * (a + c);
+            break;
+        }
+    }
+    /* peak sensitivity over a log grid up to the Nyquist frequency of the period */
+    int nz = b->nz, m = b->m;
+    gsl_matrix_complex *Z = gsl_matrix_complex_alloc((size_t)nz, (size_t)nz);
+    gsl_permutation *perm = gsl_permutation_alloc((size_t)nz);
+    gsl_vector_complex *rhs = gsl_vector_complex_alloc((size_t)nz), *x = gsl_vector_complex_alloc((size_t)nz);
+    gsl_matrix_complex *S = gsl_matrix_complex_alloc((size_t)m, (size_t)m);
+    gsl_vector *ev = gsl_vector_alloc((size_t)m);
+    gsl_eigen_herm_workspace *hw = gsl_eigen_herm_alloc((size_t)m);
+    mg->ms = 0.0;
+    mg->ms_omega = 0.0;
+    if (Z && perm && rhs && x && S && ev && hw) {
+        double wn = M_PI / T;
+        for (int k = 0; k < 400; k++) {
+            double w = wn * pow(10.0, -4.0 * (1.0 - k / 399.0));
+            double complex z = cexp(I * w * T);
+            for (int i = 0; i < nz; i++)
+                for (int j = 0; j < nz; j++) {
+                    double complex v = (i == j ? z : 0.0) - b->Phi[i * nz + j];
+                    gsl_matrix_complex_set(Z, (size_t)i, (size_t)j, gsl_complex_rect(creal(v), cimag(v)));
+                }
+            int sg;
+            if (gsl_linalg_complex_LU_decomp(Z, perm, &sg) != GSL_SUCCESS) continue;
+            double complex Tm[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+            for (int c = 0; c < m; c++) {
+                for (int i = 0; i < nz; i++) gsl_vector_complex_set(rhs, (size_t)i, gsl_complex_rect(b->Gam[i * m + c], 0.0));
+                gsl_linalg_complex_LU_solve(Z, perm, rhs, x);
+                for (int r = 0; r < m; r++) {
+                    double complex v = b->D[r * m + c];
+                    for (int i = 0; i < nz; i++) {
+                        gsl_complex xi = gsl_vector_complex_get(x, (size_t)i);
+                        v += b->C[r * nz + i] * (GSL_REAL(xi) + I * GSL_IMAG(xi));
+                    }
+                    Tm[r * m + c] = (r == c ? 1.0 : 0.0) - v;   /* I - T */
+                }
+            }
+            /* σ_min(I - T)^2: smallest eigenvalue of (I - T)^H (I - T) */
+            for (int r = 0; r < m; r++)
+                for (int c = 0; c < m; c++) {
+                    double complex v = 0.0;
+                    for (int k2 = 0; k2 < m; k2++) v += conj(Tm[k2 * m + r]) * Tm[k2 * m + c];
+                    gsl_matrix_complex_set(S, (size_t)r, (size_t)c, gsl_complex_rect(creal(v), cimag(v)));
+                }
+            if (gsl_eigen_herm(S, ev, hw) != GSL_SUCCESS) continue;
+            double smin = INFINITY;
+            for (int r = 0; r < m; r++) smin = fmin(smin, gsl_vector_get(ev, (size_t)r));
+            double ms = smin > 0.0 ? 1.0 / sqrt(smin) : INFINITY;
+            if (ms > mg->ms) { mg->ms = ms; mg->ms_omega = w; }
+        }
+    }
+    if (Z) gsl_matrix_complex_free(Z);
+    if (perm) gsl_permutation_free(perm);
+    if (rhs) gsl_vector_complex_free(rhs);
+    if (x) gsl_vector_complex_free(x);
+    if (S) gsl_matrix_complex_free(S);
+    if (ev) gsl_vector_free(ev);
+    if (hw) gsl_eigen_herm_free(hw);
+}
+
+static int fa__loop_init(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa__loop *L, char *err,
+                         size_t errlen)
+{
+    fa_sim sim;
+    fa_sim_opts so;
+    char why[256];
+    memset(L, 0, sizeof *L);
+    L->ctl = *ctl;
+    L->brk = -1;
+    L->gain_at_break = 1.0;
+    /* the nonlinear parts are left out: Coulomb compensation (it cancels the friction the
+     * linear plant does not have), the current clamp and the PID's output limits */
+    L->ctl.inner.coulomb_pos_A = L->ctl.inner.coulomb_neg_A = FA_R(0.0);
+    L->ctl.inner.i_limit = FA_R(0.0);
+    L->ctl.outer.scheme1.pid.u_min = -1e300;
+    L->ctl.outer.scheme1.pid.u_max = 1e300;
+    /* the move is outside the loop */
+    L->ctl.outer.ff.n_events = L->ctl.outer.tip_filter.n_events = 0;
+    for (int i = 0; i < FLEXARM_MAX_MASSES; i++) L->ctl.outer.mass_ref[i].n_events = 0;
+    L->ratio = ctl->outer_ratio > 0 ? ctl->outer_ratio : 1;
+    L->has_outer = c->exp_kind == FA_EXP_TIP_TRAJECTORY;
+    fa_config_sim_opts(c, &so);
+    so.tip_noise_std = 0.0;
+    so.encoder_cpr = 0.0;
+    so.tip_perturb = 0.0;
+    if (fa_sim_init(&sim, arm, &so, why, sizeof why)) return fa_errf(err, errlen, "loop model: %s", why);
+    L->n = sim.n;
+    L->nx = sim.nx;
+    L->delay = sim.delay;
+    L->clamp_tip = sim.clamp_tip;
+    /* exact ZOH over the inner period: exp([[A b], [0 0]] T) */
+    int nx = sim.nx, N = nx + 1;
+    double A[NXP * NXP], bb[NXP];
+    fa_sim_linear_model(&sim, A, NXP, bb);
+    double Kt = arm->motor.K;
+    double T = sim.T;
+    fa_sim_free(&sim);
+    gsl_matrix *Au = gsl_matrix_calloc((size_t)N, (size_t)N), *E = gsl_matrix_alloc((size_t)N, (size_t)N);
+    if (!Au || !E) { if (Au) gsl_matrix_free(Au); if (E) gsl_matrix_free(E); return fa_errf(err, errlen, "loop model: out of memory"); }
+    for (int i = 0; i < nx; i++) {
+        for (int j = 0; j < nx; j++) gsl_matrix_set(Au, (size_t)i, (size_t)j, A[i * NXP + j] * T);
+        gsl_matrix_set(Au, (size_t)i, (size_t)nx, bb[i] * Kt * T);   /* input: the current */
+    }
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    int st = gsl_linalg_exponential_ss(Au, E, GSL_PREC_DOUBLE);
+    gsl_set_error_handler(old);
+    for (int i = 0; i < nx; i++) {
+        for (int j = 0; j < nx; j++) L->Phi_p[i * NXP + j] = gsl_matrix_get(E, (size_t)i, (size_t)j);
+        L->Gam_p[i] = gsl_matrix_get(E, (size_t)i, (size_t)nx);
+    }
+    gsl_matrix_free(Au);
+    gsl_matrix_free(E);
+    if (st != GSL_SUCCESS) return fa_errf(err, errlen, "loop model: the plant's matrix exponential failed");
+    return 0;
+}
+
+int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_model *m,
+                        char *err, size_t errlen)
+{
+    static fa__loop L;
+    static fa__broken b;
+    static double C0[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], D0[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    memset(m, 0, sizeof *m);
+    if (fa__loop_init(c, arm, ctl, &L, err, errlen)) return -1;
+    fa__loop_state s;
+    double *p[FA_LOOP_MAX_STATE + 8];
+    memset(&s, 0, sizeof s);
+    int nz = fa__state_ptrs(&L, &s, p, 0), nzi = fa__state_ptrs(&L, &s, p, 1);
+    if (nz > FA_LOOP_MAX_STATE || L.ratio > FA_LOOP_MAX_STATE)
+        return fa_errf(err, errlen, "loop model: %d states / period ratio %d exceed %d", nz, L.ratio, FA_LOOP_MAX_STATE);
+    m->ratio = L.ratio;
+    m->has_outer = L.has_outer;
+    m->T_inner = c->inner_period;
+    m->T_outer = L.has_outer ? c->inner_period * L.ratio : c->inner_period;
+    /* the inner loop alone, θmr held */
+    static double Pi[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    (void)fa__probe(&L, 1, 0, Pi, NULL, NULL, NULL);
+    m->nzi = nzi;
+    if (fa__eig(Pi, nzi, m->eig_inner)) return fa_errf(err, errlen, "loop model: eigenvalues of the inner loop failed");
+    m->rho_inner = 0.0;
+    for (int i = 0; i < nzi; i++) m->rho_inner = fmax(m->rho_inner, cabs(m->eig_inner[i]));
+    /* the whole loop over one outer period */
+    m->nz = L.has_outer ? nz : nzi;
+    if (L.has_outer) (void)fa__probe(&L, 0, 0, m->Phi, NULL, C0, D0);
+    else memcpy(m->Phi, Pi, sizeof(double) * (size_t)(nzi * nzi));
+    if (fa__eig(m->Phi, m->nz, m->eig)) return fa_errf(err, errlen, "loop model: eigenvalues of the loop failed");
+    m->rho = 0.0;
+    for (int i = 0; i < m->nz; i++)
+        if (cabs(m->eig[i]) > m->rho) { m->rho = cabs(m->eig[i]); m->i_max = i; }
+    /* margins at the two breaks */
+    for (int k = 0; k < FA_N_BREAKS; k++) {
+        if (k == FA_BREAK_THETA_MR && !L.has_outer) continue;
+        L.brk = k;
+        b.m = k == FA_BREAK_CURRENT ? (L.has_outer ? L.ratio : 1) : 1;
+        b.nz = fa__probe(&L, !L.has_outer, b.m, b.Phi, b.Gam, b.C, b.D);
+        if (!L.has_outer && k == FA_BREAK_CURRENT) {
+            /* the inner loop alone is broken at the current too: probe it with the break */
+            L.brk = k;
+        }
+        fa__margins(&b, m->T_outer, &m->margins[k]);
+        L.brk = -1;
+    }
+    return 0;
+}
+
+double fa_loop_model_rho_at_gain(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int brk, double g)
+{
+    static fa__loop L;
+    static double Phi[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    if (fa__loop_init(c, arm, ctl, &L, NULL, 0)) return NAN;
+    L.brk = brk;
+    L.gain_at_break = g;
+    int nz = fa__probe(&L, !L.has_outer, 0, Phi, NULL, NULL, NULL);
+    return fa__rho(Phi, nz);
+}
+
+double complex fa_loop_s_plane(double complex z, double T)
+{
+    return clog(z) / T;
+}
+
+static void fa__print_eig(FILE *f, double complex z, double T)
+{
+    if (cabs(z) < 1e-12) {
+        fprintf(f, "    z = 0 (a pure delay: a deadbeat state)\n");
+        return;
+    }
+    double complex s = fa_loop_s_plane(z, T);
+    double wn = cabs(s), zeta = wn > 0.0 ? -creal(s) / wn : 0.0;
+    fprintf(f, "    z = %+.6f %c %.6fj   |z| = %.6f   s = %.4g %c %.4gj rad/s   (ω %.4g rad/s, ζ %.3g)\n", creal(z),
+            cimag(z) < 0 ? '-' : '+', fabs(cimag(z)), cabs(z), creal(s), cimag(s) < 0 ? '-' : '+', fabs(cimag(s)), wn,
+            fabs(zeta) < 5e-13 ? 0.0 : zeta);
+}
+
+static int fa__cmp_mod(const void *a, const void *b)
+{
+    double x = cabs(*(const double complex *)a), y = cabs(*(const double complex *)b);
+    return x < y ? 1 : x > y ? -1 : 0;
+}
+
+void fa_loop_model_print(const fa_loop_model *m, FILE *f)
+{
+    double complex ev[FA_LOOP_MAX_STATE];
+    fprintf(f, "\nThe loop as it runs (linear model: inner loop M(z), delay, sampling%s; src/analysis/loop_model.h)\n",
+            m->has_outer && m->ratio > 1 ? ", outer loop lifted to its period" : "");
+    fprintf(f, "  %d states over one %s period of %g ms: spectral radius %.6f (%s)\n", m->nz,
+            m->has_outer ? "outer" : "inner", 1e3 * m->T_outer, m->rho, m->rho < 1.0 ? "stable" : "UNSTABLE");
+    memcpy(ev, m->eig, sizeof(double complex) * (size_t)m->nz);
+    qsort(ev, (size_t)m->nz, sizeof ev[0], fa__cmp_mod);
+    fprintf(f, "  closed-loop eigenvalues, largest first (s = ln z / T):\n");
+    for (int i = 0; i < m->nz; i++) {
+        if (cimag(ev[i]) < 0.0) continue;   /* one of each pair */
+        fa__print_eig(f, ev[i], m->T_outer);
+    }
+    fprintf(f, "  the inner loop alone (θmr held) at %g ms: spectral radius %.6f%s\n", 1e3 * m->T_inner, m->rho_inner,
+            m->has_outer && m->rho_inner >= 1.0 ? " (unstable alone: the outer loop must stabilise it)" : "");
+    memcpy(ev, m->eig_inner, sizeof(double complex) * (size_t)m->nzi);
+    qsort(ev, (size_t)m->nzi, sizeof ev[0], fa__cmp_mod);
+    for (int i = 0; i < m->nzi; i++) {
+        if (cimag(ev[i]) < 0.0) continue;
+        fa__print_eig(f, ev[i], m->T_inner);
+    }
+    static const char *const names[FA_N_BREAKS] = {"current command (inner break)", "θmr (outer break)"};
+    for (int k = 0; k < FA_N_BREAKS; k++) {
+        const fa_loop_margins *g = &m->margins[k];
+        if (!g->valid) continue;
+        fprintf(f, "  margins at the %s:\n    gain ×%.4g (%+.2f dB) up", names[k], g->gm_up,
+                isfinite(g->gm_up) ? 20.0 * log10(g->gm_up) : INFINITY);
+        if (g->gm_down > 0.0) fprintf(f, ", ×%.4g (%+.2f dB) down", g->gm_down, 20.0 * log10(g->gm_down));
+        else fprintf(f, ", none down to ×0.001");
+        fprintf(f, "; phase %.1f°", g->pm_deg);
+        fprintf(f, "; peak sensitivity %.3g (%.2f dB) at %.4g rad/s\n", g->ms, 20.0 * log10(g->ms), g->ms_omega);
+    }
+}
+
+int fa_loop_model_check(const fa_config *c, const fa_loop_model *m, char *err, size_t errlen)
+{
+    if (m->rho < 1.0 || c->allow_unstable) return 0;
+    double complex z = m->eig[m->i_max], s = fa_loop_s_plane(z, m->T_outer);
+    int inner = !m->has_outer;   /* a motor step runs the inner loop alone */
+    return fa_config_error_at(c, inner ? "inner" : "scheme", inner ? "a" : "type", err, errlen,
+                              "the %s loop as it runs (M(z), delay, sampling) is unstable: eigenvalue z = %.6f %c %.6fj, "
+                              "|z| = %.6f (s = %.4g %c %.4gj rad/s); set [scheme] allow_unstable = true to run it anyway",
+                              inner ? "inner" : "closed", creal(z), cimag(z) < 0 ? '-' : '+', fabs(cimag(z)), cabs(z),
+                              creal(s), cimag(s) < 0 ? '-' : '+', fabs(cimag(s)));
+}

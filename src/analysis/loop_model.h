@@ -1,0 +1,79 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* loop_model.h - the linear discrete-time model of the whole nested loop as it runs.
+ *
+ * From the config alone: the motor and beam as the simulator integrates them between
+ * friction events (fa_sim_linear_model: viscous friction, coupling, payload, clamped
+ * tip), discretised exactly (zero-order hold of the current at the inner period); the
+ * computation delay; a(z), b(z) and the decoupling (fa_inner_loop_step); the outer
+ * scheme at its own period (fa_outer_step) - the very header step functions the runner
+ * calls, on copies of the controllers with the Coulomb compensation and every clamp
+ * removed (they are the nonlinear parts, which cancel the friction by design).  The
+ * multirate loop is lifted to the outer period: one outer period is one linear map of
+ * the stacked state (plant, pending current, every controller state), found column by
+ * column by running that period from each unit state.  The trajectory is outside the loop.
+ *
+ * Loop breaks: the current command (at the inner rate: ratio inputs per outer period)
+ * and θmr (at the outer rate).  Cut there, the period map becomes z+ = Φo z + Γo w,
+ * y = Co z + Do w (w what the loop receives, y what the controller produced); the loop
+ * with a gain g at the break is Φo + g Γo (I - g Do)^-1 Co, and g = 1 is the real loop.
+ *   gain margins   the real g > 1 and g < 1 nearest 1 that put an eigenvalue on |z| = 1;
+ *   phase margin   the smallest φ with g = e^{jφ} on the boundary;
+ *   peak sensitivity  max over ω of σ_max((I - T(e^{jωT}))^-1), T = Co (zI - Φo)^-1 Γo + Do
+ *                  (the classic |1/(1 + L)| for a single-rate loop, L = -T).
+ */
+#ifndef FLEXARM_LOOP_MODEL_H
+#define FLEXARM_LOOP_MODEL_H
+
+#include <complex.h>
+#include <stddef.h>
+#include <stdio.h>
+
+#include "config/config.h"
+#include "run/run.h"
+
+#define FA_LOOP_MAX_STATE 96
+
+enum { FA_BREAK_CURRENT = 0, FA_BREAK_THETA_MR = 1, FA_N_BREAKS = 2 };
+
+typedef struct {
+    int valid;                /* 0: the break is not in this loop (e.g. no outer loop) */
+    double gm_up, gm_down;    /* gain factors (> 1, < 1); INFINITY / 0 when none within 1e3 / 1e-3 */
+    double pm_deg;            /* phase margin [deg]; 180 when none */
+    double ms;                /* peak sensitivity */
+    double ms_omega;          /* where [rad/s] */
+} fa_loop_margins;
+
+typedef struct {
+    int nz;                   /* stacked state dimension */
+    int ratio;                /* inner periods per outer period */
+    int has_outer;            /* 0 for a motor-step experiment: the inner loop alone */
+    double T_inner, T_outer;  /* [s] */
+    double Phi[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];   /* one outer period, row-major */
+    double complex eig[FA_LOOP_MAX_STATE];
+    double rho;               /* spectral radius */
+    int i_max;                /* index of the eigenvalue of largest modulus */
+    /* the inner loop alone (θmr held), at the inner period */
+    int nzi;
+    double complex eig_inner[FA_LOOP_MAX_STATE];
+    double rho_inner;
+    fa_loop_margins margins[FA_N_BREAKS];
+} fa_loop_model;
+
+/* Build the model of the loop the config runs (controllers from fa_controllers_build on
+ * that config and arm). 0, or -1 with a message. ~1 s for a 6-mass multirate loop. */
+int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_model *m,
+                        char *err, size_t errlen);
+
+/* The spectral radius of the loop with the real gain g at a break (for margin checks). */
+double fa_loop_model_rho_at_gain(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int brk, double g);
+
+/* s-plane equivalent of a z-plane eigenvalue at period T: ln(z)/T [1/s] */
+double complex fa_loop_s_plane(double complex z, double T);
+
+void fa_loop_model_print(const fa_loop_model *m, FILE *f);
+
+/* Refuse an unstable loop: 0 when stable or [scheme] allow_unstable; else -1 with a
+ * FILE:LINE error at [scheme] type (or [inner] a when the inner loop alone is unstable). */
+int fa_loop_model_check(const fa_config *c, const fa_loop_model *m, char *err, size_t errlen);
+
+#endif

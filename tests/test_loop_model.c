@@ -1,0 +1,199 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* test_loop_model.c - the linear model of the loop as it runs (src/analysis/loop_model.h)
+ * against the simulator: on linear configs (no friction, no clamps, no noise) the decay or
+ * growth rate fitted from a simulated trace equals ln|z_max|/T of the model's dominant
+ * eigenvalue; the gain margin at the current, applied as a scaled motor torque constant in
+ * the simulated plant only, separates decay from growth; the refusal names the eigenvalue. */
+#include <check.h>
+#include <complex.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "analysis/loop_model.h"
+#include "config/config.h"
+#include "run/run.h"
+#include "sim/sim.h"
+#include "support_run.h"
+
+static const char *const LINEAR[] = {
+    "friction.coulomb=0",          "friction.coulomb_pos=0",  "friction.coulomb_neg=0", "inner.coulomb_comp=0",
+    "inner.coulomb_comp_pos=0",    "inner.coulomb_comp_neg=0", "motor.current_limit=1e15", "inner.current_limit=1e15",
+    "sensors.encoder_cpr=0",       "sensors.tip_noise_std=0", "experiment.tip_disturbance=0.01",
+    "experiment.tip_disturbance_time=0.05", "sim.duration=9", "trajectory.start=0", "trajectory.end=0",
+    "scheme.out_min=-1e12", "scheme.out_max=1e12",
+};
+#define N_LINEAR (int)(sizeof LINEAR / sizeof LINEAR[0])
+
+/* Simulate the config with the plant's torque constant scaled by k_scale (the controllers
+ * keep the nominal one): that is a gain k_scale at the current break.  Returns the
+ * growth rate [1/s] fitted from the RMS of θm over [t1, t1 + W] and [t2, t2 + W]. */
+static double simulated_rate(const fa_config *c, const fa_controllers *ctl, double k_scale, double t1, double t2, double W)
+{
+    fa_arm arm;
+    fa_sim sim;
+    fa_sim_opts so;
+    char err[256];
+    fa_config_arm(c, &arm);
+    arm.motor.K *= k_scale;
+    fa_config_sim_opts(c, &so);
+    ck_assert_msg(fa_sim_init(&sim, &arm, &so, err, sizeof err) == 0, "%s", err);
+    fa_plant_io io = fa_sim_plant_io(&sim);
+    fa_runner *r = malloc(sizeof *r);
+    fa_sample smp;
+    fa_trace_row row;
+    long steps = fa_config_samples(c);
+    double e1 = 0.0, e2 = 0.0;
+    long n1 = 0, n2 = 0;
+    for (long k = 0; k < steps; k++) {
+        ck_assert_int_eq(io.read(io.ctx, &smp), 0);
+        if (k == 0) fa_runner_init(r, c, ctl, &smp);
+        double i = fa_runner_step(r, &smp, &row);
+        double t = k * c->inner_period, v = smp.theta_m;
+        if (t >= t1 && t < t1 + W) { e1 += v * v; n1++; }
+        if (t >= t2 && t < t2 + W) { e2 += v * v; n2++; }
+        ck_assert_int_eq(io.command(io.ctx, i), 0);
+    }
+    free(r);
+    fa_sim_free(&sim);
+    ck_assert(n1 > 0 && n2 > 0 && e1 > 0.0);
+    return 0.5 * log((e2 / n2) / (e1 / n1)) / (t2 - t1);
+}
+
+static void load_linear(fa_config *c, const char *path)
+{
+    fa_test_load(c, path, LINEAR, N_LINEAR);
+}
+
+/* Every shipped tip-trajectory config: the fitted decay rate is the dominant eigenvalue's. */
+START_TEST(decay_rate_matches_dominant_eigenvalue)
+{
+    static const char *const cfgs[] = {"single_mass_scheme1.ini", "single_mass_scheme2.ini", "two_mass_scheme1.ini",
+                                       "two_mass_scheme2.ini", "two_mass_scheme3.ini"};
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024], path[256];
+    for (size_t i = 0; i < sizeof cfgs / sizeof cfgs[0]; i++) {
+        fa_arm arm;
+        snprintf(path, sizeof path, "data/%s", cfgs[i]);
+        load_linear(c, path);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        ck_assert_msg(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err) == 0, "%s", err);
+        double want = log(m->rho) / m->T_outer;
+        double got = simulated_rate(c, ctl, 1.0, 3.0, 6.5, 2.0);
+        printf("%s: |z| %.6f -> %.4f 1/s, simulated %.4f 1/s\n", cfgs[i], m->rho, want, got);
+        ck_assert_msg(fabs(got - want) <= 0.08 * fabs(want) + 0.05, "%s: model %.4f, simulation %.4f", cfgs[i], want, got);
+    }
+    free(c);
+    free(ctl);
+    free(m);
+}
+END_TEST
+
+/* The gain margin at the current break: the model's loop at that gain has an eigenvalue on
+ * the unit circle, and the simulator decays 10 % below it and grows 10 % above it, at the
+ * rate the model gives there. */
+START_TEST(gain_margin_brute_force)
+{
+    static const char *const cfgs[] = {"single_mass_scheme1.ini", "two_mass_scheme3.ini"};
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024], path[256];
+    for (size_t i = 0; i < sizeof cfgs / sizeof cfgs[0]; i++) {
+        fa_arm arm;
+        snprintf(path, sizeof path, "data/%s", cfgs[i]);
+        load_linear(c, path);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        ck_assert_msg(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err) == 0, "%s", err);
+        for (int b = 0; b < FA_N_BREAKS; b++) {
+            const fa_loop_margins *g = &m->margins[b];
+            ck_assert(g->valid);
+            ck_assert(isfinite(g->gm_up) && g->gm_up > 1.0);
+            double r = fa_loop_model_rho_at_gain(c, &arm, ctl, b, g->gm_up);
+            ck_assert_msg(fabs(r - 1.0) < 1e-6, "%s break %d: rho at the margin %.9f", cfgs[i], b, r);
+            ck_assert(fa_loop_model_rho_at_gain(c, &arm, ctl, b, 0.99 * g->gm_up) < 1.0);
+            ck_assert(fa_loop_model_rho_at_gain(c, &arm, ctl, b, 1.01 * g->gm_up) > 1.0);
+            ck_assert(g->pm_deg > 0.0 && g->pm_deg < 180.0);
+            ck_assert(g->ms >= 1.0);
+        }
+        /* the simulator at ±10 % around the current-break margin */
+        double gm = m->margins[FA_BREAK_CURRENT].gm_up;
+        for (int s = -1; s <= 1; s += 2) {
+            double k = gm * (1.0 + 0.1 * s);
+            double want = log(fa_loop_model_rho_at_gain(c, &arm, ctl, FA_BREAK_CURRENT, k)) / m->T_outer;
+            double got = simulated_rate(c, ctl, k, 1.0, 1.6, 0.3);
+            printf("%s at %.3f x K: model %.3f 1/s, simulated %.3f 1/s\n", cfgs[i], k, want, got);
+            ck_assert_msg(s < 0 ? got < 0.0 : got > 0.0, "%s: %g", cfgs[i], got);
+            /* above the margin the growing mode dominates at once: its rate is the model's */
+            if (s > 0) ck_assert_msg(fabs(got - want) <= 0.1 * fabs(want) + 0.5, "%s: model %.3f, sim %.3f", cfgs[i], want, got);
+        }
+    }
+    free(c);
+    free(ctl);
+    free(m);
+}
+END_TEST
+
+/* An LQR pole pair far beyond what a 3 ms inner loop and 6 ms sampling can carry: the
+ * ideal-loop design is stable, the real loop is not, and the check refuses it at [scheme]
+ * with the eigenvalue; allow_unstable lets it through. */
+START_TEST(unstable_loop_is_refused)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024];
+    fa_arm arm;
+    const char *sets[] = {"scheme.lqr_R1=300 600 0 0"};
+    fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, 1);
+    fa_config_arm(c, &arm);
+    ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+    ck_assert_msg(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err) == 0, "%s", err);
+    printf("two_mass_scheme3 with R1 = 300 600 0 0: spectral radius %.6f\n", m->rho);
+    ck_assert_msg(m->rho > 1.0, "rho %g", m->rho);
+    ck_assert_int_ne(fa_loop_model_check(c, m, err, sizeof err), 0);
+    ck_assert_msg(strstr(err, "two_mass_scheme3.ini:") && strstr(err, "error:") && strstr(err, "|z| = ") &&
+                      strstr(err, "allow_unstable"),
+                  "%s", err);
+    const char *sets2[] = {"scheme.lqr_R1=300 600 0 0", "scheme.allow_unstable=true"};
+    fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets2, 2);
+    ck_assert_int_eq(fa_loop_model_check(c, m, err, sizeof err), 0);
+    /* and the shipped configs are all stable as they run */
+    static const char *const cfgs[] = {"single_mass_motor_step.ini", "single_mass_scheme1.ini", "single_mass_scheme2.ini",
+                                       "two_mass_scheme1.ini", "two_mass_scheme2.ini", "two_mass_scheme3.ini"};
+    for (size_t i = 0; i < sizeof cfgs / sizeof cfgs[0]; i++) {
+        char path[256];
+        snprintf(path, sizeof path, "data/%s", cfgs[i]);
+        fa_test_load(c, path, NULL, 0);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        ck_assert_msg(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err) == 0, "%s", err);
+        ck_assert_msg(m->rho < 1.0, "%s: %g", cfgs[i], m->rho);
+        ck_assert_int_eq(fa_loop_model_check(c, m, err, sizeof err), 0);
+    }
+    free(c);
+    free(ctl);
+    free(m);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("loop_model");
+    TCase *tc = tcase_create("core");
+    tcase_set_timeout(tc, 300);
+    tcase_add_test(tc, decay_rate_matches_dominant_eigenvalue);
+    tcase_add_test(tc, gain_margin_brute_force);
+    tcase_add_test(tc, unstable_loop_is_refused);
+    suite_add_tcase(s, tc);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int nf = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return nf ? EXIT_FAILURE : EXIT_SUCCESS;
+}
