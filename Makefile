@@ -132,6 +132,10 @@ check-firmware: deps
 	@$(MAKE) --no-print-directory all $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
 	@scripts/check-firmware
 
+# Instruction counts per call on the emulated Cortex-M4F (in-tree QEMU TCG plugin)
+bench-firmware: deps all
+	@scripts/bench-firmware
+
 # make install: the MIT header library (include/flexarm, flexarm.pc) and, separately named, the
 # GPL host library that links GSL and inih (libflexarm-host.a, its headers under
 # include/flexarm-host/, flexarm-host.pc); the CLI, plot-trace and its gnuplot script, the man
