@@ -126,6 +126,22 @@ START_TEST(test_run_unstable)
     fa_verdict v = run_cfg(pid, hi, 4, NULL);
     ck_assert_msg(v.status == FA_STATUS_UNSTABLE, "status %s, growth %g", fa_status_name(v.status), v.growth);
     ck_assert_msg(v.growth > 3.0, "growth %g", v.growth);
+    /* closed-loop sizing of that unstable loop (the file's own sizing) finds no move within the
+     * limits: it keeps eq. 52's guess and leaves the refusal to the loop model */
+    {
+        fa_config *c = malloc(sizeof *c);
+        fa_controllers *ctl = malloc(sizeof *ctl);
+        fa_arm arm;
+        char err[1024];
+        fa_test_load(c, pid, hi, 2);
+        ck_assert_int_eq(c->traj_sizing, FA_SIZING_CLOSED_LOOP);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        ck_assert_int_eq(ctl->sizing.bound, -1);
+        ck_assert_double_eq_tol(ctl->acceleration, 0.36 * 43.75, 1e-9);
+        free(c);
+        free(ctl);
+    }
     /* the two-mass R(z) at three times its gain: grows until the current holds it */
     const char *r3[] = {"scheme.R_num=14 -13.79154"};
     v = run_cfg(FA_TEST_DATA("two_mass_scheme1.ini"), r3, 1, NULL);

@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "analysis/loop_model.h"
 #include "run/run.h"
 #include "run/verdict.h"
 #include "sim/sim.h"
@@ -155,6 +156,17 @@ int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design
         }
         if (!f) {
             fa_controllers_resize(c, dff, ctl, a_g, a_g * ratio);
+            /* an unstable loop bounds no move: keep the guess, so that the loop model refuses it (or
+             * it runs on purpose, [scheme] allow_unstable, and its verdict says what happened) */
+            fa_loop_model *lm = malloc(sizeof *lm);
+            char why_lm[512];
+            int unstable = lm && fa_loop_model_build(c, arm, ctl, lm, why_lm, sizeof why_lm) == 0 && lm->rho >= 1.0;
+            free(lm);
+            if (unstable) {
+                s.bound = -1;
+                ctl->sizing = s;
+                return 0;
+            }
             return fa_config_error_at(c, "trajectory", "sizing", err, errlen,
                                       "[trajectory] sizing = closed_loop: no move within the limits down to %.3g "
                                       "rad/s^2 (%.3g x the eq. 52 guess): the loop exceeds %s even then; is it stable?",
@@ -183,7 +195,8 @@ void fa_sizing_print(FILE *f, const fa_config *c, const fa_sizing *s)
         fprintf(f, "  sized by simulating the closed loop: largest move with peak deflection <= %.4g mrad and current "
                    "< %.4g A (eq. 52 guess %.6g rad/s^2, %d simulations; %s)\n", 1e3 * s->defl_limit,
                 FA_VERDICT_SAT_LEVEL * s->i_limit, s->acc_guess, s->evaluations,
-                s->bound == 1 ? "the deflection limits it" : s->bound == 2 ? "the current limits it" : "nothing limits it");
+                s->bound == 1 ? "the deflection limits it" : s->bound == 2 ? "the current limits it"
+                : s->bound < 0 ? "the loop is unstable, no move is within the limits: eq. 52's guess kept" : "nothing limits it");
     else if (s->method == FA_SIZING_FEEDFORWARD && s->defl_limit > 0.0)
         fprintf(f, "  sized by eq. 52: the feedforward alone deflects the beam by %.4g mrad\n", 1e3 * s->defl_limit);
     else fprintf(f, "  acceleration as given\n");

@@ -24,7 +24,8 @@ typedef struct {
     double i_limit;                /* current limit [A] */
     double acc_guess, snap_guess;  /* eq. 52 [rad/s^2], [rad/s^4] (0: not sized) */
     int evaluations;               /* simulations run by the bisection */
-    int bound;                     /* what stops a faster move: 1 deflection, 2 current, 0 neither/unknown */
+    int bound;                     /* what stops a faster move: 1 deflection, 2 current, 0 neither/unknown;
+                                    * -1: the loop is unstable (loop model), the eq. 52 guess is kept */
     /* the simulation of the chosen move (every method) */
     int predicted;                 /* 1 when the figures below were simulated */
     double peak_deflection;        /* max |θm − θn| [rad] */
