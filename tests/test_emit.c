@@ -16,10 +16,10 @@ static int sh(const char *cmd)
 
 static const char *const configs[] = {"data/single_mass_scheme1.ini", "data/single_mass_motor_step.ini",
                                       "data/single_mass_scheme2.ini", "data/two_mass_scheme1.ini",
-                                      "data/two_mass_scheme2.ini", "data/two_mass_scheme3.ini"};
-/* overrides per config (a disturbance, so δ1 is replayed too) */
+                                      "data/two_mass_scheme2.ini", "data/two_mass_scheme3.ini", "data/two_mass_scheme1.ini"};
+/* overrides per config (a disturbance, so δ1 is replayed too; a designed IIR inner loop) */
 static const char *const extra[] = {"", "", "", "--set experiment.motor_disturbance=0.01 --set experiment.motor_disturbance_time=0.6",
-                                    "", ""};
+                                    "", "", "--set inner.design=lead"};
 
 START_TEST(test_emit_replay)
 {
