@@ -14,6 +14,7 @@
 #include "flexarm/inner.h"
 #include "design/inner_design.h"
 #include "flexarm/pid.h"
+#include "config/units.h"
 #include "model/beam_build.h"
 
 typedef enum { KT_REAL, KT_INT, KT_ULONG, KT_BOOL, KT_ENUM, KT_LIST, KT_MATRIX, KT_STRING } fa_key_type;
@@ -65,17 +66,17 @@ static const fa_key fa_keys[] = {
     {"beam", "masses", KT_LIST, OFF(beam_masses), NULL, R_ANY, 0, INF, "kg",
      NULL, "lumped_cantilever: the point masses, clamp to tip; their number sets n (1..6). Lump the beam's own mass "
            "into them (33/140 of it at the tip of a single-mass arm)."},
-    {"beam", "num", KT_MATRIX, OFF(beam_num), NULL, R_ANY, 0, INF, "1",
+    {"beam", "num", KT_MATRIX, OFF(beam_num), NULL, R_ANY, 0, INF, "(coefficients of s)",
      NULL, "transfer_function: numerators of g_1(s) … g_n(s) (motor angle → mass i), one row each, descending powers of "
            "s, rows padded with leading zeros to the same length; the last row is the tip."},
-    {"beam", "den", KT_LIST, OFF(beam_den), NULL, R_ANY, 0, INF, "1",
+    {"beam", "den", KT_LIST, OFF(beam_den), NULL, R_ANY, 0, INF, "(coefficients of s)",
      NULL, "transfer_function: the common denominator, descending powers of s, degree 2n, even in s (undamped; "
            "a single mass may have the s term, which becomes tip_damping)."},
-    {"beam", "ss_A", KT_MATRIX, OFF(beam_ss_A), NULL, R_ANY, 0, INF, "1/s, 1/s²",
+    {"beam", "ss_A", KT_MATRIX, OFF(beam_ss_A), NULL, R_ANY, 0, INF, "(model units)",
      NULL, "state_space: A of x' = A x + B θm, 2n×2n."},
-    {"beam", "ss_B", KT_LIST, OFF(beam_ss_B), NULL, R_ANY, 0, INF, "1/s²",
+    {"beam", "ss_B", KT_LIST, OFF(beam_ss_B), NULL, R_ANY, 0, INF, "(model units)",
      NULL, "state_space: B, 2n values."},
-    {"beam", "ss_C", KT_MATRIX, OFF(beam_ss_C), NULL, R_ANY, 0, INF, "1",
+    {"beam", "ss_C", KT_MATRIX, OFF(beam_ss_C), NULL, R_ANY, 0, INF, "(model units)",
      NULL, "state_space: C of Θ = C x, n×2n (row i: mass i, the last the tip)."},
     {"beam", "max_deflection", KT_REAL, OFF(beam_max_deflection), "0.4", R_GT, 0, INF, "rad",
      NULL, "The beam's physical limit on the deflection θm − θn (the paper's beam: 400 mrad, §6.1.2.1). A run whose "
@@ -301,6 +302,7 @@ typedef struct {
     size_t errlen;
     int failed;
     int section_line;     /* line of the latest [section] header */
+    int had_unit;         /* the value just set carried a unit */
 } fa_parse_ctx;
 
 static void fa__diag(char *err, size_t errlen, const char *origin, int line, const char *fmt, va_list ap)
@@ -474,16 +476,81 @@ static int fa__check_range(fa_parse_ctx *p, int line, const fa_key *k, double v)
     return 0;
 }
 
+/* Split "30 deg" / "30deg" (real) or "1 2 3 N*m" (list: the last token) into the number
+ * text and the unit (NULL when there is none). */
+static const char *fa__split_unit(const char *value, int is_list, char *num, size_t numlen)
+{
+    size_t n = strlen(value);
+    while (n > 0 && isspace((unsigned char)value[n - 1])) n--;
+    if (!is_list) {
+        char *end;
+        const char *s = value;
+        while (isspace((unsigned char)*s)) s++;
+        strtod(s, &end);
+        if (end == s) return NULL;
+        const char *u = end;
+        while (isspace((unsigned char)*u)) u++;
+        if (!*u || (size_t)(u - value) >= n) return NULL;
+        snprintf(num, numlen, "%.*s", (int)(end - value), value);
+        return u;
+    }
+    size_t b = n;
+    while (b > 0 && !isspace((unsigned char)value[b - 1]) && !strchr(",;|", value[b - 1])) b--;
+    if (b == 0 || b == n) return NULL;
+    {
+        char *end;
+        strtod(value + b, &end);
+        if (end != value + b) return NULL;   /* a number (or malformed: the list parser says so) */
+        if (strchr("+-.0123456789", value[b])) return NULL;
+    }
+    snprintf(num, numlen, "%.*s", (int)b, value);
+    return value + b;
+}
+
+/* The factor from a value's unit to the key's unit, or a message. */
+static int fa__unit_factor(const fa_key *k, const char *value, const char *unit_text, double *factor, char *why, size_t whylen)
+{
+    fa_unit ku, vu;
+    char tmp[160], kf[64], vf[64];
+    size_t ul = strcspn(unit_text, " \t");
+    if (unit_text[ul]) { snprintf(why, whylen, "'%s' is not a unit (join units with * or /, no spaces)", unit_text); return -1; }
+    if (!k->unit || fa_unit_parse(k->unit, &ku, tmp, sizeof tmp)) {
+        snprintf(why, whylen, "takes no unit (got '%s')", unit_text);
+        return -1;
+    }
+    if (fa_unit_parse(unit_text, &vu, tmp, sizeof tmp)) { snprintf(why, whylen, "%s", tmp); return -1; }
+    if (!fa_unit_same_dim(&ku, &vu)) {
+        fa_unit_family(&ku, kf, sizeof kf);
+        fa_unit_family(&vu, vf, sizeof vf);
+        snprintf(why, whylen, "'%s' is %s %s, but the key takes %s %s (%s)", value, strchr("aeiou", vf[0]) ? "an" : "a", vf,
+                 strchr("aeiou", kf[0]) ? "an" : "a", kf, k->unit);
+        return -1;
+    }
+    *factor = vu.scale / ku.scale;
+    return 0;
+}
+
 static int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
 {
     const fa_key *k = &fa_keys[ki];
     char *base = (char *)p->cfg + k->off;
-    char lab[96], why[160];
-    double v;
+    char lab[96], why[256], numbuf[1024];
+    const char *unit = NULL;
+    double v, factor = 1.0;
     fa__key_label(k, lab, sizeof lab);
+    p->had_unit = 0;
+    if (k->type == KT_REAL || k->type == KT_LIST || k->type == KT_MATRIX) {
+        unit = fa__split_unit(value, k->type != KT_REAL, numbuf, sizeof numbuf);
+        if (unit) {
+            if (fa__unit_factor(k, value, unit, &factor, why, sizeof why)) return fa__fail(p, line, "%s: %s", lab, why);
+            value = numbuf;
+            p->had_unit = 1;
+        }
+    }
     switch (k->type) {
     case KT_REAL:
         if (fa__parse_real(value, &v)) return fa__fail(p, line, "%s: '%s' is not a number", lab, value);
+        v *= factor;
         if (fa__check_range(p, line, k, v)) return 0;
         *(double *)base = v;
         break;
@@ -532,6 +599,7 @@ static int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
     case KT_MATRIX:
         if (fa__parse_list(value, (fa_list *)base, k->type == KT_MATRIX, why, sizeof why))
             return fa__fail(p, line, "%s: malformed %s: %s", lab, k->type == KT_MATRIX ? "matrix" : "list", why);
+        for (int i = 0; i < ((fa_list *)base)->n; i++) ((fa_list *)base)->v[i] *= factor;
         break;
     }
     return 1;
@@ -572,6 +640,7 @@ static int fa__assign(fa_parse_ctx *p, const char *section_raw, const char *name
     if (!fa__set_value(p, ki, value, line)) return 0;
     p->cfg->given[ki] = 1;
     p->cfg->line_of[ki] = line;
+    p->cfg->unit_given[ki] = (unsigned char)p->had_unit;
     return 1;
 }
 
@@ -940,6 +1009,59 @@ static int fa__validate_size(fa_parse_ctx *p)
     return 0;
 }
 
+/* Values given without a unit that are very likely in another unit: a warning at their line. */
+static void fa__check_plausible(fa_parse_ctx *p)
+{
+    static const struct {
+        const char *section, *name;
+        double above;       /* |value| above this (in the key's unit) is suspicious */
+        const char *what;   /* why, printf'd with the value */
+    } rules[] = {
+        {"trajectory", "max_deflection", 1.0, "a deflection of %s is not a beam"},
+        {"beam", "max_deflection", 1.0, "a deflection of %s is not a beam"},
+        {"rig", "max_deflection", 1.0, "a deflection of %s is not a beam"},
+        {"experiment", "step_amplitude", 2.0 * M_PI, "a step of %s is more than a turn"},
+        {"experiment", "motor_disturbance", 1.0, "a disturbance of %s"},
+        {"experiment", "tip_disturbance", 1.0, "a disturbance of %s"},
+        {"inner", "sign_limit", 0.1, "a sign limit of %s per sample"},
+        {"sensors", "tip_noise_std", 0.1, "a noise of %s"},
+        {"rig", "max_motor_angle", 4.0 * M_PI, "%s is more than two turns"},
+        {"trajectory", "acceleration", 1000.0, "%s is a violent move for a flexible arm"},
+        {"motor", "current_limit", 100.0, "%s is a large amplifier for a flexible arm"},
+        {"trajectory", "t0", 100.0, "the move starts after %s"},
+        {"sim", "duration", 300.0, "%s of simulated time"},
+    };
+    fa_config *c = p->cfg;
+    char sugg[96], shown[64], what[160];
+    for (size_t r = 0; r < sizeof rules / sizeof rules[0]; r++) {
+        int k = fa__find_key(rules[r].section, rules[r].name);
+        if (k < 0 || !c->given[k] || c->unit_given[k] || fa_keys[k].type != KT_REAL) continue;
+        double v = *(const double *)((const char *)c + fa_keys[k].off);
+        const char *u = fa_keys[k].unit;
+        int angle = !strncmp(u, "rad", 3);
+        if (!(fabs(v) > rules[r].above)) continue;
+        if (angle) snprintf(shown, sizeof shown, "%g %s (%.0f deg%s)", v, u, v * 180.0 / M_PI, u + 3);
+        else snprintf(shown, sizeof shown, "%g %s", v, u);
+        snprintf(what, sizeof what, rules[r].what, shown);
+        if (angle) snprintf(sugg, sizeof sugg, "%g m%s or %g deg%s", v, u, v, u + 3);
+        else snprintf(sugg, sizeof sugg, "%g m%s", v, u);
+        fa__warn_key(p, rules[r].section, rules[r].name, "[%s] %s = %g is in %s: %s; write the unit if you meant another (%s)",
+                     rules[r].section, rules[r].name, v, u, what, sugg);
+    }
+    /* the move: start and end in rad */
+    {
+        int ks = fa__find_key("trajectory", "start"), ke = fa__find_key("trajectory", "end");
+        int bare = (c->given[ks] && !c->unit_given[ks]) || (c->given[ke] && !c->unit_given[ke]);
+        double turns = fabs(c->traj_end - c->traj_start) / (2.0 * M_PI);
+        if (bare && turns > 1.0 && c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
+            const char *key = c->given[ke] && !c->unit_given[ke] ? "end" : "start";
+            double v = key[0] == 'e' ? c->traj_end : c->traj_start;
+            fa__warn_key(p, "trajectory", key, "[trajectory] %s = %g is in rad: a %.1f-turn move (%g -> %g rad); write the unit "
+                         "if you meant another (%g deg, %g mrad)", key, v, turns, c->traj_start, c->traj_end, v, v);
+        }
+    }
+}
+
 static int fa__validate(fa_parse_ctx *p)
 {
     fa_config *c = p->cfg;
@@ -1067,6 +1189,7 @@ static int fa__validate(fa_parse_ctx *p)
         if (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC && !fa__given(c, "trajectory", "acc_dd") && !gd)
             return fa__fail(p, p->line, "missing required key 'acc_dd' (or 'max_deflection') in [trajectory] (type = quasi_parabolic)"), -1;
     }
+    fa__check_plausible(p);
     if (c->exp_kind == FA_EXP_MOTOR_STEP && c->step_time >= c->sim_duration)
         return fa__fail_key(p, "experiment", "step_time", "[experiment] step_time (%g s) is not before the end of the simulation (%g s)",
                             c->step_time, c->sim_duration);
@@ -1279,6 +1402,33 @@ static const char fa__doc_example[] =
     "(`scripts/plot-trace` in the source tree) plots it. The CLI tests run this config from this\n"
     "page and check these figures.\n";
 
+static const char fa__units_doc[] =
+    "**Units.** A number may carry a unit: `30 deg`, `200 mrad`, `3 ms`, `0.8 N*m`, `6 A`, `8750 mrad/s^2`\n"
+    "(for a list, one unit at the end applies to every value: `H = -0.07 0.02 N*m/rad`). Units join with `*`,\n"
+    "`·` or `/`, take powers as `^2` or `²`, and SI prefixes k, c, m, u/µ, n; also deg, rev, min, Hz, rpm, in,\n"
+    "lbf, lb. Each key's unit family (the dimension of its unit below) is checked: `period = 3 A` is an error\n"
+    "at its line. The value is converted to the key's unit, so the summary and the design output stay SI.\n"
+    "A number without a unit is in the key's unit; one that is very likely meant in another unit gets a\n"
+    "warning at its line (`end = 30` is a 4.8-turn move, `max_deflection = 5` rad is not a beam).\n\n"
+    "**A new arm from physical data.** `[beam] model = lumped_cantilever` builds ℳ, 𝒜, ℬ and the coupling\n"
+    "ℋ, h from EI, length, hub_radius and the lumped masses (equations in docs/model.md);\n"
+    "the worked example at the end of this page sets up a single-mass arm with it.\n";
+
+/* The unit column: the key's unit and, when it is a unit, its family and a few of its units. */
+static void fa__unit_text(const fa_key *k, char *buf, size_t len)
+{
+    fa_unit u;
+    char why[96], fam[64];
+    if (!k->unit) { buf[0] = '\0'; return; }
+    if ((k->type != KT_REAL && k->type != KT_LIST && k->type != KT_MATRIX) || fa_unit_parse(k->unit, &u, why, sizeof why)) {
+        snprintf(buf, len, "%s", k->unit);
+        return;
+    }
+    fa_unit_family(&u, fam, sizeof fam);
+    if (*fa_unit_examples(&u)) snprintf(buf, len, "%s (%s: %s)", k->unit, fam, fa_unit_examples(&u));
+    else snprintf(buf, len, "%s (%s)", k->unit, fam);
+}
+
 void fa_config_write_doc_markdown(FILE *f)
 {
     const char *sec = "";
@@ -1301,15 +1451,17 @@ void fa_config_write_doc_markdown(FILE *f)
                "- Model entries ([beam] M, A, B, [coupling] H) must lie within 1e-12..1e12 in magnitude (or be 0),\n"
                "  periods at least 10 µs, a run at most 100 000 000 samples, the outer period at most 10000 inner\n"
                "  periods, and the estimated trace at most `[output] max_trace_bytes`.\n");
+    fprintf(f, "\n%s", fa__units_doc);
     for (int i = 0; i < N_KEYS; i++) {
         const fa_key *k = &fa_keys[i];
-        char range[96];
+        char range[96], unit[160];
         if (strcmp(sec, k->section)) {
             sec = k->section;
             fprintf(f, "\n## [%s]\n\n| key | unit | default | range | meaning |\n|---|---|---|---|---|\n", sec);
         }
         fa__range_text(k, range, sizeof range);
-        fprintf(f, "| `%s` | %s | %s | %s | %s |\n", k->name, k->unit ? k->unit : "", k->def ? k->def : "—", range, k->doc);
+        fa__unit_text(k, unit, sizeof unit);
+        fprintf(f, "| `%s` | %s | %s | %s | %s |\n", k->name, unit, k->def ? k->def : "—", range, k->doc);
     }
     fputs(fa__doc_example, f);
 }
@@ -1323,7 +1475,9 @@ void fa_config_write_doc_man(FILE *f)
             sec = k->section;
             fprintf(f, ".SS [%s]\n", sec);
         }
-        fprintf(f, ".TP\n.B %s\n%s%s%s%s%s\n", k->name, k->unit ? "(" : "", k->unit ? k->unit : "", k->unit ? ") " : "",
+        char unit[160];
+        fa__unit_text(k, unit, sizeof unit);
+        fprintf(f, ".TP\n.B %s\n%s%s%s%s%s\n", k->name, k->unit ? "(" : "", unit, k->unit ? ") " : "",
                 k->def ? "default " : "", k->def ? k->def : "");
         fprintf(f, "%s\n", k->doc);
     }

@@ -128,6 +128,7 @@ typedef struct {
     /* which keys were given explicitly (index = key table index) */
     unsigned char given[192];
     int line_of[192];
+    unsigned char unit_given[192];   /* the value carried a unit (`30 deg`) */
     /* "FILE:LINE: warning: ..." lines found while loading (printed by the CLI) */
     char warnings[2048];
 } fa_config;
