@@ -542,7 +542,12 @@ static int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
     if (k->type == KT_REAL || k->type == KT_LIST || k->type == KT_MATRIX) {
         unit = fa__split_unit(value, k->type != KT_REAL, numbuf, sizeof numbuf);
         if (unit) {
-            if (fa__unit_factor(k, value, unit, &factor, why, sizeof why)) return fa__fail(p, line, "%s: %s", lab, why);
+            if (fa__unit_factor(k, value, unit, &factor, why, sizeof why)) {
+                if (k->type != KT_REAL && !strncmp(why, "unknown unit", 12))
+                    return fa__fail(p, line, "%s: malformed %s: '%s' is neither a number nor a unit", lab,
+                                    k->type == KT_MATRIX ? "matrix" : "list", unit);
+                return fa__fail(p, line, "%s: %s", lab, why);
+            }
             value = numbuf;
             p->had_unit = 1;
         }
