@@ -1408,14 +1408,16 @@ static const char fa__doc_example[] =
     "page and check these figures.\n";
 
 static const char fa__units_doc[] =
-    "**Units.** A number may carry a unit: `30 deg`, `200 mrad`, `3 ms`, `0.8 N*m`, `6 A`, `8750 mrad/s^2`\n"
+    "## Units\n\n"
+    "A number may carry a unit: `30 deg`, `200 mrad`, `3 ms`, `0.8 N*m`, `6 A`, `8750 mrad/s^2`\n"
     "(for a list, one unit at the end applies to every value: `H = -0.07 0.02 N*m/rad`). Units join with `*`,\n"
     "`·` or `/`, take powers as `^2` or `²`, and SI prefixes k, c, m, u/µ, n; also deg, rev, min, Hz, rpm, in,\n"
     "lbf, lb. Each key's unit family (the dimension of its unit below) is checked: `period = 3 A` is an error\n"
     "at its line. The value is converted to the key's unit, so the summary and the design output stay SI.\n"
     "A number without a unit is in the key's unit; one that is very likely meant in another unit gets a\n"
     "warning at its line (`end = 30` is a 4.8-turn move, `max_deflection = 5` rad is not a beam).\n\n"
-    "**A new arm from physical data.** `[beam] model = lumped_cantilever` builds ℳ, 𝒜, ℬ and the coupling\n"
+    "## A new arm from physical data\n\n"
+    "`[beam] model = lumped_cantilever` builds ℳ, 𝒜, ℬ and the coupling\n"
     "ℋ, h from EI, length, hub_radius and the lumped masses (equations in docs/model.md);\n"
     "the worked example at the end of this page sets up a single-mass arm with it.\n";
 
