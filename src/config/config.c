@@ -490,7 +490,7 @@ static const char *fa__split_unit(const char *value, int is_list, char *num, siz
         if (end == s) return NULL;
         const char *u = end;
         while (isspace((unsigned char)*u)) u++;
-        if (!*u || (size_t)(u - value) >= n) return NULL;
+        if (!*u || (size_t)(u - value) >= n || strchr("+-.0123456789", *u)) return NULL;
         snprintf(num, numlen, "%.*s", (int)(end - value), value);
         return u;
     }
