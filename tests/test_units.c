@@ -109,7 +109,7 @@ static const struct {
     {"start = 0\nend = 0.1\nacceleration = 8 rad/s", ":18: error: [trajectory] acceleration: '8 rad/s' is an angular velocity, "
                                                      "but the key takes an angular acceleration (rad/s²)"},
     {"start = 0\nend = 0.1\nt0 = 3 furlong\nacceleration = 1", ":18: error: [trajectory] t0: unknown unit 'furlong'"},
-    {"start = 0 1 rad\nend = 0.1\nacceleration = 1", ":16: error: [trajectory] start: '1 rad' is not a unit"},
+    {"start = 0 1 rad\nend = 0.1\nacceleration = 1", ":16: error: [trajectory] start: '0 1 rad' is not a number"},
     {"start = 0\nend = 0.1\nacceleration = 1 N m", ":18: error: [trajectory] acceleration: 'N m' is not a unit"},
 };
 
