@@ -7,6 +7,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 static int sh(const char *cmd)
 {
@@ -26,14 +27,14 @@ START_TEST(test_emit_replay)
     const char *cfg = configs[_i];
     char cmd[2048], out[256] = "";
     snprintf(cmd, sizeof cmd,
-             "set -e; d=/tmp/flexarm-emit-%d; rm -rf $d; mkdir -p $d; "
+             "set -e; d=/tmp/flexarm-emit-%d-%d; rm -rf $d; mkdir -p $d; "
              "build/flexarm-run design %s %s --emit-header $d/c.h --quiet; "
              "build/flexarm-run run %s %s --out $d --quiet; "
              "cc -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude -include $d/c.h tests/emit_replay.c -o $d/replay -lm; "
              "$d/replay < $d/trace.csv > $d/result",
-             _i, cfg, extra[_i], cfg, extra[_i]);
+             (int)getpid(), _i, cfg, extra[_i], cfg, extra[_i]);
     ck_assert_msg(sh(cmd) == 0, "emit/compile/replay failed for %s", cfg);
-    snprintf(cmd, sizeof cmd, "/tmp/flexarm-emit-%d/result", _i);
+    snprintf(cmd, sizeof cmd, "/tmp/flexarm-emit-%d-%d/result", (int)getpid(), _i);
     FILE *f = fopen(cmd, "r");
     ck_assert(f && fgets(out, sizeof out, f));
     fclose(f);
@@ -46,15 +47,15 @@ START_TEST(test_emit_replay)
 
     /* the same header in single precision and for Cortex-M4F */
     snprintf(cmd, sizeof cmd,
-             "d=/tmp/flexarm-emit-%d; cc -std=c99 -pedantic -Wall -Wextra -Werror -DFLEXARM_REAL_FLOAT -Iinclude "
+             "d=/tmp/flexarm-emit-%d-%d; cc -std=c99 -pedantic -Wall -Wextra -Werror -DFLEXARM_REAL_FLOAT -Iinclude "
              "-include $d/c.h tests/emit_replay.c -o $d/replay_f -lm && $d/replay_f < $d/trace.csv > $d/result_f",
-             _i);
+             (int)getpid(), _i);
     ck_assert_msg(sh(cmd) == 0, "float build of the emitted header failed for %s", cfg);
     if (sh("command -v arm-none-eabi-gcc >/dev/null") == 0) {
         snprintf(cmd, sizeof cmd,
                  "arm-none-eabi-gcc -std=c99 -pedantic -Wall -Wextra -Werror -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 "
-                 "-mfloat-abi=hard -DFLEXARM_REAL_FLOAT -Iinclude -fsyntax-only -x c /tmp/flexarm-emit-%d/c.h",
-                 _i);
+                 "-mfloat-abi=hard -DFLEXARM_REAL_FLOAT -Iinclude -fsyntax-only -x c /tmp/flexarm-emit-%d-%d/c.h",
+                 (int)getpid(), _i);
         ck_assert_msg(sh(cmd) == 0, "Cortex-M4F build of the emitted header failed for %s", cfg);
     }
 }

@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 static const char *const names[] = {"g1(z) biquad (eq. 63)", "feedforward", "scheme-1 R(z) (pole at 1)", "PID",
                                     "inner loop current", "state feedback", "quasi-parabola pos", "quasi-parabola acc"};
@@ -14,12 +15,17 @@ static const double bound[] = {2e-3, 1e-5, 1e-3, 1e-5, 1e-4, 1e-4, 1e-5, 1e-4};
 
 START_TEST(test_float_vs_double)
 {
-    int st = system("set -e; d=/tmp/flexarm-float; mkdir -p $d; "
-                    "cc -std=c99 -O2 -Iinclude tests/float_blocks.c -o $d/double -lm; "
-                    "cc -std=c99 -O2 -DFLEXARM_REAL_FLOAT -Iinclude tests/float_blocks.c -o $d/float -lm; "
-                    "$d/double > $d/double.txt; $d/float > $d/float.txt");
+    char cmd[1024], pd[128], pf[128];
+    /* a directory of this process: concurrent test runs must not share it */
+    snprintf(cmd, sizeof cmd, "set -e; d=/tmp/flexarm-float-%d; mkdir -p $d; "
+             "cc -std=c99 -O2 -Iinclude tests/float_blocks.c -o $d/double -lm; "
+             "cc -std=c99 -O2 -DFLEXARM_REAL_FLOAT -Iinclude tests/float_blocks.c -o $d/float -lm; "
+             "$d/double > $d/double.txt; $d/float > $d/float.txt", (int)getpid());
+    int st = system(cmd);
     ck_assert_msg(WIFEXITED(st) && WEXITSTATUS(st) == 0, "building or running tests/float_blocks.c failed");
-    FILE *fd = fopen("/tmp/flexarm-float/double.txt", "r"), *ff = fopen("/tmp/flexarm-float/float.txt", "r");
+    snprintf(pd, sizeof pd, "/tmp/flexarm-float-%d/double.txt", (int)getpid());
+    snprintf(pf, sizeof pf, "/tmp/flexarm-float-%d/float.txt", (int)getpid());
+    FILE *fd = fopen(pd, "r"), *ff = fopen(pf, "r");
     ck_assert(fd && ff);
     double lo[8], hi[8], worst[8];
     long rows = 0, inner_flips = 0;
@@ -40,6 +46,8 @@ START_TEST(test_float_vs_double)
     }
     fclose(fd);
     fclose(ff);
+    snprintf(cmd, sizeof cmd, "rm -rf /tmp/flexarm-float-%d", (int)getpid());
+    ck_assert_int_eq(system(cmd), 0);
     ck_assert_int_eq(rows, 100000);
     for (int j = 0; j < 8; j++) {
         double rel = worst[j] / (hi[j] - lo[j]);
