@@ -73,18 +73,19 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, "  feedforward polynomial part (on θ, θ', θ'', θ''', θ''''):");
         for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->outer.ff.c[k]);
         fprintf(f, "\n");
-        if (ctl->outer.ff.n_taps > 0) print_sos(f, "feedforward remainder poles (all-pole)", &ctl->outer.ff.poles);
+        if (ctl->outer.ff.n_state > 0)
+            fprintf(f, "  feedforward remainder: balanced realisation of order %d\n", ctl->outer.ff.n_state);
         if (ctl->outer.ff.n_events > 0)
             fprintf(f, "  feedforward breakpoints of the move: %d (taps exact at the samples)\n", ctl->outer.ff.n_events);
         if (c->ff_kind == FA_FF_EXPLICIT && d->has_ff) {
-            int differs = d->ff.n_taps > 0;
+            int differs = d->ff.n_state > 0;
             for (int k = 0; k < FLEXARM_FF_NPOLY; k++)
                 if (fabs((double)ctl->outer.ff.c[k] - (double)d->ff.c[k]) > 1e-9 * (fabs((double)d->ff.c[k]) + 1e-12)) differs = 1;
             if (differs) {
                 fprintf(f, "  note: the explicit [scheme] ff_coeffs (used) differ from the designed feedforward:\n    designed:");
                 for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)d->ff.c[k]);
                 fprintf(f, "\n");
-                if (d->ff.n_taps > 0) print_sos(f, "designed remainder poles", &d->ff.poles);
+                if (d->ff.n_state > 0) fprintf(f, "    and a remainder of order %d\n", d->ff.n_state);
             }
         }
     } else fprintf(f, "  feedforward: none\n");
@@ -92,8 +93,8 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, "  tip reference filter f̂ polynomial part:");
         for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->outer.tip_filter.c[k]);
         fprintf(f, "\n");
-        if (ctl->outer.tip_filter.n_taps > 0)
-            print_sos(f, "tip reference remainder poles (all-pole)", &ctl->outer.tip_filter.poles);
+        if (ctl->outer.tip_filter.n_state > 0)
+            fprintf(f, "  tip reference remainder: balanced realisation of order %d\n", ctl->outer.tip_filter.n_state);
     }
     fprintf(f, "\nTrajectory\n  %s move %.6g -> %.6g rad from t = %.6g s: acceleration %.6g rad/s^2, duration %.6g s\n",
             c->traj_kind == FA_TRAJ_PARABOLIC ? "parabolic" : c->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? "quasi-parabolic" : "step",

@@ -91,9 +91,9 @@ START_TEST(single_mass_golden)
     REL(D.ff.c[1], 0.06 / 43.75, 1e-9);
     REL(D.ff.c[2], 1.0 / 43.75, 1e-12);
     ck_assert(D.ff.c[3] == 0.0 && D.ff.c[4] == 0.0);
-    ck_assert_int_eq(D.ff.n_taps, 0);
+    ck_assert_int_eq(D.ff.n_state, 0);
     REL(D.tipref.c[0], 1.0, 1e-15);
-    ck_assert_int_eq(D.tipref.n_taps, 0);
+    ck_assert_int_eq(D.tipref.n_state, 0);
     /* eq. 65: 200 mrad -> 8750 mrad/s^2 */
     REL(D.acc_max, 8.75, 1e-9);
     /* the sizing rule ignores the (small) velocity term: the simulated peak of a 400 mrad

@@ -210,13 +210,29 @@ static void run_block(const fa_feedforward_coeffs *blk, const fa_rat *rem, const
     }
 }
 
-/* DC gain of the block's all-pole cascade 1/D(1): how much rounding in the cascade is
- * amplified (repeated, lightly damped poles of G make it large) */
-static double allpole_gain(const fa_feedforward_coeffs *c)
+/* How much the remainder's realisation amplifies rounding: sum_k |Φ^k| over the decay,
+ * in the max norm (a gauge of the noise gain; balanced coordinates keep it small) */
+static double noise_gain(const fa_feedforward_coeffs *c)
 {
-    double g = 1.0;
-    for (int k = 0; k < c->poles.n_sections; k++)
-        g /= fabs(1.0 + c->poles.sec[k].a1 + c->poles.sec[k].a2);
+    int n = c->n_state;
+    double P[FLEXARM_FF_MAX_STATE][FLEXARM_FF_MAX_STATE], Q[FLEXARM_FF_MAX_STATE][FLEXARM_FF_MAX_STATE], g = 0.0;
+    if (n == 0) return 1.0;
+    memset(P, 0, sizeof P);
+    for (int i = 0; i < n; i++) P[i][i] = 1.0;
+    for (int k = 0; k < 100000; k++) {
+        double m = 0.0;
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) m = fmax(m, fabs(P[i][j]));
+        g += m;
+        if (m < 1e-12) break;
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) {
+                double a = 0.0;
+                for (int l = 0; l < n; l++) a += c->phi[i][l] * P[l][j];
+                Q[i][j] = a;
+            }
+        memcpy(P, Q, sizeof P);
+    }
     return g;
 }
 
@@ -262,14 +278,14 @@ START_TEST(random_arms_exact_at_samples)
         for (int b = 0; b < nbk; b++) {
             run_block(blk[b], rem[b], &q, T, nsamp, yb);
             double eref = reference(g[b], &q, T, nsamp, yr) / dist;
-            double e = max_err(yb, yr, nsamp) / dist, G = allpole_gain(blk[b]);
+            double e = max_err(yb, yr, nsamp) / dist, G = noise_gain(blk[b]);
             worst = fmax(worst, e);
-            /* 1e-8 of the move, plus double rounding amplified by the cascade's gain, plus
-             * the reference's own integration error (10x its tolerance change) */
-            ck_assert_msg(e <= 1e-8 + 1e-15 * G + 10.0 * eref, "seed %u, %d masses, zero ratio %.3g, T %.4g, block %d: "
-                          "error %.3g of the move (cascade gain %.3g, reference %.3g)", seed, n, ratio, T, b, e, G, eref);
+            /* 1e-8 of the move, plus the reference's own integration error (10x its change
+             * with a 10x looser tolerance) */
+            ck_assert_msg(e <= 1e-8 + 10.0 * eref, "seed %u, %d masses, zero ratio %.3g, T %.4g, block %d: "
+                          "error %.3g of the move (noise gain %.3g, reference %.3g)", seed, n, ratio, T, b, e, G, eref);
             worst_ref = fmax(worst_ref, eref);
-            if (G < 1e6 && eref < 1e-10) worst_wc = fmax(worst_wc, e);
+            if (eref < 1e-10) worst_wc = fmax(worst_wc, e);
         }
         /* how large the old remainder's DC gain was (quotient split of eq. 50) */
         fa_rat_split sp = fa_rat_split_proper(&D.ghat);
@@ -281,7 +297,7 @@ START_TEST(random_arms_exact_at_samples)
     }
     gsl_rng_free(r);
     printf("random arms: %d (%d non-minimum phase, zero ratio up to %.3g, old R(0) up to %.3g), worst error %.3g of "
-           "the move (%.3g where the cascade gain is below 1e6 and the reference better than 1e-10; reference error up to "
+           "the move (%.3g where the reference is better than 1e-10; reference error up to "
            "%.3g)\n", tried, n_nmp, ratio_max, rmax, worst, worst_wc, worst_ref);
     ck_assert_msg(worst_wc <= 1e-8, "%g", worst_wc);
     ck_assert_int_ge(tried, 16);
@@ -301,7 +317,7 @@ START_TEST(paper_arms_exact)
     ck_assert_double_eq_tol(D.ff.c[1], 0.06 / 43.75, 1e-12);
     ck_assert_double_eq_tol(D.ff.c[2], 1.0 / 43.75, 1e-12);
     ck_assert_int_eq(D.ff.order, 2);
-    ck_assert_int_eq(D.ff.n_taps, 0);
+    ck_assert_int_eq(D.ff.n_state, 0);
     fa_parabola_coeffs pc;
     ck_assert_int_eq(fa_parabola_init(&pc, 0.1001, 0.0, 0.2, 8.75), FA_OK);
     double tb[3], jb[3];
@@ -397,8 +413,9 @@ static void emit_block_header(const char *path, const fa_feedforward_coeffs *c, 
 }
 
 /* Float: the emitted block and trajectory in single precision against the double
- * reference, on the paper's two-mass arm and on random arms with far zeros.  Stated bound
- * (docs/design.md): 2e-5 of the move; measured figures are printed. */
+ * reference, on the paper's two-mass arm and on random arms with near and far zeros
+ * (complex zero quadruples among them, whose repeated lightly damped poles an all-pole
+ * cascade amplified to 0.8 of the move).  Stated bound (docs/design.md): 1e-5 of the move. */
 START_TEST(float_against_double)
 {
     gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
@@ -445,13 +462,12 @@ START_TEST(float_against_double)
         free(yr);
         ed /= 0.2;
         ef /= 0.2;
-        double G = allpole_gain(&c);
-        printf("float: arm %u (zero ratio %g, cascade gain %.3g): double %.3g, float %.3g of the move\n", seed,
+        double G = noise_gain(&c);
+        printf("float: arm %u (zero ratio %g, noise gain %.3g): double %.3g, float %.3g of the move\n", seed,
                seed ? ratio : 5.93, G, ed, ef);
-        ck_assert_msg(ed <= 1e-8 + 1e-15 * G + 10.0 * eref, "emitted double: %g (reference %g)", ed, eref);
-        /* stated bound (docs/design.md): 2e-5 of the move plus float rounding (6e-8)
-         * amplified by the cascade's gain */
-        ck_assert_msg(ef <= 2e-5 + 6e-7 * G, "float: %g of the move (cascade gain %g)", ef, G);
+        ck_assert_msg(ed <= 1e-8 + 10.0 * eref, "emitted double: %g (reference %g)", ed, eref);
+        /* stated bound (docs/design.md): 1e-5 of the move in float */
+        ck_assert_msg(ef <= 1e-5, "float: %g of the move (noise gain %g)", ef, G);
         if (seed == 0) ck_assert_msg(ef <= 1e-5, "paper's two-mass arm in float: %g", ef);
         worst = fmax(worst, ef);
         done++;

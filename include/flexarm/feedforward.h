@@ -13,14 +13,15 @@
  * where Δ_b are the jumps of p^(m) at the trajectory's breakpoints t_b and h is the
  * impulse response of R (p^(m+1) is a train of impulses). The first sum uses the
  * trajectory's analytic derivatives (continuous, so sampling them is unambiguous); the
- * block tracks p^(m) itself from the jumps; the last sum runs as an all-pole cascade
- * 1/D(z^-1) (the poles of R mapped exactly, z = e^{pT}) fed, from the sample after each
- * breakpoint on, by n taps that are the numerator of the modified z-transform of
- * Δ_b h(t - t_b): exact for a breakpoint anywhere between two samples.  The taps
- * depend on the move, so the host computes them (src/design/design.c,
- * fa_feedforward_schedule) once the trajectory is known; this header only runs them.
+ * block tracks p^(m) itself from the jumps; the last sum runs as a balanced state-space
+ * realisation of R (x_{k+1} = Φ x_k, r_k = C x_k): at the first sample after each
+ * breakpoint the state receives Δ_b T^-1 e^{Aθ}B, θ the time since the breakpoint, which
+ * makes it exact for a breakpoint anywhere between two samples, and the balanced
+ * coordinates keep float rounding near its least.  The injections depend on the move,
+ * so the host computes them (src/design/design.c, fa_feedforward_schedule) once the
+ * trajectory is known; this header only runs them.
  * No large gain ever multiplies an approximated input: c_0 = G(0) takes the position,
- * and the only filtered signal is the transient R, driven by exact taps.
+ * and the only filtered signal is the transient R, driven by exact injections.
  *
  * A block with order = FLEXARM_FF_NPOLY (fa_feedforward_init, an explicit polynomial
  * feedforward) has no remainder: y = sum_k c_k p^(k) on the sampled derivatives.
@@ -41,22 +42,25 @@
 #ifndef FLEXARM_FF_MAX_EVENTS
 #define FLEXARM_FF_MAX_EVENTS 10   /* breakpoints of one move (a quasi-parabola has 9) */
 #endif
-#define FLEXARM_FF_MAX_TAPS (2 * FLEXARM_SOS_MAX)   /* order of the remainder R */
+#ifndef FLEXARM_FF_MAX_STATE
+#define FLEXARM_FF_MAX_STATE (2 * FLEXARM_SOS_MAX)   /* order of the remainder R */
+#endif
 
 typedef struct {
     fa_real c[FLEXARM_FF_NPOLY];   /* Taylor coefficients on pos, vel, acc, jerk, snap */
     int order;                     /* m: the trajectory's piecewise-constant derivative, 0..4;
                                       FLEXARM_FF_NPOLY = polynomial only, all c on the samples */
-    fa_sos_coeffs poles;           /* 1/D(z^-1), all-pole sections of R; 0 sections = no R */
-    int n_taps;                    /* deg D: taps per breakpoint */
+    int n_state;                   /* order of R's realisation; 0 = no R */
+    fa_real phi[FLEXARM_FF_MAX_STATE][FLEXARM_FF_MAX_STATE];   /* x_{k+1} = Φ x_k */
+    fa_real out[FLEXARM_FF_MAX_STATE];                         /* r_k = C x_k */
     int n_events;                  /* breakpoints of the scheduled move */
     long event_k[FLEXARM_FF_MAX_EVENTS];     /* first step at or after the breakpoint */
     fa_real event_jump[FLEXARM_FF_MAX_EVENTS];   /* Δ_b: jump of p^(m) */
-    fa_real event_taps[FLEXARM_FF_MAX_EVENTS][FLEXARM_FF_MAX_TAPS];   /* Δ_b times the taps */
+    fa_real event_x[FLEXARM_FF_MAX_EVENTS][FLEXARM_FF_MAX_STATE];   /* Δ_b T^-1 e^{Aθ} B */
 } fa_feedforward_coeffs;
 
 typedef struct {
-    fa_sos_state poles;
+    fa_real x[FLEXARM_FF_MAX_STATE];
     long k;                        /* steps since reset */
     fa_real top;                   /* p^(m), tracked from the jumps */
     fa_real y_last;
@@ -74,8 +78,7 @@ static inline int fa_feedforward_init(fa_feedforward_coeffs *c, const fa_real *p
         if (!fa__is_finite(c->c[k])) return FA_EINVAL;
     }
     c->order = FLEXARM_FF_NPOLY;
-    (void)fa_sos_init(&c->poles, FA_R(0.0));
-    c->n_taps = 0;
+    c->n_state = 0;
     c->n_events = 0;
     return FA_OK;
 }
@@ -111,7 +114,8 @@ static inline fa_real fa__ff_poly(const fa_feedforward_coeffs *c, const fa_traj_
 static inline void fa_feedforward_reset(const fa_feedforward_coeffs *c, fa_feedforward_state *s,
                                         const fa_traj_sample *p0)
 {
-    fa_sos_reset(&c->poles, &s->poles, FA_R(0.0));
+    int i;
+    for (i = 0; i < FLEXARM_FF_MAX_STATE; i++) s->x[i] = FA_R(0.0);
     s->k = 0;
     s->top = FA_R(0.0);
     s->y_last = fa__traj_sample_finite(p0) ? fa__ff_poly(c, p0, s->top) : FA_R(0.0);
@@ -121,14 +125,20 @@ static inline void fa_feedforward_reset(const fa_feedforward_coeffs *c, fa_feedf
 static inline fa_real fa_feedforward_step(const fa_feedforward_coeffs *c, fa_feedforward_state *s,
                                           const fa_traj_sample *p)
 {
-    fa_real u = FA_R(0.0), r = FA_R(0.0);
-    int b;
-    for (b = 0; b < c->n_events; b++) {
-        long j = s->k - c->event_k[b];
-        if (j == 0) s->top += c->event_jump[b];
-        if (j >= 0 && j < c->n_taps) u += c->event_taps[b][j];
+    fa_real r = FA_R(0.0), xn[FLEXARM_FF_MAX_STATE];
+    int b, i, j, n = c->n_state;
+    for (b = 0; b < c->n_events; b++)
+        if (s->k == c->event_k[b]) {
+            s->top += c->event_jump[b];
+            for (i = 0; i < n; i++) s->x[i] += c->event_x[b][i];
+        }
+    for (i = 0; i < n; i++) r += c->out[i] * s->x[i];
+    for (i = 0; i < n; i++) {
+        fa_real acc = FA_R(0.0);
+        for (j = 0; j < n; j++) acc += c->phi[i][j] * s->x[j];
+        xn[i] = acc;
     }
-    if (c->n_taps > 0) r = fa_sos_step(&c->poles, &s->poles, u);
+    for (i = 0; i < n; i++) s->x[i] = xn[i];
     s->k++;
     if (!fa__traj_sample_finite(p)) { s->bad_inputs++; return s->y_last; }
     s->y_last = fa__ff_poly(c, p, s->top) + r;

@@ -211,9 +211,9 @@ fa_rat_split fa_rat_split_proper(const fa_rat *g)
 
 /* Real-time block of a rational G for trajectories whose derivative `order` is
  * piecewise constant (include/flexarm/feedforward.h): the Taylor coefficients c_0..c_m
- * of G at 0 and the remainder R = (G - sum c_k s^k)/s^(m+1), strictly proper, whose
- * poles become an all-pole SOS cascade (mapped exactly, z = e^{pT}).  The breakpoint
- * taps come later from fa_feedforward_schedule.  -1 when G needs derivatives above
+ * of G at 0 and the remainder R = (G - sum c_k s^k)/s^(m+1), strictly proper, in a
+ * balanced discrete realisation (fa_c2d_balanced).  The breakpoint injections come later
+ * from fa_feedforward_schedule.  -1 when G needs derivatives above
  * `order` (its relative degree exceeds it) or R does not fit the block. */
 static int fa__rt_block(const fa_rat *g, double T, int order, fa_rat *rem, fa_feedforward_coeffs *rt)
 {
@@ -243,12 +243,14 @@ static int fa__rt_block(const fa_rat *g, double T, int order, fa_rat *rem, fa_fe
     if (fa_feedforward_init(rt, c, FLEXARM_FF_NPOLY) != FA_OK) return -1;
     rt->order = order;
     if (R.den.deg == 0) return 0;
-    double complex cp[FA_POLY_MAX];
-    int np = den.deg;
-    if (np > FLEXARM_FF_MAX_TAPS || fa_poly_roots(&den, cp) != np) return -1;
-    for (int i = 0; i < np; i++) cp[i] = cexp(cp[i] * T);
-    if (fa_zpk_to_sos(NULL, 0, cp, np, 1.0, 0, &rt->poles) != 0) return -1;
-    rt->n_taps = np;
+    double phi[FLEXARM_FF_MAX_STATE * FLEXARM_FF_MAX_STATE], out[FLEXARM_FF_MAX_STATE];
+    int ns = fa_c2d_balanced(&R, T, -1.0, phi, FLEXARM_FF_MAX_STATE, out, NULL);
+    if (ns <= 0) return -1;
+    rt->n_state = ns;
+    for (int i = 0; i < ns; i++) {
+        rt->out[i] = out[i];
+        for (int j = 0; j < ns; j++) rt->phi[i][j] = phi[i * FLEXARM_FF_MAX_STATE + j];
+    }
     return 0;
 }
 
@@ -267,11 +269,11 @@ int fa_feedforward_schedule(fa_feedforward_coeffs *rt, const fa_rat *rem, double
         double theta = fmax(0.0, kb * T - t_b[b]);
         rt->event_k[b] = (long)kb;
         rt->event_jump[b] = jump[b];
-        for (int j = 0; j < FLEXARM_FF_MAX_TAPS; j++) rt->event_taps[b][j] = 0.0;
-        if (rt->n_taps > 0) {
-            fa_ztf z;
-            if (fa_c2d_impulse_delayed(rem, T, theta, &z) != 0 || z.b.deg + 1 > rt->n_taps) return -1;
-            for (int j = 0; j <= z.b.deg; j++) rt->event_taps[b][j] = jump[b] * z.b.c[j];
+        for (int j = 0; j < FLEXARM_FF_MAX_STATE; j++) rt->event_x[b][j] = 0.0;
+        if (rt->n_state > 0) {
+            double w[FLEXARM_FF_MAX_STATE];
+            if (fa_c2d_balanced(rem, T, theta, NULL, FLEXARM_FF_MAX_STATE, NULL, w) != rt->n_state) return -1;
+            for (int j = 0; j < rt->n_state; j++) rt->event_x[b][j] = jump[b] * w[j];
         }
         rt->n_events++;
     }
@@ -467,8 +469,8 @@ int fa_design_arm(const fa_arm *arm, const fa_design_opts *o, fa_design *d, char
                      d->ff_min_order, d->traj_order);
         } else if (fa__rt_block(&d->ghat, o->T, d->traj_order, &d->ff_rem, &d->ff) != 0) {
             d->has_ff = 0;
-            snprintf(d->ff_note, sizeof d->ff_note, "the feedforward does not fit the real-time block (more than %d poles)",
-                     FLEXARM_FF_MAX_TAPS);
+            snprintf(d->ff_note, sizeof d->ff_note, "the feedforward does not fit the real-time block (more than %d states)",
+                     FLEXARM_FF_MAX_STATE);
         } else if (fa__rt_block(&d->fhat, o->T, d->traj_order, &d->tipref_rem, &d->tipref) != 0) {
             d->has_ff = 0;
             snprintf(d->ff_note, sizeof d->ff_note, "tip reference filter does not fit the real-time block");

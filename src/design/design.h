@@ -148,7 +148,7 @@ double fa_design_parabola_peak_deflection(const fa_design *d, double distance, d
  * snap bound `snap`), valid for every arm with a feedforward. */
 double fa_design_qparabola_peak_deflection(const fa_design *d, double distance, double acc, double snap);
 
-/* The breakpoint taps of a real-time block for one move (include/flexarm/feedforward.h):
+/* The breakpoint injections of a real-time block for one move (include/flexarm/feedforward.h):
  * the trajectory's derivative `order` jumps by jump[b] at t_b[b] >= 0 [s], time 0 being
  * the block's reset and T its step period; rem is the block's remainder from the design.
  * 0, or -1 (order differs from the block's, too many breakpoints, bad input). */

@@ -128,12 +128,12 @@ static void fa__emit_trajectory(FILE *f, const fa_controllers *ctl)
 int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, const fa_design *d, FILE *f)
 {
     int maxsec = ctl->inner.a.n_sections;
-    const fa_sos_coeffs *all[] = {&ctl->inner.b, &ctl->outer.scheme1.r, &ctl->outer.ff.poles,
-                                  &ctl->outer.tip_filter.poles, &ctl->outer.scheme2.loop};
+    const fa_sos_coeffs *all[] = {&ctl->inner.b, &ctl->outer.scheme1.r, &ctl->outer.scheme2.loop};
     for (size_t k = 0; k < sizeof all / sizeof all[0]; k++)
         if (all[k]->n_sections > maxsec) maxsec = all[k]->n_sections;
+    int maxst = ctl->outer.ff.n_state > ctl->outer.tip_filter.n_state ? ctl->outer.ff.n_state : ctl->outer.tip_filter.n_state;
     for (int i = 0; i < ctl->n_masses; i++)
-        if (ctl->outer.mass_ref[i].poles.n_sections > maxsec) maxsec = ctl->outer.mass_ref[i].poles.n_sections;
+        if (ctl->outer.mass_ref[i].n_state > maxst) maxst = ctl->outer.mass_ref[i].n_state;
     (void)d;
     if (maxsec < 1) maxsec = 1;
     /* the header goes into firmware: MIT, like include/flexarm (LICENSE) */
@@ -147,7 +147,9 @@ int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, co
     fprintf(f, "#ifndef FLEXARM_CONTROLLERS_H\n#define FLEXARM_CONTROLLERS_H\n\n"
                "#include \"flexarm/inner.h\"\n#include \"flexarm/outer.h\"\n#include \"flexarm/qparabola.h\"\n"
                "#include \"flexarm/trajectory.h\"\n\n");
-    fprintf(f, "#if FLEXARM_SOS_MAX < %d\n#error \"these coefficients need FLEXARM_SOS_MAX >= %d\"\n#endif\n\n", maxsec, maxsec);
+    fprintf(f, "#if FLEXARM_SOS_MAX < %d\n#error \"these coefficients need FLEXARM_SOS_MAX >= %d\"\n#endif\n", maxsec, maxsec);
+    fprintf(f, "#if FLEXARM_FF_MAX_STATE < %d\n#error \"these coefficients need FLEXARM_FF_MAX_STATE >= %d\"\n#endif\n\n",
+            maxst > 1 ? maxst : 1, maxst > 1 ? maxst : 1);
     fprintf(f, "#define FLEXARM_N_MASSES %d\n#define FLEXARM_INNER_PERIOD ", ctl->n_masses);
     fa_emit_real(f, c->inner_period);
     fprintf(f, " /* s */\n#define FLEXARM_OUTER_RATIO %d /* outer period / inner period */\n", ctl->outer_ratio);

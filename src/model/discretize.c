@@ -2,6 +2,7 @@
 /* discretize.c - see discretize.h */
 #include "model/discretize.h"
 
+#include <gsl/gsl_blas.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_matrix.h>
@@ -161,42 +162,154 @@ fail:
     return -1;
 }
 
-int fa_c2d_impulse_delayed(const fa_rat *g, double T, double theta, fa_ztf *out)
+/* Discrete gramian sum_k F^k Q F'^k (F stable) by doubling: P <- P + F P F', F <- F^2. */
+static int fa__gramian(const gsl_matrix *F0, gsl_matrix *P)
 {
-    fa_poly num, den;
-    if (!(T > 0.0) || !(theta >= 0.0) || fa__rat_norm(g, &num, &den) != 0) return -1;
-    int n = den.deg;
-    if (n == 0 || num.deg >= n) return -1;   /* strictly proper only: h has no impulse */
-    double Bv[FA_POLY_MAX], Cv[FA_POLY_MAX], Dft, v[FA_POLY_MAX], t[FA_POLY_MAX], h[FA_POLY_MAX];
-    gsl_matrix *Ab = NULL;
-    if (fa__rat_ss(&num, &den, &Ab, Bv, Cv, &Dft)) return -1;
-    gsl_matrix *M = gsl_matrix_alloc((size_t)n, (size_t)n), *E = gsl_matrix_alloc((size_t)n, (size_t)n);
+    size_t n = F0->size1;
+    gsl_matrix *F = gsl_matrix_alloc(n, n), *W = gsl_matrix_alloc(n, n), *X = gsl_matrix_alloc(n, n);
     int rc = -1;
-    if (!M || !E) goto done;
-    /* v = e^{A θ} B, then h_k = C e^{A T k} v */
-    gsl_matrix_memcpy(M, Ab);
-    gsl_matrix_scale(M, theta);
-    if (fa__expm(M, E)) goto done;
-    fa__matvec(E, Bv, v, n);
-    gsl_matrix_memcpy(M, Ab);
-    gsl_matrix_scale(M, T);
-    if (fa__expm(M, E)) goto done;
-    for (int k = 0; k < n; k++) {
-        double s = 0.0;
-        for (int i = 0; i < n; i++) s += Cv[i] * v[i];
-        h[k] = s;
-        fa__matvec(E, v, t, n);
-        memcpy(v, t, sizeof(double) * (size_t)n);
+    if (!F || !W || !X) goto done;
+    gsl_matrix_memcpy(F, F0);
+    for (int it = 0; it < 80; it++) {
+        /* P += F P F' */
+        gsl_blas_dgemm(CblasNoTrans, CblasNoTrans, 1.0, F, P, 0.0, W);
+        gsl_blas_dgemm(CblasNoTrans, CblasTrans, 1.0, W, F, 0.0, X);
+        gsl_matrix_add(P, X);
+        gsl_blas_dgemm(CblasNoTrans, CblasNoTrans, 1.0, F, F, 0.0, W);
+        gsl_matrix_memcpy(F, W);
+        double fm = 0.0;
+        for (size_t i = 0; i < n; i++)
+            for (size_t j = 0; j < n; j++) fm = fmax(fm, fabs(gsl_matrix_get(F, i, j)));
+        if (fm < 1e-30) { rc = 0; break; }
+        if (!isfinite(fm)) break;
     }
-    if (fa__mapped_den(&den, T, &out->a) != 0) goto done;
-    out->b = fa__num_from_impulse(&out->a, h, n - 1);
-    rc = 0;
 done:
-    if (M) gsl_matrix_free(M);
-    if (E) gsl_matrix_free(E);
-    gsl_matrix_free(Ab);
+    if (F) gsl_matrix_free(F);
+    if (W) gsl_matrix_free(W);
+    if (X) gsl_matrix_free(X);
     return rc;
 }
+
+/* L with L L' = P for a symmetric positive semi-definite P: U S^(1/2) from its SVD. */
+static int fa__psd_sqrt(const gsl_matrix *P, gsl_matrix *L)
+{
+    size_t n = P->size1;
+    gsl_matrix *U = gsl_matrix_alloc(n, n), *V = gsl_matrix_alloc(n, n);
+    gsl_vector *S = gsl_vector_alloc(n), *wk = gsl_vector_alloc(n);
+    int rc = -1;
+    if (U && V && S && wk) {
+        gsl_matrix_memcpy(U, P);
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        int st = gsl_linalg_SV_decomp(U, V, S, wk);
+        gsl_set_error_handler(old);
+        if (st == GSL_SUCCESS) {
+            for (size_t i = 0; i < n; i++)
+                for (size_t j = 0; j < n; j++) gsl_matrix_set(L, i, j, gsl_matrix_get(U, i, j) * sqrt(gsl_vector_get(S, j)));
+            rc = 0;
+        }
+    }
+    if (U) gsl_matrix_free(U);
+    if (V) gsl_matrix_free(V);
+    if (S) gsl_vector_free(S);
+    if (wk) gsl_vector_free(wk);
+    return rc;
+}
+
+int fa_c2d_balanced(const fa_rat *g, double T, double theta, double *Phi, int ldphi, double *C, double *w)
+{
+    fa_poly num, den;
+    if (!(T > 0.0) || fa__rat_norm(g, &num, &den) != 0) return -1;
+    int n = den.deg;
+    if (n == 0 || num.deg >= n) return -1;
+    double Bv[FA_POLY_MAX], Cv[FA_POLY_MAX], Dft;
+    gsl_matrix *Ab = NULL;
+    if (fa__rat_ss(&num, &den, &Ab, Bv, Cv, &Dft)) return -1;
+    size_t N = (size_t)n;
+    gsl_matrix *M = gsl_matrix_alloc(N, N), *F = gsl_matrix_alloc(N, N), *E = gsl_matrix_alloc(N, N);
+    gsl_matrix *Pc = gsl_matrix_calloc(N, N), *Po = gsl_matrix_calloc(N, N), *Lc = gsl_matrix_alloc(N, N);
+    gsl_matrix *Lo = gsl_matrix_alloc(N, N), *H = gsl_matrix_alloc(N, N), *V = gsl_matrix_alloc(N, N);
+    gsl_matrix *Tm = gsl_matrix_alloc(N, N), *Ti = gsl_matrix_alloc(N, N), *X = gsl_matrix_alloc(N, N);
+    gsl_vector *S = gsl_vector_alloc(N), *wk = gsl_vector_alloc(N);
+    int rc = -1, r = 0;
+    if (!M || !F || !E || !Pc || !Po || !Lc || !Lo || !H || !V || !Tm || !Ti || !X || !S || !wk) goto done;
+    gsl_matrix_memcpy(M, Ab);
+    gsl_matrix_scale(M, T);
+    if (fa__expm(M, F)) goto done;
+    /* gramians of (F, B, C): the breakpoint injections enter along e^{Aθ}B, close to B */
+    for (size_t i = 0; i < N; i++)
+        for (size_t j = 0; j < N; j++) {
+            gsl_matrix_set(Pc, i, j, Bv[i] * Bv[j]);
+            gsl_matrix_set(Po, i, j, Cv[i] * Cv[j]);
+        }
+    if (fa__gramian(F, Pc)) goto done;
+    gsl_matrix_transpose_memcpy(E, F);
+    if (fa__gramian(E, Po)) goto done;
+    if (fa__psd_sqrt(Pc, Lc) || fa__psd_sqrt(Po, Lo)) goto done;
+    /* H = Lo' Lc = U S V'; T = Lc V S^-1/2, T^-1 = S^-1/2 U' Lo' */
+    gsl_blas_dgemm(CblasTrans, CblasNoTrans, 1.0, Lo, Lc, 0.0, H);
+    {
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        int st = gsl_linalg_SV_decomp(H, V, S, wk);
+        gsl_set_error_handler(old);
+        if (st != GSL_SUCCESS) goto done;
+    }
+    /* keep the states with Hankel singular values above rounding: the rest is exact
+     * cancellation (truncating them changes the response by at most 2 sum of them) */
+    double s0 = gsl_vector_get(S, 0);
+    for (r = 0; r < n && gsl_vector_get(S, (size_t)r) > 1e-15 * s0; r++) ;
+    if (r == 0 || r > ldphi) goto done;
+    for (size_t i = 0; i < N; i++)
+        for (int j = 0; j < r; j++) {
+            double sj = 1.0 / sqrt(gsl_vector_get(S, (size_t)j));
+            double t = 0.0, ti = 0.0;
+            for (size_t k = 0; k < N; k++) {
+                t += gsl_matrix_get(Lc, i, k) * gsl_matrix_get(V, k, (size_t)j);
+                ti += gsl_matrix_get(H, k, (size_t)j) * gsl_matrix_get(Lo, i, k);   /* (Lo U)_ij */
+            }
+            gsl_matrix_set(Tm, i, (size_t)j, t * sj);
+            gsl_matrix_set(Ti, (size_t)j, i, ti * sj);
+        }
+    /* Φb = T^-1 F T, Cb = C T */
+    gsl_matrix_set_zero(X);
+    for (int i = 0; i < r; i++)
+        for (int j = 0; j < r; j++) {
+            double acc = 0.0;
+            for (size_t k = 0; k < N; k++) {
+                double ft = 0.0;
+                for (size_t l = 0; l < N; l++) ft += gsl_matrix_get(F, k, l) * gsl_matrix_get(Tm, l, (size_t)j);
+                acc += gsl_matrix_get(Ti, (size_t)i, k) * ft;
+            }
+            if (Phi) Phi[i * ldphi + j] = acc;
+        }
+    if (C)
+        for (int j = 0; j < r; j++) {
+            double acc = 0.0;
+            for (size_t k = 0; k < N; k++) acc += Cv[k] * gsl_matrix_get(Tm, k, (size_t)j);
+            C[j] = acc;
+        }
+    if (w) {   /* w = T^-1 e^{Aθ} B */
+        double v[FA_POLY_MAX];
+        if (!(theta >= 0.0)) goto done;
+        gsl_matrix_memcpy(M, Ab);
+        gsl_matrix_scale(M, theta);
+        if (fa__expm(M, E)) goto done;
+        fa__matvec(E, Bv, v, n);
+        for (int i = 0; i < r; i++) {
+            double acc = 0.0;
+            for (size_t k = 0; k < N; k++) acc += gsl_matrix_get(Ti, (size_t)i, k) * v[k];
+            w[i] = acc;
+        }
+    }
+    rc = r;
+done:;
+    gsl_matrix *all[] = {Ab, M, F, E, Pc, Po, Lc, Lo, H, V, Tm, Ti, X};
+    for (size_t i = 0; i < sizeof all / sizeof all[0]; i++)
+        if (all[i]) gsl_matrix_free(all[i]);
+    if (S) gsl_vector_free(S);
+    if (wk) gsl_vector_free(wk);
+    return rc;
+}
+
 
 int fa_c2d_zoh(const fa_rat *g, double T, fa_ztf *out) { return fa__c2d_hold(g, T, 0, out); }
 

@@ -35,11 +35,14 @@ typedef struct {
 int fa_c2d_zoh(const fa_rat *g, double T, fa_ztf *out);
 int fa_c2d_triangle(const fa_rat *g, double T, fa_ztf *out);
 int fa_c2d_tustin(const fa_rat *g, double T, fa_ztf *out);
-/* The modified z-transform of a strictly proper G delayed by θ within a sample:
- * b(z^-1)/a(z^-1) = sum_k h(k T + θ) z^-k, h the impulse response of G, θ >= 0;
- * a = prod(1 - e^{p T} z^-1) exactly, b of degree deg(den) - 1.  It is the sampled
- * response to an impulse at θ before a sampling instant. */
-int fa_c2d_impulse_delayed(const fa_rat *g, double T, double theta, fa_ztf *out);
+/* A balanced discrete realisation of a strictly proper G at period T (the controllability
+ * gramian taken along B, the observability along C; states whose Hankel singular value
+ * is below 1e-15 of the largest are exact cancellations and dropped):
+ *     x_{k+1} = Φ x_k,  y_k = C x_k,  h(kT + θ) = C Φ^k w(θ),  w(θ) = T^-1 e^{Aθ} B.
+ * Fills Φ (row-major, leading dimension ldphi) and C when not NULL, and w(θ) when w is not
+ * NULL (θ >= 0).  Returns the order r (<= ldphi), or -1.  Balanced coordinates keep the
+ * rounding of a float realisation near its least (feedforward.h). */
+int fa_c2d_balanced(const fa_rat *g, double T, double theta, double *Phi, int ldphi, double *C, double *w);
 
 /* Inner motor loop (eq. 36): M(z) = a(z) m(z) / (1 + a(z) b(z) m(z)), with
  * m(z) = z^-delay * ZOH[(K/J) / (s (s + V/J))].  a, b: z^-1 coefficient arrays of
