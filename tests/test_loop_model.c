@@ -17,6 +17,8 @@
 #include "sim/sim.h"
 #include "support_run.h"
 
+#include <gsl/gsl_rng.h>
+
 static const char *const LINEAR[] = {
     "friction.coulomb=0",          "friction.coulomb_pos=0",  "friction.coulomb_neg=0", "inner.coulomb_comp=0",
     "inner.coulomb_comp_pos=0",    "inner.coulomb_comp_neg=0", "motor.current_limit=1e15", "inner.current_limit=1e15",
@@ -182,6 +184,92 @@ START_TEST(unstable_loop_is_refused)
 }
 END_TEST
 
+
+/* Random arms (1-4 masses, motor-tip coupling of either sign, exact decoupling, scheme 3
+ * by LQR at 3 or 6 ms): whatever the loop does, the simulator decays or grows at the rate
+ * of the model's dominant eigenvalue. */
+START_TEST(random_arms_rate_matches)
+{
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024];
+    int done = 0, unstable = 0, big = 0;
+    for (unsigned seed = 1; seed <= 80 && done < 12; seed++) {
+        gsl_rng_set(r, seed);
+        int n = 1 + (int)(seed % 4);
+        double K[FA_MAX_MASSES + 1][FA_MAX_MASSES + 1] = {{0}}, mass[FA_MAX_MASSES], flex = 0.0;
+        for (int i = 0; i < n; i++) {
+            double k = 5.0 * pow(10.0, 1.3 * gsl_rng_uniform(r));
+            mass[i] = 0.05 + 0.15 * gsl_rng_uniform(r);
+            K[i][i] += k; K[i + 1][i + 1] += k; K[i][i + 1] -= k; K[i + 1][i] -= k;
+            flex += 1.0 / k;
+        }
+        /* a negative motor-tip spring below the chain's series stiffness keeps the beam
+         * stable and puts real (non-minimum-phase) zeros on the tip */
+        double cpl = n > 1 ? -(0.05 + 0.75 * gsl_rng_uniform(r)) / flex : 0.0;
+        K[0][0] += cpl; K[n][n] += cpl; K[0][n] -= cpl; K[n][0] -= cpl;
+        /* the config text of the arm: ℳ, 𝒜 = -K_ΘΘ, ℬ = -K_Θm; the hub torque from the same
+         * springs, scaled to N·m */
+        static char sM[512], sA[512], sB[256], sH[256], sh[64], sR1[128], sT[64];
+        char *pm = sM, *pa = sA, *pb = sB, *ph = sH, *pr = sR1;
+        const double sc = 2e-3;
+        pm += sprintf(pm, "beam.M="); pa += sprintf(pa, "beam.A="); pb += sprintf(pb, "beam.B=");
+        ph += sprintf(ph, "coupling.H="); pr += sprintf(pr, "scheme.lqr_R1=");
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++) {
+                pm += sprintf(pm, "%s%.9g", j ? " " : (i ? "|" : ""), i == j ? mass[i] : 0.0);
+                pa += sprintf(pa, "%s%.9g", j ? " " : (i ? "|" : ""), -K[i + 1][j + 1]);
+            }
+            pb += sprintf(pb, "%s%.9g", i ? " " : "", -K[i + 1][0]);
+            ph += sprintf(ph, "%s%.9g", i ? " " : "", sc * K[0][i + 1]);
+        }
+        for (int i = 0; i < 2 * n; i++) pr += sprintf(pr, "%s%s", i ? " " : "", i < n ? (i == n - 1 ? "2" : "1") : "0");
+        snprintf(sh, sizeof sh, "coupling.h=%.9g", sc * K[0][0]);
+        snprintf(sT, sizeof sT, "scheme.period=%s", seed % 2 ? "0.006" : "0.003");
+        const char *sets[N_LINEAR + 12];
+        int ns = 0;
+        for (int i = 0; i < N_LINEAR; i++) sets[ns++] = LINEAR[i];
+        sets[ns++] = sM; sets[ns++] = sA; sets[ns++] = sB; sets[ns++] = sH; sets[ns++] = sh; sets[ns++] = sR1;
+        sets[ns++] = sT; sets[ns++] = "inner.decoupling=exact"; sets[ns++] = "scheme.allow_unstable=true";
+        sets[ns++] = "experiment.tip_error_check_time=0.5";
+        fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, ns);
+        fa_arm arm;
+        fa_config_arm(c, &arm);
+        if (fa_controllers_build(c, &arm, ctl, err, sizeof err)) continue;   /* e.g. tip zeros on the imaginary axis */
+        ck_assert_msg(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err) == 0, "%s", err);
+        /* the dominant mode, and how fast the next one fades against it */
+        double rho2 = 0.0, lam = log(m->rho) / m->T_outer, wd = fabs(cimag(fa_loop_s_plane(m->eig[m->i_max], m->T_outer)));
+        for (int i = 0; i < m->nz; i++) {
+            double a = cabs(m->eig[i]);
+            if (a < m->rho * (1.0 - 1e-9) && a > rho2) rho2 = a;
+        }
+        double gap = log(m->rho / fmax(rho2, 1e-300)) / m->T_outer;
+        double W = fmax(0.2, wd > 0.0 ? 2.0 * 2.0 * M_PI / wd : 0.2);
+        double t1 = fmax(0.3, 6.0 / gap), t2 = t1 + fmax(2.0 * W, 2.0 / fmax(fabs(lam), 0.5));
+        if (!(t2 + W < 30.0) || fabs(lam) * (t2 + W) > 500.0 || fabs(lam) < 0.05) continue;   /* no clean window */
+        char dur[64];
+        snprintf(dur, sizeof dur, "sim.duration=%.6g", t2 + W + 0.01);
+        sets[ns++] = dur;
+        fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, ns);
+        double got = simulated_rate(c, ctl, 1.0, t1, t2, W);
+        printf("random arm %u (%d masses, T %s): |z| %.6f -> %.4f 1/s, simulated %.4f 1/s\n", seed, n, sT + 14, m->rho, lam, got);
+        ck_assert_msg(fabs(got - lam) <= 0.05 * fabs(lam) + 0.05, "seed %u: model %.4f, simulation %.4f", seed, lam, got);
+        if (m->rho > 1.0) unstable++;
+        if (n >= 3) big++;
+        done++;
+    }
+    printf("random arms: %d compared, %d of them unstable as they run\n", done, unstable);
+    ck_assert_int_ge(done, 8);
+    ck_assert_int_ge(big, 2);
+    gsl_rng_free(r);
+    free(c);
+    free(ctl);
+    free(m);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("loop_model");
@@ -190,6 +278,7 @@ int main(void)
     tcase_add_test(tc, decay_rate_matches_dominant_eigenvalue);
     tcase_add_test(tc, gain_margin_brute_force);
     tcase_add_test(tc, unstable_loop_is_refused);
+    tcase_add_test(tc, random_arms_rate_matches);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
