@@ -274,7 +274,8 @@ START_TEST(test_closed_loop_sizing_largest)
 END_TEST
 
 /* Perturbed arms: the single-mass beam with its stiffness, mass and motor inertia scaled at
- * random by 0.6..1.6 (the loop keeps its R(z)), sized against random limits. */
+ * random by 0.6..1.6 (the loop keeps its R(z)), and the two-mass beam under an LQR designed for
+ * it, each sized against a random limit. */
 START_TEST(test_closed_loop_sizing_random_arms)
 {
     unsigned long seed = 12345;
@@ -299,6 +300,34 @@ START_TEST(test_closed_loop_sizing_random_arms)
         fa_test_load(c, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 9);
         check_sized(c);
     }
+    /* two masses: the eq. 98 beam with its stiffness and both masses scaled at random, scheme 3
+     * with Λ by LQR for that arm, a quasi-parabola */
+    long len;
+    char *txt = fa_test_slurp(FA_TEST_DATA("two_mass_scheme3.ini"), &len), *out = malloc((size_t)len + 1), *o = out;
+    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
+        if (strncmp(line, "acceleration", 12) && strncmp(line, "acc_dd", 6)) o += sprintf(o, "%s\n", line);
+    const char *tmp = fa_test_tmpfile(out, ".ini");
+    for (int trial = 0; trial < 4; trial++) {
+        double r[4];
+        for (int k = 0; k < 4; k++) {
+            seed = seed * 6364136223846793005UL + 1442695040888963407UL;
+            r[k] = (double)((seed >> 33) & 0xffffff) / (double)0x1000000;
+        }
+        double ks = 0.6 + r[0], m1 = 0.6 + r[1], m2 = 0.6 + r[2], lim = 0.15 + 0.25 * r[3];
+        char s_m[96], s_a[128], s_b[96], s_h[96], s_hh[64], s_c0[64], s_l[64];
+        snprintf(s_m, sizeof s_m, "beam.M=%.9g 0|0 %.9g", 0.12136 * m1, 0.12136 * m2);
+        snprintf(s_a, sizeof s_a, "beam.A=%.9g %.9g|%.9g %.9g", -176.6032 * ks, 110.377 * ks, 27.59425 * ks, -22.0754 * ks);
+        snprintf(s_b, sizeof s_b, "beam.B=%.9g %.9g", 66.2262 * ks, -5.51885 * ks);
+        snprintf(s_h, sizeof s_h, "coupling.H=%.9g %.9g", -0.695875 * ks, 0.231958 * ks);
+        snprintf(s_hh, sizeof s_hh, "coupling.h=%.9g", 0.463916 * ks);
+        snprintf(s_c0, sizeof s_c0, "inner.c0=%.9g", 0.219304 * ks);
+        snprintf(s_l, sizeof s_l, "trajectory.max_deflection=%.9g", lim);
+        const char *sets[] = {s_m, s_a, s_b, s_h, s_hh, s_c0, s_l, "trajectory.sizing=closed_loop", "sim.duration=3"};
+        fa_test_load(c, tmp, sets, 9);
+        check_sized(c);
+    }
+    free(txt);
+    free(out);
     free(c);
 }
 END_TEST
