@@ -26,11 +26,12 @@ int fa_controllers_set_move(fa_controllers *ctl, double acc, double snap)
     return FA_OK;
 }
 
-/* The settling horizon after the move: two periods of the slowest mode and 0.1 s. */
+/* The horizon after the move: a period of the slowest mode (its first overshoot after the stop
+ * comes within half of one) and 0.1 s. */
 static double fa__settle(const fa_design *d)
 {
     double w = d->n_modes > 0 && d->omega[0] > 0.0 ? d->omega[0] : 1.0;
-    return 2.0 * (2.0 * M_PI / w) + 0.1;
+    return 2.0 * M_PI / w + 0.1;
 }
 
 /* Simulate ctl's move to t_end + settle on the plant the controllers were designed for: the
