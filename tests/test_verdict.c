@@ -368,6 +368,23 @@ START_TEST(test_qparabola_reports_reached_acceleration)
 }
 END_TEST
 
+/* sizing = closed_loop with a given acceleration is a config error at the acceleration's line */
+START_TEST(test_closed_loop_sizing_config_errors)
+{
+    fa_config *c = malloc(sizeof *c);
+    char err[1024];
+    const char *sets[] = {"trajectory.sizing=closed_loop"};
+    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), sets, 1, err, sizeof err), 2);
+    ck_assert_msg(strstr(err, "data/two_mass_scheme1.ini:") && strstr(err, ": error: [trajectory] sizing = closed_loop sizes "
+                  "the move itself; remove acceleration"), "%s", err);
+    /* [rig] max_deflection defaults to [beam] max_deflection */
+    const char *sets2[] = {"trajectory.sizing=closed_loop", "beam.max_deflection=0.3"};
+    fa_test_load(c, FA_TEST_DATA("single_mass_scheme1.ini"), sets2, 2);
+    ck_assert(c->beam_max_deflection == 0.3 && c->rig_max_deflection == 0.3);
+    free(c);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("verdict");
@@ -380,6 +397,7 @@ int main(void)
     tcase_add_test(tc, test_closed_loop_sizing_largest);
     tcase_add_test(tc, test_closed_loop_sizing_random_arms);
     tcase_add_test(tc, test_qparabola_reports_reached_acceleration);
+    tcase_add_test(tc, test_closed_loop_sizing_config_errors);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
