@@ -16,6 +16,11 @@
 
 #include "model/arm.h"
 
+/* The modes of the beam with the motor held: M^-1 A = -Φ diag(w²) Φ^-1, w ascending (w[k]
+ * [rad/s], column k of Phi, row k of Phi_inv).  Returns 0, or -1 with err set. */
+int fa_beam_modes(const fa_beam *b, double w[FA_MAX_MASSES], double Phi[FA_MAX_MASSES][FA_MAX_MASSES],
+                  double Phi_inv[FA_MAX_MASSES][FA_MAX_MASSES], char *err, size_t errlen);
+
 /* G for the ratios zeta[0..nz-1] (ascending mode frequency; missing modes undamped).
  * Returns 0, or -1 with err set (a mode that is not oscillatory, singular modes). */
 int fa_beam_damping_matrix(const fa_beam *b, const double *zeta, int nz, double G[FA_MAX_MASSES][FA_MAX_MASSES],
