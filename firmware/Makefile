@@ -20,8 +20,10 @@ FW_BOARD  ?= m4f
 FW_CPPFLAGS := -I$(FW_TOP)/include -Icommon -I$(FW_BOARD)
 # FW_CONTROLLERS: a header from `flexarm-run design --emit-header` (the top-level
 # `make firmware CONFIG=...` writes one) that supplies the rig's inner loop
+# The header sizes the blocks' arrays to the controller (FLEXARM_SOS_MAX ...): -include puts it
+# first in every translation unit, so that all of them agree on the struct layouts.
 ifneq ($(FW_CONTROLLERS),)
-FW_CPPFLAGS += -DFLEXARM_RIG_CONTROLLERS='"$(FW_CONTROLLERS)"'
+FW_CPPFLAGS += -DFLEXARM_RIG_CONTROLLERS='"$(FW_CONTROLLERS)"' -include $(FW_CONTROLLERS)
 endif
 FW_NAME   := rig-$(FW_BOARD)
 FW_SRC    := common/rig.c $(FW_BOARD)/startup.c $(FW_BOARD)/board.c $(FW_BOARD)/main.c

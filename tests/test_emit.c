@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* test_emit.c - `flexarm-run design --emit-header` writes a header that compiles (C99
- * pedantic, float, Cortex-M4F when the cross compiler exists) and that, linked into a tiny
+ * pedantic, float, C++11, Cortex-M4F when the cross compiler exists) and that, linked into a tiny
  * program with only the header library, reproduces the CLI's own trace. */
 #include <check.h>
 #include <stdio.h>
@@ -51,6 +51,22 @@ START_TEST(test_emit_replay)
              "-include $d/c.h tests/emit_replay.c -o $d/replay_f -lm && $d/replay_f < $d/trace.csv > $d/result_f",
              (int)getpid(), _i);
     ck_assert_msg(sh(cmd) == 0, "float build of the emitted header failed for %s", cfg);
+    /* the same header in C++11 (when a C++ compiler exists), pedantic: it must build and
+     * replay the trace as exactly as the C build (positional initialisers in the right order) */
+    if (sh("command -v c++ >/dev/null") == 0) {
+        snprintf(cmd, sizeof cmd,
+                 "d=/tmp/flexarm-emit-%d; c++ -std=c++11 -pedantic-errors -Wall -Wextra -Werror -Iinclude -include $d/c.h "
+                 "-x c++ tests/emit_replay.c -o $d/replay_cxx -lm && $d/replay_cxx < $d/trace.csv > $d/result_cxx",
+                 _i);
+        ck_assert_msg(sh(cmd) == 0, "C++11 build of the emitted header failed for %s", cfg);
+        snprintf(cmd, sizeof cmd, "/tmp/flexarm-emit-%d/result_cxx", _i);
+        f = fopen(cmd, "r");
+        ck_assert(f && fgets(out, sizeof out, f));
+        fclose(f);
+        ck_assert_int_eq(sscanf(out, "%ld %lf %lf", &rows, &dmr, &di), 3);
+        ck_assert_msg(rows > 50 && dmr < 1e-9 && di < 1e-9, "%s: C++ replay differs: theta_mr %g rad, current %g A", cfg,
+                      dmr, di);
+    }
     if (sh("command -v arm-none-eabi-gcc >/dev/null") == 0) {
         snprintf(cmd, sizeof cmd,
                  "arm-none-eabi-gcc -std=c99 -pedantic -Wall -Wextra -Werror -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 "

@@ -9,7 +9,7 @@
 
 static void fa__r(FILE *f, const char *name, double x, const char *sep)
 {
-    fprintf(f, ".%s = ", name);
+    fprintf(f, "FLEXARM_F(%s) ", name);
     fa_emit_real(f, x);
     fprintf(f, "%s", sep);
 }
@@ -27,18 +27,18 @@ static void fa__real_array(FILE *f, const fa_real *x, int n)
 static void fa__emit_inner(FILE *f, const fa_inner_coeffs *c)
 {
     static const char *const dec[] = {"FA_DECOUPLE_NONE", "FA_DECOUPLE_CONSTANT", "FA_DECOUPLE_EXACT"};
-    fprintf(f, "/* inner motor loop (Fig. 4, eq. 22) */\nstatic const fa_inner_coeffs flexarm_inner = {\n    .a = ");
+    fprintf(f, "/* inner motor loop (Fig. 4, eq. 22) */\nstatic const fa_inner_coeffs flexarm_inner = {\n    FLEXARM_F(a) ");
     fa_emit_sos(f, &c->a);
-    fprintf(f, ",\n    .b = ");
+    fprintf(f, ",\n    FLEXARM_F(b) ");
     fa_emit_sos(f, &c->b);
     fprintf(f, ",\n    ");
     fa__r(f, "inv_K", c->inv_K, ", ");
     fa__r(f, "coulomb_pos_A", c->coulomb_pos_A, ", ");
     fa__r(f, "coulomb_neg_A", c->coulomb_neg_A, ",\n    ");
     fa__r(f, "sign_limit", c->sign_limit, ", ");
-    fprintf(f, ".decoupling = %s, ", dec[c->decoupling]);
+    fprintf(f, "FLEXARM_F(decoupling) %s, ", dec[c->decoupling]);
     fa__r(f, "c0", c->c0, ",\n    ");
-    fprintf(f, ".n_masses = %d, .H = ", c->n_masses);
+    fprintf(f, "FLEXARM_F(n_masses) %d, FLEXARM_F(H) ", c->n_masses);
     fa__real_array(f, c->H, c->n_masses > 0 ? c->n_masses : 1);
     fprintf(f, ", ");
     fa__r(f, "h", c->h, ", ");
@@ -48,16 +48,16 @@ static void fa__emit_inner(FILE *f, const fa_inner_coeffs *c)
 static void fa__emit_scheme1(FILE *f, const fa_scheme1_coeffs *c)
 {
     static const char *const aw[] = {"FA_AW_NONE", "FA_AW_CONDITIONAL", "FA_AW_BACK_CALC"};
-    fprintf(f, "{\n    .kind = %s,\n    .r = ", c->kind == FA_R_PID ? "FA_R_PID" : "FA_R_SOS");
+    fprintf(f, "{\n    FLEXARM_F(kind) %s,\n    FLEXARM_F(r) ", c->kind == FA_R_PID ? "FA_R_PID" : "FA_R_SOS");
     fa_emit_sos(f, &c->r);
-    fprintf(f, ",\n    .pid = {");
+    fprintf(f, ",\n    FLEXARM_F(pid) {");
     fa__r(f, "kp", c->pid.kp, ", ");
     fa__r(f, "ki_T", c->pid.ki_T, ", ");
     fa__r(f, "d_a", c->pid.d_a, ", ");
     fa__r(f, "d_b", c->pid.d_b, ", ");
     fa__r(f, "u_min", c->pid.u_min, ", ");
     fa__r(f, "u_max", c->pid.u_max, ", ");
-    fprintf(f, ".aw = %s, ", aw[c->pid.aw]);
+    fprintf(f, "FLEXARM_F(aw) %s, ", aw[c->pid.aw]);
     fa__r(f, "kt_T", c->pid.kt_T, "}}");
 }
 
@@ -66,21 +66,21 @@ static void fa__emit_outer(FILE *f, const fa_outer_coeffs *c)
 {
     int n = c->n_masses;
     fprintf(f, "/* outer loop, scheme %d (include/flexarm/outer.h) */\nstatic const fa_outer_coeffs flexarm_outer = {\n", c->scheme);
-    fprintf(f, ".scheme = %d, .n_masses = %d, .use_feedforward = %d, .use_tip_filter = %d, .scheme2_ff_minus_ref = %d,\n",
+    fprintf(f, "FLEXARM_F(scheme) %d, FLEXARM_F(n_masses) %d, FLEXARM_F(use_feedforward) %d, FLEXARM_F(use_tip_filter) %d, FLEXARM_F(scheme2_ff_minus_ref) %d,\n",
             c->scheme, n, c->use_feedforward, c->use_tip_filter, c->scheme2_ff_minus_ref);
-    fprintf(f, "/* feedforward g^_n(s) P_p (eqs. 48, 50), or the explicit one of the config */\n.ff = ");
+    fprintf(f, "/* feedforward g^_n(s) P_p (eqs. 48, 50), or the explicit one of the config */\nFLEXARM_F(ff) ");
     fa_emit_ff_init(f, &c->ff);
-    fprintf(f, ",\n/* tip reference theta_nr = f^(s) P_p (eq. 45) */\n.tip_filter = ");
+    fprintf(f, ",\n/* tip reference theta_nr = f^(s) P_p (eq. 45) */\nFLEXARM_F(tip_filter) ");
     fa_emit_ff_init(f, &c->tip_filter);
-    fprintf(f, ",\n/* scheme 1: R(z) */\n.scheme1 = ");
+    fprintf(f, ",\n/* scheme 1: R(z) */\nFLEXARM_F(scheme1) ");
     fa__emit_scheme1(f, &c->scheme1);
-    fprintf(f, ",\n/* scheme 2: C(z) R2(z) */\n.scheme2 = {.loop = ");
+    fprintf(f, ",\n/* scheme 2: C(z) R2(z) */\nFLEXARM_F(scheme2) {FLEXARM_F(loop) ");
     fa_emit_sos(f, &c->scheme2.loop);
-    fprintf(f, "},\n/* scheme 3: Lambda1, Lambda2 / T_outer */\n.state_fb = {.n = %d, .lambda1 = ", c->state_fb.n > 0 ? c->state_fb.n : n);
+    fprintf(f, "},\n/* scheme 3: Lambda1, Lambda2 / T_outer */\nFLEXARM_F(state_fb) {FLEXARM_F(n) %d, FLEXARM_F(lambda1) ", c->state_fb.n > 0 ? c->state_fb.n : n);
     fa__real_array(f, c->state_fb.lambda1, n);
-    fprintf(f, ", .lambda2_T = ");
+    fprintf(f, ", FLEXARM_F(lambda2_T) ");
     fa__real_array(f, c->state_fb.lambda2_T, n);
-    fprintf(f, "},\n/* scheme 3: mass references Theta_ir = Upsilon_i theta_nr (eq. 61) */\n.mass_ref = {");
+    fprintf(f, "},\n/* scheme 3: mass references Theta_ir = Upsilon_i theta_nr (eq. 61) */\nFLEXARM_F(mass_ref) {");
     for (int i = 0; i < n; i++) {
         fprintf(f, "%s", i ? ",\n" : "\n");
         fa_emit_ff_init(f, &c->mass_ref[i]);
@@ -113,7 +113,7 @@ static void fa__emit_trajectory(FILE *f, const fa_controllers *ctl)
     const struct { const char *n; const fa_real *v; } segs[] = {{"seg_t", q->seg_t}, {"seg_x", q->seg_x}, {"seg_v", q->seg_v},
                                                                {"seg_a", q->seg_a}, {"seg_j", q->seg_j}, {"seg_s", q->seg_s}};
     for (size_t k = 0; k < sizeof segs / sizeof segs[0]; k++) {
-        fprintf(f, "    .%s = ", segs[k].n);
+        fprintf(f, "    FLEXARM_F(%s) ", segs[k].n);
         fa__real_array(f, segs[k].v, 4);
         fprintf(f, "%s\n", k + 1 < sizeof segs / sizeof segs[0] ? "," : "");
     }
@@ -121,7 +121,7 @@ static void fa__emit_trajectory(FILE *f, const fa_controllers *ctl)
     fprintf(f, "static inline fa_traj_sample flexarm_trajectory(fa_real t)\n{\n"
                "#if FLEXARM_TRAJECTORY_KIND == 1\n    return fa_qparabola_eval(&flexarm_qparabola, t);\n"
                "#elif FLEXARM_TRAJECTORY_KIND == 2\n    fa_traj_sample s = {0, 0, 0, 0, 0};\n"
-               "    s.pos = t >= flexarm_parabola.t0 ? flexarm_parabola.p1 : flexarm_parabola.p0;\n    return s;\n"
+               "    sFLEXARM_F(pos) t >= flexarm_parabola.t0 ? flexarm_parabola.p1 : flexarm_parabola.p0;\n    return s;\n"
                "#else\n    return fa_parabola_eval(&flexarm_parabola, t);\n#endif\n}\n\n");
 }
 
@@ -134,6 +134,12 @@ int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, co
     int maxst = ctl->outer.ff.n_state > ctl->outer.tip_filter.n_state ? ctl->outer.ff.n_state : ctl->outer.tip_filter.n_state;
     for (int i = 0; i < ctl->n_masses; i++)
         if (ctl->outer.mass_ref[i].n_state > maxst) maxst = ctl->outer.mass_ref[i].n_state;
+    if (maxst < 1) maxst = 1;
+    int maxev = 1;   /* breakpoints of the scheduled move, over every feedforward block */
+    if (ctl->outer.ff.n_events > maxev) maxev = ctl->outer.ff.n_events;
+    if (ctl->outer.tip_filter.n_events > maxev) maxev = ctl->outer.tip_filter.n_events;
+    for (int i = 0; i < ctl->n_masses; i++)
+        if (ctl->outer.mass_ref[i].n_events > maxev) maxev = ctl->outer.mass_ref[i].n_events;
     (void)d;
     if (maxsec < 1) maxsec = 1;
     /* the header goes into firmware: MIT, like include/flexarm (LICENSE) */
@@ -144,12 +150,29 @@ int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, co
                " * for the header library (include/flexarm).  Do not edit; regenerate from the config. */\n",
             fa_c_comment_escape(c->path, from, 4 * FA_PATH_MAX));
     free(from);
-    fprintf(f, "#ifndef FLEXARM_CONTROLLERS_H\n#define FLEXARM_CONTROLLERS_H\n\n"
-               "#include \"flexarm/inner.h\"\n#include \"flexarm/outer.h\"\n#include \"flexarm/qparabola.h\"\n"
+    fprintf(f, "#ifndef FLEXARM_CONTROLLERS_H\n#define FLEXARM_CONTROLLERS_H\n\n");
+    /* RAM sized to this controller: the blocks take their array maxima from these macros when
+     * they are defined first (docs/firmware.md) */
+    fprintf(f, "/* Array maxima sized to this controller; the block headers use them when they are defined\n"
+               " * before the first flexarm header.  Every translation unit of a program must see the same\n"
+               " * values: include this header first (or compile with -include it), or define them all alike. */\n"
+               "#ifndef FLEXARM_SOS_MAX\n#define FLEXARM_SOS_MAX %d\n#endif\n"
+               "#ifndef FLEXARM_MAX_MASSES\n#define FLEXARM_MAX_MASSES %d\n#endif\n"
+               "#ifndef FLEXARM_FF_MAX_EVENTS\n#define FLEXARM_FF_MAX_EVENTS %d\n#endif\n"
+               "#ifndef FLEXARM_FF_MAX_STATE\n#define FLEXARM_FF_MAX_STATE %d\n#endif\n\n",
+            maxsec, ctl->n_masses, maxev, maxst);
+    fprintf(f, "#include \"flexarm/inner.h\"\n#include \"flexarm/outer.h\"\n#include \"flexarm/qparabola.h\"\n"
                "#include \"flexarm/trajectory.h\"\n\n");
     fprintf(f, "#if FLEXARM_SOS_MAX < %d\n#error \"these coefficients need FLEXARM_SOS_MAX >= %d\"\n#endif\n", maxsec, maxsec);
-    fprintf(f, "#if FLEXARM_FF_MAX_STATE < %d\n#error \"these coefficients need FLEXARM_FF_MAX_STATE >= %d\"\n#endif\n\n",
-            maxst > 1 ? maxst : 1, maxst > 1 ? maxst : 1);
+    fprintf(f, "#if FLEXARM_FF_MAX_STATE < %d\n#error \"these coefficients need FLEXARM_FF_MAX_STATE >= %d\"\n#endif\n",
+            maxst, maxst);
+    fprintf(f, "#if FLEXARM_MAX_MASSES < %d\n#error \"these coefficients need FLEXARM_MAX_MASSES >= %d\"\n#endif\n",
+            ctl->n_masses, ctl->n_masses);
+    fprintf(f, "#if FLEXARM_FF_MAX_EVENTS < %d\n#error \"these coefficients need FLEXARM_FF_MAX_EVENTS >= %d\"\n#endif\n\n",
+            maxev, maxev);
+    /* C: designated initialisers, so the compiler checks every field name; C++ (C++11 on):
+     * the same values positionally, written here in declaration order */
+    fprintf(f, "#ifdef __cplusplus\n#define FLEXARM_F(field)\n#else\n#define FLEXARM_F(field) .field =\n#endif\n\n");
     fprintf(f, "#define FLEXARM_N_MASSES %d\n#define FLEXARM_INNER_PERIOD ", ctl->n_masses);
     fa_emit_real(f, c->inner_period);
     fprintf(f, " /* s */\n#define FLEXARM_OUTER_RATIO %d /* outer period / inner period */\n", ctl->outer_ratio);
@@ -167,6 +190,6 @@ int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, co
     fa_emit_real(f, ctl->motor_disturbance_time);
     fprintf(f, " /* s */\n\n");
     fa__emit_trajectory(f, ctl);
-    fprintf(f, "#endif /* FLEXARM_CONTROLLERS_H */\n");
+    fprintf(f, "#undef FLEXARM_F\n\n#endif /* FLEXARM_CONTROLLERS_H */\n");
     return ferror(f) ? -1 : 0;
 }
