@@ -89,6 +89,9 @@ static const bad_case cases[] = {
     {2, "M = 1e300", NULL, 2, "[beam] M"},
     {3, "A = -1e300", NULL, 3, "[beam] A"},
     {3, "A = 5.3095", NULL, 3, "design failed ([beam] A): design: the beam is unstable"},
+    /* the serial line must carry a SAMPLE every period: 38 bytes in 3 ms need 140741 bit/s */
+    {24, "substeps = 10\n[rig]\nbaud = 115200", NULL, 26, "[rig] baud = 115200 bit/s cannot carry a 38-byte SAMPLE every 3 ms (1 mass): that needs 140741 bit/s"},
+    {24, "substeps = 10\n[experiment]\ntarget = rig", "inner.period=0.0005", 0, "[rig] baud = 460800 bit/s cannot carry a 38-byte SAMPLE every 0.5 ms"},
 };
 
 static const char *write_case(const bad_case *c, const char *dir)

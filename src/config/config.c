@@ -257,7 +257,7 @@ static const fa_key fa_keys[] = {
 
     {"rig", "device", KT_STRING, OFF(rig_device), "/dev/ttyACM0", R_ANY, 0, INF, NULL,
      NULL, "Serial device of the rig (USB CDC or UART), or a pseudo-terminal of the virtual rig."},
-    {"rig", "baud", KT_INT, OFF(rig_baud), "115200", R_GT, 0, 4000000, "bit/s", NULL, "Serial line speed (ignored by USB CDC)."},
+    {"rig", "baud", KT_INT, OFF(rig_baud), "460800", R_GT, 0, 4000000, "bit/s", NULL, "Serial line speed (ignored by USB CDC). A SAMPLE every inner period must fit in 90 % of it (10 bits a byte): a rig session refuses a slower line."},
     {"rig", "mode", KT_ENUM, OFF(rig_mode), "current", R_ANY, 0, INF, NULL,
      "current|inner", "current: the host closes both loops and sends currents; inner: the rig closes the inner loop and the host sends θmr."},
     {"rig", "hello_timeout", KT_REAL, OFF(rig_hello_timeout), "3", R_GT, 0, 600, "s",
@@ -1067,6 +1067,31 @@ static void fa__check_plausible(fa_parse_ctx *p)
     }
 }
 
+/* The rig sends a SAMPLE every inner period (29 + 4 (n - 1) body bytes, 4 header, COBS 1,
+ * CRC 3, delimiter 1); at 10 bits a byte it must take at most 90 % of the line. */
+double fa_config_rig_min_baud(const fa_config *c)
+{
+    double bytes = 4.0 + 29.0 + 4.0 * (fa_config_n_masses(c) - 1) + 1.0 + 3.0 + 1.0;
+    return 10.0 * bytes / (0.9 * c->inner_period);
+}
+
+static const char *fa__baud_message(const fa_config *c)
+{
+    static char msg[256];
+    int n = fa_config_n_masses(c);
+    snprintf(msg, sizeof msg,
+             "[rig] baud = %d bit/s cannot carry a %d-byte SAMPLE every %g ms (%d mass%s): that needs %.0f bit/s "
+             "(10 bits a byte, at most 90 %% of the line)",
+             c->rig_baud, 38 + 4 * (n - 1), 1e3 * c->inner_period, n, n > 1 ? "es" : "", fa_config_rig_min_baud(c));
+    return msg;
+}
+
+int fa_config_check_rig_baud(const fa_config *c, char *err, size_t errlen)
+{
+    if (fa_config_rig_min_baud(c) <= (double)c->rig_baud) return 0;
+    return fa_config_error_at(c, "rig", "baud", err, errlen, "%s", fa__baud_message(c));
+}
+
 static int fa__validate(fa_parse_ctx *p)
 {
     fa_config *c = p->cfg;
@@ -1134,6 +1159,8 @@ static int fa__validate(fa_parse_ctx *p)
     if (!fa__given(c, "inner", "coulomb_comp_neg")) c->inner_coulomb_comp_neg = c->inner_coulomb_comp;
     if (!fa__given(c, "inner", "current_limit")) c->inner_current_limit = c->motor_current_limit;
     if (!fa__given(c, "rig", "max_current")) c->rig_max_current = c->motor_current_limit;
+    if ((c->target == FA_TARGET_RIG || fa__given(c, "rig", "baud")) && fa_config_rig_min_baud(c) > (double)c->rig_baud)
+        return fa__fail_key(p, "rig", "baud", "%s", fa__baud_message(c));
     if (!fa__given(c, "rig", "max_deflection")) c->rig_max_deflection = c->beam_max_deflection;
     if (!fa__given(c, "rig", "sample_timeout_periods")) {
         double periods = ceil(c->rig_watchdog / c->inner_period - 1e-9);   /* watchdog <= 60 s, period >= 10 us */

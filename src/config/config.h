@@ -166,6 +166,11 @@ void fa_config_write_key_list(FILE *f);
  * (src/design/inner_design.c: linear loop, friction and coupling compensated). */
 int fa_config_inner_figures(const fa_config *cfg, double step, fa_inner_step_figures *f);
 
+/* The slowest [rig] baud that carries a SAMPLE every inner period (bit/s), and the check a
+ * rig session makes: 0, or 2 with "FILE:LINE: error:" at [rig] baud in err. */
+double fa_config_rig_min_baud(const fa_config *cfg);
+int fa_config_check_rig_baud(const fa_config *cfg, char *err, size_t errlen);
+
 /* Number of masses of a loaded config. */
 static inline int fa_config_n_masses(const fa_config *cfg) { return cfg->beam_B.n; }
 

@@ -748,6 +748,7 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
                                   "would take %.4g bytes (32 per period), above [output] max_trace_bytes = %.10g",
                                   cfg->sim_duration, 4.0 * sizeof(double) * (double)(steps < 0 ? FA_MAX_SAMPLES : steps),
                                   cfg->max_trace_bytes);
+    if (fa_config_check_rig_baud(cfg, err, errlen)) return 2;   /* the line cannot carry a SAMPLE per period */
     if (!(s = calloc(1, sizeof *s))) { snprintf(err, errlen, "error: out of memory"); return 1; }
     s->cfg = cfg;
     s->ctl = ctl;
