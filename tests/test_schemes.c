@@ -357,6 +357,39 @@ START_TEST(test_scheme2_feedforward)
 }
 END_TEST
 
+/* Scheme 3 takes the tip reference from its mass references (Υ_n = 1, eq. 61): the tip
+ * filter the two-mass configs carry for schemes 1 and 2 must not run (its result would be
+ * thrown away). */
+START_TEST(test_scheme3_runs_no_tip_filter)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_outer_state *s = malloc(sizeof *s);
+    fa_arm arm;
+    char err[512];
+    fa_real th[FA_MAX_MASSES];
+    fa_traj_sample p;
+    fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), NULL, 0);
+    fa_config_arm(c, &arm);
+    ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(ctl->outer.scheme, 3);
+    ck_assert_int_eq(ctl->outer.use_tip_filter, 1);
+    p = ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? fa_qparabola_eval(&ctl->qparabola, 0.0) : fa_parabola_eval(&ctl->parabola, 0.0);
+    for (int i = 0; i < ctl->n_masses; i++) th[i] = p.pos;
+    fa_outer_reset(&ctl->outer, s, &p, th);
+    for (int k = 1; k <= 100; k++) {
+        double t = k * c->inner_period;
+        p = ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? fa_qparabola_eval(&ctl->qparabola, t) : fa_parabola_eval(&ctl->parabola, t);
+        fa_outer_step(&ctl->outer, s, &p, th);
+        ck_assert_double_eq(s->theta_nr, s->mrs[ctl->n_masses - 1].y_last);   /* θnr is the tip's mass reference */
+    }
+    ck_assert_int_eq(s->tfs.k, 0);   /* the tip filter never stepped */
+    free(s);
+    free(ctl);
+    free(c);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("schemes");
@@ -369,6 +402,7 @@ int main(void)
     tcase_add_test(tc, test_pole_placement_refused);
     tcase_add_test(tc, test_payload_retune);
     tcase_add_test(tc, test_scheme2_feedforward);
+    tcase_add_test(tc, test_scheme3_runs_no_tip_filter);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

@@ -75,7 +75,8 @@ static inline fa_real fa_outer_step(const fa_outer_coeffs *c, fa_outer_state *s,
 {
     int i, n = c->n_masses;
     fa_real tip = theta[n - 1];
-    s->theta_nr = c->use_tip_filter ? fa_tip_reference_step(&c->tip_filter, &s->tfs, p) : p->pos;
+    /* scheme 3 takes θnr from its mass references below: no tip filter there */
+    if (c->scheme != 3) s->theta_nr = c->use_tip_filter ? fa_tip_reference_step(&c->tip_filter, &s->tfs, p) : p->pos;
     s->ff = c->use_feedforward ? fa_feedforward_step(&c->ff, &s->ffs, p) : FA_R(0.0);
     if (c->scheme == 2) {
         if (c->scheme2_ff_minus_ref) s->ff -= s->theta_nr;
