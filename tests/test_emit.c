@@ -55,11 +55,11 @@ START_TEST(test_emit_replay)
      * replay the trace as exactly as the C build (positional initialisers in the right order) */
     if (sh("command -v c++ >/dev/null") == 0) {
         snprintf(cmd, sizeof cmd,
-                 "d=/tmp/flexarm-emit-%d; c++ -std=c++11 -pedantic-errors -Wall -Wextra -Werror -Iinclude -include $d/c.h "
+                 "d=/tmp/flexarm-emit-%d-%d; c++ -std=c++11 -pedantic-errors -Wall -Wextra -Werror -Iinclude -include $d/c.h "
                  "-x c++ tests/emit_replay.c -o $d/replay_cxx -lm && $d/replay_cxx < $d/trace.csv > $d/result_cxx",
-                 _i);
+                 (int)getpid(), _i);
         ck_assert_msg(sh(cmd) == 0, "C++11 build of the emitted header failed for %s", cfg);
-        snprintf(cmd, sizeof cmd, "/tmp/flexarm-emit-%d/result_cxx", _i);
+        snprintf(cmd, sizeof cmd, "/tmp/flexarm-emit-%d-%d/result_cxx", (int)getpid(), _i);
         f = fopen(cmd, "r");
         ck_assert(f && fgets(out, sizeof out, f));
         fclose(f);
