@@ -45,6 +45,7 @@ int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controll
 int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */
 int fa_cli_config_doc(int argc, char **argv); /* cli/run_cmd.c */
 int fa_cli_design(int argc, char **argv);     /* cli/design_cmd.c */
+int fa_cli_analyze(int argc, char **argv);    /* cli/analyze_cmd.c */
 int fa_cli_virtual_rig(int argc, char **argv); /* cli/rig_cmd.c */
 
 /* one subcommand of main.c's table */

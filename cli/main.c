@@ -13,6 +13,7 @@ static void usage(FILE *f)
             "usage: flexarm-run [run] CONFIG [--out DIR] [--set section.key=value]... [--quiet]\n"
             "       flexarm-run design CONFIG [--emit-header FILE] [--set ...] [--quiet]\n"
             "       flexarm-run config-doc [--man]\n"
+            "       flexarm-run analyze CONFIG [--out DIR] [--set ...] [--quiet]\n"
             "       flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--quiet]\n"
             "       flexarm-run virtual-rig CONFIG [--pty | --device PATH] [--lockstep] [--fault KIND[:ARG][@PERIOD]]...\n"
             "       flexarm-run help | version | --help | --version\n"
@@ -27,6 +28,7 @@ static void usage(FILE *f)
             "               --emit-header FILE writes them as a C header for the header library\n"
             "  config-doc   print the reference of every config key (Markdown, or man-page roff)\n"
             "  help         print this text;  version: print the version\n"
+            "  analyze      frequency responses, margins, pole-zero maps, §2.2 and §7 comparisons\n"
             "  rig          run the experiment in real time against a rig on a serial port\n"
             "               ([rig] device, mode = current | inner); same trace.csv, plus timing\n"
             "               figures in summary.ini (docs/rig.md)\n"
@@ -60,6 +62,7 @@ int main(int argc, char **argv)
     static const fa_cli_command commands[] = {
         {"run", fa_cli_run},       {"design", fa_cli_design}, {"config-doc", fa_cli_config_doc},
         {"rig", fa_cli_rig},       {"virtual-rig", fa_cli_virtual_rig},
+        {"analyze", fa_cli_analyze},
     };
     for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
         if (!strcmp(argv[1], commands[k].name)) return commands[k].fn(argc - 2, argv + 2);

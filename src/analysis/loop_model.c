@@ -23,6 +23,9 @@ typedef struct {
     fa_controllers ctl;         /* copy: no Coulomb compensation, no clamps, no move */
     int n, nx, delay, ratio, has_outer, clamp_tip;
     double Phi_p[NXP * NXP], Gam_p[NXP];
+    double Gam_tip[NXP];        /* ZOH column of a tip acceleration [rad/s^2] */
+    double Kt;                  /* motor torque constant [N m/A] */
+    const double *ext;          /* the disturbance inputs of fa_loop_model_closed_io (FA_LIN_*), or NULL */
     int brk;                    /* -1: closed; else the break (loop_model.h) */
     double gain_at_break;       /* for closed-loop runs with a real gain at brk */
 } fa__loop;
@@ -75,8 +78,14 @@ static void fa__period(const fa__loop *L, fa__loop_state *s, const double *w, do
     for (int j = 0; j < steps; j++) {
         fa_real th[FLEXARM_MAX_MASSES];
         for (int i = 0; i < n; i++) th[i] = (fa_real)s->x[2 + i];
+        if (L->ext) {
+            th[n - 1] += (fa_real)L->ext[FA_LIN_NOISE];
+            p0.pos = (fa_real)L->ext[FA_LIN_REF];
+        }
+        if (inner_only && L->ext) theta_mr = (fa_real)(L->ext[FA_LIN_REF] + L->ext[FA_LIN_MOTOR_DIST]);   /* inner loop alone: θmr */
         if (!inner_only && L->has_outer && j == 0) {
             theta_mr = fa_outer_step(&L->ctl.outer, &s->outer, &p0, th);
+            if (L->ext) theta_mr += (fa_real)L->ext[FA_LIN_MOTOR_DIST];
             if (L->brk == FA_BREAK_THETA_MR) {
                 if (y) y[0] = theta_mr;
                 theta_mr = w ? w[0] : L->gain_at_break * theta_mr;
@@ -90,8 +99,9 @@ static void fa__period(const fa__loop *L, fa__loop_state *s, const double *w, do
         double ia = L->delay ? s->i_pending : i;
         if (L->delay) s->i_pending = i;
         double xn[NXP];
+        double fr = L->ext ? L->ext[FA_LIN_FRICTION] / L->Kt : 0.0, ta = L->ext ? L->ext[FA_LIN_TIP_DIST] : 0.0;
         for (int r = 0; r < L->nx; r++) {
-            double acc = L->Gam_p[r] * ia;
+            double acc = L->Gam_p[r] * (ia - fr) + L->Gam_tip[r] * ta;
             for (int c = 0; c < L->nx; c++) acc += L->Phi_p[r * NXP + c] * s->x[c];
             xn[r] = acc;
         }
@@ -333,7 +343,7 @@ static int fa__loop_init(const fa_config *c, const fa_arm *arm, const fa_control
     L->delay = sim.delay;
     L->clamp_tip = sim.clamp_tip;
     /* exact ZOH over the inner period: exp([[A b], [0 0]] T) */
-    int nx = sim.nx, N = nx + 1;
+    int nx = sim.nx, N = nx + 2;
     double A[NXP * NXP], bb[NXP];
     fa_sim_linear_model(&sim, A, NXP, bb);
     double Kt = arm->motor.K;
@@ -345,13 +355,17 @@ static int fa__loop_init(const fa_config *c, const fa_arm *arm, const fa_control
         for (int j = 0; j < nx; j++) gsl_matrix_set(Au, (size_t)i, (size_t)j, A[i * NXP + j] * T);
         gsl_matrix_set(Au, (size_t)i, (size_t)nx, bb[i] * Kt * T);   /* input: the current */
     }
+    /* second input: an angular acceleration of the tip mass (θ'_n row), absent with a clamped tip */
+    if (!sim.clamp_tip) gsl_matrix_set(Au, (size_t)(1 + 2 * sim.n), (size_t)(nx + 1), T);
     gsl_error_handler_t *old = gsl_set_error_handler_off();
     int st = gsl_linalg_exponential_ss(Au, E, GSL_PREC_DOUBLE);
     gsl_set_error_handler(old);
     for (int i = 0; i < nx; i++) {
         for (int j = 0; j < nx; j++) L->Phi_p[i * NXP + j] = gsl_matrix_get(E, (size_t)i, (size_t)j);
         L->Gam_p[i] = gsl_matrix_get(E, (size_t)i, (size_t)nx);
+        L->Gam_tip[i] = gsl_matrix_get(E, (size_t)i, (size_t)(nx + 1));
     }
+    L->Kt = Kt;
     gsl_matrix_free(Au);
     gsl_matrix_free(E);
     if (st != GSL_SUCCESS) return fa_errf(err, errlen, "loop model: the plant's matrix exponential failed");
@@ -487,4 +501,149 @@ int fa_loop_model_check(const fa_config *c, const fa_loop_model *m, char *err, s
                               "|z| = %.6f (s = %.4g %c %.4gj rad/s); set [scheme] allow_unstable = true to run it anyway",
                               inner ? "inner" : "closed", creal(z), cimag(z) < 0 ? '-' : '+', fabs(cimag(z)), cabs(z),
                               creal(s), cimag(s) < 0 ? '-' : '+', fabs(cimag(s)));
+}
+
+int fa_loop_model_cut(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int brk, int inner_only,
+                      fa_loop_ss *ss, char *err, size_t errlen)
+{
+    static fa__loop L;
+    if (fa__loop_init(c, arm, ctl, &L, err, errlen)) return -1;
+    if (brk < 0 || brk >= FA_N_BREAKS) return fa_errf(err, errlen, "loop model: no break %d", brk);
+    if (!L.has_outer) inner_only = 1;
+    if (inner_only && brk != FA_BREAK_CURRENT) return fa_errf(err, errlen, "loop model: the inner loop alone has no θmr break");
+    L.brk = brk;
+    int m = brk == FA_BREAK_CURRENT && !inner_only ? L.ratio : 1;
+    memset(ss, 0, sizeof *ss);
+    ss->nz = fa__probe(&L, inner_only, m, ss->A, ss->B, ss->C, ss->D);
+    ss->nu = ss->ny = m;
+    ss->T = inner_only ? c->inner_period : c->inner_period * L.ratio;
+    return 0;
+}
+
+int fa_loop_model_closed_io(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int inner_only,
+                            fa_loop_ss *ss, char *err, size_t errlen)
+{
+    static fa__loop L;
+    if (fa__loop_init(c, arm, ctl, &L, err, errlen)) return -1;
+    if (!L.has_outer) inner_only = 1;
+    /* the reference enters at the feedback comparison: no feedforward, no tip filter */
+    fa_outer_coeffs *o = &L.ctl.outer;
+    o->use_feedforward = 0;
+    o->use_tip_filter = 0;
+    o->scheme2_ff_minus_ref = 0;
+    for (int i = 0; i < FLEXARM_MAX_MASSES; i++) {
+        const fa_real one = FA_R(1.0);
+        (void)fa_feedforward_init(&o->mass_ref[i], &one, 1);
+    }
+    fa__loop_state s;
+    double *p[FA_LOOP_MAX_STATE + 8];
+    double ext[FA_LIN_N_IN];
+    memset(ss, 0, sizeof *ss);
+    memset(&s, 0, sizeof s);
+    int nz = fa__state_ptrs(&L, &s, p, inner_only);
+    ss->nz = nz;
+    ss->nu = FA_LIN_N_IN;
+    ss->ny = FA_LOUT_N;
+    ss->T = inner_only ? c->inner_period : c->inner_period * L.ratio;
+    for (int j = 0; j < nz + FA_LIN_N_IN; j++) {
+        memset(&s, 0, sizeof s);
+        (void)fa__state_ptrs(&L, &s, p, inner_only);
+        memset(ext, 0, sizeof ext);
+        if (j < nz) *p[j] = 1.0;
+        else ext[j - nz] = 1.0;
+        L.ext = ext;
+        fa__period(&L, &s, NULL, NULL, inner_only);
+        L.ext = NULL;
+        for (int i = 0; i < nz; i++) {
+            if (j < nz) ss->A[i * nz + j] = *p[i];
+            else ss->B[i * FA_LIN_N_IN + (j - nz)] = *p[i];
+        }
+    }
+    memset(&s, 0, sizeof s);
+    (void)fa__state_ptrs(&L, &s, p, inner_only);
+    for (int i = 0; i < nz; i++) {
+        if (p[i] == &s.x[1 + L.n]) ss->C[FA_LOUT_TIP * nz + i] = 1.0;
+        if (p[i] == &s.x[0]) ss->C[FA_LOUT_MOTOR * nz + i] = 1.0;
+    }
+    return 0;
+}
+
+int fa_loop_ss_freq(const fa_loop_ss *ss, double omega, double complex *H)
+{
+    int nz = ss->nz, nu = ss->nu, ny = ss->ny, rc = -1;
+    double complex z = cexp(I * omega * ss->T);
+    gsl_matrix_complex *Z = gsl_matrix_complex_alloc((size_t)nz, (size_t)nz);
+    gsl_permutation *perm = gsl_permutation_alloc((size_t)nz);
+    gsl_vector_complex *rhs = gsl_vector_complex_alloc((size_t)nz), *x = gsl_vector_complex_alloc((size_t)nz);
+    if (Z && perm && rhs && x) {
+        for (int i = 0; i < nz; i++)
+            for (int j = 0; j < nz; j++) {
+                double complex v = (i == j ? z : 0.0) - ss->A[i * nz + j];
+                gsl_matrix_complex_set(Z, (size_t)i, (size_t)j, gsl_complex_rect(creal(v), cimag(v)));
+            }
+        int sg;
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        if (gsl_linalg_complex_LU_decomp(Z, perm, &sg) == GSL_SUCCESS) {
+            rc = 0;
+            for (int cc = 0; cc < nu && rc == 0; cc++) {
+                for (int i = 0; i < nz; i++) gsl_vector_complex_set(rhs, (size_t)i, gsl_complex_rect(ss->B[i * nu + cc], 0.0));
+                if (gsl_linalg_complex_LU_solve(Z, perm, rhs, x) != GSL_SUCCESS) { rc = -1; break; }
+                for (int r = 0; r < ny; r++) {
+                    double complex v = ss->D[r * nu + cc];
+                    for (int i = 0; i < nz; i++) {
+                        gsl_complex xi = gsl_vector_complex_get(x, (size_t)i);
+                        v += ss->C[r * nz + i] * (GSL_REAL(xi) + I * GSL_IMAG(xi));
+                    }
+                    H[r * nu + cc] = v;
+                }
+            }
+        }
+        gsl_set_error_handler(old);
+    }
+    if (Z) gsl_matrix_complex_free(Z);
+    if (perm) gsl_permutation_free(perm);
+    if (rhs) gsl_vector_complex_free(rhs);
+    if (x) gsl_vector_complex_free(x);
+    return rc;
+}
+
+int fa_loop_ss_zeros(const fa_loop_ss *ss, int out, int in, double complex *zeros)
+{
+    int nz = ss->nz, N = nz + 1, k = 0;
+    gsl_matrix *P = gsl_matrix_calloc((size_t)N, (size_t)N), *Q = gsl_matrix_calloc((size_t)N, (size_t)N);
+    gsl_vector_complex *alpha = gsl_vector_complex_alloc((size_t)N);
+    gsl_vector *beta = gsl_vector_alloc((size_t)N);
+    gsl_eigen_gen_workspace *w = gsl_eigen_gen_alloc((size_t)N);
+    if (P && Q && alpha && beta && w) {
+        /* [A B; C D] v = z [I 0; 0 0] v */
+        for (int i = 0; i < nz; i++) {
+            for (int j = 0; j < nz; j++) gsl_matrix_set(P, (size_t)i, (size_t)j, ss->A[i * nz + j]);
+            gsl_matrix_set(P, (size_t)i, (size_t)nz, ss->B[i * ss->nu + in]);
+            gsl_matrix_set(P, (size_t)nz, (size_t)i, ss->C[out * nz + i]);
+            gsl_matrix_set(Q, (size_t)i, (size_t)i, 1.0);
+        }
+        gsl_matrix_set(P, (size_t)nz, (size_t)nz, ss->D[out * ss->nu + in]);
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        int st = gsl_eigen_gen(P, Q, alpha, beta, w);
+        gsl_set_error_handler(old);
+        if (st == GSL_SUCCESS) {
+            double scale = 1.0;
+            for (int i = 0; i < nz * nz; i++) scale = fmax(scale, fabs(ss->A[i]));
+            for (int i = 0; i < N; i++) {
+                double b = gsl_vector_get(beta, (size_t)i);
+                gsl_complex a = gsl_vector_complex_get(alpha, (size_t)i);
+                double complex av = GSL_REAL(a) + I * GSL_IMAG(a);
+                if (fabs(b) > 1e-9 * cabs(av) / scale && fabs(b) > 0.0) {
+                    double complex zz = av / b;
+                    if (cabs(zz) < 1e6) zeros[k++] = zz;
+                }
+            }
+        }
+    }
+    if (P) gsl_matrix_free(P);
+    if (Q) gsl_matrix_free(Q);
+    if (alpha) gsl_vector_complex_free(alpha);
+    if (beta) gsl_vector_free(beta);
+    if (w) gsl_eigen_gen_free(w);
+    return k;
 }

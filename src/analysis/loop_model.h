@@ -59,6 +59,30 @@ typedef struct {
     fa_loop_margins margins[FA_N_BREAKS];
 } fa_loop_model;
 
+/* A discrete linear model x+ = A x + B u, y = C x + D u over period T (row-major:
+ * A nz x nz, B nz x nu, C ny x nz, D ny x nu, each with its column count as leading
+ * dimension).  About 300 kB: allocate it. */
+#define FA_LOOP_SS_MAX_IO FA_LOOP_MAX_STATE
+typedef struct {
+    int nz, nu, ny;
+    double T;                 /* [s] */
+    double A[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], B[FA_LOOP_MAX_STATE * FA_LOOP_SS_MAX_IO];
+    double C[FA_LOOP_SS_MAX_IO * FA_LOOP_MAX_STATE], D[FA_LOOP_SS_MAX_IO * FA_LOOP_SS_MAX_IO];
+} fa_loop_ss;
+
+/* The inputs and outputs of the closed loop (fa_loop_model_closed_io).  Each input is held
+ * over the model's period (the outer period; the inner one for the inner loop alone):
+ *   REF         the tip reference θnr at the feedback comparison [rad] (feedforward and tip
+ *               filter off: the feedback path of the tracking; scheme 3: every mass's
+ *               reference = θnr, the rigid shape); for the inner loop alone, θmr
+ *   MOTOR_DIST  δ1 added to θmr (eq. 74) [rad]
+ *   TIP_DIST    an angular acceleration of the tip mass [rad/s^2] (a tip torque / m_n)
+ *   FRICTION    a friction torque against the motor (u = K i - F) [N m]
+ *   NOISE       tip sensor noise added to the measured θn [rad]
+ * outputs, sampled at the start of each period: the tip θn and the motor θm [rad]. */
+enum { FA_LIN_REF = 0, FA_LIN_MOTOR_DIST, FA_LIN_TIP_DIST, FA_LIN_FRICTION, FA_LIN_NOISE, FA_LIN_N_IN };
+enum { FA_LOUT_TIP = 0, FA_LOUT_MOTOR, FA_LOUT_N };
+
 /* Build the model of the loop the config runs (controllers from fa_controllers_build on
  * that config and arm). 0, or -1 with a message. ~1 s for a 6-mass multirate loop. */
 int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_model *m,
@@ -66,6 +90,24 @@ int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controll
 
 /* The spectral radius of the loop with the real gain g at a break (for margin checks). */
 double fa_loop_model_rho_at_gain(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int brk, double g);
+
+/* The loop cut at brk (FA_BREAK_*): z+ = Φo z + Γo w, y = Co z + Do w (ss->A, B, C, D), over
+ * the outer period with ratio signals at the current break; inner_only: the inner loop
+ * alone (θmr held) at the inner period, cut at the current (one signal).  0 or -1. */
+int fa_loop_model_cut(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int brk, int inner_only,
+                      fa_loop_ss *ss, char *err, size_t errlen);
+
+/* The closed loop with the inputs FA_LIN_* and outputs FA_LOUT_* (the whole loop at the
+ * outer period; inner_only: the inner loop alone at the inner period).  0 or -1. */
+int fa_loop_model_closed_io(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int inner_only,
+                            fa_loop_ss *ss, char *err, size_t errlen);
+
+/* H = C (zI - A)^-1 B + D at z = e^{jωT}, ny x nu row-major.  0, or -1 when z is an eigenvalue. */
+int fa_loop_ss_freq(const fa_loop_ss *ss, double omega, double complex *H);
+
+/* Transmission zeros of the channel in -> out (finite generalized eigenvalues of the
+ * Rosenbrock pencil); their number. */
+int fa_loop_ss_zeros(const fa_loop_ss *ss, int out, int in, double complex *zeros);
 
 /* s-plane equivalent of a z-plane eigenvalue at period T: ln(z)/T [1/s] */
 double complex fa_loop_s_plane(double complex z, double T);

@@ -1,0 +1,100 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* flexarm-run analyze: frequency responses, margins, pole-zero maps and the paper's §2.2
+ * and §7 comparisons of a config's loop (src/analysis/analysis.h, docs/analysis.md);
+ * writes DIR/analysis.json, CSV files and, with gnuplot, PNG plots from
+ * scripts/plot-analysis.gp. */
+#include <errno.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include "analysis/analysis.h"
+#include "cli.h"
+
+/* the plot script: $FLEXARM_SCRIPTS, next to the binary (build/../scripts), or installed */
+static int find_script(char *path, size_t len)
+{
+    const char *env = getenv("FLEXARM_SCRIPTS");
+    if (env && *env) {
+        snprintf(path, len, "%s/plot-analysis.gp", env);
+        return access(path, R_OK);
+    }
+    char exe[PATH_MAX];
+    ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (k <= 0) return -1;
+    exe[k] = 0;
+    char *slash = strrchr(exe, '/');
+    if (!slash) return -1;
+    *slash = 0;
+    static const char *const rel[] = {"../scripts", "../share/flexarm/scripts"};
+    for (size_t i = 0; i < sizeof rel / sizeof rel[0]; i++) {
+        snprintf(path, len, "%s/%s/plot-analysis.gp", exe, rel[i]);
+        if (access(path, R_OK) == 0) return 0;
+    }
+    return -1;
+}
+
+/* gnuplot -e "dir='DIR'" SCRIPT; 0, 1 when gnuplot failed, -1 when it is not there */
+static int run_gnuplot(const char *script, const char *dir)
+{
+    char expr[2 * FA_PATH_MAX + 16], *o = expr;
+    o += sprintf(o, "dir='");
+    for (const char *s = dir; *s; s++) {
+        if (*s == '\'') *o++ = '\'';
+        *o++ = *s;
+    }
+    strcpy(o, "'");
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid < 0) return 1;
+    if (pid == 0) {
+        execlp("gnuplot", "gnuplot", "-e", expr, script, (char *)NULL);
+        _exit(127);
+    }
+    int st;
+    if (waitpid(pid, &st, 0) < 0) return 1;
+    if (WIFEXITED(st) && WEXITSTATUS(st) == 127) return -1;
+    return WIFEXITED(st) && WEXITSTATUS(st) == 0 ? 0 : 1;
+}
+
+int fa_cli_analyze(int argc, char **argv)
+{
+    fa_cli_args a;
+    fa_config *cfg = malloc(sizeof *cfg);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_arm arm;
+    char err[1024] = "", dir[FA_PATH_MAX], script[PATH_MAX + 64];
+    int rc;
+    if (!cfg || !ctl) { free(cfg); free(ctl); return 1; }
+    if ((rc = fa_cli_parse_common(argc, argv, "analyze", FA_OPT_CONFIG | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET, &a)) ||
+        (rc = fa_cli_load(&a, cfg))) goto done;
+    fa_config_arm(cfg, &arm);
+    if (fa_controllers_build(cfg, &arm, ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 2; goto done; }
+    if ((rc = fa_cli_out_dir(&a, cfg, dir, sizeof dir)) || fa_cli_mkdir_p(dir)) {
+        if (!rc) fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno));
+        rc = rc ? rc : 1;
+        goto done;
+    }
+    if (fa_analysis_write(cfg, &arm, ctl, dir, err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
+        rc = strchr(err, ':') && strstr(err, ": error:") ? 2 : 1;
+        goto done;
+    }
+    if (find_script(script, sizeof script)) {
+        fprintf(stderr, "flexarm-run: warning: scripts/plot-analysis.gp not found (set FLEXARM_SCRIPTS): no plots\n");
+    } else {
+        int g = run_gnuplot(script, dir);
+        if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: the CSV files are written, no plots\n");
+        else if (g > 0) { fprintf(stderr, "flexarm-run: error: gnuplot failed on %s\n", script); rc = 1; goto done; }
+    }
+    if (!a.quiet) printf("analysis written to %s/analysis.json (CSV files and PNG plots beside it)\n", dir);
+    rc = 0;
+done:
+    free(cfg);
+    free(ctl);
+    return rc;
+}
