@@ -10,6 +10,7 @@ set datafile separator ','
 set key autotitle columnhead
 set grid
 set logscale x
+set autoscale xfix
 set format x '10^{%L}'
 set xlabel 'frequency {/Symbol w} [rad/s]'
 set terminal pngcairo size 1000,700 enhanced font 'sans,10'
@@ -68,34 +69,52 @@ plot f('closed_loop.csv') using 1:'noise_db' with lines lw 2 notitle
 unset multiplot
 
 # ---- pole-zero maps
+set terminal pngcairo size 1000,1000 enhanced font 'sans,10'
 set output f('polezero.png')
 unset logscale x
 set format x '%g'
+set autoscale x
+pz = f('polezero.csv')
+is(set, kind) = (strcol(1) eq set && strcol(2) eq kind)
+# the view of each z-plane map: the unit circle and every pole and zero
+stats pz using (strcol(1) eq 'loop' ? sqrt($3**2 + $4**2) : NaN) nooutput
+Rl = STATS_max > 1.15 ? 1.1 * STATS_max : 1.15
+stats pz using (strcol(1) eq 'inner' ? sqrt($3**2 + $4**2) : NaN) nooutput
+Ri = STATS_max > 1.15 ? 1.1 * STATS_max : 1.15
+set multiplot layout 2,2 title config_name.': poles (x) and zeros (o)'
 set size ratio -1
-set multiplot layout 1,3 title config_name.': poles (x) and zeros (o)'
 set parametric
 set trange [0:2*pi]
 set xlabel 'Re z'
 set ylabel 'Im z'
-set title 'whole loop, z-plane (outer period; tip per reference)'
-plot cos(t), sin(t) with lines lc rgb 'gray' notitle, \
-     f('polezero.csv') using ((strcol(1) eq 'loop' && strcol(2) eq 'pole') ? $3 : NaN):4 with points pt 2 ps 1.5 lw 2 title 'poles', \
-     '' using ((strcol(1) eq 'loop' && strcol(2) eq 'zero') ? $3 : NaN):4 with points pt 6 ps 1.5 lw 2 title 'zeros'
+do for [view in "full slow"] {
+    if (view eq 'full') { set xrange [-Rl:Rl]; set yrange [-Rl:Rl];         set title 'whole loop, z-plane (outer period; zeros of tip per reference)' }
+    if (view eq 'slow') { set xrange [0.6:1.1]; set yrange [-0.25:0.25];         set title 'whole loop near z = 1 (the slow modes)' }
+    plot cos(t), sin(t) with lines lc rgb 'gray' notitle, \
+         pz using (is('loop', 'pole') ? $3 : NaN):4 with points pt 2 ps 1.5 lw 2 lc rgb 'red' title 'poles', \
+         '' using (is('loop', 'zero') ? $3 : NaN):4 with points pt 6 ps 1.5 lw 2 lc rgb 'blue' title 'zeros'
+}
+set xrange [-Ri:Ri]; set yrange [-Ri:Ri]
 set title 'inner loop alone, z-plane (inner period; {/Symbol q}_m per {/Symbol q}_{mr})'
 plot cos(t), sin(t) with lines lc rgb 'gray' notitle, \
-     f('polezero.csv') using ((strcol(1) eq 'inner' && strcol(2) eq 'pole') ? $3 : NaN):4 with points pt 2 ps 1.5 lw 2 title 'poles', \
-     '' using ((strcol(1) eq 'inner' && strcol(2) eq 'zero') ? $3 : NaN):4 with points pt 6 ps 1.5 lw 2 title 'zeros'
+     pz using (is('inner', 'pole') ? $3 : NaN):4 with points pt 2 ps 1.5 lw 2 lc rgb 'red' title 'poles', \
+     '' using (is('inner', 'zero') ? $3 : NaN):4 with points pt 6 ps 1.5 lw 2 lc rgb 'blue' title 'zeros'
 unset parametric
+set autoscale xy
+set offsets graph 0.1, graph 0.1, graph 0.1, graph 0.1
+set size ratio 0
 set xlabel 'Re s [1/s]'
 set ylabel 'Im s [rad/s]'
 set title 'arm g_n(s), s-plane (motor angle to tip)'
-set size ratio 0
-plot f('polezero.csv') using ((strcol(1) eq 'arm' && strcol(2) eq 'pole') ? $3 : NaN):4 with points pt 2 ps 1.5 lw 2 title 'poles', \
-     '' using ((strcol(1) eq 'arm' && strcol(2) eq 'zero') ? $3 : NaN):4 with points pt 6 ps 1.5 lw 2 title 'zeros'
+plot pz using (is('arm', 'pole') ? $3 : NaN):4 with points pt 2 ps 1.5 lw 2 lc rgb 'red' title 'poles', \
+     '' using (is('arm', 'zero') ? $3 : NaN):4 with points pt 6 ps 1.5 lw 2 lc rgb 'blue' title 'zeros'
 unset multiplot
+set offsets 0, 0, 0, 0
 set size noratio
+set terminal pngcairo size 1000,700 enhanced font 'sans,10'
 
 set logscale x
+set autoscale xfix
 set format x '10^{%L}'
 set xlabel 'frequency {/Symbol w} [rad/s]'
 
@@ -114,9 +133,11 @@ unset multiplot
 
 # ---- §7
 set terminal pngcairo size 900,500 enhanced font 'sans,10'
+set logscale y
+set format y '%g'
 set output f('rho.png')
 set title config_name.': §7, motor-position disturbance ({/Symbol r}_{i,j}, eqs. 78-80; Fig. 58) and inner-loop dynamics ({/Symbol t}_{i,j}, eq. 89)'
-set ylabel 'magnitude [1] (< 1: scheme i attenuates more)'
+set ylabel 'magnitude [1] (< 1: scheme i is better)'
 plot f('seven.csv') using 1:'rho21' with lines lw 2 title '|{/Symbol r}_{2,1}|', \
      '' using 1:'rho31' with lines lw 2 title '|{/Symbol r}_{3,1}|', \
      '' using 1:'rho32' with lines lw 2 title '|{/Symbol r}_{3,2}|', \
@@ -132,6 +153,5 @@ plot f('seven.csv') using 1:'lambda21' with lines lw 2 title '|{/Symbol l}_{2,1}
      1 with lines lc rgb 'gray' notitle
 set output f('tau_open.png')
 set title config_name.': §7, inner-loop dynamics in open loop ({/Symbol t}_{2,1}, eqs. 84-85; Fig. 57)'
-set logscale y
 plot f('seven.csv') using 1:'tau21_open' with lines lw 2 title '|{/Symbol t}_{2,1}| open loop', \
      1 with lines lc rgb 'gray' notitle
