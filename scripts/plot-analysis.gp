@@ -77,6 +77,7 @@ set autoscale x
 pz = f('polezero.csv')
 is(set, kind) = (strcol(1) eq set && strcol(2) eq kind)
 # the view of each z-plane map: the unit circle and every pole and zero
+set autoscale xy
 stats pz using (strcol(1) eq 'loop' ? sqrt($3**2 + $4**2) : NaN) nooutput
 Rl = STATS_max > 1.15 ? 1.1 * STATS_max : 1.15
 stats pz using (strcol(1) eq 'inner' ? sqrt($3**2 + $4**2) : NaN) nooutput
@@ -101,7 +102,12 @@ plot cos(t), sin(t) with lines lc rgb 'gray' notitle, \
      '' using (is('inner', 'zero') ? $3 : NaN):4 with points pt 6 ps 1.5 lw 2 lc rgb 'blue' title 'zeros'
 unset parametric
 set autoscale xy
-set offsets graph 0.1, graph 0.1, graph 0.1, graph 0.1
+stats pz using (strcol(1) eq 'arm' ? $3 : NaN) nooutput
+xlo = STATS_min < -1 ? 1.1 * STATS_min : -1; xhi = STATS_max > 1 ? 1.1 * STATS_max : 1
+stats pz using (strcol(1) eq 'arm' ? $4 : NaN) nooutput
+ylo = STATS_min < -1 ? 1.1 * STATS_min : -1; yhi = STATS_max > 1 ? 1.1 * STATS_max : 1
+set xrange [xlo:xhi]
+set yrange [ylo:yhi]
 set size ratio 0
 set xlabel 'Re s [1/s]'
 set ylabel 'Im s [rad/s]'
@@ -135,6 +141,19 @@ unset multiplot
 set terminal pngcairo size 900,500 enhanced font 'sans,10'
 set logscale y
 set format y '%g'
+set autoscale x
+set autoscale xfix
+# at least 0.5 .. 2 (ρ = 1 everywhere for one mode, §7.4.1)
+set autoscale y
+stats f('seven.csv') using 'rho21':'rho31' nooutput
+lo = STATS_min_x < STATS_min_y ? STATS_min_x : STATS_min_y; hi = STATS_max_x > STATS_max_y ? STATS_max_x : STATS_max_y
+stats f('seven.csv') using 'rho32':'lambda32' nooutput
+lo = STATS_min_x < lo ? STATS_min_x : lo; hi = STATS_max_x > hi ? STATS_max_x : hi
+lo = STATS_min_y < lo ? STATS_min_y : lo; hi = STATS_max_y > hi ? STATS_max_y : hi
+stats f('seven.csv') using 'lambda31':'lambda21' nooutput
+lo = STATS_min_x < lo ? STATS_min_x : lo; hi = STATS_max_x > hi ? STATS_max_x : hi
+lo = STATS_min_y < lo ? STATS_min_y : lo; hi = STATS_max_y > hi ? STATS_max_y : hi
+set yrange [(lo < 0.5 ? 0.8 * lo : 0.5):(hi > 2 ? 1.25 * hi : 2)]
 set output f('rho.png')
 set title config_name.': §7, motor-position disturbance ({/Symbol r}_{i,j}, eqs. 78-80; Fig. 58) and inner-loop dynamics ({/Symbol t}_{i,j}, eq. 89)'
 set ylabel 'magnitude [1] (< 1: scheme i is better)'
@@ -152,6 +171,7 @@ plot f('seven.csv') using 1:'lambda21' with lines lw 2 title '|{/Symbol l}_{2,1}
      '' using 1:'lambda32' with lines lw 2 title '|{/Symbol l}_{3,2}|', \
      1 with lines lc rgb 'gray' notitle
 set output f('tau_open.png')
+set autoscale y
 set title config_name.': §7, inner-loop dynamics in open loop ({/Symbol t}_{2,1}, eqs. 84-85; Fig. 57)'
 plot f('seven.csv') using 1:'tau21_open' with lines lw 2 title '|{/Symbol t}_{2,1}| open loop', \
      1 with lines lc rgb 'gray' notitle

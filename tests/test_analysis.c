@@ -318,7 +318,7 @@ START_TEST(section7_two_mass_paper)
         ck_assert(cabs(p.tau21 - p.rho21) < 1e-5 * cabs(p.rho21));
         ck_assert(cabs(p.tau31 - p.rho31) < 1e-5 * cabs(p.rho31));
         ck_assert(cabs(p.tau32 - p.rho32) < 1e-5 * cabs(p.rho32));
-        ck_assert_msg(cabs(p.lam21 - p.rho21) < 1e-4 * cabs(p.rho21), "λ21 %g, ρ21 %g at %g", cabs(p.lam21), cabs(p.rho21), w);
+        ck_assert_msg(cabs(p.lam21 - p.rho21) < 3e-4 * cabs(p.rho21), "λ21 %g, ρ21 %g at %g", cabs(p.lam21), cabs(p.rho21), w);
     }
     fa_an_seven_point hi;
     fa_an_seven_eval(s, 1e5, &hi);

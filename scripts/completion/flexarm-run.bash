@@ -15,7 +15,7 @@ _flexarm_run()
     for ((i = 1; i < COMP_CWORD; i++)); do
         w=${COMP_WORDS[i]}
         case $w in
-            run|design|config-doc|rig|virtual-rig|help|version) cmd=$w; break ;;
+            run|design|analyze|config-doc|rig|virtual-rig|help|version) cmd=$w; break ;;
             -*) ;;
             *) cmd=run; break ;;   # flexarm-run CONFIG: run
         esac
@@ -40,9 +40,10 @@ _flexarm_run()
             compopt -o nospace 2>/dev/null; return 0 ;;
     esac
     case $cmd in
-        "") opts="run design config-doc rig virtual-rig help version --help --version" ;;
+        "") opts="run design analyze config-doc rig virtual-rig help version --help --version" ;;
         run) opts="--out --set --quiet --device" ;;
         design) opts="--emit-header --set --quiet" ;;
+        analyze) opts="--out --set --quiet" ;;
         config-doc) opts="--man" ;;
         rig) opts="--device --out --set --quiet" ;;
         virtual-rig) opts="--pty --device --lockstep --fault --set --quiet" ;;

@@ -283,7 +283,7 @@ int fa_an_seven_design(const fa_config *c, const fa_arm *arm, const fa_controlle
     for (int i = 0; i < pp.n_poles; i++) s->poles[1][s->np[1]++] = pp.poles[i];
     /* payload */
     static fa_design dd;
-    s->pay_h = 1e-3;
+    s->pay_h = 3e-4;
     for (int k = 0; k < 2; k++) {
         fa_arm a2 = *arm;
         a2.beam.M[n - 1][n - 1] *= k ? 1.0 + s->pay_h : 1.0 - s->pay_h;
