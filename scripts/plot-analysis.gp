@@ -34,8 +34,8 @@ do for [b in "inner outer"] {
               set label sprintf('PM %.1f°', pm) at pw, graph 0.8 offset 1,0 tc rgb 'blue' }
     plot file using 1:2 with lines lw 2 notitle, 0 with lines lc rgb 'gray' notitle
     set ylabel 'phase of L [deg]'
-    set title where.' - phase'
-    plot file using 1:3 with lines lw 2 notitle, -180 with lines lc rgb 'gray' notitle, 180 with lines lc rgb 'gray' notitle
+    set title where.' - phase (gray: odd multiples of 180°)'
+    plot file using 1:3 with lines lw 2 notitle, for [k=-4:3] (2 * k + 1) * 180 with lines lc rgb 'gray' notitle
 }
 unset multiplot
 unset arrow; unset label

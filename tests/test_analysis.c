@@ -208,6 +208,34 @@ START_TEST(curve_margins_match_the_model)
             ck_assert_msg(fabs(mg.pm_deg - g->pm_deg) < 0.3, "%s: phase margin %.3f° from the curve, %.3f° by the model",
                           cfgs[i], mg.pm_deg, g->pm_deg);
     }
+    /* the inner break: the motor-step configs run the inner loop alone (the tip clamped), and
+     * the model's margins at the current are then those of that SISO loop */
+    static const char *const steps[] = {"single_mass_motor_step.ini", "two_mass_motor_step.ini"};
+    for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
+        fa_arm arm;
+        snprintf(path, sizeof path, "data/%s", steps[i]);
+        fa_test_load(c, path, NULL, 0);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        ck_assert_msg(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err) == 0, "%s", err);
+        ck_assert_msg(fa_loop_model_cut(c, &arm, ctl, FA_BREAK_CURRENT, 1, ss, err, sizeof err) == 0, "%s", err);
+        ck_assert_int_eq(ss->nu, 1);
+        for (int k = 0; k < NG; k++) {
+            w[k] = 0.05 * pow((M_PI / ss->T * 0.9999) / 0.05, (double)k / (NG - 1));
+            ck_assert_int_eq(fa_an_loop_gain(ss, w[k], &L[k]), 0);
+        }
+        fa_an_margins mg;
+        fa_an_margins_from_curve(w, L, NG, &mg);
+        const fa_loop_margins *g = &m->margins[FA_BREAK_CURRENT];
+        ck_assert(g->valid);
+        double up = isfinite(g->gm_up) ? 20.0 * log10(g->gm_up) : INFINITY;
+        double dn = g->gm_down > 0.0 ? -20.0 * log10(g->gm_down) : INFINITY;
+        ck_assert_msg(fabs(fabs(mg.gm_db) - fmin(up, dn)) < 0.05, "%s: inner gain margin %.4f dB from the curve, %.4f dB by the model",
+                      steps[i], mg.gm_db, fmin(up, dn));
+        if (g->pm_deg < 180.0)
+            ck_assert_msg(fabs(mg.pm_deg - g->pm_deg) < 0.3, "%s: inner phase margin %.3f° from the curve, %.3f° by the model",
+                          steps[i], mg.pm_deg, g->pm_deg);
+    }
     free(c);
     free(ctl);
     free(ss);
