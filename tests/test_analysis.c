@@ -10,7 +10,7 @@
  *     controllers' coefficients (eq. 10), and the standard loop's against k_c1 (eq. 12);
  *   - §7: the paper's two-mass controllers (§7.4.2), the ranking of §7.4, ρ21 = 1 for the
  *     single mass (§7.4.1), τ = ρ (eq. 89) and λ21 = ρ21 (eq. 94) numerically, the open-loop
- *     τ21 against 1/(1 - g_n) (eqs. 84-85), also on random arms. */
+ *     τ21 against 1/(1 - g_n) (eqs. 84-85), also on random arms; the curves on random arms too. */
 #include <check.h>
 #include <complex.h>
 #include <gsl/gsl_linalg.h>
@@ -443,12 +443,88 @@ START_TEST(section7_random_arms)
 }
 END_TEST
 
+/* Random arms (1-4 masses, non-minimum-phase tips, exact decoupling, scheme 3 by LQR at 3
+ * or 6 ms, as test_loop_model's): where the loop as it runs is stable and fades fast enough
+ * for the fit, every curve matches the simulated sine response at two frequencies. */
+START_TEST(random_arms_curves_match_the_simulator)
+{
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    fa_loop_ss *io = malloc(sizeof *io);
+    char err[1024];
+    int done = 0;
+    static const int inputs[] = {FA_LIN_REF, FA_LIN_MOTOR_DIST, FA_LIN_FRICTION, FA_LIN_NOISE};
+    for (unsigned seed = 1; seed <= 80 && done < 6; seed++) {
+        gsl_rng_set(r, seed);
+        int n = 1 + (int)(seed % 4);
+        double K[FA_MAX_MASSES + 1][FA_MAX_MASSES + 1] = {{0}}, mass[FA_MAX_MASSES], flex = 0.0;
+        for (int i = 0; i < n; i++) {
+            double k = 5.0 * pow(10.0, 1.3 * gsl_rng_uniform(r));
+            mass[i] = 0.05 + 0.15 * gsl_rng_uniform(r);
+            K[i][i] += k; K[i + 1][i + 1] += k; K[i][i + 1] -= k; K[i + 1][i] -= k;
+            flex += 1.0 / k;
+        }
+        double cpl = n > 1 ? -(0.05 + 0.75 * gsl_rng_uniform(r)) / flex : 0.0;
+        K[0][0] += cpl; K[n][n] += cpl; K[0][n] -= cpl; K[n][0] -= cpl;
+        static char sM[512], sA[512], sB[256], sH[256], sh[64], sR1[128], sT[64];
+        char *pm = sM, *pa = sA, *pb = sB, *ph = sH, *pr = sR1;
+        const double sc = 2e-3;
+        pm += sprintf(pm, "beam.M="); pa += sprintf(pa, "beam.A="); pb += sprintf(pb, "beam.B=");
+        ph += sprintf(ph, "coupling.H="); pr += sprintf(pr, "scheme.lqr_R1=");
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++) {
+                pm += sprintf(pm, "%s%.9g", j ? " " : (i ? "|" : ""), i == j ? mass[i] : 0.0);
+                pa += sprintf(pa, "%s%.9g", j ? " " : (i ? "|" : ""), -K[i + 1][j + 1]);
+            }
+            pb += sprintf(pb, "%s%.9g", i ? " " : "", -K[i + 1][0]);
+            ph += sprintf(ph, "%s%.9g", i ? " " : "", sc * K[0][i + 1]);
+        }
+        for (int i = 0; i < 2 * n; i++) pr += sprintf(pr, "%s%s", i ? " " : "", i < n ? (i == n - 1 ? "2" : "1") : "0");
+        snprintf(sh, sizeof sh, "coupling.h=%.9g", sc * K[0][0]);
+        snprintf(sT, sizeof sT, "scheme.period=%s", seed % 2 ? "0.006" : "0.003");
+        const char *sets[N_LINEAR + 12];
+        int ns = 0;
+        for (int i = 0; i < N_LINEAR; i++) sets[ns++] = LINEAR[i];
+        sets[ns++] = sM; sets[ns++] = sA; sets[ns++] = sB; sets[ns++] = sH; sets[ns++] = sh; sets[ns++] = sR1;
+        sets[ns++] = sT; sets[ns++] = "inner.decoupling=exact"; sets[ns++] = "scheme.allow_unstable=true";
+        fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, ns);
+        fa_arm arm;
+        fa_config_arm(c, &arm);
+        if (fa_controllers_build(c, &arm, ctl, err, sizeof err)) continue;
+        ck_assert_msg(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err) == 0, "%s", err);
+        if (log(m->rho) / m->T_outer > -1.6) continue;   /* unstable, or too slow to fade before the fit */
+        ck_assert_msg(fa_loop_model_closed_io(c, &arm, ctl, 0, io, err, sizeof err) == 0, "%s", err);
+        double freqs[2] = {1.3, 17.0};
+        for (size_t k = 0; k < sizeof inputs / sizeof inputs[0]; k++)
+            for (int f = 0; f < 2; f++) {
+                double complex H[FA_LOUT_N * FA_LIN_N_IN];
+                ck_assert_int_eq(fa_loop_ss_freq(io, freqs[f], H), 0);
+                double complex hm = H[FA_LOUT_TIP * FA_LIN_N_IN + inputs[k]];
+                double complex hs = sim_response(c, &arm, ctl, inputs[k], freqs[f]);
+                ck_assert_msg(cabs(hm - hs) <= 1e-4 * cabs(hm) + 1e-7, "seed %u (%d masses) input %d at %g rad/s: model %.8g%+.8gj, simulated %.8g%+.8gj",
+                              seed, n, inputs[k], freqs[f], creal(hm), cimag(hm), creal(hs), cimag(hs));
+            }
+        done++;
+    }
+    ck_assert_msg(done >= 4, "only %d random arms compared", done);
+    printf("random arms: %d compared against the simulator\n", done);
+    gsl_rng_free(r);
+    free(c);
+    free(ctl);
+    free(m);
+    free(io);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("analysis");
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 300);
     tcase_add_test(tc, curves_match_the_simulator);
+    tcase_add_test(tc, random_arms_curves_match_the_simulator);
     tcase_add_test(tc, curve_margins_match_the_model);
     tcase_add_test(tc, signal_to_noise_ratios);
     tcase_add_test(tc, section7_two_mass_paper);
