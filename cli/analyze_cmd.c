@@ -84,14 +84,17 @@ int fa_cli_analyze(int argc, char **argv)
         rc = strchr(err, ':') && strstr(err, ": error:") ? 2 : 1;
         goto done;
     }
+    int plotted = 0;
     if (find_script(script, sizeof script)) {
         fprintf(stderr, "flexarm-run: warning: scripts/plot-analysis.gp not found (set FLEXARM_SCRIPTS): no plots\n");
     } else {
         int g = run_gnuplot(script, dir);
         if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: the CSV files are written, no plots\n");
         else if (g > 0) { fprintf(stderr, "flexarm-run: error: gnuplot failed on %s\n", script); rc = 1; goto done; }
+        plotted = g == 0;
     }
-    if (!a.quiet) printf("analysis written to %s/analysis.json (CSV files and PNG plots beside it)\n", dir);
+    if (!a.quiet)
+        printf("analysis written to %s/analysis.json (CSV files%s beside it)\n", dir, plotted ? " and PNG plots" : "");
     rc = 0;
 done:
     free(cfg);
