@@ -39,7 +39,7 @@ CLI       := $(BUILD)/flexarm-run
 
 .SECONDARY:
 
-.PHONY: all deps demo check check-sanitize check-headers bench bench-rig install uninstall clean firmware reproduce \
+.PHONY: all deps demo check check-sanitize check-headers fuzz fuzz-build fuzz-lib bench bench-rig install uninstall clean firmware reproduce \
         check-firmware bench-firmware
 
 all: $(CLI) $(LIB)
@@ -90,6 +90,28 @@ check-sanitize: deps
 	@$(MAKE) --no-print-directory BUILD=$(SAN_BUILD) OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" \
 	    $(patsubst $(BUILD)/%,$(SAN_BUILD)/%,$(TEST_BIN))
 	@ASAN_OPTIONS=detect_leaks=1 scripts/run-tests --no-extra $(patsubst $(BUILD)/%,$(SAN_BUILD)/%,$(TEST_BIN))
+
+# Fuzzing (tests/fuzz): libFuzzer harnesses built with clang, AddressSanitizer and UBSan.
+# `make fuzz FUZZ_SECONDS=N` runs each for N seconds on a copy of its committed seed corpus;
+# `make check` runs each for FUZZ_SMOKE_SECONDS when clang's fuzzer runtime is present.
+FUZZ_CC       ?= clang
+FUZZ_BUILD    ?= build-fuzz
+FUZZ_SECONDS  ?= 60
+FUZZ_SAN      := -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+FUZZ_SRC      := $(sort $(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_BIN      := $(patsubst tests/fuzz/%.c,$(FUZZ_BUILD)/%,$(FUZZ_SRC))
+
+fuzz-lib:
+	@$(MAKE) --no-print-directory BUILD=$(FUZZ_BUILD)/lib CC=$(FUZZ_CC) OPT="-O1 -g -fsanitize=fuzzer-no-link $(FUZZ_SAN)" \
+	    $(FUZZ_BUILD)/lib/libflexarm.a
+
+$(FUZZ_BUILD)/fuzz_%: tests/fuzz/fuzz_%.c fuzz-lib
+	$(FUZZ_CC) $(CPPFLAGS) $(WARN) -O1 -g -fsanitize=fuzzer $(FUZZ_SAN) -o $@ $< $(FUZZ_BUILD)/lib/libflexarm.a $(LDLIBS)
+
+fuzz-build: $(FUZZ_BIN)
+
+fuzz:
+	@scripts/run-fuzz $(FUZZ_SECONDS) $(FUZZ_BIN)
 
 check-headers:
 	@scripts/check-headers
@@ -176,4 +198,4 @@ uninstall:
 	rm -rf $(INCDIR)/flexarm $(INCDIR)/flexarm-host $(SHAREDIR) $(DOCDIR)
 
 clean:
-	rm -rf $(BUILD) build-sanitize out
+	rm -rf $(BUILD) build-sanitize $(FUZZ_BUILD) out
