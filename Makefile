@@ -83,13 +83,17 @@ check: deps
 	@$(MAKE) --no-print-directory all $(TEST_BIN) $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
 	@scripts/run-tests $(TEST_BIN)
 
-# The Check programs again under AddressSanitizer and UndefinedBehaviorSanitizer.
+# The Check programs and the CLI tests again under AddressSanitizer and UndefinedBehaviorSanitizer.
 SAN_BUILD ?= build-sanitize
+SAN_OPT   := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all
 check-sanitize: deps
 	@$(MAKE) --no-print-directory all
-	@$(MAKE) --no-print-directory BUILD=$(SAN_BUILD) OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" \
+	@$(MAKE) --no-print-directory BUILD=$(SAN_BUILD) OPT="$(SAN_OPT)" \
+	    $(patsubst $(BUILD)/%,$(SAN_BUILD)/%,$(TEST_BIN)) $(SAN_BUILD)/flexarm-run
+	@ASAN_OPTIONS=detect_leaks=1 FLEXARM_RUN=$(SAN_BUILD)/flexarm-run scripts/run-tests --no-extra \
 	    $(patsubst $(BUILD)/%,$(SAN_BUILD)/%,$(TEST_BIN))
-	@ASAN_OPTIONS=detect_leaks=1 scripts/run-tests --no-extra $(patsubst $(BUILD)/%,$(SAN_BUILD)/%,$(TEST_BIN))
+	@echo "== tests/cli/run-cli-tests (sanitizer build)"
+	@ASAN_OPTIONS=detect_leaks=1 BUILD=$(SAN_BUILD) OPT="$(SAN_OPT)" SAN_LDFLAGS="-fsanitize=address,undefined" tests/cli/run-cli-tests
 
 # Fuzzing (tests/fuzz): libFuzzer harnesses built with clang, AddressSanitizer and UBSan.
 # `make fuzz FUZZ_SECONDS=N` runs each for N seconds on a copy of its committed seed corpus;

@@ -64,3 +64,9 @@ char *fa_test_slurp(const char *path, long *len)
     if (len) *len = n;
     return b;
 }
+
+const char *fa_test_bin(void)
+{
+    const char *b = getenv("FLEXARM_RUN");
+    return b && *b ? b : "build/flexarm-run";
+}

@@ -9,6 +9,9 @@
 /* Path of a data file or built binary relative to the repository root (tests run from it). */
 #define FA_TEST_DATA(name) ("data/" name)
 
+/* The flexarm-run under test: $FLEXARM_RUN (make check-sanitize), else build/flexarm-run. */
+const char *fa_test_bin(void);
+
 /* Load `path` with --set overrides; fails the current test on error. */
 void fa_test_load(fa_config *cfg, const char *path, const char *const *sets, int n_sets);
 

@@ -113,7 +113,7 @@ START_TEST(test_bad_config)
     const char *path = write_case(c, dir);
     char cmd[2048], out[4096] = "", outdir[600];
     snprintf(outdir, sizeof outdir, "%s/out", dir);
-    snprintf(cmd, sizeof cmd, "build/flexarm-run run %s --out %s %s%s 2>&1 >/dev/null", path, outdir,
+    snprintf(cmd, sizeof cmd, "%s run %s --out %s %s%s 2>&1 >/dev/null", fa_test_bin(), path, outdir,
              c->set ? "--set " : "", c->set ? c->set : "");
     FILE *p = popen(cmd, "r");
     ck_assert(p != NULL);

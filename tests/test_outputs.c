@@ -16,11 +16,7 @@
 #include "config/ini.h"
 #include "support_run.h"
 
-static const char *flexarm_run(void)
-{
-    const char *b = getenv("FLEXARM_RUN");
-    return b && *b ? b : "build/flexarm-run";
-}
+static const char *flexarm_run(void) { return fa_test_bin(); }
 
 /* run a shell command; its stdout+stderr into out; the exit status */
 static int sh(char *out, size_t outlen, const char *fmt, ...)

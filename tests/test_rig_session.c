@@ -25,6 +25,8 @@
 #include "support_run.h"
 #include "rig/virtual_rig.h"
 
+/* the normal build even under make check-sanitize: these sessions are timed, and a sanitized
+ * host is several times slower */
 #define BIN "build/flexarm-run"
 #define MAX_ARGS 48
 #define MAX_COLS 40
