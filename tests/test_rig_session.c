@@ -558,14 +558,15 @@ START_TEST(test_fault_corrupt)
 END_TEST
 
 /* A fault at period 30: exactly the samples 0..29 reach the CSV. */
-static void fault_at_30(const char *fault, const char *msg1, const char *msg2, double max_seconds)
+static void fault_at_30_sets(const char *fault, const char *msg1, const char *msg2, double max_seconds,
+                             const char *const *sets, int n_sets)
 {
     const char *faults[] = {fault, NULL};
     host_result h;
     int vrc;
     char p[160];
     csv c;
-    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), sets, n_sets, faults, &vrc);
     ck_assert_int_eq(h.rc, 1);
     ck_assert_msg(strstr(h.err, msg1) && (!msg2 || strstr(h.err, msg2)), "%s: %s", fault, h.err);
     ck_assert_msg(h.seconds < max_seconds, "%s: host took %.2f s", fault, h.seconds);
@@ -578,11 +579,30 @@ static void fault_at_30(const char *fault, const char *msg1, const char *msg2, d
     ck_assert_int_eq(vrc, 0);
 }
 
+static void fault_at_30(const char *fault, const char *msg1, const char *msg2, double max_seconds)
+{
+    fault_at_30_sets(fault, msg1, msg2, max_seconds, fault_sets, 1);
+}
+
 START_TEST(test_fault_stall)
 {
     /* 5 periods of 3 ms without a SAMPLE, then a STOP that goes unanswered for 0.3 s */
-    /* the default timeout: the 50 ms watchdog in 3 ms periods */
-    fault_at_30("stall:0.6@30", "no SAMPLE from the rig for 17 periods", NULL, 0.55);
+    static const char *const sets[] = {"rig.max_deflection=1", "rig.sample_timeout_periods=5"};
+    fault_at_30_sets("stall:0.6@30", "no SAMPLE from the rig for 5 periods", NULL, 0.55, sets, 2);
+}
+END_TEST
+
+/* A 30 ms stall, as the scheduling bursts of a loaded machine (docs/rig.md): within the
+ * default timeout (the 50 ms watchdog), so the session carries on. */
+START_TEST(test_fault_short_stall)
+{
+    const char *faults[] = {"stall:0.03@30", NULL};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert_int_eq(vrc, 0);
 }
 END_TEST
 
@@ -791,6 +811,7 @@ START_TEST(test_nan_sample)
 END_TEST
 
 /* The test plays the rig: HELLO and the ACK of START; returns the host's pid. */
+static const char *play_rig_name = "test-rig";
 static pid_t play_rig_start(host_result *h, int *master, int *slave, fa_proto_decoder *d, const char *const *args)
 {
     char name[128], err[256];
@@ -801,7 +822,7 @@ static pid_t play_rig_start(host_result *h, int *master, int *slave, fa_proto_de
     ck_assert(read_msg(*master, d, FA_MSG_HELLO_REQ, &m, 3.0));
     memset(&m, 0, sizeof m);
     m.type = FA_MSG_HELLO;
-    snprintf(m.u.hello.name, sizeof m.u.hello.name, "test-rig");
+    snprintf(m.u.hello.name, sizeof m.u.hello.name, "%s", play_rig_name);
     m.u.hello.sensors = FA_SENSOR_ENCODER | FA_SENSOR_TIP;
     m.u.hello.modes = 3;
     m.u.hello.counts_per_rev = FA_RIG_DEFAULT_CPR;
@@ -819,6 +840,20 @@ static pid_t play_rig_start(host_result *h, int *master, int *slave, fa_proto_de
     m.u.ack.seq = start_seq;
     send_msg(*master, &m, 1);
     return pid;
+}
+
+static size_t sample_frame(uint8_t *f, size_t cap, uint32_t k, uint16_t echo)
+{
+    fa_msg m;
+    memset(&m, 0, sizeof m);
+    m.type = FA_MSG_SAMPLE;
+    m.seq = (uint16_t)(2 + k);
+    m.u.sample.index = k;
+    m.u.sample.t_us = 3000u * k;
+    m.u.sample.cmd_seq = echo;
+    m.u.sample.encoder = (int32_t)lround(-0.1 / (2 * M_PI) * FA_RIG_DEFAULT_CPR);
+    m.u.sample.tip = -0.1f;
+    return fa_proto_encode(&m, f, cap);
 }
 
 static void play_sample(int master, uint32_t k, uint16_t echo)
@@ -855,7 +890,12 @@ START_TEST(test_host_behind)
         echo = m.seq;
     }
     /* the burst: n_burst SAMPLEs at once, generated while the host's answers were not yet there */
-    for (int b = 0; b < n_burst; b++, k++) play_sample(master, k, echo);
+    {   /* in one write, so that all of them are there when the host reads the first */
+        uint8_t burst[16 * FA_PROTO_MAX_FRAME];
+        size_t len = 0;
+        for (int b = 0; b < n_burst; b++, k++) len += sample_frame(burst + len, sizeof burst - len, k, echo);
+        ck_assert_int_eq(fa_write_all(master, burst, len, fa_now_ns() + 1000000000), 0);
+    }
     for (int b = 0; b < n_burst; b++) {
         if (!read_msg(master, &d, FA_MSG_COMMAND, &m, 2.0)) break;
         echo = m.seq;
@@ -875,6 +915,40 @@ START_TEST(test_host_behind)
         ck_assert_double_eq(summary_value(h.dir, "host_behind_max"), 4.0);
         ck_assert_double_eq(summary_value(h.dir, "periods"), 21.0);
     }
+    close(master);
+    close(slave);
+}
+END_TEST
+
+/* The rig names itself: a newline in its HELLO name adds no key to summary.ini. */
+START_TEST(test_hello_name_injection)
+{
+    int master, slave;
+    host_result h;
+    const char *args[] = {"--set", "rig.realtime=false", NULL};
+    fa_proto_decoder d;
+    fa_msg m;
+    char p[256], line[512];
+    int64_t t0 = fa_now_ns();
+    play_rig_name = "x\nstatus = ok";
+    pid_t pid = play_rig_start(&h, &master, &slave, &d, args);
+    play_rig_name = "test-rig";
+    play_sample(master, 0, 0);
+    ck_assert(read_msg(master, &d, FA_MSG_COMMAND, &m, 2.0));
+    usleep(100000);   /* then silence: the host times out */
+    host_finish(&h, pid, t0, 5.0);
+    ck_assert_int_eq(h.rc, 1);
+    snprintf(p, sizeof p, "%s/summary.ini", h.dir);
+    FILE *f = fopen(p, "r");
+    ck_assert(f != NULL);
+    int status_lines = 0, rig_line = 0;
+    while (fgets(line, sizeof line, f)) {
+        if (!strncmp(line, "status = ", 9)) status_lines++;
+        if (!strcmp(line, "rig = x\\x0astatus = ok\n")) rig_line = 1;
+    }
+    fclose(f);
+    ck_assert_int_eq(status_lines, 1);
+    ck_assert(rig_line);
     close(master);
     close(slave);
 }
@@ -947,8 +1021,10 @@ int main(void)
     tcase_add_test(tf, test_fault_drop_random);
     tcase_add_loop_test(tf, test_fault_drop_budget, 0, 2);
     tcase_add_loop_test(tf, test_host_behind, 0, 2);
+    tcase_add_test(tf, test_hello_name_injection);
     tcase_add_test(tf, test_fault_corrupt);
     tcase_add_test(tf, test_fault_stall);
+    tcase_add_test(tf, test_fault_short_stall);
     tcase_add_test(tf, test_fault_disconnect);
     tcase_add_test(tf, test_fault_sensor);
     tcase_add_test(tf, test_fault_estop);
