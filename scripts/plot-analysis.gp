@@ -175,3 +175,20 @@ set autoscale y
 set title config_name.': §7, inner-loop dynamics in open loop ({/Symbol t}_{2,1}, eqs. 84-85; Fig. 57)'
 plot f('seven.csv') using 1:'tau21_open' with lines lw 2 title '|{/Symbol t}_{2,1}| open loop', \
      1 with lines lc rgb 'gray' notitle
+
+# ---- input shapers: residual vibration against the frequency error
+unset logscale
+set format x '%g'
+set format y '%g'
+set autoscale xy
+set autoscale xfix
+set xlabel 'actual / designed modal frequency [1]'
+set ylabel 'residual vibration [% of the unshaped]'
+set output f('shaper.png')
+set title config_name.': ZV, ZVD and EI shapers on the arm''s modes (Singer \& Seering): robustness to frequency error'
+set arrow from 0.8, graph 0 to 0.8, graph 1 nohead dt 2 lc rgb 'gray'
+set arrow from 1.2, graph 0 to 1.2, graph 1 nohead dt 2 lc rgb 'gray'
+plot for [m=1:n_modes] f('shaper.csv') using 1:(100 * column(3 * m - 1)) with lines lw 2 dt m lc 1 title sprintf('ZV, mode %d', m), \
+     for [m=1:n_modes] '' using 1:(100 * column(3 * m)) with lines lw 2 dt m lc 2 title sprintf('ZVD, mode %d', m), \
+     for [m=1:n_modes] '' using 1:(100 * column(3 * m + 1)) with lines lw 2 dt m lc 3 title sprintf('EI, mode %d', m)
+unset arrow

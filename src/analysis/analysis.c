@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "config/errmsg.h"
+#include "flexarm/shaper.h"
 #include "design/lqr.h"
 #include "design/pole_place.h"
 #include "sim/sim.h"
@@ -664,6 +665,34 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
     for (int i = 0; i < d->n_zeros; i++) fprintf(f, "arm,zero,%.10g,%.10g\n", creal(d->zeros[i]), cimag(d->zeros[i]));
     if (close_file(f, dir, "polezero.csv", err, errlen)) { f = NULL; goto out; }
 
+    /* input shapers on the arm's modes (up to 3, convolved): residual vibration of each mode
+     * against the error in its frequency */
+    fa_shaper_coeffs shp[4];
+    int nmodes = d->n_modes < 3 ? d->n_modes : 3;
+    memset(shp, 0, sizeof shp);
+    for (int kind = FA_SHAPER_ZV; kind <= FA_SHAPER_EI; kind++) {
+        fa_shaper_coeffs one, acc;
+        acc.n = 0;
+        for (int i = 0; i < nmodes; i++) {
+            if (fa_shaper_design(&one, (fa_shaper_kind)kind, d->omega[i], fmax(0.0, d->zeta[i])) ||
+                fa_shaper_convolve(&acc, &one, &shp[kind])) { shp[kind].n = 0; break; }
+            acc = shp[kind];
+        }
+    }
+    if (!(f = open_in(dir, "shaper.csv", err, errlen))) goto out;
+    fprintf(f, "frequency_ratio");
+    for (int i = 0; i < nmodes; i++) fprintf(f, ",zv_mode%d,zvd_mode%d,ei_mode%d", i + 1, i + 1, i + 1);
+    fprintf(f, "\n");
+    for (int k = 0; k <= 200; k++) {
+        double r = 0.5 + k * 0.005;
+        fprintf(f, "%.4f", r);
+        for (int i = 0; i < nmodes; i++)
+            for (int kind = FA_SHAPER_ZV; kind <= FA_SHAPER_EI; kind++)
+                fprintf(f, ",%.8g", fa_shaper_residual(&shp[kind], r * d->omega[i], fmax(0.0, d->zeta[i])));
+        fprintf(f, "\n");
+    }
+    if (close_file(f, dir, "shaper.csv", err, errlen)) { f = NULL; goto out; }
+
     /* labels and margins for the plot script */
     if (!(f = open_in(dir, "labels.gp", err, errlen))) goto out;
     {
@@ -671,7 +700,7 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
         base = base ? base + 1 : c->path;
         fprintf(f, "config_name = ");
         gp_string(f, base);
-        fprintf(f, "\nT_inner_ms = %.6g\nT_outer_ms = %.6g\n", 1e3 * Ti, 1e3 * To);
+        fprintf(f, "\nT_inner_ms = %.6g\nT_outer_ms = %.6g\nn_modes = %d\n", 1e3 * Ti, 1e3 * To, nmodes);
         for (int b = 0; b < 2; b++) {
             const char *nm = b ? "outer" : "inner";
             fprintf(f, "%s_gm_db = %.8g\n%s_gm_w = %.8g\n%s_pm_deg = %.8g\n%s_pm_w = %.8g\n", nm,
@@ -769,8 +798,22 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
         json_num(f, dlam);
         fprintf(f, "\n  },\n");
     }
+    fprintf(f, "  \"shapers\": {\"modes\": %d", nmodes);
+    static const char *const sk[4] = {"", "zv", "zvd", "ei"};
+    for (int kind = FA_SHAPER_ZV; kind <= FA_SHAPER_EI; kind++) {
+        fprintf(f, ",\n    \"%s\": {\"impulses\": %d, \"duration_s\": ", sk[kind], shp[kind].n);
+        json_num(f, fa_shaper_duration(&shp[kind]));
+        fprintf(f, ", \"residual_at_0.8_1.0_1.2\": [");
+        for (int i = 0; i < nmodes; i++)
+            for (int e = 0; e < 3; e++) {
+                fputs(i || e ? ", " : "", f);
+                json_num(f, fa_shaper_residual(&shp[kind], (0.8 + 0.2 * e) * d->omega[i], fmax(0.0, d->zeta[i])));
+            }
+        fputs("]}", f);
+    }
+    fprintf(f, "\n  },\n");
     fprintf(f, "  \"files\": [\"loop_inner.csv\", \"loop_outer.csv\", \"closed_loop.csv\", \"polezero.csv\", \"snr.csv\", "
-               "\"seven.csv\", \"labels.gp\"]\n}\n");
+               "\"seven.csv\", \"shaper.csv\", \"labels.gp\"]\n}\n");
     if (close_file(f, dir, "analysis.json", err, errlen)) { f = NULL; goto out; }
     f = NULL;
     rc = 0;
