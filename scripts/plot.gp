@@ -1,53 +1,213 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-# flexarm trace plots (gnuplot >= 5, pngcairo).
-#   gnuplot -e "trace='out/demo/trace.csv'; outdir='out/demo'" scripts/plot.gp
-# Writes outdir/tip.png, motor.png, current.png, deflection.png and overview.png.
-if (!exists("trace")) trace = 'trace.csv'
-if (!exists("outdir")) outdir = '.'
-if (!exists("title")) title = trace
+# flexarm trace plots (gnuplot >= 5.2, pngcairo or svg).  Called by plot-trace:
+#   gnuplot -c plot.gp TRACE OUTDIR TITLE EXPERIMENT N_MASSES CURRENT_LIMIT DEFL_LIMIT DESIGN_DEFL FORMAT
+# Arguments arrive as strings (any path works, apostrophes included); empty limits are not drawn.
+# Writes OUTDIR/tip, error, motor, current, deflection, parts and overview .png (or .svg).
+trace  = ARG1
+outdir = ARG2
+ttl    = ARG3
+exper  = ARG4
+n      = int(ARG5)
+ilim   = (ARG6 eq '' ? NaN : ARG6 + 0.0)
+dlim   = (ARG7 eq '' ? NaN : ARG7 + 0.0)
+ddes   = (ARG8 eq '' ? NaN : ARG8 + 0.0)
+fmt    = (ARG9 eq 'svg' ? 'svg' : 'png')
+step   = (exper eq 'motor_step')
 
 set datafile separator ','
-set key autotitle columnhead
+set datafile columnheaders
 set grid
+set offsets graph 0, 0, 0.06, 0.06
 set xlabel 'time [s]'
-ms(c) = 1000.0 * column(c)
+# legends beside the plot, never on the curves
+set key outside right top vertical Left reverse samplen 2
 
-set terminal pngcairo size 900,500 enhanced font 'sans,10'
+# enhanced text would read _ ^ { } @ & ~ in a config name or path as markup: escape them
+esc(s) = strlen(s) == 0 ? '' : (strstrt('_^{}@&~\', s[1:1]) > 0 ? '\'.s[1:1] : s[1:1]).esc(s[2:*])
+ttl = esc(ttl)
 
-set output outdir.'/tip.png'
-set title title.': tip position'
-set ylabel 'angle [mrad]'
-plot trace using 't_s':(ms('theta_ref_rad')) with lines lw 2 dt 2 title 'desired P_p', \
-     ''    using 't_s':(ms('theta_nr_rad')) with lines lw 1 title 'reference {/Symbol q}_{nr}', \
-     ''    using 't_s':(ms('tip_rad')) with lines lw 2 title 'tip {/Symbol q}_n'
+# the unit of an angle panel from the data: mrad below 1 rad, else rad
+uscale(m) = (m < 1.0 ? 1000.0 : 1.0)
+uname(m) = (m < 1.0 ? 'mrad' : 'rad')
+col(i) = sprintf('theta_%d_rad', i)
 
-set output outdir.'/motor.png'
-set title title.': motor angle'
-plot trace using 't_s':(ms('theta_mr_rad')) with steps lw 1 title 'reference {/Symbol q}_{mr}', \
-     ''    using 't_s':(ms('theta_m_rad')) with lines lw 2 title 'motor {/Symbol q}_m', \
-     ''    using 't_s':(ms('tip_rad')) with lines lw 1 title 'tip {/Symbol q}_n'
+# the largest |value| of each panel's curves
+set terminal push
+set terminal unknown
 
-set output outdir.'/current.png'
-set title title.': motor current'
+# stats of one column into S_max_abs
+m_angles = 0.0
+do for [c in 'theta_ref_rad theta_nr_rad theta_mr_rad theta_m_rad tip_rad'] {
+    stats trace using (abs(column(c))) nooutput name 'S'
+    if (S_max > m_angles) { m_angles = S_max }
+}
+do for [i = 1:n] {
+    stats trace using (abs(column(col(i)))) nooutput name 'S'
+    if (S_max > m_angles) { m_angles = S_max }
+}
+if (step) {
+    stats trace using (abs(column('theta_mr_rad') - column('theta_m_rad'))) nooutput name 'S'
+    m_err = S_max
+} else {
+    stats trace using (abs(column('tip_rad') - column('theta_nr_rad'))) nooutput name 'S'
+    m_err = S_max
+    stats trace using (abs(column('tip_rad') - column('theta_ref_rad'))) nooutput name 'S'
+    if (S_max > m_err) { m_err = S_max }
+}
+stats trace using (abs(column('deflection_rad'))) nooutput name 'S'
+m_defl = S_max
+if (dlim == dlim && dlim > m_defl) { m_defl = dlim }
+if (ddes == ddes && ddes > m_defl) { m_defl = ddes }
+stats trace using (abs(column('feedforward_rad'))) nooutput name 'S'
+m_parts = S_max
+stats trace using (abs(column('feedback_rad'))) nooutput name 'S'
+if (S_max > m_parts) { m_parts = S_max }
+set terminal pop
+
+sa = uscale(m_angles); ua = uname(m_angles)
+se = uscale(m_err);    ue = uname(m_err)
+sd = uscale(m_defl);   ud = uname(m_defl)
+sp = uscale(m_parts);  up = uname(m_parts)
+lim_txt(x, s, u) = sprintf('%.4g %s', s * x, u)
+
+if (fmt eq 'svg') {
+    set terminal svg size 1000,560 enhanced font 'sans,11' background '#ffffff'
+} else {
+    set terminal pngcairo size 1000,560 enhanced font 'sans,10'
+}
+ext = '.'.fmt
+
+# ---- the panels, each a macro-free block used by the single plots and the overview ----
+# tip: desired, achievable reference and every mass (motor_step: the masses, tip clamped)
+set output outdir.'/tip'.ext
+set title ttl.(step ? ': motor and masses (tip clamped)' : ': tip position')
+set ylabel 'angle ['.ua.']'
+if (step) {
+    plot trace using 't_s':(sa * column('theta_m_rad')) with lines lw 2 lc rgb '#d62728' title 'motor θ_m', \
+         for [i = 1:n] '' using 't_s':(sa * column(col(i))) with lines lw (i == n ? 2 : 1) \
+         title (i == n ? sprintf('tip θ_%d (clamped)', i) : sprintf('mass %d θ_%d', i, i))
+} else {
+    plot trace using 't_s':(sa * column('theta_ref_rad')) with lines lw 2 dt 2 lc rgb '#555555' title 'desired P_p', \
+         ''    using 't_s':(sa * column('theta_nr_rad')) with lines lw 1 lc rgb '#1f77b4' title 'reference θ_{nr}', \
+         for [i = 1:n - 1] '' using 't_s':(sa * column(col(i))) with lines lw 1 dt 4 title sprintf('mass %d θ_%d', i, i), \
+         ''    using 't_s':(sa * column('tip_rad')) with lines lw 2 lc rgb '#d62728' title sprintf('tip θ_%d', n)
+}
+
+# tracking error on its own scale
+set output outdir.'/error'.ext
+set title ttl.(step ? ': motor error' : ': tracking error')
+set ylabel 'error ['.ue.']'
+if (step) {
+    plot trace using 't_s':(se * (column('theta_m_rad') - column('theta_mr_rad'))) with lines lw 2 lc rgb '#d62728' title 'θ_m − θ_{mr}'
+} else {
+    plot trace using 't_s':(se * (column('tip_rad') - column('theta_nr_rad'))) with lines lw 2 lc rgb '#d62728' title 'tip − θ_{nr}', \
+         ''    using 't_s':(se * (column('tip_rad') - column('theta_ref_rad'))) with lines lw 1 lc rgb '#555555' title 'tip − desired P_p'
+}
+
+# motor angle and its reference
+set output outdir.'/motor'.ext
+set title ttl.': motor angle'
+set ylabel 'angle ['.ua.']'
+if (step) {
+    plot trace using 't_s':(sa * column('theta_mr_rad')) with steps lw 1 lc rgb '#1f77b4' title 'reference θ_{mr}', \
+         ''    using 't_s':(sa * column('theta_m_rad')) with lines lw 2 lc rgb '#d62728' title 'motor θ_m'
+} else {
+    plot trace using 't_s':(sa * column('theta_mr_rad')) with steps lw 1 lc rgb '#1f77b4' title 'reference θ_{mr}', \
+         ''    using 't_s':(sa * column('theta_m_rad')) with lines lw 2 lc rgb '#d62728' title 'motor θ_m', \
+         ''    using 't_s':(sa * column('tip_rad')) with lines lw 1 lc rgb '#555555' title 'tip θ_n'
+}
+
+# current with the amplifier limit
+set output outdir.'/current'.ext
+set title ttl.': motor current'
 set ylabel 'current [A]'
-plot trace using 't_s':'current_cmd_A' with steps lw 1 title 'commanded', \
-     ''    using 't_s':'current_A' with steps lw 2 title 'applied (saturated)', \
-     ''    using 't_s':'i_comp_A' with steps lw 1 title 'compensation i_c'
+plot trace using 't_s':'current_cmd_A' with steps lw 1 lc rgb '#1f77b4' title 'commanded', \
+     ''    using 't_s':'current_A' with steps lw 2 lc rgb '#d62728' title 'applied (saturated)', \
+     ''    using 't_s':'i_comp_A' with steps lw 1 lc rgb '#2ca02c' title 'compensation i_c', \
+     (ilim == ilim ? ilim : NaN) with lines dt 3 lw 1.5 lc rgb '#000000' title (ilim == ilim ? sprintf('±current limit %.3g A', ilim) : ''), \
+     (ilim == ilim ? -ilim : NaN) with lines dt 3 lw 1.5 lc rgb '#000000' notitle
 
-set output outdir.'/deflection.png'
-set title title.': deflection {/Symbol q}_m - {/Symbol q}_n'
-set ylabel 'deflection [mrad]'
-plot trace using 't_s':(ms('deflection_rad')) with lines lw 2 title 'deflection'
+# deflection with the beam's limit and the design's prediction
+set output outdir.'/deflection'.ext
+set title ttl.': deflection θ_m − θ_n'
+set ylabel 'deflection ['.ud.']'
+plot trace using 't_s':(sd * column('deflection_rad')) with lines lw 2 lc rgb '#d62728' title 'θ_m − θ_n', \
+     (dlim == dlim ? sd * dlim : NaN) with lines dt 3 lw 1.5 lc rgb '#000000' title (dlim == dlim ? '±beam limit '.lim_txt(dlim, sd, ud) : ''), \
+     (dlim == dlim ? -sd * dlim : NaN) with lines dt 3 lw 1.5 lc rgb '#000000' notitle, \
+     (ddes == ddes ? sd * ddes : NaN) with lines dt 2 lw 1 lc rgb '#1f77b4' title (ddes == ddes ? '±design deflection '.lim_txt(ddes, sd, ud) : ''), \
+     (ddes == ddes ? -sd * ddes : NaN) with lines dt 2 lw 1 lc rgb '#1f77b4' notitle
 
-set terminal pngcairo size 1000,900 enhanced font 'sans,9'
-set output outdir.'/overview.png'
-set multiplot layout 2,2 title title
-set title 'tip'; set ylabel 'mrad'
-plot trace using 't_s':(ms('theta_ref_rad')) with lines dt 2 title 'desired', '' using 't_s':(ms('tip_rad')) with lines lw 2 title 'tip'
+# what the outer loop commands: feedforward and feedback parts of θmr
+set output outdir.'/parts'.ext
+if (step) {
+    set title ttl.': inner loop, commanded current and its compensation part i_c'
+    set ylabel 'current [A]'
+    plot trace using 't_s':'current_cmd_A' with steps lw 1 lc rgb '#1f77b4' title 'commanded', \
+         ''    using 't_s':'i_comp_A' with steps lw 2 lc rgb '#2ca02c' title 'compensation i_c'
+} else {
+    set title ttl.': outer loop output θ_{mr} = feedforward + feedback'
+    set ylabel 'angle ['.up.']'
+    plot trace using 't_s':(sp * column('feedforward_rad')) with lines lw 2 lc rgb '#1f77b4' title 'feedforward', \
+         ''    using 't_s':(sp * column('feedback_rad')) with lines lw 2 lc rgb '#d62728' title 'feedback'
+}
+
+# overview: the six panels on one page
+unset output
+if (fmt eq 'svg') {
+    set terminal svg size 1100,1150 enhanced font 'sans,10' background '#ffffff'
+} else {
+    set terminal pngcairo size 1100,1150 enhanced font 'sans,9'
+}
+set output outdir.'/overview'.ext
+set multiplot layout 3,2 title ttl.'   (time axes in s)'
+set key below horizontal samplen 2
+unset xlabel
+set title (step ? 'motor and masses (tip clamped)' : 'tip')
+set ylabel ua
+if (step) {
+    plot trace using 't_s':(sa * column('theta_m_rad')) with lines lw 2 lc rgb '#d62728' title 'θ_m', \
+         for [i = 1:n] '' using 't_s':(sa * column(col(i))) with lines lw (i == n ? 2 : 1) \
+         title (i == n ? 'tip (clamped)' : sprintf('θ_%d', i))
+} else {
+    plot trace using 't_s':(sa * column('theta_ref_rad')) with lines lw 2 dt 2 lc rgb '#555555' title 'desired', \
+         ''    using 't_s':(sa * column('theta_nr_rad')) with lines lw 1 lc rgb '#1f77b4' title 'θ_{nr}', \
+         for [i = 1:n - 1] '' using 't_s':(sa * column(col(i))) with lines lw 1 dt 4 title sprintf('θ_%d', i), \
+         ''    using 't_s':(sa * column('tip_rad')) with lines lw 2 lc rgb '#d62728' title 'tip'
+}
+set title (step ? 'motor error' : 'tracking error')
+set ylabel ue
+if (step) {
+    plot trace using 't_s':(se * (column('theta_m_rad') - column('theta_mr_rad'))) with lines lw 2 lc rgb '#d62728' title 'θ_m − θ_{mr}'
+} else {
+    plot trace using 't_s':(se * (column('tip_rad') - column('theta_nr_rad'))) with lines lw 2 lc rgb '#d62728' title 'tip − θ_{nr}', \
+         ''    using 't_s':(se * (column('tip_rad') - column('theta_ref_rad'))) with lines lw 1 lc rgb '#555555' title 'tip − desired'
+}
 set title 'motor'
-plot trace using 't_s':(ms('theta_mr_rad')) with steps title '{/Symbol q}_{mr}', '' using 't_s':(ms('theta_m_rad')) with lines lw 2 title '{/Symbol q}_m'
-set title 'current'; set ylabel 'A'
-plot trace using 't_s':'current_A' with steps lw 2 title 'applied'
-set title 'deflection'; set ylabel 'mrad'
-plot trace using 't_s':(ms('deflection_rad')) with lines lw 2 title '{/Symbol q}_m - {/Symbol q}_n'
+set ylabel ua
+plot trace using 't_s':(sa * column('theta_mr_rad')) with steps lw 1 lc rgb '#1f77b4' title 'θ_{mr}', \
+     ''    using 't_s':(sa * column('theta_m_rad')) with lines lw 2 lc rgb '#d62728' title 'θ_m'
+set title 'current'
+set ylabel 'A'
+plot trace using 't_s':'current_A' with steps lw 2 lc rgb '#d62728' title 'applied', \
+     (ilim == ilim ? ilim : NaN) with lines dt 3 lw 1.5 lc rgb '#000000' title (ilim == ilim ? '±limit' : ''), \
+     (ilim == ilim ? -ilim : NaN) with lines dt 3 lw 1.5 lc rgb '#000000' notitle
+set title 'deflection θ_m − θ_n'
+set ylabel ud
+plot trace using 't_s':(sd * column('deflection_rad')) with lines lw 2 lc rgb '#d62728' title 'θ_m − θ_n', \
+     (dlim == dlim ? sd * dlim : NaN) with lines dt 3 lw 1.5 lc rgb '#000000' title (dlim == dlim ? '±beam limit' : ''), \
+     (dlim == dlim ? -sd * dlim : NaN) with lines dt 3 lw 1.5 lc rgb '#000000' notitle, \
+     (ddes == ddes ? sd * ddes : NaN) with lines dt 2 lw 1 lc rgb '#1f77b4' title (ddes == ddes ? '±design' : ''), \
+     (ddes == ddes ? -sd * ddes : NaN) with lines dt 2 lw 1 lc rgb '#1f77b4' notitle
+if (step) {
+    set title 'compensation i_c'
+    set ylabel 'A'
+    plot trace using 't_s':'current_cmd_A' with steps lw 1 lc rgb '#1f77b4' title 'commanded', \
+         ''    using 't_s':'i_comp_A' with steps lw 2 lc rgb '#2ca02c' title 'i_c'
+} else {
+    set title 'θ_{mr} parts'
+    set ylabel up
+    plot trace using 't_s':(sp * column('feedforward_rad')) with lines lw 2 lc rgb '#1f77b4' title 'feedforward', \
+         ''    using 't_s':(sp * column('feedback_rad')) with lines lw 2 lc rgb '#d62728' title 'feedback'
+}
 unset multiplot
+unset output

@@ -210,6 +210,26 @@ static void fa__kv(FILE *f, const char *k, double v, const char *unit_comment)
     fprintf(f, "%s = %.6g%s%s\n", k, v, unit_comment ? "   ; " : "", unit_comment ? unit_comment : "");
 }
 
+/* What the experiment was and its limits, for readers of the summary such as plot-trace. */
+static void fa__write_context(FILE *f, const fa_config *c, const fa_controllers *ctl)
+{
+    static const char *const traj[] = {"parabolic", "quasi_parabolic", "step"};
+    fprintf(f, "n_masses = %d\n", c->beam_B.n);
+    if (c->exp_kind == FA_EXP_MOTOR_STEP) {
+        fa__kv(f, "step_amplitude_rad", c->step_amplitude, "rad, the motor reference step");
+        fa__kv(f, "step_time_s", c->step_time, "s");
+    } else {
+        fprintf(f, "trajectory = %s\n", c->traj_kind >= 0 && c->traj_kind <= 2 ? traj[c->traj_kind] : "?");
+        fa__kv(f, "move_start_rad", c->traj_start, "rad");
+        fa__kv(f, "move_end_rad", c->traj_end, "rad");
+        fa__kv(f, "move_t0_s", c->traj_t0, "s, the move starts");
+        if (isfinite(ctl->design_deflection))
+            fa__kv(f, "design_deflection_rad", ctl->design_deflection, "rad, peak |theta_m - tip| the design predicts for the move");
+    }
+    fa__kv(f, "current_limit_A", c->motor_current_limit, "A, amplifier saturation");
+    fa__kv(f, "deflection_limit_rad", c->rig_max_deflection, "rad, the beam's limit ([rig] max_deflection)");
+}
+
 void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl, const fa_metrics *m)
 {
     fprintf(f, "; flexarm-run summary (times from the start of the move or step; -1 = did not settle)\n");
@@ -221,6 +241,7 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
     free(esc);
     fa__kv(f, "inner_period_s", c->inner_period, "s");
     fa__kv(f, "outer_period_s", c->outer_period, "s");
+    fa__write_context(f, c, ctl);
     if (c->exp_kind == FA_EXP_MOTOR_STEP) {
         fa__kv(f, "motor_settling_time_1pct_s", m->motor_settling_1pct, "s, within 1 % of the step");
         fa__kv(f, "motor_settling_time_5pct_s", m->motor_settling_5pct, "s, within 5 % of the step");
@@ -506,6 +527,14 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     if (fa_controllers_set_move(ctl, ctl->acceleration, ctl->acc_dd) != FA_OK) {
         free(d);
         return fa_config_error_at(c, "trajectory", "end", err, errlen, "[trajectory] invalid move"), -1;
+    }
+    ctl->design_deflection = NAN;
+    if (c->exp_kind == FA_EXP_TIP_TRAJECTORY && c->traj_end != c->traj_start) {
+        double dist = fabs(c->traj_end - c->traj_start);
+        if (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC)
+            ctl->design_deflection = fa_design_qparabola_peak_deflection(d, dist, ctl->acceleration, ctl->acc_dd);
+        else if (c->traj_kind == FA_TRAJ_PARABOLIC)
+            ctl->design_deflection = fa_design_parabola_peak_deflection(d, dist, ctl->acceleration);
     }
     if (c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
         double t_end = c->traj_t0 + fa_controllers_trajectory_duration(ctl);

@@ -34,6 +34,7 @@ typedef struct {
     fa_qparabola_coeffs qparabola;
     double traj_t0, traj_start, traj_end;
     double acceleration;             /* the move's acceleration [rad/s^2] (given or from max_deflection) */
+    double design_deflection;        /* peak |θm − θn| the design predicts for the move [rad]; NAN: none */
     double acc_dd;                   /* quasi-parabola: bound on d^2(acc)/dt^2 [rad/s^4] */
     int outer_ratio;                 /* outer period / inner period */
     int n_masses;
