@@ -12,17 +12,19 @@
 #define FA_CLI_MAX_FAULTS 16
 
 typedef struct {
-    const char *config, *out, *emit_header, *device;
+    const char *config, *out, *emit_header, *device, *json;
+    const char *id_modes, *id_friction, *id_step;   /* identify: the traces */
     const char *sets[FA_CLI_MAX_SETS];
     const char *faults[FA_CLI_MAX_FAULTS];
-    int n_sets, n_faults, quiet, man, pty, lockstep, list_keys;
+    int n_sets, n_faults, quiet, man, pty, lockstep, list_keys, cmsis;
 } fa_cli_args;
 
 /* what a subcommand accepts (fa_cli_parse_common's `allowed`) */
 enum {
     FA_OPT_CONFIG = 1u << 0, FA_OPT_OUT = 1u << 1, FA_OPT_SET = 1u << 2, FA_OPT_QUIET = 1u << 3,
     FA_OPT_EMIT_HEADER = 1u << 4, FA_OPT_DEVICE = 1u << 5, FA_OPT_MAN = 1u << 6, FA_OPT_PTY = 1u << 7,
-    FA_OPT_LOCKSTEP = 1u << 8, FA_OPT_FAULT = 1u << 9, FA_OPT_LIST_KEYS = 1u << 10
+    FA_OPT_LOCKSTEP = 1u << 8, FA_OPT_FAULT = 1u << 9, FA_OPT_LIST_KEYS = 1u << 10,
+    FA_OPT_JSON = 1u << 11, FA_OPT_CMSIS = 1u << 12, FA_OPT_IDENTIFY = 1u << 13
 };
 
 /* Parse a subcommand's words (those after its name) with getopt_long; an option outside
@@ -46,6 +48,7 @@ int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */
 int fa_cli_config_doc(int argc, char **argv); /* cli/run_cmd.c */
 int fa_cli_design(int argc, char **argv);     /* cli/design_cmd.c */
 int fa_cli_analyze(int argc, char **argv);    /* cli/analyze_cmd.c */
+int fa_cli_identify(int argc, char **argv);   /* cli/identify_cmd.c */
 int fa_cli_virtual_rig(int argc, char **argv); /* cli/rig_cmd.c */
 
 /* one subcommand of main.c's table */

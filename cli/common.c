@@ -46,6 +46,9 @@ static const struct option fa__long_opts[] = {
     {"quiet", no_argument, NULL, 'q'},             {"man", no_argument, NULL, 'm'},
     {"pty", no_argument, NULL, 'p'},               {"lockstep", no_argument, NULL, 'l'},
     {"fault", required_argument, NULL, 'f'},       {"list-keys", no_argument, NULL, 'k'},
+    {"json", required_argument, NULL, 'j'},        {"cmsis", no_argument, NULL, 'c'},
+    {"modes", required_argument, NULL, 'M'},       {"friction", required_argument, NULL, 'F'},
+    {"current-step", required_argument, NULL, 'C'},
     {NULL, 0, NULL, 0},
 };
 
@@ -62,6 +65,9 @@ static unsigned fa__opt_bit(int c)
     case 'l': return FA_OPT_LOCKSTEP;
     case 'f': return FA_OPT_FAULT;
     case 'k': return FA_OPT_LIST_KEYS;
+    case 'j': return FA_OPT_JSON;
+    case 'c': return FA_OPT_CMSIS;
+    case 'M': case 'F': case 'C': return FA_OPT_IDENTIFY;
     default: return 0;
     }
 }
@@ -111,6 +117,11 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
         case 'p': a->pty = 1; break;
         case 'l': a->lockstep = 1; break;
         case 'k': a->list_keys = 1; break;
+        case 'j': a->json = optarg; break;
+        case 'c': a->cmsis = 1; break;
+        case 'M': a->id_modes = optarg; break;
+        case 'F': a->id_friction = optarg; break;
+        case 'C': a->id_step = optarg; break;
         case 's':
             if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
             a->sets[a->n_sets++] = optarg;

@@ -11,6 +11,7 @@
 #include "cli.h"
 #include "design/design.h"
 #include "emit/emit.h"
+#include "emit/json.h"
 #include "run/run.h"
 
 static void print_sos(FILE *f, const char *name, const fa_sos_coeffs *c)
@@ -103,6 +104,31 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
     fa_sizing_print(f, c, &ctl->sizing);
 }
 
+/* design --json FILE (- = stdout): with the loop's eigenvalues and margins when it is modelled */
+static int write_json(const fa_cli_args *a, const fa_config *cfg, const fa_arm *arm, const fa_design *d,
+                      const fa_controllers *ctl)
+{
+    char err[1024];
+    int to_stdout = !strcmp(a->json, "-");
+    fa_loop_model *lm = malloc(sizeof *lm);
+    if (lm && fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err)) { free(lm); lm = NULL; }
+    FILE *f = to_stdout ? stdout : fopen(a->json, "w");
+    if (!f) {
+        fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", a->json, strerror(errno));
+        free(lm);
+        return 1;
+    }
+    int e = fa_design_write_json(cfg, arm, d, ctl, lm, f);
+    if ((to_stdout ? fflush(f) : fclose(f)) || e) {
+        fprintf(stderr, "flexarm-run: error: writing %s failed\n", a->json);
+        free(lm);
+        return 1;
+    }
+    free(lm);
+    if (!a->quiet && !to_stdout) printf("\nwrote %s\n", a->json);
+    return 0;
+}
+
 int fa_cli_design(int argc, char **argv)
 {
     fa_cli_args a;
@@ -113,7 +139,12 @@ int fa_cli_design(int argc, char **argv)
     char err[1024];
     int rc = 0;
     if (!cfg || !d) { free(cfg); free(d); return 1; }
-    if ((rc = fa_cli_parse_common(argc, argv, "design", FA_OPT_CONFIG | FA_OPT_EMIT_HEADER | FA_OPT_SET | FA_OPT_QUIET, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
+    if ((rc = fa_cli_parse_common(argc, argv, "design", FA_OPT_CONFIG | FA_OPT_EMIT_HEADER | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_JSON | FA_OPT_CMSIS, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
+    if (a.cmsis && !a.emit_header) {
+        fprintf(stderr, "flexarm-run: error: --cmsis needs --emit-header FILE\n");
+        rc = 2;
+        goto out;
+    }
     fa_config_arm(cfg, &arm);
     if (fa_config_design(cfg, &arm, d, err, sizeof err) || fa_controllers_build(cfg, &arm, &ctl, err, sizeof err) ||
         fa_sizing_predict(cfg, &arm, d, &ctl, err, sizeof err)) {
@@ -121,6 +152,7 @@ int fa_cli_design(int argc, char **argv)
         rc = 2;
         goto out;
     }
+    if (a.json && !strcmp(a.json, "-")) a.quiet = 1;   /* stdout carries the JSON alone */
     if (!a.quiet) {
         printf("flexarm design of %s\n\n", cfg->path);
         fa_design_print(d, stdout);
@@ -139,9 +171,11 @@ int fa_cli_design(int argc, char **argv)
         FILE *f = fopen(a.emit_header, "w");
         if (!f) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", a.emit_header, strerror(errno)); rc = 1; goto out; }
         int e = fa_controllers_emit_header(cfg, &ctl, d, f);
+        if (!e && a.cmsis) e = fa_controllers_emit_cmsis(&ctl, f);
         if (fclose(f) || e) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", a.emit_header); rc = 1; goto out; }
         if (!a.quiet) printf("\nwrote %s\n", a.emit_header);
     }
+    if (a.json && (rc = write_json(&a, cfg, &arm, d, &ctl))) goto out;
 out:
     free(cfg);
     free(d);

@@ -11,9 +11,10 @@ static void usage(FILE *f)
 {
     fprintf(f,
             "usage: flexarm-run [run] CONFIG [--out DIR] [--set section.key=value]... [--quiet]\n"
-            "       flexarm-run design CONFIG [--emit-header FILE] [--set ...] [--quiet]\n"
+            "       flexarm-run design CONFIG [--emit-header FILE [--cmsis]] [--json FILE] [--set ...] [--quiet]\n"
             "       flexarm-run config-doc [--man]\n"
             "       flexarm-run analyze CONFIG [--out DIR] [--set ...] [--quiet]\n"
+            "       flexarm-run identify CONFIG [--modes FILE] [--friction FILE] [--current-step FILE] [--out DIR]\n"
             "       flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--quiet]\n"
             "       flexarm-run virtual-rig CONFIG [--pty | --device PATH] [--lockstep] [--fault KIND[:ARG][@PERIOD]]...\n"
             "       flexarm-run help | version | --help | --version\n"
@@ -27,6 +28,10 @@ static void usage(FILE *f)
             "  design       print the designed transfer functions and controller coefficients;\n"
             "               --emit-header FILE writes them as a C header for the header library\n"
             "  config-doc   print the reference of every config key (Markdown, or man-page roff)\n"
+            "  identify     fit the beam's modes (--modes: a free oscillation, column tip_rad),\n"
+            "               Coulomb and viscous friction (--friction: velocity steps or a slow ramp)\n"
+            "               and K/J (--current-step) from trace CSVs (t_s, theta_m_rad, current_A);\n"
+            "               report, suggested config lines and gnuplot plots in DIR (docs/identify.md)\n"
             "  help         print this text;  version: print the version\n"
             "  analyze      frequency responses, margins, pole-zero maps, §2.2 and §7 comparisons\n"
             "  rig          run the experiment in real time against a rig on a serial port\n"
@@ -42,6 +47,8 @@ static void usage(FILE *f)
             "  --device PATH           serial device (rig, virtual-rig)\n"
             "  --set section.key=value override a config key (repeatable)\n"
             "  --emit-header FILE      write the design as a C header (design)\n"
+            "  --cmsis                 with --emit-header: also the SOS in CMSIS-DSP biquad order and sign\n"
+            "  --json FILE             write the whole design as JSON, - for stdout (design; docs/json.md)\n"
             "  --quiet, -q             print nothing on success\n"
             "  --help, --version\n"
             "\n"
@@ -63,6 +70,7 @@ int main(int argc, char **argv)
         {"run", fa_cli_run},       {"design", fa_cli_design}, {"config-doc", fa_cli_config_doc},
         {"rig", fa_cli_rig},       {"virtual-rig", fa_cli_virtual_rig},
         {"analyze", fa_cli_analyze},
+        {"identify", fa_cli_identify},
     };
     for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
         if (!strcmp(argv[1], commands[k].name)) return commands[k].fn(argc - 2, argv + 2);

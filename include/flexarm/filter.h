@@ -10,6 +10,15 @@
  * (a first-order section has b2 = a2 = 0).  The cascade output is
  * gain * H_1(z) * ... * H_n(z).
  *
+ * Sign convention: a1, a2 are the MATLAB/SciPy denominator coefficients, so a section computes
+ * y[n] = b0 x[n] + b1 x[n-1] + b2 x[n-2] - a1 y[n-1] - a2 y[n-2] (SciPy's sos row is
+ * [b0 b1 b2 1 a1 a2]).  CMSIS-DSP's arm_biquad_cascade_df2T_f32 instead ADDS +a1 y[n-1] + a2
+ * y[n-2] and takes {b0, b1, b2, a1, a2} per stage with no cascade gain: its coefficients are
+ * {g b0, g b1, g b2, -a1, -a2} for the first stage (g = gain) and {b0, b1, b2, -a1, -a2} for
+ * the others.  `flexarm-run design CONFIG --emit-header FILE --cmsis` writes the run's
+ * cascades (inner a(z), b(z), scheme 1 R(z), scheme 2 C(z)R2(z)) that way too (flexarm_cmsis_* arrays, FLEXARM_CMSIS_*_STAGES), checked against a
+ * reference of the CMSIS loop in tests/test_cmsis.c.
+ *
  * Non-finite input: the step returns the last good output and leaves the state
  * untouched, so one NaN from a sensor cannot poison the filter; `bad_inputs`
  * counts such samples for the caller's fault handling.

@@ -14,4 +14,9 @@
 
 int fa_controllers_emit_header(const fa_config *cfg, const fa_controllers *ctl, const fa_design *d, FILE *f);
 
+/* `--emit-header FILE --cmsis` (src/emit/cmsis.c): every SOS cascade of the run again as
+ * float arrays for CMSIS-DSP arm_biquad_cascade_df2T_f32, {b0, b1, b2, -a1, -a2} per stage,
+ * the cascade gain folded into the first stage's b (convention: include/flexarm/filter.h). */
+int fa_controllers_emit_cmsis(const fa_controllers *ctl, FILE *f);
+
 #endif

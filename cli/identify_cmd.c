@@ -1,0 +1,264 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* flexarm-run identify CONFIG [--modes FILE] [--friction FILE] [--current-step FILE] [--out DIR]:
+ * fit the arm's modes, friction and K/J from measured CSV traces (src/identify), write a report,
+ * suggested config lines and gnuplot plots of fit against data. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cli.h"
+#include "design/design.h"
+#include "identify/identify.h"
+#include "run/run.h"
+
+typedef struct {
+    int n;
+    double *t, *a, *b;   /* time and up to two columns */
+} fa__series;
+
+static void fa__series_free(fa__series *s) { free(s->t); free(s->a); free(s->b); memset(s, 0, sizeof *s); }
+
+/* Read columns t_s and ca (and cb) of a CSV with a header line (a flexarm trace.csv, or any
+ * CSV with these column names).  0, or 2 with a FILE:LINE message. */
+static int fa__read_csv(const char *path, const char *ca, const char *cb, fa__series *s)
+{
+    FILE *f = fopen(path, "r");
+    char line[8192];
+    int it = -1, ia = -1, ib = -1, cap = 0, lineno = 1;
+    memset(s, 0, sizeof *s);
+    if (!f) { fprintf(stderr, "%s: error: cannot read: %s\n", path, strerror(errno)); return 2; }
+    if (!fgets(line, sizeof line, f)) { fprintf(stderr, "%s: error: empty file\n", path); fclose(f); return 2; }
+    {
+        int col = 0;
+        for (char *tok = strtok(line, ",\r\n"); tok; tok = strtok(NULL, ",\r\n"), col++) {
+            if (!strcmp(tok, "t_s")) it = col;
+            if (!strcmp(tok, ca)) ia = col;
+            if (cb && !strcmp(tok, cb)) ib = col;
+        }
+    }
+    if (it < 0 || ia < 0 || (cb && ib < 0)) {
+        fprintf(stderr, "%s:1: error: needs the columns t_s, %s%s%s (a flexarm trace.csv header)\n", path, ca, cb ? ", " : "",
+                cb ? cb : "");
+        fclose(f);
+        return 2;
+    }
+    while (fgets(line, sizeof line, f)) {
+        double v[64];
+        int col = 0;
+        char *p = line, *end;
+        lineno++;
+        if (line[0] == '\n' || line[0] == '#') continue;
+        while (col < 64) {
+            v[col++] = strtod(p, &end);
+            if (end == p) { col = -1; break; }
+            p = end;
+            if (*p != ',') break;
+            p++;
+        }
+        if (col < 0 || col <= it || col <= ia || (cb && col <= ib) || !isfinite(v[it]) || !isfinite(v[ia]) || (cb && !isfinite(v[ib]))) {
+            fprintf(stderr, "%s:%d: error: not a row of numbers\n", path, lineno);
+            fclose(f);
+            fa__series_free(s);
+            return 2;
+        }
+        if (s->n == cap) {
+            cap = cap ? 2 * cap : 4096;
+            double *nt = realloc(s->t, sizeof(double) * (size_t)cap), *na = realloc(s->a, sizeof(double) * (size_t)cap),
+                   *nb = realloc(s->b, sizeof(double) * (size_t)cap);
+            if (nt) s->t = nt;
+            if (na) s->a = na;
+            if (nb) s->b = nb;
+            if (!nt || !na || !nb) { fprintf(stderr, "%s: error: out of memory\n", path); fclose(f); fa__series_free(s); return 1; }
+        }
+        s->t[s->n] = v[it];
+        s->a[s->n] = v[ia];
+        s->b[s->n] = cb ? v[ib] : 0.0;
+        s->n++;
+    }
+    fclose(f);
+    return 0;
+}
+
+/* t, data, fit for gnuplot */
+static int fa__write_dat(const char *dir, const char *name, const fa__series *s, const double *data, const double *fit)
+{
+    char path[FA_NAME_MAX * 2];
+    snprintf(path, sizeof path, "%s/%s.dat", dir, name);
+    FILE *f = fopen(path, "w");
+    if (!f) return -1;
+    fprintf(f, "# t_s data fit\n");
+    for (int i = 0; i < s->n; i++) fprintf(f, "%.9g %.12g %.12g\n", s->t[i], data[i], fit[i]);
+    return fclose(f);
+}
+
+int fa_cli_identify(int argc, char **argv)
+{
+    fa_cli_args a;
+    fa_config *cfg = malloc(sizeof *cfg);
+    fa_design *d = malloc(sizeof *d);
+    fa_arm arm;
+    char dir[FA_NAME_MAX * 2], path[FA_NAME_MAX * 3], err[512];
+    int rc = 0, have_d = 0;
+    double coulomb_A = 0.0;
+    FILE *rep = NULL, *ini = NULL, *gp = NULL;
+    if (!cfg || !d) { free(cfg); free(d); return 1; }
+    if ((rc = fa_cli_parse_common(argc, argv, "identify", FA_OPT_CONFIG | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_IDENTIFY, &a)) ||
+        (rc = fa_cli_load(&a, cfg)))
+        goto out;
+    if (!a.id_modes && !a.id_friction && !a.id_step) {
+        fprintf(stderr, "flexarm-run: error: identify needs --modes FILE, --friction FILE or --current-step FILE\n");
+        rc = 2;
+        goto out;
+    }
+    fa_config_arm(cfg, &arm);
+    have_d = fa_config_design(cfg, &arm, d, err, sizeof err) == 0;
+    if (a.out) snprintf(dir, sizeof dir, "%s", a.out);
+    else snprintf(dir, sizeof dir, "out/%s/identify", cfg->name);
+    if (fa_cli_mkdir_p(dir)) { fprintf(stderr, "flexarm-run: error: cannot create %s: %s\n", dir, strerror(errno)); rc = 1; goto out; }
+    snprintf(path, sizeof path, "%s/identify.txt", dir);
+    rep = fopen(path, "w");
+    snprintf(path, sizeof path, "%s/identify.ini", dir);
+    ini = fopen(path, "w");
+    snprintf(path, sizeof path, "%s/identify.gp", dir);
+    gp = fopen(path, "w");
+    if (!rep || !ini || !gp) { fprintf(stderr, "flexarm-run: error: cannot write in %s\n", dir); rc = 1; goto out; }
+    fprintf(rep, "flexarm identify for %s\n", cfg->path);
+    fprintf(ini, "; flexarm-run identify: fitted values for %s (SI); merge into the config by hand\n", cfg->name);
+    fprintf(gp, "# gnuplot script of flexarm-run identify: fit against data\nset terminal pngcairo size 900,500 noenhanced\n"
+                "set grid\nset key outside right top\n");
+
+    if (a.id_friction) {
+        fa__series s;
+        fa_friction_fit f;
+        if ((rc = fa__read_csv(a.id_friction, "theta_m_rad", "current_A", &s))) goto out;
+        if (fa_identify_friction(s.t, s.a, s.b, s.n, &f, err, sizeof err)) {
+            fprintf(stderr, "%s: error: %s\n", a.id_friction, err);
+            fa__series_free(&s);
+            rc = 1;
+            goto out;
+        }
+        coulomb_A = 0.5 * (f.coulomb_pos_A + f.coulomb_neg_A);
+        double K = cfg->motor_K;
+        fprintf(rep, "\nFriction (%s, %d samples in motion at a constant current, residual %.3g A):\n", a.id_friction, f.n_used, f.rms);
+        fprintf(rep, "  Coulomb  +%.6g A / -%.6g A  = %.6g / %.6g N m with K = %g N m/A   (config: %.6g / %.6g N m)\n",
+                f.coulomb_pos_A, f.coulomb_neg_A, K * f.coulomb_pos_A, K * f.coulomb_neg_A, K, cfg->coulomb_pos, cfg->coulomb_neg);
+        fprintf(rep, "  viscous  %.6g A s/rad = %.6g N m s/rad   (config: V + viscous = %.6g)\n", f.viscous_A, K * f.viscous_A,
+                cfg->motor_V + cfg->friction_viscous);
+        fprintf(rep, "  inertia  %.6g A s^2/rad: K/J = %.6g rad/(A s^2)   (config: %.6g)\n", f.inertia_A,
+                f.inertia_A > 0 ? 1.0 / f.inertia_A : NAN, cfg->motor_K / cfg->motor_J);
+        fprintf(ini, "[friction]\ncoulomb_pos = %.6g\ncoulomb_neg = %.6g\n[motor]\nV = %.6g\n", K * f.coulomb_pos_A,
+                K * f.coulomb_neg_A, K * f.viscous_A);
+        /* the model's current along the trace: the plot compares it with the measured one */
+        {
+            double *w = calloc((size_t)s.n, sizeof(double)), *fit = calloc((size_t)s.n, sizeof(double));
+            for (int i = 1; i + 1 < s.n && w && fit; i++) w[i] = (s.a[i + 1] - s.a[i - 1]) / (s.t[i + 1] - s.t[i - 1]);
+            for (int i = 2; i + 2 < s.n && w && fit; i++) {
+                double acc = (w[i + 1] - w[i - 1]) / (s.t[i + 1] - s.t[i - 1]);
+                fit[i] = (w[i] > 0 ? f.coulomb_pos_A : w[i] < 0 ? -f.coulomb_neg_A : 0.0) + f.viscous_A * w[i] + f.inertia_A * acc;
+            }
+            if (w && fit) fa__write_dat(dir, "friction", &s, s.b, fit);
+            free(w);
+            free(fit);
+        }
+        fprintf(gp, "set output 'friction.png'\nset title 'friction: measured current and the fitted model'\nset xlabel 't [s]'\n"
+                    "set ylabel 'current [A]'\nplot 'friction.dat' u 1:2 w l t 'measured', '' u 1:3 w l t 'fit: F/K sign(w) + (V/K) w + (J/K) dw/dt'\n");
+        fa__series_free(&s);
+    }
+    if (a.id_step) {
+        fa__series s;
+        fa_step_fit f;
+        if ((rc = fa__read_csv(a.id_step, "theta_m_rad", "current_A", &s))) goto out;
+        if (!a.id_friction) coulomb_A = 0.5 * (cfg->coulomb_pos + cfg->coulomb_neg) / cfg->motor_K;
+        if (fa_identify_current_step(s.t, s.a, s.b, s.n, coulomb_A, &f, err, sizeof err)) {
+            fprintf(stderr, "%s: error: %s\n", a.id_step, err);
+            fa__series_free(&s);
+            rc = 1;
+            goto out;
+        }
+        fprintf(rep, "\nCurrent step (%s: %.6g A, Coulomb %.6g A %s, residual %.3g rad):\n", a.id_step, f.i0, coulomb_A,
+                a.id_friction ? "from the friction fit" : "from the config", f.rms);
+        fprintf(rep, "  K/J = %.6g rad/(A s^2)   (config: %.6g)\n  V/J = %.6g 1/s   (config: %.6g)\n", f.K_over_J,
+                cfg->motor_K / cfg->motor_J, f.V_over_J, (cfg->motor_V + cfg->friction_viscous) / cfg->motor_J);
+        fprintf(rep, "  with K = %g N m/A: J = %.6g kg m^2, V = %.6g N m s/rad\n", cfg->motor_K, cfg->motor_K / f.K_over_J,
+                cfg->motor_K / f.K_over_J * f.V_over_J);
+        fprintf(ini, "[motor]\nJ = %.6g\n; V from the step: %.6g\n", cfg->motor_K / f.K_over_J, cfg->motor_K / f.K_over_J * f.V_over_J);
+        double *fit = malloc(sizeof(double) * (size_t)s.n);
+        if (fit) {
+            for (int i = 0; i < s.n; i++) fit[i] = fa_step_eval(&f, s.t[i]);
+            fa__write_dat(dir, "current_step", &s, s.a, fit);
+            free(fit);
+        }
+        fprintf(gp, "set output 'current_step.png'\nset title 'current step: motor angle and the fitted first-order motor'\n"
+                    "set xlabel 't [s]'\nset ylabel 'motor angle [rad]'\n"
+                    "plot 'current_step.dat' u 1:2 w p pt 7 ps 0.3 t 'measured', '' u 1:3 w l t 'fit'\n");
+        fa__series_free(&s);
+    }
+    if (a.id_modes) {
+        fa__series s;
+        fa_modes_fit f;
+        int n = fa_config_n_masses(cfg);
+        if ((rc = fa__read_csv(a.id_modes, "tip_rad", NULL, &s))) goto out;
+        if (fa_identify_modes(s.t, s.a, s.n, n, &f, err, sizeof err)) {
+            fprintf(stderr, "%s: error: %s\n", a.id_modes, err);
+            fa__series_free(&s);
+            rc = 1;
+            goto out;
+        }
+        fprintf(rep, "\nModes of the beam (%s, tip, %d mode%s, residual %.3g rad of %.3g rad RMS):\n", a.id_modes, n, n > 1 ? "s" : "",
+                f.rms, f.rms_data);
+        for (int k = 0; k < n; k++) {
+            fprintf(rep, "  omega_%d = %.6g rad/s (%.5g Hz), damping ratio %.4g   (FFT start %.5g rad/s", k + 1, f.omega[k],
+                    f.omega[k] / (2 * M_PI), f.zeta[k], f.omega_fft[k]);
+            if (have_d && k < d->n_modes) fprintf(rep, "; config: %.6g rad/s, %.4g", d->omega[k], d->zeta[k]);
+            fprintf(rep, ")\n");
+        }
+        if (n == 1) {
+            double w2 = f.omega[0] * f.omega[0];
+            fprintf(ini, "[beam]\nmodel = transfer_function\nnum = %.6g\nden = 1 %.6g %.6g\n", w2, 2 * f.zeta[0] * f.omega[0], w2);
+        } else {
+            fprintf(ini, "; beam modes [rad/s]:");
+            for (int k = 0; k < n; k++) fprintf(ini, " %.6g (zeta %.4g)", f.omega[k], f.zeta[k]);
+            fprintf(ini, "\n");
+        }
+        double *fit = malloc(sizeof(double) * (size_t)s.n);
+        if (fit) {
+            for (int i = 0; i < s.n; i++) fit[i] = fa_modes_eval(&f, s.t[i]);
+            fa__write_dat(dir, "modes", &s, s.a, fit);
+            free(fit);
+        }
+        fprintf(gp, "set output 'modes.png'\nset title 'free oscillation: tip angle and the fitted modes'\nset xlabel 't [s]'\n"
+                    "set ylabel 'tip angle [rad]'\nplot 'modes.dat' u 1:2 w p pt 7 ps 0.3 t 'measured', '' u 1:3 w l t 'fit'\n");
+        fa__series_free(&s);
+    }
+out:
+    if (rep && fclose(rep)) rc = rc ? rc : 1;
+    if (ini && fclose(ini)) rc = rc ? rc : 1;
+    if (gp && fclose(gp)) rc = rc ? rc : 1;
+    if (rc == 0) {
+        snprintf(path, sizeof path, "%s/identify.txt", dir);
+        if (!a.quiet) {
+            FILE *f = fopen(path, "r");
+            int ch;
+            while (f && (ch = fgetc(f)) != EOF) putchar(ch);
+            if (f) fclose(f);
+        }
+        /* the PNGs, when gnuplot is there: the directory goes to the shell as $1, quoted */
+        char q[FA_NAME_MAX * 8], sh[FA_NAME_MAX * 9];
+        size_t k = 0;
+        for (const char *p = dir; *p && k + 5 < sizeof q; p++) {
+            if (*p == '\'') { memcpy(q + k, "'\\''", 4); k += 4; }
+            else q[k++] = *p;
+        }
+        q[k] = '\0';
+        snprintf(sh, sizeof sh, "sh -c 'command -v gnuplot >/dev/null 2>&1 && cd \"$1\" && gnuplot identify.gp' sh '%s'", q);
+        int st = system(sh);
+        if (!a.quiet)
+            printf("\nwrote %s/: identify.txt, identify.ini, the fits as .dat, identify.gp%s\n", dir,
+                   st == 0 ? " and its PNGs" : " (no PNGs: gnuplot is not installed)");
+    }
+    free(cfg);
+    free(d);
+    return rc;
+}
