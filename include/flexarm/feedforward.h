@@ -62,6 +62,7 @@ typedef struct {
 typedef struct {
     fa_real x[FLEXARM_FF_MAX_STATE];
     long k;                        /* steps since reset */
+    int next;                      /* first breakpoint not yet entered (they are in time order) */
     fa_real top;                   /* p^(m), tracked from the jumps */
     fa_real y_last;
     unsigned long bad_inputs;
@@ -100,49 +101,79 @@ static inline int fa__traj_sample_finite(const fa_traj_sample *p)
            fa__is_finite(p->jerk) && fa__is_finite(p->snap);
 }
 
-/* sum_{k < order} c_k p^(k) + c_order top */
-static inline fa_real fa__ff_poly(const fa_feedforward_coeffs *c, const fa_traj_sample *p, fa_real top)
+/* the sample's derivatives as an array (pos, vel, acc, jerk, snap) */
+static inline void fa__traj_derivs(const fa_traj_sample *p, fa_real d[FLEXARM_FF_NPOLY])
 {
-    fa_real y = FA_R(0.0);
-    int k, m = c->order < FLEXARM_FF_NPOLY ? c->order : FLEXARM_FF_NPOLY;
-    for (k = m - 1; k >= 0; k--) y += c->c[k] * fa__traj_deriv(p, k);
-    if (m < FLEXARM_FF_NPOLY) y += c->c[m] * top;
-    return y;
+    d[0] = p->pos; d[1] = p->vel; d[2] = p->acc; d[3] = p->jerk; d[4] = p->snap;
+}
+
+/* sum_{k < order} c_k p^(k) + c_order top (the Taylor coefficients above the order are 0) */
+static inline fa_real fa__ff_poly(const fa_feedforward_coeffs *c, const fa_real d[FLEXARM_FF_NPOLY], fa_real top)
+{
+    fa_real e[FLEXARM_FF_NPOLY];
+    e[0] = d[0]; e[1] = d[1]; e[2] = d[2]; e[3] = d[3]; e[4] = d[4];
+    if (c->order < FLEXARM_FF_NPOLY) e[c->order] = top;
+    return c->c[0] * e[0] + c->c[1] * e[1] + c->c[2] * e[2] + c->c[3] * e[3] + c->c[4] * e[4];
 }
 
 /* Seed the state for the trajectory sample p0 held at rest, at step 0 of the schedule. */
 static inline void fa_feedforward_reset(const fa_feedforward_coeffs *c, fa_feedforward_state *s,
                                         const fa_traj_sample *p0)
 {
+    fa_real d[FLEXARM_FF_NPOLY];
     int i;
     for (i = 0; i < FLEXARM_FF_MAX_STATE; i++) s->x[i] = FA_R(0.0);
     s->k = 0;
+    s->next = 0;
     s->top = FA_R(0.0);
-    s->y_last = fa__traj_sample_finite(p0) ? fa__ff_poly(c, p0, s->top) : FA_R(0.0);
+    fa__traj_derivs(p0, d);
+    s->y_last = fa__traj_sample_finite(p0) ? fa__ff_poly(c, d, s->top) : FA_R(0.0);
     s->bad_inputs = 0;
 }
 
-static inline fa_real fa_feedforward_step(const fa_feedforward_coeffs *c, fa_feedforward_state *s,
-                                          const fa_traj_sample *p)
+/* One step of the remainder: enter this step's breakpoints, read r = C x, advance x. */
+static inline fa_real fa__ff_remainder(const fa_feedforward_coeffs *c, fa_feedforward_state *s)
 {
     fa_real r = FA_R(0.0), xn[FLEXARM_FF_MAX_STATE];
-    int b, i, j, n = c->n_state;
-    for (b = 0; b < c->n_events; b++)
-        if (s->k == c->event_k[b]) {
-            s->top += c->event_jump[b];
-            for (i = 0; i < n; i++) s->x[i] += c->event_x[b][i];
-        }
-    for (i = 0; i < n; i++) r += c->out[i] * s->x[i];
+    int i, j, n = c->n_state;
+    while (s->next < c->n_events && c->event_k[s->next] <= s->k) {
+        const fa_real *w = c->event_x[s->next];
+        s->top += c->event_jump[s->next];
+        for (i = 0; i < n; i++) s->x[i] += w[i];
+        s->next++;
+    }
     for (i = 0; i < n; i++) {
         fa_real acc = FA_R(0.0);
+        r += c->out[i] * s->x[i];
         for (j = 0; j < n; j++) acc += c->phi[i][j] * s->x[j];
         xn[i] = acc;
     }
     for (i = 0; i < n; i++) s->x[i] = xn[i];
     s->k++;
-    if (!fa__traj_sample_finite(p)) { s->bad_inputs++; return s->y_last; }
-    s->y_last = fa__ff_poly(c, p, s->top) + r;
+    return r;
+}
+
+/* One step from the sample's derivatives d, which the caller has checked finite
+ * (fa_outer_step checks a sample once for all its blocks). */
+static inline fa_real fa_feedforward_step_derivs(const fa_feedforward_coeffs *c, fa_feedforward_state *s,
+                                                 const fa_real d[FLEXARM_FF_NPOLY])
+{
+    fa_real r = fa__ff_remainder(c, s);
+    s->y_last = fa__ff_poly(c, d, s->top) + r;
     return s->y_last;
+}
+
+static inline fa_real fa_feedforward_step(const fa_feedforward_coeffs *c, fa_feedforward_state *s,
+                                          const fa_traj_sample *p)
+{
+    fa_real d[FLEXARM_FF_NPOLY];
+    if (!fa__traj_sample_finite(p)) {   /* keep time: the remainder does not depend on the sample */
+        (void)fa__ff_remainder(c, s);
+        s->bad_inputs++;
+        return s->y_last;
+    }
+    fa__traj_derivs(p, d);
+    return fa_feedforward_step_derivs(c, s, d);
 }
 
 /* The tip reference filter θnr = f̂(s) P_p (eq. 45) is the same block with f̂'s

@@ -70,21 +70,29 @@ static inline void fa_outer_reset(const fa_outer_coeffs *c, fa_outer_state *s, c
 }
 
 /* One outer period: returns θmr [rad] (also in s->theta_mr, with s->theta_nr, ff, fb). */
+/* one trajectory-fed block: the sample was checked once (ok) for all of them */
+static inline fa_real fa__outer_block(const fa_feedforward_coeffs *c, fa_feedforward_state *s, const fa_traj_sample *p,
+                                      const fa_real *d, int ok)
+{
+    return ok ? fa_feedforward_step_derivs(c, s, d) : fa_feedforward_step(c, s, p);
+}
+
 static inline fa_real fa_outer_step(const fa_outer_coeffs *c, fa_outer_state *s, const fa_traj_sample *p,
                                     const fa_real *theta)
 {
-    int i, n = c->n_masses;
-    fa_real tip = theta[n - 1];
+    int i, n = c->n_masses, ok = fa__traj_sample_finite(p);
+    fa_real tip = theta[n - 1], d[FLEXARM_FF_NPOLY];
+    fa__traj_derivs(p, d);
     /* scheme 3 takes θnr from its mass references below: no tip filter there */
-    if (c->scheme != 3) s->theta_nr = c->use_tip_filter ? fa_tip_reference_step(&c->tip_filter, &s->tfs, p) : p->pos;
-    s->ff = c->use_feedforward ? fa_feedforward_step(&c->ff, &s->ffs, p) : FA_R(0.0);
+    if (c->scheme != 3) s->theta_nr = c->use_tip_filter ? fa__outer_block(&c->tip_filter, &s->tfs, p, d, ok) : p->pos;
+    s->ff = c->use_feedforward ? fa__outer_block(&c->ff, &s->ffs, p, d, ok) : FA_R(0.0);
     if (c->scheme == 2) {
         if (c->scheme2_ff_minus_ref) s->ff -= s->theta_nr;
         s->theta_mr = fa_scheme2_step(&c->scheme2, &s->s2, s->ff, s->theta_nr, tip);
         s->fb = s->s2.feedback;
     } else if (c->scheme == 3) {
         fa_real thr[FLEXARM_MAX_MASSES];
-        for (i = 0; i < n; i++) thr[i] = fa_feedforward_step(&c->mass_ref[i], &s->mrs[i], p);
+        for (i = 0; i < n; i++) thr[i] = fa__outer_block(&c->mass_ref[i], &s->mrs[i], p, d, ok);
         s->theta_nr = thr[n - 1];   /* Υ_n = 1: the tip reference is f̂ P_p */
         s->fb = fa_state_feedback_step(&c->state_fb, &s->sfs, thr, theta);
         s->theta_mr = s->ff + s->fb;

@@ -267,6 +267,7 @@ int fa_feedforward_schedule(fa_feedforward_coeffs *rt, const fa_rat *rem, double
         double kb = ceil(t_b[b] / T - 1e-9);
         if (kb > (double)LONG_MAX / 2) return -1;
         double theta = fmax(0.0, kb * T - t_b[b]);
+        if (b > 0 && (long)kb < rt->event_k[b - 1]) return -1;   /* the block enters them in time order */
         rt->event_k[b] = (long)kb;
         rt->event_jump[b] = jump[b];
         for (int j = 0; j < FLEXARM_FF_MAX_STATE; j++) rt->event_x[b][j] = 0.0;
