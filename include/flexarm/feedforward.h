@@ -62,7 +62,7 @@ typedef struct {
 typedef struct {
     fa_real x[FLEXARM_FF_MAX_STATE];
     long k;                        /* steps since reset */
-    int next;                      /* first breakpoint not yet entered (they are in time order) */
+    unsigned next;                 /* first breakpoint not yet entered (they are in time order) */
     fa_real top;                   /* p^(m), tracked from the jumps */
     fa_real y_last;
     unsigned long bad_inputs;
@@ -124,7 +124,7 @@ static inline void fa_feedforward_reset(const fa_feedforward_coeffs *c, fa_feedf
     int i;
     for (i = 0; i < FLEXARM_FF_MAX_STATE; i++) s->x[i] = FA_R(0.0);
     s->k = 0;
-    s->next = 0;
+    s->next = 0u;
     s->top = FA_R(0.0);
     fa__traj_derivs(p0, d);
     s->y_last = fa__traj_sample_finite(p0) ? fa__ff_poly(c, d, s->top) : FA_R(0.0);
@@ -136,7 +136,7 @@ static inline fa_real fa__ff_remainder(const fa_feedforward_coeffs *c, fa_feedfo
 {
     fa_real r = FA_R(0.0), xn[FLEXARM_FF_MAX_STATE];
     int i, j, n = c->n_state;
-    while (s->next < c->n_events && c->event_k[s->next] <= s->k) {
+    while (s->next < (unsigned)c->n_events && s->next < FLEXARM_FF_MAX_EVENTS && c->event_k[s->next] <= s->k) {
         const fa_real *w = c->event_x[s->next];
         s->top += c->event_jump[s->next];
         for (i = 0; i < n; i++) s->x[i] += w[i];
