@@ -227,7 +227,7 @@ static void fa__write_context(FILE *f, const fa_config *c, const fa_controllers 
             fa__kv(f, "design_deflection_rad", ctl->design_deflection, "rad, peak |theta_m - tip| the design predicts for the move");
     }
     fa__kv(f, "current_limit_A", c->motor_current_limit, "A, amplifier saturation");
-    fa__kv(f, "deflection_limit_rad", c->rig_max_deflection, "rad, the beam's limit ([rig] max_deflection)");
+    /* deflection_limit_rad ([beam] max_deflection) is written once, with the verdicts */
 }
 
 void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl, const fa_metrics *m)
