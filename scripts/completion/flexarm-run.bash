@@ -15,7 +15,7 @@ _flexarm_run()
     for ((i = 1; i < COMP_CWORD; i++)); do
         w=${COMP_WORDS[i]}
         case $w in
-            run|design|analyze|config-doc|rig|virtual-rig|help|version) cmd=$w; break ;;
+            run|design|analyze|identify|config-doc|rig|virtual-rig|help|version) cmd=$w; break ;;
             -*) ;;
             *) cmd=run; break ;;   # flexarm-run CONFIG: run
         esac
@@ -30,6 +30,12 @@ _flexarm_run()
             return 0 ;;
         --out)
             COMPREPLY=($(compgen -d -- "$cur")); return 0 ;;
+        --json)
+            COMPREPLY=(- $(compgen -f -X '!*.json' -- "$cur") $(compgen -d -S / -- "$cur"))
+            compopt -o nospace 2>/dev/null; return 0 ;;
+        --modes|--friction|--current-step)
+            COMPREPLY=($(compgen -f -X '!*.csv' -- "$cur") $(compgen -d -S / -- "$cur"))
+            compopt -o nospace 2>/dev/null; return 0 ;;
         --device)
             COMPREPLY=($(compgen -f -- "${cur:-/dev/tty}")); return 0 ;;
         --emit-header)
@@ -40,9 +46,10 @@ _flexarm_run()
             compopt -o nospace 2>/dev/null; return 0 ;;
     esac
     case $cmd in
-        "") opts="run design analyze config-doc rig virtual-rig help version --help --version" ;;
+        "") opts="run design analyze identify config-doc rig virtual-rig help version --help --version" ;;
         run) opts="--out --set --quiet --device" ;;
-        design) opts="--emit-header --set --quiet" ;;
+        design) opts="--emit-header --cmsis --json --set --quiet" ;;
+        identify) opts="--modes --friction --current-step --out --set --quiet" ;;
         analyze) opts="--out --set --quiet" ;;
         config-doc) opts="--man" ;;
         rig) opts="--device --out --set --quiet" ;;
