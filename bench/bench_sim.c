@@ -1,13 +1,15 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* bench_sim - simulation speed: simulated seconds per wall-clock second of a whole run
- * (controllers + RK4 plant + metrics, as `flexarm-run` does it) for one config, with the
- * trace off and with the trace written to a file in /tmp.
+ * (controllers + plant + metrics, as `flexarm-run` does it) for one config: the exact
+ * plant and the RK4 plant (the config's substeps) with the trace off, run alternately in
+ * the same process, and the exact plant with the trace written to a file in /tmp.
  *
- * Usage: bench_sim [--config FILE] [--duration S] [--runs R] [--set SECTION.KEY=VALUE]...
- * Defaults: data/single_mass_scheme1.ini (scheme 1, 10 RK4 substeps per 3 ms period),
- * 1000 simulated seconds, best of 3 runs.  Lines starting with "@ " are for
+ * Usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--set SECTION.KEY=VALUE]...
+ * Defaults: data/single_mass_scheme1.ini (scheme 1; RK4 with its 10 substeps per 3 ms
+ * period), 1000 simulated seconds, best of 3 runs.  Lines starting with "@ " are for
  * scripts/run-bench's summary.
  */
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -26,7 +28,7 @@ static double now_s(void)
 }
 
 /* Wall time [s] of one fa_run (simulator set-up excluded), or a negative value on failure. */
-static double time_run(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, FILE *trace)
+static double time_run(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, FILE *trace, int method)
 {
     fa_sim sim;
     fa_sim_opts so;
@@ -37,6 +39,7 @@ static double time_run(const fa_config *cfg, const fa_arm *arm, const fa_control
     double t0, dt;
     int rc;
     fa_config_sim_opts(cfg, &so);
+    so.method = method;
     if (fa_sim_init(&sim, arm, &so, err, sizeof err) != 0) {
         fprintf(stderr, "bench_sim: %s\n", err);
         return -1.0;
@@ -58,11 +61,53 @@ static double time_run(const fa_config *cfg, const fa_arm *arm, const fa_control
     return dt;
 }
 
+/* The plant alone: the recorded current sequence of a closed-loop run replayed open loop
+ * into a fresh simulator; wall time [s], or negative on failure. */
+static double time_plant(const fa_arm *arm, const fa_sim_opts *so0, int method, const double *cur, long n, double *sink)
+{
+    fa_sim sim;
+    fa_sim_opts so = *so0;
+    char err[1024];
+    double t0, dt;
+    so.method = method;
+    if (fa_sim_init(&sim, arm, &so, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return -1.0; }
+    t0 = now_s();
+    for (long k = 0; k < n; k++) fa_sim_step(&sim, cur[k]);
+    dt = now_s() - t0;
+    *sink += sim.theta_m;
+    fa_sim_free(&sim);
+    return dt;
+}
+
+/* The closed loop's current sequence on the exact plant. */
+static double *record_currents(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, long n)
+{
+    fa_sim sim;
+    fa_sim_opts so;
+    fa_runner rn;
+    fa_sample smp;
+    fa_trace_row row;
+    char err[1024];
+    double *cur = malloc(sizeof(double) * (size_t)n);
+    if (!cur) return NULL;
+    fa_config_sim_opts(cfg, &so);
+    so.method = FA_SIM_EXACT;
+    if (fa_sim_init(&sim, arm, &so, err, sizeof err) != 0) { free(cur); return NULL; }
+    for (long k = 0; k < n; k++) {
+        fa_sim_measure(&sim, &smp);
+        if (k == 0) fa_runner_init(&rn, cfg, ctl, &smp);
+        cur[k] = fa_runner_step(&rn, &smp, &row);
+        fa_sim_step(&sim, cur[k]);
+    }
+    fa_sim_free(&sim);
+    return cur;
+}
+
 int main(int argc, char **argv)
 {
     const char *cfg_path = "data/single_mass_scheme1.ini";
-    double duration = 1000.0, best_off = -1.0, best_on = -1.0;
-    int runs = 3, i, r, fd;
+    double duration = 1000.0, best_off = -1.0, best_on = -1.0, best_rk4 = -1.0;
+    int runs = 3, i, r, fd, trace_off_only = 0;
     char set_duration[64], trace_path[] = "/tmp/flexarm-bench-trace-XXXXXX.csv";
     const char *sets[17];
     int n_sets = 1;
@@ -76,9 +121,10 @@ int main(int argc, char **argv)
         if (!strcmp(argv[i], "--config") && i + 1 < argc) cfg_path = argv[++i];
         else if (!strcmp(argv[i], "--duration") && i + 1 < argc) duration = atof(argv[++i]);
         else if (!strcmp(argv[i], "--runs") && i + 1 < argc) runs = atoi(argv[++i]);
+        else if (!strcmp(argv[i], "--trace-off-only")) trace_off_only = 1;
         else if (!strcmp(argv[i], "--set") && i + 1 < argc && n_sets < 17) sets[n_sets++] = argv[++i];
         else {
-            fprintf(stderr, "usage: bench_sim [--config FILE] [--duration S] [--runs R] [--set SECTION.KEY=VALUE]...\n");
+            fprintf(stderr, "usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--set SECTION.KEY=VALUE]...\n");
             return 2;
         }
     }
@@ -94,30 +140,66 @@ int main(int argc, char **argv)
     if (fd < 0) { perror("bench_sim: mkstemps"); return 2; }
     close(fd);
     for (r = 0; r < runs; r++) {
-        double dt_off, dt_on;
+        double dt_off, dt_on = 0.0, dt_rk4;
         FILE *f;
-        dt_off = time_run(&cfg, &arm, &ctl, NULL);
-        f = fopen(trace_path, "w");
-        if (!f) { perror("bench_sim: trace file"); remove(trace_path); return 2; }
-        dt_on = time_run(&cfg, &arm, &ctl, f);
-        trace_bytes = ftell(f);
-        fclose(f);
-        if (dt_off < 0.0 || dt_on < 0.0) { remove(trace_path); return 1; }
+        dt_off = time_run(&cfg, &arm, &ctl, NULL, FA_SIM_EXACT);
+        dt_rk4 = time_run(&cfg, &arm, &ctl, NULL, FA_SIM_RK4);
+        if (!trace_off_only) {
+            f = fopen(trace_path, "w");
+            if (!f) { perror("bench_sim: trace file"); remove(trace_path); return 2; }
+            dt_on = time_run(&cfg, &arm, &ctl, f, FA_SIM_EXACT);
+            trace_bytes = ftell(f);
+            fclose(f);
+        }
+        if (dt_off < 0.0 || dt_on < 0.0 || dt_rk4 < 0.0) { remove(trace_path); return 1; }
         if (best_off < 0.0 || dt_off < best_off) best_off = dt_off;
+        if (best_rk4 < 0.0 || dt_rk4 < best_rk4) best_rk4 = dt_rk4;
         if (best_on < 0.0 || dt_on < best_on) best_on = dt_on;
     }
     remove(trace_path);
 
-    printf("bench_sim: %s, %.0f simulated s = %ld periods of %.4g s, %d RK4 substeps each, best of %d runs\n",
-           cfg.name, cfg.sim_duration, periods, cfg.inner_period, cfg.sim_substeps, runs);
-    printf("  trace off                   %10.0f x real time  (%8.3f s wall, %6.2f us per period)\n",
+    /* the plant alone, both methods, on the same current sequence */
+    double *cur = record_currents(&cfg, &arm, &ctl, periods), best_pe = -1.0, best_pr = -1.0, sink = 0.0;
+    fa_sim_opts so;
+    if (!cur) { fprintf(stderr, "bench_sim: recording the currents failed\n"); return 1; }
+    fa_config_sim_opts(&cfg, &so);
+    for (r = 0; r < runs; r++) {
+        double pe = time_plant(&arm, &so, FA_SIM_EXACT, cur, periods, &sink);
+        double pr = time_plant(&arm, &so, FA_SIM_RK4, cur, periods, &sink);
+        if (pe < 0.0 || pr < 0.0) { free(cur); return 1; }
+        if (best_pe < 0.0 || pe < best_pe) best_pe = pe;
+        if (best_pr < 0.0 || pr < best_pr) best_pr = pr;
+    }
+    free(cur);
+    if (!isfinite(sink)) return 1;
+
+    printf("bench_sim: %s, %.0f simulated s = %ld periods of %.4g s, best of %d runs\n",
+           cfg.name, cfg.sim_duration, periods, cfg.inner_period, runs);
+    printf("  exact plant, trace off      %10.0f x real time  (%8.3f s wall, %6.3f us per period)\n",
            cfg.sim_duration / best_off, best_off, 1e6 * best_off / (double)periods);
-    printf("  trace on (file in /tmp)     %10.0f x real time  (%8.3f s wall, %6.2f us per period, %.1f MB trace)\n",
-           cfg.sim_duration / best_on, best_on, 1e6 * best_on / (double)periods, (double)trace_bytes / 1e6);
+    printf("  RK4 plant (%3d substeps)    %10.0f x real time  (%8.3f s wall, %6.3f us per period)\n",
+           cfg.sim_substeps, cfg.sim_duration / best_rk4, best_rk4, 1e6 * best_rk4 / (double)periods);
+    printf("  exact / RK4                 %10.1f x\n", best_rk4 / best_off);
+    printf("  plant alone, exact          %10.0f x real time  (%8.3f s wall, %6.3f us per period)\n",
+           cfg.sim_duration / best_pe, best_pe, 1e6 * best_pe / (double)periods);
+    printf("  plant alone, RK4            %10.0f x real time  (%8.3f s wall, %6.3f us per period)\n",
+           cfg.sim_duration / best_pr, best_pr, 1e6 * best_pr / (double)periods);
+    printf("  plant alone, exact / RK4    %10.1f x\n", best_pr / best_pe);
+    printf("@ sim.plant.exact.x %.0f\n", cfg.sim_duration / best_pe);
+    printf("@ sim.plant.rk4.x %.0f\n", cfg.sim_duration / best_pr);
+    printf("@ sim.plant.exact_over_rk4 %.1f\n", best_pr / best_pe);
+    if (!trace_off_only)
+        printf("  exact plant, trace on       %10.0f x real time  (%8.3f s wall, %6.2f us per period, %.1f MB trace in /tmp)\n",
+               cfg.sim_duration / best_on, best_on, 1e6 * best_on / (double)periods, (double)trace_bytes / 1e6);
     printf("@ sim.substeps %d\n", cfg.sim_substeps);
     printf("@ sim.trace_off.x %.0f\n", cfg.sim_duration / best_off);
-    printf("@ sim.trace_on.x %.0f\n", cfg.sim_duration / best_on);
-    printf("@ sim.trace_off.us_per_period %.2f\n", 1e6 * best_off / (double)periods);
-    printf("@ sim.trace_on.us_per_period %.2f\n", 1e6 * best_on / (double)periods);
+    printf("@ sim.rk4.x %.0f\n", cfg.sim_duration / best_rk4);
+    printf("@ sim.exact_over_rk4 %.1f\n", best_rk4 / best_off);
+    printf("@ sim.trace_off.us_per_period %.3f\n", 1e6 * best_off / (double)periods);
+    printf("@ sim.rk4.us_per_period %.3f\n", 1e6 * best_rk4 / (double)periods);
+    if (!trace_off_only) {
+        printf("@ sim.trace_on.x %.0f\n", cfg.sim_duration / best_on);
+        printf("@ sim.trace_on.us_per_period %.2f\n", 1e6 * best_on / (double)periods);
+    }
     return 0;
 }

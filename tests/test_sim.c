@@ -200,6 +200,7 @@ static void run_both_paths(const char *cfg_path, const char *const *sets, int n_
     fa_config_arm(&cfg, &arm);
     ck_assert_int_eq(fa_controllers_build(&cfg, &arm, &ctl, err, sizeof err), 0);
     fa_config_sim_opts(&cfg, &so);
+    so.method = FA_SIM_RK4;
     ck_assert_int_eq(fa_sim_init(&a, &arm, &so, err, sizeof err), 0);
     ck_assert_int_eq(fa_sim_init(&b, &arm, &so, err, sizeof err), 0);
     b.closed_form = 0;

@@ -252,8 +252,10 @@ static const fa_key fa_keys[] = {
     {"sensors", "seed", KT_ULONG, OFF(seed), "1", R_ANY, 0, INF, NULL, NULL, "Seed of the noise generator."},
 
     {"sim", "duration", KT_REAL, OFF(sim_duration), "1.0", R_GT, 0, 3600, "s", NULL, "Simulated time."},
+    {"sim", "method", KT_ENUM, OFF(sim_method), "exact", R_ANY, 0, INF, NULL, "exact|rk4",
+     "Plant integrator: exact (matrix exponential between located stick/slip events) or rk4 (fixed-step reference)."},
     {"sim", "substeps", KT_INT, OFF(sim_substeps), "10", R_GE, 1, 10000, NULL,
-     NULL, "RK4 steps per inner period."},
+     NULL, "RK4 steps per inner period (method = rk4)."},
 
     {"rig", "device", KT_STRING, OFF(rig_device), "/dev/ttyACM0", R_ANY, 0, INF, NULL,
      NULL, "Serial device of the rig (USB CDC or UART), or a pseudo-terminal of the virtual rig."},

@@ -113,6 +113,7 @@ typedef struct {
     unsigned long seed;
     /* [sim] */
     double sim_duration;
+    int sim_method;                /* FA_SIM_EXACT / FA_SIM_RK4 (sim/sim.h) */
     int sim_substeps;
     /* [rig] */
     char rig_device[FA_NAME_MAX];

@@ -577,3 +577,26 @@ int fa_tf_to_sos(const double *b, int nb, const double *a, int na, fa_sos_coeffs
     if (nz < 0 || np < 0) return -1;
     return fa_zpk_to_sos(zr, nz, pr, np, b[delay] / a[0], delay, out);
 }
+
+int fa_c2d_ss_zoh(int n, int m, const double *A, const double *B, double T, double *Phi, double *Gamma)
+{
+    if (n < 1 || m < 0 || !(T > 0.0)) return -1;
+    size_t N = (size_t)(n + m);
+    gsl_matrix *Aug = gsl_matrix_calloc(N, N), *E = gsl_matrix_alloc(N, N);
+    int st = -1;
+    if (Aug && E) {
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++) gsl_matrix_set(Aug, (size_t)i, (size_t)j, A[i * n + j] * T);
+            for (int j = 0; j < m; j++) gsl_matrix_set(Aug, (size_t)i, (size_t)(n + j), B[i * m + j] * T);
+        }
+        st = fa__expm(Aug, E);
+        if (!st)
+            for (int i = 0; i < n; i++) {
+                for (int j = 0; j < n; j++) Phi[i * n + j] = gsl_matrix_get(E, (size_t)i, (size_t)j);
+                for (int j = 0; j < m; j++) Gamma[i * m + j] = gsl_matrix_get(E, (size_t)i, (size_t)(n + j));
+            }
+    }
+    if (Aug) gsl_matrix_free(Aug);
+    if (E) gsl_matrix_free(E);
+    return st;
+}

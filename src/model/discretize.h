@@ -53,6 +53,12 @@ int fa_inner_loop_ztf(double K_over_J, double V_over_J, const double *a, int na,
 int fa_inner_loop_ztf_iir(double K_over_J, double V_over_J, const fa_ztf *a, const fa_ztf *b, double T,
                           int delay, fa_ztf *M);
 
+/* Exact zero-order-hold equivalent of the state space x' = A x + B u (n states, m inputs;
+ * row-major, contiguous): x+ = Phi x + Gamma u over T, by the augmented matrix exponential
+ * exp([A B; 0 0] T) (the same exponential as the transfer-function holds above).  Phi is
+ * n x n, Gamma n x m.  Returns 0, or -1 on bad input or numerical failure. */
+int fa_c2d_ss_zoh(int n, int m, const double *A, const double *B, double T, double *Phi, double *Gamma);
+
 /* Operations on z^-1 transfer functions. */
 fa_ztf fa_ztf_mul(const fa_ztf *x, const fa_ztf *y);
 /* G(z) at a complex z (not z^-1). */

@@ -17,6 +17,7 @@ void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
     memset(o, 0, sizeof *o);
     o->T = cfg->inner_period;
     o->substeps = cfg->sim_substeps;
+    o->method = cfg->sim_method;
     o->delay = cfg->inner_delay;
     o->clamp_tip = cfg->exp_kind == FA_EXP_MOTOR_STEP && cfg->clamp_tip;
     o->encoder_cpr = cfg->encoder_cpr;

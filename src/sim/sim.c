@@ -3,11 +3,15 @@
 #include "sim/sim.h"
 #include "model/damping.h"
 
+#include <gsl/gsl_complex_math.h>
+#include <gsl/gsl_eigen.h>
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_randist.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+
+#include "model/discretize.h"
 
 /* Solve M x = rhs for a row-major matrix with row stride FA_MAX_MASSES. */
 static int fa__solve(int n, const double *M, const double *rhs, double *x)
@@ -134,6 +138,88 @@ static void fa__rk4_closed_form(fa_sim *s, double h, int stuck)
     }
 }
 
+/* The exact method's matrices: the generators Az (sliding) and Azs (stuck) over
+ * z = (x, u), their exponentials over a period and over a search step, and the rows of
+ * the event functions' derivatives. */
+static int fa__exact_init(fa_sim *s)
+{
+    enum { NX = FA_SIM_NX, NZ = FA_SIM_NX + 1 };
+    int n = s->n, nx = s->nx, nz = nx + 1;
+    double A[NX * NX], As[NX * NX], b[NX], zero[NX], P[NX * NX], G[NX];
+    memset(s->Az, 0, sizeof s->Az);
+    s->Az[0][1] = 1.0;
+    for (int j = 0; j < nx; j++) s->Az[1][j] = s->drive_row[j] * s->inv_J;
+    s->Az[1][nx] = s->inv_J;
+    for (int r = 0; r < n; r++) {
+        s->Az[2 + r][2 + n + r] = 1.0;
+        for (int j = 0; j < nx; j++) s->Az[2 + n + r][j] = s->acc_rows[r][j];
+    }
+    if (s->clamp_tip)
+        for (int j = 0; j < nz; j++) { s->Az[1 + n][j] = 0.0; s->Az[1 + 2 * n][j] = 0.0; }
+    memcpy(s->Azs, s->Az, sizeof s->Az);
+    for (int j = 0; j < nz; j++) { s->Azs[0][j] = 0.0; s->Azs[1][j] = 0.0; }
+    for (int i = 0; i < nx; i++) {
+        for (int j = 0; j < nx; j++) { A[i * nx + j] = s->Az[i][j]; As[i * nx + j] = s->Azs[i][j]; }
+        b[i] = s->Az[i][nx];
+        zero[i] = 0.0;
+    }
+    /* spectral radius of the sliding and stuck dynamics sets the step of the event search */
+    double rho = 0.0;
+    {
+        gsl_matrix *m = gsl_matrix_alloc((size_t)nx, (size_t)nx);
+        gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)nx);
+        gsl_eigen_nonsymm_workspace *w = gsl_eigen_nonsymm_alloc((size_t)nx);
+        if (!m || !ev || !w) rho = -1.0;
+        for (int pass = 0; pass < 2 && rho >= 0.0; pass++) {
+            for (int i = 0; i < nx; i++)
+                for (int j = 0; j < nx; j++) gsl_matrix_set(m, (size_t)i, (size_t)j, pass ? As[i * nx + j] : A[i * nx + j]);
+            gsl_error_handler_t *old = gsl_set_error_handler_off();
+            int st = gsl_eigen_nonsymm(m, ev, w);
+            gsl_set_error_handler(old);
+            if (st) { rho = -1.0; break; }
+            for (int i = 0; i < nx; i++) rho = fmax(rho, gsl_complex_abs(gsl_vector_complex_get(ev, (size_t)i)));
+        }
+        if (w) gsl_eigen_nonsymm_free(w);
+        if (ev) gsl_vector_complex_free(ev);
+        if (m) gsl_matrix_free(m);
+        if (rho < 0.0) return -1;
+    }
+    /* a whole period in one step when ρ T <= 1; else search segments with ρ h <= 1 */
+    s->ev_fast = rho * s->T <= 1.0;
+    double ne = ceil(rho * s->T);
+    s->n_ev = ne < 1 ? 1 : ne > 100000 ? 100000 : (int)ne;
+    s->h_ev = s->T / s->n_ev;
+    if (fa_c2d_ss_zoh(nx, 1, A, b, s->T, P, G)) return -1;
+    for (int i = 0; i < nx; i++) { s->Gam[i] = G[i]; for (int j = 0; j < nx; j++) s->Phi[i][j] = P[i * nx + j]; }
+    if (fa_c2d_ss_zoh(nx, 1, As, zero, s->T, P, G)) return -1;
+    for (int i = 0; i < nx; i++) for (int j = 0; j < nx; j++) s->PhiS[i][j] = P[i * nx + j];
+    /* a stuck motor does not move: rows 0 and 1 of the stuck maps exactly (1 0 ...), (0 ...) */
+    for (int j = 0; j < nx; j++) {
+        s->PhiS[0][j] = j == 0 ? 1.0 : 0.0;
+        s->PhiS[1][j] = 0.0;
+    }
+    /* derivative rows: r_{k+1} = r_k M (ω, the drive sliding, the drive stuck) */
+    double r[NZ], t[NZ];
+    for (int pass = 0; pass < 3; pass++) {
+        double (*M)[NZ] = pass == 2 ? s->Azs : s->Az;
+        double *r1 = pass == 0 ? s->w1 : pass == 1 ? s->dd1 : s->d1, *r4 = pass == 0 ? s->w4 : pass == 1 ? s->dd4 : s->d4;
+        memset(r, 0, sizeof r);
+        if (pass) for (int j = 0; j < nx; j++) r[j] = s->drive_row[j];
+        else r[1] = 1.0;
+        for (int k = 1; k <= 4; k++) {
+            for (int j = 0; j < nz; j++) {
+                double a = 0.0;
+                for (int q = 0; q < nz; q++) a += r[q] * M[q][j];
+                t[j] = a;
+            }
+            memcpy(r, t, sizeof r);
+            if (k == 1) memcpy(r1, r, sizeof r);
+            if (k == 4) memcpy(r4, r, sizeof r);
+        }
+    }
+    return 0;
+}
+
 int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, size_t errlen)
 {
     memset(s, 0, sizeof *s);
@@ -193,8 +279,15 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
         }
     }
     s->closed_form = 1;
-    fa__rk4_closed_form(s, s->T / s->substeps, 0);
-    fa__rk4_closed_form(s, s->T / s->substeps, 1);
+    s->method = o->method;
+    if (s->method == FA_SIM_RK4) {
+        if (s->substeps < 1) { snprintf(err, errlen, "simulator: RK4 needs at least one substep"); return -1; }
+        fa__rk4_closed_form(s, s->T / s->substeps, 0);
+        fa__rk4_closed_form(s, s->T / s->substeps, 1);
+    } else if (fa__exact_init(s)) {
+        snprintf(err, errlen, "simulator: the plant's matrix exponential failed");
+        return -1;
+    }
     s->rng = gsl_rng_alloc(gsl_rng_mt19937);
     if (!s->rng) { snprintf(err, errlen, "simulator: out of memory"); return -1; }
     gsl_rng_set(s->rng, o->seed);
@@ -230,9 +323,19 @@ void fa_sim_set_rest(fa_sim *s, double theta_m0)
 #define FA__HOT static inline
 #endif
 
+/* unroll the short fixed-length loops of the specialised step functions */
+#if defined(__clang__)
+#define FA__UNROLL _Pragma("clang loop unroll(full)")
+#elif defined(__GNUC__) && __GNUC__ >= 8
+#define FA__UNROLL _Pragma("GCC unroll 16")
+#else
+#define FA__UNROLL
+#endif
+
 FA__HOT double fa__dot(const double *a, const double *x, int nx)
 {
     double d = 0.0;
+    FA__UNROLL
     for (int k = 0; k < nx; k++) d += a[k] * x[k];
     return d;
 }
@@ -252,7 +355,8 @@ FA__HOT int fa__sticks(const fa_sim *s, const double *x, double drive)
     return fabs(drive) <= lvl;
 }
 
-FA__HOT void fa__deriv(const fa_sim *s, const double *x, double i, double *dx, int n)
+/* cls (may be NULL): the friction at x, +1 for +F_c, -1 for -F_c, 0 static (balancing the drive) */
+FA__HOT void fa__deriv_cls(const fa_sim *s, const double *x, double i, double *dx, int n, int *cls)
 {
     const fa_friction *f = &s->arm.friction;
     int nx = 2 + 2 * n;
@@ -261,7 +365,11 @@ FA__HOT void fa__deriv(const fa_sim *s, const double *x, double i, double *dx, i
         /* inside the window: static friction cancels the drive up to the Coulomb level */
         double lvl = drive >= 0 ? f->coulomb_pos : f->coulomb_neg;
         fr = fabs(drive) <= lvl ? drive : (drive >= 0 ? lvl : -lvl);
-    } else fr = x[1] > 0 ? f->coulomb_pos : -f->coulomb_neg;
+        if (cls) *cls = fabs(drive) <= lvl ? 0 : drive >= 0 ? 1 : -1;
+    } else {
+        fr = x[1] > 0 ? f->coulomb_pos : -f->coulomb_neg;
+        if (cls) *cls = x[1] > 0 ? 1 : -1;
+    }
     dx[0] = x[1];
     dx[1] = (drive - fr) * s->inv_J;
     for (int r = 0; r < n; r++) {
@@ -269,6 +377,11 @@ FA__HOT void fa__deriv(const fa_sim *s, const double *x, double i, double *dx, i
         dx[2 + n + r] = fa__dot(s->acc_rows[r], x, nx);
     }
     if (s->clamp_tip) { dx[1 + n] = 0.0; dx[1 + 2 * n] = 0.0; }
+}
+
+FA__HOT void fa__deriv(const fa_sim *s, const double *x, double i, double *dx, int n)
+{
+    fa__deriv_cls(s, x, i, dx, n, NULL);
 }
 
 FA__HOT void fa__rk4(const fa_sim *s, double *x, double i, double h, int n)
@@ -283,6 +396,43 @@ FA__HOT void fa__rk4(const fa_sim *s, double *x, double i, double h, int n)
     for (int k = 0; k < nx; k++) t[k] = x[k] + h * k3[k];
     fa__deriv(s, t, i, k4, n);
     for (int k = 0; k < nx; k++) x[k] += h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k]);
+}
+
+/* The same step; returns 1 when the four stages saw the same friction. */
+FA__HOT int fa__rk4_cls(const fa_sim *s, double *x, double i, double h, int n)
+{
+    double k1[FA_SIM_NX], k2[FA_SIM_NX], k3[FA_SIM_NX], k4[FA_SIM_NX], t[FA_SIM_NX];
+    int nx = 2 + 2 * n, c1, c2, c3, c4;
+    fa__deriv_cls(s, x, i, k1, n, &c1);
+    for (int k = 0; k < nx; k++) t[k] = x[k] + 0.5 * h * k1[k];
+    fa__deriv_cls(s, t, i, k2, n, &c2);
+    for (int k = 0; k < nx; k++) t[k] = x[k] + 0.5 * h * k2[k];
+    fa__deriv_cls(s, t, i, k3, n, &c3);
+    for (int k = 0; k < nx; k++) t[k] = x[k] + h * k3[k];
+    fa__deriv_cls(s, t, i, k4, n, &c4);
+    for (int k = 0; k < nx; k++) x[k] += h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k]);
+    return c1 == c2 && c2 == c3 && c3 == c4;
+}
+
+/* hold a stuck motor exactly still (no creep inside the window) */
+FA__HOT void fa__hold(const fa_sim *s, double *x, double i, int n)
+{
+    if (fabs(x[1]) < s->arm.friction.stiction_window && fa__sticks(s, x, fa__drive_torque(s, x, i, 2 + 2 * n)))
+        x[1] = 0.0;
+}
+
+/* An RK4 step across a friction switch (its stages see different friction) is only first
+ * order; it is halved, down to h / 2^FA__SPLIT_DEPTH, so the switch costs an error of that
+ * step rather than of the whole substep. */
+#define FA__SPLIT_DEPTH 10
+static void fa__rk4_split(const fa_sim *s, double *x, double i, double h, int n, int depth)
+{
+    double y[FA_SIM_NX];
+    memcpy(y, x, sizeof y);
+    if (fa__rk4_cls(s, y, i, h, n) || depth == 0) { memcpy(x, y, sizeof y); return; }
+    fa__rk4_split(s, x, i, 0.5 * h, n, depth - 1);
+    fa__hold(s, x, i, n);
+    fa__rk4_split(s, x, i, 0.5 * h, n, depth - 1);
 }
 
 /* The closed-form substep, when the Coulomb force is the same at all four RK4 stages (then
@@ -333,15 +483,341 @@ FA__HOT void fa__period(fa_sim *s, double *x, double i, double h, int n)
 {
     for (int k = 0; k < s->substeps; k++) {
         if (s->closed_form && fa__rk4_fast(s, x, i, n)) s->fast_substeps++;
-        else { fa__rk4(s, x, i, h, n); s->slow_substeps++; }
-        /* hold a stuck motor exactly still (no creep inside the window) */
-        if (fabs(x[1]) < s->arm.friction.stiction_window && fa__sticks(s, x, fa__drive_torque(s, x, i, 2 + 2 * n)))
-            x[1] = 0.0;
+        else { fa__rk4_split(s, x, i, h, n, FA__SPLIT_DEPTH); s->slow_substeps++; }
+        fa__hold(s, x, i, n);
     }
 }
 
+/* ---- the exact method ---- */
+
+#define FA__MAX(a, b) ((a) > (b) ? (a) : (b))
+
+/* Friction regimes of the Karnopp law: stuck; Coulomb torque +F_c outside the window
+ * (ω >= w) or inside it (|ω| < w, drive > F_c+); and the same for -F_c. */
+enum { FA__STUCK = 0, FA__POS_OUT = 1, FA__POS_IN = 2, FA__NEG_OUT = -1, FA__NEG_IN = -2 };
+
+/* An event function g = c·(ω or drive torque) + e, >= 0 while the regime holds; on
+ * reaching zero the regime becomes `next` (FA__DECIDE: by the drive, inside the window). */
+#define FA__DECIDE 9
+typedef struct { int drive; double c, e; int next; } fa__ev;
+
+FA__HOT int fa__events_of(const fa_sim *s, int r, fa__ev *ev)
+{
+    const fa_friction *f = &s->arm.friction;
+    double w = f->stiction_window;
+    switch (r) {
+    case FA__STUCK:
+        ev[0] = (fa__ev){1, -1.0, f->coulomb_pos, FA__POS_IN};
+        ev[1] = (fa__ev){1, 1.0, f->coulomb_neg, FA__NEG_IN};
+        return 2;
+    case FA__POS_OUT: ev[0] = (fa__ev){0, 1.0, -w, FA__DECIDE}; return 1;
+    case FA__NEG_OUT: ev[0] = (fa__ev){0, -1.0, -w, FA__DECIDE}; return 1;
+    case FA__POS_IN:
+        ev[0] = (fa__ev){1, 1.0, -f->coulomb_pos, FA__STUCK};
+        ev[1] = (fa__ev){0, -1.0, w, FA__POS_OUT};
+        ev[2] = (fa__ev){0, 1.0, w, FA__NEG_OUT};
+        return 3;
+    default: /* FA__NEG_IN */
+        ev[0] = (fa__ev){1, -1.0, -f->coulomb_neg, FA__STUCK};
+        ev[1] = (fa__ev){0, 1.0, w, FA__NEG_OUT};
+        ev[2] = (fa__ev){0, -1.0, w, FA__POS_OUT};
+        return 3;
+    }
+}
+
+/* Inside the window (or at rest): +F_c or -F_c by the drive, else stuck. */
+FA__HOT int fa__window_regime(const fa_sim *s, double d)
+{
+    if (d > s->arm.friction.coulomb_pos) return FA__POS_IN;
+    if (d < -s->arm.friction.coulomb_neg) return FA__NEG_IN;
+    return FA__STUCK;
+}
+
+/* The regime of a state, as the RK4 reference reads it. */
+FA__HOT int fa__regime(const fa_sim *s, const double *x, double ki, int nx)
+{
+    double w = s->arm.friction.stiction_window;
+    if (x[1] >= w) return FA__POS_OUT;
+    if (x[1] <= -w) return FA__NEG_OUT;
+    return fa__window_regime(s, fa__dot(s->drive_row, x, nx) + ki);
+}
+
+/* The torque input u = K i - F of a sliding regime (0 when stuck). */
+FA__HOT double fa__input(const fa_sim *s, int r, double ki)
+{
+    return r > 0 ? ki - s->arm.friction.coulomb_pos : r < 0 ? ki + s->arm.friction.coulomb_neg : 0.0;
+}
+
+/* The cubic Hermite interpolant of an event function g over [0, L] from its values and
+ * slopes at both ends.  Returns 0 when g ends below zero, 1 when the interpolant stays
+ * above margin inside the step, else 2 with *s_min its interior minimum (a fraction of L)
+ * to check on the exact solution.  An end value near zero is exact: the next step starts
+ * from it. */
+FA__HOT int fa__hermite_clear(double g0, double d0, double g1, double d1, double L, double margin, double *s_min)
+{
+    if (g1 < 0.0) return 0;
+    /* quick exit: h00 + h01 = 1 with both >= 0, and |h10|, |h11| <= 4/27 on [0, 1] */
+    if ((g0 < g1 ? g0 : g1) - (4.0 / 27.0) * L * (fabs(d0) + fabs(d1)) > margin) return 1;
+    double a1 = L * d0, a2 = -3.0 * g0 - 2.0 * L * d0 + 3.0 * g1 - L * d1, a3 = 2.0 * g0 + L * d0 - 2.0 * g1 + L * d1;
+    /* quick exit: both ends above the margin and the interpolant convex or monotone there */
+    double qa = 3.0 * a3, qb = 2.0 * a2, qc = a1, best = HUGE_VAL, sb = 0.0, roots[2];
+    int nr = 0;
+    if (fabs(qa) > 1e-300) {
+        double disc = qb * qb - 4.0 * qa * qc;
+        if (disc >= 0.0) {
+            double sq = sqrt(disc), q = -0.5 * (qb + (qb >= 0 ? sq : -sq));
+            roots[nr++] = q / qa;
+            if (q != 0.0) roots[nr++] = qc / q;
+        }
+    } else if (fabs(qb) > 1e-300) roots[nr++] = -qc / qb;
+    for (int k = 0; k < nr; k++) {
+        double sr = roots[k];
+        if (sr > 0.0 && sr < 1.0) {
+            double p = ((a3 * sr + a2) * sr + a1) * sr + g0;
+            if (p < best) { best = p; sb = sr; }
+        }
+    }
+    if (best < margin) { *s_min = sb; return 2; }
+    return 1;
+}
+
+/* The margin the Hermite interpolant must keep: 4 x its error bound L^4/384 max|g''''|
+ * (from the ends), plus rounding relative to scale. */
+FA__HOT double fa__margin(double L, double q0, double q1, double scale)
+{
+    double L2 = L * L, q = FA__MAX(fabs(q0), fabs(q1));
+    return 4.0 * L2 * L2 / 384.0 * q + 1e-13 * scale;
+}
+
+/* The quantities the event functions are made of, at z: ω and the drive torque, each with
+ * its first and fourth derivative (b[0..2] ω, b[3..5] drive); only those regime r uses. */
+FA__HOT void fa__event_base(const fa_sim *s, int r, const double *z, double ki, double *b, int nx)
+{
+    if (r) {
+        b[0] = z[1];
+        b[1] = fa__dot(s->w1, z, nx + 1);
+        b[2] = fa__dot(s->w4, z, nx + 1);
+        if (r == FA__POS_IN || r == FA__NEG_IN) {   /* outside the window only ω matters */
+            b[3] = fa__dot(s->drive_row, z, nx) + ki;
+            b[4] = fa__dot(s->dd1, z, nx + 1);
+            b[5] = fa__dot(s->dd4, z, nx + 1);
+        }
+    } else {
+        b[3] = fa__dot(s->drive_row, z, nx) + ki;
+        b[4] = fa__dot(s->d1, z, nx);
+        b[5] = fa__dot(s->d4, z, nx);
+    }
+}
+
+/* Event function ev from the base quantities: value g, first derivative d, fourth q. */
+FA__HOT void fa__event_fn(const fa__ev *ev, const double *b, double *g, double *d, double *q)
+{
+    const double *v = ev->drive ? b + 3 : b;
+    *g = ev->c * v[0] + ev->e;
+    *d = ev->c * v[1];
+    *q = ev->c * v[2];
+}
+
+FA__HOT double fa__ev_scale(const fa_sim *s, const fa__ev *ev, double w0, double w1, double d0, double L)
+{
+    const fa_friction *f = &s->arm.friction;
+    double base = ev->drive ? FA__MAX(f->coulomb_pos, f->coulomb_neg) : FA__MAX(FA__MAX(fabs(w0), fabs(w1)), f->stiction_window);
+    return base + fabs(d0) * L;
+}
+
+/* The exact flow of one regime over a segment as its Taylor series z(t) = sum V_k t^k
+ * (V_k = M^k z / k!), summed until the terms over the segment fall below 1e-18 of the
+ * state: exact to rounding, since ρ L <= 1. */
+#define FA__KMAX 60
+typedef struct {
+    int K;
+    double V[FA__KMAX + 1][FA_SIM_NX + 1];
+} fa__series;
+
+FA__HOT void fa__series_build(const fa_sim *s, int r, const double *z, double L, fa__series *S, int nz)
+{
+    enum { NZ = FA_SIM_NX + 1 };
+    const double (*M)[NZ] = r ? (const double (*)[NZ])s->Az : (const double (*)[NZ])s->Azs;
+    int k;
+    double big = 0.0, Lk = 1.0;
+    memcpy(S->V[0], z, sizeof(double) * (size_t)nz);
+    for (int i = 0; i < nz; i++) big = FA__MAX(big, fabs(z[i]));
+    double prev = big;
+    for (k = 1; k <= FA__KMAX; k++) {
+        double mx = 0.0;
+        Lk *= L;
+        double rk = 1.0 / k;
+        FA__UNROLL
+        for (int i = 0; i < nz; i++) {
+            double a = fa__dot(M[i], S->V[k - 1], nz) * rk;
+            S->V[k][i] = a;
+            mx = FA__MAX(mx, fabs(a));
+        }
+        mx *= Lk;
+        big = FA__MAX(big, mx);
+        if (k >= 3 && mx <= 1e-18 * big && prev <= 1e-17 * big) break;
+        prev = mx;
+    }
+    S->K = k > FA__KMAX ? FA__KMAX : k;
+}
+
+FA__HOT void fa__series_state(const fa__series *S, int r, double t, double *out, int nz)
+{
+    memcpy(out, S->V[S->K], sizeof(double) * (size_t)nz);
+    for (int k = S->K - 1; k >= 0; k--) {
+        FA__UNROLL
+        for (int i = 0; i < nz; i++) out[i] = out[i] * t + S->V[k][i];
+    }
+    if (!r) { out[0] = S->V[0][0]; out[1] = 0.0; }
+}
+
+/* Coefficients of event function ev along the series: g(t) = sum cf[k] t^k. */
+static void fa__series_event(const fa_sim *s, const fa__series *S, const fa__ev *ev, double ki, double *cf)
+{
+    int nx = s->nx;
+    for (int k = 0; k <= S->K; k++) cf[k] = ev->c * (ev->drive ? fa__dot(s->drive_row, S->V[k], nx) : S->V[k][1]);
+    cf[0] += ev->c * (ev->drive ? ki : 0.0) + ev->e;
+}
+
+/* g(t) and its first and fourth derivatives from the coefficients */
+static void fa__poly_eval(const double *cf, int K, double t, double *g, double *d, double *q)
+{
+    double v = cf[K], dv = 0.0, qv = 0.0;
+    for (int k = K - 1; k >= 0; k--) v = v * t + cf[k];
+    if (d) { for (int k = K; k >= 1; k--) dv = dv * t + k * cf[k]; *d = dv; }
+    if (q) { for (int k = K; k >= 4; k--) qv = qv * t + (double)k * (k - 1) * (k - 2) * (k - 3) * cf[k]; *q = qv; }
+    *g = v;
+}
+
+/* Checks regime r over the segment [0, L] of series S for an event.  Returns the earliest
+ * located event time in (0, L] with *to the regime after it (on the far side: g < 0,
+ * within FA_SIM_EVENT_TOL of time), or a negative value when there is none. */
+FA__HOT double fa__find_event(const fa_sim *s, int r, const fa__series *S, const double *z1, double L, double ki, int *to,
+                              int nx)
+{
+    fa__ev evs[3];
+    int ne = fa__events_of(s, r, evs);
+    double best = -1.0, cf[FA__KMAX + 1];
+    double b0[6], b1[6];
+    fa__event_base(s, r, S->V[0], ki, b0, nx);
+    fa__event_base(s, r, z1, ki, b1, nx);
+    for (int k = 0; k < ne; k++) {
+        double g0, d0, q0, g1, d1, q1, sm, gb, a = 0.0, b;
+        fa__event_fn(&evs[k], b0, &g0, &d0, &q0);
+        fa__event_fn(&evs[k], b1, &g1, &d1, &q1);
+        int c = fa__hermite_clear(g0, d0, g1, d1, L, fa__margin(L, q0, q1, fa__ev_scale(s, &evs[k], g0, g1, d0, L)), &sm);
+        if (c == 1) continue;
+        fa__series_event(s, S, &evs[k], ki, cf);
+        if (c == 0) { b = L; gb = g1; }
+        else {
+            b = sm * L;
+            if (b <= FA_SIM_EVENT_TOL) continue;
+            fa__poly_eval(cf, S->K, b, &gb, NULL, NULL);
+            if (!(gb < 0.0)) continue;
+        }
+        if (best >= 0.0 && best <= a) continue;
+        /* Illinois regula falsi on [a, b], g(a) >= 0 > g(b); bisection if it stalls */
+        double ga = g0 > 0.0 ? g0 : 0.0;
+        int side = 0;
+        for (int it = 0; it < 200 && b - a > FA_SIM_EVENT_TOL; it++) {
+            double m = ga - gb > 0.0 ? a + (b - a) * ga / (ga - gb) : 0.5 * (a + b);
+            if (!(m > a && m < b) || it >= 60) m = 0.5 * (a + b);
+            double gm;
+            fa__poly_eval(cf, S->K, m, &gm, NULL, NULL);
+            if (gm < 0.0) {
+                b = m; gb = gm;
+                if (side == -1) ga *= 0.5;
+                side = -1;
+            } else {
+                a = m; ga = gm;
+                if (side == 1) gb *= 0.5;
+                side = 1;
+            }
+        }
+        if (best < 0.0 || b < best) { best = b; *to = evs[k].next; }
+    }
+    return best;
+}
+
+/* One period of the exact method; returns 1 if the period was one step (no event near). */
+FA__HOT int fa__exact_period(fa_sim *s, double *x, double i, int n)
+{
+    enum { NZ = FA_SIM_NX + 1 };
+    int nx = 2 + 2 * n;
+    double ki = s->arm.motor.K * i, z[NZ];
+    int r = fa__regime(s, x, ki, nx);
+    memcpy(z, x, sizeof(double) * (size_t)nx);
+    if (r == FA__STUCK) z[1] = 0.0;   /* inside the window with the drive within the level: stuck */
+    z[nx] = fa__input(s, r, ki);
+    if (s->ev_fast) {
+        /* the whole period in one step by its exponential, when no event function can reach zero */
+        double z1[NZ];
+        fa__ev evs[3];
+        int ne = fa__events_of(s, r, evs), clear = 1;
+        if (r) for (int k = 0; k < nx; k++) z1[k] = fa__dot(s->Phi[k], z, nx) + s->Gam[k] * z[nx];
+        else {
+            for (int k = 2; k < nx; k++) z1[k] = fa__dot(s->PhiS[k], z, nx);
+            z1[0] = z[0];
+            z1[1] = 0.0;
+        }
+        z1[nx] = z[nx];
+        double b0[6], b1[6];
+        fa__event_base(s, r, z, ki, b0, nx);
+        fa__event_base(s, r, z1, ki, b1, nx);
+        for (int k = 0; k < ne && clear; k++) {
+            double g0, d0, q0, g1, d1, q1, sm;
+            fa__event_fn(&evs[k], b0, &g0, &d0, &q0);
+            fa__event_fn(&evs[k], b1, &g1, &d1, &q1);
+            clear = fa__hermite_clear(g0, d0, g1, d1, s->T,
+                                      fa__margin(s->T, q0, q1, fa__ev_scale(s, &evs[k], z[1], z1[1], d0, s->T)), &sm) == 1;
+        }
+        if (clear) {
+            memcpy(x, z1, sizeof(double) * (size_t)nx);
+            return 1;
+        }
+    }
+    /* segments to the period's end (or to the next search step when ρ T > 1); locate the
+     * earliest event in each, switch the regime there, go on */
+    fa__series S;
+    double tau = 0.0;
+    int nev = 0;
+    while (s->T - tau > FA_SIM_EVENT_TOL) {
+        double next = s->T;
+        if (!s->ev_fast) {
+            next = (floor(tau / s->h_ev + 1e-9) + 1.0) * s->h_ev;
+            if (next > s->T - 1e-9 * s->h_ev) next = s->T;
+        }
+        double L = next - tau, te = -1.0, z1[NZ];
+        int to = 0;
+        fa__series_build(s, r, z, L, &S, nx + 1);
+        fa__series_state(&S, r, L, z1, nx + 1);
+        if (nev < 1000) te = fa__find_event(s, r, &S, z1, L, ki, &to, nx);
+        else s->event_overflow++;   /* Zeno guard: the period finishes in its regime */
+        if (te < 0.0) {
+            memcpy(z, z1, sizeof z1);
+            tau = next;
+            continue;
+        }
+        fa__series_state(&S, r, te, z, nx + 1);
+        tau += te;
+        if (to == FA__DECIDE) to = fa__window_regime(s, fa__dot(s->drive_row, z, nx) + ki);
+        r = to;
+        if (r == FA__STUCK) z[1] = 0.0;
+        z[nx] = fa__input(s, r, ki);
+        nev++;
+        s->events++;
+    }
+    memcpy(x, z, sizeof(double) * (size_t)nx);
+    return 0;
+}
+
 #define FA__PERIOD_N(N) \
-    static void fa__period_##N(fa_sim *s, double *x, double i, double h) { fa__period(s, x, i, h, N); }
+    static void fa__period_##N(fa_sim *s, double *x, double i, double h) \
+    { \
+        if (s->method == FA_SIM_RK4) fa__period(s, x, i, h, N); \
+        else if (fa__exact_period(s, x, i, N)) s->fast_substeps++; \
+        else s->slow_substeps++; \
+    }
 FA__PERIOD_N(1)
 FA__PERIOD_N(2)
 FA__PERIOD_N(3)

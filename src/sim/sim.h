@@ -4,8 +4,18 @@
  *
  *   J θm'' = K sat(i) - V θm' - C_t - F_friction,   C_t = ℋΘ + h θm          (eqs. 14-15)
  *   M Θ''  = A Θ + B θm - d M_nn θ'_n e_n                                      (eq. 72)
- * Fixed-step RK4 with `substeps` steps per control period; zero-order hold on the
- * current; amplifier saturation at ±i_max.  Friction: Coulomb (asymmetric) + viscous
+ * Zero-order hold on the current; amplifier saturation at ±i_max.  Two integrators:
+ *  - exact (default): between friction events the plant is linear with a constant input,
+ *    so each segment is stepped by its matrix exponential (fa_c2d_ss_zoh); the events
+ *    (velocity zero crossings while sliding, drive torque reaching the Coulomb level while
+ *    stuck) are found on each step from a cubic Hermite bound of the event function and
+ *    located by regula falsi (Illinois) on the exact solution to FA_SIM_EVENT_TOL of time.
+ *    The friction law is the Karnopp one below, exactly: the regimes are stuck, and
+ *    Coulomb torque +F_c or -F_c, each outside or inside the window; a motor whose drive
+ *    falls within the Coulomb level inside the window sticks at once (RK4 holds its
+ *    velocity to the end of the substep, then sets it to 0: a creep of at most
+ *    window x substep).
+ *  - rk4: fixed-step RK4 with `substeps` steps per control period (the reference).  Friction: Coulomb (asymmetric) + viscous
  * with a Karnopp stick/slip window: while |θm'| < window and the driving torque is
  * below the Coulomb level the motor is held (velocity set to exactly 0 after each
  * step), so it neither chatters nor creeps.
@@ -18,6 +28,7 @@
 #include "model/arm.h"
 
 #define FA_SIM_NX (2 + 2 * FA_MAX_MASSES)
+#define FA_SIM_EVENT_TOL 1e-12       /* events located to this many seconds (exact method) */
 
 typedef struct {
     double t;                        /* [s] */
@@ -63,6 +74,21 @@ typedef struct {
     double Ps[FA_SIM_NX][FA_SIM_NX];
     double stuck_drive_row[4][FA_SIM_NX];
     int closed_form;                 /* 1 (default): use the closed form where it applies; 0: plain RK4 */
+    int method;                      /* FA_SIM_EXACT or FA_SIM_RK4 */
+    /* exact method: z = (x, u) with u = K i - F the torque input of the sliding motor.
+     * Sliding: z' = Az z (Az = [A e1/J; 0 0]); stuck: θm and ω held, the beam moves
+     * (Azs).  Over a period: x+ = Phi x + Gam u, x+ = PhiS x; around events, the
+     * flow's Taylor series over segments of at most h_ev. */
+    int ev_fast;                     /* 1: a whole period may be taken in one step (ρ T small) */
+    int n_ev;                        /* search steps per period */
+    double h_ev;                     /* search step T / n_ev [s] */
+    double Az[FA_SIM_NX + 1][FA_SIM_NX + 1], Azs[FA_SIM_NX + 1][FA_SIM_NX + 1];
+    double Phi[FA_SIM_NX][FA_SIM_NX], Gam[FA_SIM_NX], PhiS[FA_SIM_NX][FA_SIM_NX];
+    /* event functions' derivatives as rows on z: first and fourth of ω and of the drive
+     * torque while sliding (w*, dd*), of the drive torque while stuck (d*) */
+    double w1[FA_SIM_NX + 1], w4[FA_SIM_NX + 1], dd1[FA_SIM_NX + 1], dd4[FA_SIM_NX + 1];
+    double d1[FA_SIM_NX + 1], d4[FA_SIM_NX + 1];
+    long events, event_periods, event_overflow;  /* diagnostics of the exact method */
     long fast_substeps, slow_substeps;  /* how often each path ran (diagnostics) */
     /* state: θm, ωm, Θ, Θ' */
     double t, theta_m, omega_m, theta[FA_MAX_MASSES], dtheta[FA_MAX_MASSES];
@@ -77,9 +103,13 @@ typedef struct {
     int tip_perturbed;
 } fa_sim;
 
+/* Integration methods ([sim] method). */
+enum { FA_SIM_EXACT = 0, FA_SIM_RK4 = 1 };
+
 typedef struct {
     double T;
-    int substeps, delay, clamp_tip;
+    int method;                      /* FA_SIM_EXACT (0, default) or FA_SIM_RK4 */
+    int substeps, delay, clamp_tip;  /* substeps: RK4 steps per period (RK4 only) */
     double encoder_cpr, tip_noise_std;
     unsigned long seed;
     double payload_scale;            /* scales row n of M (the tip mass) */
