@@ -5,6 +5,7 @@
  * the same process, and the exact plant with the trace written to a file in /tmp.
  *
  * Usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--set SECTION.KEY=VALUE]...
+ *        bench_sim [--config FILE] [--set ...] --count plant_exact|plant_rk4 N   (N plant periods, untimed)
  * Defaults: data/single_mass_scheme1.ini (scheme 1; RK4 with its 10 substeps per 3 ms
  * period), 1000 simulated seconds, best of 3 runs.  Lines starting with "@ " are for
  * scripts/run-bench's summary.
@@ -79,6 +80,11 @@ static double time_plant(const fa_arm *arm, const fa_sim_opts *so0, int method, 
     return dt;
 }
 
+/* One plant period of each method (exported: scripts/run-bench counts their
+ * instructions with callgrind, `--count plant_exact|plant_rk4 N`). */
+__attribute__((noinline)) void bench_plant_exact_step(fa_sim *s, double i) { fa_sim_step(s, i); }
+__attribute__((noinline)) void bench_plant_rk4_step(fa_sim *s, double i) { fa_sim_step(s, i); }
+
 /* The closed loop's current sequence on the exact plant. */
 static double *record_currents(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, long n)
 {
@@ -108,6 +114,8 @@ int main(int argc, char **argv)
     const char *cfg_path = "data/single_mass_scheme1.ini";
     double duration = 1000.0, best_off = -1.0, best_on = -1.0, best_rk4 = -1.0;
     int runs = 3, i, r, fd, trace_off_only = 0;
+    const char *count = NULL;
+    long count_n = 0;
     char set_duration[64], trace_path[] = "/tmp/flexarm-bench-trace-XXXXXX.csv";
     const char *sets[17];
     int n_sets = 1;
@@ -122,11 +130,37 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--duration") && i + 1 < argc) duration = atof(argv[++i]);
         else if (!strcmp(argv[i], "--runs") && i + 1 < argc) runs = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--trace-off-only")) trace_off_only = 1;
+        else if (!strcmp(argv[i], "--count") && i + 2 < argc) { count = argv[++i]; count_n = atol(argv[++i]); }
         else if (!strcmp(argv[i], "--set") && i + 1 < argc && n_sets < 17) sets[n_sets++] = argv[++i];
         else {
             fprintf(stderr, "usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--set SECTION.KEY=VALUE]...\n");
             return 2;
         }
+    }
+    if (count) {
+        /* N periods of the plant alone on the closed loop's recorded currents (the move,
+         * then the hold, as in the timed runs), nothing timed */
+        fa_sim sim;
+        fa_sim_opts so;
+        long np;
+        double *cur;
+        if (fa_config_load(&cfg, cfg_path, sets + 1, n_sets - 1, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
+        fa_config_arm(&cfg, &arm);
+        if (fa_controllers_build(&cfg, &arm, &ctl, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
+        np = count_n > 0 ? count_n : 1;
+        if (!(cur = record_currents(&cfg, &arm, &ctl, np))) return 1;
+        fa_config_sim_opts(&cfg, &so);
+        so.method = !strcmp(count, "plant_exact") ? FA_SIM_EXACT : FA_SIM_RK4;
+        if (strcmp(count, "plant_exact") && strcmp(count, "plant_rk4")) { fprintf(stderr, "bench_sim: --count plant_exact|plant_rk4 N\n"); return 2; }
+        if (fa_sim_init(&sim, &arm, &so, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 1; }
+        for (long k = 0; k < count_n; k++) {
+            if (so.method == FA_SIM_EXACT) bench_plant_exact_step(&sim, cur[k % np]);
+            else bench_plant_rk4_step(&sim, cur[k % np]);
+        }
+        printf("%.17g\n", sim.theta_m);
+        fa_sim_free(&sim);
+        free(cur);
+        return 0;
     }
     if (!(duration > 0.0) || runs < 1) { fprintf(stderr, "bench_sim: --duration > 0 and --runs >= 1\n"); return 2; }
     snprintf(set_duration, sizeof set_duration, "sim.duration=%.17g", duration);
