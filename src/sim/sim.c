@@ -280,11 +280,11 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
     }
     s->closed_form = 1;
     s->method = o->method;
-    if (s->method == FA_SIM_RK4) {
-        if (s->substeps < 1) { snprintf(err, errlen, "simulator: RK4 needs at least one substep"); return -1; }
-        fa__rk4_closed_form(s, s->T / s->substeps, 0);
-        fa__rk4_closed_form(s, s->T / s->substeps, 1);
-    } else if (fa__exact_init(s)) {
+    if (s->substeps < 1) s->substeps = 1;
+    /* the RK4 closed form is built for either method: the firmware's sim plant is made of it */
+    fa__rk4_closed_form(s, s->T / s->substeps, 0);
+    fa__rk4_closed_form(s, s->T / s->substeps, 1);
+    if (s->method != FA_SIM_RK4 && fa__exact_init(s)) {
         snprintf(err, errlen, "simulator: the plant's matrix exponential failed");
         return -1;
     }
@@ -424,7 +424,7 @@ FA__HOT void fa__hold(const fa_sim *s, double *x, double i, int n)
 /* An RK4 step across a friction switch (its stages see different friction) is only first
  * order; it is halved, down to h / 2^FA__SPLIT_DEPTH, so the switch costs an error of that
  * step rather than of the whole substep. */
-#define FA__SPLIT_DEPTH 10
+#define FA__SPLIT_DEPTH 20
 static void fa__rk4_split(const fa_sim *s, double *x, double i, double h, int n, int depth)
 {
     double y[FA_SIM_NX];
