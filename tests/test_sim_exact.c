@@ -79,6 +79,13 @@ START_TEST(test_exact_matches_rk4_asymmetric)
     double w = exact_vs_rk4(FA_TEST_DATA("two_mass_scheme1.ini"), asym, 3, &ev);
     printf("  two-mass, asymmetric friction: %.3g rad, %ld events\n", w, ev);
     ck_assert_msg(w <= 1e-7, "asymmetric friction: %g rad", w);
+    /* no Coulomb friction: the window is crossed many times but the plant stays linear (a
+     * drive crossing zero inside the window must not stop the motor) */
+    const char *none[] = {"friction.coulomb=0", "inner.coulomb_comp=0", "sim.duration=9",
+                          "experiment.tip_disturbance=0.01", "experiment.tip_disturbance_time=0.05"};
+    w = exact_vs_rk4(FA_TEST_DATA("two_mass_scheme1.ini"), none, 5, &ev);
+    printf("  two-mass, no Coulomb friction, 9 s: %.3g rad, %ld window crossings\n", w, ev);
+    ck_assert_msg(w <= 1e-9, "no Coulomb friction: %g rad", w);
     w = exact_vs_rk4(FA_TEST_DATA("single_mass_scheme1.ini"), heavy, 3, &ev);
     printf("  single-mass, 0.04 N m uncompensated, 2x payload: %.3g rad, %ld events\n", w, ev);
     /* RK4 lets a motor that sticks creep at up to the window speed until the end of its

@@ -411,7 +411,9 @@ FA__HOT int fa__rk4_cls(const fa_sim *s, double *x, double i, double h, int n)
     for (int k = 0; k < nx; k++) t[k] = x[k] + h * k3[k];
     fa__deriv_cls(s, t, i, k4, n, &c4);
     for (int k = 0; k < nx; k++) x[k] += h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k]);
-    return c1 == c2 && c2 == c3 && c3 == c4;
+    if (c1 == c2 && c2 == c3 && c3 == c4) return 1;
+    /* +F_c and -F_c are one law when both are 0 */
+    return s->arm.friction.coulomb_pos == 0.0 && s->arm.friction.coulomb_neg == 0.0 && c1 && c2 && c3 && c4;
 }
 
 /* hold a stuck motor exactly still (no creep inside the window) */
@@ -425,14 +427,16 @@ FA__HOT void fa__hold(const fa_sim *s, double *x, double i, int n)
  * order; it is halved, down to h / 2^FA__SPLIT_DEPTH, so the switch costs an error of that
  * step rather than of the whole substep. */
 #define FA__SPLIT_DEPTH 20
-static void fa__rk4_split(const fa_sim *s, double *x, double i, double h, int n, int depth)
+#define FA__SPLIT_BUDGET 256         /* halvings per substep: a chattering step stops splitting */
+static void fa__rk4_split(const fa_sim *s, double *x, double i, double h, int n, int depth, int *budget)
 {
     double y[FA_SIM_NX];
     memcpy(y, x, sizeof y);
-    if (fa__rk4_cls(s, y, i, h, n) || depth == 0) { memcpy(x, y, sizeof y); return; }
-    fa__rk4_split(s, x, i, 0.5 * h, n, depth - 1);
+    if (fa__rk4_cls(s, y, i, h, n) || depth == 0 || *budget <= 0) { memcpy(x, y, sizeof y); return; }
+    (*budget)--;
+    fa__rk4_split(s, x, i, 0.5 * h, n, depth - 1, budget);
     fa__hold(s, x, i, n);
-    fa__rk4_split(s, x, i, 0.5 * h, n, depth - 1);
+    fa__rk4_split(s, x, i, 0.5 * h, n, depth - 1, budget);
 }
 
 /* The closed-form substep, when the Coulomb force is the same at all four RK4 stages (then
@@ -483,7 +487,11 @@ FA__HOT void fa__period(fa_sim *s, double *x, double i, double h, int n)
 {
     for (int k = 0; k < s->substeps; k++) {
         if (s->closed_form && fa__rk4_fast(s, x, i, n)) s->fast_substeps++;
-        else { fa__rk4_split(s, x, i, h, n, FA__SPLIT_DEPTH); s->slow_substeps++; }
+        else {
+            int budget = FA__SPLIT_BUDGET;
+            fa__rk4_split(s, x, i, h, n, FA__SPLIT_DEPTH, &budget);
+            s->slow_substeps++;
+        }
         fa__hold(s, x, i, n);
     }
 }
@@ -505,6 +513,9 @@ FA__HOT int fa__events_of(const fa_sim *s, int r, fa__ev *ev)
 {
     const fa_friction *f = &s->arm.friction;
     double w = f->stiction_window;
+    /* a drive leaving +F_c or -F_c inside the window enters the static band [-F_c-, F_c+],
+     * and sticks, unless the band is a point (no Coulomb friction): then it goes on through */
+    int band = f->coulomb_pos + f->coulomb_neg > 0.0;
     switch (r) {
     case FA__STUCK:
         ev[0] = (fa__ev){1, -1.0, f->coulomb_pos, FA__POS_IN};
@@ -513,12 +524,12 @@ FA__HOT int fa__events_of(const fa_sim *s, int r, fa__ev *ev)
     case FA__POS_OUT: ev[0] = (fa__ev){0, 1.0, -w, FA__DECIDE}; return 1;
     case FA__NEG_OUT: ev[0] = (fa__ev){0, -1.0, -w, FA__DECIDE}; return 1;
     case FA__POS_IN:
-        ev[0] = (fa__ev){1, 1.0, -f->coulomb_pos, FA__STUCK};
+        ev[0] = (fa__ev){1, 1.0, -f->coulomb_pos, band ? FA__STUCK : FA__NEG_IN};
         ev[1] = (fa__ev){0, -1.0, w, FA__POS_OUT};
         ev[2] = (fa__ev){0, 1.0, w, FA__NEG_OUT};
         return 3;
     default: /* FA__NEG_IN */
-        ev[0] = (fa__ev){1, -1.0, -f->coulomb_neg, FA__STUCK};
+        ev[0] = (fa__ev){1, -1.0, -f->coulomb_neg, band ? FA__STUCK : FA__POS_IN};
         ev[1] = (fa__ev){0, 1.0, w, FA__NEG_OUT};
         ev[2] = (fa__ev){0, -1.0, w, FA__POS_OUT};
         return 3;
