@@ -325,7 +325,7 @@ void fa_sim_set_rest(fa_sim *s, double theta_m0)
 
 /* unroll the short fixed-length loops of the specialised step functions */
 #if defined(__clang__)
-#define FA__UNROLL _Pragma("clang loop unroll(full)")
+#define FA__UNROLL                   /* clang unrolls these itself; forcing it makes sanitizer builds crawl */
 #elif defined(__GNUC__) && __GNUC__ >= 8
 #define FA__UNROLL _Pragma("GCC unroll 16")
 #else
@@ -384,21 +384,7 @@ FA__HOT void fa__deriv(const fa_sim *s, const double *x, double i, double *dx, i
     fa__deriv_cls(s, x, i, dx, n, NULL);
 }
 
-FA__HOT void fa__rk4(const fa_sim *s, double *x, double i, double h, int n)
-{
-    double k1[FA_SIM_NX], k2[FA_SIM_NX], k3[FA_SIM_NX], k4[FA_SIM_NX], t[FA_SIM_NX];
-    int nx = 2 + 2 * n;
-    fa__deriv(s, x, i, k1, n);
-    for (int k = 0; k < nx; k++) t[k] = x[k] + 0.5 * h * k1[k];
-    fa__deriv(s, t, i, k2, n);
-    for (int k = 0; k < nx; k++) t[k] = x[k] + 0.5 * h * k2[k];
-    fa__deriv(s, t, i, k3, n);
-    for (int k = 0; k < nx; k++) t[k] = x[k] + h * k3[k];
-    fa__deriv(s, t, i, k4, n);
-    for (int k = 0; k < nx; k++) x[k] += h / 6 * (k1[k] + 2 * k2[k] + 2 * k3[k] + k4[k]);
-}
-
-/* The same step; returns 1 when the four stages saw the same friction. */
+/* One classical RK4 step; returns 1 when the four stages saw the same friction. */
 FA__HOT int fa__rk4_cls(const fa_sim *s, double *x, double i, double h, int n)
 {
     double k1[FA_SIM_NX], k2[FA_SIM_NX], k3[FA_SIM_NX], k4[FA_SIM_NX], t[FA_SIM_NX];
