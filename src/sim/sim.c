@@ -379,11 +379,6 @@ FA__HOT void fa__deriv_cls(const fa_sim *s, const double *x, double i, double *d
     if (s->clamp_tip) { dx[1 + n] = 0.0; dx[1 + 2 * n] = 0.0; }
 }
 
-FA__HOT void fa__deriv(const fa_sim *s, const double *x, double i, double *dx, int n)
-{
-    fa__deriv_cls(s, x, i, dx, n, NULL);
-}
-
 /* One classical RK4 step; returns 1 when the four stages saw the same friction. */
 FA__HOT int fa__rk4_cls(const fa_sim *s, double *x, double i, double h, int n)
 {
