@@ -1241,6 +1241,66 @@ static void fa__config_name(const char *path, char *name, size_t len)
     if (dot && !strcmp(dot, ".ini")) *dot = '\0';
 }
 
+/* The file's path and the config name it gives (the default output directory out/<name>):
+ * whole, and one directory below out/. */
+static int fa__load_names(fa_config *cfg, const char *path, char *err, size_t errlen)
+{
+    if (strlen(path) >= sizeof cfg->path) {
+        snprintf(err, errlen, "%.64s...: error: config path longer than %d characters", path, FA_PATH_MAX - 1);
+        return 2;
+    }
+    snprintf(cfg->path, sizeof cfg->path, "%s", path);
+    fa__config_name(path, cfg->name, sizeof cfg->name);
+    if (!cfg->name[0] || !strcmp(cfg->name, ".") || !strcmp(cfg->name, "..") || strchr(cfg->name, '\\')) {
+        char shown[64];
+        snprintf(err, errlen, "%s: error: the config's name '%s' (its file name without .ini) cannot name an output "
+                 "directory; rename the file", path, fa_ini_escape(cfg->name, shown, sizeof shown));
+        return 2;
+    }
+    return 0;
+}
+
+/* The file, through the INI reader (src/config/ini.c) and the key table. */
+static int fa__load_file(fa_parse_ctx *p, const char *path)
+{
+    p->origin = path;
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        snprintf(p->err, p->errlen, "%s: error: cannot read config: %s", path, strerror(errno));
+        return 2;
+    }
+    fa_ini_handler h = {p, fa__on_section, fa__on_entry, &p->line};
+    int r = fa_ini_parse(f, path, &h, p->err, p->errlen);
+    fclose(f);
+    return p->failed || r ? 2 : 0;
+}
+
+/* --set section.key=value overrides, after the file (errors name --set). */
+static int fa__apply_sets(fa_parse_ctx *p, const char *const *sets, int n_sets)
+{
+    for (int i = 0; i < n_sets; i++) {
+        const char *s = sets[i];
+        const char *dot = strchr(s, '.'), *eq = strchr(s, '=');
+        char sec[64], key[64];
+        fa_parse_ctx q = *p;
+        q.origin = "--set";
+        q.line = 0;
+        q.section_line = 0;
+        if (!dot || !eq || dot > eq || dot == s || eq == dot + 1 || (size_t)(dot - s) >= sizeof sec ||
+            (size_t)(eq - dot - 1) >= sizeof key) {
+            char shown[256];
+            snprintf(p->err, p->errlen, "--set: error: '%s' is not section.key=value", fa_ini_escape(s, shown, sizeof shown));
+            return 2;
+        }
+        snprintf(sec, sizeof sec, "%.*s", (int)(dot - s), s);
+        snprintf(key, sizeof key, "%.*s", (int)(eq - dot - 1), dot + 1);
+        if (!fa__assign(&q, sec, key, eq + 1, 0)) return 2;
+        int ki = fa__find_key(sec, key);
+        if (ki >= 0) p->cfg->given[ki] = 2;   /* 2: from --set (errors then name --set) */
+    }
+    return 0;
+}
+
 int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, int n_sets, char *err, size_t errlen)
 {
     fa_parse_ctx p;
@@ -1250,59 +1310,16 @@ int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, in
     p.err = err;
     p.errlen = errlen;
     if (errlen) err[0] = '\0';
-    if (strlen(path) >= sizeof cfg->path) {
-        snprintf(err, errlen, "%.64s...: error: config path longer than %d characters", path, FA_PATH_MAX - 1);
-        return 2;
-    }
-    snprintf(cfg->path, sizeof cfg->path, "%s", path);
-    fa__config_name(path, cfg->name, sizeof cfg->name);
-    /* the name is the default output directory out/<name>: it must stay one directory below out/ */
-    if (!cfg->name[0] || !strcmp(cfg->name, ".") || !strcmp(cfg->name, "..") || strchr(cfg->name, '\\')) {
-        char shown[64];
-        snprintf(err, errlen, "%s: error: the config's name '%s' (its file name without .ini) cannot name an output "
-                 "directory; rename the file", path, fa_ini_escape(cfg->name, shown, sizeof shown));
-        return 2;
-    }
-
+    if (fa__load_names(cfg, path, err, errlen)) return 2;
     /* defaults through the same parser */
     p.origin = "(defaults)";
     for (int k = 0; k < N_KEYS; k++)
         if (fa_keys[k].def && !fa__set_value(&p, k, fa_keys[k].def, 0)) return 2;
-
-    p.origin = path;
-    FILE *f = fopen(path, "r");
-    if (!f) {
-        snprintf(err, errlen, "%s: error: cannot read config: %s", path, strerror(errno));
-        return 2;
-    }
-    fa_ini_handler h = {&p, fa__on_section, fa__on_entry, &p.line};
-    int r = fa_ini_parse(f, path, &h, err, errlen);
-    fclose(f);
-    if (p.failed) return 2;
-    if (r) return 2;
+    if (fa__load_file(&p, path)) return 2;
     int last_line = p.line;
-
-    /* --set overrides */
-    for (int i = 0; i < n_sets; i++) {
-        const char *s = sets[i];
-        const char *dot = strchr(s, '.'), *eq = strchr(s, '=');
-        char sec[64], key[64];
-        fa_parse_ctx q = p;
-        q.origin = "--set";
-        q.line = 0;
-        q.section_line = 0;
-        if (!dot || !eq || dot > eq || dot == s || eq == dot + 1 || (size_t)(dot - s) >= sizeof sec ||
-            (size_t)(eq - dot - 1) >= sizeof key) {
-            snprintf(err, errlen, "--set: error: '%s' is not section.key=value", s);
-            return 2;
-        }
-        snprintf(sec, sizeof sec, "%.*s", (int)(dot - s), s);
-        snprintf(key, sizeof key, "%.*s", (int)(eq - dot - 1), dot + 1);
-        if (!fa__assign(&q, sec, key, eq + 1, 0)) return 2;
-        int ki = fa__find_key(sec, key);
-        if (ki >= 0) cfg->given[ki] = 2;   /* 2: from --set (errors then name --set) */
-    }
+    if (fa__apply_sets(&p, sets, n_sets)) return 2;
     p.line = last_line;
+    p.origin = path;
     if (fa__validate(&p)) return 2;
     if (p.failed) return 2;
     return 0;

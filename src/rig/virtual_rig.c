@@ -437,6 +437,103 @@ static void fa__vr_realtime(int quiet)
         fprintf(stderr, "virtual-rig: note: SCHED_FIFO not permitted; periods run at normal priority\n");
 }
 
+/* ---- the serve loop, one pass at a time ---- */
+
+/* Signals, hang-ups and the injected faults due now: 1 exit, 2 stalled (skip this pass), 0 go on. */
+static int fa__vr_events(fa__vrig *v, int64_t now)
+{
+    const fa_vrig_opts *o = &v->o;
+    int k;
+    if (fa__vr_signal) {
+        if (!o->quiet) fprintf(stderr, "virtual-rig: signal %d: current 0, exiting\n", (int)fa__vr_signal);
+        return 1;
+    }
+    if (v->hup) {
+        if (!o->quiet) fprintf(stderr, "virtual-rig: the line hung up: current 0, exiting\n");
+        return 1;
+    }
+    if (v->rig.running && fa__vr_active(v, FA_VFAULT_DISCONNECT, NULL)) {
+        fa__vr_drain(v);   /* the SAMPLEs sent so far arrive; a hang-up discards unread input */
+        if (!o->quiet) fprintf(stderr, "virtual-rig: injected disconnect at period %lu\n", (unsigned long)v->rig.index);
+        return 1;
+    }
+    if (v->rig.running && fa__vr_active(v, FA_VFAULT_STALL, &k) && !v->fault_done[k]) {
+        v->fault_done[k] = 1;
+        v->stall_until = now + (int64_t)(v->o.faults[k].seconds * 1e9);
+        if (!o->quiet) fprintf(stderr, "virtual-rig: injected stall of %g s at period %lu\n", v->o.faults[k].seconds,
+                               (unsigned long)v->rig.index);
+    }
+    if (now < v->stall_until) {
+        fa_sleep_until_ns(now + 5000000 < v->stall_until ? now + 5000000 : v->stall_until);
+        return 2;
+    }
+    for (k = 0; k < o->n_faults; k++)
+        if (v->rig.running && o->faults[k].kind == FA_VFAULT_FAULT && o->faults[k].estop && !v->fault_done[k] &&
+            (long)v->rig.index >= o->faults[k].at) {
+            v->fault_done[k] = 1;
+            fa_rig_estop(&v->rig);
+        }
+    return 0;
+}
+
+/* Wait for input, or for the next period (clock mode: an absolute sleep for the last stretch). */
+static void fa__vr_wait(fa__vrig *v, int64_t now)
+{
+    const fa_vrig_opts *o = &v->o;
+    int64_t wake;
+    wake = now + 20000000;
+    if (v->rig.running && !o->lockstep) {
+        int32_t until_us = (int32_t)(v->rig.next_tick_us - fa__vr_micros(v));
+        int64_t tick = now + (int64_t)until_us * 1000;
+        if (tick - now > 200000) fa_wait_readable(v->fd, tick - 100000, NULL);
+        else if (tick > now) fa_sleep_until_ns(tick);   /* the last stretch: an absolute sleep, not a poll timeout */
+    } else {
+        if (v->rig.running && o->lockstep && v->sampled) {
+            int64_t wd = v->last_sample_ns + (int64_t)v->rig.watchdog_us * 1000;
+            if (wd < wake) wake = wd;
+        }
+        if (v->out_len) wake = now + 1000000;
+        if (fa_wait_readable(v->fd, wake, NULL) < 0 && o->device) v->hup = 1;
+    }
+}
+
+/* Act on what arrived, run the owed lockstep periods, send; 1 when STOP ended the session. */
+static int fa__vr_work(fa__vrig *v)
+{
+    const fa_vrig_opts *o = &v->o;
+    fa__vr_poll(v);
+    if (o->lockstep) {
+        /* no COMMAND for longer than the watchdog: run a period, so the rig's own watchdog acts */
+        if (v->rig.running && v->sampled && fa_now_ns() - v->last_sample_ns > (int64_t)v->rig.watchdog_us * 1000)
+            v->owed++;
+        while (v->owed > 0 && !v->hup) {
+            v->owed--;
+            fa_rig_step_period(&v->rig);
+            fa__vr_poll(v);
+        }
+    }
+    fa__vr_flush(v);
+    if (v->stop_seen && !v->rig.running) {
+        fa__vr_drain(v);   /* let the host read the ACK before the line goes away */
+        if (!o->quiet) fprintf(stderr, "virtual-rig: STOP after %lu periods\n", (unsigned long)v->rig.count.samples);
+        return 1;
+    }
+    return 0;
+}
+
+/* Serve until STOP, a signal, a hang-up or an injected disconnect. */
+static void fa__vr_loop(fa__vrig *v)
+{
+    for (;;) {
+        int64_t now = fa_now_ns();
+        int e = fa__vr_events(v, now);
+        if (e == 1) return;
+        if (e == 2) continue;
+        fa__vr_wait(v, now);
+        if (fa__vr_work(v)) return;
+    }
+}
+
 int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t errlen)
 {
     fa__vrig *v = calloc(1, sizeof *v);
@@ -510,72 +607,7 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
         fflush(stdout);
     }
 
-    for (;;) {
-        int64_t now = fa_now_ns(), wake;
-        int k;
-        if (fa__vr_signal) {
-            if (!o->quiet) fprintf(stderr, "virtual-rig: signal %d: current 0, exiting\n", (int)fa__vr_signal);
-            break;
-        }
-        if (v->hup) {
-            if (!o->quiet) fprintf(stderr, "virtual-rig: the line hung up: current 0, exiting\n");
-            break;
-        }
-        if (v->rig.running && fa__vr_active(v, FA_VFAULT_DISCONNECT, NULL)) {
-            fa__vr_drain(v);   /* the SAMPLEs sent so far arrive; a hang-up discards unread input */
-            if (!o->quiet) fprintf(stderr, "virtual-rig: injected disconnect at period %lu\n", (unsigned long)v->rig.index);
-            break;
-        }
-        if (v->rig.running && fa__vr_active(v, FA_VFAULT_STALL, &k) && !v->fault_done[k]) {
-            v->fault_done[k] = 1;
-            v->stall_until = now + (int64_t)(v->o.faults[k].seconds * 1e9);
-            if (!o->quiet) fprintf(stderr, "virtual-rig: injected stall of %g s at period %lu\n", v->o.faults[k].seconds,
-                                   (unsigned long)v->rig.index);
-        }
-        if (now < v->stall_until) {
-            fa_sleep_until_ns(now + 5000000 < v->stall_until ? now + 5000000 : v->stall_until);
-            continue;
-        }
-        for (k = 0; k < o->n_faults; k++)
-            if (v->rig.running && o->faults[k].kind == FA_VFAULT_FAULT && o->faults[k].estop && !v->fault_done[k] &&
-                (long)v->rig.index >= o->faults[k].at) {
-                v->fault_done[k] = 1;
-                fa_rig_estop(&v->rig);
-            }
-
-        /* wait for input, or for the next period */
-        wake = now + 20000000;
-        if (v->rig.running && !o->lockstep) {
-            int32_t until_us = (int32_t)(v->rig.next_tick_us - fa__vr_micros(v));
-            int64_t tick = now + (int64_t)until_us * 1000;
-            if (tick - now > 200000) fa_wait_readable(v->fd, tick - 100000, NULL);
-            else if (tick > now) fa_sleep_until_ns(tick);   /* the last stretch: an absolute sleep, not a poll timeout */
-        } else {
-            if (v->rig.running && o->lockstep && v->sampled) {
-                int64_t wd = v->last_sample_ns + (int64_t)v->rig.watchdog_us * 1000;
-                if (wd < wake) wake = wd;
-            }
-            if (v->out_len) wake = now + 1000000;
-            if (fa_wait_readable(v->fd, wake, NULL) < 0 && o->device) v->hup = 1;
-        }
-        fa__vr_poll(v);
-        if (o->lockstep) {
-            /* no COMMAND for longer than the watchdog: run a period, so the rig's own watchdog acts */
-            if (v->rig.running && v->sampled && fa_now_ns() - v->last_sample_ns > (int64_t)v->rig.watchdog_us * 1000)
-                v->owed++;
-            while (v->owed > 0 && !v->hup) {
-                v->owed--;
-                fa_rig_step_period(&v->rig);
-                fa__vr_poll(v);
-            }
-        }
-        fa__vr_flush(v);
-        if (v->stop_seen && !v->rig.running) {
-            fa__vr_drain(v);   /* let the host read the ACK before the line goes away */
-            if (!o->quiet) fprintf(stderr, "virtual-rig: STOP after %lu periods\n", (unsigned long)v->rig.count.samples);
-            break;
-        }
-    }
+    fa__vr_loop(v);
     hal.set_current(v, 0.0);
     if (!o->quiet)
         fprintf(stderr, "virtual-rig: %ld SAMPLEs, %ld dropped, %ld corrupted, %ld COMMANDs withheld, %ld frames lost "
