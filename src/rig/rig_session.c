@@ -672,13 +672,14 @@ static void fa__phase_loop(fa__sess *s)
         if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
             fa__writer_push(&s->w, &row, sm->t_us, sm->index);
         s->res->periods++;
-        if (L.behind_run > L.timeout_periods) {
+        /* SAMPLEs without the last COMMAND's echo: the cause is what most of them show */
+        if (L.stale_run + L.behind_run > L.timeout_periods && L.behind_run > L.stale_run) {
             fa__fail(s, 1, "the host fell %d commands behind the rig (SAMPLEs queued while it did not run; "
                      "[rig] sample_timeout_periods = %d)", L.behind_run, L.timeout_periods);
             return;
         }
-        if (L.stale_run > L.timeout_periods) {
-            fa__fail(s, 1, "the rig ignores COMMANDs: none taken for %d periods", L.stale_run);
+        if (L.stale_run + L.behind_run > L.timeout_periods) {
+            fa__fail(s, 1, "the rig ignores COMMANDs: none taken for %d periods", L.stale_run + L.behind_run);
             return;
         }
         if (fa__loop_limits(s, &smp, sm, value)) return;
