@@ -2,6 +2,9 @@
 /* support_run.c - see support_run.h */
 #include "support_run.h"
 
+#include <math.h>
+#include <stdio.h>
+
 #include <check.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -69,4 +72,35 @@ const char *fa_test_bin(void)
 {
     const char *b = getenv("FLEXARM_RUN");
     return b && *b ? b : "build/flexarm-run";
+}
+
+int fa_test_random_chain(gsl_rng *r, int n, int outer_6ms, fa_test_chain_text *t, const char **sets)
+{
+    double K[FA_MAX_MASSES + 1][FA_MAX_MASSES + 1] = {{0}}, mass[FA_MAX_MASSES], flex = 0.0;
+    for (int i = 0; i < n; i++) {
+        double k = 5.0 * pow(10.0, 1.3 * gsl_rng_uniform(r));
+        mass[i] = 0.05 + 0.15 * gsl_rng_uniform(r);
+        K[i][i] += k; K[i + 1][i + 1] += k; K[i][i + 1] -= k; K[i + 1][i] -= k;
+        flex += 1.0 / k;
+    }
+    double cpl = n > 1 ? -(0.05 + 0.75 * gsl_rng_uniform(r)) / flex : 0.0;
+    K[0][0] += cpl; K[n][n] += cpl; K[0][n] -= cpl; K[n][0] -= cpl;
+    /* ℳ, 𝒜 = -K_ΘΘ, ℬ = -K_Θm; the hub torque from the same springs, scaled to N·m */
+    char *pm = t->M, *pa = t->A, *pb = t->B, *ph = t->H, *pr = t->R1;
+    const double sc = 2e-3;
+    pm += sprintf(pm, "beam.M="); pa += sprintf(pa, "beam.A="); pb += sprintf(pb, "beam.B=");
+    ph += sprintf(ph, "coupling.H="); pr += sprintf(pr, "scheme.lqr_R1=");
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) {
+            pm += sprintf(pm, "%s%.9g", j ? " " : (i ? "|" : ""), i == j ? mass[i] : 0.0);
+            pa += sprintf(pa, "%s%.9g", j ? " " : (i ? "|" : ""), -K[i + 1][j + 1]);
+        }
+        pb += sprintf(pb, "%s%.9g", i ? " " : "", -K[i + 1][0]);
+        ph += sprintf(ph, "%s%.9g", i ? " " : "", sc * K[0][i + 1]);
+    }
+    for (int i = 0; i < 2 * n; i++) pr += sprintf(pr, "%s%s", i ? " " : "", i < n ? (i == n - 1 ? "2" : "1") : "0");
+    snprintf(t->h, sizeof t->h, "coupling.h=%.9g", sc * K[0][0]);
+    snprintf(t->T, sizeof t->T, "scheme.period=%s", outer_6ms ? "0.006" : "0.003");
+    sets[0] = t->M; sets[1] = t->A; sets[2] = t->B; sets[3] = t->H; sets[4] = t->h; sets[5] = t->R1; sets[6] = t->T;
+    return 7;
 }

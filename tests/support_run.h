@@ -25,4 +25,13 @@ const char *fa_test_tmpfile(const char *text, const char *suffix);
 /* Read a whole file into a malloc'd buffer (NUL-terminated); *len gets the size. */
 char *fa_test_slurp(const char *path, long *len);
 
+/* A random chain arm for the loop tests: n masses on springs from the motor, a negative
+ * motor-tip spring below the chain's series stiffness (a stable beam with real
+ * non-minimum-phase tip zeros), the hub torque from the same springs, and scheme 3's LQR
+ * weights for n masses; the outer period 6 ms when outer_6ms, else 3 ms.  Writes the
+ * --set lines (into t) to sets and returns their number (7). */
+#include <gsl/gsl_rng.h>
+typedef struct { char M[512], A[512], B[256], H[256], h[64], R1[128], T[64]; } fa_test_chain_text;
+int fa_test_random_chain(gsl_rng *r, int n, int outer_6ms, fa_test_chain_text *t, const char **sets);
+
 #endif

@@ -459,36 +459,12 @@ START_TEST(random_arms_curves_match_the_simulator)
     for (unsigned seed = 1; seed <= 80 && done < 6; seed++) {
         gsl_rng_set(r, seed);
         int n = 1 + (int)(seed % 4);
-        double K[FA_MAX_MASSES + 1][FA_MAX_MASSES + 1] = {{0}}, mass[FA_MAX_MASSES], flex = 0.0;
-        for (int i = 0; i < n; i++) {
-            double k = 5.0 * pow(10.0, 1.3 * gsl_rng_uniform(r));
-            mass[i] = 0.05 + 0.15 * gsl_rng_uniform(r);
-            K[i][i] += k; K[i + 1][i + 1] += k; K[i][i + 1] -= k; K[i + 1][i] -= k;
-            flex += 1.0 / k;
-        }
-        double cpl = n > 1 ? -(0.05 + 0.75 * gsl_rng_uniform(r)) / flex : 0.0;
-        K[0][0] += cpl; K[n][n] += cpl; K[0][n] -= cpl; K[n][0] -= cpl;
-        static char sM[512], sA[512], sB[256], sH[256], sh[64], sR1[128], sT[64];
-        char *pm = sM, *pa = sA, *pb = sB, *ph = sH, *pr = sR1;
-        const double sc = 2e-3;
-        pm += sprintf(pm, "beam.M="); pa += sprintf(pa, "beam.A="); pb += sprintf(pb, "beam.B=");
-        ph += sprintf(ph, "coupling.H="); pr += sprintf(pr, "scheme.lqr_R1=");
-        for (int i = 0; i < n; i++) {
-            for (int j = 0; j < n; j++) {
-                pm += sprintf(pm, "%s%.9g", j ? " " : (i ? "|" : ""), i == j ? mass[i] : 0.0);
-                pa += sprintf(pa, "%s%.9g", j ? " " : (i ? "|" : ""), -K[i + 1][j + 1]);
-            }
-            pb += sprintf(pb, "%s%.9g", i ? " " : "", -K[i + 1][0]);
-            ph += sprintf(ph, "%s%.9g", i ? " " : "", sc * K[0][i + 1]);
-        }
-        for (int i = 0; i < 2 * n; i++) pr += sprintf(pr, "%s%s", i ? " " : "", i < n ? (i == n - 1 ? "2" : "1") : "0");
-        snprintf(sh, sizeof sh, "coupling.h=%.9g", sc * K[0][0]);
-        snprintf(sT, sizeof sT, "scheme.period=%s", seed % 2 ? "0.006" : "0.003");
+        fa_test_chain_text txt;
         const char *sets[N_LINEAR + 12];
         int ns = 0;
         for (int i = 0; i < N_LINEAR; i++) sets[ns++] = LINEAR[i];
-        sets[ns++] = sM; sets[ns++] = sA; sets[ns++] = sB; sets[ns++] = sH; sets[ns++] = sh; sets[ns++] = sR1;
-        sets[ns++] = sT; sets[ns++] = "inner.decoupling=exact"; sets[ns++] = "scheme.allow_unstable=true";
+        ns += fa_test_random_chain(r, n, seed % 2, &txt, sets + ns);
+        sets[ns++] = "inner.decoupling=exact"; sets[ns++] = "scheme.allow_unstable=true";
         fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, ns);
         fa_arm arm;
         fa_config_arm(c, &arm);
