@@ -185,7 +185,8 @@ START_TEST(unstable_loop_is_refused)
 END_TEST
 
 
-/* Random arms (1-4 masses, motor-tip coupling of either sign, exact decoupling, scheme 3
+/* Random arms (1-4 masses, a negative motor-tip spring giving real non-minimum-phase tip
+ * zeros (fa_test_random_chain), exact decoupling, scheme 3
  * by LQR at 3 or 6 ms): whatever the loop does, the simulator decays or grows at the rate
  * of the model's dominant eigenvalue. */
 START_TEST(random_arms_rate_matches)
