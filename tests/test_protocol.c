@@ -601,6 +601,85 @@ START_TEST(test_resync_after_garbage_within_frame)
 }
 END_TEST
 
+/* The encoder serialises in place and stuffs four bytes at a time, the CRC reads four at
+ * a time, and feed() copies runs of bytes: each against the plain construction, on
+ * messages whose fields are random bytes, zeros often, at every length and alignment. */
+static uint8_t zero_heavy_byte(void) { uint32_t r = rng(); return (r & 3u) ? 0 : (uint8_t)(r >> 8); }
+
+START_TEST(test_fast_paths_match_reference_construction)
+{
+    static const uint8_t types[] = {FA_MSG_HELLO_REQ, FA_MSG_HELLO, FA_MSG_START, FA_MSG_COMMAND, FA_MSG_SAMPLE,
+                                    FA_MSG_STOP, FA_MSG_ESTOP, FA_MSG_FAULT, FA_MSG_ACK, FA_MSG_STATUS_REQ,
+                                    FA_MSG_STATUS};
+    uint8_t buf[300 + 4], payload[FA_PROTO_MAX_PAYLOAD], ref[FA_PROTO_MAX_FRAME + 8], enc[FA_PROTO_MAX_FRAME + 8];
+    int i, k;
+    size_t n, off, len;
+    rng_state = 2024;
+    for (i = 0; i < (int)sizeof buf; i++) buf[i] = zero_heavy_byte();
+    for (off = 0; off < 4; off++)
+        for (len = 0; len <= 300; len++) ck_assert_uint_eq(fa_crc16(buf + off, len), ref_crc(buf + off, len));
+    for (i = 0; i < 20000; i++) {
+        fa_msg m, back;
+        uint8_t *raw = (uint8_t *)&m;
+        for (k = 0; k < (int)sizeof m; k++) raw[k] = zero_heavy_byte();
+        m.type = types[i % (int)sizeof types];
+        if (m.type == FA_MSG_SAMPLE) m.u.sample.n_inter = (uint8_t)(rng() % (FA_PROTO_MAX_INTER + 1));
+        if (m.type == FA_MSG_HELLO) m.u.hello.name[rng() % FA_PROTO_NAME_LEN] = '\0';
+        n = fa_proto_serialise(&m, payload);
+        ck_assert_uint_gt(n, 0);
+        len = frame_from_payload(payload, n, ref);
+        memset(enc, 0xAA, sizeof enc);
+        ck_assert_uint_eq(fa_proto_encode(&m, enc, len), len);   /* exactly the room it needs */
+        ck_assert_int_eq(memcmp(enc, ref, len), 0);
+        ck_assert_uint_eq(enc[len], 0xAA);                         /* and not a byte more */
+        ck_assert_uint_eq(fa_proto_encode(&m, enc, len - 1), 0);
+        ck_assert_int_eq(fa_proto_decode_frame(enc, len - 1, &back), FA_PROTO_OK);
+        ck_assert(msg_equal(&m, &back));
+    }
+}
+END_TEST
+
+/* feed() in random chunks counts and delivers exactly what push() does, on noise */
+START_TEST(test_feed_equals_push_on_noise)
+{
+    static uint8_t stream[100000];
+    fa_proto_decoder a, b;
+    fa_msg ma, mb;
+    size_t i, pos, used;
+    long got_a = 0, got_b = 0;
+    int mode;
+    for (mode = 0; mode < 3; mode++) {
+        rng_state = 99u + (uint32_t)mode;
+        for (i = 0; i < sizeof stream; i++) {
+            uint32_t r = rng();
+            stream[i] = (r % (mode == 0 ? 12u : mode == 1 ? 40u : 256u) == 0) ? 0 : (uint8_t)(1 + (r >> 8) % 255);
+        }
+        for (i = 0; i + FA_PROTO_MAX_FRAME < sizeof stream; i += 200) {   /* and some valid frames */
+            fa_msg m = msg_sample((int)(i / 200) % (FA_PROTO_MAX_INTER + 1));
+            i += fa_proto_encode(&m, stream + i, FA_PROTO_MAX_FRAME);
+        }
+        fa_proto_decoder_init(&a);
+        fa_proto_decoder_init(&b);
+        for (i = 0; i < sizeof stream; i++)
+            if (fa_proto_decoder_push(&a, stream[i], &ma)) got_a++;
+        for (pos = 0; pos < sizeof stream;) {
+            size_t chunk = 1 + rng() % 300;
+            if (chunk > sizeof stream - pos) chunk = sizeof stream - pos;
+            if (fa_proto_decoder_feed(&b, stream + pos, chunk, &used, &mb)) {
+                got_b++;
+                ck_assert(trailer_crc_ok(b.buf, b.frame_len));
+            }
+            pos += used;
+        }
+        ck_assert_int_eq(got_a, got_b);
+        ck_assert_int_gt(got_a, 0);
+        ck_assert_int_eq(memcmp(&a.stats, &b.stats, sizeof a.stats), 0);
+        ck_assert_uint_eq(a.len, b.len);
+        ck_assert_int_eq(a.overflow, b.overflow);
+    }
+}
+END_TEST
+
 START_TEST(test_partial_reads)
 {
     static uint8_t stream[64 * FA_PROTO_MAX_FRAME];
@@ -666,6 +745,8 @@ int main(void)
     tcase_add_test(tc, test_random_noise_between_frames);
     tcase_add_test(tc, test_resync_after_garbage_within_frame);
     tcase_add_test(tc, test_partial_reads);
+    tcase_add_test(tc, test_fast_paths_match_reference_construction);
+    tcase_add_test(tc, test_feed_equals_push_on_noise);
     suite_add_tcase(s, tc);
     sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

@@ -10,6 +10,7 @@
  * header). */
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include FLEXARM_RIG_CONTROLLERS
 #include "flexarm/protocol.h"
@@ -39,7 +40,6 @@ static void seg(const char *name)
 /* ---- a HAL for a whole rig period: constant sensors, bytes in from a buffer, out to a sink */
 static uint8_t in_buf[64];
 static size_t in_len, in_pos;
-static volatile uint8_t sink;
 static uint32_t now_us;
 static uint32_t h_micros(void *c) { (void)c; return now_us; }
 static int32_t h_enc(void *c) { (void)c; return (int32_t)(now_us & 0xFFu); }
@@ -53,18 +53,29 @@ static int h_sens(void *c, fa_real *tip, fa_real *inter, int n)
 }
 static fa_real h_cur(void *c) { (void)c; return FA_R(0.1); }
 static void h_set(void *c, fa_real a) { (void)c; (void)a; }
+/* the UART as the board's HAL has it (firmware/stm32f405/board.c): rings shared with an
+ * interrupt, each index read once and published once */
+static uint8_t tx_ring[512];
+static volatile uint32_t tx_head;
 static size_t h_read(void *c, uint8_t *b, size_t cap)
 {
-    size_t k = 0;
+    size_t k = 0, pos = in_pos;
     (void)c;
-    while (k < cap && in_pos < in_len) b[k++] = in_buf[in_pos++];
+    while (k < cap && pos < in_len) b[k++] = in_buf[pos++];
+    in_pos = pos;
     return k;
 }
 static size_t h_write(void *c, const uint8_t *b, size_t n)
 {
-    size_t k;
+    uint32_t head = tx_head;
+    size_t k = 512u - head % 512u;
     (void)c;
-    for (k = 0; k < n; k++) sink = b[k];
+    if (n > 512u) n = 512u;   /* the bench has no interrupt to drain it: the ring just wraps */
+    if (k > n) k = n;
+    memcpy(tx_ring + head % 512u, b, k);
+    memcpy(tx_ring, b + k, n - k);
+    __asm__ volatile("" ::: "memory");
+    tx_head = head + (uint32_t)n;
     return n;
 }
 
@@ -80,7 +91,7 @@ int main(void)
     static fa_rig_hal hal;
     fa_real theta[FLEXARM_N_MASSES], t = FA_R(0.0);
     volatile fa_real ref = FA_R(0.05), sink_r = FA_R(0.0);
-    size_t flen, clen, k;
+    size_t flen, clen, k, used;
     int r, i;
     fa_traj_sample p = flexarm_trajectory(FA_R(0.0));
 
@@ -124,9 +135,9 @@ int main(void)
         sample.u.sample.index++;
         flen = fa_proto_encode(&sample, frame, sizeof frame);
     }
-    seg("SAMPLE decode");
+    seg("SAMPLE decode");   /* fa_proto_decoder_feed, as the host and the rig take their bytes */
     for (r = 0; r < REPS; r++)
-        for (k = 0; k < flen; k++) (void)fa_proto_decoder_push(&dec, frame[k], &out);
+        for (k = 0; k < flen; k += used) (void)fa_proto_decoder_feed(&dec, frame + k, flen - k, &used, &out);
     seg("COMMAND encode");
     for (r = 0; r < REPS; r++) {
         command.seq++;
@@ -134,7 +145,7 @@ int main(void)
     }
     seg("COMMAND decode");
     for (r = 0; r < REPS; r++)
-        for (k = 0; k < clen; k++) (void)fa_proto_decoder_push(&dec, cframe[k], &out);
+        for (k = 0; k < clen; k += used) (void)fa_proto_decoder_feed(&dec, cframe + k, clen - k, &used, &out);
     /* a whole rig period in inner mode: take a COMMAND, run the period, send the SAMPLE */
     hal.ctx = NULL;
     hal.micros = h_micros;

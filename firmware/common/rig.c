@@ -5,6 +5,16 @@
 #include <string.h>
 
 #define FA__TWO_PI FA_R(6.283185307179586477)
+
+/* A firmware image built with its config's emitted header (put first in every unit with
+ * -include, firmware/Makefile) steps that header's inner loop, a compile-time constant:
+ * the compiler folds its section counts and coefficients in.  fa_rig_init checks that
+ * cfg.inner holds the same coefficients. */
+#ifdef FLEXARM_CONTROLLERS_H
+#define FA__RIG_INNER(r) (&flexarm_inner)
+#else
+#define FA__RIG_INNER(r) ((r)->cfg.inner)
+#endif
 #define FA__RX_CHUNK 64
 #define FA__RX_MAX_PER_POLL 512   /* bound the work of one poll so a flood cannot starve the periods */
 
@@ -17,20 +27,31 @@ fa_real fa_rig_counts_to_rad(const fa_rig *rig, int32_t counts)
 
 static void rig_queue_bytes(fa_rig *r, const uint8_t *p, size_t n)
 {
-    size_t k, tail;
+    size_t tail, first;
     if (n > FA_RIG_TX_QUEUE - r->tx_len) { r->count.tx_dropped++; return; }  /* whole frames only */
     tail = (r->tx_head + r->tx_len) % FA_RIG_TX_QUEUE;
-    for (k = 0; k < n; k++) r->tx[(tail + k) % FA_RIG_TX_QUEUE] = p[k];
+    first = FA_RIG_TX_QUEUE - tail < n ? FA_RIG_TX_QUEUE - tail : n;
+    memcpy(r->tx + tail, p, first);
+    memcpy(r->tx, p + first, n - first);
     r->tx_len += n;
 }
 
+/* Encode straight into the queue when the longest frame fits there in one piece (the
+ * usual case: the queue is nearly empty between periods); otherwise through a buffer. */
 static void rig_send(fa_rig *r, fa_msg *m)
 {
     uint8_t f[FA_PROTO_MAX_FRAME];
-    size_t n;
+    size_t n, tail = (r->tx_head + r->tx_len) % FA_RIG_TX_QUEUE;
     m->seq = r->tx_seq;
+    if (FA_RIG_TX_QUEUE - r->tx_len >= FA_PROTO_MAX_FRAME && FA_RIG_TX_QUEUE - tail >= FA_PROTO_MAX_FRAME) {
+        n = fa_proto_encode(m, r->tx + tail, FA_PROTO_MAX_FRAME);
+        if (n == 0) return;   /* cannot happen for messages built here */
+        r->tx_seq++;
+        r->tx_len += n;
+        return;
+    }
     n = fa_proto_encode(m, f, sizeof f);
-    if (n == 0) return;   /* cannot happen for messages built here */
+    if (n == 0) return;
     r->tx_seq++;
     rig_queue_bytes(r, f, n);
 }
@@ -256,10 +277,10 @@ void fa_rig_step_period(fa_rig *rig)
                 mp = masses;
             }
             if (!r->inner_started) {
-                fa_inner_loop_reset(r->cfg.inner, &r->inner_state, theta_m);
+                fa_inner_loop_reset(FA__RIG_INNER(r), &r->inner_state, theta_m);
                 r->inner_started = 1;
             }
-            next = fa_inner_loop_step(r->cfg.inner, &r->inner_state, r->cmd_value, theta_m, mp);
+            next = fa_inner_loop_step(FA__RIG_INNER(r), &r->inner_state, r->cmd_value, theta_m, mp);
         }
         if (!fa__is_finite(next) || FA__FABS(next) > r->cfg.current_limit) rig_latch(r, FA_FAULT_CURRENT_LIMIT, next);
         else r->next_current = next;
@@ -275,7 +296,7 @@ void fa_rig_step_period(fa_rig *rig)
     if (r->cmd_gap) status |= FA_STATUS_CMD_GAP;
     r->cmd_fresh = r->cmd_gap = r->overrun = 0;
 
-    rig_msg(&m, FA_MSG_SAMPLE);
+    m.type = FA_MSG_SAMPLE;   /* every field of the SAMPLE is set below; nothing else is read */
     m.u.sample.index = r->index++;
     m.u.sample.t_us = now;
     m.u.sample.encoder = counts;
@@ -295,12 +316,12 @@ void fa_rig_step_period(fa_rig *rig)
 void fa_rig_poll(fa_rig *rig)
 {
     uint8_t buf[FA__RX_CHUNK];
-    size_t total = 0, n, k;
+    size_t total = 0, n, k, used;
     fa_msg m;
     while (total < FA__RX_MAX_PER_POLL && (n = rig->hal.uart_read(rig->hal.ctx, buf, sizeof buf)) > 0) {
         if (n > sizeof buf) n = sizeof buf;
-        for (k = 0; k < n; k++)
-            if (fa_proto_decoder_push(&rig->dec, buf[k], &m)) rig_handle(rig, &m);
+        for (k = 0; k < n; k += used)
+            if (fa_proto_decoder_feed(&rig->dec, buf + k, n - k, &used, &m)) rig_handle(rig, &m);
         total += n;
     }
     if (rig->running && !rig->cfg.lockstep) {
@@ -331,6 +352,10 @@ static int rig_config_ok(const fa_rig_config *c, const fa_rig_hal *h)
     if (!(c->current_limit > FA_R(0.0)) || !fa__is_finite(c->current_limit)) return 0;
     if (!(c->angle_limit > FA_R(0.0)) || !fa__is_finite(c->angle_limit)) return 0;
     if (c->min_period_us == 0 || c->min_period_us > c->max_period_us || c->watchdog_us == 0) return 0;
+#ifdef FLEXARM_CONTROLLERS_H
+    /* the period steps the header's inner loop (FA__RIG_INNER): cfg.inner must be it */
+    if (c->inner && memcmp(c->inner, &flexarm_inner, sizeof flexarm_inner) != 0) return 0;
+#endif
     /* decoupling needs every mass angle: the intermediate sensors and the tip */
     if (c->inner && c->inner->decoupling != FA_DECOUPLE_NONE && c->inner->n_masses > 0 &&
         (!(c->sensors & FA_SENSOR_TIP) || c->inner->n_masses != c->n_intermediate + 1))

@@ -10,6 +10,8 @@
 #ifndef FLEXARM_M4F_RIG_PARAMS_H
 #define FLEXARM_M4F_RIG_PARAMS_H
 
+#include <string.h>
+
 #include "flexarm/inner.h"
 #include "rig.h"
 
@@ -23,7 +25,7 @@
 static inline int rig_params(fa_rig_config *c, fa_inner_coeffs *inner)
 {
 #ifdef FLEXARM_RIG_CONTROLLERS
-    *inner = flexarm_inner;
+    memcpy(inner, &flexarm_inner, sizeof *inner);   /* padding too: fa_rig_init compares the bytes */
 #else
     const fa_real a_num[3] = {FA_R(17.442), FA_R(-2.442), FA_R(0.0)};
     const fa_real b_num[3] = {FA_R(6.667), FA_R(-5.667), FA_R(0.0)};

@@ -3,6 +3,7 @@
 #include "board.h"
 
 #include <stddef.h>
+#include <string.h>
 
 #include "rig_clock.h"
 #include "stm32f405.h"
@@ -12,7 +13,7 @@
 /* Interrupt handlers have no context argument: the rings and the tick counter live here. */
 static volatile uint8_t rx_ring[BOARD_UART_RX_RING];
 static volatile uint32_t rx_head, rx_tail;   /* head written by the ISR, tail by the main loop */
-static volatile uint8_t tx_ring[BOARD_UART_TX_RING];
+static uint8_t tx_ring[BOARD_UART_TX_RING];       /* filled before tx_head moves (compiler barrier) */
 static volatile uint32_t tx_head, tx_tail;   /* head written by the main loop, tail by the ISR */
 static volatile uint32_t rx_overruns;
 static volatile uint32_t ticks;
@@ -111,33 +112,38 @@ static void usart2_init(const board_ctx *b, uint32_t baud)
     NVIC_ISER(USART2_IRQn / 32) = 1u << (USART2_IRQn % 32);
 }
 
+/* Each index is read once and published once, after the bytes: the ISR moves only the
+ * other one, and volatile accesses keep their order. */
 static size_t hal_uart_read(void *ctx, uint8_t *buf, size_t cap)
 {
+    uint32_t tail = rx_tail, head = rx_head;
     size_t k = 0;
     (void)ctx;
-    while (k < cap && rx_tail != rx_head) {
-        buf[k++] = rx_ring[rx_tail % BOARD_UART_RX_RING];
-        rx_tail++;
-    }
+    while (k < cap && tail != head) buf[k++] = rx_ring[tail++ % BOARD_UART_RX_RING];
+    rx_tail = tail;
     return k;
 }
 
 static size_t hal_uart_write(void *ctx, const uint8_t *buf, size_t n)
 {
-    size_t k = 0;
+    uint32_t head = tx_head, room = BOARD_UART_TX_RING - (head - tx_tail);
+    size_t k;
     (void)ctx;
-    while (k < n && tx_head - tx_tail < BOARD_UART_TX_RING) {
-        tx_ring[tx_head % BOARD_UART_TX_RING] = buf[k++];
-        tx_head++;
-    }
-    if (k) {
+    if (n > room) n = room;
+    k = BOARD_UART_TX_RING - head % BOARD_UART_TX_RING;   /* bytes up to the ring's end */
+    if (k > n) k = n;
+    memcpy(tx_ring + head % BOARD_UART_TX_RING, buf, k);
+    memcpy(tx_ring, buf + k, n - k);
+    __asm__ volatile("" ::: "memory");   /* the bytes are in the ring before the ISR may see them */
+    tx_head = head + (uint32_t)n;
+    if (n) {
         /* the ISR drains the ring.  Setting TXEIE with TXE set raises the interrupt on
          * silicon; QEMU 7.2's USART raises it for RXNE only, so pend it by hand as well
          * (harmless on silicon: the handler finds TXE and sends) */
         USART_CR1(USART2_BASE) |= USART_CR1_TXEIE;
         NVIC_ISPR(USART2_IRQn / 32) = 1u << (USART2_IRQn % 32);
     }
-    return k;
+    return n;
 }
 
 /* ---- clocks: µs (SysTick) and the period (TIM3) ----------------------------------------- */

@@ -34,6 +34,16 @@
 
 #define FA_PROTO_VERSION 1
 
+/* On a little-endian machine a field's bytes are its object representation: one
+ * (unaligned) load or store (fields, and four bytes at a time in the CRC and COBS loops), which compilers emit for a 4-byte memcpy.  Elsewhere the
+ * explicit shifts.  The bytes on the wire are the same either way. */
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+#define FA__PROTO_LE 1
+#else
+#define FA__PROTO_LE 0
+#endif
+
+
 #define FA_PROTO_NAME_LEN 16          /* rig name field, NUL-padded, at most 15 characters */
 #define FA_PROTO_MAX_INTER 6          /* intermediate sensors per SAMPLE */
 #define FA_PROTO_HEADER_LEN 4         /* version, type, seq */
@@ -237,12 +247,25 @@ static const uint16_t fa_crc16_table[256] = {
     0x6E17u, 0x7E36u, 0x4E55u, 0x5E74u, 0x2E93u, 0x3EB2u, 0x0ED1u, 0x1EF0u,
 };
 
+/* The register is kept in the top half of 32 bits: the table index is then the top byte
+ * XOR the data byte with no masking, and the shift drops the byte that left by itself.
+ * Four bytes are loaded at a time where the byte order allows. */
+#define FA__CRC_STEP(c, b) ((c) << 8 ^ (uint32_t)fa_crc16_table[((c) >> 24) ^ (b)] << 16)
 static inline uint16_t fa_crc16_update(uint16_t crc, const uint8_t *p, size_t n)
 {
-    size_t i;
-    for (i = 0; i < n; i++)
-        crc = (uint16_t)((uint16_t)(crc << 8) ^ fa_crc16_table[(uint8_t)((crc >> 8) ^ p[i])]);
-    return crc;
+    uint32_t c = (uint32_t)crc << 16;
+#if FA__PROTO_LE
+    for (; n >= 4; n -= 4, p += 4) {
+        uint32_t w;
+        memcpy(&w, p, 4);
+        c = FA__CRC_STEP(c, w & 0xFFu);
+        c = FA__CRC_STEP(c, (w >> 8) & 0xFFu);
+        c = FA__CRC_STEP(c, (w >> 16) & 0xFFu);
+        c = FA__CRC_STEP(c, w >> 24);
+    }
+#endif
+    for (; n > 0; n--) c = FA__CRC_STEP(c, *p++);
+    return (uint16_t)(c >> 16);
 }
 
 static inline uint16_t fa_crc16(const uint8_t *p, size_t n) { return fa_crc16_update(0xFFFFu, p, n); }
@@ -278,20 +301,30 @@ static inline size_t fa_cobs_encode(const uint8_t *in, size_t n, uint8_t *out)
  * unstuffed length, or -1. */
 static inline long fa_cobs_decode(const uint8_t *in, size_t n, uint8_t *out, size_t cap)
 {
-    size_t i = 0, o = 0, k;
-    while (i < n) {
-        uint8_t code = in[i++];
-        if (code == 0 || (size_t)(code - 1) > n - i) return -1;
-        for (k = 1; k < code; k++) {
-            if (in[i] == 0 || o >= cap) return -1;
-            out[o++] = in[i++];
+    const uint8_t *p = in, *end = in + n, *block_end;
+    uint8_t *o = out, *o_end = out + cap;
+    while (p < end) {
+        size_t len = (size_t)*p++ - 1u;   /* data bytes in this block; a code of 0 wraps to huge */
+        if (len > (size_t)(end - p) || len > (size_t)(o_end - o)) return -1;
+        block_end = p + len;
+#if FA__PROTO_LE
+        for (; block_end - p >= 4; p += 4, o += 4) {   /* four bytes at a time, none of them zero */
+            uint32_t w;
+            memcpy(&w, p, 4);
+            if (~(((w & 0x7F7F7F7Fu) + 0x7F7F7F7Fu) | w | 0x7F7F7F7Fu)) return -1;
+            memcpy(o, &w, 4);
         }
-        if (code != 0xFF && i < n) {
-            if (o >= cap) return -1;
-            out[o++] = 0;
+#endif
+        for (; p < block_end; p++) {
+            if (*p == 0) return -1;
+            *o++ = *p;
+        }
+        if (len != 0xFEu && p < end) {
+            if (o == o_end) return -1;
+            *o++ = 0;
         }
     }
-    return (long)o;
+    return (long)(o - out);
 }
 
 /* ---- little-endian fields ------------------------------------------------------------ */
@@ -305,10 +338,14 @@ static inline uint8_t *fa__put_u16(uint8_t *p, uint16_t v)
 }
 static inline uint8_t *fa__put_u32(uint8_t *p, uint32_t v)
 {
+#if FA__PROTO_LE
+    memcpy(p, &v, 4);
+#else
     p[0] = (uint8_t)(v & 0xFFu);
     p[1] = (uint8_t)((v >> 8) & 0xFFu);
     p[2] = (uint8_t)((v >> 16) & 0xFFu);
     p[3] = (uint8_t)(v >> 24);
+#endif
     return p + 4;
 }
 static inline uint8_t *fa__put_i32(uint8_t *p, int32_t v) { return fa__put_u32(p, (uint32_t)v); }
@@ -322,7 +359,13 @@ static inline uint8_t *fa__put_f32(uint8_t *p, float v)
 static inline uint16_t fa__get_u16(const uint8_t *p) { return (uint16_t)(p[0] | (uint16_t)(p[1] << 8)); }
 static inline uint32_t fa__get_u32(const uint8_t *p)
 {
+#if FA__PROTO_LE
+    uint32_t u;
+    memcpy(&u, p, 4);
+    return u;
+#else
     return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+#endif
 }
 static inline int32_t fa__get_i32(const uint8_t *p)
 {
@@ -434,7 +477,9 @@ static inline size_t fa_proto_serialise(const fa_msg *m, uint8_t *payload)
 }
 
 /* Parse a payload (unstuffed, CRC already checked) into *m.  Returns FA_PROTO_OK or a
- * FA_PROTO_E* code; *m is only meaningful on FA_PROTO_OK. */
+ * FA_PROTO_E* code; *m is only meaningful on FA_PROTO_OK.  Sets type, seq and every
+ * field of that type's member (a SAMPLE's unused inter[] to 0); the rest of the union
+ * is left as it was. */
 static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
 {
     const uint8_t *p = payload + FA_PROTO_HEADER_LEN;
@@ -446,7 +491,6 @@ static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
     body = fa_proto_body_len(payload[1], n_inter);
     if (body < 0) return FA_PROTO_ETYPE;
     if (n != (size_t)(FA_PROTO_HEADER_LEN + body)) return FA_PROTO_ELENGTH;
-    memset(m, 0, sizeof *m);
     m->type = payload[1];
     m->seq = fa__get_u16(payload + 2);
     switch (m->type) {
@@ -487,6 +531,7 @@ static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
         s->cmd_seq = fa__get_u16(p + 26);
         s->n_inter = p[28];
         for (k = 0; k < s->n_inter; k++) s->inter[k] = fa__get_f32(p + 29 + 4 * k);
+        for (; k < FA_PROTO_MAX_INTER; k++) s->inter[k] = 0.0f;
         break;
     }
     case FA_MSG_FAULT:
@@ -513,23 +558,49 @@ static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
 
 /* Encode m as a complete frame (stuffed payload, CRC trailer, 0x00 delimiter) into out.
  * Returns the frame length including the delimiter, or 0 when m is invalid (unknown
- * type, too many intermediate sensors) or cap is too small. */
+ * type, too many intermediate sensors) or cap is too small.
+ *
+ * One buffer, no copies: the payload is serialised at out + 1 and stuffed in place.
+ * Payloads are shorter than 254 bytes, so COBS keeps every byte where it is and only
+ * rewrites each zero as the length of the block after it (the first block's length goes
+ * to out[0]); the result is fa_cobs_encode's, byte for byte. */
+typedef char fa__proto_payload_fits_one_cobs_block[FA_PROTO_MAX_PAYLOAD < 254 ? 1 : -1];
 static inline size_t fa_proto_encode(const fa_msg *m, uint8_t *out, size_t cap)
 {
-    uint8_t payload[FA_PROTO_MAX_PAYLOAD];
-    uint8_t stuffed[FA_PROTO_MAX_PAYLOAD + 2];
-    size_t n = fa_proto_serialise(m, payload), s;
+    size_t n;
+    uint8_t *p, *end, *code = out;
     uint16_t crc;
-    if (n == 0) return 0;
-    s = fa_cobs_encode(payload, n, stuffed);
-    if (cap < s + FA_PROTO_TRAILER_LEN + 1) return 0;
-    memcpy(out, stuffed, s);
-    crc = fa_crc16(stuffed, s);
-    out[s] = (uint8_t)(0x80u | (crc & 0x7Fu));
-    out[s + 1] = (uint8_t)(0x80u | ((crc >> 7) & 0x7Fu));
-    out[s + 2] = (uint8_t)(0x80u | (crc >> 14));
-    out[s + 3] = 0x00;
-    return s + FA_PROTO_TRAILER_LEN + 1;
+    int body = fa_proto_body_len(m->type, m->type == FA_MSG_SAMPLE ? m->u.sample.n_inter : 0);
+    if (body < 0 || (m->type == FA_MSG_SAMPLE && m->u.sample.n_inter > FA_PROTO_MAX_INTER)) return 0;
+    if (cap < (size_t)(FA_PROTO_HEADER_LEN + body) + 1 + FA_PROTO_TRAILER_LEN + 1) return 0;
+    n = fa_proto_serialise(m, out + 1);
+    p = out + 1;
+    end = p + n;
+#if FA__PROTO_LE && defined(__GNUC__)
+    /* four bytes at a time: z has bit 7 set in exactly the zero bytes of w */
+    for (; end - p >= 4; p += 4) {
+        uint32_t w, z;
+        memcpy(&w, p, 4);
+        z = ~(((w & 0x7F7F7F7Fu) + 0x7F7F7F7Fu) | w | 0x7F7F7F7Fu);
+        for (; z != 0; z &= z - 1u) {
+            uint8_t *zero = p + (__builtin_ctz(z) >> 3);
+            *code = (uint8_t)(zero - code);
+            code = zero;
+        }
+    }
+#endif
+    for (; p < end; p++)
+        if (*p == 0) {
+            *code = (uint8_t)(p - code);
+            code = p;
+        }
+    *code = (uint8_t)(p - code);
+    crc = fa_crc16(out, n + 1);
+    out[n + 1] = (uint8_t)(0x80u | (crc & 0x7Fu));
+    out[n + 2] = (uint8_t)(0x80u | ((crc >> 7) & 0x7Fu));
+    out[n + 3] = (uint8_t)(0x80u | (crc >> 14));
+    out[n + 4] = 0x00;
+    return n + 1 + FA_PROTO_TRAILER_LEN + 1;
 }
 
 /* Decode one complete frame (its bytes without the delimiter).  Returns FA_PROTO_OK or
@@ -609,14 +680,31 @@ static inline int fa_proto_decoder_push(fa_proto_decoder *d, uint8_t byte, fa_ms
 }
 
 /* Take up to n bytes; stops after the first complete message.  Returns 1 when *out holds
- * a message; *used tells how many bytes were consumed (feed the rest next time). */
+ * a message; *used tells how many bytes were consumed (feed the rest next time).  The
+ * same as pushing the bytes one at a time, with each run of frame bytes copied in one
+ * loop. */
 static inline int fa_proto_decoder_feed(fa_proto_decoder *d, const uint8_t *data, size_t n, size_t *used,
                                         fa_msg *out)
 {
-    size_t i;
-    for (i = 0; i < n; i++) {
-        if (fa_proto_decoder_push(d, data[i], out)) {
-            *used = i + 1;
+    const uint8_t *p = data, *end = data + n;
+    while (p < end) {
+        if (*p != 0x00) {
+            uint8_t *b = d->buf + d->len, *b_end = d->buf + sizeof d->buf - 1;
+            d->frame_len = 0;
+            if (d->overflow) {   /* skip to the delimiter */
+                while (p < end && *p != 0x00) p++;
+                continue;
+            }
+            while (p < end && *p != 0x00) {
+                if (b == b_end) { d->overflow = 1; break; }
+                *b++ = *p++;
+            }
+            d->len = (size_t)(b - d->buf);
+            continue;
+        }
+        p++;
+        if (fa_proto_decoder_push(d, 0x00, out)) {
+            *used = (size_t)(p - data);
             return 1;
         }
     }

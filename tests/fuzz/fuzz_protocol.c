@@ -26,8 +26,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 static int same_msg(const fa_msg *a, const fa_msg *b)
 {
-    /* parse fills the union field by field after a memset: compare the bytes */
-    return !memcmp(a, b, sizeof *a);
+    /* parse sets the fields of the message's type only: compare those, through their
+     * serialised bytes (every field is on the wire, floats bit for bit) */
+    uint8_t pa[FA_PROTO_MAX_PAYLOAD], pb[FA_PROTO_MAX_PAYLOAD];
+    size_t na = fa_proto_serialise(a, pa), nb = fa_proto_serialise(b, pb);
+    return a->type == b->type && a->seq == b->seq && na == nb && na > 0 && !memcmp(pa, pb, na);
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
