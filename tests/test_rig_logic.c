@@ -675,6 +675,66 @@ static void paper_inner(fa_inner_coeffs *ic)
     ck_assert_int_eq(fa_inner_loop_init(ic, an, ad, bn, bd, FA_R(1.0)), FA_OK);
 }
 
+/* A firmware whose inner loop was designed for another arm than its sensors measure (a
+ * two-mass exact decoupling on a rig with a tip sensor only): it boots and talks, and says
+ * why it will not run, over the wire: FAULT CONFIG with the inner loop's mass count after
+ * every HELLO, and the same FAULT before the ACK that refuses START, in either mode.  It
+ * used to refuse to initialise, so the board sat silent and the host saw "no HELLO". */
+START_TEST(test_inner_loop_for_another_arm_is_a_fault_on_the_wire)
+{
+    fa_rig_config c = base_config();
+    fa_inner_coeffs ic;
+    int k, mode;
+    paper_inner(&ic);
+    ic.decoupling = FA_DECOUPLE_EXACT;
+    ic.n_masses = 2;
+    ic.H[0] = FA_R(0.5);
+    ic.H[1] = FA_R(-0.5);
+    c.inner = &ic;
+    boot(&c);   /* asserts FA_OK and the drive at zero */
+    run(&R, &M, 1000);
+    ck_assert_int_eq(M.n_msgs, 2);
+    ck_assert_uint_eq(M.msgs[0].type, FA_MSG_HELLO);
+    ck_assert_uint_eq(M.msgs[0].u.hello.n_intermediate, 0);   /* what it measures */
+    ck_assert_uint_eq(M.msgs[1].type, FA_MSG_FAULT);
+    ck_assert_uint_eq(M.msgs[1].u.fault.code, FA_FAULT_CONFIG);
+    ck_assert_float_eq(M.msgs[1].u.fault.detail, 2.0f);      /* the masses its inner loop needs */
+    send_simple(&M, FA_MSG_HELLO_REQ);
+    run(&R, &M, 1000);
+    ck_assert_int_eq(M.n_msgs, 4);
+    ck_assert_uint_eq(M.msgs[2].type, FA_MSG_HELLO);
+    ck_assert_uint_eq(M.msgs[3].type, FA_MSG_FAULT);
+    ck_assert_uint_eq(M.msgs[3].u.fault.code, FA_FAULT_CONFIG);
+    for (mode = FA_MODE_CURRENT; mode <= FA_MODE_INNER; mode++) {
+        int from = M.n_msgs;
+        send_start(&M, 3000, mode, 0);
+        send_cmd(&M, mode, 0.0f);
+        run(&R, &M, 20000);
+        ck_assert_int_eq(M.n_msgs, from + 2);
+        ck_assert_uint_eq(M.msgs[from].type, FA_MSG_FAULT);
+        ck_assert_uint_eq(M.msgs[from].u.fault.code, FA_FAULT_CONFIG);
+        ck_assert_uint_eq(M.msgs[from + 1].type, FA_MSG_ACK);
+        ck_assert_uint_eq(M.msgs[from + 1].u.ack.type, FA_MSG_START);
+        ck_assert_uint_eq(M.msgs[from + 1].u.ack.result, FA_FAULT_CONFIG);
+        ck_assert_int_eq(R.running, 0);
+    }
+    ck_assert_int_eq(count_type(&M, 0, FA_MSG_SAMPLE), 0);
+    ck_assert(M.max_abs_i == 0.0);
+    /* the same loop with the sensors it needs runs */
+    c.sensors |= FA_SENSOR_INTERMEDIATE;
+    c.n_intermediate = 1;
+    boot(&c);
+    run(&R, &M, 1000);
+    ck_assert_int_eq(M.n_msgs, 1);
+    send_start(&M, 3000, FA_MODE_INNER, 0);
+    run(&R, &M, 1000);
+    k = find_type(&M, 1, FA_MSG_ACK);
+    ck_assert_int_ge(k, 0);
+    ck_assert_uint_eq(M.msgs[k].u.ack.result, FA_FAULT_NONE);
+    ck_assert_int_eq(count_type(&M, 0, FA_MSG_FAULT), 0);
+}
+END_TEST
+
 /* The rig closing the inner loop on the paper's motor reproduces the closed loop M(z) of
  * eq. 64: step peak 1.0670 (docs/paper-numbers.md), zero steady-state error since b(1) = 1. */
 START_TEST(test_inner_mode_closes_the_paper_loop)
@@ -843,6 +903,7 @@ int main(void)
     tcase_add_test(tc, test_sensor_failure_faults);
     tcase_add_test(tc, test_overrun_flagged_without_burst);
     tcase_add_test(tc, test_watchdog_clock_step_back_is_not_a_timeout);
+    tcase_add_test(tc, test_inner_loop_for_another_arm_is_a_fault_on_the_wire);
     tcase_add_test(tc, test_systick_clock_monotonic_across_late_interrupts);
     suite_add_tcase(s, tc);
     sr = srunner_create(s);

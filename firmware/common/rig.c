@@ -75,6 +75,8 @@ static void rig_msg(fa_msg *m, uint8_t type)
     m->type = type;
 }
 
+static void rig_send_fault(fa_rig *r, int code, fa_real detail);
+
 static void rig_send_hello(fa_rig *r)
 {
     fa_msg m;
@@ -92,6 +94,7 @@ static void rig_send_hello(fa_rig *r)
     m.u.hello.max_period_us = c->max_period_us;
     m.u.hello.watchdog_us = c->watchdog_us;
     rig_send(r, &m);
+    if (r->config_fault) rig_send_fault(r, FA_FAULT_CONFIG, r->config_detail);
 }
 
 static void rig_send_status(fa_rig *r)
@@ -159,6 +162,11 @@ static void rig_on_start(fa_rig *r, const fa_msg *m)
 {
     const fa_msg_start *s = &m->u.start;
     uint32_t now;
+    if (r->config_fault) {   /* built for another arm: the reason, then the refusal */
+        rig_send_fault(r, FA_FAULT_CONFIG, r->config_detail);
+        rig_send_ack(r, m->type, m->seq, FA_FAULT_CONFIG);
+        return;
+    }
     if (rig_latched(r)) { rig_send_ack(r, m->type, m->seq, FA_FAULT_LATCHED); return; }
     if (r->running || s->period_us < r->cfg.min_period_us || s->period_us > r->cfg.max_period_us ||
         !(s->mode == FA_MODE_CURRENT || (s->mode == FA_MODE_INNER && r->cfg.inner))) {
@@ -209,7 +217,7 @@ static void rig_on_command(fa_rig *r, const fa_msg *m)
 static void rig_handle(fa_rig *r, const fa_msg *m)
 {
     switch (m->type) {
-    case FA_MSG_HELLO_REQ: rig_send_hello(r); break;
+    case FA_MSG_HELLO_REQ: rig_send_hello(r); break;   /* and FAULT CONFIG after it, if any */
     case FA_MSG_STATUS_REQ: rig_send_status(r); break;
     case FA_MSG_START: rig_on_start(r, m); break;
     case FA_MSG_STOP: rig_on_stop(r, m); break;
@@ -356,11 +364,17 @@ static int rig_config_ok(const fa_rig_config *c, const fa_rig_hal *h)
     /* the period steps the header's inner loop (FA__RIG_INNER): cfg.inner must be it */
     if (c->inner && memcmp(c->inner, &flexarm_inner, sizeof flexarm_inner) != 0) return 0;
 #endif
-    /* decoupling needs every mass angle: the intermediate sensors and the tip */
-    if (c->inner && c->inner->decoupling != FA_DECOUPLE_NONE && c->inner->n_masses > 0 &&
-        (!(c->sensors & FA_SENSOR_TIP) || c->inner->n_masses != c->n_intermediate + 1))
-        return 0;
     return 1;
+}
+
+/* The inner loop against the sensors: decoupling needs every mass angle, the intermediate
+ * sensors and the tip.  Returns the masses the loop is for when they differ, else 0. */
+static int rig_inner_mismatch(const fa_rig_config *c)
+{
+    const fa_inner_coeffs *in = c->inner;
+    if (!in || in->decoupling == FA_DECOUPLE_NONE || in->n_masses <= 0) return 0;
+    if ((c->sensors & FA_SENSOR_TIP) && in->n_masses == c->n_intermediate + 1) return 0;
+    return in->n_masses;
 }
 
 int fa_rig_init(fa_rig *rig, const fa_rig_config *cfg, const fa_rig_hal *hal)
@@ -372,7 +386,9 @@ int fa_rig_init(fa_rig *rig, const fa_rig_config *cfg, const fa_rig_hal *hal)
     rig->hal = *hal;
     fa_proto_decoder_init(&rig->dec);
     rig_zero_current(rig);
+    rig->config_detail = (fa_real)rig_inner_mismatch(cfg);
+    rig->config_fault = rig->config_detail != FA_R(0.0);
     rig_queue_bytes(rig, &flush, 1);
-    rig_send_hello(rig);
+    rig_send_hello(rig);   /* with FAULT CONFIG after it when the inner loop is for another arm */
     return FA_OK;
 }

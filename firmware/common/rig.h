@@ -78,6 +78,10 @@ typedef struct {
     fa_real applied_current;      /* what the drive was last told */
     int overrun;
 
+    int config_fault;             /* the inner loop is for another arm than the sensors measure:
+                                     FAULT CONFIG after each HELLO, every START refused */
+    fa_real config_detail;        /* the masses that inner loop is for */
+
     uint16_t tx_seq;
     uint8_t tx[FA_RIG_TX_QUEUE];
     size_t tx_head, tx_len;       /* ring buffer */
@@ -85,7 +89,10 @@ typedef struct {
 } fa_rig;
 
 /* Validate the configuration, make the drive safe (current 0) and queue a HELLO.
- * Returns FA_OK or FA_EINVAL (then the rig must not be polled). */
+ * Returns FA_OK or FA_EINVAL (then the rig must not be polled).  An inner loop designed
+ * for another number of masses than the sensors measure is not FA_EINVAL: the rig then
+ * talks, sends FAULT CONFIG (detail: the loop's masses) after every HELLO and refuses
+ * every START with it, so that the host can say why. */
 int fa_rig_init(fa_rig *rig, const fa_rig_config *cfg, const fa_rig_hal *hal);
 
 /* Main-loop work, non-blocking: drain received bytes and act on them, run a period when

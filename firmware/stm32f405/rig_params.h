@@ -3,7 +3,8 @@
  *
  * With FLEXARM_RIG_CONTROLLERS (`make firmware BOARD=stm32f405 CONFIG=...`) the inner
  * loop and the number of masses come from the config's emitted header, so the sensor
- * layout the rig reports (n_intermediate = masses - 1) is the one its inner loop needs.
+ * layout the rig reports (n_intermediate = masses - 1, unless BOARD_N_INTERMEDIATE says
+ * otherwise) is the one its inner loop needs.
  * With FLEXARM_SIM_PLANT (the `sim` variant) the encoder resolution and the limits come
  * from the generated plant header too.  Without either: the paper's inner loop (§4.1).
  */
@@ -25,6 +26,12 @@
 
 #ifndef FLEXARM_N_MASSES
 #define FLEXARM_N_MASSES 1
+#endif
+/* The intermediate sensors wired to the board (ADC1 IN12 onwards, docs/firmware.md): by
+ * default the ones the config's inner loop needs.  A board with fewer or more boots all the
+ * same and reports the mismatch as FAULT CONFIG (firmware/common/rig.c). */
+#ifndef BOARD_N_INTERMEDIATE
+#define BOARD_N_INTERMEDIATE (FLEXARM_N_MASSES - 1)
 #endif
 #ifndef FLEXARM_RIG_CPR
 #define FLEXARM_RIG_CPR BOARD_ENCODER_CPR
@@ -55,8 +62,8 @@ static inline int rig_params(fa_rig_config *c, fa_inner_coeffs *inner)
 #endif
     c->name = "flexarm-f405";
     c->sensors = (uint8_t)(FA_SENSOR_ENCODER | FA_SENSOR_TIP | FA_SENSOR_CURRENT |
-                           (FLEXARM_N_MASSES > 1 ? FA_SENSOR_INTERMEDIATE : 0u));
-    c->n_intermediate = FLEXARM_N_MASSES - 1;
+                           (BOARD_N_INTERMEDIATE > 0 ? FA_SENSOR_INTERMEDIATE : 0u));
+    c->n_intermediate = BOARD_N_INTERMEDIATE;
     c->counts_per_rev = FLEXARM_RIG_CPR;
     c->current_limit = FLEXARM_RIG_CURRENT_LIMIT;
     c->angle_limit = FLEXARM_RIG_ANGLE_LIMIT;

@@ -108,7 +108,10 @@ typedef enum {
     FA_FAULT_BAD_COMMAND = 5,     /* detail: the command value (wrong mode or not finite) */
     FA_FAULT_BAD_START = 6,       /* ACK only; detail n/a: period or mode not supported */
     FA_FAULT_LATCHED = 7,         /* ACK only: START refused while a fault/ESTOP is latched */
-    FA_FAULT_SENSOR = 8           /* detail: 0; a sensor read failed while running */
+    FA_FAULT_SENSOR = 8,          /* detail: 0; a sensor read failed while running */
+    FA_FAULT_CONFIG = 9           /* detail: the masses the rig's inner loop is for; the firmware
+                                     was built for another arm than its sensors measure (sent
+                                     after HELLO and before the ACK refusing START) */
 } fa_fault_code;
 
 /* STATUS.state */

@@ -300,6 +300,7 @@ static const char *fa__fault_name(int code)
     case FA_FAULT_BAD_START: return "bad start";
     case FA_FAULT_LATCHED: return "fault latched";
     case FA_FAULT_SENSOR: return "sensor";
+    case FA_FAULT_CONFIG: return "firmware built for another arm";
     default: return "unknown";
     }
 }
@@ -341,7 +342,8 @@ static int fa__check_hello(fa__sess *s, const fa_msg_hello *h, uint32_t period_u
         return -1;
     }
     if (h->n_intermediate + 1 != s->n) {
-        fa__fail(s, 1, "rig '%s' on %s measures %d masses, the config has %d", name, s->device, h->n_intermediate + 1, s->n);
+        fa__fail(s, 1, "rig '%s' on %s measures %d mass%s (HELLO: %d intermediate sensors and the tip), the config has %d",
+                 name, s->device, h->n_intermediate + 1, h->n_intermediate ? "es" : "", h->n_intermediate, s->n);
         return -1;
     }
     if (s->cfg->encoder_cpr > 0 && h->counts_per_rev != cpr) {
@@ -515,6 +517,7 @@ static int fa__phase_start(fa__sess *s)
     m.u.start.mode = (uint8_t)s->mode;
     m.u.start.watchdog_us = (uint32_t)floor(s->cfg->rig_watchdog * 1e6 + 0.5);   /* <= 60 s */
     uint16_t start_seq = s->tx_seq;
+    double config_masses = 0.0;   /* FAULT CONFIG: the masses the rig's inner loop is for */
     if (fa__send(s, &m)) { fa__fail(s, 1, "rig device %s: cannot send START", s->device); return -1; }
     s->started = 1;
     int64_t deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
@@ -523,7 +526,16 @@ static int fa__phase_start(fa__sess *s)
         if (r == 0) { fa__fail(s, 1, "rig on %s did not acknowledge START within 1 s", s->device); return -1; }
         if (r == -1) { fa__fail(s, 1, "rig device %s vanished", s->device); return -1; }
         if (r == -2) { fa__fail(s, 1, "interrupted by signal %d", (int)fa__signal); return -1; }
+        if (m.type == FA_MSG_FAULT && m.u.fault.code == FA_FAULT_CONFIG) config_masses = (double)m.u.fault.detail;
         if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_START && m.u.ack.seq == start_seq) break;
+    }
+    if (m.u.ack.result == FA_FAULT_CONFIG) {
+        char name[4 * FA_PROTO_NAME_LEN];
+        fa_ini_escape(s->hello.name, name, sizeof name);
+        fa__fail(s, 1, "rig '%s' on %s refused START: its firmware's inner loop is for %g mass%s, but it measures %d "
+                 "(FAULT CONFIG); build the firmware with the emitted header of a config for this arm", name, s->device,
+                 config_masses, config_masses == 1.0 ? "" : "es", s->hello.n_intermediate + 1);
+        return -1;
     }
     if (m.u.ack.result != FA_FAULT_NONE) {
         fa__fail(s, 1, "rig on %s refused START (%s)", s->device, fa__fault_name(m.u.ack.result));
