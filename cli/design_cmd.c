@@ -90,6 +90,21 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
             }
         }
     } else fprintf(f, "  feedforward: none\n");
+    if (ctl->has_inner_ff) {
+        const fa_inner_ff *q = &ctl->inner_ff;
+        fprintf(f, "  inner-loop correction (§5.2.3, eq. 53; [scheme] feedforward = inner_aware), at %.6g s:\n", q->T);
+        fprintf(f, "    M(z) delay D = %d, the move read %.6g s ahead; %d zero(s) cancelled by Π(1 − ρ z⁻¹)/(1 − ρ):",
+                q->D, q->preview, q->n_rho);
+        for (int k = 0; k < q->n_rho; k++) fprintf(f, " %.7g%+.7gj", creal(q->rho[k]), cimag(q->rho[k]));
+        fprintf(f, "\n    f(z) = (");
+        fa_poly_fprint(f, q->f.b.c, q->f.b.deg + 1, "z", -1, 0, 8);
+        fprintf(f, ") / (");
+        fa_poly_fprint(f, q->f.a.c, q->f.a.deg + 1, "z", -1, 0, 8);
+        fprintf(f, ")   [denominator order %d by eq. 56]\n", q->fd_order);
+        fprintf(f, "    U(1) = %.9g, dU/dz⁻¹(1) = %.3g (eq. 54); ISE of (1 − U) P_p %.4g rad² s (uncompensated 1 − M: %.4g)\n",
+                fa_ztf_deriv_at_1(&q->U, 0), fa_ztf_deriv_at_1(&q->U, 1), q->ise, q->ise_uncompensated);
+        print_sos(f, "  C(z) = z^D M⁻¹ Π f [rad/rad]", &ctl->outer.inner_comp);
+    }
     if (ctl->outer.use_tip_filter) {
         fprintf(f, "  tip reference filter f̂ polynomial part:");
         for (int k = 0; k < FLEXARM_FF_NPOLY; k++) fprintf(f, " %.10g", (double)ctl->outer.tip_filter.c[k]);

@@ -56,8 +56,8 @@ int main(void)
         theta_mr = t >= FLEXARM_STEP_TIME ? FLEXARM_STEP_AMPLITUDE : FA_R(0.0);
 #else
         if (k % FLEXARM_OUTER_RATIO == 0) {
-            fa_traj_sample p = flexarm_trajectory(t);
-            theta_mr = fa_outer_step(&flexarm_outer, &out, &p, th);
+            fa_traj_sample p = flexarm_trajectory(t), pa = flexarm_trajectory(t + FLEXARM_FF_PREVIEW);
+            theta_mr = fa_outer_step_ahead(&flexarm_outer, &out, &p, &pa, th);
         }
 #endif
         fa_real dist = FLEXARM_MOTOR_DISTURBANCE != FA_R(0.0) &&

@@ -7,6 +7,13 @@
  *   scheme 3 (§5.3.3):  θmr = ĝ_n P_p + Λ1 (Θr - Θ) + Λ2 Δ(Θr - Θ)/T,  Θr = Υ θnr (eq. 61)
  * with θnr = f̂ P_p (eq. 45) for non-minimum-phase arms, θnr = P_p otherwise.
  *
+ * Inner-loop compensation (use_inner_comp, §5.2.3, eq. 53): the feedforward term ĝ_n P_p
+ * is replaced by C(z) ĝ_n P_p(t + preview), C = z^D M^-1 Π(1 - ρ z^-1)/(1 - ρ) f(z) a
+ * causal cascade, read `preview` = D outer periods ahead on the move.  The caller then
+ * evaluates the trajectory twice, at t and at t + preview, and calls fa_outer_step_ahead
+ * (fa_outer_step is the same with no preview).  The feedforward block's schedule is
+ * shifted by the preview on the host, so it steps in step with the others.
+ *
  * The host runner, the rig session (when the rig closes the inner loop) and firmware all
  * run this one step; the design (host) fills fa_outer_coeffs, or a header emitted by
  * `flexarm-run design --emit-header` provides it as static const data.
@@ -34,6 +41,9 @@ typedef struct {
     fa_scheme2_coeffs scheme2;
     fa_state_feedback_coeffs state_fb;
     fa_feedforward_coeffs mass_ref[FLEXARM_MAX_MASSES];   /* scheme 3: Θr_i from P_p */
+    int use_inner_comp;            /* 1: ff = C(z) ĝ_n P_p(t + preview) (§5.2.3) */
+    fa_real preview;               /* [s], D outer periods; 0 without use_inner_comp */
+    fa_sos_coeffs inner_comp;      /* C(z) */
 } fa_outer_coeffs;
 
 typedef struct {
@@ -43,6 +53,7 @@ typedef struct {
     fa_scheme2_state s2;
     fa_state_feedback_state sfs;
     fa_feedforward_state mrs[FLEXARM_MAX_MASSES];
+    fa_sos_state ics;                     /* C(z) of the inner-loop compensation */
     fa_real theta_nr, ff, fb, theta_mr;   /* the last step's parts [rad] */
 } fa_outer_state;
 
@@ -53,6 +64,7 @@ static inline void fa_outer_reset(const fa_outer_coeffs *c, fa_outer_state *s, c
     int i, n = c->n_masses;
     fa_scheme1_reset(&c->scheme1, &s->s1);
     if (c->use_feedforward) fa_feedforward_reset(&c->ff, &s->ffs, p0);
+    if (c->use_feedforward && c->use_inner_comp) fa_sos_reset(&c->inner_comp, &s->ics, s->ffs.y_last);
     if (c->use_tip_filter) fa_tip_reference_reset(&c->tip_filter, &s->tfs, p0);
     if (c->scheme == 2) fa_scheme2_reset(&c->scheme2, &s->s2, theta0[n - 1]);
     if (c->scheme == 3) {
@@ -77,15 +89,24 @@ static inline fa_real fa__outer_block(const fa_feedforward_coeffs *c, fa_feedfor
     return ok ? fa_feedforward_step_derivs(c, s, d) : fa_feedforward_step(c, s, p);
 }
 
-static inline fa_real fa_outer_step(const fa_outer_coeffs *c, fa_outer_state *s, const fa_traj_sample *p,
-                                    const fa_real *theta)
+/* One outer period with the move read `preview` ahead for the compensated feedforward:
+ * p is the trajectory at t, p_ahead at t + c->preview (the same sample when preview = 0). */
+static inline fa_real fa_outer_step_ahead(const fa_outer_coeffs *c, fa_outer_state *s, const fa_traj_sample *p,
+                                          const fa_traj_sample *p_ahead, const fa_real *theta)
 {
     int i, n = c->n_masses, ok = fa__traj_sample_finite(p);
     fa_real tip = theta[n - 1], d[FLEXARM_FF_NPOLY];
     fa__traj_derivs(p, d);
     /* scheme 3 takes θnr from its mass references below: no tip filter there */
     if (c->scheme != 3) s->theta_nr = c->use_tip_filter ? fa__outer_block(&c->tip_filter, &s->tfs, p, d, ok) : p->pos;
-    s->ff = c->use_feedforward ? fa__outer_block(&c->ff, &s->ffs, p, d, ok) : FA_R(0.0);
+    if (!c->use_feedforward) s->ff = FA_R(0.0);
+    else if (!c->use_inner_comp) s->ff = fa__outer_block(&c->ff, &s->ffs, p, d, ok);
+    else {
+        fa_real da[FLEXARM_FF_NPOLY];
+        int oka = fa__traj_sample_finite(p_ahead);
+        fa__traj_derivs(p_ahead, da);
+        s->ff = fa_sos_step(&c->inner_comp, &s->ics, fa__outer_block(&c->ff, &s->ffs, p_ahead, da, oka));
+    }
     if (c->scheme == 2) {
         if (c->scheme2_ff_minus_ref) s->ff -= s->theta_nr;
         s->theta_mr = fa_scheme2_step(&c->scheme2, &s->s2, s->ff, s->theta_nr, tip);
@@ -101,6 +122,12 @@ static inline fa_real fa_outer_step(const fa_outer_coeffs *c, fa_outer_state *s,
         s->theta_mr = s->ff + s->fb;
     }
     return s->theta_mr;
+}
+
+static inline fa_real fa_outer_step(const fa_outer_coeffs *c, fa_outer_state *s, const fa_traj_sample *p,
+                                    const fa_real *theta)
+{
+    return fa_outer_step_ahead(c, s, p, p, theta);
 }
 
 #endif /* FLEXARM_OUTER_H */

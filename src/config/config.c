@@ -164,7 +164,9 @@ static const fa_key fa_keys[] = {
      "none|conditional|back_calc", "PID anti-windup: none, conditional integration, or back-calculation (gain kt)."},
     {"scheme", "kt", KT_REAL, OFF(pid_kt), "0", R_GE, 0, INF, "1/s", NULL, "Back-calculation tracking gain."},
     {"scheme", "feedforward", KT_ENUM, OFF(ff_kind), "design", R_ANY, 0, INF, NULL,
-     "design|none|explicit", "Feedforward: designed from the arm (inverse dynamics / ISE-optimal), none, or explicit ff_coeffs."},
+     "design|none|explicit|inner_aware", "Feedforward: designed from the arm (inverse dynamics / ISE-optimal), none, "
+     "explicit ff_coeffs, or inner_aware: the designed one corrected for the inner loop's M(z) (§5.2.3, eq. 53: "
+     "C(z) = z^D M⁻¹ Π(1 − ρ z⁻¹)/(1 − ρ) f(z), the move read D periods ahead)."},
     {"scheme", "ff_coeffs", KT_LIST, OFF(ff_coeffs), NULL, R_ANY, 0, INF, "s^k",
      NULL, "Explicit feedforward polynomial c0 c1 c2 … applied to θ, θ', θ'' … of the trajectory (up to 5)."},
 

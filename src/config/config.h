@@ -34,7 +34,9 @@ typedef struct {
 
 typedef enum { FA_EXP_TIP_TRAJECTORY = 0, FA_EXP_MOTOR_STEP = 1 } fa_experiment_kind;
 typedef enum { FA_TRAJ_PARABOLIC = 0, FA_TRAJ_QUASI_PARABOLIC = 1, FA_TRAJ_STEP = 2 } fa_traj_kind;
-typedef enum { FA_FF_DESIGN = 0, FA_FF_NONE = 1, FA_FF_EXPLICIT = 2 } fa_ff_kind;
+typedef enum { FA_FF_DESIGN = 0, FA_FF_NONE = 1, FA_FF_EXPLICIT = 2, FA_FF_INNER_AWARE = 3 } fa_ff_kind;
+/* the designed feedforward, with or without the inner-loop correction */
+#define FA_FF_IS_DESIGNED(k) ((k) == FA_FF_DESIGN || (k) == FA_FF_INNER_AWARE)
 typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
 typedef enum { FA_SIZING_FEEDFORWARD = 0, FA_SIZING_CLOSED_LOOP = 1 } fa_sizing_kind;
 /* how the outer-loop feedback is obtained */

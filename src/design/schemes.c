@@ -173,7 +173,7 @@ static int fa__scheme2(const fa_config *c, const fa_design *d, const fa_design *
     if (fa_scheme2_init(&ctl->outer.scheme2, &loop) != FA_OK)
         return fa_config_error_at(c, "scheme", "type", err, errlen, "[scheme] scheme-2 loop coefficients are invalid"), -1;
     /* feedforward C ĝ'' P_p */
-    if (c->ff_kind == FA_FF_DESIGN) {
+    if (FA_FF_IS_DESIGNED(c->ff_kind)) {
         ctl->outer.scheme2_ff_minus_ref = 1;   /* C ĝ'' = ĝ_n - f̂: the scheme-1 blocks */
         (void)dff;
     } else if (c->ff_kind == FA_FF_EXPLICIT) {

@@ -85,7 +85,16 @@ static void fa__emit_outer(FILE *f, const fa_outer_coeffs *c)
         fprintf(f, "%s", i ? ",\n" : "\n");
         fa_emit_ff_init(f, &c->mass_ref[i]);
     }
-    fprintf(f, "}\n};\n\n");
+    fprintf(f, "},\n/* inner-loop correction C(z) (eq. 53): the feedforward reads the move FLEXARM_FF_PREVIEW ahead */\n"
+               "FLEXARM_F(use_inner_comp) %d, FLEXARM_F(preview) ", c->use_inner_comp);
+    fa_emit_real(f, c->preview);
+    fprintf(f, ", FLEXARM_F(inner_comp) ");
+    fa_emit_sos(f, &c->inner_comp);
+    fprintf(f, "\n};\n");
+    fprintf(f, "/* seconds ahead of t at which to evaluate the trajectory for fa_outer_step_ahead (0: none) */\n"
+               "#define FLEXARM_FF_PREVIEW ");
+    fa_emit_real(f, c->preview);
+    fprintf(f, "\n\n");
 }
 
 static void fa__emit_trajectory(FILE *f, const fa_controllers *ctl)
@@ -128,7 +137,7 @@ static void fa__emit_trajectory(FILE *f, const fa_controllers *ctl)
 int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, const fa_design *d, FILE *f)
 {
     int maxsec = ctl->inner.a.n_sections;
-    const fa_sos_coeffs *all[] = {&ctl->inner.b, &ctl->outer.scheme1.r, &ctl->outer.scheme2.loop};
+    const fa_sos_coeffs *all[] = {&ctl->inner.b, &ctl->outer.scheme1.r, &ctl->outer.scheme2.loop, &ctl->outer.inner_comp};
     for (size_t k = 0; k < sizeof all / sizeof all[0]; k++)
         if (all[k]->n_sections > maxsec) maxsec = all[k]->n_sections;
     int maxst = ctl->outer.ff.n_state > ctl->outer.tip_filter.n_state ? ctl->outer.ff.n_state : ctl->outer.tip_filter.n_state;

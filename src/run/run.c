@@ -348,7 +348,9 @@ double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *ro
         if (outer) {
             fa_real th[FLEXARM_MAX_MASSES];
             for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
-            r->theta_mr = fa_outer_step(&ctl->outer, &r->outer, &p, th);
+            /* the inner-loop compensation reads the move `preview` ahead (outer.h) */
+            fa_traj_sample pa = ctl->outer.preview > 0.0 ? fa_controllers_trajectory(ctl, t + ctl->outer.preview) : p;
+            r->theta_mr = fa_outer_step_ahead(&ctl->outer, &r->outer, &p, &pa, th);
             r->theta_nr = r->outer.theta_nr;
             r->ff = r->outer.ff;
             r->fb = r->outer.fb;
@@ -565,7 +567,7 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
         fa_real poly[FLEXARM_FF_NPOLY];
         for (int k = 0; k < c->ff_coeffs.n; k++) poly[k] = c->ff_coeffs.v[k];
         fa_feedforward_init(&ctl->outer.ff, poly, c->ff_coeffs.n);
-    } else if (c->ff_kind == FA_FF_DESIGN) {
+    } else if (FA_FF_IS_DESIGNED(c->ff_kind)) {
         if (!d->has_ff) {
             int move = d->ff_min_order > d->traj_order && d->n_imag == 0;
             int rc = fa_config_error_at(c, move ? "trajectory" : "scheme", move ? "type" : "feedforward", err, errlen,
@@ -578,13 +580,30 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     }
     /* a non-minimum-phase arm cannot follow P_p itself: the feedback compares the tip with
      * the achievable reference θnr = f̂ P_p (eq. 45) */
-    ctl->outer.use_tip_filter = c->ff_kind == FA_FF_DESIGN && dff->n_nmp > 0;
+    ctl->outer.use_tip_filter = FA_FF_IS_DESIGNED(c->ff_kind) && dff->n_nmp > 0;
     if (ctl->outer.use_tip_filter) ctl->outer.tip_filter = dff->tipref;
+    /* §5.2.3: the feedforward corrected for M(z), designed on the move (fa__schedule_feedforward) */
+    ctl->outer.use_inner_comp = c->ff_kind == FA_FF_INNER_AWARE && c->exp_kind == FA_EXP_TIP_TRAJECTORY;
+    if (ctl->outer.use_inner_comp && !dff->has_inner) {
+        free(d);
+        return fa_config_error_at(c, "scheme", "feedforward", err, errlen,
+                                  "[scheme] feedforward = inner_aware needs the inner loop's model M(z)"), -1;
+    }
     int rc = fa_schemes_build(c, d, dff, ctl, err, errlen);
-    if (rc == 0 && c->exp_kind == FA_EXP_TIP_TRAJECTORY && fa__schedule_feedforward(c, dff, ctl) != 0)
-        rc = fa_config_error_at(c, "trajectory", "type", err, errlen,
-                                "[trajectory] the feedforward cannot be scheduled for this move (more than %d "
-                                "breakpoints, or a move starting before t = 0)", FLEXARM_FF_MAX_EVENTS);
+    if (rc == 0 && c->exp_kind == FA_EXP_TIP_TRAJECTORY && (rc = fa__schedule_feedforward(c, dff, ctl)) != 0) {
+        if (rc == -2)
+            rc = fa_config_error_at(c, "trajectory", "t0", err, errlen,
+                                    "[trajectory] t0 = %g s: feedforward = inner_aware reads the move %g s ahead (D = %d "
+                                    "periods of M(z)), so the move must start at t0 >= %g s", c->traj_t0,
+                                    ctl->inner_ff.preview, ctl->inner_ff.D, ctl->inner_ff.preview);
+        else if (rc == -3)
+            rc = fa_config_error_at(c, "scheme", "feedforward", err, errlen, "[scheme] feedforward = inner_aware: %s",
+                                    ctl->inner_ff_note);
+        else
+            rc = fa_config_error_at(c, "trajectory", "type", err, errlen,
+                                    "[trajectory] the feedforward cannot be scheduled for this move (more than %d "
+                                    "breakpoints, or a move starting before t = 0)", FLEXARM_FF_MAX_EVENTS);
+    }
     /* the whole loop sizes the move (src/run/sizing.c) */
     if (rc == 0 && c->traj_sizing == FA_SIZING_CLOSED_LOOP && c->exp_kind == FA_EXP_TIP_TRAJECTORY &&
         c->traj_kind != FA_TRAJ_STEP && c->traj_end != c->traj_start) {
@@ -632,7 +651,28 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
     int order = fa_traj_kind_order(ctl->traj_kind);
     int n = fa_controllers_trajectory_breaks(ctl, t, jump);
     fa_outer_coeffs *o = &ctl->outer;
-    if (o->use_feedforward && fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, t, jump)) return -1;
+    if (o->use_feedforward && o->use_inner_comp) {
+        /* f(z) by the ISE of the feedforward's error on this move (§5.2.3), then the
+         * feedforward block reads the move D periods ahead: its breakpoints come earlier */
+        int ns = (int)ceil((ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) + 0.3) / T) + 1;
+        double *pm = malloc((size_t)ns * sizeof *pm);
+        if (!pm) return -1;
+        for (int k = 0; k < ns; k++) pm[k] = fa_controllers_trajectory(ctl, k * T).pos;
+        int st = fa_inner_ff_design(&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, ns, -1, &ctl->inner_ff,
+                                    ctl->inner_ff_note, sizeof ctl->inner_ff_note);
+        free(pm);
+        if (st != 0) return -3;
+        ctl->has_inner_ff = 1;
+        o->inner_comp = ctl->inner_ff.sos;
+        o->preview = ctl->inner_ff.preview;
+        double ts[FLEXARM_QPARABOLA_MAX_BREAKS];
+        for (int b = 0; b < n; b++) {
+            ts[b] = t[b] - o->preview;
+            if (ts[b] < -1e-12) return -2;
+            if (ts[b] < 0.0) ts[b] = 0.0;
+        }
+        if (fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, ts, jump)) return -1;
+    } else if (o->use_feedforward && fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, t, jump)) return -1;
     if (o->use_tip_filter && fa_feedforward_schedule(&o->tip_filter, &dff->tipref_rem, T, order, n, t, jump)) return -1;
     if (o->scheme == 3)
         for (int i = 0; i < ctl->n_masses; i++)

@@ -8,6 +8,7 @@
 
 #include "config/config.h"
 #include "design/design.h"
+#include "design/inner_ff.h"
 #include "run/sizing.h"
 #include "run/verdict.h"
 #include "flexarm/feedforward.h"
@@ -48,6 +49,10 @@ typedef struct {
     /* disturbance δ1 added to θmr (eq. 74) */
     double motor_disturbance, motor_disturbance_time;
     fa_sizing sizing;                /* how the move was sized, and its simulated peaks (sizing.h) */
+    /* [scheme] feedforward = inner_aware: the M(z) correction designed for the move (inner_ff.h) */
+    int has_inner_ff;
+    fa_inner_ff inner_ff;
+    char inner_ff_note[200];
 } fa_controllers;
 
 /* Run the design engine for a config (outer period, inner model, deflection limit). */

@@ -1,0 +1,330 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* inner_ff.c - see inner_ff.h. */
+#include "design/inner_ff.h"
+
+#include "config/errmsg.h"
+
+#include <gsl/gsl_eigen.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_matrix.h>
+#include <gsl/gsl_multimin.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define FA__POLE_MAX 0.99   /* |pole of f| bound */
+
+double fa_ztf_deriv_at_1(const fa_ztf *g, int k)
+{
+    double b = 0.0, a = 0.0, db = 0.0, da = 0.0;
+    for (int j = 0; j <= g->b.deg; j++) { b += g->b.c[j]; db += j * g->b.c[j]; }
+    for (int j = 0; j <= g->a.deg; j++) { a += g->a.c[j]; da += j * g->a.c[j]; }
+    if (k == 0) return b / a;
+    return (db * a - b * da) / (a * a);
+}
+
+double fa_inner_ff_ise(const fa_ztf *U, const double *p, int n, double T)
+{
+    double *u = n > 0 ? calloc(2 * (size_t)n, sizeof *u) : NULL, s = 0.0;
+    if (!u) return NAN;
+    double *y = u + n;
+    for (int k = 0; k < n; k++) u[k] = p[k] - p[0];
+    fa_ztf_filter(U, u, y, n);
+    for (int k = 0; k < n; k++) s += (u[k] - y[k]) * (u[k] - y[k]);
+    free(u);
+    return T * s;
+}
+
+/* Characteristic polynomial det(zI - A) (monic, ascending in z) from GSL eigenvalues. */
+static int fa__charpoly(const double *A, int n, fa_poly *p)
+{
+    gsl_matrix *W = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)n);
+    gsl_eigen_nonsymm_workspace *ws = gsl_eigen_nonsymm_alloc((size_t)n);
+    int rc = -1;
+    if (W && ev && ws) {
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) gsl_matrix_set(W, (size_t)i, (size_t)j, A[i * n + j]);
+        gsl_eigen_nonsymm_params(0, 1, ws);
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        int st = gsl_eigen_nonsymm(W, ev, ws);
+        gsl_set_error_handler(old);
+        if (st == GSL_SUCCESS) {
+            double complex r[FA_POLY_MAX];
+            for (int i = 0; i < n; i++) {
+                gsl_complex z = gsl_vector_complex_get(ev, (size_t)i);
+                r[i] = GSL_REAL(z) + I * GSL_IMAG(z);
+            }
+            *p = fa_poly_from_roots(r, n);
+            rc = 0;
+        }
+    }
+    if (W) gsl_matrix_free(W);
+    if (ev) gsl_vector_complex_free(ev);
+    if (ws) gsl_eigen_nonsymm_free(ws);
+    return rc;
+}
+
+int fa_ztf_lift_hold(const fa_ztf *M, int r, fa_ztf *out)
+{
+    if (r < 1 || M->a.c[0] == 0.0) return -1;
+    if (r == 1) { *out = *M; return 0; }
+    int n = M->a.deg > M->b.deg ? M->a.deg : M->b.deg;
+    if (n < 1 || n > FA_POLY_MAX) return -1;
+    double a[FA_POLY_MAX + 1] = {0}, b[FA_POLY_MAX + 1] = {0};
+    for (int j = 0; j <= M->a.deg; j++) a[j] = M->a.c[j] / M->a.c[0];
+    for (int j = 0; j <= M->b.deg; j++) b[j] = M->b.c[j] / M->a.c[0];
+    /* controllable canonical form of (b0 + b1 w + ..)/(1 + a1 w + ..), w = z^-1 */
+    double *A = calloc((size_t)(4 * n * n + 4 * n), sizeof *A);
+    if (!A) return -1;
+    double *Ar = A + n * n, *T = Ar + n * n, *Ab = T + n * n, *B = Ab + n * n, *Br = B + n, *C = Br + n, *v = C + n;
+    for (int j = 0; j < n; j++) A[j] = -a[j + 1];
+    for (int i = 1; i < n; i++) A[i * n + i - 1] = 1.0;
+    B[0] = 1.0;
+    for (int j = 0; j < n; j++) C[j] = b[j + 1] - b[0] * a[j + 1];
+    double Dd = b[0];
+    /* Ar = A^r, Br = sum_{i<r} A^i B */
+    for (int i = 0; i < n; i++) { Ar[i * n + i] = 1.0; Br[i] = 0.0; }
+    for (int k = 0; k < r; k++) {
+        for (int i = 0; i < n; i++) {   /* Br += Ar B (Ar = A^k) */
+            double s = 0.0;
+            for (int j = 0; j < n; j++) s += Ar[i * n + j] * B[j];
+            Br[i] += s;
+        }
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) {
+                double s = 0.0;
+                for (int l = 0; l < n; l++) s += A[i * n + l] * Ar[l * n + j];
+                T[i * n + j] = s;
+            }
+        memcpy(Ar, T, (size_t)(n * n) * sizeof *Ar);
+    }
+    (void)v;
+    /* G = C (zI - Ar)^-1 Br + D = [det(zI - Ar + Br C) - det(zI - Ar)] / det(zI - Ar) + D */
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) Ab[i * n + j] = Ar[i * n + j] - Br[i] * C[j];
+    fa_poly p0, p1;
+    int rc = fa__charpoly(Ar, n, &p0) == 0 && fa__charpoly(Ab, n, &p1) == 0 ? 0 : -1;
+    free(A);
+    if (rc) return -1;
+    fa_poly num = fa_poly_sub(&p1, &p0);
+    fa_poly dp = fa_poly_scale(&p0, Dd);
+    num = fa_poly_add(&num, &dp);
+    /* z^-n: ascending in z -> ascending in z^-1 */
+    out->a = fa_poly_const(0.0);
+    out->b = fa_poly_const(0.0);
+    out->a.deg = out->b.deg = n;
+    double big = 0.0;
+    for (int j = 0; j <= n; j++) {
+        out->a.c[j] = p0.c[n - j];
+        out->b.c[j] = j <= n && n - j <= num.deg ? num.c[n - j] : 0.0;
+        big = fmax(big, fabs(out->b.c[j]));
+    }
+    for (int j = 0; j <= n; j++)   /* rounding residue of the eigen-solver */
+        if (fabs(out->b.c[j]) <= 1e-11 * big) out->b.c[j] = 0.0;
+    fa_poly_trim(&out->b, 0.0);
+    return 0;
+}
+
+/* ---- the constrained ISE design of f ---- */
+
+typedef struct {
+    const fa_ztf *rho_factor;
+    double dPi;                /* dΠ/dw at 1 */
+    const double *p;
+    int n, m;
+    double T;
+} fa__fctx;
+
+/* f from the denominator coefficients d[0..m-1] (f_d = 1 + d1 w + ...): b0, b1 by eq. 54 */
+static void fa__f_from(const fa__fctx *x, const double *dcoef, fa_ztf *f)
+{
+    double fd1 = 1.0, dfd1 = 0.0;
+    f->a = fa_poly_const(1.0);
+    f->a.deg = x->m;
+    for (int j = 1; j <= x->m; j++) {
+        f->a.c[j] = dcoef[j - 1];
+        fd1 += dcoef[j - 1];
+        dfd1 += j * dcoef[j - 1];
+    }
+    double b1 = dfd1 - x->dPi * fd1, b0 = fd1 - b1;
+    f->b = fa_poly_const(b0);
+    f->b.deg = 1;
+    f->b.c[1] = b1;
+}
+
+/* how far the poles of f_d are outside Re >= 0, |z| <= 0.99 (0: feasible) */
+static double fa__violation(const fa_ztf *f)
+{
+    if (f->a.deg < 1) return 0.0;
+    fa_poly zp = fa_poly_const(0.0);   /* z^m + d1 z^(m-1) + .. , ascending in z */
+    zp.deg = f->a.deg;
+    for (int j = 0; j <= f->a.deg; j++) zp.c[j] = f->a.c[f->a.deg - j];
+    double complex r[FA_POLY_MAX];
+    if (zp.c[0] == 0.0) {   /* poles at 0 (a trailing zero coefficient): drop them */
+        int s = 0;
+        while (s < zp.deg && zp.c[s] == 0.0) s++;
+        for (int j = 0; j + s <= zp.deg; j++) zp.c[j] = zp.c[j + s];
+        zp.deg -= s;
+        if (zp.deg == 0) return 0.0;
+    }
+    int nr = fa_poly_roots(&zp, r);
+    if (nr < 0) return 1e3;
+    double v = 0.0;
+    for (int i = 0; i < nr; i++) {
+        if (creal(r[i]) < 0.0) v += -creal(r[i]);
+        if (cabs(r[i]) > FA__POLE_MAX) v += cabs(r[i]) - FA__POLE_MAX;
+    }
+    return v;
+}
+
+static double fa__cost(const gsl_vector *v, void *params)
+{
+    const fa__fctx *x = params;
+    double dc[FA_POLY_MAX];
+    for (int j = 0; j < x->m; j++) dc[j] = gsl_vector_get(v, (size_t)j);
+    fa_ztf f, U;
+    fa__f_from(x, dc, &f);
+    U = fa_ztf_mul(x->rho_factor, &f);
+    double base = fa_inner_ff_ise(&U, x->p, x->n, x->T);
+    double viol = fa__violation(&f);
+    if (viol > 0.0) return 1e6 * (1.0 + base) * (1.0 + viol) + 1e6 * viol;
+    return base;
+}
+
+int fa_inner_ff_design(const fa_ztf *M, double T_inner, int ratio, const double *p, int n, int fd_order,
+                       fa_inner_ff *o, char *err, size_t errlen)
+{
+    memset(o, 0, sizeof *o);
+    if (!(T_inner > 0.0) || ratio < 1 || n < 4 || !p)
+        return fa_errf(err, errlen, "inner-loop feedforward: bad period, ratio or move");
+    o->ratio = ratio;
+    o->T = ratio * T_inner;
+    if (fa_ztf_lift_hold(M, ratio, &o->Mr) != 0)
+        return fa_errf(err, errlen, "inner-loop feedforward: M(z) at the outer period failed");
+    double bmax = 0.0;
+    for (int j = 0; j <= o->Mr.b.deg; j++) bmax = fmax(bmax, fabs(o->Mr.b.c[j]));
+    if (!(bmax > 0.0)) return fa_errf(err, errlen, "inner-loop feedforward: M(z) is zero");
+    o->D = 0;
+    while (o->D < o->Mr.b.deg && fabs(o->Mr.b.c[o->D]) <= 1e-12 * bmax) o->D++;
+    o->preview = o->D * o->T;
+    double beta0 = o->Mr.b.c[o->D];
+    /* zeros of M: roots of z^nb + (b_{D+1}/β0) z^(nb-1) + .. */
+    int nb = o->Mr.b.deg - o->D;
+    double complex zr[FA_POLY_MAX], sig[FA_POLY_MAX];
+    int nsig = 0;
+    if (nb > FA_INNER_FF_MAX_ZEROS) return fa_errf(err, errlen, "inner-loop feedforward: M(z) has too many zeros");
+    if (nb > 0) {
+        fa_poly zp = fa_poly_const(0.0);
+        zp.deg = nb;
+        for (int j = 0; j <= nb; j++) zp.c[j] = o->Mr.b.c[o->D + nb - j];
+        if (fa_poly_roots(&zp, zr) != nb) return fa_errf(err, errlen, "inner-loop feedforward: zeros of M(z) not found");
+    }
+    double complex g = 1.0;
+    for (int j = 0; j < nb; j++) {
+        double complex z = zr[j];
+        if (fabs(cimag(z)) <= 1e-9 * fmax(1.0, cabs(z))) z = creal(z);
+        if (creal(z) < 0.0 || cabs(z) > 1.0) { o->rho[o->n_rho++] = z; g *= 1.0 - z; }
+        else sig[nsig++] = z;
+    }
+    /* Π(1 - ρ w)/(1 - ρ) */
+    {
+        fa_poly pr = fa_poly_from_roots(o->rho, o->n_rho);   /* ascending in z: Π(z - ρ) */
+        o->rho_factor.b = fa_poly_const(0.0);
+        o->rho_factor.b.deg = o->n_rho;
+        for (int j = 0; j <= o->n_rho; j++) o->rho_factor.b.c[j] = pr.c[o->n_rho - j] / creal(g);
+        o->rho_factor.a = fa_poly_const(1.0);
+    }
+    o->fd_order = fd_order >= 0 ? fd_order : o->n_rho + 1;   /* eq. 56 with D' = ν = 0 */
+    if (o->fd_order > 6) o->fd_order = 6;
+    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T};
+    double best[8] = {0};
+    if (x.m > 0) {
+        const gsl_multimin_fminimizer_type *ty = gsl_multimin_fminimizer_nmsimplex2;
+        gsl_multimin_fminimizer *s = gsl_multimin_fminimizer_alloc(ty, (size_t)x.m);
+        gsl_vector *v = gsl_vector_alloc((size_t)x.m), *st = gsl_vector_alloc((size_t)x.m);
+        if (!s || !v || !st) {
+            if (s) gsl_multimin_fminimizer_free(s);
+            if (v) gsl_vector_free(v);
+            if (st) gsl_vector_free(st);
+            return fa_errf(err, errlen, "inner-loop feedforward: out of memory");
+        }
+        gsl_multimin_function fn = {fa__cost, (size_t)x.m, &x};
+        double bestc = INFINITY;
+        /* starts: all poles at 0, and a real pole at 0.3, 0.6, 0.9 (the rest at 0) */
+        const double starts[] = {0.0, -0.3, -0.6, -0.9};
+        for (size_t k = 0; k < sizeof starts / sizeof starts[0]; k++) {
+            for (int j = 0; j < x.m; j++) gsl_vector_set(v, (size_t)j, j == 0 ? starts[k] : 0.0);
+            gsl_vector_set_all(st, 0.1);
+            gsl_multimin_fminimizer_set(s, &fn, v, st);
+            int it = 0, status;
+            do {
+                status = gsl_multimin_fminimizer_iterate(s);
+                if (status) break;
+                status = gsl_multimin_test_size(gsl_multimin_fminimizer_size(s), 1e-10);
+            } while (status == GSL_CONTINUE && ++it < 4000);
+            o->minimiser_iter += it;
+            if (s->fval < bestc) {
+                bestc = s->fval;
+                for (int j = 0; j < x.m; j++) best[j] = gsl_vector_get(s->x, (size_t)j);
+            }
+        }
+        gsl_multimin_fminimizer_free(s);
+        gsl_vector_free(v);
+        gsl_vector_free(st);
+        /* coefficients within rounding of 0 are 0 (the optimum often sits at a pole at 0) */
+        for (int j = 0; j < x.m; j++)
+            if (fabs(best[j]) < 1e-9) best[j] = 0.0;
+    }
+    fa__f_from(&x, best, &o->f);
+    if (fa__violation(&o->f) > 1e-9) return fa_errf(err, errlen, "inner-loop feedforward: no admissible f(z) found");
+    fa_poly_trim(&o->f.a, 0.0);
+    o->U = fa_ztf_mul(&o->rho_factor, &o->f);
+    o->ise = fa_inner_ff_ise(&o->U, p, n, o->T);
+    o->ise_uncompensated = fa_inner_ff_ise(&o->Mr, p, n, o->T);
+    /* C = A(w) fn(w) / (β0 Π(1 - ρ) Π(1 - σ w) f_d(w)) */
+    o->comp.b = fa_poly_mul(&o->Mr.a, &o->f.b);
+    {
+        fa_poly ps = fa_poly_from_roots(sig, nsig), bs = fa_poly_const(0.0);
+        bs.deg = nsig;
+        for (int j = 0; j <= nsig; j++) bs.c[j] = ps.c[nsig - j];
+        fa_poly den = fa_poly_mul(&bs, &o->f.a);
+        o->comp.a = fa_poly_scale(&den, beta0 * creal(g));
+        double a0 = o->comp.a.c[0];
+        o->comp.a = fa_poly_scale(&o->comp.a, 1.0 / a0);
+        o->comp.b = fa_poly_scale(&o->comp.b, 1.0 / a0);
+    }
+    /* factored form for the sections: zeros = poles of M and the zero of f_n, poles = σ and f's */
+    {
+        double complex zz[FA_POLY_MAX + 2], pp[FA_POLY_MAX + 2];
+        int nz = 0, np = 0;
+        fa_poly az = fa_poly_const(0.0);
+        az.deg = o->Mr.a.deg;
+        for (int j = 0; j <= az.deg; j++) az.c[j] = o->Mr.a.c[az.deg - j];
+        if (az.deg > 0 && (nz = fa_poly_roots(&az, zz)) != az.deg)
+            return fa_errf(err, errlen, "inner-loop feedforward: poles of M(z) not found");
+        double b0 = o->f.b.c[0], b1 = o->f.b.deg >= 1 ? o->f.b.c[1] : 0.0;
+        if (b1 != 0.0) zz[nz++] = -b1 / b0;
+        for (int j = 0; j < nsig; j++) pp[np++] = sig[j];
+        if (o->f.a.deg > 0) {
+            fa_poly fz = fa_poly_const(0.0);
+            fz.deg = o->f.a.deg;
+            for (int j = 0; j <= fz.deg; j++) fz.c[j] = o->f.a.c[fz.deg - j];
+            int s0 = 0;
+            while (s0 < fz.deg && fz.c[s0] == 0.0) { pp[np++] = 0.0; s0++; }
+            if (s0) {
+                for (int j = 0; j + s0 <= fz.deg; j++) fz.c[j] = fz.c[j + s0];
+                fz.deg -= s0;
+            }
+            if (fz.deg > 0) {
+                int k = fa_poly_roots(&fz, pp + np);
+                if (k != fz.deg) return fa_errf(err, errlen, "inner-loop feedforward: poles of f(z) not found");
+                np += k;
+            }
+        }
+        int rc = fa_zpk_to_sos(zz, nz, pp, np, b0 / (beta0 * creal(g)), 0, &o->sos);
+        if (rc == -2) return fa_errf(err, errlen, "inner-loop feedforward: C(z) needs more than %d sections", FLEXARM_SOS_MAX);
+        if (rc != 0) return fa_errf(err, errlen, "inner-loop feedforward: C(z) cannot be factored into sections");
+    }
+    return 0;
+}

@@ -1,0 +1,76 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* inner_ff.h - the feedforward correction for the inner loop's dynamics M(z)
+ * (paper §5.2.3, eqs. 53-57, Lemma 2; §6.1.2.2).
+ *
+ * The designed feedforward x = ĝ_n P_p assumes M(z) = 1.  With the real inner loop
+ * M(z) = z^-D β0 Π(1 - ρ_i z^-1) Π(1 - σ_j z^-1) / A(z^-1), where ρ_i are the zeros that
+ * cannot be inverted smoothly (Re < 0 or outside the unit circle) and σ_j the others, the
+ * motor reference becomes (eq. 53)
+ *
+ *     θmr = C(z) x(k + D),   C(z) = z^D M^-1(z) Π(1 - ρ_i z^-1)/(1 - ρ_i) f(z)
+ *                                 = A(z^-1) f(z) / (β0 Π(1 - ρ_i) Π(1 - σ_j z^-1)),
+ *
+ * causal and stable; x is evaluated D samples ahead (the trajectory is known in advance,
+ * which is how the paper precomputes it).  Then θm = U(z) x with
+ *
+ *     U(z) = Π(1 - ρ_i z^-1)/(1 - ρ_i) f(z)
+ *
+ * and the correction f(z) = (b0 + b1 z^-1)/f_d(z^-1) is fixed by §5.2.3: a parabola is
+ * followed without steady-state error, 1 - U(z) = (1 - z^-1)^2 W(z) (eq. 54), i.e.
+ * U(1) = 1 and dU/dz^-1 (1) = 0, which fix b0, b1 (eq. 57: order 1); f_d has order
+ * n_ρ + D' + ν + 1 (eq. 56) with D' = 0 (the preview removes the delay) and ν = 0 (ĝ_n
+ * inverts g_n exactly at the samples for the moves flexarm generates), and its
+ * coefficients minimise the ISE of the feedforward's tracking error (1 - U) P_p on the
+ * configured move, with the poles of f kept out of the left half plane (they would make
+ * the oscillating inverse the ρ factor avoids) and inside |z| <= 0.99 (GSL nmsimplex2).
+ *
+ * With a multirate loop (outer period = r inner periods) M is taken at the outer period
+ * with θmr held over it (the lifted state-space model), so D counts outer periods.
+ */
+#ifndef FLEXARM_INNER_FF_H
+#define FLEXARM_INNER_FF_H
+
+#include <complex.h>
+#include <stddef.h>
+
+#include "flexarm/filter.h"
+#include "model/discretize.h"
+
+#define FA_INNER_FF_MAX_ZEROS 16
+
+typedef struct {
+    double T;                  /* outer period [s] */
+    int ratio;                 /* outer / inner period */
+    fa_ztf Mr;                 /* M(z) at the outer period, θmr held over it */
+    int D;                     /* pure delays of Mr [outer periods] */
+    double preview;            /* D T [s]: how far ahead the feedforward reads the move */
+    int n_rho;                 /* zeros cancelled by the factor (Re < 0 or |ρ| > 1) */
+    double complex rho[FA_INNER_FF_MAX_ZEROS];
+    fa_ztf rho_factor;         /* Π(1 - ρ z^-1)/(1 - ρ) */
+    int fd_order;              /* order of f_d (eq. 56) */
+    fa_ztf f;                  /* f(z) = (b0 + b1 z^-1)/f_d(z^-1) */
+    fa_ztf U;                  /* θm / x(k + D) = rho_factor f */
+    fa_ztf comp;               /* C(z): θmr = C x(k + D) */
+    fa_sos_coeffs sos;         /* C(z) as second-order sections */
+    double ise;                /* ISE [rad^2 s] of (1 - U) P_p on the design move */
+    double ise_uncompensated;  /* the same with θmr = x(k) (no correction, no preview): 1 - M */
+    int minimiser_iter;
+} fa_inner_ff;
+
+/* Design for the inner loop M (at the inner period T_inner) and an outer loop of `ratio`
+ * inner periods, on the move p[0..n-1] sampled at the outer period (from rest).
+ * fd_order < 0 takes eq. 56.  0, or -1 with a message. */
+int fa_inner_ff_design(const fa_ztf *M, double T_inner, int ratio, const double *p, int n, int fd_order,
+                       fa_inner_ff *out, char *err, size_t errlen);
+
+/* ISE [rad^2 s] of e = (1 - U) p on p[0..n-1] at period T (p from rest at p[0]). */
+double fa_inner_ff_ise(const fa_ztf *U, const double *p, int n, double T);
+
+/* d^k G / d(z^-1)^k at z = 1, k = 0 or 1. */
+double fa_ztf_deriv_at_1(const fa_ztf *g, int k);
+
+/* M at the period r T with the input held over it (exact lifting of a state-space
+ * realisation).  0 or -1. */
+int fa_ztf_lift_hold(const fa_ztf *M, int r, fa_ztf *out);
+
+#endif
