@@ -134,7 +134,39 @@ typedef struct {
     const double *p;
     int n, m;
     double T;
+    const fa_inner_ff_problem *pr;
+    const fa_inner_ff *o;      /* M at the outer period, ρ, σ, β0 for C */
+    double ise_ref;            /* the penalty's scale */
+    double i_max;              /* the current bound [A]; 0: none */
 } fa__fctx;
+
+double fa_inner_ff_peak_current(const fa_inner_ff_problem *pr, const fa_ztf *comp, int D)
+{
+    int r = pr->ratio, n = pr->n, ni = n * r;
+    if (!pr->x || !pr->a || !pr->b || n < 1) return 0.0;
+    double *w = calloc(4 * (size_t)ni + (size_t)n, sizeof *w);
+    if (!w) return NAN;
+    double *xo = w + 4 * (size_t)ni, *mr = w, *thm = w + ni, *e = w + 2 * ni, *cur = w + 3 * ni;
+    for (int k = 0; k < n; k++) xo[k] = pr->x[k + D < n ? k + D : n - 1] - pr->x[0];
+    if (comp) {
+        double *y = calloc((size_t)n, sizeof *y);
+        if (!y) { free(w); return NAN; }
+        fa_ztf_filter(comp, xo, y, n);
+        memcpy(xo, y, (size_t)n * sizeof *y);
+        free(y);
+    }
+    for (int j = 0; j < ni; j++) mr[j] = xo[j / r];
+    fa_ztf_filter(pr->M, mr, thm, ni);
+    fa_ztf_filter(pr->b, thm, e, ni);
+    for (int j = 0; j < ni; j++) e[j] = mr[j] - e[j];
+    fa_ztf_filter(pr->a, e, cur, ni);
+    double peak = 0.0;
+    for (int j = 0; j < ni; j++) peak = fmax(peak, fabs(cur[j]));
+    free(w);
+    return peak;
+}
+
+static void fa__comp_ztf(const fa_inner_ff *o, const fa_ztf *f, fa_ztf *comp);
 
 /* f from the denominator coefficients d[0..m-1] (f_d = 1 + d1 w + ...): b0, b1 by eq. 54 */
 static void fa__f_from(const fa__fctx *x, const double *dcoef, fa_ztf *f)
@@ -189,12 +221,34 @@ static double fa__cost(const gsl_vector *v, void *params)
     double base = fa_inner_ff_ise(&U, x->p, x->n, x->T);
     double viol = fa__violation(&f);
     if (viol > 0.0) return 1e6 * (1.0 + base) * (1.0 + viol) + 1e6 * viol;
+    if (x->i_max > 0.0 && x->pr->x) {
+        fa_ztf comp;
+        fa__comp_ztf(x->o, &f, &comp);
+        double ex = fa_inner_ff_peak_current(x->pr, &comp, x->o->D) / x->i_max - 1.0;
+        if (ex > 0.0) base += x->ise_ref * 1e3 * ex * ex;
+    }
     return base;
 }
 
-int fa_inner_ff_design(const fa_ztf *M, double T_inner, int ratio, const double *p, int n, int fd_order,
-                       fa_inner_ff *o, char *err, size_t errlen)
+static void fa__comp_ztf(const fa_inner_ff *o, const fa_ztf *f, fa_ztf *comp)
 {
+    comp->b = fa_poly_mul(&o->Mr.a, &f->b);
+    fa_poly ps = fa_poly_from_roots(o->sigma, o->n_sigma), bs = fa_poly_const(0.0);
+    bs.deg = o->n_sigma;
+    for (int j = 0; j <= o->n_sigma; j++) bs.c[j] = ps.c[o->n_sigma - j];
+    fa_poly den = fa_poly_mul(&bs, &f->a);
+    comp->a = fa_poly_scale(&den, o->c_gain);
+    double a0 = comp->a.c[0];
+    comp->a = fa_poly_scale(&comp->a, 1.0 / a0);
+    comp->b = fa_poly_scale(&comp->b, 1.0 / a0);
+}
+
+int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err, size_t errlen)
+{
+    const fa_ztf *M = pr->M;
+    double T_inner = pr->T_inner;
+    int ratio = pr->ratio, n = pr->n, fd_order = pr->fd_order;
+    const double *p = pr->p;
     memset(o, 0, sizeof *o);
     if (!(T_inner > 0.0) || ratio < 1 || n < 4 || !p)
         return fa_errf(err, errlen, "inner-loop feedforward: bad period, ratio or move");
@@ -229,15 +283,25 @@ int fa_inner_ff_design(const fa_ztf *M, double T_inner, int ratio, const double 
     }
     /* Π(1 - ρ w)/(1 - ρ) */
     {
-        fa_poly pr = fa_poly_from_roots(o->rho, o->n_rho);   /* ascending in z: Π(z - ρ) */
+        fa_poly pz = fa_poly_from_roots(o->rho, o->n_rho);   /* ascending in z: Π(z - ρ) */
         o->rho_factor.b = fa_poly_const(0.0);
         o->rho_factor.b.deg = o->n_rho;
-        for (int j = 0; j <= o->n_rho; j++) o->rho_factor.b.c[j] = pr.c[o->n_rho - j] / creal(g);
+        for (int j = 0; j <= o->n_rho; j++) o->rho_factor.b.c[j] = pz.c[o->n_rho - j] / creal(g);
         o->rho_factor.a = fa_poly_const(1.0);
     }
     o->fd_order = fd_order >= 0 ? fd_order : o->n_rho + 1;   /* eq. 56 with D' = ν = 0 */
     if (o->fd_order > 6) o->fd_order = 6;
-    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T};
+    o->n_sigma = nsig;
+    for (int j = 0; j < nsig; j++) o->sigma[j] = sig[j];
+    o->c_gain = beta0 * creal(g);
+    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T, pr, o, 0.0, 0.0};
+    /* the penalty's scale: the uncompensated ISE (1 % excess current costs 0.1 of it) */
+    x.ise_ref = fmax(fa_inner_ff_ise(&o->Mr, p, n, o->T), 1e-30);
+    /* the bound: the available current, or what the uncompensated feedforward already asks
+     * when that is more (the correction must not saturate the amplifier more than it) */
+    o->i_peak_uncompensated = fa_inner_ff_peak_current(pr, NULL, 0);
+    o->i_max = pr->i_max > 0.0 ? fmax(pr->i_max, o->i_peak_uncompensated) : 0.0;
+    x.i_max = o->i_max;
     double best[8] = {0};
     if (x.m > 0) {
         const gsl_multimin_fminimizer_type *ty = gsl_multimin_fminimizer_nmsimplex2;
@@ -283,17 +347,8 @@ int fa_inner_ff_design(const fa_ztf *M, double T_inner, int ratio, const double 
     o->ise = fa_inner_ff_ise(&o->U, p, n, o->T);
     o->ise_uncompensated = fa_inner_ff_ise(&o->Mr, p, n, o->T);
     /* C = A(w) fn(w) / (β0 Π(1 - ρ) Π(1 - σ w) f_d(w)) */
-    o->comp.b = fa_poly_mul(&o->Mr.a, &o->f.b);
-    {
-        fa_poly ps = fa_poly_from_roots(sig, nsig), bs = fa_poly_const(0.0);
-        bs.deg = nsig;
-        for (int j = 0; j <= nsig; j++) bs.c[j] = ps.c[nsig - j];
-        fa_poly den = fa_poly_mul(&bs, &o->f.a);
-        o->comp.a = fa_poly_scale(&den, beta0 * creal(g));
-        double a0 = o->comp.a.c[0];
-        o->comp.a = fa_poly_scale(&o->comp.a, 1.0 / a0);
-        o->comp.b = fa_poly_scale(&o->comp.b, 1.0 / a0);
-    }
+    fa__comp_ztf(o, &o->f, &o->comp);
+    o->i_peak = fa_inner_ff_peak_current(pr, &o->comp, o->D);
     /* factored form for the sections: zeros = poles of M and the zero of f_n, poles = σ and f's */
     {
         double complex zz[FA_POLY_MAX + 2], pp[FA_POLY_MAX + 2];

@@ -20,9 +20,13 @@
  * U(1) = 1 and dU/dz^-1 (1) = 0, which fix b0, b1 (eq. 57: order 1); f_d has order
  * n_ρ + D' + ν + 1 (eq. 56) with D' = 0 (the preview removes the delay) and ν = 0 (ĝ_n
  * inverts g_n exactly at the samples for the moves flexarm generates), and its
- * coefficients minimise the ISE of the feedforward's tracking error (1 - U) P_p on the
+ * coefficients minimise the ISE of the feedforward's tracking error (1 - U) θnr on the
  * configured move, with the poles of f kept out of the left half plane (they would make
  * the oscillating inverse the ρ factor avoids) and inside |z| <= 0.99 (GSL nmsimplex2).
+ * The paper's other physical limit (§5.2.2.2) enters too: inverting M asks for current
+ * impulses at every jump of the move's top derivative, so when a current bound is given the
+ * peak current of the linear inner loop a(z) (θmr - b(z) θm) on the move is kept within it
+ * (a penalty on the excess; when no admissible f keeps it, the excess is made least).
  *
  * With a multirate loop (outer period = r inner periods) M is taken at the outer period
  * with θmr held over it (the lifted state-space model), so D counts outer periods.
@@ -47,6 +51,9 @@ typedef struct {
     int n_rho;                 /* zeros cancelled by the factor (Re < 0 or |ρ| > 1) */
     double complex rho[FA_INNER_FF_MAX_ZEROS];
     fa_ztf rho_factor;         /* Π(1 - ρ z^-1)/(1 - ρ) */
+    int n_sigma;               /* the other zeros of M (kept as poles of C) */
+    double complex sigma[FA_INNER_FF_MAX_ZEROS];
+    double c_gain;             /* β0 Π(1 - ρ) */
     int fd_order;              /* order of f_d (eq. 56) */
     fa_ztf f;                  /* f(z) = (b0 + b1 z^-1)/f_d(z^-1) */
     fa_ztf U;                  /* θm / x(k + D) = rho_factor f */
@@ -54,14 +61,29 @@ typedef struct {
     fa_sos_coeffs sos;         /* C(z) as second-order sections */
     double ise;                /* ISE [rad^2 s] of (1 - U) P_p on the design move */
     double ise_uncompensated;  /* the same with θmr = x(k) (no correction, no preview): 1 - M */
+    double i_peak, i_peak_uncompensated;   /* peak current of the linear loop [A] (x given) */
+    double i_max;
     int minimiser_iter;
 } fa_inner_ff;
 
-/* Design for the inner loop M (at the inner period T_inner) and an outer loop of `ratio`
- * inner periods, on the move p[0..n-1] sampled at the outer period (from rest).
- * fd_order < 0 takes eq. 56.  0, or -1 with a message. */
-int fa_inner_ff_design(const fa_ztf *M, double T_inner, int ratio, const double *p, int n, int fd_order,
-                       fa_inner_ff *out, char *err, size_t errlen);
+typedef struct {
+    const fa_ztf *M;           /* inner loop θm/θmr at T_inner (eq. 36) */
+    double T_inner;
+    int ratio;                 /* outer / inner period */
+    const double *p;           /* θnr on the move at the outer period, from rest (the ISE) */
+    const double *x;           /* ĝ_n P_p on the move at the outer period (the current); NULL: no bound */
+    int n;
+    const fa_ztf *a, *b;       /* inner a(z), b(z) at T_inner (the current) */
+    double i_max;              /* current available to a(z) e [A]; 0: no bound */
+    int fd_order;              /* < 0: eq. 56 */
+} fa_inner_ff_problem;
+
+/* 0, or -1 with a message. */
+int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *out, char *err, size_t errlen);
+
+/* Peak |a(z) (θmr - b(z) θm)| [A] of the linear inner loop for θmr = C x(k + D) held over the
+ * outer period (x from rest at x[0]); comp = NULL: θmr = x(k). */
+double fa_inner_ff_peak_current(const fa_inner_ff_problem *pr, const fa_ztf *comp, int D);
 
 /* ISE [rad^2 s] of e = (1 - U) p on p[0..n-1] at period T (p from rest at p[0]). */
 double fa_inner_ff_ise(const fa_ztf *U, const double *p, int n, double T);

@@ -655,11 +655,35 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
         /* f(z) by the ISE of the feedforward's error on this move (§5.2.3), then the
          * feedforward block reads the move D periods ahead: its breakpoints come earlier */
         int ns = (int)ceil((ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) + 0.3) / T) + 1;
-        double *pm = malloc((size_t)ns * sizeof *pm);
+        double *pm = malloc(2 * (size_t)ns * sizeof *pm), *xm = pm + ns;
         if (!pm) return -1;
-        for (int k = 0; k < ns; k++) pm[k] = fa_controllers_trajectory(ctl, k * T).pos;
-        int st = fa_inner_ff_design(&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, ns, -1, &ctl->inner_ff,
-                                    ctl->inner_ff_note, sizeof ctl->inner_ff_note);
+        /* θnr and ĝ_n P_p on the move: the blocks as scheduled for it, stepped from rest */
+        fa_feedforward_coeffs bf = o->ff, bt = o->tip_filter;
+        if (fa_feedforward_schedule(&bf, &dff->ff_rem, T, order, n, t, jump) ||
+            (o->use_tip_filter && fa_feedforward_schedule(&bt, &dff->tipref_rem, T, order, n, t, jump))) {
+            free(pm);
+            return -1;
+        }
+        fa_feedforward_state sf, st_;
+        fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
+        fa_feedforward_reset(&bf, &sf, &p0);
+        fa_feedforward_reset(&bt, &st_, &p0);
+        for (int k = 0; k < ns; k++) {
+            fa_traj_sample pk = fa_controllers_trajectory(ctl, k * T);
+            xm[k] = fa_feedforward_step(&bf, &sf, &pk);
+            pm[k] = o->use_tip_filter ? fa_feedforward_step(&bt, &st_, &pk) : pk.pos;
+        }
+        fa_ztf za, zb;
+        const fa_design_opts *dop = &dff->opts;
+        za.b = fa_poly_from_coeffs(dop->inner_a, dop->n_inner_a - 1);
+        za.a = dop->n_inner_a_den ? fa_poly_from_coeffs(dop->inner_a_den, dop->n_inner_a_den - 1) : fa_poly_const(1.0);
+        zb.b = fa_poly_from_coeffs(dop->inner_b, dop->n_inner_b - 1);
+        zb.a = dop->n_inner_b_den ? fa_poly_from_coeffs(dop->inner_b_den, dop->n_inner_b_den - 1) : fa_poly_const(1.0);
+        /* the current a(z) e may use: the limit less the Coulomb compensation added on top */
+        double i_av = fmin(c->inner_current_limit, c->motor_current_limit) -
+                      fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg);
+        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1};
+        int st = fa_inner_ff_design(&pr, &ctl->inner_ff, ctl->inner_ff_note, sizeof ctl->inner_ff_note);
         free(pm);
         if (st != 0) return -3;
         ctl->has_inner_ff = 1;
