@@ -33,6 +33,10 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
 /* Load and validate the config named by the arguments; prints FILE:LINE errors; 0 or 2. */
 int fa_cli_load(const fa_cli_args *a, fa_config *cfg);
 
+/* on: SIGINT and SIGTERM set fa_run_stop (run/run.h) instead of ending the program, once;
+ * off: their default action again */
+void fa_cli_catch_stop(int on);
+
 /* mkdir -p; 0 or -1 with errno set (cli/common.c, like the two above) */
 int fa_cli_mkdir_p(const char *path);
 /* The output directory: --out, or out/<config name>; 0, or 2 with a message when it does not

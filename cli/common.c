@@ -4,6 +4,7 @@
  * `--` ends the options. The subcommands depend on this file and main.c on them, never back. */
 #include <errno.h>
 #include <getopt.h>
+#include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -22,6 +23,20 @@ int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t
     }
     if (!dir[0]) { fprintf(stderr, "flexarm-run: error: --out is empty\n"); return 2; }
     return 0;
+}
+
+static void fa__on_stop(int sig) { fa_run_stop = sig; }
+
+void fa_cli_catch_stop(int on)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sigemptyset(&sa.sa_mask);
+    sa.sa_handler = on ? fa__on_stop : SIG_DFL;
+    sa.sa_flags = on ? SA_RESETHAND : 0;   /* a second signal ends the program at once */
+    if (on) fa_run_stop = 0;
+    sigaction(SIGINT, &sa, NULL);
+    sigaction(SIGTERM, &sa, NULL);
 }
 
 int fa_cli_mkdir_p(const char *path)

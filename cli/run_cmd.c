@@ -8,6 +8,8 @@
 
 #include "cli.h"
 #include "config/config.h"
+#include "config/ini.h"
+#include "run/outfile.h"
 #include "run/run.h"
 #include "sim/sim.h"
 
@@ -20,7 +22,7 @@ int fa_cli_run(int argc, char **argv)
     fa_sim sim;
     fa_sim_opts so;
     fa_metrics m;
-    char err[1024] = "", dir[FA_PATH_MAX], path[FA_PATH_MAX + 32];
+    char err[1024] = "", dir[FA_PATH_MAX];
     int rc;
     if (!cfg) return 1;
     if ((rc = fa_cli_parse_common(argc, argv, "run", FA_OPT_CONFIG | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_DEVICE, &a)) ||
@@ -55,29 +57,51 @@ int fa_cli_run(int argc, char **argv)
         free(cfg);
         return rc ? rc : 1;
     }
-    FILE *trace = NULL;
-    if (cfg->write_trace) {
-        snprintf(path, sizeof path, "%s/trace.csv", dir);
-        trace = fopen(path, "w");
-        if (!trace) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", path, strerror(errno)); fa_sim_free(&sim); free(cfg); return 1; }
+    /* the earlier run's files go first (a run without a trace leaves no old trace.csv
+     * beside its summary); then each output is written to a temporary file and renamed over
+     * its name when complete (src/run/outfile.h) */
+    fa_outfile tr, sm;
+    memset(&tr, 0, sizeof tr);
+    if (fa_outfile_remove_stale(dir, fa_run_output_names, err, sizeof err) ||
+        (cfg->write_trace && fa_outfile_open(&tr, dir, "trace.csv", err, sizeof err))) {
+        fprintf(stderr, "%s\n", err);
+        fa_sim_free(&sim);
+        free(cfg);
+        return 1;
     }
     fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {trace, cfg->trace_decimate, a.quiet, !a.quiet && isatty(2) && cfg->sim_duration > 20.0};
+    fa_run_opts ro = {tr.f, cfg->trace_decimate, a.quiet, !a.quiet && isatty(2) && cfg->sim_duration > 20.0};
+    fa_cli_catch_stop(1);
     rc = fa_run(cfg, &ctl, &io, &ro, &m, err, sizeof err);
-    if (rc) fprintf(stderr, "%s: %s\n", cfg->path, err);   /* err is set exactly when fa_run failed */
-    if (trace && (ferror(trace) | fclose(trace))) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", path); rc = 1; }
-    snprintf(path, sizeof path, "%s/summary.ini", dir);
-    FILE *sf = fopen(path, "w");
-    if (!sf) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", path, strerror(errno)); rc = 1; }
-    else {
-        fa_metrics_write_ini(sf, cfg, &ctl, &m);
-        fa_verdict_write_ini(sf, &m.verdict, rc);
-        if (ferror(sf) | fclose(sf)) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", path); rc = 1; }
+    fa_cli_catch_stop(0);
+    int sig = rc == FA_RUN_INTERRUPTED ? (int)fa_run_stop : 0;
+    char why[FA_PATH_MAX + 1100];   /* the failure, for stderr and summary.ini */
+    if (rc && tr.f && fa_outfile_failed(&tr)) snprintf(why, sizeof why, "%s/trace.csv: %s", dir, err);
+    else snprintf(why, sizeof why, "%s: %s", cfg->path, err);
+    if (rc) fprintf(stderr, "%s\n", why);   /* err is set exactly when fa_run failed */
+    if (tr.f) {
+        if (rc && fa_outfile_failed(&tr)) fa_outfile_discard(&tr);   /* cut: absent, never half a trace */
+        else if (fa_outfile_commit(&tr, err, sizeof err)) {
+            snprintf(why, sizeof why, "%s", err);
+            fprintf(stderr, "%s\n", err);
+            rc = 1;
+        }
     }
+    if (fa_outfile_open(&sm, dir, "summary.ini", err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = rc ? rc : 1; }
+    else {
+        char *esc = malloc(4 * sizeof why);
+        fa_metrics_write_ini(sm.f, cfg, &ctl, &m);
+        fa_verdict_write_ini(sm.f, &m.verdict, rc);
+        if (rc && esc) fprintf(sm.f, "failure = %s\n", fa_ini_escape(why, esc, 4 * sizeof why));
+        free(esc);
+        if (fa_outfile_commit(&sm, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = rc ? rc : 1; }
+    }
+    if (rc == FA_RUN_INTERRUPTED) rc = 128 + sig;   /* 130 SIGINT, 143 SIGTERM */
     if (!rc) fa_verdict_warn(stderr, cfg->name, &m.verdict);
     if (!rc && !a.quiet) {
         fa_metrics_print(stdout, cfg, &m);
-        printf("  wrote %s/trace.csv and %s/summary.ini\n", dir, dir);
+        if (cfg->write_trace) printf("  wrote %s/trace.csv and %s/summary.ini\n", dir, dir);
+        else printf("  wrote %s/summary.ini\n", dir);
     }
     fa_sim_free(&sim);
     free(cfg);

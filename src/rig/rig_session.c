@@ -18,6 +18,7 @@
 
 #include "config/ini.h"
 #include "rig/serial.h"
+#include "run/outfile.h"
 
 #define FA__TRACE_RING 16384       /* rows buffered between the loop and the writer (16 s at 1 kHz) */
 #define FA__HELLO_RETRY_NS 250000000LL
@@ -89,6 +90,7 @@ typedef struct {
     int done;
     long lost;
     FILE *f;
+    int werr;                    /* errno of the first failed write (atomics); nothing is written after it */
     int n_masses;
     pthread_t thread;
     int started;
@@ -108,7 +110,10 @@ static void *fa__writer_main(void *arg)
         }
         while (tail != head) {
             const fa__trace_entry *e = &w->ring[tail % FA__TRACE_RING];
-            if (w->f) fa_rig_trace_write(w->f, &e->row, w->n_masses, e->rig_time_us, e->seq);
+            if (w->f && !w->werr) {
+                fa_rig_trace_write(w->f, &e->row, w->n_masses, e->rig_time_us, e->seq);
+                if (ferror(w->f)) __atomic_store_n(&w->werr, errno ? errno : EIO, __ATOMIC_RELEASE);
+            }
             tail++;
             __atomic_store_n(&w->tail, tail, __ATOMIC_RELEASE);
         }
@@ -194,6 +199,7 @@ typedef struct {
     uint32_t seen_ok, seen_bad;
     /* preallocated before START */
     fa__writer w;
+    fa_outfile trace;            /* w.f's file: renamed to trace.csv when complete */
     fa_runner *runner;
     fa_metrics_acc *acc;
     double *jit, *lat, *rea, *rjit;
@@ -319,7 +325,7 @@ static int fa__handshake(fa__sess *s, fa_msg_hello *h)
         int r = fa__next_msg(s, next_req < deadline ? next_req : deadline, &m);
         if (r == 1 && m.type == FA_MSG_HELLO) { *h = m.u.hello; return 0; }
         if (r == -1) { fa__fail(s, 1, "rig device %s vanished during the handshake", s->device); return -1; }
-        if (r == -2) { fa__fail(s, 1, "interrupted by signal %d during the handshake", (int)fa__signal); return -1; }
+        if (r == -2) { fa__fail(s, FA_RUN_INTERRUPTED, "interrupted by signal %d during the handshake", (int)fa__signal); return -1; }
         if (fa_now_ns() >= deadline) {
             if (s->dec.stats.bad_version)
                 fa__fail(s, 1, "the rig on %s speaks protocol version %d, this host version %d", s->device,
@@ -496,9 +502,15 @@ static int fa__phase_prepare(fa__sess *s)
     fa_metrics_init(s->acc, s->cfg);
     snprintf(s->path, sizeof s->path, "%s/trace.csv", s->o->out_dir);
     s->w.n_masses = s->n;
+    /* the earlier run's files go; each output is written to a temporary file and renamed
+     * when complete (run/outfile.h) */
+    if (fa_outfile_remove_stale(s->o->out_dir, fa_run_output_names, s->failure, sizeof s->failure) ||
+        (s->cfg->write_trace && fa_outfile_open(&s->trace, s->o->out_dir, "trace.csv", s->failure, sizeof s->failure))) {
+        s->rc = 1;
+        return -1;
+    }
     if (s->cfg->write_trace) {
-        s->w.f = fopen(s->path, "w");
-        if (!s->w.f) { fa__fail(s, 1, "cannot write %s: %s", s->path, strerror(errno)); return -1; }
+        s->w.f = s->trace.f;
         fa_rig_trace_header(s->w.f, s->n);
     }
     if (pthread_create(&s->w.thread, NULL, fa__writer_main, &s->w)) { fa__fail(s, 1, "cannot start the trace writer"); return -1; }
@@ -525,7 +537,7 @@ static int fa__phase_start(fa__sess *s)
         int r = fa__next_msg(s, deadline, &m);
         if (r == 0) { fa__fail(s, 1, "rig on %s did not acknowledge START within 1 s", s->device); return -1; }
         if (r == -1) { fa__fail(s, 1, "rig device %s vanished", s->device); return -1; }
-        if (r == -2) { fa__fail(s, 1, "interrupted by signal %d", (int)fa__signal); return -1; }
+        if (r == -2) { fa__fail(s, FA_RUN_INTERRUPTED, "interrupted by signal %d", (int)fa__signal); return -1; }
         if (m.type == FA_MSG_FAULT && m.u.fault.code == FA_FAULT_CONFIG) config_masses = (double)m.u.fault.detail;
         if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_START && m.u.ack.seq == start_seq) break;
     }
@@ -659,8 +671,10 @@ static void fa__phase_loop(fa__sess *s)
             return;
         }
         if (r == -1) { fa__fail(s, 1, "rig device %s vanished (read error or hang-up)", s->device); return; }
-        if (r == -2) { fa__fail(s, 1, "stopped by signal %d", (int)fa__signal); return; }
+        if (r == -2) { fa__fail(s, FA_RUN_INTERRUPTED, "stopped by signal %d", (int)fa__signal); return; }
         if (fa__loop_frame(s, &L, &m)) return;
+        int werr = __atomic_load_n(&s->w.werr, __ATOMIC_ACQUIRE);
+        if (werr) { fa__fail(s, 1, "%s: write failed: %s", s->path, strerror(werr)); return; }
         if (m.type != FA_MSG_SAMPLE) continue;
         const fa_msg_sample *sm = &m.u.sample;
         int64_t t_rx = fa_now_ns();
@@ -733,16 +747,23 @@ static void fa__phase_finish(fa__sess *s)
     fa__percentiles(s->lat, s->n_lat, &res->latency_p50_us, &res->latency_p99_us, &res->latency_max_us);
     fa__percentiles(s->rjit, s->n_rjit, &res->rig_jitter_p50_us, &res->rig_jitter_p99_us, &res->rig_jitter_max_us);
     fa__percentiles(s->rea, s->n_rea, &res->reaction_p50_us, &res->reaction_p99_us, &res->reaction_max_us);
-    if (s->w.f && fclose(s->w.f)) fa__fail(s, 1, "writing %s failed", s->path);
     if (s->fd >= 0) close(s->fd);
+    if (s->trace.f) {   /* a trace cut by a write error is removed: complete or absent */
+        char why[sizeof s->failure];
+        if (s->w.werr) {
+            fa__fail(s, 1, "%s: write failed: %s", s->path, strerror(s->w.werr));
+            fa_outfile_discard(&s->trace);
+        } else if (fa_outfile_commit(&s->trace, why, sizeof why)) fa__fail(s, 1, "%s", why);
+        s->w.f = NULL;
+    }
     if (s->rc != 2 && s->acc) {
-        snprintf(s->path, sizeof s->path, "%s/summary.ini", s->o->out_dir);
-        FILE *sf = fopen(s->path, "w");
+        fa_outfile sm;
+        char why[sizeof s->failure];
         snprintf(res->failure, sizeof res->failure, "%s", s->failure);
-        if (!sf) fa__fail(s, 1, "cannot write %s: %s", s->path, strerror(errno));
+        if (fa_outfile_open(&sm, s->o->out_dir, "summary.ini", why, sizeof why)) fa__fail(s, 1, "%s", why);
         else {
-            fa__write_summary(sf, s->cfg, s->ctl, res, s->rc);
-            if (ferror(sf) | fclose(sf)) fa__fail(s, 1, "writing %s failed", s->path);
+            fa__write_summary(sm.f, s->cfg, s->ctl, res, s->rc);
+            if (fa_outfile_commit(&sm, why, sizeof why)) fa__fail(s, 1, "%s", why);
         }
     }
     snprintf(res->failure, sizeof res->failure, "%s", s->failure);
@@ -782,9 +803,9 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
         fa__shutdown(s);
     }
     fa__phase_finish(s);
-    if (s->rc) snprintf(err, errlen, "%s: error: %s", cfg->path, s->failure);
+    if (s->rc) snprintf(err, errlen, "%s: %s%s", cfg->path, s->rc == FA_RUN_INTERRUPTED ? "" : "error: ", s->failure);
     fa__signals_restore(s);
-    rc = s->rc;
+    rc = s->rc == FA_RUN_INTERRUPTED ? 128 + (int)fa__signal : s->rc;   /* 130 SIGINT, 143 SIGTERM */
     free(s->runner); free(s->acc); free(s->jit); free(s->lat); free(s->rea); free(s->rjit); free(s->w.ring);
     free(s);
     return rc;

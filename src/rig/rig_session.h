@@ -55,9 +55,11 @@ typedef struct {
 } fa_rig_session_result;
 
 /* Run the configured experiment on the rig.  Writes out_dir/trace.csv (the simulation's
- * columns plus rig_time_us and seq) and out_dir/summary.ini.  Returns the exit code:
- * 0 ok, 1 runtime failure or safety stop (message in err, also in res->failure),
- * 2 the device does not exist or the config cannot run on a rig. */
+ * columns plus rig_time_us and seq) and out_dir/summary.ini, each complete or absent
+ * (run/outfile.h), after removing the files of an earlier run.  Returns the exit code:
+ * 0 ok, 1 runtime failure, safety stop or the first failed write (message in err, also in
+ * res->failure), 2 the device does not exist or the config cannot run on a rig, 130/143
+ * stopped by SIGINT/SIGTERM (summary status = interrupted). */
 int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa_rig_session_opts *o,
                        fa_rig_session_result *res, char *err, size_t errlen);
 

@@ -2,6 +2,7 @@
 /* run.c - controllers from a config, the experiment loop, trace and summary. */
 #include "run/run.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -391,6 +392,8 @@ double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
 
 /* ---------- the simulation loop ---------- */
 
+volatile sig_atomic_t fa_run_stop;
+
 int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const fa_run_opts *o, fa_metrics *m,
            char *err, size_t errlen)
 {
@@ -415,7 +418,14 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
         if (k == 0) fa_runner_init(r, c, ctl, &smp);
         double i_cmd = fa_runner_step(r, &smp, &row);
         fa_metrics_add(acc, &row, n);
-        if (o->trace && k % o->decimate == 0) fa_trace_write(o->trace, &row, n);
+        if (o->trace && k % o->decimate == 0) {
+            fa_trace_write(o->trace, &row, n);
+            if (ferror(o->trace)) {   /* the first failed write ends the run: no row is lost unseen */
+                snprintf(err, errlen, "error: write failed at t = %.4f s: %s", row.t, strerror(errno));
+                rc = 1;
+                break;
+            }
+        }
         if (!isfinite(smp.theta_m) || !isfinite(smp.theta[n - 1]) || fabs(smp.theta_m) > 1e3) {
             snprintf(err, errlen, "error: the simulation diverged at t = %.4f s (theta_m = %g rad)", row.t, smp.theta_m);
             rc = 1;
@@ -426,6 +436,11 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
             next_progress += steps / 10;
         }
         if (io->command(io->ctx, i_cmd)) { snprintf(err, errlen, "error: plant command failed at t = %.4f s", row.t); rc = 1; break; }
+        if (fa_run_stop) {   /* the row is complete: stop here */
+            snprintf(err, errlen, "interrupted by signal %d at t = %.4f s", (int)fa_run_stop, row.t);
+            rc = FA_RUN_INTERRUPTED;
+            break;
+        }
     }
     if (o->progress) fprintf(stderr, "\r      \r");
     fa_metrics_finish(acc, m);

@@ -4,6 +4,7 @@
 #ifndef FLEXARM_RUN_H
 #define FLEXARM_RUN_H
 
+#include <signal.h>
 #include <stdio.h>
 
 #include "config/config.h"
@@ -148,8 +149,14 @@ typedef struct {
     int progress;                    /* print progress on stderr */
 } fa_run_opts;
 
-/* Run the configured experiment for cfg->sim_duration against io.  Returns 0, or 1 on a
- * runtime failure (message in err; the trace holds every row up to the failure). */
+/* Set by a SIGINT/SIGTERM handler (to the signal): fa_run finishes the current row and
+ * returns FA_RUN_INTERRUPTED. */
+extern volatile sig_atomic_t fa_run_stop;
+
+/* Run the configured experiment for cfg->sim_duration against io.  Returns 0, 1 on a
+ * runtime failure (message in err; the trace holds every row up to the failure) or on the
+ * first failed write to the trace (err: "error: write failed ..."; the run stops there), or
+ * FA_RUN_INTERRUPTED when fa_run_stop was set (the rows so far are complete). */
 int fa_run(const fa_config *cfg, const fa_controllers *ctl, fa_plant_io *io, const fa_run_opts *o, fa_metrics *m,
            char *err, size_t errlen);
 

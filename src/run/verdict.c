@@ -119,7 +119,7 @@ const char *fa_status_name(int s)
 
 void fa_verdict_write_ini(FILE *f, const fa_verdict *v, int failed)
 {
-    fprintf(f, "status = %s\n", failed ? "failed" : fa_status_name(v->status));
+    fprintf(f, "status = %s\n", failed == FA_RUN_INTERRUPTED ? "interrupted" : failed ? "failed" : fa_status_name(v->status));
     fprintf(f, "verdicts =%s%s%s%s   ; every rule that holds (docs/model.md)\n", v->unstable ? " unstable" : "",
             v->limit ? " limit" : "", v->saturated ? " saturated" : "",
             v->unstable || v->limit || v->saturated ? "" : " ok");

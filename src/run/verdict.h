@@ -59,7 +59,11 @@ void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, d
 void fa_verdict_finish(const fa_verdict_acc *a, double max_deflection, fa_verdict *v);
 
 const char *fa_status_name(int status);
-/* The [summary] keys: status (or `failed` when failed) and the figures behind it. */
+/* fa_run's return value when a signal stopped it; as fa_verdict_write_ini's `failed`: the
+ * status is `interrupted` */
+#define FA_RUN_INTERRUPTED 3
+/* The [summary] keys: status (or `failed` when failed, `interrupted` when failed is
+ * FA_RUN_INTERRUPTED) and the figures behind it. */
 void fa_verdict_write_ini(FILE *f, const fa_verdict *v, int failed);
 /* One "flexarm-run: warning: NAME: RULE: ..." line on f per rule that holds; returns their number. */
 int fa_verdict_warn(FILE *f, const char *name, const fa_verdict *v);

@@ -1,0 +1,141 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* outfile.c - see outfile.h */
+#include "run/outfile.h"
+
+#include <dirent.h>
+#include <errno.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+const char *const fa_run_output_names[] = {
+    "summary.ini", "trace.csv",
+    "tip.png", "error.png", "motor.png", "current.png", "deflection.png", "parts.png", "overview.png",
+    "tip.svg", "error.svg", "motor.svg", "current.svg", "deflection.svg", "parts.svg", "overview.svg",
+    NULL,
+};
+
+static char *fa__join(const char *dir, const char *pre, const char *name, const char *post)
+{
+    size_t n = strlen(dir) + strlen(pre) + strlen(name) + strlen(post) + 2;
+    char *p = malloc(n);
+    if (p) snprintf(p, n, "%s/%s%s%s", dir, pre, name, post);
+    return p;
+}
+
+int fa_outfile_open(fa_outfile *o, const char *dir, const char *name, char *err, size_t errlen)
+{
+    int fd;
+    mode_t mask;
+    memset(o, 0, sizeof *o);
+    o->path = fa__join(dir, "", name, "");
+    o->tmp = fa__join(dir, ".", name, ".XXXXXX");
+    if (!o->path || !o->tmp) {
+        snprintf(err, errlen, "%s/%s: error: out of memory", dir, name);
+        fa_outfile_discard(o);
+        return -1;
+    }
+    fd = mkstemp(o->tmp);   /* O_CREAT | O_EXCL: a new file, never through a symlink */
+    if (fd < 0) {
+        snprintf(err, errlen, "%s: error: cannot create it: %s", o->path, strerror(errno));
+        free(o->tmp);
+        o->tmp = NULL;
+        fa_outfile_discard(o);
+        return -1;
+    }
+    mask = umask(0);   /* the mode fopen would give: 0666 less the umask (mkstemp gives 0600) */
+    umask(mask);
+    if (fchmod(fd, 0666 & ~mask) || !(o->f = fdopen(fd, "w"))) {
+        snprintf(err, errlen, "%s: error: cannot create it: %s", o->path, strerror(errno));
+        close(fd);
+        fa_outfile_discard(o);
+        return -1;
+    }
+    return 0;
+}
+
+int fa_outfile_failed(const fa_outfile *o) { return !o->f || ferror(o->f); }
+
+int fa_outfile_commit(fa_outfile *o, char *err, size_t errlen)
+{
+    int bad = !o->f;
+    if (!bad) {
+        errno = 0;
+        bad = fflush(o->f) != 0 || ferror(o->f);
+        int e = errno;
+        bad |= fclose(o->f) != 0;
+        if (bad && e) errno = e;
+        o->f = NULL;
+    }
+    if (bad) {
+        snprintf(err, errlen, "%s: error: writing it failed: %s", o->path, errno ? strerror(errno) : "stream error");
+        fa_outfile_discard(o);
+        return -1;
+    }
+    if (rename(o->tmp, o->path)) {   /* over a symlink: replaces the link, never its target */
+        snprintf(err, errlen, "%s: error: cannot put it in place: %s", o->path, strerror(errno));
+        fa_outfile_discard(o);
+        return -1;
+    }
+    free(o->tmp);
+    free(o->path);
+    o->tmp = o->path = NULL;
+    return 0;
+}
+
+void fa_outfile_discard(fa_outfile *o)
+{
+    if (o->f) fclose(o->f);
+    if (o->tmp) unlink(o->tmp);
+    free(o->tmp);
+    free(o->path);
+    memset(o, 0, sizeof *o);
+}
+
+/* ".NAME." followed by the 6 characters of mkstemp */
+static int fa__is_temp_of(const char *entry, const char *name)
+{
+    size_t n = strlen(name);
+    return entry[0] == '.' && !strncmp(entry + 1, name, n) && entry[n + 1] == '.' && strlen(entry + n + 2) == 6;
+}
+
+static int fa__remove(const char *dir, const char *entry, char *err, size_t errlen)
+{
+    char *p = fa__join(dir, "", entry, "");
+    struct stat sb;
+    int rc = 0;
+    if (!p) { snprintf(err, errlen, "%s: error: out of memory", dir); return -1; }
+    if (lstat(p, &sb) == 0) {
+        if (S_ISDIR(sb.st_mode)) {
+            snprintf(err, errlen, "%s: error: is a directory; it is in the way of an output file", p);
+            rc = -1;
+        } else if (unlink(p) && errno != ENOENT) {
+            snprintf(err, errlen, "%s: error: cannot remove the earlier run's file: %s", p, strerror(errno));
+            rc = -1;
+        }
+    }
+    free(p);
+    return rc;
+}
+
+int fa_outfile_remove_stale(const char *dir, const char *const *names, char *err, size_t errlen)
+{
+    DIR *d;
+    struct dirent *e;
+    for (const char *const *n = names; *n; n++)
+        if (fa__remove(dir, *n, err, errlen)) return -1;
+    if (!(d = opendir(dir))) {
+        snprintf(err, errlen, "%s: error: cannot read the output directory: %s", dir, strerror(errno));
+        return -1;
+    }
+    while ((e = readdir(d))) {
+        for (const char *const *n = names; *n; n++)
+            if (fa__is_temp_of(e->d_name, *n)) {
+                if (fa__remove(dir, e->d_name, err, errlen)) { closedir(d); return -1; }
+                break;
+            }
+    }
+    closedir(d);
+    return 0;
+}

@@ -1,0 +1,42 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* outfile.h - output files that are complete or absent.
+ *
+ * Every file flexarm writes into an output directory goes first to a new temporary file in
+ * that directory (".NAME.XXXXXX", created with O_EXCL, so a planted symlink or file is never
+ * followed or written through) and is renamed over NAME only when it is complete.  A run that
+ * is killed leaves the previous NAME or none, never a cut one; a leftover temporary file of a
+ * killed run is removed by the next run (fa_outfile_remove_stale). */
+#ifndef FLEXARM_OUTFILE_H
+#define FLEXARM_OUTFILE_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+typedef struct {
+    FILE *f;      /* write here */
+    char *path;   /* DIR/NAME, what it becomes */
+    char *tmp;    /* DIR/.NAME.XXXXXX while it is written */
+} fa_outfile;
+
+/* Create the temporary file for dir/name.  0, or -1 with "PATH: error: ..." in err. */
+int fa_outfile_open(fa_outfile *o, const char *dir, const char *name, char *err, size_t errlen);
+/* Flush and close it, then rename it over its name.  0, or -1 with "PATH: error: ..." in err
+ * (the temporary file is removed then: a file that could not be written whole is absent). */
+int fa_outfile_commit(fa_outfile *o, char *err, size_t errlen);
+/* Close and remove the temporary file (a failed or abandoned output). */
+void fa_outfile_discard(fa_outfile *o);
+/* 1 when a write to it has failed so far (the stream's error flag) */
+int fa_outfile_failed(const fa_outfile *o);
+
+/* Remove dir/NAME and any temporary dir/.NAME.XXXXXX left by a killed run, for each NAME of
+ * names (NULL-terminated): the files of an earlier run that this one would not replace.
+ * Only these names are touched; a symlink is removed itself, never its target; a
+ * directory of such a name is an error.  0, or -1 with "PATH: error: ..." in err. */
+int fa_outfile_remove_stale(const char *dir, const char *const *names, char *err, size_t errlen);
+
+/* The names flexarm-run run and rig write into their output directory: trace.csv,
+ * summary.ini and the plots of plot-trace (tip, error, motor, current, deflection, parts,
+ * overview as .png and .svg). */
+extern const char *const fa_run_output_names[];
+
+#endif
