@@ -2,8 +2,12 @@
 /* test_outputs.c - outputs land where asked, whole, and say only what was meant: long
  * --out and config paths are used whole (or refused), config names that would escape out/
  * are refused, a config path cannot inject C into an emitted header or keys into
- * summary.ini, and a failed close reports the file (nothing uninitialised). */
+ * summary.ini, a failed close reports the file (nothing uninitialised), and every output is
+ * complete or absent: written to a temporary file renamed when whole, never through a
+ * planted symlink, the earlier run's own files removed, the run stopped at the first failed
+ * write or by a signal after a whole row. */
 #include <check.h>
+#include <signal.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -14,6 +18,7 @@
 
 #include "config/config.h"
 #include "config/ini.h"
+#include "run/outfile.h"
 #include "support_run.h"
 
 static const char *flexarm_run(void) { return fa_test_bin(); }
@@ -187,20 +192,275 @@ START_TEST(test_ini_escape)
 }
 END_TEST
 
-/* a trace that fails only when closed: the message names the file, nothing uninitialised */
+/* a file that fails only when closed (a small header on /dev/full): the message names the
+ * file, nothing uninitialised */
 START_TEST(test_close_failure_message)
 {
     char out[8192], want[256];
     if (!exists("/dev/full")) return;
     mktmp();
-    ck_assert_int_eq(sh(out, sizeof out, "mkdir -p '%s/o' && ln -s /dev/full '%s/o/trace.csv'", tmp, tmp), 0);
-    int rc = sh(out, sizeof out, "%s run data/single_mass_scheme1.ini --out '%s/o' --quiet 2>&1", flexarm_run(), tmp);
+    int rc = sh(out, sizeof out, "%s design data/single_mass_scheme1.ini --emit-header /dev/full --quiet 2>&1", flexarm_run());
     ck_assert_msg(rc == 1, "exit %d: %s", rc, out);
-    snprintf(want, sizeof want, "flexarm-run: error: writing %s/o/trace.csv failed\n", tmp);
+    snprintf(want, sizeof want, "flexarm-run: error: writing /dev/full failed\n");
     ck_assert_msg(strstr(out, want) != NULL, "expected\n%sin\n%s", want, out);
     /* every other line is a warning: no second error line, nothing uninitialised */
     for (const char *l = out; *l; l = strchr(l, '\n') ? strchr(l, '\n') + 1 : l + strlen(l))
         ck_assert_msg(!strncmp(l, want, strlen(want)) || strstr(l, ": warning: ") != NULL, "unexpected line: %.200s", l);
+    rmtmp();
+}
+END_TEST
+
+/* ---------- complete or absent (run/outfile.h) ---------- */
+
+static char *read_text(const char *dir, const char *name)
+{
+    char p[256];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return fa_test_slurp(p, NULL);
+}
+
+static void put_text(const char *dir, const char *name, const char *text)
+{
+    char p[256];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    FILE *f = fopen(p, "w");
+    ck_assert(f != NULL);
+    fputs(text, f);
+    fclose(f);
+}
+
+static int is_regular(const char *dir, const char *name)
+{
+    char p[256];
+    struct stat sb;
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return lstat(p, &sb) == 0 && S_ISREG(sb.st_mode);
+}
+
+static int lexists(const char *dir, const char *name)
+{
+    char p[256];
+    struct stat sb;
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return lstat(p, &sb) == 0;
+}
+
+/* files in dir (hidden ones too) */
+static int count_entries(const char *dir)
+{
+    char out[4096];
+    sh(out, sizeof out, "ls -A '%s' | wc -l", dir);
+    return atoi(out);
+}
+
+/* a symlink planted at the name is replaced, never written through */
+START_TEST(test_outfile_symlink)
+{
+    char err[512], out[512], *v, *n;
+    fa_outfile o;
+    mktmp();
+    put_text(tmp, "victim", "precious\n");
+    ck_assert_int_eq(sh(out, sizeof out, "ln -s victim '%s/trace.csv' && ln -s nowhere '%s/summary.ini'", tmp, tmp), 0);
+    ck_assert_int_eq(fa_outfile_open(&o, tmp, "trace.csv", err, sizeof err), 0);
+    fputs("new\n", o.f);
+    ck_assert_msg(fa_outfile_commit(&o, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(fa_outfile_open(&o, tmp, "summary.ini", err, sizeof err), 0);
+    fputs("[summary]\n", o.f);
+    ck_assert_msg(fa_outfile_commit(&o, err, sizeof err) == 0, "%s", err);
+    ck_assert_str_eq(v = read_text(tmp, "victim"), "precious\n");
+    ck_assert_str_eq(n = read_text(tmp, "trace.csv"), "new\n");
+    ck_assert(is_regular(tmp, "trace.csv") && is_regular(tmp, "summary.ini") && !lexists(tmp, "nowhere"));
+    ck_assert_int_eq(count_entries(tmp), 3);   /* no temporary file left */
+    free(v); free(n);
+    /* the same through flexarm-run run */
+    ck_assert_int_eq(sh(out, sizeof out, "rm '%s/trace.csv' '%s/summary.ini' && ln -s victim '%s/trace.csv' && "
+                        "ln -s victim '%s/summary.ini'", tmp, tmp, tmp, tmp), 0);
+    int rc = sh(out, sizeof out, "%s run data/single_mass_scheme1.ini --out '%s' --quiet 2>/dev/null", flexarm_run(), tmp);
+    ck_assert_int_eq(rc, 0);
+    ck_assert_str_eq(v = read_text(tmp, "victim"), "precious\n");
+    ck_assert(is_regular(tmp, "trace.csv") && is_regular(tmp, "summary.ini"));
+    free(v);
+    rmtmp();
+}
+END_TEST
+
+/* until committed only the temporary file exists; a failed write leaves the earlier file
+ * whole and no temporary file */
+START_TEST(test_outfile_complete_or_absent)
+{
+    char err[512], *t;
+    fa_outfile o;
+    mktmp();
+    ck_assert_int_eq(fa_outfile_open(&o, tmp, "trace.csv", err, sizeof err), 0);
+    fputs("row\n", o.f);
+    fflush(o.f);
+    ck_assert(!lexists(tmp, "trace.csv") && count_entries(tmp) == 1);
+    ck_assert(!strncmp(strrchr(o.tmp, '/'), "/.trace.csv.", 12));
+    fa_outfile_discard(&o);
+    ck_assert_int_eq(count_entries(tmp), 0);
+    if (exists("/dev/full")) {
+        put_text(tmp, "trace.csv", "complete earlier trace\n");
+        ck_assert_int_eq(fa_outfile_open(&o, tmp, "trace.csv", err, sizeof err), 0);
+        FILE *full = fopen("/dev/full", "w");
+        ck_assert(full != NULL);
+        ck_assert(dup2(fileno(full), fileno(o.f)) >= 0);   /* the disk is full from here on */
+        fclose(full);
+        for (int k = 0; k < 10000; k++) fprintf(o.f, "%d,row\n", k);
+        ck_assert(fa_outfile_failed(&o));
+        ck_assert_int_eq(fa_outfile_commit(&o, err, sizeof err), -1);
+        ck_assert_msg(strstr(err, "/trace.csv: error: writing it failed: No space left on device"), "%s", err);
+        ck_assert_str_eq(t = read_text(tmp, "trace.csv"), "complete earlier trace\n");
+        ck_assert_int_eq(count_entries(tmp), 1);
+        free(t);
+    }
+    rmtmp();
+}
+END_TEST
+
+/* the earlier run's own files go, temporary ones of a killed run too; nothing else */
+START_TEST(test_remove_stale)
+{
+    static const char *const own[] = {"trace.csv", "summary.ini", "tip.png", "overview.svg", ".trace.csv.a1B2c3",
+                                      ".summary.ini.XXXXXX"};
+    static const char *const other[] = {"keep.txt", "trace.csv.bak", ".trace.csv.toolong", "analysis.json", "tip.jpg"};
+    char err[512], out[512], *v;
+    mktmp();
+    for (size_t k = 0; k < sizeof own / sizeof own[0]; k++) put_text(tmp, own[k], "old\n");
+    for (size_t k = 0; k < sizeof other / sizeof other[0]; k++) put_text(tmp, other[k], "mine\n");
+    put_text(tmp, "victim", "precious\n");
+    ck_assert_int_eq(sh(out, sizeof out, "ln -s victim '%s/parts.png'", tmp), 0);
+    ck_assert_msg(fa_outfile_remove_stale(tmp, fa_run_output_names, err, sizeof err) == 0, "%s", err);
+    for (size_t k = 0; k < sizeof own / sizeof own[0]; k++) ck_assert_msg(!lexists(tmp, own[k]), "%s stayed", own[k]);
+    for (size_t k = 0; k < sizeof other / sizeof other[0]; k++) ck_assert_msg(is_regular(tmp, other[k]), "%s removed", other[k]);
+    ck_assert(!lexists(tmp, "parts.png"));
+    ck_assert_str_eq(v = read_text(tmp, "victim"), "precious\n");
+    free(v);
+    /* a directory in the way is an error naming it */
+    ck_assert_int_eq(sh(out, sizeof out, "mkdir '%s/summary.ini'", tmp), 0);
+    ck_assert_int_eq(fa_outfile_remove_stale(tmp, fa_run_output_names, err, sizeof err), -1);
+    ck_assert_msg(strstr(err, "/summary.ini: error: is a directory"), "%s", err);
+    /* through flexarm-run run: with trace = false no old trace.csv or plot stays beside the new summary */
+    ck_assert_int_eq(sh(out, sizeof out, "rmdir '%s/summary.ini'", tmp), 0);
+    put_text(tmp, "trace.csv", "old\n");
+    put_text(tmp, "deflection.png", "old\n");
+    int rc = sh(out, sizeof out, "%s run data/single_mass_scheme1.ini --set output.trace=false --out '%s' --quiet 2>/dev/null",
+                flexarm_run(), tmp);
+    ck_assert_int_eq(rc, 0);
+    ck_assert(is_regular(tmp, "summary.ini") && !lexists(tmp, "trace.csv") && !lexists(tmp, "deflection.png"));
+    ck_assert(is_regular(tmp, "keep.txt") && is_regular(tmp, "victim"));
+    rmtmp();
+}
+END_TEST
+
+/* fa_run on a trace that cannot be written stops at the first failed write; a stop
+ * request ends it after the current row with FA_RUN_INTERRUPTED */
+START_TEST(test_run_stops)
+{
+    static fa_config cfg;
+    fa_arm arm;
+    static fa_controllers ctl;
+    fa_sim sim;
+    fa_sim_opts so;
+    fa_metrics m;
+    char err[1024];
+    fa_test_load(&cfg, FA_TEST_DATA("single_mass_scheme1.ini"), NULL, 0);
+    long steps = fa_config_samples(&cfg);
+    fa_config_arm(&cfg, &arm);
+    ck_assert_int_eq(fa_controllers_build(&cfg, &arm, &ctl, err, sizeof err), 0);
+    fa_config_sim_opts(&cfg, &so);
+    for (int pass = 0; pass < 2; pass++) {
+        FILE *f = NULL;
+        if (pass == 0) {
+            if (!exists("/dev/full")) continue;
+            f = fopen("/dev/full", "w");
+            ck_assert(f != NULL);
+        }
+        ck_assert_int_eq(fa_sim_init(&sim, &arm, &so, err, sizeof err), 0);
+        fa_plant_io io = fa_sim_plant_io(&sim);
+        fa_run_opts ro = {f, 1, 1, 0};
+        fa_run_stop = pass == 1 ? SIGTERM : 0;
+        int rc = fa_run(&cfg, &ctl, &io, &ro, &m, err, sizeof err);
+        fa_run_stop = 0;
+        if (pass == 0) {
+            ck_assert_int_eq(rc, 1);
+            ck_assert_msg(strstr(err, "error: write failed at t = ") && strstr(err, "No space left on device"), "%s", err);
+            /* at the first buffer flush, not after the whole run */
+            ck_assert_msg(m.n_rows > 0 && m.n_rows < steps / 4, "%ld of %ld rows", m.n_rows, steps);
+            fclose(f);
+        } else {
+            ck_assert_int_eq(rc, FA_RUN_INTERRUPTED);
+            ck_assert_int_eq(m.n_rows, 1);
+            ck_assert_msg(strstr(err, "interrupted by signal 15"), "%s", err);
+            char buf[4096];
+            FILE *s = fmemopen(buf, sizeof buf, "w");
+            fa_verdict_write_ini(s, &m.verdict, rc);
+            fclose(s);
+            ck_assert_msg(!strncmp(buf, "status = interrupted\n", 21), "%s", buf);
+        }
+        fa_sim_free(&sim);
+    }
+}
+END_TEST
+
+/* a trace over `ulimit -f`: exit 1 naming trace.csv, no cut trace.csv, a summary that
+ * says why; a summary over it too: no summary.ini either */
+START_TEST(test_run_file_size_limit)
+{
+    char out[8192], *sum;
+    mktmp();
+    put_text(tmp, "trace.csv", "complete earlier trace\n");
+    int rc = sh(out, sizeof out, "ulimit -f 40 && %s run data/single_mass_scheme1.ini --out '%s' --quiet 2>&1", flexarm_run(), tmp);
+    ck_assert_msg(rc == 1, "exit %d: %s", rc, out);
+    ck_assert_msg(strstr(out, "/trace.csv: error: write failed at t = ") && strstr(out, "File too large"), "%s", out);
+    ck_assert(!lexists(tmp, "trace.csv"));
+    sum = read_text(tmp, "summary.ini");
+    ck_assert(sum != NULL);
+    ck_assert_msg(strstr(sum, "\nstatus = failed\n") && strstr(sum, "\nfailure = ") && strstr(sum, "trace.csv: error: write failed"),
+                  "%s", sum);
+    free(sum);
+    ck_assert_int_eq(count_entries(tmp), 1);   /* no temporary file left */
+    rc = sh(out, sizeof out, "ulimit -f 1 && %s run data/single_mass_scheme1.ini --out '%s' --quiet 2>&1", flexarm_run(), tmp);
+    ck_assert_msg(rc == 1 && strstr(out, "/summary.ini: error: writing it failed: File too large"), "exit %d: %s", rc, out);
+    ck_assert_int_eq(count_entries(tmp), 0);
+    rmtmp();
+}
+END_TEST
+
+/* SIGINT and SIGTERM during a run: the row being computed is finished, the trace is whole
+ * rows, summary.ini says status = interrupted with as many samples, exit 130 / 143 */
+START_TEST(test_run_interrupted)
+{
+    static const int sigs[] = {SIGINT, SIGTERM};
+    char out[8192], *sum, *tr;
+    int sig = sigs[_i];
+    mktmp();
+    /* a run of minutes: killed once its temporary trace holds data */
+    int rc = sh(out, sizeof out,
+                "%s run data/single_mass_scheme1.ini --out '%s' --quiet --set sim.duration=3600 --set sim.substeps=1000 "
+                "--set output.decimate=100 2>/dev/null & p=$!; n=0; "
+                "while [ $n -lt 600 ]; do for f in '%s'/.trace.csv.*; do [ -s \"$f\" ] && break 2; done; sleep 0.1; n=$((n+1)); done; "
+                "kill -%d $p; wait $p", flexarm_run(), tmp, tmp, sig);
+    ck_assert_msg(rc == 128 + sig, "exit %d (want %d): %s", rc, 128 + sig, out);
+    sum = read_text(tmp, "summary.ini");
+    tr = read_text(tmp, "trace.csv");
+    ck_assert(sum != NULL && tr != NULL);
+    ck_assert_msg(strstr(sum, "\nstatus = interrupted\n") && strstr(sum, "\nfailure = "), "%s", sum);
+    long samples = strtol(strstr(sum, "\nsamples = ") + 11, NULL, 10), rows = -1, commas = -1;
+    /* every line has the header's number of fields and ends with a newline */
+    ck_assert(tr[strlen(tr) - 1] == '\n');
+    for (char *l = tr; *l; rows++) {
+        char *nl = strchr(l, '\n');
+        long c = 0;
+        for (char *q = l; q < nl; q++) c += *q == ',';
+        if (commas < 0) commas = c;
+        ck_assert_msg(c == commas, "row %ld has %ld commas, the header %ld", rows, c, commas);
+        l = nl + 1;
+    }
+    ck_assert_msg(samples > 1000 && samples < 1200000, "%ld samples", samples);
+    ck_assert_int_eq(rows, (samples + 99) / 100);   /* every 100th sample, the first included */
+    ck_assert_int_eq(count_entries(tmp), 2);
+    free(sum);
+    free(tr);
     rmtmp();
 }
 END_TEST
@@ -217,6 +477,12 @@ int main(void)
     tcase_add_test(tc, test_summary_injection);
     tcase_add_test(tc, test_ini_escape);
     tcase_add_test(tc, test_close_failure_message);
+    tcase_add_test(tc, test_outfile_symlink);
+    tcase_add_test(tc, test_outfile_complete_or_absent);
+    tcase_add_test(tc, test_remove_stale);
+    tcase_add_test(tc, test_run_stops);
+    tcase_add_test(tc, test_run_file_size_limit);
+    tcase_add_loop_test(tc, test_run_interrupted, 0, 2);
     suite_add_tcase(su, tc);
     SRunner *sr = srunner_create(su);
     srunner_run_all(sr, CK_NORMAL);

@@ -14,6 +14,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <termios.h>
@@ -122,13 +123,21 @@ static void slurp_into(const char *path, char *buf, size_t cap)
     free(s);
 }
 
+/* the next host_start's output directory when set (once), and its file size limit in bytes */
+static const char *next_out_dir;
+static long next_fsize_limit;
+
 /* Start `flexarm-run rig CONFIG --device DEV --out DIR ARGS...` (not waited for). */
 static pid_t host_start(host_result *h, const char *config, const char *device, const char *const *args)
 {
     const char *argv[MAX_ARGS];
     int argc = 0;
     char errp[160];
-    tmpname(h->dir, sizeof h->dir, "out");
+    long fsize = next_fsize_limit;
+    if (next_out_dir) snprintf(h->dir, sizeof h->dir, "%s", next_out_dir);
+    else tmpname(h->dir, sizeof h->dir, "out");
+    next_out_dir = NULL;
+    next_fsize_limit = 0;
     argv[argc++] = BIN;
     argv[argc++] = "rig";
     argv[argc++] = config;
@@ -144,6 +153,10 @@ static pid_t host_start(host_result *h, const char *config, const char *device, 
     if (pid == 0) {
         int e = open(errp, O_WRONLY | O_CREAT | O_TRUNC, 0644);
         dup2(e, 2);
+        if (fsize > 0) {
+            struct rlimit rl = {(rlim_t)fsize, (rlim_t)fsize};
+            setrlimit(RLIMIT_FSIZE, &rl);
+        }
         execv(BIN, (char *const *)argv);
         _exit(127);
     }
@@ -643,13 +656,15 @@ END_TEST
  * reference trace; that sample is the CSV's last row. */
 static void limit_case(const char *set, const char *column, double limit, const char *msg)
 {
-    const char *sets[] = {"rig.max_deflection=1", set};
+    /* max_deflection = 1 rad unless the case sets it (a key is given once) */
+    const char *sets[] = {strncmp(set, "rig.max_deflection=", 19) ? "rig.max_deflection=1" : set, set};
+    int n_sets = strncmp(set, "rig.max_deflection=", 19) ? 2 : 1;
     char ref_path[96];
     csv ref;
     host_result h;
     int vrc;
     tmpname(ref_path, sizeof ref_path, "ref.csv");
-    reference_trace(FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2, ref_path);
+    reference_trace(FA_TEST_DATA("single_mass_scheme1.ini"), sets, n_sets, ref_path);
     ck_assert_int_eq(csv_load(&ref, ref_path), 0);
     long first = -1;
     for (long r = 0; r < ref.n_rows && first < 0; r++) {
@@ -660,7 +675,7 @@ static void limit_case(const char *set, const char *column, double limit, const 
         } else if (fabs(csv_at(&ref, r, csv_col(&ref, column))) > limit) first = r;
     }
     ck_assert_msg(first > 0, "the reference never crosses %s = %g", column, limit);
-    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2, NULL, &vrc);
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), sets, n_sets, NULL, &vrc);
     ck_assert_int_eq(h.rc, 1);
     ck_assert_msg(strstr(h.err, msg), "%s", h.err);
     ck_assert_int_eq(csv_rows_of(h.dir), first + 1);
@@ -685,8 +700,8 @@ START_TEST(test_limit_deflection)
 }
 END_TEST
 
-/* SIGTERM to the host of a real-time session: exit 1, STOP sent (the rig exits), CSV
- * of all samples answered. */
+/* SIGTERM to the host of a real-time session: exit 143, status = interrupted, STOP sent
+ * (the rig exits), CSV of all samples answered. */
 START_TEST(test_signal)
 {
     const char *sets[] = {"rig.max_deflection=1", "sim.duration=5", NULL};
@@ -699,12 +714,91 @@ START_TEST(test_signal)
     usleep(400000);
     kill(pid, SIGTERM);
     host_finish(&h, pid, t0, 3.0);
-    ck_assert_int_eq(h.rc, 1);
+    ck_assert_int_eq(h.rc, 143);
     ck_assert_msg(strstr(h.err, "signal 15"), "%s", h.err);
+    char sp[160], *sum;
+    snprintf(sp, sizeof sp, "%s/summary.ini", h.dir);
+    ck_assert((sum = fa_test_slurp(sp, NULL)) != NULL);
+    ck_assert_msg(strstr(sum, "\nstatus = interrupted\n"), "%s", sum);
+    free(sum);
     long rows = csv_rows_of(h.dir);
     ck_assert_double_eq(summary_value(h.dir, "periods"), (double)rows);
     ck_assert_msg(rows > 50 && rows < 300, "rows %ld after 0.4 s", rows);
     ck_assert_int_eq(wait_child(v.pid, 2.0), 0);   /* it got STOP */
+}
+END_TEST
+
+static void put(const char *dir, const char *name, const char *text)
+{
+    char p[256];
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    FILE *f = fopen(p, "w");
+    ck_assert(f != NULL);
+    fputs(text, f);
+    fclose(f);
+}
+
+static int kind_of(const char *dir, const char *name)   /* 'f' regular, 'l' symlink, 0 absent */
+{
+    char p[256];
+    struct stat sb;
+    snprintf(p, sizeof p, "%s/%s", dir, name);
+    return lstat(p, &sb) ? 0 : S_ISLNK(sb.st_mode) ? 'l' : S_ISREG(sb.st_mode) ? 'f' : '?';
+}
+
+/* The rig session's outputs as a simulation's: the earlier run's own files removed (with
+ * trace = false no old trace.csv stays), planted symlinks replaced and never written
+ * through, other files untouched; a trace over the file size limit stops the session with
+ * exit 1 naming trace.csv, and no cut trace.csv remains. */
+START_TEST(test_rig_outputs)
+{
+    const char *notrace[] = {"--set", "output.trace=false", NULL};
+    char dir[96], victim[160], *v;
+    host_result h;
+    vrig_proc vp;
+    tmpname(dir, sizeof dir, "planted");
+    ck_assert_int_eq(mkdir(dir, 0755), 0);
+    put(dir, "victim", "precious\n");
+    put(dir, "keep.txt", "mine\n");
+    put(dir, "tip.png", "old\n");
+    put(dir, ".summary.ini.aB3dE5", "cut\n");
+    ck_assert_int_eq(symlink("victim", (snprintf(victim, sizeof victim, "%s/trace.csv", dir), victim)), 0);
+    vrig_start(&vp, FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"--lockstep", NULL});
+    next_out_dir = dir;
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), vp.pty, notrace);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_int_eq(wait_child(vp.pid, 3.0), 0);
+    ck_assert(kind_of(dir, "summary.ini") == 'f' && !kind_of(dir, "trace.csv") && !kind_of(dir, "tip.png"));
+    ck_assert(!kind_of(dir, ".summary.ini.aB3dE5") && kind_of(dir, "keep.txt") == 'f');
+    /* summary.ini and trace.csv planted as links to the victim */
+    snprintf(victim, sizeof victim, "%s/summary.ini", dir);
+    ck_assert_int_eq(unlink(victim), 0);
+    ck_assert_int_eq(symlink("victim", victim), 0);
+    ck_assert_int_eq(symlink("victim", (snprintf(victim, sizeof victim, "%s/trace.csv", dir), victim)), 0);
+    vrig_start(&vp, FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"--lockstep", NULL});
+    next_out_dir = dir;
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), vp.pty, NULL);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_int_eq(wait_child(vp.pid, 3.0), 0);
+    ck_assert(kind_of(dir, "summary.ini") == 'f' && kind_of(dir, "trace.csv") == 'f');
+    ck_assert_int_eq(csv_rows_of(dir), 334);
+    snprintf(victim, sizeof victim, "%s/victim", dir);
+    ck_assert_str_eq(v = fa_test_slurp(victim, NULL), "precious\n");
+    free(v);
+    /* a trace over 40 kB (of about 100 kB) */
+    vrig_start(&vp, FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"--lockstep", NULL});
+    next_out_dir = dir;
+    next_fsize_limit = 40000;
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), vp.pty, NULL);
+    ck_assert_msg(h.rc == 1 && strstr(h.err, "/trace.csv: write failed: File too large"), "rc %d: %s", h.rc, h.err);
+    wait_child(vp.pid, 3.0);
+    ck_assert(!kind_of(dir, "trace.csv") && kind_of(dir, "summary.ini") == 'f');
+    ck_assert_msg(summary_value(dir, "periods") < 334, "the session went on after the write error");
+    char sp[160], *sum;
+    snprintf(sp, sizeof sp, "%s/summary.ini", dir);
+    ck_assert((sum = fa_test_slurp(sp, NULL)) != NULL);
+    ck_assert_msg(strstr(sum, "\nstatus = failed\n") && strstr(sum, "trace.csv: write failed"), "%s", sum);
+    free(sum);
 }
 END_TEST
 
@@ -1033,6 +1127,7 @@ int main(void)
     tcase_add_test(tf, test_limit_angle);
     tcase_add_test(tf, test_limit_deflection);
     tcase_add_test(tf, test_signal);
+    tcase_add_test(tf, test_rig_outputs);
     tcase_add_test(tf, test_host_killed_watchdog);
     tcase_add_test(tf, test_silent_device);
     tcase_add_test(tf, test_nan_sample);
