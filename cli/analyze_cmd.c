@@ -14,6 +14,7 @@
 
 #include "analysis/analysis.h"
 #include "cli.h"
+#include "run/outfile.h"
 
 /* the plot script: $FLEXARM_SCRIPTS, next to the binary (build/../scripts), or installed */
 static int find_script(char *path, size_t len)
@@ -38,12 +39,17 @@ static int find_script(char *path, size_t len)
     return -1;
 }
 
-/* gnuplot -e "dir='DIR'" SCRIPT; 0, 1 when gnuplot failed, -1 when it is not there */
-static int run_gnuplot(const char *script, const char *dir)
+/* gnuplot -e "dir='DIR'; outdir='OUT'" SCRIPT; 0, 1 when gnuplot failed, -1 when it is not there */
+static int run_gnuplot(const char *script, const char *dir, const char *outdir)
 {
-    char expr[2 * FA_PATH_MAX + 16], *o = expr;
+    char expr[4 * FA_PATH_MAX + 64], *o = expr;
     o += sprintf(o, "dir='");
     for (const char *s = dir; *s; s++) {
+        if (*s == '\'') *o++ = '\'';
+        *o++ = *s;
+    }
+    o += sprintf(o, "'; outdir='");
+    for (const char *s = outdir; *s; s++) {
         if (*s == '\'') *o++ = '\'';
         *o++ = *s;
     }
@@ -79,17 +85,32 @@ int fa_cli_analyze(int argc, char **argv)
         rc = rc ? rc : 1;
         goto done;
     }
-    if (fa_analysis_write(cfg, &arm, ctl, dir, err, sizeof err)) {
+    /* the earlier analysis's files go first; each file is complete or absent (run/outfile.h) */
+    if (fa_outfile_remove_stale(dir, fa_analysis_output_names, err, sizeof err) ||
+        fa_outfile_remove_stale(dir, fa_analysis_plot_names, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
-        rc = strchr(err, ':') && strstr(err, ": error:") ? 2 : 1;
+        rc = 1;
+        goto done;
+    }
+    int w = fa_analysis_write(cfg, &arm, ctl, dir, err, sizeof err);
+    if (w) {
+        fprintf(stderr, "%s\n", err);
+        rc = w != -2 && strchr(err, ':') && strstr(err, ": error:") ? 2 : 1;
         goto done;
     }
     int plotted = 0;
     if (find_script(script, sizeof script)) {
         fprintf(stderr, "flexarm-run: warning: scripts/plot-analysis.gp not found (set FLEXARM_SCRIPTS): no plots\n");
     } else {
-        int g = run_gnuplot(script, dir);
+        /* gnuplot writes into a private directory; the PNGs are renamed out of it */
+        char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
+        if (!pd) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
+        int g = run_gnuplot(script, dir, pd);
+        if (g == 0 && fa_outdir_tmp_commit(pd, dir, fa_analysis_plot_names, err, sizeof err)) g = 2;
+        else if (g) fa_outdir_tmp_discard(pd, fa_analysis_plot_names);
+        free(pd);
         if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: the CSV files are written, no plots\n");
+        else if (g == 2) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
         else if (g > 0) { fprintf(stderr, "flexarm-run: error: gnuplot failed on %s\n", script); rc = 1; goto done; }
         plotted = g == 0;
     }

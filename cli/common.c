@@ -119,8 +119,9 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
             fprintf(stderr, "flexarm-run: error: %s does not apply to '%s' (see --help)\n", fa__opt_text(word, name, sizeof name), cmd);
             return 2;
         }
-        if (optarg && !*optarg && c != 's') {
-            fprintf(stderr, "flexarm-run: error: %s needs a value\n", fa__opt_text(word, name, sizeof name));
+        if (optarg && !*optarg && c != 's') {   /* --opt= or --opt '': the option is the word before '' */
+            const char *opt = word == optarg && optind >= 2 ? av[optind - 2] : word;
+            fprintf(stderr, "flexarm-run: error: %s needs a value\n", fa__opt_text(opt, name, sizeof name));
             return 2;
         }
         switch (c) {

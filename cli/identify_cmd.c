@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "run/outfile.h"
 #include "design/design.h"
 #include "identify/identify.h"
 #include "run/run.h"
@@ -81,16 +82,23 @@ static int fa__read_csv(const char *path, const char *ca, const char *cb, fa__se
     return 0;
 }
 
-/* t, data, fit for gnuplot */
+/* what identify writes in its directory; each file complete or absent (run/outfile.h) */
+static const char *const fa__id_names[] = {
+    "identify.txt", "identify.ini", "identify.gp", "friction.dat", "current_step.dat", "modes.dat", NULL,
+};
+static const char *const fa__id_plots[] = {"friction.png", "current_step.png", "modes.png", NULL};
+
+/* t, data, fit for gnuplot; -1 with the message printed */
 static int fa__write_dat(const char *dir, const char *name, const fa__series *s, const double *data, const double *fit)
 {
-    char path[FA_NAME_MAX * 2];
-    snprintf(path, sizeof path, "%s/%s.dat", dir, name);
-    FILE *f = fopen(path, "w");
-    if (!f) return -1;
-    fprintf(f, "# t_s data fit\n");
-    for (int i = 0; i < s->n; i++) fprintf(f, "%.9g %.12g %.12g\n", s->t[i], data[i], fit[i]);
-    return fclose(f);
+    char file[64], err[FA_PATH_MAX + 256];
+    fa_outfile o;
+    snprintf(file, sizeof file, "%s.dat", name);
+    if (fa_outfile_open(&o, dir, file, err, sizeof err)) { fprintf(stderr, "%s\n", err); return -1; }
+    fprintf(o.f, "# t_s data fit\n");
+    for (int i = 0; i < s->n; i++) fprintf(o.f, "%.9g %.12g %.12g\n", s->t[i], data[i], fit[i]);
+    if (fa_outfile_commit(&o, err, sizeof err)) { fprintf(stderr, "%s\n", err); return -1; }
+    return 0;
 }
 
 int fa_cli_identify(int argc, char **argv)
@@ -99,10 +107,12 @@ int fa_cli_identify(int argc, char **argv)
     fa_config *cfg = malloc(sizeof *cfg);
     fa_design *d = malloc(sizeof *d);
     fa_arm arm;
-    char dir[FA_NAME_MAX * 2], path[FA_NAME_MAX * 3], err[512];
+    char dir[FA_PATH_MAX], err[FA_PATH_MAX + 256];
     int rc = 0, have_d = 0;
     double coulomb_A = 0.0;
     FILE *rep = NULL, *ini = NULL, *gp = NULL;
+    fa_outfile ro, io, go;
+    memset(&ro, 0, sizeof ro); memset(&io, 0, sizeof io); memset(&go, 0, sizeof go);
     if (!cfg || !d) { free(cfg); free(d); return 1; }
     if ((rc = fa_cli_parse_common(argc, argv, "identify", FA_OPT_CONFIG | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_IDENTIFY, &a)) ||
         (rc = fa_cli_load(&a, cfg)))
@@ -114,20 +124,27 @@ int fa_cli_identify(int argc, char **argv)
     }
     fa_config_arm(cfg, &arm);
     have_d = fa_config_design(cfg, &arm, d, err, sizeof err) == 0;
-    if (a.out) snprintf(dir, sizeof dir, "%s", a.out);
-    else snprintf(dir, sizeof dir, "out/%s/identify", cfg->name);
+    {   /* never cut: an --out that does not fit is refused (the output would land elsewhere) */
+        int n = a.out ? snprintf(dir, sizeof dir, "%s", a.out) : snprintf(dir, sizeof dir, "out/%s/identify", cfg->name);
+        if (n < 0 || (size_t)n + 32 > sizeof dir) {
+            fprintf(stderr, "flexarm-run: error: the output directory is longer than %d characters\n", FA_PATH_MAX - 32);
+            rc = 2;
+            goto out;
+        }
+    }
     if (fa_cli_mkdir_p(dir)) { fprintf(stderr, "flexarm-run: error: cannot create %s: %s\n", dir, strerror(errno)); rc = 1; goto out; }
-    snprintf(path, sizeof path, "%s/identify.txt", dir);
-    rep = fopen(path, "w");
-    snprintf(path, sizeof path, "%s/identify.ini", dir);
-    ini = fopen(path, "w");
-    snprintf(path, sizeof path, "%s/identify.gp", dir);
-    gp = fopen(path, "w");
-    if (!rep || !ini || !gp) { fprintf(stderr, "flexarm-run: error: cannot write in %s\n", dir); rc = 1; goto out; }
+    if (fa_outfile_remove_stale(dir, fa__id_names, err, sizeof err) || fa_outfile_remove_stale(dir, fa__id_plots, err, sizeof err) ||
+        fa_outfile_open(&ro, dir, "identify.txt", err, sizeof err) || fa_outfile_open(&io, dir, "identify.ini", err, sizeof err) ||
+        fa_outfile_open(&go, dir, "identify.gp", err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
+        rc = 1;
+        goto out;
+    }
+    rep = ro.f; ini = io.f; gp = go.f;
     fprintf(rep, "flexarm identify for %s\n", cfg->path);
     fprintf(ini, "; flexarm-run identify: fitted values for %s (SI); merge into the config by hand\n", cfg->name);
     fprintf(gp, "# gnuplot script of flexarm-run identify: fit against data\nset terminal pngcairo size 900,500 noenhanced\n"
-                "set grid\nset key outside right top\n");
+                "set grid\nset key outside right top\nif (!exists(\"outdir\")) outdir = '.'\n");
 
     if (a.id_friction) {
         fa__series s;
@@ -158,11 +175,11 @@ int fa_cli_identify(int argc, char **argv)
                 double acc = (w[i + 1] - w[i - 1]) / (s.t[i + 1] - s.t[i - 1]);
                 fit[i] = (w[i] > 0 ? f.coulomb_pos_A : w[i] < 0 ? -f.coulomb_neg_A : 0.0) + f.viscous_A * w[i] + f.inertia_A * acc;
             }
-            if (w && fit) fa__write_dat(dir, "friction", &s, s.b, fit);
+            if (w && fit && fa__write_dat(dir, "friction", &s, s.b, fit)) rc = 1;
             free(w);
             free(fit);
         }
-        fprintf(gp, "set output 'friction.png'\nset title 'friction: measured current and the fitted model'\nset xlabel 't [s]'\n"
+        fprintf(gp, "set output outdir.'/friction.png'\nset title 'friction: measured current and the fitted model'\nset xlabel 't [s]'\n"
                     "set ylabel 'current [A]'\nplot 'friction.dat' u 1:2 w l t 'measured', '' u 1:3 w l t 'fit: F/K sign(w) + (V/K) w + (J/K) dw/dt'\n");
         fa__series_free(&s);
     }
@@ -187,10 +204,10 @@ int fa_cli_identify(int argc, char **argv)
         double *fit = malloc(sizeof(double) * (size_t)s.n);
         if (fit) {
             for (int i = 0; i < s.n; i++) fit[i] = fa_step_eval(&f, s.t[i]);
-            fa__write_dat(dir, "current_step", &s, s.a, fit);
+            if (fa__write_dat(dir, "current_step", &s, s.a, fit)) rc = 1;
             free(fit);
         }
-        fprintf(gp, "set output 'current_step.png'\nset title 'current step: motor angle and the fitted first-order motor'\n"
+        fprintf(gp, "set output outdir.'/current_step.png'\nset title 'current step: motor angle and the fitted first-order motor'\n"
                     "set xlabel 't [s]'\nset ylabel 'motor angle [rad]'\n"
                     "plot 'current_step.dat' u 1:2 w p pt 7 ps 0.3 t 'measured', '' u 1:3 w l t 'fit'\n");
         fa__series_free(&s);
@@ -225,18 +242,22 @@ int fa_cli_identify(int argc, char **argv)
         double *fit = malloc(sizeof(double) * (size_t)s.n);
         if (fit) {
             for (int i = 0; i < s.n; i++) fit[i] = fa_modes_eval(&f, s.t[i]);
-            fa__write_dat(dir, "modes", &s, s.a, fit);
+            if (fa__write_dat(dir, "modes", &s, s.a, fit)) rc = 1;
             free(fit);
         }
-        fprintf(gp, "set output 'modes.png'\nset title 'free oscillation: tip angle and the fitted modes'\nset xlabel 't [s]'\n"
+        fprintf(gp, "set output outdir.'/modes.png'\nset title 'free oscillation: tip angle and the fitted modes'\nset xlabel 't [s]'\n"
                     "set ylabel 'tip angle [rad]'\nplot 'modes.dat' u 1:2 w p pt 7 ps 0.3 t 'measured', '' u 1:3 w l t 'fit'\n");
         fa__series_free(&s);
     }
 out:
-    if (rep && fclose(rep)) rc = rc ? rc : 1;
-    if (ini && fclose(ini)) rc = rc ? rc : 1;
-    if (gp && fclose(gp)) rc = rc ? rc : 1;
+    if (rc == 0) {   /* the report, its config lines and the plot script: each whole, or none */
+        fa_outfile *o[3] = {&ro, &io, &go};
+        for (int k = 0; k < 3 && rc == 0; k++)
+            if (fa_outfile_commit(o[k], err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; }
+    }
+    fa_outfile_discard(&ro); fa_outfile_discard(&io); fa_outfile_discard(&go);
     if (rc == 0) {
+        char path[FA_PATH_MAX + 32];
         snprintf(path, sizeof path, "%s/identify.txt", dir);
         if (!a.quiet) {
             FILE *f = fopen(path, "r");
@@ -244,16 +265,25 @@ out:
             while (f && (ch = fgetc(f)) != EOF) putchar(ch);
             if (f) fclose(f);
         }
-        /* the PNGs, when gnuplot is there: the directory goes to the shell as $1, quoted */
-        char q[FA_NAME_MAX * 8], sh[FA_NAME_MAX * 9];
-        size_t k = 0;
-        for (const char *p = dir; *p && k + 5 < sizeof q; p++) {
-            if (*p == '\'') { memcpy(q + k, "'\\''", 4); k += 4; }
-            else q[k++] = *p;
-        }
-        q[k] = '\0';
-        snprintf(sh, sizeof sh, "sh -c 'command -v gnuplot >/dev/null 2>&1 && cd \"$1\" && gnuplot identify.gp' sh '%s'", q);
-        int st = system(sh);
+        /* the PNGs, when gnuplot is there, into a private directory and renamed out of it: the
+         * directory goes to the shell as $1, quoted; the private one's name as $2 */
+        char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
+        char *q = malloc(4 * sizeof dir), *sh = malloc(4 * sizeof dir + 256);
+        int st = -1;
+        if (pd && q && sh) {
+            size_t k = 0;
+            for (const char *p = dir; *p; p++) {
+                if (*p == '\'') { memcpy(q + k, "'\\''", 4); k += 4; }
+                else q[k++] = *p;
+            }
+            q[k] = '\0';
+            snprintf(sh, 4 * sizeof dir + 256, "sh -c 'command -v gnuplot >/dev/null 2>&1 && cd \"$1\" && "
+                     "gnuplot -e \"outdir=\\\"$2\\\"\" identify.gp' sh '%s' '%s'", q, strrchr(pd, '/') + 1);
+            st = system(sh);
+            if (st == 0 && fa_outdir_tmp_commit(pd, dir, fa__id_plots, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; }
+            else if (st != 0) fa_outdir_tmp_discard(pd, fa__id_plots);
+        } else if (!pd) fprintf(stderr, "%s\n", err);
+        free(pd); free(q); free(sh);
         if (!a.quiet)
             printf("\nwrote %s/: identify.txt, identify.ini, the fits as .dat, identify.gp%s\n", dir,
                    st == 0 ? " and its PNGs" : " (no PNGs: gnuplot is not installed)");

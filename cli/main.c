@@ -53,7 +53,8 @@ static void usage(FILE *f)
             "  --quiet, -q             print nothing on success\n"
             "  --help, --version\n"
             "\n"
-            "exit status: 0 success, 1 runtime failure, 2 bad command line or config.\n"
+            "exit status: 0 success, 1 runtime failure, 2 bad command line or config,\n"
+            "130/143 run stopped by SIGINT/SIGTERM (summary.ini: status = interrupted).\n"
             "See flexarm-run(1) and docs/config.md.\n");
 }
 

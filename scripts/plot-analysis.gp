@@ -4,6 +4,7 @@
 # Writes dir/loop_gain.png, closed_loop.png, sensitivities.png, polezero.png, snr.png,
 # rho.png (Fig. 58), lambda.png (Fig. 59) and tau_open.png (Fig. 57).
 if (!exists("dir")) dir = '.'
+if (!exists("outdir")) outdir = dir   # where the PNGs go (flexarm-run: a private directory, renamed from)
 load dir.'/labels.gp'          # config_name (escaped for enhanced text), periods, margins
 
 set datafile separator ','
@@ -15,9 +16,10 @@ set format x '10^{%L}'
 set xlabel 'frequency {/Symbol w} [rad/s]'
 set terminal pngcairo size 1000,700 enhanced font 'sans,10'
 f(n) = dir.'/'.n
+o(n) = outdir.'/'.n
 
 # ---- loop gains with the margins
-set output f('loop_gain.png')
+set output o('loop_gain.png')
 set multiplot layout 2,2 title config_name.': loop gain L at the two breaks (margins marked)'
 do for [b in "inner outer"] {
     file = f('loop_'.b.'.csv')
@@ -41,7 +43,7 @@ unset multiplot
 unset arrow; unset label
 
 # ---- closed-loop tip response to the reference
-set output f('closed_loop.png')
+set output o('closed_loop.png')
 set multiplot layout 2,1 title config_name.': closed-loop tip response {/Symbol q}_n/{/Symbol q}_{nr} (feedback path, outer period)'
 set ylabel 'magnitude [dB] (rad/rad)'
 set title 'magnitude'
@@ -52,7 +54,7 @@ plot f('closed_loop.csv') using 1:'ref_phase_deg' with lines lw 2 notitle
 unset multiplot
 
 # ---- sensitivities to the tip
-set output f('sensitivities.png')
+set output o('sensitivities.png')
 set multiplot layout 2,2 title config_name.': from each disturbance to the tip angle {/Symbol q}_n'
 set title 'motor disturbance {/Symbol d}_1 on {/Symbol q}_{mr} (eq. 74)'
 set ylabel '|{/Symbol q}_n/{/Symbol d}_1| [dB] (rad/rad)'
@@ -70,7 +72,7 @@ unset multiplot
 
 # ---- pole-zero maps
 set terminal pngcairo size 1000,1000 enhanced font 'sans,10'
-set output f('polezero.png')
+set output o('polezero.png')
 unset logscale x
 set format x '%g'
 set autoscale x
@@ -125,7 +127,7 @@ set format x '10^{%L}'
 set xlabel 'frequency {/Symbol w} [rad/s]'
 
 # ---- §2.2
-set output f('snr.png')
+set output o('snr.png')
 set multiplot layout 2,1 title config_name.': §2.2, nested loops against the standard single loop'
 set title 'signal-to-noise ratio (eq. 8): tip per reference over tip per current disturbance {/Symbol e}'
 set ylabel 'ratio [dB] (A/rad)'
@@ -154,7 +156,7 @@ stats f('seven.csv') using 'lambda31':'lambda21' nooutput
 lo = STATS_min_x < lo ? STATS_min_x : lo; hi = STATS_max_x > hi ? STATS_max_x : hi
 lo = STATS_min_y < lo ? STATS_min_y : lo; hi = STATS_max_y > hi ? STATS_max_y : hi
 set yrange [(lo < 0.5 ? 0.8 * lo : 0.5):(hi > 2 ? 1.25 * hi : 2)]
-set output f('rho.png')
+set output o('rho.png')
 set title config_name.': §7, motor-position disturbance ({/Symbol r}_{i,j}, eqs. 78-80; Fig. 58) and inner-loop dynamics ({/Symbol t}_{i,j}, eq. 89)'
 set ylabel 'magnitude [1] (< 1: scheme i is better)'
 plot f('seven.csv') using 1:'rho21' with lines lw 2 title '|{/Symbol r}_{2,1}|', \
@@ -164,13 +166,13 @@ plot f('seven.csv') using 1:'rho21' with lines lw 2 title '|{/Symbol r}_{2,1}|',
      '' using 1:'tau31' every 20 with points pt 6 title '|{/Symbol t}_{3,1}|', \
      '' using 1:'tau32' every 20 with points pt 6 title '|{/Symbol t}_{3,2}|', \
      1 with lines lc rgb 'gray' notitle
-set output f('lambda.png')
+set output o('lambda.png')
 set title config_name.': §7, payload changes ({/Symbol l}_{i,j}, eqs. 94-95; Fig. 59)'
 plot f('seven.csv') using 1:'lambda21' with lines lw 2 title '|{/Symbol l}_{2,1}|', \
      '' using 1:'lambda31' with lines lw 2 title '|{/Symbol l}_{3,1}|', \
      '' using 1:'lambda32' with lines lw 2 title '|{/Symbol l}_{3,2}|', \
      1 with lines lc rgb 'gray' notitle
-set output f('tau_open.png')
+set output o('tau_open.png')
 set autoscale y
 set title config_name.': §7, inner-loop dynamics in open loop ({/Symbol t}_{2,1}, eqs. 84-85; Fig. 57)'
 plot f('seven.csv') using 1:'tau21_open' with lines lw 2 title '|{/Symbol t}_{2,1}| open loop', \
@@ -184,7 +186,7 @@ set autoscale xy
 set autoscale xfix
 set xlabel 'actual / designed modal frequency [1]'
 set ylabel 'residual vibration [% of the unshaped]'
-set output f('shaper.png')
+set output o('shaper.png')
 set title config_name.': ZV, ZVD and EI shapers on the arm''s modes (Singer \& Seering): robustness to frequency error'
 set arrow from 0.8, graph 0 to 0.8, graph 1 nohead dt 2 lc rgb 'gray'
 set arrow from 1.2, graph 0 to 1.2, graph 1 nohead dt 2 lc rgb 'gray'

@@ -191,9 +191,23 @@ START_TEST(test_cli_identify)
     fa_sim_free(&s);
     snprintf(path, sizeof path, "%s/step.csv", dir);
     write_csv(path, t, th, tip, cur, 500);
+    /* planted in the output directory: a symlink at a plot's name, an earlier run's fit
+     * (no --friction this time), a file of the user's */
+    snprintf(cmd, sizeof cmd, "mkdir %s/out && echo precious > %s/victim && ln -s ../victim %s/out/modes.png && "
+             "ln -s ../victim %s/out/identify.txt && echo old > %s/out/friction.dat && echo mine > %s/out/keep.txt",
+             dir, dir, dir, dir, dir, dir);
+    ck_assert_int_eq(system(cmd), 0);
     snprintf(cmd, sizeof cmd, "build/flexarm-run identify data/single_mass_scheme1.ini --modes %s/free.csv --current-step %s/step.csv "
              "--out %s/out --quiet 2>&1", dir, dir, dir);
     ck_assert_int_eq(WEXITSTATUS(system(cmd)), 0);
+    snprintf(cmd, sizeof cmd, "grep -qx precious %s/victim && [ -f %s/out/identify.txt ] && [ ! -L %s/out/identify.txt ] && "
+             "[ ! -e %s/out/friction.dat ] && [ -f %s/out/keep.txt ] && [ ! -L %s/out/modes.png ] && "
+             "[ -z \"$(ls -A %s/out | grep '^\\.')\" ]", dir, dir, dir, dir, dir, dir, dir);
+    ck_assert_msg(system(cmd) == 0, "identify followed a symlink, kept a stale fit or left a temporary file");
+    /* an --out of 600 characters is used whole */
+    snprintf(cmd, sizeof cmd, "d=%s/$(printf '%%0200d/%%0200d/%%0194d' 0 0 0) && build/flexarm-run identify "
+             "data/single_mass_scheme1.ini --current-step %s/step.csv --out $d --quiet 2>&1 && [ -s $d/identify.ini ]", dir, dir);
+    ck_assert_msg(system(cmd) == 0, "identify --out of 600 characters");
     snprintf(path, sizeof path, "%s/out/identify.ini", dir);
     FILE *f = fopen(path, "r");
     ck_assert(f != NULL);

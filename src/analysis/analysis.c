@@ -14,6 +14,7 @@
 #include "flexarm/shaper.h"
 #include "design/lqr.h"
 #include "design/pole_place.h"
+#include "run/outfile.h"
 #include "sim/sim.h"
 
 static double complex rat_eval(const fa_rat *g, double complex s)
@@ -436,19 +437,30 @@ static double unwrap(double prev, double complex v, int first)
     return p;
 }
 
+/* The file being written (one at a time): a temporary file renamed over its name when
+ * complete (run/outfile.h). */
+static fa_outfile fa__out;
+static int fa__out_failed;
+
+const char *const fa_analysis_output_names[] = {
+    "analysis.json", "loop_inner.csv", "loop_outer.csv", "closed_loop.csv", "snr.csv", "seven.csv", "polezero.csv",
+    "shaper.csv", "labels.gp", NULL,
+};
+const char *const fa_analysis_plot_names[] = {
+    "loop_gain.png", "closed_loop.png", "sensitivities.png", "polezero.png", "snr.png", "rho.png", "lambda.png",
+    "tau_open.png", "shaper.png", NULL,
+};
+
 static FILE *open_in(const char *dir, const char *name, char *err, size_t errlen)
 {
-    char path[4096];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "w");
-    if (!f) fa_errf(err, errlen, "%s: cannot write", path);
-    return f;
+    if (fa_outfile_open(&fa__out, dir, name, err, errlen)) { fa__out_failed = 1; return NULL; }
+    return fa__out.f;
 }
 
 static int close_file(FILE *f, const char *dir, const char *name, char *err, size_t errlen)
 {
-    int bad = ferror(f);
-    if (fclose(f) || bad) return fa_errf(err, errlen, "%s/%s: write failed", dir, name);
+    (void)f; (void)dir; (void)name;
+    if (fa_outfile_commit(&fa__out, err, errlen)) { fa__out_failed = 1; return -1; }
     return 0;
 }
 
@@ -541,6 +553,7 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
         return fa_config_error_at(c, "experiment", "type", err, errlen,
                                   "analyze needs a tip-trajectory experiment (the outer loop and the free tip)");
     fa__work *W = calloc(1, sizeof *W);
+    fa__out_failed = 0;
     if (!W) return fa_errf(err, errlen, "analyze: out of memory");
     int rc = -1;
     FILE *f = NULL;
@@ -818,7 +831,8 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
     f = NULL;
     rc = 0;
 out:
-    if (f && rc) fclose(f);
+    if (f && rc) fa_outfile_discard(&fa__out);
+    if (rc && fa__out_failed) rc = -2;
     free(W);
     return rc;
 }

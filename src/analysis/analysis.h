@@ -91,8 +91,12 @@ int fa_an_standard_design(const fa_config *c, const fa_arm *arm, double target_m
 void fa_an_standard_eval(const fa_an_standard *s, double omega, double complex *ref, double complex *eps);
 
 /* Everything of `flexarm-run analyze` into dir: analysis.json and the CSV files (the
- * plots are drawn by scripts/plot-analysis.gp from them).  0, or -1 with a message. */
+ * plots are drawn by scripts/plot-analysis.gp from them), each file complete or absent
+ * (run/outfile.h).  0, -1 with a message, or -2 when a file could not be written. */
 int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const char *dir, char *err,
                       size_t errlen);
+/* the names fa_analysis_write writes, and those of scripts/plot-analysis.gp (NULL-terminated) */
+extern const char *const fa_analysis_output_names[];
+extern const char *const fa_analysis_plot_names[];
 
 #endif

@@ -119,6 +119,59 @@ static int fa__remove(const char *dir, const char *entry, char *err, size_t errl
     return rc;
 }
 
+static int fa__listed(const char *entry, const char *const *names)
+{
+    for (const char *const *n = names; *n; n++)
+        if (!strcmp(entry, *n)) return 1;
+    return 0;
+}
+
+char *fa_outdir_tmp_make(const char *dir, char *err, size_t errlen)
+{
+    char *t = fa__join(dir, "", ".plots.XXXXXX", "");
+    if (!t) { snprintf(err, errlen, "%s: error: out of memory", dir); return NULL; }
+    if (!mkdtemp(t)) {
+        snprintf(err, errlen, "%s: error: cannot create a temporary directory in it: %s", dir, strerror(errno));
+        free(t);
+        return NULL;
+    }
+    return t;
+}
+
+void fa_outdir_tmp_discard(const char *tmpdir, const char *const *names)
+{
+    DIR *d = opendir(tmpdir);
+    struct dirent *e;
+    if (d) {
+        while ((e = readdir(d)))
+            if (fa__listed(e->d_name, names)) {
+                char *p = fa__join(tmpdir, "", e->d_name, "");
+                if (p) unlink(p);
+                free(p);
+            }
+        closedir(d);
+    }
+    rmdir(tmpdir);
+}
+
+int fa_outdir_tmp_commit(const char *tmpdir, const char *dir, const char *const *names, char *err, size_t errlen)
+{
+    int rc = 0;
+    for (const char *const *n = names; *n && !rc; n++) {
+        char *from = fa__join(tmpdir, "", *n, ""), *to = fa__join(dir, "", *n, "");
+        struct stat sb;
+        if (!from || !to) rc = -1, snprintf(err, errlen, "%s: error: out of memory", dir);
+        else if (lstat(from, &sb) == 0 && rename(from, to)) {
+            snprintf(err, errlen, "%s: error: cannot put it in place: %s", to, strerror(errno));
+            rc = -1;
+        }
+        free(from);
+        free(to);
+    }
+    fa_outdir_tmp_discard(tmpdir, names);
+    return rc;
+}
+
 int fa_outfile_remove_stale(const char *dir, const char *const *names, char *err, size_t errlen)
 {
     DIR *d;
@@ -130,6 +183,13 @@ int fa_outfile_remove_stale(const char *dir, const char *const *names, char *err
         return -1;
     }
     while ((e = readdir(d))) {
+        if (!strncmp(e->d_name, ".plots.", 7) && strlen(e->d_name) == 13) {   /* a killed plot run's */
+            char *t = fa__join(dir, "", e->d_name, "");
+            struct stat sb;
+            if (t && lstat(t, &sb) == 0 && S_ISDIR(sb.st_mode)) fa_outdir_tmp_discard(t, names);
+            free(t);
+            continue;
+        }
         for (const char *const *n = names; *n; n++)
             if (fa__is_temp_of(e->d_name, *n)) {
                 if (fa__remove(dir, e->d_name, err, errlen)) { closedir(d); return -1; }

@@ -34,6 +34,15 @@ int fa_outfile_failed(const fa_outfile *o);
  * directory of such a name is an error.  0, or -1 with "PATH: error: ..." in err. */
 int fa_outfile_remove_stale(const char *dir, const char *const *names, char *err, size_t errlen);
 
+/* For a program that writes several files by name (gnuplot): a new private directory
+ * dir/.plots.XXXXXX (malloc'd path, NULL with "DIR: error: ..." in err); then each of names
+ * it holds is renamed into dir (0, or -1 with a message) and the directory removed; or it is
+ * discarded (only the listed names are removed from it; a directory holding others stays).
+ * fa_outfile_remove_stale also discards the .plots.XXXXXX directories of killed runs. */
+char *fa_outdir_tmp_make(const char *dir, char *err, size_t errlen);
+int fa_outdir_tmp_commit(const char *tmpdir, const char *dir, const char *const *names, char *err, size_t errlen);
+void fa_outdir_tmp_discard(const char *tmpdir, const char *const *names);
+
 /* The names flexarm-run run and rig write into their output directory: trace.csv,
  * summary.ini and the plots of plot-trace (tip, error, motor, current, deflection, parts,
  * overview as .png and .svg). */
