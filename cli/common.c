@@ -13,6 +13,7 @@
 #include "analysis/loop_model.h"
 #include "cli.h"
 #include "config/config.h"
+#include "config/ini.h"
 
 int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t len)
 {
@@ -167,6 +168,18 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
     if (stat(a->config, &sb) == 0 && S_ISDIR(sb.st_mode)) {
         fprintf(stderr, "%s: error: is a directory, not a config file\n", a->config);
         return 2;
+    }
+    for (int i = 0; i < a->n_sets; i++) {   /* the same key twice on the command line: neither silently wins */
+        const char *s = a->sets[i], *dot = strchr(s, '.'), *eq = strchr(s, '=');
+        if (!dot || !eq || dot > eq) continue;   /* malformed: fa_config_load says so */
+        for (int j = 0; j < i; j++)
+            if (!strncmp(a->sets[j], s, (size_t)(eq - s) + 1)) {
+                char x[256], y[256];
+                fprintf(stderr, "--set: error: [%.*s] %.*s is given twice: '%s' (--set %d) and '%s' (--set %d); give it once\n",
+                        (int)(dot - s), s, (int)(eq - dot - 1), dot + 1, fa_ini_escape(a->sets[j], x, sizeof x), j + 1,
+                        fa_ini_escape(s, y, sizeof y), i + 1);
+                return 2;
+            }
     }
     if (fa_config_load(cfg, a->config, a->sets, a->n_sets, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);

@@ -1296,14 +1296,6 @@ static int fa__apply_sets(fa_parse_ctx *p, const char *const *sets, int n_sets)
         }
         snprintf(sec, sizeof sec, "%.*s", (int)(dot - s), s);
         snprintf(key, sizeof key, "%.*s", (int)(eq - dot - 1), dot + 1);
-        for (int j = 0; j < i; j++)   /* the same key twice: neither silently wins */
-            if (!strncmp(sets[j], s, (size_t)(eq - s) + 1)) {
-                char a[256], b[256];
-                snprintf(p->err, p->errlen, "--set: error: [%s] %s is given twice: '%s' (--set %d) and '%s' (--set %d); "
-                         "give it once", sec, key, fa_ini_escape(sets[j], a, sizeof a), j + 1,
-                         fa_ini_escape(s, b, sizeof b), i + 1);
-                return 2;
-            }
         if (!fa__assign(&q, sec, key, eq + 1, 0)) return 2;
         int ki = fa__find_key(sec, key);
         if (ki >= 0) p->cfg->given[ki] = 2;   /* 2: from --set (errors then name --set) */

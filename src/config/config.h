@@ -137,7 +137,9 @@ typedef struct {
 } fa_config;
 
 /* Diagnostics: errors are formatted "FILE:LINE: error: ..." (or "--set: error: ...")
- * into err; the return value is 0 on success, 2 for a configuration error. */
+ * into err; the return value is 0 on success, 2 for a configuration error.  sets are
+ * section.key=value overrides applied in order (a later one of the same key overrides an
+ * earlier, for layered callers; the command line refuses a key given twice, cli/common.c). */
 int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, int n_sets, char *err,
                    size_t errlen);
 
