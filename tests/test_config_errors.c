@@ -92,6 +92,12 @@ static const bad_case cases[] = {
     /* the serial line must carry a SAMPLE every period: 38 bytes in 3 ms need 140741 bit/s */
     {24, "substeps = 10\n[rig]\nbaud = 115200", NULL, 26, "[rig] baud = 115200 bit/s cannot carry a 38-byte SAMPLE every 3 ms (1 mass): that needs 140741 bit/s"},
     {24, "substeps = 10\n[experiment]\ntarget = rig", "inner.period=0.0005", 0, "[rig] baud = 460800 bit/s cannot carry a 38-byte SAMPLE every 0.5 ms"},
+    /* closed-loop sizing that would need a move ending after the simulation: refused at [sim]
+     * duration without simulating ever longer moves */
+    {21, "sizing = closed_loop", "motor.current_limit=0.5", 23,
+     "[trajectory] sizing = closed_loop: every move that ends by the end of the simulation ([sim] duration = 1 s) exceeds"},
+    {21, "sizing = closed_loop\ntype = parabolic", "inner.current_limit=0.5", 24,
+     "[trajectory] sizing = closed_loop: every move that ends by the end of the simulation ([sim] duration = 1 s) exceeds"},
     /* a key given twice by --set: neither wins silently (the words go through the shell) */
     {0, NULL, "motor.K=0.2 --set sim.duration=2 --set motor.K=0.3", -1,
      "[motor] K is given twice: 'motor.K=0.2' (--set 1) and 'motor.K=0.3' (--set 3); give it once"},

@@ -144,10 +144,18 @@ int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design
         }
         if (f) hi = lo;   /* nothing bounds it within 2^24 x the guess: keep the largest tried */
     } else {
+        int late = 0;
         why_hi = why;
         hi = a_g;
         lo = 0.5 * a_g;
         for (k = 0; k < FA_SIZING_MAX_STEPS; k++) {
+            /* a gentler move only ends later: once it ends after the simulation, no move that fits
+             * is within the limits (and each candidate would be simulated for longer) */
+            if (fa_controllers_resize(c, dff, ctl, lo, lo * ratio) == 0 &&
+                ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) > c->sim_duration) {
+                late = 1;
+                break;
+            }
             f = fa__feasible(c, arm, d, dff, ctl, lo, ratio, &s, &why, err, errlen);
             if (f < 0) return -1;
             if (f) { best = s; break; }
@@ -168,6 +176,12 @@ int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design
                 ctl->sizing = s;
                 return 0;
             }
+            if (late)
+                return fa_config_error_at(c, "sim", "duration", err, errlen,
+                                          "[trajectory] sizing = closed_loop: every move that ends by the end of the "
+                                          "simulation ([sim] duration = %.4g s) exceeds %s; at %.3g rad/s^2 (%.3g x the "
+                                          "eq. 52 guess) the move would end after it", c->sim_duration,
+                                          why_hi == 2 ? "the current limit" : "the deflection limit", lo, lo / a_g), -1;
             return fa_config_error_at(c, "trajectory", "sizing", err, errlen,
                                       "[trajectory] sizing = closed_loop: no move within the limits down to %.3g "
                                       "rad/s^2 (%.3g x the eq. 52 guess): the loop exceeds %s even then; is it stable?",
