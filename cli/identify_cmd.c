@@ -9,6 +9,7 @@
 #include <string.h>
 
 #include "cli.h"
+#include "config/ini.h"
 #include "run/outfile.h"
 #include "design/design.h"
 #include "identify/identify.h"
@@ -142,7 +143,11 @@ int fa_cli_identify(int argc, char **argv)
     }
     rep = ro.f; ini = io.f; gp = go.f;
     fprintf(rep, "flexarm identify for %s\n", cfg->path);
-    fprintf(ini, "; flexarm-run identify: fitted values for %s (SI); merge into the config by hand\n", cfg->name);
+    {
+        char name[4 * FA_NAME_MAX];   /* as an INI value (ini.h): a newline in the name adds no key */
+        fprintf(ini, "; flexarm-run identify: fitted values for %s (SI); merge into the config by hand\n",
+                fa_ini_escape(cfg->name, name, sizeof name));
+    }
     fprintf(gp, "# gnuplot script of flexarm-run identify: fit against data\nset terminal pngcairo size 900,500 noenhanced\n"
                 "set grid\nset key outside right top\nif (!exists(\"outdir\")) outdir = '.'\n");
 

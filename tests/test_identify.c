@@ -208,6 +208,12 @@ START_TEST(test_cli_identify)
     snprintf(cmd, sizeof cmd, "d=%s/$(printf '%%0200d/%%0200d/%%0194d' 0 0 0) && build/flexarm-run identify "
              "data/single_mass_scheme1.ini --current-step %s/step.csv --out $d --quiet 2>&1 && [ -s $d/identify.ini ]", dir, dir);
     ck_assert_msg(system(cmd) == 0, "identify --out of 600 characters");
+    /* a config name with a newline adds no key to identify.ini (the newline is literal inside
+     * the shell's double quotes) */
+    snprintf(cmd, sizeof cmd, "cp data/single_mass_scheme1.ini \"%s/n\nK = 9.ini\" && build/flexarm-run identify "
+             "\"%s/n\nK = 9.ini\" --current-step %s/step.csv --out %s/inj --quiet 2>&1 && [ -s %s/inj/identify.ini ] && "
+             "! grep -q '^K = 9' %s/inj/identify.ini", dir, dir, dir, dir, dir, dir);
+    ck_assert_msg(system(cmd) == 0, "a newline in the config name added keys to identify.ini");
     snprintf(path, sizeof path, "%s/out/identify.ini", dir);
     FILE *f = fopen(path, "r");
     ck_assert(f != NULL);
