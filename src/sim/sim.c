@@ -138,9 +138,51 @@ static void fa__rk4_closed_form(fa_sim *s, double h, int stuck)
     }
 }
 
+/* The smallest Taylor order K whose tail Σ_{k>K} a^k/k! (a = ‖B‖ L) is below 1e-17
+ * (bounded by twice its first term once a/(K+2) <= 1/2). */
+#define FA__TAIL 1e-17
+static int fa__taylor_order(double a, int kmax)
+{
+    int k = 0;
+    double t = a;   /* a^(k+1) / (k+1)! */
+    while (k < kmax && (2.0 * t > FA__TAIL || a > 0.5 * (k + 2))) {
+        k++;
+        t *= a / (k + 1);
+    }
+    return k;
+}
+
+/* ‖D⁻¹ M D‖∞ with D the balancing of M (gsl_linalg_balance_matrix): the rate the flow's
+ * Taylor terms fall off at, in balanced units; negative on failure. */
+static double fa__balanced_norm(const double (*M)[FA_SIM_NX + 1], int nz)
+{
+    gsl_matrix *m = gsl_matrix_alloc((size_t)nz, (size_t)nz);
+    gsl_vector *d = gsl_vector_alloc((size_t)nz);
+    double nb = -1.0;
+    if (m && d) {
+        for (int i = 0; i < nz; i++)
+            for (int j = 0; j < nz; j++) gsl_matrix_set(m, (size_t)i, (size_t)j, M[i][j]);
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        int st = gsl_linalg_balance_matrix(m, d);
+        gsl_set_error_handler(old);
+        if (!st) {
+            nb = 0.0;
+            for (int i = 0; i < nz; i++) {
+                double r = 0.0;
+                for (int j = 0; j < nz; j++) r += fabs(gsl_matrix_get(m, (size_t)i, (size_t)j));
+                nb = r > nb ? r : nb;
+            }
+            if (!isfinite(nb)) nb = -1.0;
+        }
+    }
+    if (d) gsl_vector_free(d);
+    if (m) gsl_matrix_free(m);
+    return nb;
+}
+
 /* The exact method's matrices: the generators Az (sliding) and Azs (stuck) over
- * z = (x, u), their exponentials over a period and over a search step, and the rows of
- * the event functions' derivatives. */
+ * z = (x, u), the sub-step, their exponentials over it, and the event quantities' rows. */
+#define FA__NORM_H 0.5               /* ‖B‖ h_sub at most this */
 static int fa__exact_init(fa_sim *s)
 {
     enum { NX = FA_SIM_NX, NZ = FA_SIM_NX + 1 };
@@ -163,58 +205,63 @@ static int fa__exact_init(fa_sim *s)
         b[i] = s->Az[i][nx];
         zero[i] = 0.0;
     }
-    /* spectral radius of the sliding and stuck dynamics sets the step of the event search */
-    double rho = 0.0;
-    {
-        gsl_matrix *m = gsl_matrix_alloc((size_t)nx, (size_t)nx);
-        gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)nx);
-        gsl_eigen_nonsymm_workspace *w = gsl_eigen_nonsymm_alloc((size_t)nx);
-        if (!m || !ev || !w) rho = -1.0;
-        for (int pass = 0; pass < 2 && rho >= 0.0; pass++) {
-            for (int i = 0; i < nx; i++)
-                for (int j = 0; j < nx; j++) gsl_matrix_set(m, (size_t)i, (size_t)j, pass ? As[i * nx + j] : A[i * nx + j]);
-            gsl_error_handler_t *old = gsl_set_error_handler_off();
-            int st = gsl_eigen_nonsymm(m, ev, w);
-            gsl_set_error_handler(old);
-            if (st) { rho = -1.0; break; }
-            for (int i = 0; i < nx; i++) rho = fmax(rho, gsl_complex_abs(gsl_vector_complex_get(ev, (size_t)i)));
-        }
-        if (w) gsl_eigen_nonsymm_free(w);
-        if (ev) gsl_vector_complex_free(ev);
-        if (m) gsl_matrix_free(m);
-        if (rho < 0.0) return -1;
-    }
-    /* a whole period in one step when ρ T <= 1; else search segments with ρ h <= 1 */
-    s->ev_fast = rho * s->T <= 1.0;
-    double ne = ceil(rho * s->T);
-    s->n_ev = ne < 1 ? 1 : ne > 100000 ? 100000 : (int)ne;
-    s->h_ev = s->T / s->n_ev;
-    if (fa_c2d_ss_zoh(nx, 1, A, b, s->T, P, G)) return -1;
+    double nb = fa__balanced_norm((const double (*)[NZ])s->Az, nz), nbs = fa__balanced_norm((const double (*)[NZ])s->Azs, nz);
+    if (nb < 0.0 || nbs < 0.0) return -1;
+    nb = nb > nbs ? nb : nbs;
+    s->gen_norm = nb;
+    double m = ceil(nb * s->T / FA__NORM_H);
+    s->n_sub = m < 1 ? 1 : m > 1000000 ? 1000000 : (int)m;
+    s->h_sub = s->T / s->n_sub;
+    s->K = fa__taylor_order(nb * s->h_sub, FA_SIM_KMAX);
+    if (s->K < 4) s->K = 4;
+    if (fa_c2d_ss_zoh(nx, 1, A, b, s->h_sub, P, G)) return -1;
     for (int i = 0; i < nx; i++) { s->Gam[i] = G[i]; for (int j = 0; j < nx; j++) s->Phi[i][j] = P[i * nx + j]; }
-    if (fa_c2d_ss_zoh(nx, 1, As, zero, s->T, P, G)) return -1;
+    if (fa_c2d_ss_zoh(nx, 1, As, zero, s->h_sub, P, G)) return -1;
     for (int i = 0; i < nx; i++) for (int j = 0; j < nx; j++) s->PhiS[i][j] = P[i * nx + j];
     /* a stuck motor does not move: rows 0 and 1 of the stuck maps exactly (1 0 ...), (0 ...) */
     for (int j = 0; j < nx; j++) {
         s->PhiS[0][j] = j == 0 ? 1.0 : 0.0;
         s->PhiS[1][j] = 0.0;
     }
-    /* derivative rows: r_{k+1} = r_k M (ω, the drive sliding, the drive stuck) */
-    double r[NZ], t[NZ];
-    for (int pass = 0; pass < 3; pass++) {
-        double (*M)[NZ] = pass == 2 ? s->Azs : s->Az;
-        double *r1 = pass == 0 ? s->w1 : pass == 1 ? s->dd1 : s->d1, *r4 = pass == 0 ? s->w4 : pass == 1 ? s->dd4 : s->d4;
-        memset(r, 0, sizeof r);
-        if (pass) for (int j = 0; j < nx; j++) r[j] = s->drive_row[j];
-        else r[1] = 1.0;
-        for (int k = 1; k <= 4; k++) {
-            for (int j = 0; j < nz; j++) {
-                double a = 0.0;
-                for (int q = 0; q < nz; q++) a += r[q] * M[q][j];
-                t[j] = a;
+    /* the event quantities' rows: r_k = r_{k-1} M / k */
+    memset(s->ev_row, 0, sizeof s->ev_row);
+    memset(s->ev_cub, 0, sizeof s->ev_cub);
+    memset(s->ev_rem, 0, sizeof s->ev_rem);
+    memset(s->ev_abs, 0, sizeof s->ev_abs);
+    memset(s->ev_marg, 0, sizeof s->ev_marg);
+    for (int q = 0; q < 3; q++) {
+        double (*M)[NZ] = q == 2 ? s->Azs : s->Az, (*R)[NZ] = s->ev_row[q], hk = 1.0;
+        if (q) for (int j = 0; j < nx; j++) R[0][j] = s->drive_row[j];
+        else R[0][1] = 1.0;
+        for (int k = 0; k <= s->K; k++) {
+            if (k > 0) {
+                hk *= s->h_sub;
+                for (int j = 0; j < nz; j++) {
+                    double a = 0.0;
+                    for (int l = 0; l < nz; l++) a += R[k - 1][l] * M[l][j];
+                    R[k][j] = a / k;
+                }
             }
-            memcpy(r, t, sizeof r);
-            if (k == 1) memcpy(r1, r, sizeof r);
-            if (k == 4) memcpy(r4, r, sizeof r);
+            for (int j = 0; j < nz; j++) {
+                if (k <= 3) {
+                    s->ev_cub[q][k][j] = R[k][j] * hk;
+                    s->ev_abs[q][j] += fabs(R[k][j]) * hk;
+                } else s->ev_rem[q][j] += fabs(R[k][j]) * hk;
+            }
+        }
+        for (int j = 0; j < nz; j++) s->ev_marg[q][j] = s->ev_rem[q][j] + 1e-12 * s->ev_abs[q][j];
+    }
+    /* the quick sub-steps' products, by columns of z */
+    memset(s->Fs, 0, sizeof s->Fs);
+    memset(s->Fp, 0, sizeof s->Fp);
+    for (int j = 0; j < nz; j++) {
+        for (int o = 0; o < nx; o++) {
+            if (o >= 2) s->Fs[j][o - 2] = j < nx ? s->PhiS[o][j] : 0.0;
+            s->Fp[j][o] = j < nx ? s->Phi[o][j] : s->Gam[o];
+        }
+        for (int k = 0; k < 4; k++) {
+            s->Fs[j][nx - 2 + k] = s->ev_cub[2][k][j];
+            s->Fp[j][nx + k] = s->ev_cub[1][k][j];
         }
     }
     return 0;
@@ -540,275 +587,355 @@ FA__HOT double fa__input(const fa_sim *s, int r, double ki)
     return r > 0 ? ki - s->arm.friction.coulomb_pos : r < 0 ? ki + s->arm.friction.coulomb_neg : 0.0;
 }
 
-/* The cubic Hermite interpolant of an event function g over [0, L] from its values and
- * slopes at both ends.  Returns 0 when g ends below zero, 1 when the interpolant stays
- * above margin inside the step, else 2 with *s_min its interior minimum (a fraction of L)
- * to check on the exact solution.  An end value near zero is exact: the next step starts
- * from it. */
-FA__HOT int fa__hermite_clear(double g0, double d0, double g1, double d1, double L, double margin, double *s_min)
+#define FA__MIN(a, b) ((a) < (b) ? (a) : (b))
+#define FA__MAX_EVENTS 1000          /* events per period: a Zeno guard */
+
+/* The real roots of qa s² + qb s + qc (none, one or two). */
+FA__HOT int fa__quad_roots(double qa, double qb, double qc, double *rt)
 {
-    if (g1 < 0.0) return 0;
-    /* quick exit: h00 + h01 = 1 with both >= 0, and |h10|, |h11| <= 4/27 on [0, 1] */
-    if ((g0 < g1 ? g0 : g1) - (4.0 / 27.0) * L * (fabs(d0) + fabs(d1)) > margin) return 1;
-    double a1 = L * d0, a2 = -3.0 * g0 - 2.0 * L * d0 + 3.0 * g1 - L * d1, a3 = 2.0 * g0 + L * d0 - 2.0 * g1 + L * d1;
-    /* quick exit: both ends above the margin and the interpolant convex or monotone there */
-    double qa = 3.0 * a3, qb = 2.0 * a2, qc = a1, best = HUGE_VAL, sb = 0.0, roots[2];
-    int nr = 0;
     if (fabs(qa) > 1e-300) {
         double disc = qb * qb - 4.0 * qa * qc;
-        if (disc >= 0.0) {
-            double sq = sqrt(disc), q = -0.5 * (qb + (qb >= 0 ? sq : -sq));
-            roots[nr++] = q / qa;
-            if (q != 0.0) roots[nr++] = qc / q;
-        }
-    } else if (fabs(qb) > 1e-300) roots[nr++] = -qc / qb;
-    for (int k = 0; k < nr; k++) {
-        double sr = roots[k];
-        if (sr > 0.0 && sr < 1.0) {
-            double p = ((a3 * sr + a2) * sr + a1) * sr + g0;
-            if (p < best) { best = p; sb = sr; }
-        }
+        if (disc < 0.0) return 0;
+        double sq = sqrt(disc), q = -0.5 * (qb + (qb >= 0 ? sq : -sq));
+        rt[0] = q / qa;
+        if (q == 0.0) return 1;
+        rt[1] = qc / q;
+        return 2;
     }
-    if (best < margin) { *s_min = sb; return 2; }
+    if (fabs(qb) > 1e-300) { rt[0] = -qc / qb; return 1; }
+    return 0;
+}
+
+/* 1 when g(s) >= b0 + b1 s + b2 s² + b3 s³ - rem s⁴ (rem: the bound of the rest of the
+ * series) stays above the rounding allowance rnd on (0, 1]; or, from b0 >= 0, rises. */
+FA__HOT int fa__cubic_clear(double b0, double b1, double b2, double b3, double rem, double rnd)
+{
+    double neg = FA__MIN(b2, 0.0) + FA__MIN(b3, 0.0) - rem;
+    if (b0 + FA__MIN(b1, 0.0) + neg > rnd) return 1;
+    if (b0 >= 0.0 && b1 + neg > rnd) return 1;   /* g(s) >= b0 + s (b1 + neg) */
+    if (b0 - rem <= rnd || b0 + b1 + b2 + b3 - rem <= rnd) return 0;
+    double rt[2];
+    int nr = fa__quad_roots(3.0 * b3, 2.0 * b2, b1, rt);
+    for (int k = 0; k < nr; k++)
+        if (rt[k] > 0.0 && rt[k] < 1.0 && ((b3 * rt[k] + b2) * rt[k] + b1) * rt[k] + b0 - rem <= rnd) return 0;
     return 1;
 }
 
-/* The margin the Hermite interpolant must keep: 4 x its error bound L^4/384 max|g''''|
- * (from the ends), plus rounding relative to scale. */
-FA__HOT double fa__margin(double L, double q0, double q1, double scale)
+/* The quantity an event function is made of: 0 ω, 1 the drive torque sliding, 2 stuck. */
+FA__HOT int fa__ev_quantity(const fa__ev *ev, int r)
 {
-    double L2 = L * L, q = FA__MAX(fabs(q0), fabs(q1));
-    return 4.0 * L2 * L2 / 384.0 * q + 1e-13 * scale;
+    return ev->drive ? (r == FA__STUCK ? 2 : 1) : 0;
 }
 
-/* The quantities the event functions are made of, at z: ω and the drive torque, each with
- * its first and fourth derivative (b[0..2] ω, b[3..5] drive); only those regime r uses. */
-FA__HOT void fa__event_base(const fa_sim *s, int r, const double *z, double ki, double *b, int nx)
-{
-    if (r) {
-        b[0] = z[1];
-        b[1] = fa__dot(s->w1, z, nx + 1);
-        b[2] = fa__dot(s->w4, z, nx + 1);
-        if (r == FA__POS_IN || r == FA__NEG_IN) {   /* outside the window only ω matters */
-            b[3] = fa__dot(s->drive_row, z, nx) + ki;
-            b[4] = fa__dot(s->dd1, z, nx + 1);
-            b[5] = fa__dot(s->dd4, z, nx + 1);
-        }
-    } else {
-        b[3] = fa__dot(s->drive_row, z, nx) + ki;
-        b[4] = fa__dot(s->d1, z, nx);
-        b[5] = fa__dot(s->d4, z, nx);
-    }
-}
-
-/* Event function ev from the base quantities: value g, first derivative d, fourth q. */
-FA__HOT void fa__event_fn(const fa__ev *ev, const double *b, double *g, double *d, double *q)
-{
-    const double *v = ev->drive ? b + 3 : b;
-    *g = ev->c * v[0] + ev->e;
-    *d = ev->c * v[1];
-    *q = ev->c * v[2];
-}
-
-FA__HOT double fa__ev_scale(const fa_sim *s, const fa__ev *ev, double w0, double w1, double d0, double L)
-{
-    const fa_friction *f = &s->arm.friction;
-    double base = ev->drive ? FA__MAX(f->coulomb_pos, f->coulomb_neg) : FA__MAX(FA__MAX(fabs(w0), fabs(w1)), f->stiction_window);
-    return base + fabs(d0) * L;
-}
-
-/* The exact flow of one regime over a segment as its Taylor series z(t) = sum V_k t^k
- * (V_k = M^k z / k!), summed until the terms over the segment fall below 1e-18 of the
- * state: exact to rounding, since ρ L <= 1. */
-#define FA__KMAX 60
-typedef struct {
-    int K;
-    double V[FA__KMAX + 1][FA_SIM_NX + 1];
-} fa__series;
-
-FA__HOT void fa__series_build(const fa_sim *s, int r, const double *z, double L, fa__series *S, int nz)
-{
-    enum { NZ = FA_SIM_NX + 1 };
-    const double (*M)[NZ] = r ? (const double (*)[NZ])s->Az : (const double (*)[NZ])s->Azs;
-    int k;
-    double big = 0.0, Lk = 1.0;
-    memcpy(S->V[0], z, sizeof(double) * (size_t)nz);
-    for (int i = 0; i < nz; i++) big = FA__MAX(big, fabs(z[i]));
-    double prev = big;
-    for (k = 1; k <= FA__KMAX; k++) {
-        double mx = 0.0;
-        Lk *= L;
-        double rk = 1.0 / k;
-        FA__UNROLL
-        for (int i = 0; i < nz; i++) {
-            double a = fa__dot(M[i], S->V[k - 1], nz) * rk;
-            S->V[k][i] = a;
-            mx = FA__MAX(mx, fabs(a));
-        }
-        mx *= Lk;
-        big = FA__MAX(big, mx);
-        if (k >= 3 && mx <= 1e-18 * big && prev <= 1e-17 * big) break;
-        prev = mx;
-    }
-    S->K = k > FA__KMAX ? FA__KMAX : k;
-}
-
-FA__HOT void fa__series_state(const fa__series *S, int r, double t, double *out, int nz)
-{
-    memcpy(out, S->V[S->K], sizeof(double) * (size_t)nz);
-    for (int k = S->K - 1; k >= 0; k--) {
-        FA__UNROLL
-        for (int i = 0; i < nz; i++) out[i] = out[i] * t + S->V[k][i];
-    }
-    if (!r) { out[0] = S->V[0][0]; out[1] = 0.0; }
-}
-
-/* Coefficients of event function ev along the series: g(t) = sum cf[k] t^k. */
-static void fa__series_event(const fa_sim *s, const fa__series *S, const fa__ev *ev, double ki, double *cf)
-{
-    int nx = s->nx;
-    for (int k = 0; k <= S->K; k++) cf[k] = ev->c * (ev->drive ? fa__dot(s->drive_row, S->V[k], nx) : S->V[k][1]);
-    cf[0] += ev->c * (ev->drive ? ki : 0.0) + ev->e;
-}
-
-/* g(t) and its first and fourth derivatives from the coefficients */
-static void fa__poly_eval(const double *cf, int K, double t, double *g, double *d, double *q)
-{
-    double v = cf[K], dv = 0.0, qv = 0.0;
-    for (int k = K - 1; k >= 0; k--) v = v * t + cf[k];
-    if (d) { for (int k = K; k >= 1; k--) dv = dv * t + k * cf[k]; *d = dv; }
-    if (q) { for (int k = K; k >= 4; k--) qv = qv * t + (double)k * (k - 1) * (k - 2) * (k - 3) * cf[k]; *q = qv; }
-    *g = v;
-}
-
-/* Checks regime r over the segment [0, L] of series S for an event.  Returns the earliest
- * located event time in (0, L] with *to the regime after it (on the far side: g < 0,
- * within FA_SIM_EVENT_TOL of time), or a negative value when there is none. */
-FA__HOT double fa__find_event(const fa_sim *s, int r, const fa__series *S, const double *z1, double L, double ki, int *to,
-                              int nx)
+/* 1 when no event function of regime r can reach zero within a sub-step from z: each
+ * one's cubic from the rows ev_cub stays above the rest of its series (ev_rem·|z|) and a
+ * rounding allowance.  Valid for any segment of at most a sub-step. */
+FA__HOT int fa__clear(const fa_sim *s, int r, const double *z, double ki, int nz)
 {
     fa__ev evs[3];
-    int ne = fa__events_of(s, r, evs);
-    double best = -1.0, cf[FA__KMAX + 1];
-    double b0[6], b1[6];
-    fa__event_base(s, r, S->V[0], ki, b0, nx);
-    fa__event_base(s, r, z1, ki, b1, nx);
-    for (int k = 0; k < ne; k++) {
-        double g0, d0, q0, g1, d1, q1, sm, gb, a = 0.0, b;
-        fa__event_fn(&evs[k], b0, &g0, &d0, &q0);
-        fa__event_fn(&evs[k], b1, &g1, &d1, &q1);
-        int c = fa__hermite_clear(g0, d0, g1, d1, L, fa__margin(L, q0, q1, fa__ev_scale(s, &evs[k], g0, g1, d0, L)), &sm);
-        if (c == 1) continue;
-        fa__series_event(s, S, &evs[k], ki, cf);
-        if (c == 0) { b = L; gb = g1; }
-        else {
-            b = sm * L;
-            if (b <= FA_SIM_EVENT_TOL) continue;
-            fa__poly_eval(cf, S->K, b, &gb, NULL, NULL);
-            if (!(gb < 0.0)) continue;
+    int ne = fa__events_of(s, r, evs), have[3] = {0, 0, 0};
+    double c[3][4], rem[3], sc[3], az[FA_SIM_NX + 1];
+    FA__UNROLL
+    for (int j = 0; j < nz; j++) az[j] = fabs(z[j]);
+    for (int e = 0; e < ne; e++) {
+        int q = fa__ev_quantity(&evs[e], r);
+        if (!have[q]) {
+            for (int k = 0; k < 4; k++) c[q][k] = fa__dot(s->ev_cub[q][k], z, nz);
+            rem[q] = fa__dot(s->ev_rem[q], az, nz);
+            sc[q] = fa__dot(s->ev_abs[q], az, nz);
+            if (q) { c[q][0] += ki; sc[q] += fabs(ki); }
+            have[q] = 1;
         }
-        if (best >= 0.0 && best <= a) continue;
-        /* Illinois regula falsi on [a, b], g(a) >= 0 > g(b); bisection if it stalls */
-        double ga = g0 > 0.0 ? g0 : 0.0;
+        double cc = evs[e].c, b0 = cc * c[q][0] + evs[e].e, rnd = 1e-12 * (sc[q] + fabs(evs[e].e));
+        if (fa__cubic_clear(b0, cc * c[q][1], cc * c[q][2], cc * c[q][3], rem[q], rnd)) continue;
+        /* the bound from |z| can be loose (a rigid motion cancels in the drive torque):
+         * once, the rest of the series term by term */
+        if (have[q] == 1) {
+            double hk = s->h_sub * s->h_sub * s->h_sub, t = 0.0;
+            for (int k = 4; k <= s->K; k++) { hk *= s->h_sub; t += fabs(fa__dot(s->ev_row[q][k], z, nz)) * hk; }
+            rem[q] = t;
+            have[q] = 2;
+        }
+        if (!fa__cubic_clear(b0, cc * c[q][1], cc * c[q][2], cc * c[q][3], rem[q], rnd)) return 0;
+    }
+    return 1;
+}
+
+/* p(s) = Σ_{k<=K} b[k] s^k, and p', p'' */
+static double fa__poly(const double *b, int K, double x)
+{
+    double v = b[K];
+    for (int k = K - 1; k >= 0; k--) v = v * x + b[k];
+    return v;
+}
+
+static void fa__poly_d12(const double *b, int K, double x, double *d1, double *d2)
+{
+    double v1 = K * b[K], v2 = (double)K * (K - 1) * b[K];
+    for (int k = K - 1; k >= 1; k--) v1 = v1 * x + k * b[k];
+    for (int k = K - 1; k >= 2; k--) v2 = v2 * x + (double)k * (k - 1) * b[k];
+    *d1 = v1;
+    *d2 = v2;
+}
+
+/* The earliest s in (0, smax] at which p turns negative, returned on the far side
+ * (p < 0) within tol_s, or -1 when p stays >= 0.  p is checked at its turning points
+ * (those of its cubic part, refined by Newton on p') and at smax; a sign change is then
+ * bracketed and closed by regula falsi (Illinois), bisection when that stalls. */
+static double fa__earliest_root(const double *b, int K, double smax, double tol_s)
+{
+    double cand[3], rt[2];
+    int nc = 0, nr = fa__quad_roots(3.0 * b[3], 2.0 * b[2], b[1], rt);
+    for (int j = 0; j < nr; j++) {
+        double c = rt[j];
+        for (int it = 0; it < 2 && c > -0.5 && c < 1.5; it++) {
+            double d1, d2;
+            fa__poly_d12(b, K, c, &d1, &d2);
+            if (d2 != 0.0) c -= d1 / d2;
+        }
+        if (c > 0.0 && c < smax) cand[nc++] = c;
+    }
+    if (nc == 2 && cand[1] < cand[0]) { double t = cand[0]; cand[0] = cand[1]; cand[1] = t; }
+    cand[nc++] = smax;
+    double a = 0.0, ga = b[0] > 0.0 ? b[0] : 0.0;
+    for (int j = 0; j < nc; j++) {
+        double e = cand[j], ge;
+        if (e <= a) continue;
+        ge = fa__poly(b, K, e);
+        if (ge >= 0.0) { a = e; ga = ge; continue; }
+        if (a == 0.0 && b[0] < 0.0) return 0.0;   /* below zero from the start: at once */
         int side = 0;
-        for (int it = 0; it < 200 && b - a > FA_SIM_EVENT_TOL; it++) {
-            double m = ga - gb > 0.0 ? a + (b - a) * ga / (ga - gb) : 0.5 * (a + b);
-            if (!(m > a && m < b) || it >= 60) m = 0.5 * (a + b);
-            double gm;
-            fa__poly_eval(cf, S->K, m, &gm, NULL, NULL);
+        for (int it = 0; it < 200 && e - a > tol_s; it++) {
+            double m = ga - ge > 0.0 ? a + (e - a) * ga / (ga - ge) : 0.5 * (a + e);
+            if (!(m > a && m < e) || it >= 60) m = 0.5 * (a + e);
+            double gm = fa__poly(b, K, m);
             if (gm < 0.0) {
-                b = m; gb = gm;
+                e = m; ge = gm;
                 if (side == -1) ga *= 0.5;
                 side = -1;
             } else {
                 a = m; ga = gm;
-                if (side == 1) gb *= 0.5;
+                if (side == 1) ge *= 0.5;
                 side = 1;
             }
         }
-        if (best < 0.0 || b < best) { best = b; *to = evs[k].next; }
+        return e;
     }
-    return best;
+    return -1.0;
 }
 
-/* One period of the exact method; returns 1 if the period was one step (no event near). */
-FA__HOT int fa__exact_period(fa_sim *s, double *x, double i, int n)
+/* The Taylor order for a segment of length L (at most the sub-step's K). */
+FA__HOT int fa__order(const fa_sim *s, double L)
+{
+    int K = fa__taylor_order(s->gen_norm * L, s->K);
+    return K < 3 ? 3 : K;
+}
+
+/* The earliest event of regime r within the segment [0, L] from z: its time (on the far
+ * side, within FA_SIM_EVENT_TOL) with *to the regime after it, or -1 when there is none. */
+static double fa__locate(const fa_sim *s, int r, const double *z, double L, double ki, int *to)
+{
+    fa__ev evs[3];
+    int ne = fa__events_of(s, r, evs), nz = s->nx + 1, K = fa__order(s, L), have[3] = {0, 0, 0};
+    double cf[3][FA_SIM_KMAX + 1], b[FA_SIM_KMAX + 1], best = 1.0;
+    int found = 0;
+    for (int e = 0; e < ne; e++) {
+        int q = fa__ev_quantity(&evs[e], r);
+        if (!have[q]) {
+            double Lk = 1.0;
+            for (int k = 0; k <= K; k++) { cf[q][k] = fa__dot(s->ev_row[q][k], z, nz) * Lk; Lk *= L; }
+            if (q) cf[q][0] += ki;
+            have[q] = 1;
+        }
+        for (int k = 0; k <= K; k++) b[k] = evs[e].c * cf[q][k];
+        b[0] += evs[e].e;
+        double se = fa__earliest_root(b, K, best, FA_SIM_EVENT_TOL / L);
+        if (se >= 0.0 && (!found || se < best)) { best = se; *to = evs[e].next; found = 1; }
+    }
+    return found ? best * L : -1.0;
+}
+
+/* z <- the flow of regime r over L (the Taylor series by Horner's rule). */
+FA__HOT void fa__flow(const fa_sim *s, int r, double *z, double L, int nx)
 {
     enum { NZ = FA_SIM_NX + 1 };
-    int nx = 2 + 2 * n;
-    double ki = s->arm.motor.K * i, z[NZ];
-    int r = fa__regime(s, x, ki, nx);
-    memcpy(z, x, sizeof(double) * (size_t)nx);
-    if (r == FA__STUCK) z[1] = 0.0;   /* inside the window with the drive within the level: stuck */
-    z[nx] = fa__input(s, r, ki);
-    if (s->ev_fast) {
-        /* the whole period in one step by its exponential, when no event function can reach zero */
-        double z1[NZ];
-        fa__ev evs[3];
-        int ne = fa__events_of(s, r, evs), clear = 1;
-        if (r) for (int k = 0; k < nx; k++) z1[k] = fa__dot(s->Phi[k], z, nx) + s->Gam[k] * z[nx];
-        else {
-            for (int k = 2; k < nx; k++) z1[k] = fa__dot(s->PhiS[k], z, nx);
-            z1[0] = z[0];
-            z1[1] = 0.0;
-        }
-        z1[nx] = z[nx];
-        double b0[6], b1[6];
-        fa__event_base(s, r, z, ki, b0, nx);
-        fa__event_base(s, r, z1, ki, b1, nx);
-        for (int k = 0; k < ne && clear; k++) {
-            double g0, d0, q0, g1, d1, q1, sm;
-            fa__event_fn(&evs[k], b0, &g0, &d0, &q0);
-            fa__event_fn(&evs[k], b1, &g1, &d1, &q1);
-            clear = fa__hermite_clear(g0, d0, g1, d1, s->T,
-                                      fa__margin(s->T, q0, q1, fa__ev_scale(s, &evs[k], z[1], z1[1], d0, s->T)), &sm) == 1;
-        }
-        if (clear) {
-            memcpy(x, z1, sizeof(double) * (size_t)nx);
-            return 1;
-        }
+    const double (*M)[NZ] = r ? (const double (*)[NZ])s->Az : (const double (*)[NZ])s->Azs;
+    int K = fa__order(s, L), i0 = r ? 0 : 2;
+    double v[NZ], w[NZ];
+    memcpy(v, z, sizeof(double) * (size_t)(nx + 1));
+    for (int k = K; k >= 1; k--) {
+        double f = L / k;
+        for (int i = i0; i < nx; i++) w[i] = z[i] + f * fa__dot(M[i], v, nx + 1);
+        for (int i = i0; i < nx; i++) v[i] = w[i];
     }
-    /* segments to the period's end (or to the next search step when ρ T > 1); locate the
-     * earliest event in each, switch the regime there, go on */
-    fa__series S;
-    double tau = 0.0;
-    int nev = 0;
-    while (s->T - tau > FA_SIM_EVENT_TOL) {
-        double next = s->T;
-        if (!s->ev_fast) {
-            next = (floor(tau / s->h_ev + 1e-9) + 1.0) * s->h_ev;
-            if (next > s->T - 1e-9 * s->h_ev) next = s->T;
-        }
-        double L = next - tau, te = -1.0, z1[NZ];
+    for (int i = i0; i < nx; i++) z[i] = v[i];
+}
+
+/* z <- one whole sub-step of regime r by its exponential */
+FA__HOT void fa__step_sub(const fa_sim *s, int r, double *z, int nx)
+{
+    double y[FA_SIM_NX];
+    if (r) {
+        FA__UNROLL
+        for (int k = 0; k < nx; k++) y[k] = fa__dot(s->Phi[k], z, nx) + s->Gam[k] * z[nx];
+        FA__UNROLL
+        for (int k = 0; k < nx; k++) z[k] = y[k];
+    } else {
+        FA__UNROLL
+        for (int k = 2; k < nx; k++) y[k] = fa__dot(s->PhiS[k], z, nx);
+        FA__UNROLL
+        for (int k = 2; k < nx; k++) z[k] = y[k];
+    }
+}
+
+/* Switch to regime `to` at z (an event). */
+FA__HOT int fa__switch(const fa_sim *s, int to, double *z, double ki, int nx)
+{
+    if (to == FA__DECIDE) to = fa__window_regime(s, fa__dot(s->drive_row, z, nx) + ki);
+    if (to == FA__STUCK) z[1] = 0.0;
+    z[nx] = fa__input(s, to, ki);
+    return to;
+}
+
+/* acc = z^T F over the first no columns (F stored by columns of z: the outputs are
+ * independent sums that the compiler may vectorise) */
+FA__HOT void fa__colprod(const double (*F)[FA_SIM_NX + 4], const double *z, int nz, int no, double *acc)
+{
+    FA__UNROLL
+    for (int o = 0; o < no; o++) acc[o] = F[0][o] * z[0];
+    FA__UNROLL
+    for (int j = 1; j < nz; j++) {
+        FA__UNROLL
+        for (int o = 0; o < no; o++) acc[o] += F[j][o] * z[j];
+    }
+}
+
+/* A whole sub-step in the regimes a motor spends its periods in, as one product: the
+ * sub-step's map together with the drive torque's cubic D(s h) = d0 + d1 s + d2 s² + d3 s³
+ * (+ at most md s⁴, md = ev_marg·|z|), then fa__clear's first test, each coefficient at its
+ * worst sign.  Sliding, ω follows from the drive: ω' = (D - F)/J for the Coulomb torque F
+ * of the regime, so ω(s h) = ω0 + (h/J) ((d0 - F) s + d1 s²/2 + d2 s³/3 + ...), with the
+ * rest below (h/J)(|d3| + md)/4 s⁴.  Returns 1 with z advanced when the sub-step stands. */
+FA__HOT int fa__quick_substep(const fa_sim *s, int r, double *z, double ki, int nx)
+{
+    const fa_friction *f = &s->arm.friction;
+    int nz = nx + 1;
+    double az[FA_SIM_NX + 1], acc[FA_SIM_NX + 4];
+    FA__UNROLL
+    for (int j = 0; j < nz; j++) az[j] = fabs(z[j]);
+    if (r == FA__STUCK) {
+        /* θ, Θ' of the beam (nx - 2), then the drive's cubic */
+        fa__colprod((const double (*)[FA_SIM_NX + 4])s->Fs, z, nz, nx + 2, acc);
+        double d0 = acc[nx - 2] + ki, d1 = acc[nx - 1], d2 = acc[nx], d3 = acc[nx + 1];
+        double m = fa__dot(s->ev_marg[2], az, nz) + 1e-12 * (fabs(ki) + f->coulomb_pos + f->coulomb_neg);
+        double up = d0 + FA__MAX(d1, 0.0) + FA__MAX(d2, 0.0) + FA__MAX(d3, 0.0);
+        double lo = d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0);
+        if (!(up < f->coulomb_pos - m && lo > -f->coulomb_neg + m)) return 0;
+        FA__UNROLL
+        for (int k = 2; k < nx; k++) z[k] = acc[k - 2];
+        return 1;
+    }
+    /* sliding: x+, then the drive's cubic */
+    fa__colprod((const double (*)[FA_SIM_NX + 4])s->Fp, z, nz, nx + 4, acc);
+    double c = r > 0 ? 1.0 : -1.0, w = f->stiction_window, lvl = r > 0 ? f->coulomb_pos : f->coulomb_neg;
+    double d0 = c * (acc[nx] + ki), d1 = c * acc[nx + 1], d2 = c * acc[nx + 2], d3 = c * acc[nx + 3];
+    double md = fa__dot(s->ev_marg[1], az, nz) + 1e-12 * (fabs(ki) + lvl), hj = s->h_sub * s->inv_J;
+    /* c ω's cubic and the bound of the rest */
+    double w0 = c * z[1], w1 = hj * (d0 - lvl), w2 = 0.5 * hj * d1, w3 = (1.0 / 3.0) * hj * d2;
+    double mw = 0.25 * hj * (fabs(d3) + md) + 1e-12 * (w + fabs(w0) + fabs(w1));
+    double wlo = w0 + FA__MIN(w1, 0.0) + FA__MIN(w2, 0.0) + FA__MIN(w3, 0.0);
+    if (r == FA__POS_OUT || r == FA__NEG_OUT) {
+        if (!(wlo - w > mw)) return 0;   /* c ω stays above the window */
+    } else {
+        /* ω stays inside the window, c·drive above its Coulomb level */
+        double wup = w0 + FA__MAX(w1, 0.0) + FA__MAX(w2, 0.0) + FA__MAX(w3, 0.0);
+        if (!(wlo > -w + mw && wup < w - mw && d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0) - lvl > md))
+            return 0;
+    }
+    FA__UNROLL
+    for (int k = 0; k < nx; k++) z[k] = acc[k];
+    return 1;
+}
+
+/* One sub-step of the exact method from regime *rp; returns 1 if it was one step. */
+FA__HOT int fa__exact_substep(fa_sim *s, int *rp, double *z, double ki, int nx, int *nev)
+{
+    int r = *rp;
+    if (fa__quick_substep(s, r, z, ki, nx)) return 1;
+    if (fa__clear(s, r, z, ki, nx + 1)) {
+        fa__step_sub(s, r, z, nx);
+        return 1;
+    }
+    /* segments from event to event: locate the earliest in what is left of the sub-step,
+     * go there by the flow, switch the regime, go on */
+    double tau = 0.0, h = s->h_sub;
+    for (int first = 1;; first = 0) {
+        double L = h - tau, te = -1.0;
         int to = 0;
-        fa__series_build(s, r, z, L, &S, nx + 1);
-        fa__series_state(&S, r, L, z1, nx + 1);
-        if (nev < 1000) te = fa__find_event(s, r, &S, z1, L, ki, &to, nx);
-        else s->event_overflow++;   /* Zeno guard: the period finishes in its regime */
-        if (te < 0.0) {
-            memcpy(z, z1, sizeof z1);
-            tau = next;
-            continue;
+        if (!first) {   /* after an event: the rest of the sub-step, or all of it after one at its start */
+            if (tau == 0.0 && fa__quick_substep(s, r, z, ki, nx)) break;
+            if (fa__clear(s, r, z, ki, nx + 1)) {
+                if (tau == 0.0) fa__step_sub(s, r, z, nx);
+                else fa__flow(s, r, z, L, nx);
+                break;
+            }
         }
-        fa__series_state(&S, r, te, z, nx + 1);
+        if (*nev < FA__MAX_EVENTS) te = fa__locate(s, r, z, L, ki, &to);
+        else s->event_overflow++;   /* the period finishes in its regime */
+        if (te < 0.0) {
+            if (tau > 0.0) fa__flow(s, r, z, L, nx);
+            else fa__step_sub(s, r, z, nx);
+            break;
+        }
+        if (te > 0.0) fa__flow(s, r, z, te, nx);
         tau += te;
-        if (to == FA__DECIDE) to = fa__window_regime(s, fa__dot(s->drive_row, z, nx) + ki);
-        r = to;
-        if (r == FA__STUCK) z[1] = 0.0;
-        z[nx] = fa__input(s, r, ki);
-        nev++;
+        r = fa__switch(s, to, z, ki, nx);
+        (*nev)++;
         s->events++;
+        if (h - tau <= FA_SIM_EVENT_TOL) break;
     }
-    memcpy(x, z, sizeof(double) * (size_t)nx);
+    *rp = r;
     return 0;
 }
 
+/* One period of the exact method; returns 1 if every sub-step was one step (no event near). */
+FA__HOT int fa__exact_period(fa_sim *s, double *x, double i, int n)
+{
+    enum { NZ = FA_SIM_NX + 1 };
+    int nx = 2 + 2 * n, nev = 0, one = 1;
+    double ki = s->arm.motor.K * i, z[NZ];
+    int r = fa__regime(s, x, ki, nx);
+    FA__UNROLL
+    for (int k = 0; k < nx; k++) z[k] = x[k];
+    if (r == FA__STUCK) {
+        /* inside the window with the drive within the level: stuck, ω = 0.  That removes
+         * the viscous part of the drive, which may then leave the band at once: the stuck
+         * regime's event at t = 0 */
+        z[1] = 0.0;
+        r = fa__window_regime(s, fa__dot(s->drive_row, z, nx) + ki);
+    }
+    z[nx] = fa__input(s, r, ki);
+    for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev);
+    FA__UNROLL
+    for (int k = 0; k < nx; k++) x[k] = z[k];
+    if (nev) s->event_periods++;
+    return one;
+}
+
+/* One period for n = N masses, the state copied in and out here, where n is a constant. */
 #define FA__PERIOD_N(N) \
-    static void fa__period_##N(fa_sim *s, double *x, double i, double h) \
+    static void fa__period_##N(fa_sim *s, double i, double h) \
     { \
+        double x[FA_SIM_NX]; \
+        x[0] = s->theta_m; \
+        x[1] = s->omega_m; \
+        for (int k = 0; k < N; k++) { x[2 + k] = s->theta[k]; x[2 + N + k] = s->dtheta[k]; } \
         if (s->method == FA_SIM_RK4) fa__period(s, x, i, h, N); \
         else if (fa__exact_period(s, x, i, N)) s->fast_substeps++; \
         else s->slow_substeps++; \
+        s->theta_m = x[0]; \
+        s->omega_m = x[1]; \
+        for (int k = 0; k < N; k++) { s->theta[k] = x[2 + k]; s->dtheta[k] = x[2 + N + k]; } \
     }
 FA__PERIOD_N(1)
 FA__PERIOD_N(2)
@@ -827,24 +954,16 @@ void fa_sim_step(fa_sim *s, double i_cmd)
     if (i < -lim) i = -lim;
     s->i_pending = i_cmd;
     s->i_applied = i;
-    int n = s->n;
-    double x[FA_SIM_NX];
-    x[0] = s->theta_m;
-    x[1] = s->omega_m;
-    for (int k = 0; k < n; k++) { x[2 + k] = s->theta[k]; x[2 + n + k] = s->dtheta[k]; }
     double h = s->T / s->substeps;
-    switch (n) {
-    case 1: fa__period_1(s, x, i, h); break;
-    case 2: fa__period_2(s, x, i, h); break;
-    case 3: fa__period_3(s, x, i, h); break;
-    case 4: fa__period_4(s, x, i, h); break;
-    case 5: fa__period_5(s, x, i, h); break;
-    default: fa__period_6(s, x, i, h); break;
+    switch (s->n) {
+    case 1: fa__period_1(s, i, h); break;
+    case 2: fa__period_2(s, i, h); break;
+    case 3: fa__period_3(s, i, h); break;
+    case 4: fa__period_4(s, i, h); break;
+    case 5: fa__period_5(s, i, h); break;
+    default: fa__period_6(s, i, h); break;
     }
-    s->theta_m = x[0];
-    s->omega_m = x[1];
-    for (int k = 0; k < n; k++) { s->theta[k] = x[2 + k]; s->dtheta[k] = x[2 + n + k]; }
-    s->stuck = x[1] == 0.0;
+    s->stuck = s->omega_m == 0.0;
     s->t += s->T;
     if (s->tip_perturb != 0.0 && !s->tip_perturbed && s->t >= s->tip_perturb_time - 0.5 * s->T) {
         fa_sim_perturb(s, s->n - 1, s->tip_perturb);

@@ -6,10 +6,14 @@
  *   M Θ''  = A Θ + B θm - d M_nn θ'_n e_n                                      (eq. 72)
  * Zero-order hold on the current; amplifier saturation at ±i_max.  Two integrators:
  *  - exact (default): between friction events the plant is linear with a constant input,
- *    so each segment is stepped by its matrix exponential (fa_c2d_ss_zoh); the events
- *    (velocity zero crossings while sliding, drive torque reaching the Coulomb level while
- *    stuck) are found on each step from a cubic Hermite bound of the event function and
- *    located by regula falsi (Illinois) on the exact solution to FA_SIM_EVENT_TOL of time.
+ *    so a period is a few sub-steps (one on the shipped arms) of its exact zero-order-hold
+ *    map z+ = Phi z (fa_c2d_ss_zoh, computed once at set-up for sliding and for stuck).  A
+ *    sub-step stands when no event function can reach zero in it: each one's Taylor cubic
+ *    over the sub-step, from precomputed rows, stays above the bound of the rest of its
+ *    series.  Otherwise its events (velocity zero crossings while sliding, drive torque
+ *    reaching the Coulomb level while stuck) are located on the exact solution, the
+ *    event function's series to rounding, by regula falsi (Illinois) to FA_SIM_EVENT_TOL
+ *    of time, and the segments between them are taken by the flow's series.
  *    The friction law is the Karnopp one below, exactly: the regimes are stuck, and
  *    Coulomb torque +F_c or -F_c, each outside or inside the window; a motor whose drive
  *    falls within the Coulomb level inside the window sticks at once (RK4 holds its
@@ -29,6 +33,7 @@
 
 #define FA_SIM_NX (2 + 2 * FA_MAX_MASSES)
 #define FA_SIM_EVENT_TOL 1e-12       /* events located to this many seconds (exact method) */
+#define FA_SIM_KMAX 24               /* highest Taylor order of the exact method's series */
 
 typedef struct {
     double t;                        /* [s] */
@@ -77,19 +82,31 @@ typedef struct {
     int method;                      /* FA_SIM_EXACT or FA_SIM_RK4 */
     /* exact method: z = (x, u) with u = K i - F the torque input of the sliding motor.
      * Sliding: z' = Az z (Az = [A e1/J; 0 0]); stuck: θm and ω held, the beam moves
-     * (Azs).  Over a period: x+ = Phi x + Gam u, x+ = PhiS x; around events, the
-     * flow's Taylor series over segments of at most h_ev. */
-    int ev_fast;                     /* 1: a whole period may be taken in one step (ρ T small) */
-    int n_ev;                        /* search steps per period */
-    double h_ev;                     /* search step T / n_ev [s] */
+     * (Azs).  A period is n_sub sub-steps of h_sub, with ‖B‖ h_sub <= 1/2 for B the
+     * balanced generators (gen_norm = ‖B‖∞), over which the flow's Taylor series is
+     * summed to order K (its tail below 1e-17); over a sub-step z+ = Phi z + Gam u
+     * sliding, z+ = PhiS z stuck. */
+    int n_sub;                       /* sub-steps per period */
+    double h_sub;                    /* T / n_sub [s] */
+    double gen_norm;                 /* ‖B‖∞ of the balanced generators [1/s] */
+    int K;                           /* Taylor order over a sub-step */
     double Az[FA_SIM_NX + 1][FA_SIM_NX + 1], Azs[FA_SIM_NX + 1][FA_SIM_NX + 1];
     double Phi[FA_SIM_NX][FA_SIM_NX], Gam[FA_SIM_NX], PhiS[FA_SIM_NX][FA_SIM_NX];
-    /* event functions' derivatives as rows on z: first and fourth of ω and of the drive
-     * torque while sliding (w*, dd*), of the drive torque while stuck (d*) */
-    double w1[FA_SIM_NX + 1], w4[FA_SIM_NX + 1], dd1[FA_SIM_NX + 1], dd4[FA_SIM_NX + 1];
-    double d1[FA_SIM_NX + 1], d4[FA_SIM_NX + 1];
-    long events, event_periods, event_overflow;  /* diagnostics of the exact method */
-    long fast_substeps, slow_substeps;  /* how often each path ran (diagnostics) */
+    /* the event quantities q (0: ω sliding, 1: drive torque sliding, 2: drive torque stuck,
+     * K i not included) along the flow, as rows on z: q(t) = Σ_k (ev_row[q][k]·z) t^k, with
+     * ev_row[q][k] = q M^k / k!; the same scaled to a sub-step for k <= 3 (ev_cub, t = s h),
+     * the absolute rows of the rest of the series (ev_rem) and of the cubic (ev_abs) */
+    double ev_row[3][FA_SIM_KMAX + 1][FA_SIM_NX + 1];
+    double ev_cub[3][4][FA_SIM_NX + 1], ev_rem[3][FA_SIM_NX + 1], ev_abs[3][FA_SIM_NX + 1];
+    double ev_marg[3][FA_SIM_NX + 1];   /* ev_rem + 1e-12 ev_abs: the quick test's margin */
+    /* the quick sub-step's products by columns of z: stuck, the beam's rows of PhiS and the
+     * drive's ev_cub; sliding, (Phi Gam) and the drive's ev_cub */
+    double Fs[FA_SIM_NX + 1][FA_SIM_NX + 4], Fp[FA_SIM_NX + 1][FA_SIM_NX + 4];
+    long events, event_periods, event_overflow;  /* diagnostics of the exact method: events
+                                      * located, periods with one, periods that hit the
+                                      * per-period limit of events (and finished in their regime) */
+    long fast_substeps, slow_substeps;  /* periods taken in one step each / with the event search (exact);
+                                      * RK4 substeps in closed form / split (rk4) */
     /* state: θm, ωm, Θ, Θ' */
     double t, theta_m, omega_m, theta[FA_MAX_MASSES], dtheta[FA_MAX_MASSES];
     int stuck;
