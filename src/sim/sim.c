@@ -799,16 +799,33 @@ FA__HOT int fa__switch(const fa_sim *s, int to, double *z, double ki, int nx)
 
 /* acc = z^T F over the first no columns (F stored by columns of z: the outputs are
  * independent sums that the compiler may vectorise) */
+#if defined(__GNUC__)
+/* two lanes of doubles (GCC/clang vector extension; SSE2 on x86-64, NEON on AArch64) */
+typedef double fa__v2 __attribute__((vector_size(16)));
 FA__HOT void fa__colprod(const double (*F)[FA_SIM_NX + 4], const double *z, int nz, int no, double *acc)
 {
+    fa__v2 a[(FA_SIM_NX + 4) / 2], f, zj;
+    int nv = no / 2;   /* no is even: nx + 2 or nx + 4 */
+    zj = (fa__v2){z[0], z[0]};
     FA__UNROLL
-    for (int o = 0; o < no; o++) acc[o] = F[0][o] * z[0];
+    for (int v = 0; v < nv; v++) { memcpy(&f, &F[0][2 * v], sizeof f); a[v] = f * zj; }
     FA__UNROLL
     for (int j = 1; j < nz; j++) {
+        zj = (fa__v2){z[j], z[j]};
         FA__UNROLL
-        for (int o = 0; o < no; o++) acc[o] += F[j][o] * z[j];
+        for (int v = 0; v < nv; v++) { memcpy(&f, &F[j][2 * v], sizeof f); a[v] += f * zj; }
     }
+    FA__UNROLL
+    for (int v = 0; v < nv; v++) memcpy(&acc[2 * v], &a[v], sizeof f);
 }
+#else
+FA__HOT void fa__colprod(const double (*F)[FA_SIM_NX + 4], const double *z, int nz, int no, double *acc)
+{
+    for (int o = 0; o < no; o++) acc[o] = F[0][o] * z[0];
+    for (int j = 1; j < nz; j++)
+        for (int o = 0; o < no; o++) acc[o] += F[j][o] * z[j];
+}
+#endif
 
 /* A whole sub-step in the regimes a motor spends its periods in, as one product: the
  * sub-step's map together with the drive torque's cubic D(s h) = d0 + d1 s + d2 s² + d3 s³
@@ -839,18 +856,17 @@ FA__HOT int fa__quick_substep(const fa_sim *s, int r, double *z, double ki, int 
     fa__colprod((const double (*)[FA_SIM_NX + 4])s->Fp, z, nz, nx + 4, acc);
     double c = r > 0 ? 1.0 : -1.0, w = f->stiction_window, lvl = r > 0 ? f->coulomb_pos : f->coulomb_neg;
     double d0 = c * (acc[nx] + ki), d1 = c * acc[nx + 1], d2 = c * acc[nx + 2], d3 = c * acc[nx + 3];
-    double md = fa__dot(s->ev_marg[1], az, nz) + 1e-12 * (fabs(ki) + lvl), hj = s->h_sub * s->inv_J;
-    /* c ω's cubic and the bound of the rest */
-    double w0 = c * z[1], w1 = hj * (d0 - lvl), w2 = 0.5 * hj * d1, w3 = (1.0 / 3.0) * hj * d2;
-    double mw = 0.25 * hj * (fabs(d3) + md) + 1e-12 * (w + fabs(w0) + fabs(w1));
-    double wlo = w0 + FA__MIN(w1, 0.0) + FA__MIN(w2, 0.0) + FA__MIN(w3, 0.0);
-    if (r == FA__POS_OUT || r == FA__NEG_OUT) {
-        if (!(wlo - w > mw)) return 0;   /* c ω stays above the window */
-    } else {
-        /* ω stays inside the window, c·drive above its Coulomb level */
-        double wup = w0 + FA__MAX(w1, 0.0) + FA__MAX(w2, 0.0) + FA__MAX(w3, 0.0);
-        if (!(wlo > -w + mw && wup < w - mw && d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0) - lvl > md))
+    double md = fa__dot(s->ev_marg[1], az, nz) + 1e-12 * (fabs(ki) + lvl);
+    if (r == FA__POS_IN || r == FA__NEG_IN) {
+        /* c·drive stays above its Coulomb level, so c ω rises: it stays inside the window
+         * when it ends inside */
+        if (!(d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0) - lvl > md && c * acc[1] < w * (1.0 - 1e-12)))
             return 0;
+    } else {
+        /* c ω's cubic and the bound of the rest: it stays above the window */
+        double hj = s->h_sub * s->inv_J, w0 = c * z[1], w1 = hj * (d0 - lvl), w2 = 0.5 * hj * d1, w3 = (1.0 / 3.0) * hj * d2;
+        double mw = 0.25 * hj * (fabs(d3) + md) + 1e-12 * (w + fabs(w0) + fabs(w1));
+        if (!(w0 + FA__MIN(w1, 0.0) + FA__MIN(w2, 0.0) + FA__MIN(w3, 0.0) - w > mw)) return 0;
     }
     FA__UNROLL
     for (int k = 0; k < nx; k++) z[k] = acc[k];
@@ -898,15 +914,18 @@ FA__HOT int fa__exact_substep(fa_sim *s, int *rp, double *z, double ki, int nx, 
     return 0;
 }
 
-/* One period of the exact method; returns 1 if every sub-step was one step (no event near). */
-FA__HOT int fa__exact_period(fa_sim *s, double *x, double i, int n)
+/* One period of the exact method on the state in s; returns 1 if every sub-step was one
+ * step (no event near). */
+FA__HOT int fa__exact_period(fa_sim *s, double i, int n)
 {
     enum { NZ = FA_SIM_NX + 1 };
     int nx = 2 + 2 * n, nev = 0, one = 1;
     double ki = s->arm.motor.K * i, z[NZ];
-    int r = fa__regime(s, x, ki, nx);
+    z[0] = s->theta_m;
+    z[1] = s->omega_m;
     FA__UNROLL
-    for (int k = 0; k < nx; k++) z[k] = x[k];
+    for (int k = 0; k < n; k++) { z[2 + k] = s->theta[k]; z[2 + n + k] = s->dtheta[k]; }
+    int r = fa__regime(s, z, ki, nx);
     if (r == FA__STUCK) {
         /* inside the window with the drive within the level: stuck, ω = 0.  That removes
          * the viscous part of the drive, which may then leave the band at once: the stuck
@@ -916,26 +935,29 @@ FA__HOT int fa__exact_period(fa_sim *s, double *x, double i, int n)
     }
     z[nx] = fa__input(s, r, ki);
     for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev);
+    s->theta_m = z[0];
+    s->omega_m = z[1];
     FA__UNROLL
-    for (int k = 0; k < nx; k++) x[k] = z[k];
+    for (int k = 0; k < n; k++) { s->theta[k] = z[2 + k]; s->dtheta[k] = z[2 + n + k]; }
     if (nev) s->event_periods++;
     return one;
 }
 
-/* One period for n = N masses, the state copied in and out here, where n is a constant. */
+/* One period for n = N masses (a constant here, so the small loops unroll). */
 #define FA__PERIOD_N(N) \
-    static void fa__period_##N(fa_sim *s, double i, double h) \
+    static void fa__period_##N(fa_sim *s, double i) \
     { \
-        double x[FA_SIM_NX]; \
-        x[0] = s->theta_m; \
-        x[1] = s->omega_m; \
-        for (int k = 0; k < N; k++) { x[2 + k] = s->theta[k]; x[2 + N + k] = s->dtheta[k]; } \
-        if (s->method == FA_SIM_RK4) fa__period(s, x, i, h, N); \
-        else if (fa__exact_period(s, x, i, N)) s->fast_substeps++; \
+        if (s->method == FA_SIM_RK4) { \
+            double x[FA_SIM_NX]; \
+            x[0] = s->theta_m; \
+            x[1] = s->omega_m; \
+            for (int k = 0; k < N; k++) { x[2 + k] = s->theta[k]; x[2 + N + k] = s->dtheta[k]; } \
+            fa__period(s, x, i, s->T / s->substeps, N); \
+            s->theta_m = x[0]; \
+            s->omega_m = x[1]; \
+            for (int k = 0; k < N; k++) { s->theta[k] = x[2 + k]; s->dtheta[k] = x[2 + N + k]; } \
+        } else if (fa__exact_period(s, i, N)) s->fast_substeps++; \
         else s->slow_substeps++; \
-        s->theta_m = x[0]; \
-        s->omega_m = x[1]; \
-        for (int k = 0; k < N; k++) { s->theta[k] = x[2 + k]; s->dtheta[k] = x[2 + N + k]; } \
     }
 FA__PERIOD_N(1)
 FA__PERIOD_N(2)
@@ -954,14 +976,13 @@ void fa_sim_step(fa_sim *s, double i_cmd)
     if (i < -lim) i = -lim;
     s->i_pending = i_cmd;
     s->i_applied = i;
-    double h = s->T / s->substeps;
     switch (s->n) {
-    case 1: fa__period_1(s, i, h); break;
-    case 2: fa__period_2(s, i, h); break;
-    case 3: fa__period_3(s, i, h); break;
-    case 4: fa__period_4(s, i, h); break;
-    case 5: fa__period_5(s, i, h); break;
-    default: fa__period_6(s, i, h); break;
+    case 1: fa__period_1(s, i); break;
+    case 2: fa__period_2(s, i); break;
+    case 3: fa__period_3(s, i); break;
+    case 4: fa__period_4(s, i); break;
+    case 5: fa__period_5(s, i); break;
+    default: fa__period_6(s, i); break;
     }
     s->stuck = s->omega_m == 0.0;
     s->t += s->T;
