@@ -874,7 +874,7 @@ FA__HOT int fa__quick_substep(const fa_sim *s, int r, double *z, double ki, int 
 }
 
 /* One sub-step of the exact method from regime *rp; returns 1 if it was one step. */
-FA__HOT int fa__exact_substep(fa_sim *s, int *rp, double *z, double ki, int nx, int *nev)
+FA__HOT int fa__exact_substep(fa_sim *s, int *rp, double *z, double ki, int nx, int *nev, double t0)
 {
     int r = *rp;
     if (fa__quick_substep(s, r, z, ki, nx)) return 1;
@@ -908,6 +908,7 @@ FA__HOT int fa__exact_substep(fa_sim *s, int *rp, double *z, double ki, int nx, 
         r = fa__switch(s, to, z, ki, nx);
         (*nev)++;
         s->events++;
+        s->last_event = t0 + tau;
         if (h - tau <= FA_SIM_EVENT_TOL) break;
     }
     *rp = r;
@@ -934,7 +935,7 @@ FA__HOT int fa__exact_period(fa_sim *s, double i, int n)
         r = fa__window_regime(s, fa__dot(s->drive_row, z, nx) + ki);
     }
     z[nx] = fa__input(s, r, ki);
-    for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev);
+    for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev, s->t + j * s->h_sub);
     s->theta_m = z[0];
     s->omega_m = z[1];
     FA__UNROLL

@@ -105,6 +105,7 @@ typedef struct {
     long events, event_periods, event_overflow;  /* diagnostics of the exact method: events
                                       * located, periods with one, periods that hit the
                                       * per-period limit of events (and finished in their regime) */
+    double last_event;               /* time of the last event located (exact) [s] */
     long fast_substeps, slow_substeps;  /* periods taken in one step each / with the event search (exact);
                                       * RK4 substeps in closed form / split (rk4) */
     /* state: θm, ωm, Θ, Θ' */
