@@ -2,7 +2,8 @@
 /* bench_sim - simulation speed: simulated seconds per wall-clock second of a whole run
  * (controllers + plant + metrics, as `flexarm-run` does it) for one config: the exact
  * plant and the RK4 plant (the config's substeps) with the trace off, run alternately in
- * the same process, and the exact plant with the trace written to a file in /tmp.
+ * the same process, and the exact plant with the trace written to a file in /tmp; then
+ * the plant alone (the closed loop's currents replayed into each), with the ratios.
  *
  * Usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--set SECTION.KEY=VALUE]...
  *        bench_sim [--config FILE] [--set ...] --count plant_exact|plant_rk4 N   (N plant periods, untimed)
@@ -64,6 +65,8 @@ static double time_run(const fa_config *cfg, const fa_arm *arm, const fa_control
 
 /* The plant alone: the recorded current sequence of a closed-loop run replayed open loop
  * into a fresh simulator; wall time [s], or negative on failure. */
+static long plant_events, plant_event_periods, plant_one_step;   /* of the last exact plant-alone run */
+
 static double time_plant(const fa_arm *arm, const fa_sim_opts *so0, int method, const double *cur, long n, double *sink)
 {
     fa_sim sim;
@@ -76,6 +79,11 @@ static double time_plant(const fa_arm *arm, const fa_sim_opts *so0, int method, 
     for (long k = 0; k < n; k++) fa_sim_step(&sim, cur[k]);
     dt = now_s() - t0;
     *sink += sim.theta_m;
+    if (method == FA_SIM_EXACT) {
+        plant_events = sim.events;
+        plant_event_periods = sim.event_periods;
+        plant_one_step = sim.fast_substeps;
+    }
     fa_sim_free(&sim);
     return dt;
 }
@@ -158,6 +166,9 @@ int main(int argc, char **argv)
             else bench_plant_rk4_step(&sim, cur[k % np]);
         }
         printf("%.17g\n", sim.theta_m);
+        if (so.method == FA_SIM_EXACT)
+            fprintf(stderr, "bench_sim: %ld periods, %ld in one step each, %ld with friction events (%ld events)\n",
+                    count_n, sim.fast_substeps, sim.event_periods, sim.events);
         fa_sim_free(&sim);
         free(cur);
         return 0;
@@ -219,6 +230,8 @@ int main(int argc, char **argv)
     printf("  plant alone, RK4            %10.0f x real time  (%8.3f s wall, %6.3f us per period)\n",
            cfg.sim_duration / best_pr, best_pr, 1e6 * best_pr / (double)periods);
     printf("  plant alone, exact / RK4    %10.1f x\n", best_pr / best_pe);
+    printf("  exact plant: %ld of %ld periods in one step each, %ld with friction events (%ld events)\n",
+           plant_one_step, periods, plant_event_periods, plant_events);
     printf("@ sim.plant.exact.x %.0f\n", cfg.sim_duration / best_pe);
     printf("@ sim.plant.rk4.x %.0f\n", cfg.sim_duration / best_pr);
     printf("@ sim.plant.exact_over_rk4 %.1f\n", best_pr / best_pe);
