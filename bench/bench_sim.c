@@ -29,6 +29,15 @@ static double now_s(void)
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
+/* the process's CPU time [s]: on a shared machine, the time the run had a core */
+static double cpu_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+static double last_cpu;              /* CPU time of the last timed run [s] */
+
 /* Wall time [s] of one fa_run (simulator set-up excluded), or a negative value on failure. */
 static double time_run(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, FILE *trace, int method)
 {
@@ -51,10 +60,12 @@ static double time_run(const fa_config *cfg, const fa_arm *arm, const fa_control
     ro.decimate = 1;
     ro.quiet = 1;
     ro.progress = 0;
+    double c0 = cpu_s();
     t0 = now_s();
     rc = fa_run(cfg, ctl, &io, &ro, &m, err, sizeof err);
     if (trace) fflush(trace);
     dt = now_s() - t0;
+    last_cpu = cpu_s() - c0;
     fa_sim_free(&sim);
     if (rc != 0) {
         fprintf(stderr, "bench_sim: run failed: %s\n", err);
@@ -75,9 +86,11 @@ static double time_plant(const fa_arm *arm, const fa_sim_opts *so0, int method, 
     double t0, dt;
     so.method = method;
     if (fa_sim_init(&sim, arm, &so, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return -1.0; }
+    double c0 = cpu_s();
     t0 = now_s();
     for (long k = 0; k < n; k++) fa_sim_step(&sim, cur[k]);
     dt = now_s() - t0;
+    last_cpu = cpu_s() - c0;
     *sink += sim.theta_m;
     if (method == FA_SIM_EXACT) {
         plant_events = sim.events;
@@ -121,6 +134,7 @@ int main(int argc, char **argv)
 {
     const char *cfg_path = "data/single_mass_scheme1.ini";
     double duration = 1000.0, best_off = -1.0, best_on = -1.0, best_rk4 = -1.0;
+    double cpu_off = -1.0, cpu_rk4 = -1.0, cpu_pe = -1.0, cpu_pr = -1.0;   /* best CPU times */
     int runs = 3, i, r, fd, trace_off_only = 0;
     const char *count = NULL;
     long count_n = 0;
@@ -188,7 +202,9 @@ int main(int argc, char **argv)
         double dt_off, dt_on = 0.0, dt_rk4;
         FILE *f;
         dt_off = time_run(&cfg, &arm, &ctl, NULL, FA_SIM_EXACT);
+        if (cpu_off < 0.0 || last_cpu < cpu_off) cpu_off = last_cpu;
         dt_rk4 = time_run(&cfg, &arm, &ctl, NULL, FA_SIM_RK4);
+        if (cpu_rk4 < 0.0 || last_cpu < cpu_rk4) cpu_rk4 = last_cpu;
         if (!trace_off_only) {
             f = fopen(trace_path, "w");
             if (!f) { perror("bench_sim: trace file"); remove(trace_path); return 2; }
@@ -210,7 +226,9 @@ int main(int argc, char **argv)
     fa_config_sim_opts(&cfg, &so);
     for (r = 0; r < runs; r++) {
         double pe = time_plant(&arm, &so, FA_SIM_EXACT, cur, periods, &sink);
+        if (cpu_pe < 0.0 || last_cpu < cpu_pe) cpu_pe = last_cpu;
         double pr = time_plant(&arm, &so, FA_SIM_RK4, cur, periods, &sink);
+        if (cpu_pr < 0.0 || last_cpu < cpu_pr) cpu_pr = last_cpu;
         if (pe < 0.0 || pr < 0.0) { free(cur); return 1; }
         if (best_pe < 0.0 || pe < best_pe) best_pe = pe;
         if (best_pr < 0.0 || pr < best_pr) best_pr = pr;
@@ -232,6 +250,15 @@ int main(int argc, char **argv)
     printf("  plant alone, exact / RK4    %10.1f x\n", best_pr / best_pe);
     printf("  exact plant: %ld of %ld periods in one step each, %ld with friction events (%ld events)\n",
            plant_one_step, periods, plant_event_periods, plant_events);
+    printf("  by CPU time (best): whole run exact %.0f x, RK4 %.0f x, ratio %.1f; plant alone exact %.0f x, RK4 %.0f x, ratio %.1f\n",
+           cfg.sim_duration / cpu_off, cfg.sim_duration / cpu_rk4, cpu_rk4 / cpu_off, cfg.sim_duration / cpu_pe,
+           cfg.sim_duration / cpu_pr, cpu_pr / cpu_pe);
+    printf("@ sim.cpu.trace_off.x %.0f\n", cfg.sim_duration / cpu_off);
+    printf("@ sim.cpu.rk4.x %.0f\n", cfg.sim_duration / cpu_rk4);
+    printf("@ sim.cpu.exact_over_rk4 %.1f\n", cpu_rk4 / cpu_off);
+    printf("@ sim.cpu.plant.exact.x %.0f\n", cfg.sim_duration / cpu_pe);
+    printf("@ sim.cpu.plant.rk4.x %.0f\n", cfg.sim_duration / cpu_pr);
+    printf("@ sim.cpu.plant.exact_over_rk4 %.1f\n", cpu_pr / cpu_pe);
     printf("@ sim.plant.exact.x %.0f\n", cfg.sim_duration / best_pe);
     printf("@ sim.plant.rk4.x %.0f\n", cfg.sim_duration / best_pr);
     printf("@ sim.plant.exact_over_rk4 %.1f\n", best_pr / best_pe);
