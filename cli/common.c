@@ -64,7 +64,7 @@ static const struct option fa__long_opts[] = {
     {"fault", required_argument, NULL, 'f'},       {"list-keys", no_argument, NULL, 'k'},
     {"json", required_argument, NULL, 'j'},        {"cmsis", no_argument, NULL, 'c'},
     {"modes", required_argument, NULL, 'M'},       {"friction", required_argument, NULL, 'F'},
-    {"current-step", required_argument, NULL, 'C'},
+    {"current-step", required_argument, NULL, 'C'},  {"start-angle", required_argument, NULL, 'A'},
     {NULL, 0, NULL, 0},
 };
 
@@ -84,6 +84,7 @@ static unsigned fa__opt_bit(int c)
     case 'j': return FA_OPT_JSON;
     case 'c': return FA_OPT_CMSIS;
     case 'M': case 'F': case 'C': return FA_OPT_IDENTIFY;
+    case 'A': return FA_OPT_START_ANGLE;
     default: return 0;
     }
 }
@@ -139,6 +140,7 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
         case 'M': a->id_modes = optarg; break;
         case 'F': a->id_friction = optarg; break;
         case 'C': a->id_step = optarg; break;
+        case 'A': a->start_angle = optarg; break;
         case 's':
             if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
             a->sets[a->n_sets++] = optarg;

@@ -2,6 +2,7 @@
 /* flexarm-run rig / virtual-rig: a real-time session against a rig over a serial port,
  * and the simulated rig that serves one over a pseudo-terminal (docs/rig.md). */
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -14,7 +15,8 @@
 #include "rig/virtual_rig.h"
 
 #define FA__RIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET)
-#define FA__VRIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_PTY | FA_OPT_LOCKSTEP | FA_OPT_FAULT | FA_OPT_SET | FA_OPT_QUIET)
+#define FA__VRIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_PTY | FA_OPT_LOCKSTEP | FA_OPT_FAULT | FA_OPT_SET | FA_OPT_QUIET | \
+                       FA_OPT_START_ANGLE)
 
 static int cmd_rig(int argc, char **argv)
 {
@@ -71,6 +73,18 @@ static int cmd_virtual_rig(int argc, char **argv)
     }
     if ((rc = fa_cli_load(&a, cfg))) goto out;
     if (a.pty && a.device) { fprintf(stderr, "virtual-rig: error: --pty and --device exclude each other\n"); rc = 2; goto out; }
+    if (a.start_angle) {
+        char *end;
+        double v = strtod(a.start_angle, &end);
+        if (*end || !(fabs(v) <= 4.0 * M_PI)) {
+            fprintf(stderr, "virtual-rig: error: --start-angle '%s' is not a motor angle in rad (a number, at most two turns)\n",
+                    a.start_angle);
+            rc = 2;
+            goto out;
+        }
+        vo.has_start_angle = 1;
+        vo.start_angle = v;
+    }
     vo.device = a.device;
     vo.lockstep = a.lockstep;
     vo.quiet = a.quiet;

@@ -53,7 +53,7 @@ _flexarm_run()
         analyze) opts="--out --set --quiet" ;;
         config-doc) opts="--man" ;;
         rig) opts="--device --out --set --quiet" ;;
-        virtual-rig) opts="--pty --device --lockstep --fault --set --quiet" ;;
+        virtual-rig) opts="--pty --device --lockstep --fault --start-angle --set --quiet" ;;
         *) return 0 ;;
     esac
     if [[ $cur == -* ]]; then

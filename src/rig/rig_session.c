@@ -173,6 +173,8 @@ typedef struct {
     uint32_t last_index, last_t_us, last_corrupt_seen, cpr;
     uint16_t last_cmd_seq;
     int64_t last_rx, last_tx;
+    int64_t home_counts;         /* homing: the rig's encoder reading of the move's start */
+    double home_rad;             /* the same in rad: rig frame = trajectory frame + home_rad */
 } fa__loop;
 
 typedef struct {
@@ -427,6 +429,8 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
             fa_ini_escape(res->rig_name, name, sizeof name), cfg->rig_mode == FA_RIG_MODE_INNER ? "inner" : "current",
             res->periods, res->samples_missed, res->overruns, res->frames_ok, res->frames_corrupt, res->trace_rows_lost,
             res->sched_fifo ? "yes" : "no", res->mlocked ? "yes" : "no");
+    fprintf(f, "home_offset_rad = %.9g   ; homing: the rig's motor angle at the first SAMPLE minus the move's start\nhome_offset_counts = %ld\n",
+            res->home_offset_rad, res->home_offset_counts);
     fprintf(f, "loss_rate = %.6g   ; SAMPLEs missed / (answered + missed)\nhost_behind_max = %ld   ; most SAMPLEs queued "
                "unanswered at once\nsample_timeout_periods = %d\n",
             res->periods + res->samples_missed > 0 ? (double)res->samples_missed / (double)(res->periods + res->samples_missed)
@@ -612,6 +616,32 @@ static int fa__loop_account(fa__sess *s, fa__loop *L, const fa_msg_sample *sm, i
     return 0;
 }
 
+/* Homing (docs/rig.md): an incremental encoder reads 0 wherever the arm was at power-up,
+ * while the move starts at, say, -0.1 rad.  At the first SAMPLE (the arm at rest) the host
+ * takes the measured motor angle as the move's start: the offset, a whole number of
+ * encoder counts, is taken off every measured angle and added to every θmr sent, so the
+ * controllers see the arm where the move starts and the rig moves it relative to where it
+ * is.  An arm within half a count of the start gets no offset. */
+static void fa__home(fa__sess *s, fa__loop *L, const fa_msg_sample *sm)
+{
+    const fa_config *cfg = s->cfg;
+    double q = 2.0 * M_PI / (double)L->cpr;
+    double start = cfg->exp_kind == FA_EXP_TIP_TRAJECTORY ? cfg->traj_start : 0.0;
+    L->home_counts = (int64_t)llround((double)sm->encoder - start / q);
+    L->home_rad = q * (double)L->home_counts;
+    s->res->home_offset_counts = (long)L->home_counts;
+    s->res->home_offset_rad = L->home_rad;
+}
+
+/* A SAMPLE in the trajectory's frame. */
+static void fa__convert(const fa__sess *s, const fa__loop *L, const fa_msg_sample *sm, fa_sample *smp)
+{
+    fa_rig_sample_convert(sm, L->cpr, s->n, s->T, smp);
+    if (L->home_counts == 0) return;
+    smp->theta_m = 2.0 * M_PI / (double)L->cpr * (double)((int64_t)sm->encoder - L->home_counts);
+    for (int i = 0; i < s->n; i++) smp->theta[i] -= L->home_rad;
+}
+
 /* Per SAMPLE: a sensor that reads NaN or Inf leaves the controllers blind: stop, and keep
  * the trace to the last good sample.  1: stop. */
 static int fa__loop_nonfinite(fa__sess *s, const fa_sample *smp, uint32_t index)
@@ -680,7 +710,8 @@ static void fa__phase_loop(fa__sess *s)
         int64_t t_rx = fa_now_ns();
         if (!L.first && sm->index <= L.last_index) continue;   /* stale or repeated */
         if (fa__loop_account(s, &L, sm, t_rx)) return;
-        fa_rig_sample_convert(sm, L.cpr, s->n, s->T, &smp);
+        if (L.first) fa__home(s, &L, sm);
+        fa__convert(s, &L, sm, &smp);
         if (fa__loop_nonfinite(s, &smp, sm->index)) return;
         double value;
         if (L.first) fa_runner_init(s->runner, cfg, s->ctl, &smp);
@@ -711,7 +742,7 @@ static void fa__phase_loop(fa__sess *s)
         if (fa__loop_limits(s, &smp, sm, value)) return;
         if ((long)sm->index >= s->steps - 1) return;   /* the experiment is complete */
         L.last_cmd_seq = s->tx_seq;
-        if (fa__send_command(s, s->mode, value)) {
+        if (fa__send_command(s, s->mode, s->mode == FA_MODE_INNER ? value + L.home_rad : value)) {
             fa__fail(s, 1, "rig device %s: writing a COMMAND failed (%s)", s->device, s->dead ? "device gone" : "timed out");
             return;
         }

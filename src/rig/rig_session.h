@@ -49,6 +49,8 @@ typedef struct {
     double latency_p50_us, latency_p99_us, latency_max_us;  /* COMMAND written -> first SAMPLE echoing it */
     double reaction_p50_us, reaction_p99_us, reaction_max_us; /* SAMPLE received -> its COMMAND written */
     int sched_fifo, mlocked;
+    long home_offset_counts;     /* homing: the encoder's reading of the move's start, counts */
+    double home_offset_rad;      /* the same in rad (rig frame = trajectory frame + this) */
     char rig_name[FA_PROTO_NAME_LEN];
     fa_metrics metrics;
     char failure[512];           /* empty on success */

@@ -553,6 +553,7 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &v->ctl, err, errlen)) { free(v); return 2; }
     fa_vrig_sim_opts(cfg, 1, &so);
+    if (o->has_start_angle) so.theta_m0 = o->start_angle;   /* e.g. 0: where an incremental encoder reads 0 */
     if (cfg->inner_delay != 1 && !o->quiet)
         fprintf(stderr, "virtual-rig: note: [inner] delay = %d, but a rig always applies a command one period after its "
                         "sample (delay 1)\n", cfg->inner_delay);

@@ -44,6 +44,9 @@ typedef struct {
     int n_faults;
     fa_vfault faults[FA_VRIG_MAX_FAULTS];
     int quiet;                 /* no diagnostics on stderr */
+    int has_start_angle;       /* the plant starts at rest at start_angle [rad] (motor), the beam in
+                                  equilibrium; otherwise at the experiment's start, as the simulator */
+    double start_angle;
 } fa_vrig_opts;
 
 /* Serve the configured plant until the host sends STOP (exit 0), SIGINT/SIGTERM (0), an
