@@ -11,8 +11,6 @@
 #ifndef FLEXARM_STM32F405_RIG_PARAMS_H
 #define FLEXARM_STM32F405_RIG_PARAMS_H
 
-#include <string.h>
-
 #include "flexarm/inner.h"
 #include "board.h"
 #include "rig.h"
@@ -49,7 +47,10 @@
 static inline int rig_params(fa_rig_config *c, fa_inner_coeffs *inner)
 {
 #ifdef FLEXARM_RIG_CONTROLLERS
-    memcpy(inner, &flexarm_inner, sizeof *inner);   /* padding too: fa_rig_init compares the bytes */
+    /* the header's constant, in flash: the rig steps it as a compile-time constant and
+     * only checks that cfg.inner holds the same bytes (firmware/common/rig.c) */
+    (void)inner;
+    c->inner = &flexarm_inner;
 #else
     const fa_real a_num[3] = {FA_R(17.442), FA_R(-2.442), FA_R(0.0)};
     const fa_real b_num[3] = {FA_R(6.667), FA_R(-5.667), FA_R(0.0)};
@@ -70,7 +71,9 @@ static inline int rig_params(fa_rig_config *c, fa_inner_coeffs *inner)
     c->min_period_us = 1000u;
     c->max_period_us = 20000u;
     c->watchdog_us = FLEXARM_RIG_WATCHDOG_US;
+#ifndef FLEXARM_RIG_CONTROLLERS
     c->inner = inner;
+#endif
     c->lockstep = 1;   /* the board paces the periods (main.c) */
     return FA_OK;
 }

@@ -25,6 +25,11 @@ void fa_sim_plant_init(fa_sim_plant *p, const fa_sim_plant_coeffs *c)
     int k;
     p->c = c;
     for (k = 0; k < FA_SIM_PLANT_MAX_NX; k++) p->x[k] = k < c->nx ? c->x0[k] : 0.0f;
+#ifdef BOARD_SIM_ZERO_AT_BOOT
+    p->origin = p->x[0];
+#else
+    p->origin = 0.0f;
+#endif
     p->i_now = p->i_interval = 0.0f;
     p->sampled = 0;
     p->latched = 0;
@@ -68,7 +73,7 @@ static int32_t plant_encoder(void *ctx)
     if (p->sampled) fa_sim_plant_step(p, p->i_interval);
     p->sampled = 1;
     p->i_interval = p->i_now;
-    counts = p->x[0] * ((float)p->c->cpr / 6.28318530718f);
+    counts = (p->x[0] - p->origin) * ((float)p->c->cpr / 6.28318530718f);
     return (int32_t)(counts >= 0.0f ? counts + 0.5f : counts - 0.5f);
 }
 
@@ -76,8 +81,8 @@ static int plant_sensors(void *ctx, fa_real *tip, fa_real *inter, int n_inter)
 {
     fa_sim_plant *p = (fa_sim_plant *)ctx;
     int n = p->c->n, k;
-    *tip = (fa_real)p->x[2 + n - 1];
-    for (k = 0; k < n_inter && k < n - 1; k++) inter[k] = (fa_real)p->x[2 + k];
+    *tip = (fa_real)(p->x[2 + n - 1] - p->origin);   /* in the encoder's frame */
+    for (k = 0; k < n_inter && k < n - 1; k++) inter[k] = (fa_real)(p->x[2 + k] - p->origin);
     return 0;
 }
 

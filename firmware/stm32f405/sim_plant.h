@@ -33,6 +33,9 @@ typedef struct {
 typedef struct {
     const fa_sim_plant_coeffs *c;
     float x[FA_SIM_PLANT_MAX_NX];
+    float origin;                           /* the sensors' zero: 0, or with BOARD_SIM_ZERO_AT_BOOT
+                                               the motor angle at power-up, where an incremental
+                                               encoder reads 0 (the host then homes) */
     float i_now, i_interval;                /* the drive's current now / over the interval ending */
     int sampled;
     int (*latched)(const void *ctx);        /* optional: a latched rig cuts the drive at once */
