@@ -29,6 +29,33 @@ static void semihost(int op, const void *arg)
     __asm__ volatile("mov r0, %0\n\tmov r1, %1\n\tbkpt 0xab" : : "r"(op), "r"(arg) : "r0", "r1", "memory");
 }
 
+/* Each measured operation is a function of its own (noipa), compiled apart from main: its
+ * count does not depend on how the compiler fits it into the loop around it.  The call is
+ * counted and the baseline (the same loop calling an empty function) taken off. */
+#define BENCH_OP __attribute__((noipa))
+static fa_real op_inner(fa_inner_state *is, fa_real ref, fa_real thm, const fa_real *theta) BENCH_OP;
+static fa_real op_inner(fa_inner_state *is, fa_real ref, fa_real thm, const fa_real *theta)
+{
+    return fa_inner_loop_step(&flexarm_inner, is, ref, thm, theta);
+}
+static void op_traj(fa_traj_sample *p, fa_real t) BENCH_OP;
+static void op_traj(fa_traj_sample *p, fa_real t) { *p = flexarm_trajectory(t); }
+static fa_real op_outer_inner(fa_outer_state *os, fa_inner_state *is, const fa_traj_sample *p, const fa_real *theta) BENCH_OP;
+static fa_real op_outer_inner(fa_outer_state *os, fa_inner_state *is, const fa_traj_sample *p, const fa_real *theta)
+{
+    fa_real thmr = fa_outer_step(&flexarm_outer, os, p, theta);
+    return fa_inner_loop_step(&flexarm_inner, is, thmr, theta[0], theta);
+}
+static size_t op_encode(const fa_msg *m, uint8_t *f, size_t cap) BENCH_OP;
+static size_t op_encode(const fa_msg *m, uint8_t *f, size_t cap) { return fa_proto_encode(m, f, cap); }
+/* a whole frame through fa_proto_decoder_feed, as the host and the rig take their bytes */
+static void op_decode(fa_proto_decoder *d, const uint8_t *f, size_t n, fa_msg *out) BENCH_OP;
+static void op_decode(fa_proto_decoder *d, const uint8_t *f, size_t n, fa_msg *out)
+{
+    size_t k, used;
+    for (k = 0; k < n; k += used) (void)fa_proto_decoder_feed(d, f + k, n - k, &used, out);
+}
+
 static const char *names[16];
 static int n_names;
 static void seg(const char *name)
@@ -91,7 +118,7 @@ int main(void)
     static fa_rig_hal hal;
     fa_real theta[FLEXARM_N_MASSES], t = FA_R(0.0);
     volatile fa_real ref = FA_R(0.05), sink_r = FA_R(0.0);
-    size_t flen, clen, k, used;
+    size_t flen, clen;
     int r, i;
     fa_traj_sample p = flexarm_trajectory(FA_R(0.0));
 
@@ -119,33 +146,28 @@ int main(void)
     seg("baseline");
     for (r = 0; r < REPS; r++) empty();
     seg("inner loop");
-    for (r = 0; r < REPS; r++) sink_r = fa_inner_loop_step(&flexarm_inner, &is, ref, theta[0] + FA_R(0.001) * (fa_real)r, theta);
+    for (r = 0; r < REPS; r++) sink_r = op_inner(&is, ref, theta[0] + FA_R(0.001) * (fa_real)r, theta);
     seg("trajectory sample");
     for (r = 0; r < REPS; r++) {
-        p = flexarm_trajectory(t);
+        op_traj(&p, t);
         t += FLEXARM_INNER_PERIOD;
     }
     seg("outer + inner");
-    for (r = 0; r < REPS; r++) {
-        fa_real thmr = fa_outer_step(&flexarm_outer, &os, &p, theta);
-        sink_r = fa_inner_loop_step(&flexarm_inner, &is, thmr, theta[0], theta);
-    }
+    for (r = 0; r < REPS; r++) sink_r = op_outer_inner(&os, &is, &p, theta);
     seg("SAMPLE encode");
     for (r = 0; r < REPS; r++) {
         sample.u.sample.index++;
-        flen = fa_proto_encode(&sample, frame, sizeof frame);
+        flen = op_encode(&sample, frame, sizeof frame);
     }
-    seg("SAMPLE decode");   /* fa_proto_decoder_feed, as the host and the rig take their bytes */
-    for (r = 0; r < REPS; r++)
-        for (k = 0; k < flen; k += used) (void)fa_proto_decoder_feed(&dec, frame + k, flen - k, &used, &out);
+    seg("SAMPLE decode");
+    for (r = 0; r < REPS; r++) op_decode(&dec, frame, flen, &out);
     seg("COMMAND encode");
     for (r = 0; r < REPS; r++) {
         command.seq++;
-        clen = fa_proto_encode(&command, cframe, sizeof cframe);
+        clen = op_encode(&command, cframe, sizeof cframe);
     }
     seg("COMMAND decode");
-    for (r = 0; r < REPS; r++)
-        for (k = 0; k < clen; k += used) (void)fa_proto_decoder_feed(&dec, cframe + k, clen - k, &used, &out);
+    for (r = 0; r < REPS; r++) op_decode(&dec, cframe, clen, &out);
     /* a whole rig period in inner mode: take a COMMAND, run the period, send the SAMPLE */
     hal.ctx = NULL;
     hal.micros = h_micros;
@@ -189,8 +211,10 @@ int main(void)
         now_us += 3000u;
         bench_mark();
         fa_rig_poll(&rig);          /* COMMAND in */
-        fa_rig_step_period(&rig);   /* the period */
-        fa_rig_poll(&rig);          /* SAMPLE out */
+        bench_mark();
+        fa_rig_step_period(&rig);   /* the period: sample, checks, inner loop, SAMPLE encoded */
+        bench_mark();
+        fa_rig_poll(&rig);          /* SAMPLE out to the UART */
         bench_mark();
     }
     bench_mark();
