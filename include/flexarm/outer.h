@@ -100,12 +100,20 @@ static inline fa_real fa_outer_step_ahead(const fa_outer_coeffs *c, fa_outer_sta
     /* scheme 3 takes θnr from its mass references below: no tip filter there */
     if (c->scheme != 3) s->theta_nr = c->use_tip_filter ? fa__outer_block(&c->tip_filter, &s->tfs, p, d, ok) : p->pos;
     if (!c->use_feedforward) s->ff = FA_R(0.0);
-    else if (!c->use_inner_comp) s->ff = fa__outer_block(&c->ff, &s->ffs, p, d, ok);
     else {
+        /* one call site of the block, so that compilers inline it as before the compensation */
         fa_real da[FLEXARM_FF_NPOLY];
-        int oka = fa__traj_sample_finite(p_ahead);
-        fa__traj_derivs(p_ahead, da);
-        s->ff = fa_sos_step(&c->inner_comp, &s->ics, fa__outer_block(&c->ff, &s->ffs, p_ahead, da, oka));
+        const fa_traj_sample *pf = p;
+        const fa_real *df = d;
+        int okf = ok;
+        if (c->use_inner_comp) {
+            okf = fa__traj_sample_finite(p_ahead);
+            fa__traj_derivs(p_ahead, da);
+            pf = p_ahead;
+            df = da;
+        }
+        s->ff = fa__outer_block(&c->ff, &s->ffs, pf, df, okf);
+        if (c->use_inner_comp) s->ff = fa_sos_step(&c->inner_comp, &s->ics, s->ff);
     }
     if (c->scheme == 2) {
         if (c->scheme2_ff_minus_ref) s->ff -= s->theta_nr;
