@@ -54,6 +54,7 @@ int fa_cli_config_doc(int argc, char **argv); /* cli/run_cmd.c */
 int fa_cli_design(int argc, char **argv);     /* cli/design_cmd.c */
 int fa_cli_analyze(int argc, char **argv);    /* cli/analyze_cmd.c */
 int fa_cli_identify(int argc, char **argv);   /* cli/identify_cmd.c */
+int fa_cli_sweep(int argc, char **argv);      /* cli/sweep_cmd.c */
 int fa_cli_virtual_rig(int argc, char **argv); /* cli/rig_cmd.c */
 
 /* one subcommand of main.c's table */

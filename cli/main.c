@@ -16,6 +16,8 @@ static void usage(FILE *f)
             "       flexarm-run config-doc [--man]\n"
             "       flexarm-run analyze CONFIG [--out DIR] [--set ...] [--quiet]\n"
             "       flexarm-run identify CONFIG [--modes FILE] [--friction FILE] [--current-step FILE] [--out DIR]\n"
+            "       flexarm-run sweep CONFIG --vary KEY=SPEC... [--samples N] [--jobs J] [--seed S] [--out DIR | --plan DIR] [--set ...]\n"
+            "       flexarm-run sweep --merge DIR [--jobs J] [--out DIR]\n"
             "       flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--quiet]\n"
             "       flexarm-run virtual-rig CONFIG [--pty | --device PATH] [--lockstep] [--fault KIND[:ARG][@PERIOD]]...\n"
             "                               [--start-angle RAD]\n"
@@ -36,6 +38,15 @@ static void usage(FILE *f)
             "               report, suggested config lines and gnuplot plots in DIR (docs/identify.md)\n"
             "  help         print this text;  version: print the version\n"
             "  analyze      frequency responses, margins, pole-zero maps, §2.2 and §7 comparisons\n"
+            "  sweep        run CONFIG many times, each sample the config plus --set KEY=value for every\n"
+            "               --vary KEY=SPEC; DIR/sweep.csv (a row per sample), sweep.json (p5/p50/p95,\n"
+            "               failures by verdict, the worst cases and their commands), PNG plots.\n"
+            "               SPEC: a,b,c | lin:A:B:N | log:A:B:N | uniform:LO:HI | normal:MU:SIGMA, each\n"
+            "               also rel-... as factors of the nominal value (rel-list:F1,F2; list and\n"
+            "               matrix keys: rel- only, every element scaled); KEY1+KEY2 share a draw.\n"
+            "               --jobs J processes (same results for any J); --plan DIR writes the samples\n"
+            "               as flexarm-run calls for GNU parallel or a Slurm array, --merge DIR\n"
+            "               aggregates them (docs/robustness.md)\n"
             "  rig          run the experiment in real time against a rig on a serial port\n"
             "               ([rig] device, mode = current | inner); same trace.csv, plus timing\n"
             "               figures in summary.ini (docs/rig.md)\n"
@@ -76,6 +87,7 @@ int main(int argc, char **argv)
         {"rig", fa_cli_rig},       {"virtual-rig", fa_cli_virtual_rig},
         {"analyze", fa_cli_analyze},
         {"identify", fa_cli_identify},
+        {"sweep", fa_cli_sweep},
     };
     for (size_t k = 0; k < sizeof commands / sizeof commands[0]; k++)
         if (!strcmp(argv[1], commands[k].name)) return commands[k].fn(argc - 2, argv + 2);

@@ -1561,3 +1561,24 @@ int fa_config_given(const fa_config *cfg, const char *section, const char *key)
     int k = fa__find_key(section, key);
     return k >= 0 && cfg->given[k];
 }
+
+int fa_config_key_value(const fa_config *cfg, const char *section, const char *key, fa_key_value *out)
+{
+    int k = fa__find_key(section, key);
+    memset(out, 0, sizeof *out);
+    if (k < 0) return -1;
+    const fa_key *d = &fa_keys[k];
+    const char *base = (const char *)cfg + d->off;
+    out->unit = d->unit;
+    out->list.rows = 1;
+    switch (d->type) {
+    case KT_REAL: out->kind = FA_KEYV_REAL; out->list.n = 1; out->list.v[0] = *(const double *)base; break;
+    case KT_INT: out->kind = FA_KEYV_INT; out->list.n = 1; out->list.v[0] = *(const int *)base; break;
+    case KT_ULONG: out->kind = FA_KEYV_INT; out->list.n = 1; out->list.v[0] = (double)*(const unsigned long *)base; break;
+    case KT_LIST: out->kind = FA_KEYV_LIST; out->list = *(const fa_list *)base; break;
+    case KT_MATRIX: out->kind = FA_KEYV_MATRIX; out->list = *(const fa_list *)base; break;
+    default: out->kind = FA_KEYV_TEXT; break;
+    }
+    if ((d->type == KT_LIST || d->type == KT_MATRIX) && out->list.rows < 1) out->list.rows = 1;
+    return 0;
+}

@@ -176,6 +176,17 @@ int fa_config_inner_figures(const fa_config *cfg, double step, fa_inner_step_fig
 double fa_config_rig_min_baud(const fa_config *cfg);
 int fa_config_check_rig_baud(const fa_config *cfg, char *err, size_t errlen);
 
+/* The value of section.key in a loaded config, for tools that vary keys (src/sweep): its
+ * kind, its unit (NULL: none) and, for numeric kinds, its values (one for a scalar; a list or
+ * a matrix of list.rows rows).  0, or -1 for an unknown key. */
+typedef enum { FA_KEYV_REAL, FA_KEYV_INT, FA_KEYV_LIST, FA_KEYV_MATRIX, FA_KEYV_TEXT } fa_key_value_kind;
+typedef struct {
+    int kind;                      /* fa_key_value_kind; TEXT: a bool, enum or string key */
+    const char *unit;
+    fa_list list;
+} fa_key_value;
+int fa_config_key_value(const fa_config *cfg, const char *section, const char *key, fa_key_value *out);
+
 /* Number of masses of a loaded config. */
 static inline int fa_config_n_masses(const fa_config *cfg) { return cfg->beam_B.n; }
 

@@ -1,0 +1,261 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* sweep_cmd.c - flexarm-run sweep: parameter sweeps and Monte Carlo over a config
+ * (src/sweep/sweep.h, docs/robustness.md).  Writes DIR/sweep.csv, DIR/sweep.json and, with
+ * gnuplot, PNG plots from scripts/plot-sweep.gp; --plan DIR writes the samples as a job list
+ * for GNU parallel or a Slurm array, --merge DIR aggregates their runs. */
+#include <errno.h>
+#include <getopt.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/types.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include "cli.h"
+#include "sweep/sweep.h"
+
+static const struct option fa__sweep_opts[] = {
+    {"vary", required_argument, NULL, 'v'},    {"set", required_argument, NULL, 's'},
+    {"samples", required_argument, NULL, 'n'}, {"jobs", required_argument, NULL, 'j'},
+    {"seed", required_argument, NULL, 'S'},    {"out", required_argument, NULL, 'o'},
+    {"plan", required_argument, NULL, 'P'},    {"merge", required_argument, NULL, 'M'},
+    {"quiet", no_argument, NULL, 'q'},         {NULL, 0, NULL, 0},
+};
+
+static int fa__long_arg(const char *opt, const char *v, long lo, long hi, long *out)
+{
+    char *end;
+    errno = 0;
+    long x = strtol(v, &end, 10);
+    if (end == v || *end || errno || x < lo || x > hi) {
+        fprintf(stderr, "flexarm-run: error: %s must be an integer from %ld to %ld (got '%s')\n", opt, lo, hi, v);
+        return 2;
+    }
+    *out = x;
+    return 0;
+}
+
+static double fa__now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+typedef struct {
+    double t0, last;
+} fa__progress;
+
+static void fa__show_progress(void *user, long done, long total)
+{
+    fa__progress *pr = user;
+    double t = fa__now();
+    if (done < total && t - pr->last < 0.1) return;
+    pr->last = t;
+    char line[200];
+    fa_sweep_progress_line(line, sizeof line, done, total, t - pr->t0);
+    fprintf(stderr, "\r%s\033[K%s", line, done == total ? "\n" : "");
+}
+
+/* the plot script: $FLEXARM_SCRIPTS, next to the binary (build/../scripts), or installed */
+static int fa__find_script(const char *name, char *path, size_t len)
+{
+    const char *env = getenv("FLEXARM_SCRIPTS");
+    if (env && *env) {
+        snprintf(path, len, "%s/%s", env, name);
+        return access(path, R_OK);
+    }
+    char exe[PATH_MAX];
+    ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (k <= 0) return -1;
+    exe[k] = 0;
+    char *slash = strrchr(exe, '/');
+    if (!slash) return -1;
+    *slash = 0;
+    static const char *const rel[] = {"../scripts", "../share/flexarm/scripts"};
+    for (size_t i = 0; i < sizeof rel / sizeof rel[0]; i++) {
+        snprintf(path, len, "%s/%s/%s", exe, rel[i], name);
+        if (access(path, R_OK) == 0) return 0;
+    }
+    return -1;
+}
+
+/* gnuplot -e "dir='DIR'" SCRIPT; 0, 1 when gnuplot failed, -1 when it is not there */
+static int fa__gnuplot(const char *script, const char *dir)
+{
+    char expr[2 * FA_PATH_MAX + 16], *o = expr;
+    o += sprintf(o, "dir='");
+    for (const char *s = dir; *s; s++) {
+        if (*s == '\'') *o++ = '\'';
+        *o++ = *s;
+    }
+    strcpy(o, "'");
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid < 0) return 1;
+    if (pid == 0) {
+        execlp("gnuplot", "gnuplot", "-e", expr, script, (char *)NULL);
+        _exit(127);
+    }
+    int st;
+    if (waitpid(pid, &st, 0) < 0) return 1;
+    if (WIFEXITED(st) && WEXITSTATUS(st) == 127) return -1;
+    return WIFEXITED(st) && WEXITSTATUS(st) == 0 ? 0 : 1;
+}
+
+/* Write DIR/NAME through a temporary file renamed into place: a failed sweep never leaves a
+ * half-written aggregate where an old one was. */
+static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, const fa_sweep_result *res, int what)
+{
+    char path[FA_PATH_MAX + 64], tmp[FA_PATH_MAX + 80];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    snprintf(tmp, sizeof tmp, "%s.tmp%ld", path, (long)getpid());
+    FILE *f = fopen(tmp, "w");
+    if (!f) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", tmp, strerror(errno)); return 1; }
+    int bad = 0;
+    if (what == 0) fa_sweep_write_csv(f, s, res);
+    else if (what == 1) bad = fa_sweep_write_json(f, s, res) != 0;
+    else fa_sweep_write_plot_labels(f, s);
+    if (ferror(f) | fclose(f) | bad || rename(tmp, path)) {
+        fprintf(stderr, "flexarm-run: error: writing %s failed\n", path);
+        remove(tmp);
+        return 1;
+    }
+    return 0;
+}
+
+int fa_cli_sweep(int argc, char **argv)
+{
+    const char *varies[FA_SWEEP_MAX_VARY], *sets[FA_SWEEP_MAX_SETS];
+    const char *config = NULL, *out = NULL, *plan = NULL, *merge = NULL;
+    int n_vary = 0, n_sets = 0, quiet = 0, c, rc = 2;
+    long samples = 0, jobs = 1, seed = 1;
+    char err[2048] = "", dir[FA_PATH_MAX], abscfg[PATH_MAX];
+    fa_sweep *s = NULL;
+    fa_vary *vary = malloc(FA_SWEEP_MAX_VARY * sizeof *vary);
+    fa_sweep_result *res = NULL;
+    if (!vary) return 1;
+    char **av = argv - 1;
+    int ac = argc + 1;
+    optind = 0;
+    opterr = 0;
+    while ((c = getopt_long(ac, av, ":qj:", fa__sweep_opts, NULL)) != -1) {
+        const char *word = av[optind - 1];
+        switch (c) {
+        case '?':
+            fprintf(stderr, "flexarm-run: error: unknown option '%.*s' for 'sweep' (see --help)\n", (int)strcspn(word, "="), word);
+            goto done;
+        case ':':
+            fprintf(stderr, "flexarm-run: error: %.*s needs a value\n", (int)strcspn(word, "="), word);
+            goto done;
+        case 'v':
+            if (n_vary >= FA_SWEEP_MAX_VARY) { fprintf(stderr, "--vary: error: more than %d given\n", FA_SWEEP_MAX_VARY); goto done; }
+            if (fa_vary_parse(optarg, &vary[n_vary], err, sizeof err)) { fprintf(stderr, "%s\n", err); goto done; }
+            varies[n_vary++] = optarg;
+            break;
+        case 's':
+            if (n_sets >= FA_SWEEP_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_SWEEP_MAX_SETS); goto done; }
+            sets[n_sets++] = optarg;
+            break;
+        case 'n': if (fa__long_arg("--samples", optarg, 1, FA_SWEEP_MAX_SAMPLES, &samples)) goto done; break;
+        case 'j': if (fa__long_arg("--jobs", optarg, 1, 256, &jobs)) goto done; break;
+        case 'S': if (fa__long_arg("--seed", optarg, 0, 2147483647L, &seed)) goto done; break;
+        case 'o': out = optarg; break;
+        case 'P': plan = optarg; break;
+        case 'M': merge = optarg; break;
+        case 'q': quiet = 1; break;
+        }
+    }
+    for (int i = optind; i < ac; i++) {
+        if (config) { fprintf(stderr, "flexarm-run: error: unexpected argument '%s' (one CONFIG only)\n", av[i]); goto done; }
+        config = av[i];
+    }
+    (void)varies;
+    s = malloc(sizeof *s);
+    if (!s) { rc = 1; goto done; }
+    if (merge) {
+        if (config || n_vary || n_sets || plan || samples) {
+            fprintf(stderr, "flexarm-run: error: sweep --merge DIR takes the sweep from DIR/plan.txt: no CONFIG, --vary, --set, --samples or --plan\n");
+            goto done;
+        }
+        if ((rc = fa_sweep_plan_read(s, merge, err, sizeof err))) { fprintf(stderr, "%s\n", err); goto done; }
+    } else {
+        if (!config) { fprintf(stderr, "flexarm-run: error: no CONFIG given (see --help)\n"); goto done; }
+        if (plan && out) { fprintf(stderr, "flexarm-run: error: --plan DIR is the output directory: no --out\n"); goto done; }
+        if (plan) {   /* the jobs may run from anywhere: the config by its absolute path */
+            if (!realpath(config, abscfg)) { fprintf(stderr, "%s: error: cannot read config: %s\n", config, strerror(errno)); goto done; }
+            config = abscfg;
+        }
+        if ((rc = fa_sweep_init(s, config, sets, n_sets, vary, n_vary, samples, (unsigned long)seed, err, sizeof err))) {
+            fprintf(stderr, "%s\n", err);
+            goto done;
+        }
+    }
+    rc = 2;
+    {
+        int n = out ? snprintf(dir, sizeof dir, "%s", out)
+                : plan ? snprintf(dir, sizeof dir, "%s", plan)
+                : merge ? snprintf(dir, sizeof dir, "%s", merge) : snprintf(dir, sizeof dir, "out/%s-sweep", s->config_name);
+        if (n < 0 || (size_t)n + 64 >= sizeof dir || !dir[0]) { fprintf(stderr, "flexarm-run: error: bad output directory\n"); goto done; }
+    }
+    if (fa_cli_mkdir_p(dir)) { fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno)); rc = 1; goto done; }
+    if (plan) {
+        if (fa_sweep_plan_write(s, dir, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
+        if (!quiet)
+            printf("sweep plan: %ld samples in %s/jobs.txt (one flexarm-run per line)\n"
+                   "  run them:   parallel < %s/jobs.txt   (or sbatch %s/slurm.sh)\n"
+                   "  then:       flexarm-run sweep --merge %s\n",
+                   s->n_samples, dir, dir, dir, dir);
+        rc = 0;
+        goto done;
+    }
+    res = malloc((size_t)s->n_samples * sizeof *res);
+    if (!res) { fprintf(stderr, "flexarm-run: error: out of memory for %ld samples\n", s->n_samples); rc = 1; goto done; }
+    fa__progress pr = {fa__now(), 0};
+    int show = !quiet && isatty(2);
+    if (fa_sweep_execute(s, (int)jobs, merge, res, show ? fa__show_progress : NULL, &pr, err, sizeof err)) {
+        if (show) fputc('\n', stderr);
+        fprintf(stderr, "%s\n", err);
+        rc = 1;
+        goto done;
+    }
+    double elapsed = fa__now() - pr.t0;
+    long missing = 0;
+    for (long i = 0; i < s->n_samples; i++) missing += res[i].status == FA_SWEEP_MISSING;
+    if (fa__write_file(dir, "sweep.csv", s, res, 0) || fa__write_file(dir, "sweep.json", s, res, 1) ||
+        fa__write_file(dir, "sweep_labels.gp", s, res, 2)) { rc = 1; goto done; }
+    char script[PATH_MAX + 64];
+    int plotted = 0;
+    if (fa__find_script("plot-sweep.gp", script, sizeof script)) {
+        fprintf(stderr, "flexarm-run: warning: scripts/plot-sweep.gp not found (set FLEXARM_SCRIPTS): no plots\n");
+    } else {
+        int g = fa__gnuplot(script, dir);
+        if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: sweep.csv and sweep.json are written, no plots\n");
+        else if (g > 0) { fprintf(stderr, "flexarm-run: error: gnuplot failed on %s\n", script); rc = 1; goto done; }
+        plotted = g == 0;
+    }
+    if (!quiet) {
+        long count[FA_SWEEP_N_STATUS] = {0};
+        for (long i = 0; i < s->n_samples; i++) count[res[i].status]++;
+        printf("sweep %s: %ld samples in %.3g s (%.4g samples/s, %ld job%s):", s->config_name, s->n_samples, elapsed,
+               elapsed > 0 ? (double)s->n_samples / elapsed : 0.0, jobs, jobs == 1 ? "" : "s");
+        for (int st = 0; st < FA_SWEEP_N_STATUS; st++)
+            if (count[st]) printf(" %s %ld", fa_sweep_status_name(st), count[st]);
+        printf("\n  wrote %s/sweep.csv and %s/sweep.json%s\n", dir, dir, plotted ? " and PNG plots" : "");
+    }
+    if (missing) {
+        fprintf(stderr, "flexarm-run: error: %ld of %ld planned runs have no summary.ini (status 'missing' in sweep.csv)\n",
+                missing, s->n_samples);
+        rc = 1;
+        goto done;
+    }
+    rc = 0;
+done:
+    free(vary);
+    free(s);
+    free(res);
+    return rc;
+}

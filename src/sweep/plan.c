@@ -1,0 +1,153 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* plan.c - a sweep as a job list for an existing engine (GNU parallel, a Slurm job array) and
+ * back: plan.txt holds what defines the sweep, so `sweep --merge DIR` rebuilds the same
+ * samples and reads each run's summary.ini (sweep.h, docs/robustness.md). */
+#include <errno.h>
+#include <limits.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "sweep/sweep.h"
+
+#define FA__PLAN_MAGIC "# flexarm-run sweep plan 1"
+
+static int fa__open(FILE **f, const char *dir, const char *name, char *path, size_t plen, char *err, size_t errlen)
+{
+    snprintf(path, plen, "%s/%s", dir, name);
+    *f = fopen(path, "w");
+    if (!*f) { snprintf(err, errlen, "sweep: error: cannot write %s: %s", path, strerror(errno)); return 1; }
+    return 0;
+}
+
+static int fa__close(FILE *f, const char *path, char *err, size_t errlen)
+{
+    if (ferror(f) | fclose(f)) { snprintf(err, errlen, "sweep: error: writing %s failed", path); return 1; }
+    return 0;
+}
+
+/* a line of plan.txt holds no line break */
+static int fa__one_line(const char *s) { return !strchr(s, '\n') && !strchr(s, '\r'); }
+
+int fa_sweep_plan_write(const fa_sweep *s, const char *dir, char *err, size_t errlen)
+{
+    char path[FA_PATH_MAX + 64], absdir[PATH_MAX], runs[FA_PATH_MAX + 64];
+    FILE *f;
+    if (!realpath(dir, absdir)) { snprintf(err, errlen, "sweep: error: %s: %s", dir, strerror(errno)); return 1; }
+    snprintf(runs, sizeof runs, "%s/runs", absdir);
+    if (mkdir(runs, 0777) && errno != EEXIST) { snprintf(err, errlen, "sweep: error: cannot create %s: %s", runs, strerror(errno)); return 1; }
+    for (int i = 0; i < s->n_sets; i++)
+        if (!fa__one_line(s->sets[i])) { snprintf(err, errlen, "--set: error: a line break in a value cannot be planned"); return 1; }
+    if (!fa__one_line(s->config)) { snprintf(err, errlen, "sweep: error: a line break in the config path cannot be planned"); return 1; }
+    /* plan.txt: what --merge rebuilds the sweep from */
+    if (fa__open(&f, absdir, "plan.txt", path, sizeof path, err, errlen)) return 1;
+    fprintf(f, "%s\n# what defines the sweep; `flexarm-run sweep --merge DIR` rebuilds its samples from it\n", FA__PLAN_MAGIC);
+    fprintf(f, "config=%s\nseed=%lu\nsamples=%ld\n", s->config, s->seed, s->n_samples);
+    for (int i = 0; i < s->n_sets; i++) fprintf(f, "set=%s\n", s->sets[i]);
+    for (int k = 0; k < s->n_vary; k++) fprintf(f, "vary=%s\n", s->vary[k].text);
+    if (fa__close(f, path, err, errlen)) return 1;
+    /* jobs.txt (GNU parallel), index.tsv and slurm.sh (a job array) */
+    fa_sweep_point *p = malloc(sizeof *p);
+    size_t cmdlen = FA_SWEEP_POINT_TEXT + 2 * FA_PATH_MAX + 256;
+    char *cmd = malloc(cmdlen), *extra = malloc(FA_PATH_MAX + 128);
+    FILE *idx = NULL;
+    char ipath[FA_PATH_MAX + 64];
+    int rc = 1;
+    if (!p || !cmd || !extra) { snprintf(err, errlen, "sweep: error: out of memory"); goto done; }
+    if (fa__open(&f, absdir, "jobs.txt", path, sizeof path, err, errlen)) goto done;
+    if (fa__open(&idx, absdir, "index.tsv", ipath, sizeof ipath, err, errlen)) { fclose(f); goto done; }
+    fprintf(idx, "index\tseed\trun_dir\n");
+    for (long i = 0; i < s->n_samples; i++) {
+        if (fa_sweep_point_make(s, i, p, err, errlen)) { fclose(f); fclose(idx); goto done; }
+        for (int k = 0; k < p->n_sets; k++)
+            if (!fa__one_line(p->sets[k])) { snprintf(err, errlen, "--vary: error: a line break in a value cannot be planned"); fclose(f); fclose(idx); goto done; }
+        /* the run directory is quoted like the rest when it needs to be */
+        snprintf(extra, FA_PATH_MAX + 128, "--set output.trace=false --out %s/runs/%06ld --quiet", absdir, i);
+        if (strpbrk(absdir, " \t'\"\\$`*?[]{}()<>|&;!#~")) {
+            char *o = extra;
+            o += sprintf(o, "--set output.trace=false --out '");
+            for (const char *c = absdir; *c && o < extra + FA_PATH_MAX + 64; c++) {
+                if (*c == '\'') { strcpy(o, "'\\''"); o += 4; }
+                else *o++ = *c;
+            }
+            sprintf(o, "/runs/%06ld' --quiet", i);
+        }
+        if (fa_sweep_command(s, p, extra, cmd, cmdlen)) { snprintf(err, errlen, "sweep: error: the command of sample %ld is too long", i); fclose(f); fclose(idx); goto done; }
+        fprintf(f, "%s\n", cmd);
+        fprintf(idx, "%ld\t%lu\t%s/runs/%06ld\n", i, (unsigned long)p->seed, absdir, i);
+    }
+    if (fa__close(f, path, err, errlen) | fa__close(idx, ipath, err, errlen)) goto done;
+    if (fa__open(&f, absdir, "slurm.sh", path, sizeof path, err, errlen)) goto done;
+    fprintf(f, "#!/bin/sh\n"
+               "# A Slurm job array over the %ld samples of this plan: task i runs line i + 1 of jobs.txt.\n"
+               "#   sbatch slurm.sh            (all of them; Slurm's MaxArraySize may ask for parts:)\n"
+               "#   sbatch --array=0-999 --export=ALL,OFFSET=1000 slurm.sh   (samples 1000-1999)\n"
+               "# then: flexarm-run sweep --merge %s\n"
+               "#SBATCH --job-name=flexarm-sweep\n"
+               "#SBATCH --array=0-%ld\n"
+               "set -eu\n"
+               "i=$((SLURM_ARRAY_TASK_ID + ${OFFSET:-0}))\n"
+               "line=$(sed -n \"$((i + 1))p\" '%s/jobs.txt')\n"
+               "[ -n \"$line\" ] || { echo \"slurm.sh: no sample $i in jobs.txt\" >&2; exit 1; }\n"
+               "eval \"$line\"\n",
+            s->n_samples, absdir, s->n_samples - 1, absdir);
+    if (fa__close(f, path, err, errlen)) goto done;
+    chmod(path, 0755);
+    rc = 0;
+done:
+    free(p);
+    free(cmd);
+    free(extra);
+    return rc;
+}
+
+int fa_sweep_plan_read(fa_sweep *s, const char *dir, char *err, size_t errlen)
+{
+    char path[FA_PATH_MAX + 64], line[4096], config[FA_PATH_MAX] = "";
+    const char *sets[FA_SWEEP_MAX_SETS];
+    char (*setbuf)[1024] = malloc(FA_SWEEP_MAX_SETS * sizeof *setbuf);
+    fa_vary *vary = malloc(FA_SWEEP_MAX_VARY * sizeof *vary);
+    int n_sets = 0, n_vary = 0, lineno = 0, rc = 2, magic = 0;
+    long samples = -1;
+    unsigned long seed = 1;
+    FILE *f = NULL;
+    if (!setbuf || !vary) { snprintf(err, errlen, "sweep: error: out of memory"); goto done; }
+    snprintf(path, sizeof path, "%s/plan.txt", dir);
+    f = fopen(path, "r");
+    if (!f) { snprintf(err, errlen, "%s: error: cannot read the plan: %s (made by sweep --plan DIR)", path, strerror(errno)); goto done; }
+    while (fgets(line, sizeof line, f)) {
+        lineno++;
+        size_t l = strlen(line);
+        if (l && line[l - 1] == '\n') line[--l] = '\0';
+        else if (!feof(f)) { snprintf(err, errlen, "%s:%d: error: line too long", path, lineno); goto done; }
+        if (lineno == 1) { magic = !strcmp(line, FA__PLAN_MAGIC); if (!magic) break; continue; }
+        if (!line[0] || line[0] == '#') continue;
+        char *eq = strchr(line, '=');
+        if (!eq) { snprintf(err, errlen, "%s:%d: error: not key=value", path, lineno); goto done; }
+        *eq = '\0';
+        const char *v = eq + 1;
+        if (!strcmp(line, "config")) snprintf(config, sizeof config, "%s", v);
+        else if (!strcmp(line, "seed")) seed = strtoul(v, NULL, 10);
+        else if (!strcmp(line, "samples")) samples = strtol(v, NULL, 10);
+        else if (!strcmp(line, "set")) {
+            if (n_sets >= FA_SWEEP_MAX_SETS) { snprintf(err, errlen, "%s:%d: error: too many set lines", path, lineno); goto done; }
+            snprintf(setbuf[n_sets], sizeof setbuf[0], "%s", v);
+            sets[n_sets] = setbuf[n_sets];
+            n_sets++;
+        } else if (!strcmp(line, "vary")) {
+            char e[512];
+            if (n_vary >= FA_SWEEP_MAX_VARY) { snprintf(err, errlen, "%s:%d: error: too many vary lines", path, lineno); goto done; }
+            if (fa_vary_parse(v, &vary[n_vary], e, sizeof e)) { snprintf(err, errlen, "%s:%d: %s", path, lineno, e); goto done; }
+            n_vary++;
+        } else { snprintf(err, errlen, "%s:%d: error: unknown key '%s'", path, lineno, line); goto done; }
+    }
+    if (!magic) { snprintf(err, errlen, "%s:1: error: not a sweep plan (made by sweep --plan DIR)", path); goto done; }
+    if (!config[0] || samples < 1) { snprintf(err, errlen, "%s: error: the plan has no config or samples", path); goto done; }
+    rc = fa_sweep_init(s, config, sets, n_sets, vary, n_vary, samples, seed, err, errlen);
+done:
+    if (f) fclose(f);
+    free(setbuf);
+    free(vary);
+    return rc;
+}
