@@ -97,6 +97,11 @@ static int fa__gnuplot(const char *script, const char *dir)
     pid_t pid = fork();
     if (pid < 0) return 1;
     if (pid == 0) {
+        /* gnuplot's notes (an empty range adjusted, ...) go to DIR/plot.log */
+        char log[FA_PATH_MAX + 16];
+        snprintf(log, sizeof log, "%s/plot.log", dir);
+        FILE *lf = fopen(log, "w");
+        if (lf) dup2(fileno(lf), 2);
         execlp("gnuplot", "gnuplot", "-e", expr, script, (char *)NULL);
         _exit(127);
     }
@@ -234,7 +239,11 @@ int fa_cli_sweep(int argc, char **argv)
     } else {
         int g = fa__gnuplot(script, dir);
         if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: sweep.csv and sweep.json are written, no plots\n");
-        else if (g > 0) { fprintf(stderr, "flexarm-run: error: gnuplot failed on %s\n", script); rc = 1; goto done; }
+        else if (g > 0) {
+            fprintf(stderr, "flexarm-run: error: gnuplot failed on %s (its messages: %s/plot.log)\n", script, dir);
+            rc = 1;
+            goto done;
+        }
         plotted = g == 0;
     }
     if (!quiet) {
