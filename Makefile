@@ -182,7 +182,7 @@ install: all
 	           $(SHAREDIR)/data $(SHAREDIR)/scripts $(DOCDIR)/LICENSES $(COMPDIR)
 	install -m 755 $(CLI) $(BINDIR)/flexarm-run
 	install -m 755 scripts/plot-trace $(BINDIR)/flexarm-plot-trace
-	install -m 644 scripts/plot.gp scripts/plot-analysis.gp $(SHAREDIR)/scripts/
+	install -m 644 scripts/plot.gp scripts/plot-analysis.gp scripts/plot-sweep.gp $(SHAREDIR)/scripts/
 	install -m 644 $(HEADERS) $(INCDIR)/flexarm/
 	for h in $(HOST_HEADERS); do install -D -m 644 $$h $(INCDIR)/flexarm-host/$${h#src/} || exit 1; done
 	install -m 644 $(LIB) $(LIBDIR)/libflexarm-host.a

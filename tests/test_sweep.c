@@ -391,6 +391,72 @@ START_TEST(test_json_percentiles)
 }
 END_TEST
 
+/* [experiment] stiffness_scale k: the simulated plant is the arm with k A, k B, k H, k h (same
+ * states under the same currents, random 1-6 mass arms); the controllers stay the nominal ones */
+START_TEST(test_stiffness_scale_plant_only)
+{
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(r, 5);
+    fa_config *c = malloc(sizeof *c), *c2 = malloc(sizeof *c2);
+    fa_controllers *k1 = malloc(sizeof *k1), *k2 = malloc(sizeof *k2);
+    char err[512];
+    for (int n = 1; n <= 6; n++) {
+        fa_test_chain_text t;
+        const char *sets[10];
+        int ns = fa_test_random_chain(r, n, 0, &t, sets);
+        fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, ns);
+        sets[ns++] = "experiment.stiffness_scale=0.83";
+        fa_test_load(c2, FA_TEST_DATA("two_mass_scheme3.ini"), sets, ns);
+        fa_arm arm, scaled;
+        fa_sim_opts o1, o2;
+        fa_sim s1, s2;
+        fa_config_arm(c2, &arm);
+        scaled = arm;
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++) scaled.beam.A[i][j] *= 0.83;
+            scaled.beam.B[i] *= 0.83;
+            scaled.coupling.H[i] *= 0.83;
+        }
+        scaled.coupling.h *= 0.83;
+        fa_config_sim_opts(c2, &o1);
+        fa_config_sim_opts(c, &o2);
+        ck_assert(o1.stiffness_scale == 0.83 && o2.stiffness_scale == 1.0);
+        ck_assert(fa_sim_init(&s1, &arm, &o1, err, sizeof err) == 0 && fa_sim_init(&s2, &scaled, &o2, err, sizeof err) == 0);
+        double worst = 0;
+        for (int k = 0; k < 300; k++) {
+            double i_cmd = 2.0 * sin(0.05 * k) + (k % 37 < 5 ? 1.5 : 0.0);
+            fa_sim_step(&s1, i_cmd);
+            fa_sim_step(&s2, i_cmd);
+            fa_sample a, b;
+            fa_sim_measure(&s1, &a);
+            fa_sim_measure(&s2, &b);
+            double d = fabs(a.theta_m - b.theta_m);
+            for (int i = 0; i < n; i++) d = fmax(d, fabs(a.theta[i] - b.theta[i]));
+            worst = fmax(worst, d);
+        }
+        ck_assert_msg(worst <= 1e-12, "n = %d: %g rad", n, worst);
+        fa_sim_free(&s1);
+        fa_sim_free(&s2);
+    }
+    /* the designs do not see it (scheme 3: Λ from the LQR on the arm; the move's size) */
+    const char *st[] = {"experiment.stiffness_scale=0.83"};
+    fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), NULL, 0);
+    fa_test_load(c2, FA_TEST_DATA("two_mass_scheme3.ini"), st, 1);
+    fa_arm a1, a2;
+    fa_config_arm(c, &a1);
+    fa_config_arm(c2, &a2);
+    ck_assert_msg(fa_controllers_build(c, &a1, k1, err, sizeof err) == 0, "%s", err);
+    ck_assert_msg(fa_controllers_build(c2, &a2, k2, err, sizeof err) == 0, "%s", err);
+    ck_assert(memcmp(k1->lambda, k2->lambda, sizeof k1->lambda) == 0 && k1->acceleration == k2->acceleration);
+    fa_metrics m1, m2;
+    fa_test_simulate(c, &m1, NULL);
+    fa_test_simulate(c2, &m2, NULL);
+    ck_assert_msg(fabs(m1.max_deflection - m2.max_deflection) > 1e-4, "the plant did not change: %g", m1.max_deflection);
+    gsl_rng_free(r);
+    free(c); free(c2); free(k1); free(k2);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("sweep");
@@ -405,6 +471,7 @@ int main(void)
     tcase_add_test(tc, test_sample_equals_run);
     tcase_add_test(tc, test_jobs_identical);
     tcase_add_test(tc, test_json_percentiles);
+    tcase_add_test(tc, test_stiffness_scale_plant_only);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

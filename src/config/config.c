@@ -225,6 +225,9 @@ static const fa_key fa_keys[] = {
      NULL, "motor_step: hold the tip at zero as in the paper's motor experiments."},
     {"experiment", "payload_scale", KT_REAL, OFF(payload_scale), "1", R_GT, 0, INF, "1",
      NULL, "Scale of the simulated tip mass relative to the designed one (controllers keep the design)."},
+    {"experiment", "stiffness_scale", KT_REAL, OFF(stiffness_scale), "1", R_GT, 0, INF, "1",
+     NULL, "Scales the simulated beam's stiffness: 𝒜, ℬ and the coupling ℋ, h (a beam stiffer or softer than the "
+           "config says; the controllers keep the configured arm). For robustness studies (docs/robustness.md)."},
     {"experiment", "tip_mass", KT_REAL, OFF(tip_mass), NULL, R_GT, 0, INF, "(model units)",
      NULL, "Simulated tip mass (the last diagonal entry of ℳ); instead of payload_scale."},
     {"experiment", "motor_disturbance", KT_REAL, OFF(motor_disturbance), "0", R_ANY, 0, INF, "rad",

@@ -106,6 +106,7 @@ typedef struct {
     double step_amplitude, step_time;
     int clamp_tip;
     double payload_scale;
+    double stiffness_scale;        /* the simulated beam's stiffness, x the configured one */
     double tip_mass;               /* simulated tip mass (model units); 0 = payload_scale */
     double motor_disturbance, motor_disturbance_time, tip_disturbance, tip_disturbance_time;
     double tip_error_check_time, settling_allowance;   /* summary's tip_error_at_check (run.c) */

@@ -25,6 +25,7 @@ void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
     o->tip_noise_std = cfg->tip_noise_std;
     o->seed = cfg->seed;
     o->payload_scale = cfg->payload_scale;
+    o->stiffness_scale = cfg->stiffness_scale;
     o->theta_m0 = cfg->exp_kind == FA_EXP_TIP_TRAJECTORY ? cfg->traj_start : 0.0;
     o->tip_perturb = cfg->tip_disturbance;
     o->tip_perturb_time = cfg->tip_disturbance_time;
@@ -285,6 +286,7 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
             fprintf(f, "   ; Lambda1 then Lambda2\n");
         }
         fprintf(f, "payload_scale = %.6g\npayload_retuned = %s\n", c->payload_scale, ctl->payload_retuned ? "true" : "false");
+        if (c->stiffness_scale != 1.0) fprintf(f, "stiffness_scale = %.6g   ; the simulated beam's stiffness\n", c->stiffness_scale);
     }
     fa__kv(f, "tip_ise", m->tip_ise, "rad^2 s, integral of (tip - desired)^2");
     fa__kv(f, "max_deflection_rad", m->max_deflection, "rad, max |theta_m - tip|");

@@ -57,6 +57,7 @@ static int fa__simulate(const fa_config *c, const fa_arm *arm, const fa_design *
     cc->motor_disturbance = cc->tip_disturbance = 0.0;
     cl->motor_disturbance = 0.0;
     if (!ctl->payload_retuned) cc->payload_scale = 1.0;   /* retuned: the feedforward is for that payload */
+    cc->stiffness_scale = 1.0;
     cc->tip_noise_std = 0.0;
     fa_arm nominal = *arm;
     nominal.friction.viscous = 0.0;

@@ -283,6 +283,14 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
     int n = s->n;
     if (o->payload_scale > 0 && o->payload_scale != 1.0)
         for (int j = 0; j < n; j++) s->arm.beam.M[n - 1][j] *= o->payload_scale;
+    if (o->stiffness_scale > 0 && o->stiffness_scale != 1.0) {   /* the beam's springs: A, B and their hub torque */
+        for (int i = 0; i < n; i++) {
+            for (int j = 0; j < n; j++) s->arm.beam.A[i][j] *= o->stiffness_scale;
+            s->arm.beam.B[i] *= o->stiffness_scale;
+            s->arm.coupling.H[i] *= o->stiffness_scale;
+        }
+        s->arm.coupling.h *= o->stiffness_scale;
+    }
     for (int j = 0; j < n; j++) {
         double col[FA_MAX_MASSES], x[FA_MAX_MASSES];
         for (int i = 0; i < n; i++) col[i] = s->arm.beam.A[i][j];

@@ -131,6 +131,7 @@ typedef struct {
     double encoder_cpr, tip_noise_std;
     unsigned long seed;
     double payload_scale;            /* scales row n of M (the tip mass) */
+    double stiffness_scale;          /* scales A, B, H and h (the beam's stiffness); 0 or 1: none */
     double theta_m0;                 /* initial motor angle, beam at rest in equilibrium [rad] */
     double tip_perturb, tip_perturb_time;  /* displace the tip by tip_perturb [rad] once, at that time (§5.1.2 δ2) */
 } fa_sim_opts;
