@@ -15,12 +15,20 @@ _flexarm_run()
     for ((i = 1; i < COMP_CWORD; i++)); do
         w=${COMP_WORDS[i]}
         case $w in
-            run|design|analyze|identify|config-doc|rig|virtual-rig|help|version) cmd=$w; break ;;
+            run|design|analyze|identify|sweep|config-doc|rig|virtual-rig|help|version) cmd=$w; break ;;
             -*) ;;
             *) cmd=run; break ;;   # flexarm-run CONFIG: run
         esac
     done
     case $prev in
+        --vary)
+            local keys
+            keys=$("${COMP_WORDS[0]}" config-doc --list-keys 2>/dev/null)
+            compopt -o nospace 2>/dev/null
+            COMPREPLY=($(compgen -W "$keys" -S = -- "$cur"))
+            return 0 ;;
+        --plan|--merge)
+            COMPREPLY=($(compgen -d -- "$cur")); return 0 ;;
         --set)
             local keys
             keys=$("${COMP_WORDS[0]}" config-doc --list-keys 2>/dev/null)
@@ -46,11 +54,12 @@ _flexarm_run()
             compopt -o nospace 2>/dev/null; return 0 ;;
     esac
     case $cmd in
-        "") opts="run design analyze identify config-doc rig virtual-rig help version --help --version" ;;
+        "") opts="run design analyze identify sweep config-doc rig virtual-rig help version --help --version" ;;
         run) opts="--out --set --quiet --device" ;;
         design) opts="--emit-header --cmsis --json --set --quiet" ;;
         identify) opts="--modes --friction --current-step --out --set --quiet" ;;
         analyze) opts="--out --set --quiet" ;;
+        sweep) opts="--vary --samples --jobs --seed --out --plan --merge --set --quiet" ;;
         config-doc) opts="--man" ;;
         rig) opts="--device --out --set --quiet" ;;
         virtual-rig) opts="--pty --device --lockstep --fault --start-angle --set --quiet" ;;
