@@ -882,10 +882,18 @@ FA__HOT int fa__quick_substep(const fa_sim *s, int r, double *z, double ki, int 
 }
 
 /* One sub-step of the exact method from regime *rp; returns 1 if it was one step. */
-FA__HOT int fa__exact_substep(fa_sim *s, int *rp, double *z, double ki, int nx, int *nev, double t0)
+#if defined(__GNUC__)
+#define FA__COLD __attribute__((noinline))
+#else
+#define FA__COLD
+#endif
+
+/* The sub-step when the quick test fails (out of line below, so the period's common path
+ * stays small): sub-step j of the period. */
+FA__HOT int fa__exact_substep_slow(fa_sim *s, int *rp, double *z, double ki, int nx, int *nev, int j)
 {
     int r = *rp;
-    if (fa__quick_substep(s, r, z, ki, nx)) return 1;
+    double t0 = s->t + j * s->h_sub;
     if (fa__clear(s, r, z, ki, nx + 1)) {
         fa__step_sub(s, r, z, nx);
         return 1;
@@ -923,6 +931,32 @@ FA__HOT int fa__exact_substep(fa_sim *s, int *rp, double *z, double ki, int nx, 
     return 0;
 }
 
+#define FA__SLOW_N(N) \
+    static FA__COLD int fa__exact_substep_slow_##N(fa_sim *s, int *rp, double *z, double ki, int *nev, int j) \
+    { \
+        return fa__exact_substep_slow(s, rp, z, ki, 2 + 2 * N, nev, j); \
+    }
+FA__SLOW_N(1)
+FA__SLOW_N(2)
+FA__SLOW_N(3)
+FA__SLOW_N(4)
+FA__SLOW_N(5)
+FA__SLOW_N(6)
+
+/* One sub-step of the exact method from regime *rp; returns 1 if it was one step. */
+FA__HOT int fa__exact_substep(fa_sim *s, int *rp, double *z, double ki, int nx, int *nev, int j)
+{
+    if (fa__quick_substep(s, *rp, z, ki, nx)) return 1;
+    switch (nx) {
+    case 4: return fa__exact_substep_slow_1(s, rp, z, ki, nev, j);
+    case 6: return fa__exact_substep_slow_2(s, rp, z, ki, nev, j);
+    case 8: return fa__exact_substep_slow_3(s, rp, z, ki, nev, j);
+    case 10: return fa__exact_substep_slow_4(s, rp, z, ki, nev, j);
+    case 12: return fa__exact_substep_slow_5(s, rp, z, ki, nev, j);
+    default: return fa__exact_substep_slow_6(s, rp, z, ki, nev, j);
+    }
+}
+
 /* One period of the exact method on the state in s; returns 1 if every sub-step was one
  * step (no event near). */
 FA__HOT int fa__exact_period(fa_sim *s, double i, int n)
@@ -943,7 +977,7 @@ FA__HOT int fa__exact_period(fa_sim *s, double i, int n)
         r = fa__window_regime(s, fa__dot(s->drive_row, z, nx) + ki);
     }
     z[nx] = fa__input(s, r, ki);
-    for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev, s->t + j * s->h_sub);
+    for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev, j);
     s->theta_m = z[0];
     s->omega_m = z[1];
     FA__UNROLL
@@ -952,20 +986,24 @@ FA__HOT int fa__exact_period(fa_sim *s, double i, int n)
     return one;
 }
 
-/* One period for n = N masses (a constant here, so the small loops unroll). */
+/* One period for n = N masses (a constant here, so the small loops unroll); RK4 out of
+ * line, so the exact method's function stays small. */
 #define FA__PERIOD_N(N) \
+    static FA__COLD void fa__rk4_period_##N(fa_sim *s, double i) \
+    { \
+        double x[FA_SIM_NX]; \
+        x[0] = s->theta_m; \
+        x[1] = s->omega_m; \
+        for (int k = 0; k < N; k++) { x[2 + k] = s->theta[k]; x[2 + N + k] = s->dtheta[k]; } \
+        fa__period(s, x, i, s->T / s->substeps, N); \
+        s->theta_m = x[0]; \
+        s->omega_m = x[1]; \
+        for (int k = 0; k < N; k++) { s->theta[k] = x[2 + k]; s->dtheta[k] = x[2 + N + k]; } \
+    } \
     static void fa__period_##N(fa_sim *s, double i) \
     { \
-        if (s->method == FA_SIM_RK4) { \
-            double x[FA_SIM_NX]; \
-            x[0] = s->theta_m; \
-            x[1] = s->omega_m; \
-            for (int k = 0; k < N; k++) { x[2 + k] = s->theta[k]; x[2 + N + k] = s->dtheta[k]; } \
-            fa__period(s, x, i, s->T / s->substeps, N); \
-            s->theta_m = x[0]; \
-            s->omega_m = x[1]; \
-            for (int k = 0; k < N; k++) { s->theta[k] = x[2 + k]; s->dtheta[k] = x[2 + N + k]; } \
-        } else if (fa__exact_period(s, i, N)) s->fast_substeps++; \
+        if (s->method == FA_SIM_RK4) fa__rk4_period_##N(s, i); \
+        else if (fa__exact_period(s, i, N)) s->fast_substeps++; \
         else s->slow_substeps++; \
     }
 FA__PERIOD_N(1)
