@@ -9,6 +9,7 @@
 
 #include "analysis/loop_model.h"
 #include "cli.h"
+#include "run/outfile.h"
 #include "design/design.h"
 #include "emit/emit.h"
 #include "emit/json.h"
@@ -130,15 +131,17 @@ static int write_json(const fa_cli_args *a, const fa_config *cfg, const fa_arm *
     int to_stdout = !strcmp(a->json, "-");
     fa_loop_model *lm = malloc(sizeof *lm);
     if (lm && fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err)) { free(lm); lm = NULL; }
-    FILE *f = to_stdout ? stdout : fopen(a->json, "w");
-    if (!f) {
-        fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", a->json, strerror(errno));
+    fa_outfile o;   /* complete or absent, never through a planted symlink (run/outfile.h) */
+    if (!to_stdout && fa_outfile_open_path(&o, a->json, err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
         free(lm);
         return 1;
     }
+    FILE *f = to_stdout ? stdout : o.f;
     int e = fa_design_write_json(cfg, arm, d, ctl, lm, f);
-    if ((to_stdout ? fflush(f) : fclose(f)) || e) {
-        fprintf(stderr, "flexarm-run: error: writing %s failed\n", a->json);
+    if (to_stdout ? (fflush(f) || e) : e ? (fa_outfile_discard(&o), 1) : fa_outfile_commit(&o, err, sizeof err) != 0) {
+        if (to_stdout || e) fprintf(stderr, "flexarm-run: error: writing %s failed\n", a->json);
+        else fprintf(stderr, "%s\n", err);
         free(lm);
         return 1;
     }
@@ -186,11 +189,17 @@ int fa_cli_design(int argc, char **argv)
         free(lm);
     }
     if (a.emit_header) {
-        FILE *f = fopen(a.emit_header, "w");
-        if (!f) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", a.emit_header, strerror(errno)); rc = 1; goto out; }
-        int e = fa_controllers_emit_header(cfg, &ctl, d, f);
-        if (!e && a.cmsis) e = fa_controllers_emit_cmsis(&ctl, f);
-        if (fclose(f) || e) { fprintf(stderr, "flexarm-run: error: writing %s failed\n", a.emit_header); rc = 1; goto out; }
+        fa_outfile o;   /* complete or absent, never through a planted symlink (run/outfile.h) */
+        if (fa_outfile_open_path(&o, a.emit_header, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; goto out; }
+        int e = fa_controllers_emit_header(cfg, &ctl, d, o.f);
+        if (!e && a.cmsis) e = fa_controllers_emit_cmsis(&ctl, o.f);
+        if (e) {
+            fa_outfile_discard(&o);
+            fprintf(stderr, "flexarm-run: error: writing %s failed\n", a.emit_header);
+            rc = 1;
+            goto out;
+        }
+        if (fa_outfile_commit(&o, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; goto out; }
         if (!a.quiet) printf("\nwrote %s\n", a.emit_header);
     }
     if (a.json && (rc = write_json(&a, cfg, &arm, d, &ctl))) goto out;

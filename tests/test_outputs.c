@@ -267,7 +267,8 @@ START_TEST(test_outfile_symlink)
     ck_assert_int_eq(fa_outfile_open(&o, tmp, "summary.ini", err, sizeof err), 0);
     fputs("[summary]\n", o.f);
     ck_assert_msg(fa_outfile_commit(&o, err, sizeof err) == 0, "%s", err);
-    ck_assert_str_eq(v = read_text(tmp, "victim"), "precious\n");
+    v = read_text(tmp, "victim");
+    ck_assert_msg(v && !strcmp(v, "precious\n"), "the victim was written through a symlink");
     ck_assert_str_eq(n = read_text(tmp, "trace.csv"), "new\n");
     ck_assert(is_regular(tmp, "trace.csv") && is_regular(tmp, "summary.ini") && !lexists(tmp, "nowhere"));
     ck_assert_int_eq(count_entries(tmp), 3);   /* no temporary file left */
@@ -277,9 +278,33 @@ START_TEST(test_outfile_symlink)
                         "ln -s victim '%s/summary.ini'", tmp, tmp, tmp, tmp), 0);
     int rc = sh(out, sizeof out, "%s run data/single_mass_scheme1.ini --out '%s' --quiet 2>/dev/null", flexarm_run(), tmp);
     ck_assert_int_eq(rc, 0);
-    ck_assert_str_eq(v = read_text(tmp, "victim"), "precious\n");
+    v = read_text(tmp, "victim");
+    ck_assert_msg(v && !strcmp(v, "precious\n"), "the victim was written through a symlink");
     ck_assert(is_regular(tmp, "trace.csv") && is_regular(tmp, "summary.ini"));
     free(v);
+    rmtmp();
+}
+END_TEST
+
+/* design --emit-header and --json: a planted symlink at the named file is replaced, never
+ * written through; stdout and devices are written as they are */
+START_TEST(test_design_files_symlink)
+{
+    char out[16384], *v;
+    mktmp();
+    put_text(tmp, "victim", "precious\n");
+    ck_assert_int_eq(sh(out, sizeof out, "ln -s victim '%s/c.h' && ln -s victim '%s/d.json'", tmp, tmp), 0);
+    int rc = sh(out, sizeof out, "%s design data/single_mass_scheme1.ini --emit-header '%s/c.h' --json '%s/d.json' --quiet 2>&1",
+                flexarm_run(), tmp, tmp);
+    ck_assert_msg(rc == 0, "exit %d: %s", rc, out);
+    v = read_text(tmp, "victim");
+    ck_assert_msg(v && !strcmp(v, "precious\n"), "the victim was written through a symlink");
+    free(v);
+    ck_assert(is_regular(tmp, "c.h") && is_regular(tmp, "d.json"));
+    ck_assert_int_eq(count_entries(tmp), 3);
+    rc = sh(out, sizeof out, "%s design data/single_mass_scheme1.ini --emit-header /dev/stdout --quiet 2>/dev/null | head -n 1",
+            flexarm_run());
+    ck_assert_msg(rc == 0 && !strcmp(out, "/* SPDX-License-Identifier: MIT */\n"), "exit %d: %s", rc, out);
     rmtmp();
 }
 END_TEST
@@ -333,7 +358,8 @@ START_TEST(test_remove_stale)
     for (size_t k = 0; k < sizeof own / sizeof own[0]; k++) ck_assert_msg(!lexists(tmp, own[k]), "%s stayed", own[k]);
     for (size_t k = 0; k < sizeof other / sizeof other[0]; k++) ck_assert_msg(is_regular(tmp, other[k]), "%s removed", other[k]);
     ck_assert(!lexists(tmp, "parts.png"));
-    ck_assert_str_eq(v = read_text(tmp, "victim"), "precious\n");
+    v = read_text(tmp, "victim");
+    ck_assert_msg(v && !strcmp(v, "precious\n"), "the victim was written through a symlink");
     free(v);
     /* a directory in the way is an error naming it */
     ck_assert_int_eq(sh(out, sizeof out, "mkdir '%s/summary.ini'", tmp), 0);
@@ -478,6 +504,7 @@ int main(void)
     tcase_add_test(tc, test_ini_escape);
     tcase_add_test(tc, test_close_failure_message);
     tcase_add_test(tc, test_outfile_symlink);
+    tcase_add_test(tc, test_design_files_symlink);
     tcase_add_test(tc, test_outfile_complete_or_absent);
     tcase_add_test(tc, test_remove_stale);
     tcase_add_test(tc, test_run_stops);

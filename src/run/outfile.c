@@ -55,6 +55,35 @@ int fa_outfile_open(fa_outfile *o, const char *dir, const char *name, char *err,
     return 0;
 }
 
+int fa_outfile_open_path(fa_outfile *o, const char *path, char *err, size_t errlen)
+{
+    struct stat sb;
+    const char *slash = strrchr(path, '/');
+    char *dir;
+    int rc;
+    memset(o, 0, sizeof *o);
+    if (stat(path, &sb) == 0 && !S_ISREG(sb.st_mode) && !S_ISDIR(sb.st_mode)) {   /* /dev/stdout, a pipe, a device */
+        o->path = strdup(path);
+        if (!o->path || !(o->f = fopen(path, "w"))) {
+            snprintf(err, errlen, "%s: error: cannot write it: %s", path, o->path ? strerror(errno) : "out of memory");
+            fa_outfile_discard(o);
+            return -1;
+        }
+        return 0;
+    }
+    if (slash == path) dir = strdup("/");
+    else if (slash) dir = strndup(path, (size_t)(slash - path));
+    else dir = strdup(".");
+    if (!dir) { snprintf(err, errlen, "%s: error: out of memory", path); return -1; }
+    rc = fa_outfile_open(o, dir, slash ? slash + 1 : path, err, errlen);
+    free(dir);
+    if (rc == 0) {   /* messages name it as given */
+        char *p = strdup(path);
+        if (p) { free(o->path); o->path = p; }
+    }
+    return rc;
+}
+
 int fa_outfile_failed(const fa_outfile *o) { return !o->f || ferror(o->f); }
 
 int fa_outfile_commit(fa_outfile *o, char *err, size_t errlen)
@@ -73,7 +102,7 @@ int fa_outfile_commit(fa_outfile *o, char *err, size_t errlen)
         fa_outfile_discard(o);
         return -1;
     }
-    if (rename(o->tmp, o->path)) {   /* over a symlink: replaces the link, never its target */
+    if (o->tmp && rename(o->tmp, o->path)) {   /* over a symlink: replaces the link, never its target */
         snprintf(err, errlen, "%s: error: cannot put it in place: %s", o->path, strerror(errno));
         fa_outfile_discard(o);
         return -1;
