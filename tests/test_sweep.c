@@ -125,6 +125,30 @@ START_TEST(test_spec_against_config)
     sweep_refused(TINY, "sim.method=rel-uniform:0:1", 10, "sim.method is not a number");
     sweep_refused(TINY, "friction.coulomb=uniform:0:1", 0, "a distribution SPEC needs --samples N");
     sweep_refused(TINY, "beam.modal_damping=rel-list:1,2", 0, "has no value");
+    /* a key given twice by --set: `run` would refuse the command */
+    {
+        fa_sweep *s2 = malloc(sizeof *s2);
+        fa_vary v1;
+        char e2[512];
+        const char *sets1[] = {"sim.duration=0.1", "friction.coulomb=0.01"}, *sets2[] = {"sim.duration=0.1", "sim.duration=0.2"};
+        ck_assert(fa_vary_parse("motor.K+friction.coulomb=rel-list:1,2", &v1, e2, sizeof e2) == 0);
+        /* a varied key given by --set: its value is the nominal, and the sample's replaces it */
+        ck_assert_msg(fa_sweep_init(s2, TINY, sets1, 2, &v1, 1, 0, 1, e2, sizeof e2) == 0, "%s", e2);
+        fa_sweep_point *pt = malloc(sizeof *pt);
+        ck_assert(fa_sweep_point_make(s2, 1, pt, e2, sizeof e2) == 0);
+        int n_coulomb = 0;
+        for (int i = 0; i < pt->n_sets; i++) n_coulomb += !strncmp(pt->sets[i], "friction.coulomb=", 17);
+        ck_assert_int_eq(n_coulomb, 1);
+        ck_assert_str_eq(set_of(pt, "friction.coulomb"), "0.02");
+        ck_assert_str_eq(set_of(pt, "sim.duration"), "0.1");
+        free(pt);
+        ck_assert(fa_sweep_init(s2, TINY, sets2, 2, &v1, 1, 0, 1, e2, sizeof e2) == 2);
+        ck_assert_msg(strstr(e2, "--set: error: sim.duration is given twice"), "%s", e2);
+        /* a key that only starts like another is not the same key */
+        const char *sets3[] = {"friction.coulomb_pos=0.01"};
+        ck_assert_msg(fa_sweep_init(s2, TINY, sets3, 1, &v1, 1, 0, 1, e2, sizeof e2) == 0, "%s", e2);
+        free(s2);
+    }
     /* twice the same key */
     const char *vs[] = {"friction.coulomb=1,2", "motor.K+friction.coulomb=rel-list:1"};
     fa_sweep *s = malloc(sizeof *s);

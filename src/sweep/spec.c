@@ -229,7 +229,19 @@ int fa_sweep_point_make(const fa_sweep *s, long index, fa_sweep_point *p, char *
     p->seed = fa_sweep_sample_seed(s->seed, index);
     p->n_sets = 0;
     p->used = 0;
-    for (int i = 0; i < s->n_sets; i++) p->sets[p->n_sets++] = s->sets[i];
+    /* the user's overrides, but for the keys varied: the sample's value replaces theirs (a key
+     * given twice is refused by `run`), and a relative SPEC scales theirs */
+    for (int i = 0; i < s->n_sets; i++) {
+        int varied = 0;
+        for (int k = 0; k < s->n_vary && !varied; k++)
+            for (int j = 0; j < s->vary[k].n_keys && !varied; j++) {
+                size_t ls = strlen(s->vary[k].section[j]), lk = strlen(s->vary[k].key[j]);
+                const char *t = s->sets[i];
+                varied = !strncmp(t, s->vary[k].section[j], ls) && t[ls] == '.' && !strncmp(t + ls + 1, s->vary[k].key[j], lk) &&
+                         t[ls + 1 + lk] == '=';
+            }
+        if (!varied) p->sets[p->n_sets++] = s->sets[i];
+    }
     long g = index % (s->grid > 0 ? s->grid : 1), stride = s->grid;
     for (int k = 0; k < s->n_vary; k++) {
         const fa_vary *v = &s->vary[k];

@@ -73,6 +73,13 @@ int fa_sweep_init(fa_sweep *s, const char *config, const char *const *sets, int 
     if (n_vary < 1) { snprintf(err, errlen, "sweep: error: no --vary KEY=SPEC given (see --help)"); goto done; }
     if (n_vary > FA_SWEEP_MAX_VARY) { snprintf(err, errlen, "--vary: error: more than %d given", FA_SWEEP_MAX_VARY); goto done; }
     for (int i = 0; i < n_sets; i++) {
+        size_t kl = strcspn(sets[i], "=");
+        for (int j = 0; j < i && sets[i][kl]; j++)
+            if (!strncmp(sets[j], sets[i], kl + 1)) {
+                snprintf(err, errlen, "--set: error: %.*s is given twice: '%s' (--set %d) and '%s' (--set %d); give it once",
+                         (int)kl, sets[i], sets[j], j + 1, sets[i], i + 1);
+                goto done;
+            }
         if (strlen(sets[i]) >= sizeof s->sets[0]) { snprintf(err, errlen, "--set: error: longer than %d characters", (int)sizeof s->sets[0] - 1); goto done; }
         snprintf(s->sets[i], sizeof s->sets[0], "%s", sets[i]);
     }
@@ -129,9 +136,12 @@ int fa_sweep_init(fa_sweep *s, const char *config, const char *const *sets, int 
                 snprintf(err, errlen, "--vary: error: '%s': keys joined by '+' must be of one kind", v->text);
                 goto done;
             }
-            int n = snprintf(c + o, sizeof v->column - o, "%s%s.%s", j ? "+" : "", v->section[j], v->key[j]);
-            if (n < 0 || (size_t)n >= sizeof v->column - o) { snprintf(err, errlen, "--vary: error: '%s': too many keys", v->text); goto done; }
-            o += (size_t)n;
+            char part[96];
+            snprintf(part, sizeof part, "%s%s.%s", j ? "+" : "", v->section[j], v->key[j]);
+            size_t pl = strlen(part);
+            if (o + pl >= sizeof v->column) { snprintf(err, errlen, "--vary: error: '%s': too many keys", v->text); goto done; }
+            memcpy(c + o, part, pl + 1);
+            o += pl;
         }
         const char *unit = v->nominal[0].unit;
         if (v->rel) snprintf(c + o, sizeof v->column - o, "[rel]");
