@@ -46,6 +46,8 @@ typedef struct {
     fa_real H[FLEXARM_MAX_MASSES]; /* ℋ [N m/rad] */
     fa_real h;                  /* h_{n+1} [N m/rad] */
     fa_real i_limit;            /* command clamp [A]; 0 = no clamp */
+    int direct;                 /* 1: no inner loop: the input is the current command itself [A] (the
+                                   standard single loop of §2.2), only clamped; a, b, i_c unused */
 } fa_inner_coeffs;
 
 typedef struct {
@@ -80,6 +82,7 @@ static inline int fa_inner_loop_init(fa_inner_coeffs *c, const fa_real a_num[3],
     for (k = 0; k < FLEXARM_MAX_MASSES; k++) c->H[k] = FA_R(0.0);
     c->h = FA_R(0.0);
     c->i_limit = FA_R(0.0);
+    c->direct = 0;
     return FA_OK;
 }
 
@@ -120,7 +123,8 @@ static inline fa_real fa_inner_coulomb_sign(const fa_inner_coeffs *c, fa_real dt
     return fa__sign(pos_error);
 }
 
-/* One inner-loop period: returns the current command [A]. */
+/* One inner-loop period: returns the current command [A].  With c->direct, theta_mr is the
+ * current command [A] of a single-loop controller, returned clamped. */
 static inline fa_real fa_inner_loop_step(const fa_inner_coeffs *c, fa_inner_state *s, fa_real theta_mr,
                                          fa_real theta_m, const fa_real *theta_masses)
 {
@@ -130,6 +134,13 @@ static inline fa_real fa_inner_loop_step(const fa_inner_coeffs *c, fa_inner_stat
     if (theta_masses && c->decoupling != FA_DECOUPLE_NONE)
         for (k = 0; k < c->n_masses; k++)
             if (!fa__is_finite(theta_masses[k])) { s->bad_inputs++; return s->current; }
+    if (c->direct) {   /* theta_mr carries the current command */
+        s->theta_m_prev = theta_m;
+        s->error = FA_R(0.0);
+        s->i_comp = FA_R(0.0);
+        s->current = c->i_limit > FA_R(0.0) ? fa__clamp(theta_mr, -c->i_limit, c->i_limit) : theta_mr;
+        return s->current;
+    }
     bm = fa_sos_step(&c->b, &s->b, theta_m);
     e = theta_mr - bm;
     i_fb = fa_sos_step(&c->a, &s->a, e);

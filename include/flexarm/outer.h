@@ -5,6 +5,8 @@
  *   scheme 1 (§5.3.1):  θmr = ĝ_n P_p + R(z) (θnr - θn)
  *   scheme 2 (§5.3.2):  θmr = θn + C ĝ'' P_p + C R2 (θnr - θn)      (scheme2.h)
  *   scheme 3 (§5.3.3):  θmr = ĝ_n P_p + Λ1 (Θr - Θ) + Λ2 Δ(Θr - Θ)/T,  Θr = Υ θnr (eq. 61)
+ *   standard (0, §2.2, Fig. 3): i = R̂(z) (θnr - θn), the current command [A] in θmr's place,
+ *                      for an inner loop with `direct` set (inner.h): the single-loop baseline
  * with θnr = f̂ P_p (eq. 45) for non-minimum-phase arms, θnr = P_p otherwise.
  *
  * Inner-loop compensation (use_inner_comp, §5.2.3, eq. 53): the feedforward term ĝ_n P_p
@@ -30,7 +32,7 @@
 #include "types.h"
 
 typedef struct {
-    int scheme;                    /* 1, 2 or 3 */
+    int scheme;                    /* 1, 2 or 3; 0 the standard single loop (scheme1's R gives the current) */
     int n_masses;                  /* 1..FLEXARM_MAX_MASSES; theta[n_masses - 1] is the tip */
     int use_feedforward;           /* 0: no feedforward term */
     int use_tip_filter;            /* 1: θnr = f̂ P_p (non-minimum-phase arms) */

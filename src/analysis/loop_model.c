@@ -47,8 +47,9 @@ static int fa__state_ptrs(const fa__loop *L, fa__loop_state *s, double **p, int 
         p[k++] = &s->x[i];
     }
     if (L->delay) p[k++] = &s->i_pending;
-    for (int j = 0; j < L->ctl.inner.a.n_sections; j++) { p[k++] = &s->inner.a.s1[j]; p[k++] = &s->inner.a.s2[j]; }
-    for (int j = 0; j < L->ctl.inner.b.n_sections; j++) { p[k++] = &s->inner.b.s1[j]; p[k++] = &s->inner.b.s2[j]; }
+    /* a direct inner block (the standard scheme) has no state */
+    for (int j = 0; !L->ctl.inner.direct && j < L->ctl.inner.a.n_sections; j++) { p[k++] = &s->inner.a.s1[j]; p[k++] = &s->inner.a.s2[j]; }
+    for (int j = 0; !L->ctl.inner.direct && j < L->ctl.inner.b.n_sections; j++) { p[k++] = &s->inner.b.s1[j]; p[k++] = &s->inner.b.s2[j]; }
     if (inner_only || !L->has_outer) return k;
     const fa_outer_coeffs *o = &L->ctl.outer;
     if (o->scheme == 2) {

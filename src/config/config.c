@@ -145,9 +145,12 @@ static const fa_key fa_keys[] = {
      NULL, "design: required 1 % settling time of the motor step; 0 = minimise only. A target the design cannot reach is reported with the reason."},
 
     {"scheme", "type", KT_INT, OFF(scheme_type), "1", R_GE, 1, 3, NULL,
-     NULL, "Outer-loop scheme: 1 = tip feedback R(z) plus feedforward (§5.3.1, Fig. 26); 2 = positive unity tip "
+     "standard", "Outer-loop scheme: 1 = tip feedback R(z) plus feedforward (§5.3.1, Fig. 26); 2 = positive unity tip "
            "feedback, compensator and PD on the reduced plant (§5.3.2, Figs. 27, 34); 3 = state feedback on every "
-           "mass (§5.3.3, Fig. 28)."},
+           "mass (§5.3.3, Fig. 28); standard = the single loop of §2.2 (Fig. 3) as a baseline: R(z) on the tip error "
+           "gives the motor current directly [A/rad], with no inner loop, no friction or coupling compensation and no "
+           "feedforward (R by pole placement on the current-to-tip plant, or R_num/R_den or PID gains as given; "
+           "the [inner] loop keys are ignored; simulator and rig mode = current only)."},
     {"scheme", "period", KT_REAL, OFF(outer_period), NULL, R_GE, FA_MIN_PERIOD, 1.0, "s",
      NULL, "Outer-loop period; an integer multiple of [inner] period, at most 10000 of them (default: the inner period)."},
     {"scheme", "R_num", KT_LIST, OFF(scheme_R_num), NULL, R_ANY, 0, INF, "1",
@@ -571,6 +574,8 @@ static int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
         char *end;
         errno = 0;
         while (isspace((unsigned char)*value)) value++;
+        /* an integer key may name one more value, stored as 0 ([scheme] type = standard) */
+        if (k->type == KT_INT && k->enums && !strcmp(value, k->enums)) { *(int *)base = 0; break; }
         long long iv = strtoll(value, &end, 10);
         while (isspace((unsigned char)*end)) end++;
         if (end == value || *end || errno == ERANGE)
@@ -742,6 +747,17 @@ static int fa__validate_outer(fa_parse_ctx *p, int n)
 {
     fa_config *c = p->cfg;
     int ty = c->scheme_type;
+    if (ty == FA_SCHEME_STANDARD) {
+        if (c->exp_kind == FA_EXP_MOTOR_STEP)
+            return fa__fail_key(p, "scheme", "type", "[scheme] type = standard has no inner loop, so a motor_step "
+                                "experiment (the inner loop alone) cannot run it");
+        if (c->rig_mode == FA_RIG_MODE_INNER)
+            return fa__fail_key(p, "rig", "mode", "[rig] mode = inner: the rig would close an inner loop, which "
+                                "[scheme] type = standard does not have; use mode = current");
+        if (fa__given(c, "scheme", "period") && fabs(c->outer_period - c->inner_period) > 1e-9 * c->inner_period)
+            return fa__fail_key(p, "scheme", "period", "[scheme] type = standard commands the current every [inner] "
+                                "period (%g s): its period must equal it", c->inner_period);
+    }
     if (c->controller == FA_CTRL_POLE_PLACEMENT && ty == 3)
         return fa__fail_key(p, "scheme", "controller", "[scheme] controller = pole_placement is for schemes 1 and 2; "
                             "scheme 3 takes lqr or given (lambda)");
@@ -1107,7 +1123,8 @@ static int fa__validate(fa_parse_ctx *p)
                                          {"inner", "a"}, {"inner", "b"}};
     if (fa__build_beam(p)) return -1;
     for (size_t r = 0; r < sizeof req / sizeof req[0]; r++)
-        if (!fa__given(c, req[r][0], req[r][1]) && !(c->inner_design && !strcmp(req[r][0], "inner")))
+        if (!fa__given(c, req[r][0], req[r][1]) &&
+            !((c->inner_design || c->scheme_type == FA_SCHEME_STANDARD) && !strcmp(req[r][0], "inner")))
             return fa__fail(p, p->line, "missing required key '%s' in [%s]", req[r][1], req[r][0]), -1;
 
     n = c->beam_B.n;

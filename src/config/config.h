@@ -41,6 +41,8 @@ typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
 typedef enum { FA_SIZING_FEEDFORWARD = 0, FA_SIZING_CLOSED_LOOP = 1 } fa_sizing_kind;
 /* how the outer-loop feedback is obtained */
 typedef enum { FA_CTRL_GIVEN = 0, FA_CTRL_POLE_PLACEMENT = 1, FA_CTRL_LQR = 2 } fa_controller_kind;
+/* [scheme] type = standard: the single loop of §2.2 on the motor current, no inner loop */
+#define FA_SCHEME_STANDARD 0
 typedef enum { FA_RIG_MODE_CURRENT = 0, FA_RIG_MODE_INNER = 1 } fa_rig_mode_kind;
 /* where [beam] M, A, B come from */
 typedef enum { FA_BEAM_MATRIX = 0, FA_BEAM_LUMPED_CANTILEVER = 1, FA_BEAM_TRANSFER_FUNCTION = 2, FA_BEAM_STATE_SPACE = 3 } fa_beam_model_kind;
@@ -81,7 +83,7 @@ typedef struct {
     int inner_design_met;          /* design: every target reached */
     char inner_design_note[512];   /* design: what was reached, and why a target was missed */
     /* [scheme] */
-    int scheme_type;
+    int scheme_type;               /* 1, 2, 3, or FA_SCHEME_STANDARD */
     double outer_period;
     fa_list scheme_R_num, scheme_R_den;
     double pid_kp, pid_ki, pid_kd, pid_tf, pid_out_min, pid_out_max, pid_kt;

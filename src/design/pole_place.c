@@ -51,8 +51,9 @@ static int fa__is_zero_poly(const fa_poly *p)
     return 1;
 }
 
-/* c = den_g Rd + num_g Rn, its roots, and the stability verdict (0 stable, 1 not) */
-static int fa__closed_loop(const fa_rat *g, const fa_rat *R, fa_pp_result *out, char *err, size_t errlen)
+/* c = den_g Rd + num_g Rn, its roots, and the stability verdict (0 stable, 1 not); T > 0: the
+ * polynomials are in δ = (z - 1)/T and stability is |1 + T δ| < 1 */
+static int fa__closed_loop(const fa_rat *g, const fa_rat *R, double T, fa_pp_result *out, char *err, size_t errlen)
 {
     fa_poly a = fa_poly_mul(&g->den, &R->den), b = fa_poly_mul(&g->num, &R->num);
     out->R = *R;
@@ -65,6 +66,15 @@ static int fa__closed_loop(const fa_rat *g, const fa_rat *R, fa_pp_result *out, 
     if (n < 0) return fa_errf(err, errlen, "pole placement: root finding failed");
     out->n_poles = n;
     qsort(out->poles, (size_t)n, sizeof out->poles[0], fa__cmp_poles);
+    if (T > 0.0) {
+        for (int i = 0; i < n; i++)
+            if (!(cabs(1.0 + T * out->poles[i]) < 1.0)) {
+                fa_errf(err, errlen, "pole placement: closed loop unstable (pole δ = %.6g%+.6gj, |z| = %.6f)",
+                        creal(out->poles[i]), cimag(out->poles[i]), cabs(1.0 + T * out->poles[i]));
+                return 1;
+            }
+        return 0;
+    }
     if (n > 0 && !(creal(out->poles[0]) < 0.0)) {
         fa_errf(err, errlen, "pole placement: closed loop unstable (pole %.6g%+.6gj)", creal(out->poles[0]),
                     cimag(out->poles[0]));
@@ -78,7 +88,7 @@ int fa_pp_analyse(const fa_rat *g, const fa_rat *R, fa_pp_result *out, char *err
     if (!g || !R || !out || !fa__poly_ok(&g->num) || !fa__poly_ok(&g->den) || !fa__poly_ok(&R->num) ||
         !fa__poly_ok(&R->den) || fa__is_zero_poly(&g->den) || fa__is_zero_poly(&R->den))
         return fa_errf(err, errlen, "pole placement: bad plant or controller polynomials");
-    return fa__closed_loop(g, R, out, err, errlen);
+    return fa__closed_loop(g, R, 0.0, out, err, errlen);
 }
 
 /* the requested poles must be real or come in conjugate pairs (D(s) has real coefficients) */
@@ -96,8 +106,8 @@ static int fa__paired(const double complex *p, int n)
     return 1;
 }
 
-int fa_pp_design(const fa_rat *g, const fa_pp_form *form, const double complex *poles, int n_poles,
-                 fa_pp_result *out, char *err, size_t errlen)
+static int fa__pp_design(const fa_rat *g, const fa_pp_form *form, const double complex *poles, int n_poles,
+                         double T, fa_pp_result *out, char *err, size_t errlen)
 {
     if (!g || !form || !out || !fa__poly_ok(&g->num) || !fa__poly_ok(&g->den) || !fa__poly_ok(&form->den_fixed) ||
         fa__is_zero_poly(&g->den) || fa__is_zero_poly(&g->num) || fa__is_zero_poly(&form->den_fixed))
@@ -161,7 +171,7 @@ int fa_pp_design(const fa_rat *g, const fa_pp_form *form, const double complex *
     fa_poly_trim(&R.num, 0.0);
     fa_poly_trim(&df, 0.0);
     R.den = fa_poly_mul(&form->den_fixed, &df);
-    st = fa__closed_loop(g, &R, out, err, errlen);
+    st = fa__closed_loop(g, &R, T, out, err, errlen);
     rc = st == 0 ? 0 : -1;
 out:
     if (x) gsl_vector_free(x);
@@ -171,6 +181,19 @@ out:
     if (V) gsl_matrix_free(V);
     if (M) gsl_matrix_free(M);
     return rc;
+}
+
+int fa_pp_design(const fa_rat *g, const fa_pp_form *form, const double complex *poles, int n_poles,
+                 fa_pp_result *out, char *err, size_t errlen)
+{
+    return fa__pp_design(g, form, poles, n_poles, 0.0, out, err, errlen);
+}
+
+int fa_pp_design_delta(const fa_rat *g, const fa_pp_form *form, const double complex *poles, int n_poles, double T,
+                       fa_pp_result *out, char *err, size_t errlen)
+{
+    if (!(T > 0.0) || !isfinite(T)) return fa_errf(err, errlen, "pole placement: the period must be > 0");
+    return fa__pp_design(g, form, poles, n_poles, T, out, err, errlen);
 }
 
 /* prod (1 - s/z_i) over the given zeros (all nonzero, conjugates included) */

@@ -47,6 +47,13 @@ typedef struct {
 int fa_pp_design(const fa_rat *g, const fa_pp_form *form, const double complex *poles, int n_poles,
                  fa_pp_result *out, char *err, size_t errlen);
 
+/* The same in discrete time, in the delta operator δ = (z - 1)/T (Middleton & Goodwin): g is
+ * a discrete plant as polynomials in δ (fa_c2d_zoh_delta), the poles are δ-plane poles
+ * ((e^{sT} - 1)/T for an s-plane pole s), R comes out in δ, and stability is |1 + T δ| < 1.
+ * The δ form keeps the conditioning of the s-plane design where z-plane poles cluster at 1. */
+int fa_pp_design_delta(const fa_rat *g, const fa_pp_form *form, const double complex *poles, int n_poles, double T,
+                       fa_pp_result *out, char *err, size_t errlen);
+
 /* Closed loop of a given R on g: fills out (R copied), returns 0 if every pole has
  * Re < 0, 1 if not (message in err), -1 on bad input. */
 int fa_pp_analyse(const fa_rat *g, const fa_rat *R, fa_pp_result *out, char *err, size_t errlen);

@@ -35,8 +35,9 @@ static int fa__trimmed_deg(const fa_poly *p)
     return d;
 }
 
-int fa_scheme_pole_placement(const fa_config *c, const fa_rat *g, int extra_improper, fa_pp_result *out, char *err,
-                             size_t errlen)
+/* T > 0: g and R in δ = (z - 1)/T, the poles mapped to δ */
+static int fa__pole_placement(const fa_config *c, const fa_rat *g, int extra_improper, double T, fa_pp_result *out,
+                              char *err, size_t errlen)
 {
     double complex poles[FA_POLY_MAX];
     int np = 0;
@@ -45,6 +46,11 @@ int fa_scheme_pole_placement(const fa_config *c, const fa_rat *g, int extra_impr
         poles[np++] = re + I * im;
         if (im != 0.0) poles[np++] = re - I * im;
     }
+    if (T > 0.0)
+        for (int i = 0; i < np; i++) {
+            poles[i] = fa_delta_of_s(poles[i], T);
+            if (fabs(cimag(poles[i])) < 1e-300) poles[i] = creal(poles[i]);
+        }
     int k = c->pp_filter_order;
     int den_deg = (c->pp_integral ? 1 : 0) + c->pp_den_deg;
     int need = c->pp_num_deg + extra_improper - den_deg;   /* filter order for a proper C R */
@@ -73,13 +79,22 @@ int fa_scheme_pole_placement(const fa_config *c, const fa_rat *g, int extra_impr
     }
     char why[512], txt[512];
     memset(out, 0, sizeof *out);
-    if (fa_pp_design(g, &form, poles, np, out, why, sizeof why)) {
+    if (T > 0.0 ? fa_pp_design_delta(g, &form, poles, np, T, out, why, sizeof why)
+                : fa_pp_design(g, &form, poles, np, out, why, sizeof why)) {
+        if (T > 0.0)
+            for (int i = 0; i < out->n_poles; i++) out->poles[i] = fa_s_of_delta(out->poles[i], T);
         fa__poles_text(out->poles, out->n_poles, txt, sizeof txt);
         return fa_config_error_at(c, "scheme", "poles", err, errlen,
                                   "[scheme] pole placement refused: %s (closed-loop poles: %s)", why,
                                   out->n_poles ? txt : "none"), -1;
     }
     return 0;
+}
+
+int fa_scheme_pole_placement(const fa_config *c, const fa_rat *g, int extra_improper, fa_pp_result *out, char *err,
+                             size_t errlen)
+{
+    return fa__pole_placement(c, g, extra_improper, 0.0, out, err, errlen);
 }
 
 fa_rat fa_scheme2_feedforward_s(const fa_design *d, const fa_scheme2_plant *sp)
@@ -235,6 +250,67 @@ static int fa__scheme3(const fa_config *c, const fa_design *d, const fa_design *
     return 0;
 }
 
+fa_rat fa_standard_plant(const fa_design *d)
+{
+    const fa_arm *a = &d->arm;
+    const double m[3] = {a->coupling.h, a->motor.V, a->motor.J};
+    fa_poly motor = fa_poly_from_coeffs(m, 2), den = fa_poly_mul(&motor, &d->den);
+    for (int i = 0; i < d->n; i++) {
+        fa_poly t = fa_poly_scale(&d->num[i], a->coupling.H[i]);
+        den = fa_poly_add(&den, &t);
+    }
+    fa_rat P;
+    P.num = fa_poly_scale(&d->num[d->n - 1], a->motor.K);
+    P.den = den;
+    fa_poly_trim(&P.num, 0.0);
+    fa_poly_trim(&P.den, 0.0);
+    return P;
+}
+
+/* §2.2's standard loop: R̂(s) by pole placement on the current-to-tip plant, Tustin; or R as given */
+static int fa__standard(const fa_config *c, const fa_design *d, fa_controllers *ctl, char *err, size_t errlen)
+{
+    fa_rat P = fa_standard_plant(d);
+    ctl->outer.use_feedforward = 0;
+    if (c->controller != FA_CTRL_POLE_PLACEMENT) {
+        snprintf(ctl->outer_note, sizeof ctl->outer_note, "standard: given R(z) from the tip error to the current");
+        return 0;
+    }
+    /* designed in discrete time on the loop as it runs: the ZOH plant with the computation
+     * delay, in δ = (z - 1)/T, so the loop's poles are the requested ones exactly */
+    double T = c->outer_period;
+    fa_rat Pd;
+    if (fa_c2d_zoh_delta(&P, T, c->inner_delay, &Pd))
+        return fa_config_error_at(c, "scheme", "type", err, errlen,
+                                  "[scheme] type = standard: the current-to-tip plant cannot be discretised"), -1;
+    fa_pp_result pp;
+    if (fa__pole_placement(c, &Pd, 0, T, &pp, err, errlen)) return -1;
+    /* R(δ) -> R(z): roots z = 1 + T δ, gain (lead_n / lead_d) T^(deg d - deg n), delay deg d - deg n */
+    fa_poly rn = pp.R.num, rd = pp.R.den;
+    fa_poly_trim(&rn, 0.0);
+    fa_poly_trim(&rd, 0.0);
+    double complex zz[FA_POLY_MAX], zp[FA_POLY_MAX];
+    int nz = rn.deg > 0 ? fa_poly_roots(&rn, zz) : 0, npl = rd.deg > 0 ? fa_poly_roots(&rd, zp) : 0;
+    if (nz < 0 || npl < 0 || rn.deg > rd.deg)
+        return fa_config_error_at(c, "scheme", "poles", err, errlen,
+                                  "[scheme] type = standard: the designed R is improper or its roots failed"), -1;
+    for (int i = 0; i < nz; i++) zz[i] = 1.0 + T * zz[i];
+    for (int i = 0; i < npl; i++) zp[i] = 1.0 + T * zp[i];
+    double gain = rn.c[rn.deg] / rd.c[rd.deg] * pow(T, rd.deg - rn.deg);
+    memset(&ctl->outer.scheme1, 0, sizeof ctl->outer.scheme1);
+    ctl->outer.scheme1.kind = FA_R_SOS;
+    if (fa_zpk_to_sos(zz, nz, zp, npl, gain, rd.deg - rn.deg, &ctl->outer.scheme1.r))
+        return fa_config_error_at(c, "scheme", "poles", err, errlen,
+                                  "[scheme] type = standard: the designed R(z) does not fit %d second-order sections",
+                                  FLEXARM_SOS_MAX), -1;
+    for (int i = 0; i < pp.n_poles; i++) pp.poles[i] = fa_s_of_delta(pp.poles[i], T);
+    fa__add_poles(ctl, pp.poles, pp.n_poles);
+    snprintf(ctl->outer_note, sizeof ctl->outer_note,
+             "standard: R(z) by pole placement on the current-to-tip plant m g_n (ZOH, delay %d, δ form) at %g s",
+             c->inner_delay, T);
+    return 0;
+}
+
 int fa_schemes_build(const fa_config *c, const fa_design *d, const fa_design *dff, fa_controllers *ctl, char *err,
                      size_t errlen)
 {
@@ -242,6 +318,7 @@ int fa_schemes_build(const fa_config *c, const fa_design *d, const fa_design *df
     ctl->n_cl_poles = 0;
     if (c->exp_kind != FA_EXP_TIP_TRAJECTORY) return 0;
     switch (c->scheme_type) {
+    case FA_SCHEME_STANDARD: return fa__standard(c, d, ctl, err, errlen);
     case 2: return fa__scheme2(c, d, dff, ctl, err, errlen);
     case 3: return fa__scheme3(c, d, dff, ctl, err, errlen);
     default: return fa__scheme1(c, d, ctl, err, errlen);

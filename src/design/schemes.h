@@ -20,6 +20,10 @@ int fa_scheme_pole_placement(const fa_config *c, const fa_rat *g, int extra_impr
 /* The scheme-2 feedforward on the reduced plant, ĝ'' = f̂ / g'' (eqs. 48-49 on g''). */
 fa_rat fa_scheme2_feedforward_s(const fa_design *d, const fa_scheme2_plant *sp);
 
+/* The standard scheme's plant (§2.2, Fig. 3): motor current -> tip, from the nominal design,
+ *   m(s) g_n(s) = K num_n / ((J s^2 + V s + h) d(s) + sum_i H_i num_i)     (eqs. 14-16). */
+fa_rat fa_standard_plant(const fa_design *d);
+
 /* The outer loop of ctl->scheme from the nominal design d (fills scheme1 / scheme2 /
  * state_fb, the closed-loop poles and the note).  dff: the design whose feedforward
  * parts are used (d itself, or the payload-retuned one). */

@@ -42,7 +42,8 @@ static void fa__emit_inner(FILE *f, const fa_inner_coeffs *c)
     fa__real_array(f, c->H, c->n_masses > 0 ? c->n_masses : 1);
     fprintf(f, ", ");
     fa__r(f, "h", c->h, ", ");
-    fa__r(f, "i_limit", c->i_limit, "\n};\n\n");
+    fa__r(f, "i_limit", c->i_limit, ",\n    ");
+    fprintf(f, "FLEXARM_F(direct) %d /* 1: no inner loop, theta_mr is the current (standard scheme) */\n};\n\n", c->direct);
 }
 
 static void fa__emit_scheme1(FILE *f, const fa_scheme1_coeffs *c)

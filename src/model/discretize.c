@@ -3,6 +3,7 @@
 #include "model/discretize.h"
 
 #include <gsl/gsl_blas.h>
+#include <gsl/gsl_complex_math.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_matrix.h>
@@ -312,6 +313,101 @@ done:;
 
 
 int fa_c2d_zoh(const fa_rat *g, double T, fa_ztf *out) { return fa__c2d_hold(g, T, 0, out); }
+
+double complex fa_delta_of_s(double complex s, double T)
+{
+    /* e^w - 1 without cancellation: expm1(x) cos y - 2 sin^2(y/2) + j e^x sin y */
+    double x = creal(s) * T, y = cimag(s) * T, h = sin(0.5 * y);
+    return (expm1(x) * cos(y) - 2.0 * h * h + I * exp(x) * sin(y)) / T;
+}
+
+double complex fa_s_of_delta(double complex delta, double T) { return clog(1.0 + T * delta) / T; }
+
+int fa_c2d_zoh_delta(const fa_rat *g, double T, int delay, fa_rat *out)
+{
+    fa_poly num, den;
+    if (!(T > 0.0) || delay < 0 || fa__rat_norm(g, &num, &den) != 0) return -1;
+    int n = den.deg;
+    if (n + delay > FA_POLY_MAX) return -1;
+    double complex r[FA_POLY_MAX];
+    if (n > 0 && fa_poly_roots(&den, r) != n) return -1;
+    for (int i = 0; i < n; i++) r[i] = fa_delta_of_s(r[i], T);
+    fa_poly dd = fa_poly_from_roots(r, n);          /* prod (δ - δ_i), monic */
+    fa_poly nd = fa_poly_const(n == 0 ? num.c[0] : 0.0);
+    if (n > 0) {
+        double Bv[FA_POLY_MAX], Cv[FA_POLY_MAX], Dft;
+        gsl_matrix *Ab = NULL;
+        if (fa__rat_ss(&num, &den, &Ab, Bv, Cv, &Dft)) return -1;
+        int N = n + 1, ok = 0;
+        gsl_matrix *Aug = gsl_matrix_calloc((size_t)N, (size_t)N), *E = gsl_matrix_alloc((size_t)N, (size_t)N);
+        gsl_matrix_complex *Z = gsl_matrix_complex_alloc((size_t)n, (size_t)n);
+        gsl_permutation *perm = gsl_permutation_alloc((size_t)n);
+        gsl_vector_complex *rhs = gsl_vector_complex_alloc((size_t)n), *x = gsl_vector_complex_alloc((size_t)n);
+        if (Aug && E && Z && perm && rhs && x) {
+            for (int i = 0; i < n; i++) {
+                for (int j = 0; j < n; j++) gsl_matrix_set(Aug, (size_t)i, (size_t)j, gsl_matrix_get(Ab, (size_t)i, (size_t)j) * T);
+                gsl_matrix_set(Aug, (size_t)i, (size_t)n, Bv[i] * T);
+            }
+            ok = fa__expm(Aug, E) == 0;
+        }
+        /* num(δ) = G0(δ) prod(δ - δ_i), degree < n, from its values on a circle (a DFT):
+         * G0(δ) = C (δ I - (Φ - I)/T)^-1 Γ/T + D, Φ = e^{AT}, Γ the ZOH input column */
+        /* radius: the geometric mean of the pole moduli, leaving out poles at the origin */
+        double rad = 0.0, rmax = 0.0;
+        int nr = 0;
+        for (int i = 0; i < n; i++) rmax = fmax(rmax, cabs(r[i]));
+        for (int i = 0; i < n; i++)
+            if (cabs(r[i]) > 1e-6 * rmax) { rad += log(cabs(r[i])); nr++; }
+        rad = nr ? exp(rad / nr) : 1.0;
+        double complex coef[FA_POLY_MAX];
+        for (int j = 0; j < n; j++) coef[j] = 0.0;
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        for (int k = 0; ok && k < n; k++) {
+            double complex dk = rad * cexp(I * (2.0 * M_PI * k / n + 0.3));
+            for (int i = 0; i < n; i++)
+                for (int j = 0; j < n; j++) {
+                    double complex v = (i == j ? dk : 0.0) - (gsl_matrix_get(E, (size_t)i, (size_t)j) - (i == j ? 1.0 : 0.0)) / T;
+                    gsl_matrix_complex_set(Z, (size_t)i, (size_t)j, gsl_complex_rect(creal(v), cimag(v)));
+                }
+            for (int i = 0; i < n; i++)
+                gsl_vector_complex_set(rhs, (size_t)i, gsl_complex_rect(gsl_matrix_get(E, (size_t)i, (size_t)n) / T, 0.0));
+            int sg;
+            if (gsl_linalg_complex_LU_decomp(Z, perm, &sg) != GSL_SUCCESS ||
+                gsl_linalg_complex_LU_solve(Z, perm, rhs, x) != GSL_SUCCESS) { ok = 0; break; }
+            double complex G0 = Dft;
+            for (int i = 0; i < n; i++) {
+                gsl_complex xi = gsl_vector_complex_get(x, (size_t)i);
+                G0 += Cv[i] * (GSL_REAL(xi) + I * GSL_IMAG(xi));
+            }
+            double complex v = (G0 - Dft) * fa_poly_eval_c(&dd, dk);
+            for (int j = 0; j < n; j++) coef[j] += v * cexp(-I * (2.0 * M_PI * k * j / n)) / n;
+        }
+        gsl_set_error_handler(old);
+        if (Aug) gsl_matrix_free(Aug);
+        if (E) gsl_matrix_free(E);
+        if (Z) gsl_matrix_complex_free(Z);
+        if (perm) gsl_permutation_free(perm);
+        if (rhs) gsl_vector_complex_free(rhs);
+        if (x) gsl_vector_complex_free(x);
+        gsl_matrix_free(Ab);
+        if (!ok) return -1;
+        nd.deg = n - 1;
+        for (int j = 0; j < n; j++) nd.c[j] = creal(coef[j] / cpow(rad * cexp(I * 0.3), j));
+        if (Dft != 0.0) {   /* a direct term adds D prod(δ - δ_i), of degree n */
+            fa_poly t = fa_poly_scale(&dd, Dft);
+            nd = fa_poly_add(&nd, &t);
+        }
+    }
+    /* z^-delay = (1 + T δ)^-delay */
+    for (int k = 0; k < delay; k++) {
+        const double f[2] = {1.0, T};
+        fa_poly p = fa_poly_from_coeffs(f, 1);
+        dd = fa_poly_mul(&dd, &p);
+    }
+    out->num = nd;
+    out->den = dd;
+    return 0;
+}
 
 int fa_c2d_triangle(const fa_rat *g, double T, fa_ztf *out) { return fa__c2d_hold(g, T, 1, out); }
 

@@ -35,6 +35,15 @@ typedef struct {
 int fa_c2d_zoh(const fa_rat *g, double T, fa_ztf *out);
 int fa_c2d_triangle(const fa_rat *g, double T, fa_ztf *out);
 int fa_c2d_tustin(const fa_rat *g, double T, fa_ztf *out);
+/* The zero-order-hold equivalent with `delay` samples of computation delay, in the delta
+ * operator δ = (z - 1)/T: G(δ) = num/den, ascending powers of δ.  The poles are mapped
+ * exactly, δ_i = (e^{p_i T} - 1)/T, the numerator is interpolated from the exact state-space
+ * ZOH on a circle; unlike the z form, nothing cancels when the poles cluster at z = 1, so
+ * pole placement on it keeps the s-plane's conditioning (fa_pp_design_delta).  0 or -1. */
+int fa_c2d_zoh_delta(const fa_rat *g, double T, int delay, fa_rat *out);
+/* δ = (e^{sT} - 1)/T without cancellation, and back, s = ln(1 + T δ)/T. */
+double complex fa_delta_of_s(double complex s, double T);
+double complex fa_s_of_delta(double complex delta, double T);
 /* A balanced discrete realisation of a strictly proper G at period T (the controllability
  * gramian taken along B, the observability along C; states whose Hankel singular value
  * is below 1e-15 of the largest are exact cancellations and dropped):

@@ -33,6 +33,17 @@ void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
 
 static int fa__build_inner(const fa_config *c, fa_inner_coeffs *in, char *err, size_t errlen)
 {
+    if (c->scheme_type == FA_SCHEME_STANDARD) {   /* no inner loop: the outer output is the current */
+        const fa_real one[3] = {1, 0, 0}, none[2] = {0, 0};
+        if (fa_inner_loop_init(in, one, none, one, none, c->motor_K) != FA_OK) {
+            snprintf(err, errlen, "%s: error: [motor] K is invalid", c->path);
+            return -1;
+        }
+        in->n_masses = c->beam_B.n;
+        in->i_limit = c->inner_current_limit;
+        in->direct = 1;
+        return 0;
+    }
     fa_real an[3] = {0, 0, 0}, ad[2] = {0, 0}, bn[3] = {0, 0, 0}, bd[2] = {0, 0};
     double a0 = c->inner_a_den.v[0], b0 = c->inner_b_den.v[0];
     for (int k = 0; k < c->inner_a.n; k++) an[k] = c->inner_a.v[k] / a0;
@@ -272,7 +283,8 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
             fa__kv(f, "disturbance_peak_error_rad", m->dist_peak, "rad, max |tip - theta_nr| from the first disturbance on");
             fa__kv(f, "disturbance_ise", m->dist_ise, "rad^2 s, integral of (tip - theta_nr)^2 from the first disturbance on");
         }
-        fprintf(f, "scheme = %d\n", ctl->outer.scheme);
+        if (ctl->outer.scheme == FA_SCHEME_STANDARD) fprintf(f, "scheme = standard\n");
+        else fprintf(f, "scheme = %d\n", ctl->outer.scheme);
         if (ctl->outer_note[0]) fprintf(f, "outer_design = %s\n", ctl->outer_note);
         if (ctl->n_cl_poles) {
             fprintf(f, "closed_loop_poles =");
@@ -477,7 +489,7 @@ int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *
     fa_design_opts_default(&o);
     o.T = c->outer_period;
     o.T_inner = c->inner_period;
-    o.inner_model = 1;
+    o.inner_model = c->scheme_type != FA_SCHEME_STANDARD;   /* the standard scheme has no M(z) */
     for (int k = 0; k < c->inner_a.n; k++) o.inner_a[k] = c->inner_a.v[k];
     for (int k = 0; k < c->inner_a_den.n; k++) o.inner_a_den[k] = c->inner_a_den.v[k];
     for (int k = 0; k < c->inner_b.n; k++) o.inner_b[k] = c->inner_b.v[k];
@@ -579,12 +591,13 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     ctl->motor_disturbance = c->motor_disturbance;
     ctl->motor_disturbance_time = c->motor_disturbance_time;
     /* feedforward */
-    ctl->outer.use_feedforward = c->ff_kind != FA_FF_NONE;
+    int standard = c->scheme_type == FA_SCHEME_STANDARD;   /* no feedforward (§2.2) */
+    ctl->outer.use_feedforward = c->ff_kind != FA_FF_NONE && !standard;
     if (c->ff_kind == FA_FF_EXPLICIT) {
         fa_real poly[FLEXARM_FF_NPOLY];
         for (int k = 0; k < c->ff_coeffs.n; k++) poly[k] = c->ff_coeffs.v[k];
         fa_feedforward_init(&ctl->outer.ff, poly, c->ff_coeffs.n);
-    } else if (FA_FF_IS_DESIGNED(c->ff_kind)) {
+    } else if (FA_FF_IS_DESIGNED(c->ff_kind) && !standard) {
         if (!d->has_ff) {
             int move = d->ff_min_order > d->traj_order && d->n_imag == 0;
             int rc = fa_config_error_at(c, move ? "trajectory" : "scheme", move ? "type" : "feedforward", err, errlen,
@@ -597,10 +610,10 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     }
     /* a non-minimum-phase arm cannot follow P_p itself: the feedback compares the tip with
      * the achievable reference θnr = f̂ P_p (eq. 45) */
-    ctl->outer.use_tip_filter = FA_FF_IS_DESIGNED(c->ff_kind) && dff->n_nmp > 0;
+    ctl->outer.use_tip_filter = FA_FF_IS_DESIGNED(c->ff_kind) && dff->n_nmp > 0 && dff->has_ff;
     if (ctl->outer.use_tip_filter) ctl->outer.tip_filter = dff->tipref;
     /* §5.2.3: the feedforward corrected for M(z), designed on the move (fa__schedule_feedforward) */
-    ctl->outer.use_inner_comp = c->ff_kind == FA_FF_INNER_AWARE && c->exp_kind == FA_EXP_TIP_TRAJECTORY;
+    ctl->outer.use_inner_comp = c->ff_kind == FA_FF_INNER_AWARE && c->exp_kind == FA_EXP_TIP_TRAJECTORY && !standard;
     if (ctl->outer.use_inner_comp && !dff->has_inner) {
         free(d);
         return fa_config_error_at(c, "scheme", "feedforward", err, errlen,
