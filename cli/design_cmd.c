@@ -34,6 +34,10 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
     fprintf(f, "\nController coefficients\n");
     fprintf(f, "  inner period T = %.6g s, outer period = %.6g s (ratio %d), computation delay %d sample(s)\n",
             c->inner_period, c->outer_period, ctl->outer_ratio, c->inner_delay);
+    if (ctl->inner.direct)
+        fprintf(f, "  no inner loop ([scheme] type = standard): the outer loop commands the current, clamped to %.6g A\n",
+                (double)ctl->inner.i_limit);
+    else {
     print_sos(f, "a(z) [A/rad]", &ctl->inner.a);
     print_sos(f, "b(z)", &ctl->inner.b);
     if (c->inner_design)
@@ -52,6 +56,7 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, ", h = %.6g N m/rad", (double)ctl->inner.h);
     }
     fprintf(f, "\n");
+    }
     fprintf(f, "  outer loop: %s\n", ctl->outer_note[0] ? ctl->outer_note : "scheme 1");
     if (ctl->outer.scheme == 3) {
         fprintf(f, "  Λ = (Λ1 | Λ2):");
@@ -59,14 +64,16 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, "  [rad/rad | rad s/rad]\n");
     }
     if (ctl->n_cl_poles > 0) {
-        fprintf(f, "  closed-loop poles of the designed outer loop (inner loop ideal, M = 1) [rad/s]:\n   ");
+        fprintf(f, "  closed-loop poles of the designed outer loop (%s) [rad/s]:\n   ",
+                ctl->inner.direct ? "the sampled loop with its delay, s = ln z / T" : "inner loop ideal, M = 1");
         for (int i = 0; i < ctl->n_cl_poles; i++)
             fprintf(f, " %.6g%+.6gj", ctl->cl_pole_re[i], ctl->cl_pole_im[i]);
         fprintf(f, "\n");
     }
     if (ctl->outer.scheme == 2) print_sos(f, "scheme 2 loop C(z) R2(z) [rad/rad]", &ctl->outer.scheme2.loop);
     else if (ctl->outer.scheme == 3) { /* Λ printed above */
-    } else if (ctl->outer.scheme1.kind == FA_R_SOS) print_sos(f, "R(z) [rad/rad]", &ctl->outer.scheme1.r);
+    } else if (ctl->outer.scheme1.kind == FA_R_SOS)
+        print_sos(f, ctl->inner.direct ? "R(z) [A/rad]" : "R(z) [rad/rad]", &ctl->outer.scheme1.r);
     else
         fprintf(f, "  R: PID kp = %.6g, ki*T = %.6g, derivative pole %.6g gain %.6g, limits [%g, %g] rad\n",
                 (double)ctl->outer.scheme1.pid.kp, (double)ctl->outer.scheme1.pid.ki_T, (double)ctl->outer.scheme1.pid.d_a,

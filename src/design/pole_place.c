@@ -69,8 +69,7 @@ static int fa__closed_loop(const fa_rat *g, const fa_rat *R, double T, fa_pp_res
     if (T > 0.0) {
         for (int i = 0; i < n; i++)
             if (!(cabs(1.0 + T * out->poles[i]) < 1.0)) {
-                fa_errf(err, errlen, "pole placement: closed loop unstable (pole δ = %.6g%+.6gj, |z| = %.6f)",
-                        creal(out->poles[i]), cimag(out->poles[i]), cabs(1.0 + T * out->poles[i]));
+                fa_errf(err, errlen, "pole placement: closed loop unstable (|z| = %.6f)", cabs(1.0 + T * out->poles[i]));
                 return 1;
             }
         return 0;
@@ -142,6 +141,17 @@ static int fa__pp_design(const fa_rat *g, const fa_pp_form *form, const double c
     for (int j = 0; j <= dq; j++, col++)
         for (int i = 0; i <= D.deg; i++) gsl_matrix_set(M, (size_t)(i + j), (size_t)col, -D.c[i]);
     for (int i = 0; i < nu; i++) gsl_vector_set(rhs, (size_t)i, i <= e.deg ? -e.c[i] : 0.0);
+    /* δ form: the rows (powers of δ) span many more decades with a full-order controller (a
+     * δ^12 row against a δ^0 one): equilibrate them too (the solution does not change) */
+    if (T > 0.0)
+        for (int i = 0; i < nu; i++) {
+            gsl_vector_view ri = gsl_matrix_row(M, (size_t)i);
+            double nrm = gsl_blas_dnrm2(&ri.vector);
+            if (nrm > 0.0) {
+                gsl_vector_scale(&ri.vector, 1.0 / nrm);
+                gsl_vector_set(rhs, (size_t)i, gsl_vector_get(rhs, (size_t)i) / nrm);
+            }
+        }
     /* equilibrate columns: plant coefficients span many decades (57903 vs 1 for the two-mass arm) */
     for (int j = 0; j < nu; j++) {
         gsl_vector_view cj = gsl_matrix_column(M, (size_t)j);
@@ -193,7 +203,27 @@ int fa_pp_design_delta(const fa_rat *g, const fa_pp_form *form, const double com
                        fa_pp_result *out, char *err, size_t errlen)
 {
     if (!(T > 0.0) || !isfinite(T)) return fa_errf(err, errlen, "pole placement: the period must be > 0");
-    return fa__pp_design(g, form, poles, n_poles, T, out, err, errlen);
+    if (!g || !form || !out || !poles || n_poles < 1 || n_poles > FA_POLY_MAX)
+        return fa_errf(err, errlen, "pole placement: bad plant or controller form");
+    /* design in x = δ/ρ, ρ the geometric mean of the requested poles' moduli: the coefficients
+     * of a full-order loop then stay within a few decades instead of twenty */
+    double lr = 0.0;
+    int nr = 0;
+    for (int i = 0; i < n_poles; i++)
+        if (cabs(poles[i]) > 0.0 && isfinite(cabs(poles[i]))) { lr += log(cabs(poles[i])); nr++; }
+    double rho = nr ? exp(lr / nr) : 1.0;
+    fa_rat gx = {fa_poly_scale_arg(&g->num, rho), fa_poly_scale_arg(&g->den, rho)};
+    fa_pp_form fx = *form;
+    fx.den_fixed = fa_poly_scale_arg(&form->den_fixed, rho);
+    double complex px[FA_POLY_MAX];
+    for (int i = 0; i < n_poles; i++) px[i] = poles[i] / rho;
+    int rc = fa__pp_design(&gx, &fx, px, n_poles, T * rho, out, err, errlen);
+    /* back to δ: R(δ) = Rx(δ/ρ) */
+    out->R.num = fa_poly_scale_arg(&out->R.num, 1.0 / rho);
+    out->R.den = fa_poly_scale_arg(&out->R.den, 1.0 / rho);
+    out->charpoly = fa_poly_scale_arg(&out->charpoly, 1.0 / rho);
+    for (int i = 0; i < out->n_poles; i++) out->poles[i] *= rho;
+    return rc;
 }
 
 /* prod (1 - s/z_i) over the given zeros (all nonzero, conjugates included) */
