@@ -179,9 +179,9 @@ static const fa_key fa_keys[] = {
     {"scheme", "poles", KT_MATRIX, OFF(pp_poles), NULL, R_ANY, 0, INF, "rad/s",
      NULL, "pole_placement: closed-loop poles to place, one per matrix row `re im`. A row with im ≠ 0 is the pair "
            "re ± j im and counts as two poles, a row with im = 0 as one: `-3.79 7.375; -20 0` is three. As many as the form designs: pp_num_deg + 1 + pp_den_deg."},
-    {"scheme", "pp_num_deg", KT_INT, OFF(pp_num_deg), "1", R_GE, 0, 6, NULL,
+    {"scheme", "pp_num_deg", KT_INT, OFF(pp_num_deg), "1", R_GE, 0, 12, NULL,
      NULL, "pole_placement: degree of the numerator r0 + r1 s + … of R(s) (1 = PD, 2 with pp_integral = PID)."},
-    {"scheme", "pp_den_deg", KT_INT, OFF(pp_den_deg), "0", R_GE, 0, 6, NULL,
+    {"scheme", "pp_den_deg", KT_INT, OFF(pp_den_deg), "0", R_GE, 0, 12, NULL,
      NULL, "pole_placement: degree of the designed denominator 1 + d1 s + … (e.g. 1 for the §7.4.2 R1)."},
     {"scheme", "pp_integral", KT_BOOL, OFF(pp_integral), "false", R_ANY, 0, INF, NULL,
      NULL, "pole_placement: integral action (a fixed 1/s in R(s))."},

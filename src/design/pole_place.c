@@ -136,11 +136,18 @@ static int fa__pp_design(const fa_rat *g, const fa_pp_form *form, const double c
     int col = 0;
     for (int j = 0; j <= nn; j++, col++)
         for (int i = 0; i <= g->num.deg; i++) gsl_matrix_set(M, (size_t)(i + j), (size_t)col, g->num.c[i]);
-    for (int j = 1; j <= k; j++, col++)
+    /* the free denominator: 1 + d1 s + .. + dk s^k in s; monic d0 + .. + d_{k-1} δ^{k-1} + δ^k in
+     * δ, where the loop's natural controller may have a pole at δ = 0 (z = 1), which the
+     * constant normalisation cannot represent */
+    int monic = T > 0.0, j0 = monic ? 0 : 1, j1 = monic ? k - 1 : k;
+    for (int j = j0; j <= j1; j++, col++)
         for (int i = 0; i <= e.deg; i++) gsl_matrix_set(M, (size_t)(i + j), (size_t)col, e.c[i]);
     for (int j = 0; j <= dq; j++, col++)
         for (int i = 0; i <= D.deg; i++) gsl_matrix_set(M, (size_t)(i + j), (size_t)col, -D.c[i]);
-    for (int i = 0; i < nu; i++) gsl_vector_set(rhs, (size_t)i, i <= e.deg ? -e.c[i] : 0.0);
+    for (int i = 0; i < nu; i++) {
+        int ie = monic ? i - k : i;   /* the fixed term: e (constant 1) or e δ^k (monic) */
+        gsl_vector_set(rhs, (size_t)i, ie >= 0 && ie <= e.deg ? -e.c[ie] : 0.0);
+    }
     /* δ form: the rows (powers of δ) span many more decades with a full-order controller (a
      * δ^12 row against a δ^0 one): equilibrate them too (the solution does not change) */
     if (T > 0.0)
@@ -177,7 +184,11 @@ static int fa__pp_design(const fa_rat *g, const fa_pp_form *form, const double c
     for (int j = 0; j <= nn; j++) R.num.c[j] = gsl_vector_get(x, (size_t)j) * colscale[j];
     fa_poly df = fa_poly_const(1.0);
     df.deg = k;
-    for (int j = 1; j <= k; j++) df.c[j] = gsl_vector_get(x, (size_t)(nn + j)) * colscale[nn + j];
+    if (monic) {
+        for (int j = 0; j < k; j++) df.c[j] = gsl_vector_get(x, (size_t)(nn + 1 + j)) * colscale[nn + 1 + j];
+        df.c[k] = 1.0;
+    } else
+        for (int j = 1; j <= k; j++) df.c[j] = gsl_vector_get(x, (size_t)(nn + j)) * colscale[nn + j];
     fa_poly_trim(&R.num, 0.0);
     fa_poly_trim(&df, 0.0);
     R.den = fa_poly_mul(&form->den_fixed, &df);

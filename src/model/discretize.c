@@ -352,13 +352,9 @@ int fa_c2d_zoh_delta(const fa_rat *g, double T, int delay, fa_rat *out)
         }
         /* num(δ) = G0(δ) prod(δ - δ_i), degree < n, from its values on a circle (a DFT):
          * G0(δ) = C (δ I - (Φ - I)/T)^-1 Γ/T + D, Φ = e^{AT}, Γ the ZOH input column */
-        /* radius: the geometric mean of the pole moduli, leaving out poles at the origin */
-        double rad = 0.0, rmax = 0.0;
-        int nr = 0;
-        for (int i = 0; i < n; i++) rmax = fmax(rmax, cabs(r[i]));
-        for (int i = 0; i < n; i++)
-            if (cabs(r[i]) > 1e-6 * rmax) { rad += log(cabs(r[i])); nr++; }
-        rad = nr ? exp(rad / nr) : 1.0;
+        /* radius 1/T, the scale of the sampling zeros: each coefficient c_j r^j comes out with
+         * an error of eps |num(r)|, small against num(0) when the zeros lie near or beyond r */
+        double rad = 1.0 / T;
         double complex coef[FA_POLY_MAX];
         for (int j = 0; j < n; j++) coef[j] = 0.0;
         gsl_error_handler_t *old = gsl_set_error_handler_off();
