@@ -1396,7 +1396,7 @@ static void fa__range_text(const fa_key *k, char *buf, size_t len)
     if (k->lo_kind == R_GT) snprintf(lo, sizeof lo, "> %g", k->lo);
     if (k->lo_kind == R_GE) snprintf(lo, sizeof lo, "≥ %g", k->lo);
     if (isfinite(k->hi)) snprintf(hi, sizeof hi, "≤ %g", k->hi);
-    snprintf(buf, len, "%s%s%s", lo, (*lo && *hi) ? ", " : "", hi);
+    snprintf(buf, len, "%s%s%s%s%s", lo, (*lo && *hi) ? ", " : "", hi, k->enums ? ", or " : "", k->enums ? k->enums : "");
 }
 
 /* The walkthrough at the end of docs/config.md (tests/cli/run-cli-tests runs its config). */
