@@ -552,6 +552,11 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
     if (c->exp_kind != FA_EXP_TIP_TRAJECTORY)
         return fa_config_error_at(c, "experiment", "type", err, errlen,
                                   "analyze needs a tip-trajectory experiment (the outer loop and the free tip)");
+    if (c->scheme_type == FA_SCHEME_STANDARD)
+        return fa_config_error_at(c, "scheme", "type", err, errlen,
+                                  "analyze studies the nested loops (the inner break, M(z), §2.2 against a standard "
+                                  "loop and §7 among schemes 1-3); [scheme] type = standard has no inner loop: "
+                                  "`design` prints its loop model (eigenvalues, margins at the current)");
     fa__work *W = calloc(1, sizeof *W);
     fa__out_failed = 0;
     if (!W) return fa_errf(err, errlen, "analyze: out of memory");
