@@ -41,7 +41,7 @@ int fa_cli_run(int argc, char **argv)
     }
     {   /* a loop that does not suit the motor is worth a word before a long run */
         fa_inner_step_figures fig;
-        if (fa_config_inner_figures(cfg, cfg->inner_design_step, &fig) == 0 &&
+        if (cfg->scheme_type != FA_SCHEME_STANDARD && fa_config_inner_figures(cfg, cfg->inner_design_step, &fig) == 0 &&
             (fig.pole_radius >= 1.0 || fig.overshoot_pct > FA_INNER_WARN_OVERSHOOT_PCT))
             fprintf(stderr, "%s: warning: the inner loop %s (%.4g mrad step: overshoot %.3g %%); "
                     "[inner] design = paper or lead designs a(z), b(z) for this motor\n", cfg->path,

@@ -19,7 +19,7 @@ static const char *const configs[] = {"data/single_mass_scheme1.ini", "data/sing
                                       "data/single_mass_scheme2.ini", "data/two_mass_scheme1.ini",
                                       "data/two_mass_scheme2.ini", "data/two_mass_scheme3.ini", "data/two_mass_scheme1.ini",
                                       "data/two_mass_scheme1.ini", "data/two_mass_scheme3.ini", "data/two_mass_scheme2.ini",
-                                      "data/two_mass_scheme1.ini"};
+                                      "data/two_mass_scheme1.ini", "data/two_mass_scheme1.ini"};
 /* overrides per config (a disturbance, so δ1 is replayed too; a designed IIR inner loop) */
 static const char *const extra[] = {"", "", "", "--set experiment.motor_disturbance=0.01 --set experiment.motor_disturbance_time=0.6",
                                     "", "", "--set inner.design=lead",
@@ -30,7 +30,10 @@ static const char *const extra[] = {"", "", "", "--set experiment.motor_disturba
                                     /* the standard loop: R(z) gives the current, the inner block is direct */
                                     "--set scheme.type=standard --set scheme.controller=pole_placement --set "
                                     "'scheme.poles=-3.79 7.375|-8 20|-10 35|-20 0|-25 0|-30 0|-35 0|-40 0' --set "
-                                    "scheme.pp_num_deg=5 --set scheme.pp_den_deg=5"};
+                                    "scheme.pp_num_deg=5 --set scheme.pp_den_deg=5",
+                                    /* a ZVD-shaped step on both modes (the header's flexarm_trajectory shapes it) */
+                                    "--set scheme.feedforward=explicit --set scheme.ff_coeffs=1 --set trajectory.type=step "
+                                    "--set trajectory.shaper=zvd --set sim.duration=2"};
 
 START_TEST(test_emit_replay)
 {

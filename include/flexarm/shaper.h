@@ -16,6 +16,7 @@
 
 #include <math.h>
 
+#include "trajectory.h"
 #include "types.h"
 
 #define FLEXARM_SHAPER_MAX 27   /* 3 impulses per mode, 3 modes */
@@ -81,6 +82,26 @@ static inline int fa_shaper_convolve(const fa_shaper_coeffs *a, const fa_shaper_
 static inline fa_real fa_shaper_duration(const fa_shaper_coeffs *c)
 {
     return c->n > 0 ? c->t[c->n - 1] : FA_R(0.0);
+}
+
+/* The shaped trajectory at time t: sum_i A_i p(t - t_i), every derivative alike, from the raw
+ * trajectory `raw` (ctx its coefficients).  No shaper (n = 0): p(t) itself. */
+typedef fa_traj_sample (*fa_shaper_raw_fn)(const void *ctx, fa_real t);
+static inline fa_traj_sample fa_shaper_traj(const fa_shaper_coeffs *c, fa_shaper_raw_fn raw, const void *ctx, fa_real t)
+{
+    fa_traj_sample s, p;
+    int i;
+    if (c->n == 0) return raw(ctx, t);
+    s.pos = s.vel = s.acc = s.jerk = s.snap = FA_R(0.0);
+    for (i = 0; i < c->n; i++) {
+        p = raw(ctx, t - c->t[i]);
+        s.pos += c->amp[i] * p.pos;
+        s.vel += c->amp[i] * p.vel;
+        s.acc += c->amp[i] * p.acc;
+        s.jerk += c->amp[i] * p.jerk;
+        s.snap += c->amp[i] * p.snap;
+    }
+    return s;
 }
 
 /* Residual vibration of mode (omega, zeta) left by the shaper, relative to no shaper. */

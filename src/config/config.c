@@ -219,6 +219,16 @@ static const fa_key fa_keys[] = {
      "inner loop, delay and saturation included: the largest move whose peak deflection stays within max_deflection, "
      "default [beam] max_deflection, and whose commanded current stays within the current limit; see docs/model.md)."},
 
+    {"trajectory", "shaper", KT_ENUM, OFF(traj_shaper), "none", R_ANY, 0, INF, NULL, "none|zv|zvd|ei",
+     "Input shaper (Singer & Seering; include/flexarm/shaper.h) applied to the tip trajectory, designed from the arm's "
+     "modes (ω, ζ of g_n): zv, zvd or ei (5 % vibration allowed at the design frequency), convolved over the "
+     "shaped modes. The shaped move feeds the same outer and inner loops in place of the inverse-dynamics "
+     "feedforward, so it needs [scheme] feedforward = explicit (ff_coeffs = 1: the motor follows the shaped "
+     "reference) or none; the move lasts the shaper's duration longer."},
+    {"trajectory", "shaper_modes", KT_INT, OFF(traj_shaper_modes), "0", R_GE, 0, 6, NULL,
+     NULL, "shaper: how many of the arm's modes, lowest first, the shaper cancels; 0 = all (at most 3 for zvd and ei, "
+           "4 for zv: 27 impulses)."},
+
     {"experiment", "type", KT_ENUM, OFF(exp_kind), "tip_trajectory", R_ANY, 0, INF, NULL,
      "tip_trajectory|motor_step", "tip_trajectory: outer scheme follows [trajectory]; motor_step: inner loop alone, step in θmr (Figs. 5–15)."},
     {"experiment", "step_amplitude", KT_REAL, OFF(step_amplitude), "0.2", R_ANY, 0, INF, "rad",
@@ -1244,6 +1254,18 @@ static int fa__validate(fa_parse_ctx *p)
             return fa__fail(p, p->line, "missing required key 'acceleration' (or 'max_deflection') in [trajectory]"), -1;
         if (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC && !fa__given(c, "trajectory", "acc_dd") && !gd)
             return fa__fail(p, p->line, "missing required key 'acc_dd' (or 'max_deflection') in [trajectory] (type = quasi_parabolic)"), -1;
+    }
+    if (c->traj_shaper != 0) {
+        if (c->exp_kind != FA_EXP_TIP_TRAJECTORY)
+            return fa__fail_key(p, "trajectory", "shaper", "[trajectory] shaper shapes the tip trajectory; a motor_step "
+                                "experiment has none");
+        if (c->ff_kind != FA_FF_NONE && c->ff_kind != FA_FF_EXPLICIT)
+            return fa__fail_key(p, "trajectory", "shaper", "[trajectory] shaper replaces the inverse-dynamics feedforward: "
+                                "give [scheme] feedforward = explicit (ff_coeffs = 1: the motor follows the shaped "
+                                "reference) or none");
+        if (c->scheme_type == 3)
+            return fa__fail_key(p, "trajectory", "shaper", "[trajectory] shaper: scheme 3 takes its mass references from "
+                                "the designed feedforward; use scheme 1, 2 or standard");
     }
     fa__check_plausible(p);
     if (c->exp_kind == FA_EXP_MOTOR_STEP && c->step_time >= c->sim_duration)

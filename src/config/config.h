@@ -103,6 +103,8 @@ typedef struct {
     int traj_kind;
     double traj_start, traj_end, traj_t0, traj_acceleration, traj_max_deflection, traj_acc_dd;
     int traj_sizing;               /* fa_sizing_kind */
+    int traj_shaper;               /* fa_shaper_kind (flexarm/shaper.h) */
+    int traj_shaper_modes;         /* modes the shaper cancels, lowest first; 0 = all */
     /* [experiment] */
     int exp_kind;
     double step_amplitude, step_time;

@@ -128,11 +128,21 @@ static void fa__emit_trajectory(FILE *f, const fa_controllers *ctl)
         fprintf(f, "%s\n", k + 1 < sizeof segs / sizeof segs[0] ? "," : "");
     }
     fprintf(f, "};\n");
-    fprintf(f, "static inline fa_traj_sample flexarm_trajectory(fa_real t)\n{\n"
+    /* [trajectory] shaper: the move is the sum of the impulses' delayed copies (flexarm/shaper.h) */
+    const fa_shaper_coeffs *sh = &ctl->shaper;
+    fprintf(f, "/* input shaper on the move (%d impulses; 0: none) */\nstatic const fa_shaper_coeffs flexarm_shaper = {FLEXARM_F(n) %d, "
+               "FLEXARM_F(amp) ", sh->n, sh->n);
+    fa__real_array(f, sh->amp, sh->n > 0 ? sh->n : 1);
+    fprintf(f, ", FLEXARM_F(t) ");
+    fa__real_array(f, sh->t, sh->n > 0 ? sh->n : 1);
+    fprintf(f, "};\n");
+    fprintf(f, "static inline fa_traj_sample flexarm_trajectory_raw(const void *ctx, fa_real t)\n{\n    (void)ctx;\n"
                "#if FLEXARM_TRAJECTORY_KIND == 1\n    return fa_qparabola_eval(&flexarm_qparabola, t);\n"
                "#elif FLEXARM_TRAJECTORY_KIND == 2\n    fa_traj_sample s = {0, 0, 0, 0, 0};\n"
-               "    sFLEXARM_F(pos) t >= flexarm_parabola.t0 ? flexarm_parabola.p1 : flexarm_parabola.p0;\n    return s;\n"
-               "#else\n    return fa_parabola_eval(&flexarm_parabola, t);\n#endif\n}\n\n");
+               "    s.pos = t >= flexarm_parabola.t0 ? flexarm_parabola.p1 : flexarm_parabola.p0;\n    return s;\n"
+               "#else\n    return fa_parabola_eval(&flexarm_parabola, t);\n#endif\n}\n"
+               "static inline fa_traj_sample flexarm_trajectory(fa_real t)\n{\n"
+               "    return fa_shaper_traj(&flexarm_shaper, flexarm_trajectory_raw, 0, t);\n}\n\n");
 }
 
 int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, const fa_design *d, FILE *f)
@@ -172,7 +182,7 @@ int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, co
                "#ifndef FLEXARM_FF_MAX_STATE\n#define FLEXARM_FF_MAX_STATE %d\n#endif\n\n",
             maxsec, ctl->n_masses, maxev, maxst);
     fprintf(f, "#include \"flexarm/inner.h\"\n#include \"flexarm/outer.h\"\n#include \"flexarm/qparabola.h\"\n"
-               "#include \"flexarm/trajectory.h\"\n\n");
+               "#include \"flexarm/shaper.h\"\n#include \"flexarm/trajectory.h\"\n\n");
     fprintf(f, "#if FLEXARM_SOS_MAX < %d\n#error \"these coefficients need FLEXARM_SOS_MAX >= %d\"\n#endif\n", maxsec, maxsec);
     fprintf(f, "#if FLEXARM_FF_MAX_STATE < %d\n#error \"these coefficients need FLEXARM_FF_MAX_STATE >= %d\"\n#endif\n",
             maxst, maxst);

@@ -237,6 +237,14 @@ static void fa__write_context(FILE *f, const fa_config *c, const fa_controllers 
         fa__kv(f, "move_start_rad", c->traj_start, "rad");
         fa__kv(f, "move_end_rad", c->traj_end, "rad");
         fa__kv(f, "move_t0_s", c->traj_t0, "s, the move starts");
+        if (ctl->shaper.n > 0) {
+            static const char *const sk[] = {"none", "zv", "zvd", "ei"};
+            fprintf(f, "shaper = %s\nshaper_impulses = %d\n", sk[ctl->shaper_kind & 3], ctl->shaper.n);
+            fa__kv(f, "shaper_duration_s", (double)fa_shaper_duration(&ctl->shaper), "s, added to the move");
+            fprintf(f, "shaper_modes_rad_s =");
+            for (int k = 0; k < ctl->shaper_n_modes; k++) fprintf(f, " %.6g", ctl->shaper_omega[k]);
+            fprintf(f, "\n");
+        }
         if (isfinite(ctl->design_deflection))
             fa__kv(f, "design_deflection_rad", ctl->design_deflection, "rad, peak |theta_m - tip| the design predicts for the move");
     }
@@ -511,6 +519,7 @@ int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *
 }
 
 static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa_controllers *ctl);
+static int fa__build_shaper(const fa_config *c, const fa_design *d, fa_controllers *ctl, char *err, size_t errlen);
 
 int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
 {
@@ -530,7 +539,7 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
     if (!d) { snprintf(err, errlen, "error: out of memory"); return -1; }
     if (fa_config_design(c, arm, d, err, errlen)) { free(d); return -1; }
     if (fa_config_given(c, "trajectory", "acceleration")) ctl->acceleration = c->traj_acceleration;
-    else if (c->traj_end == c->traj_start) ctl->acceleration = 1.0;
+    else if (c->traj_end == c->traj_start || c->traj_kind == FA_TRAJ_STEP) ctl->acceleration = 1.0;   /* no parabola */
     else if (d->acc_max > 0) ctl->acceleration = d->acc_max;
     else {
         free(d);
@@ -560,8 +569,9 @@ int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *
         free(d);
         return fa_config_error_at(c, "trajectory", "end", err, errlen, "[trajectory] invalid move"), -1;
     }
+    if (fa__build_shaper(c, d, ctl, err, errlen)) { free(d); return -1; }
     ctl->design_deflection = NAN;
-    if (c->exp_kind == FA_EXP_TIP_TRAJECTORY && c->traj_end != c->traj_start) {
+    if (c->exp_kind == FA_EXP_TIP_TRAJECTORY && c->traj_end != c->traj_start && ctl->shaper.n == 0) {
         double dist = fabs(c->traj_end - c->traj_start);
         if (c->traj_kind == FA_TRAJ_QUASI_PARABOLIC)
             ctl->design_deflection = fa_design_qparabola_peak_deflection(d, dist, ctl->acceleration, ctl->acc_dd);
@@ -656,7 +666,7 @@ int fa_traj_kind_order(int kind)
                                            : FLEXARM_PARABOLA_ORDER;
 }
 
-int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, double *jump)
+static int fa__raw_breaks(const fa_controllers *ctl, double *t, double *jump)
 {
     fa_real tb[FLEXARM_QPARABOLA_MAX_BREAKS], jb[FLEXARM_QPARABOLA_MAX_BREAKS];
     int n;
@@ -672,11 +682,32 @@ int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, doubl
     return n;
 }
 
+int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, double *jump)
+{
+    double tr[FLEXARM_QPARABOLA_MAX_BREAKS], jr[FLEXARM_QPARABOLA_MAX_BREAKS];
+    int n = fa__raw_breaks(ctl, tr, jr), m = 0;
+    const fa_shaper_coeffs *sh = &ctl->shaper;
+    if (sh->n == 0) {
+        for (int b = 0; b < n; b++) { t[b] = tr[b]; jump[b] = jr[b]; }
+        return n;
+    }
+    /* every impulse delays a scaled copy of every breakpoint; kept in time order */
+    for (int i = 0; i < sh->n; i++)
+        for (int b = 0; b < n; b++) {
+            double tt = tr[b] + (double)sh->t[i], jj = (double)sh->amp[i] * jr[b];
+            int k = m++;
+            for (; k > 0 && t[k - 1] > tt; k--) { t[k] = t[k - 1]; jump[k] = jump[k - 1]; }
+            t[k] = tt;
+            jump[k] = jj;
+        }
+    return m;
+}
+
 /* The breakpoint taps of every trajectory-fed block for the configured move: the blocks
  * step at the outer period from t = 0 (fa_runner_outer_step). */
 static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa_controllers *ctl)
 {
-    double t[FLEXARM_QPARABOLA_MAX_BREAKS], jump[FLEXARM_QPARABOLA_MAX_BREAKS];
+    double t[FA_TRAJ_MAX_BREAKS], jump[FA_TRAJ_MAX_BREAKS];
     double T = ctl->outer_ratio * c->inner_period;
     int order = fa_traj_kind_order(ctl->traj_kind);
     int n = fa_controllers_trajectory_breaks(ctl, t, jump);
@@ -719,14 +750,16 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
         ctl->has_inner_ff = 1;
         o->inner_comp = ctl->inner_ff.sos;
         o->preview = ctl->inner_ff.preview;
-        double ts[FLEXARM_QPARABOLA_MAX_BREAKS];
+        double ts[FA_TRAJ_MAX_BREAKS];
         for (int b = 0; b < n; b++) {
             ts[b] = t[b] - o->preview;
             if (ts[b] < -1e-12) return -2;
             if (ts[b] < 0.0) ts[b] = 0.0;
         }
         if (fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, ts, jump)) return -1;
-    } else if (o->use_feedforward && fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, t, jump)) return -1;
+    } else if (o->use_feedforward && c->ff_kind != FA_FF_EXPLICIT &&   /* an explicit polynomial has no remainder */
+               fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, t, jump))
+        return -1;
     if (o->use_tip_filter && fa_feedforward_schedule(&o->tip_filter, &dff->tipref_rem, T, order, n, t, jump)) return -1;
     if (o->scheme == 3)
         for (int i = 0; i < ctl->n_masses; i++)
@@ -740,8 +773,9 @@ int fa_controllers_resize(const fa_config *c, const fa_design *dff, fa_controlle
     return c->exp_kind == FA_EXP_TIP_TRAJECTORY ? fa__schedule_feedforward(c, dff, ctl) : 0;
 }
 
-fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t)
+static fa_traj_sample fa__traj_raw(const void *ctx, fa_real t)
 {
+    const fa_controllers *ctl = ctx;
     if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) return fa_qparabola_eval(&ctl->qparabola, t);
     if (ctl->traj_kind == FA_TRAJ_STEP) {
         fa_traj_sample s;
@@ -752,9 +786,44 @@ fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t)
     return fa_parabola_eval(&ctl->parabola, t);
 }
 
+fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t)
+{
+    return fa_shaper_traj(&ctl->shaper, fa__traj_raw, ctl, (fa_real)t);
+}
+
 double fa_controllers_trajectory_duration(const fa_controllers *ctl)
 {
-    if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) return fa_qparabola_duration(&ctl->qparabola);
-    if (ctl->traj_kind == FA_TRAJ_STEP) return 0.0;
-    return fa_parabola_duration(&ctl->parabola);
+    double d = ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC ? fa_qparabola_duration(&ctl->qparabola)
+             : ctl->traj_kind == FA_TRAJ_STEP            ? 0.0
+                                                         : fa_parabola_duration(&ctl->parabola);
+    return d + fa_shaper_duration(&ctl->shaper);
+}
+
+/* The shaper of [trajectory] shaper from the design's modes (lowest first) */
+static int fa__build_shaper(const fa_config *c, const fa_design *d, fa_controllers *ctl, char *err, size_t errlen)
+{
+    memset(&ctl->shaper, 0, sizeof ctl->shaper);
+    ctl->shaper_kind = c->traj_shaper;
+    ctl->shaper_n_modes = 0;
+    if (c->traj_shaper == FA_SHAPER_NONE || c->exp_kind != FA_EXP_TIP_TRAJECTORY) return 0;
+    int nm = c->traj_shaper_modes > 0 && c->traj_shaper_modes < d->n_modes ? c->traj_shaper_modes : d->n_modes;
+    if (nm == 0)
+        return fa_config_error_at(c, "trajectory", "shaper", err, errlen, "[trajectory] shaper: the arm has no "
+                                  "oscillatory mode to cancel"), -1;
+    if (c->traj_shaper_modes > d->n_modes)
+        return fa_config_error_at(c, "trajectory", "shaper_modes", err, errlen, "[trajectory] shaper_modes = %d: the arm "
+                                  "has %d mode%s", c->traj_shaper_modes, d->n_modes, d->n_modes == 1 ? "" : "s"), -1;
+    for (int k = 0; k < nm; k++) {
+        fa_shaper_coeffs one, acc = ctl->shaper;
+        double zeta = d->zeta[k] > 0.0 ? d->zeta[k] : 0.0;   /* an undamped mode's ζ may round below 0 */
+        if (fa_shaper_design(&one, (fa_shaper_kind)c->traj_shaper, d->omega[k], zeta) != FA_OK ||
+            fa_shaper_convolve(&acc, &one, &ctl->shaper) != FA_OK)
+            return fa_config_error_at(c, "trajectory", k ? "shaper_modes" : "shaper", err, errlen,
+                                      "[trajectory] shaper: %d modes need more than %d impulses; set shaper_modes lower",
+                                      nm, FLEXARM_SHAPER_MAX), -1;
+        ctl->shaper_omega[k] = d->omega[k];
+        ctl->shaper_zeta[k] = zeta;
+    }
+    ctl->shaper_n_modes = nm;
+    return 0;
 }

@@ -19,6 +19,7 @@
 #include "flexarm/scheme2.h"
 #include "flexarm/state_feedback.h"
 #include "flexarm/qparabola.h"
+#include "flexarm/shaper.h"
 #include "flexarm/trajectory.h"
 #include "sim/sim.h"
 
@@ -38,6 +39,9 @@ typedef struct {
     double acceleration;             /* the move's acceleration [rad/s^2] (given or from max_deflection) */
     double design_deflection;        /* peak |θm − θn| the design predicts for the move [rad]; NAN: none */
     double acc_dd;                   /* quasi-parabola: bound on d^2(acc)/dt^2 [rad/s^4] */
+    fa_shaper_coeffs shaper;         /* [trajectory] shaper on the move (n = 0: none) */
+    int shaper_kind, shaper_n_modes;
+    double shaper_omega[FA_MAX_MASSES], shaper_zeta[FA_MAX_MASSES];   /* the modes it was designed for */
     int outer_ratio;                 /* outer period / inner period */
     int n_masses;
     double lambda[2 * FA_MAX_MASSES];
@@ -81,8 +85,10 @@ int fa_controllers_resize(const fa_config *cfg, const fa_design *dff, fa_control
 /* The piecewise-constant derivative of a trajectory kind (0 step, 2 parabola, 4 quasi-parabola). */
 int fa_traj_kind_order(int kind);
 /* The configured move's breakpoints: that derivative jumps by jump[b] at t[b] [s]; their
- * number (room for FLEXARM_QPARABOLA_MAX_BREAKS). */
+ * number (room for FA_TRAJ_MAX_BREAKS: the shaper multiplies them). */
+#define FA_TRAJ_MAX_BREAKS (FLEXARM_QPARABOLA_MAX_BREAKS * FLEXARM_SHAPER_MAX)
 int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, double *jump);
+/* (shaped by ctl->shaper: the sum of its impulses' delayed copies, flexarm/shaper.h) */
 fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t);
 double fa_controllers_trajectory_duration(const fa_controllers *ctl);
 
