@@ -112,8 +112,9 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, "    U(1) = %.9g, dU/dz⁻¹(1) = %.3g (eq. 54); ISE of (1 − U) P_p %.4g rad² s (uncompensated 1 − M: %.4g)\n",
                 fa_ztf_deriv_at_1(&q->U, 0), fa_ztf_deriv_at_1(&q->U, 1), q->ise, q->ise_uncompensated);
         if (q->i_max > 0.0)
-            fprintf(f, "    peak current of the linear inner loop on the move: %.4g A (bound %.4g A; uncompensated %.4g A)\n",
-                    q->i_peak, q->i_max, q->i_peak_uncompensated);
+            fprintf(f, "    current of the linear inner loop on the move: peak %.4g A, excess over %.4g A %.3g A² s "
+                       "(uncompensated: %.4g A, %.3g A² s)\n", q->i_peak, q->i_max, q->excess, q->i_peak_uncompensated,
+                    q->excess_uncompensated);
         print_sos(f, "  C(z) = z^D M⁻¹ Π f [rad/rad]", &ctl->outer.inner_comp);
     }
     if (ctl->outer.use_tip_filter) {

@@ -67,7 +67,7 @@ START_TEST(paper_single_mass)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1};
+    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL};
     fa_inner_ff o;
     char err[256];
     ck_assert_msg(fa_inner_ff_design(&pr, &o, err, sizeof err) == 0, "%s", err);
@@ -126,7 +126,7 @@ START_TEST(ise_against_brent)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1};
+    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL};
     fa_inner_ff o;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&pr, &o, err, sizeof err), 0);
@@ -152,6 +152,39 @@ START_TEST(ise_against_brent)
     gsl_min_fminimizer_free(s);
     ck_assert_msg(qb == 0.0, "one real pole: optimum at q = %g", qb);
     ck_assert_msg(o.ise <= best * (1.0 + 1e-9), "design ISE %g > independent %g", o.ise, best);
+}
+END_TEST
+
+/* the loop-ISE path: a "loop" that is M alone (θn = θm, g_n = 1, x = p) gives the open-loop
+ * cost through the compensator, so the same f as the closed form */
+typedef struct { const fa_ztf *M; const double *p; } mloop;
+static double mloop_ise(void *v, const double *u, int n)
+{
+    const mloop *m = v;
+    double y[NP], s = 0.0;
+    fa_ztf_filter(m->M, u, y, n);
+    for (int k = 0; k < n; k++) s += (m->p[k] - m->p[0] - y[k]) * (m->p[k] - m->p[0] - y[k]);
+    return 0.003 * s;
+}
+
+START_TEST(loop_ise_path)
+{
+    fa_ztf M;
+    paper_M(&M);
+    double p[NP];
+    parabola(0.003, p, NP);
+    mloop ml = {&M, p};
+    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL};
+    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, mloop_ise, &ml};
+    fa_inner_ff oa, ob;
+    char err[256];
+    ck_assert_int_eq(fa_inner_ff_design(&a, &oa, err, sizeof err), 0);
+    ck_assert_msg(fa_inner_ff_design(&b, &ob, err, sizeof err) == 0, "%s", err);
+    ck_assert_msg(fabs(ob.ise - oa.ise) <= 1e-6 * oa.ise + 1e-15, "ISE %g vs %g", ob.ise, oa.ise);
+    ck_assert_msg(fabs(ob.ise_uncompensated - oa.ise_uncompensated) <= 1e-9 * oa.ise_uncompensated, "uncompensated %g vs %g",
+                  ob.ise_uncompensated, oa.ise_uncompensated);
+    ck_assert_int_eq(ob.f.a.deg, oa.f.a.deg);
+    for (int j = 0; j <= oa.f.b.deg; j++) ck_assert(fabs(ob.f.b.c[j] - oa.f.b.c[j]) < 1e-6);
 }
 END_TEST
 
@@ -200,7 +233,7 @@ START_TEST(random_loops)
         if (!stable) continue;
         double p[NP];
         parabola(T * ratio, p, NP);
-        fa_inner_ff_problem pr = {&M, T, ratio, p, NULL, NP, NULL, NULL, 0.0, -1};
+        fa_inner_ff_problem pr = {&M, T, ratio, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL};
         fa_inner_ff o;
         char err[256];
         ck_assert_msg(fa_inner_ff_design(&pr, &o, err, sizeof err) == 0, "trial %d: %s", trial, err);
@@ -230,6 +263,7 @@ int main(void)
     tcase_add_test(tc, paper_single_mass);
     tcase_add_test(tc, ise_against_brent);
     tcase_add_test(tc, lifted_M);
+    tcase_add_test(tc, loop_ise_path);
     tcase_add_test(tc, random_loops);
     suite_add_tcase(su, tc);
     SRunner *sr = srunner_create(su);

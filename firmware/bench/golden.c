@@ -51,8 +51,9 @@ int main(void)
         theta_mr = t >= FLEXARM_STEP_TIME ? FLEXARM_STEP_AMPLITUDE : FA_R(0.0);
 #else
         if (k % FLEXARM_OUTER_RATIO == 0) {
+            fa_traj_sample pa = flexarm_trajectory(t + FLEXARM_FF_PREVIEW);   /* 0 unless inner_aware */
             p = flexarm_trajectory(t);
-            theta_mr = fa_outer_step(&flexarm_outer, &os, &p, th);
+            theta_mr = fa_outer_step_ahead(&flexarm_outer, &os, &p, &pa, th);
         }
 #endif
         i = fa_inner_loop_step(&flexarm_inner, &in, theta_mr, thm, th);

@@ -100,12 +100,23 @@ int fa_ztf_lift_hold(const fa_ztf *M, int r, fa_ztf *out)
         memcpy(Ar, T, (size_t)(n * n) * sizeof *Ar);
     }
     (void)v;
+    (void)Ab;
+    int rc = fa_ss_to_ztf(n, Ar, Br, C, Dd, out);
+    free(A);
+    return rc;
+}
+
+int fa_ss_to_ztf(int n, const double *Ar, const double *Br, const double *C, double Dd, fa_ztf *out)
+{
+    if (n < 1 || n > FA_POLY_MAX) return -1;
+    double *Ab = malloc((size_t)(n * n) * sizeof *Ab);
+    if (!Ab) return -1;
     /* G = C (zI - Ar)^-1 Br + D = [det(zI - Ar + Br C) - det(zI - Ar)] / det(zI - Ar) + D */
     for (int i = 0; i < n; i++)
         for (int j = 0; j < n; j++) Ab[i * n + j] = Ar[i * n + j] - Br[i] * C[j];
     fa_poly p0, p1;
     int rc = fa__charpoly(Ar, n, &p0) == 0 && fa__charpoly(Ab, n, &p1) == 0 ? 0 : -1;
-    free(A);
+    free(Ab);
     if (rc) return -1;
     fa_poly num = fa_poly_sub(&p1, &p0);
     fa_poly dp = fa_poly_scale(&p0, Dd);
@@ -138,10 +149,20 @@ typedef struct {
     const fa_inner_ff *o;      /* M at the outer period, ρ, σ, β0 for C */
     double ise_ref;            /* the penalty's scale */
     double i_max;              /* the current bound [A]; 0: none */
+    double excess_ref, excess_scale;   /* the uncompensated saturation excess [A^2 s], its scale */
 } fa__fctx;
+
+/* peak |i| and, with i_max > 0, the saturation excess sum max(0, |i| - i_max)^2 T_inner */
+static double fa__current(const fa_inner_ff_problem *pr, const fa_ztf *comp, int D, double i_max, double *excess);
 
 double fa_inner_ff_peak_current(const fa_inner_ff_problem *pr, const fa_ztf *comp, int D)
 {
+    return fa__current(pr, comp, D, 0.0, NULL);
+}
+
+static double fa__current(const fa_inner_ff_problem *pr, const fa_ztf *comp, int D, double i_max, double *excess)
+{
+    if (excess) *excess = 0.0;
     int r = pr->ratio, n = pr->n, ni = n * r;
     if (!pr->x || !pr->a || !pr->b || n < 1) return 0.0;
     double *w = calloc(4 * (size_t)ni + (size_t)n, sizeof *w);
@@ -160,13 +181,33 @@ double fa_inner_ff_peak_current(const fa_inner_ff_problem *pr, const fa_ztf *com
     fa_ztf_filter(pr->b, thm, e, ni);
     for (int j = 0; j < ni; j++) e[j] = mr[j] - e[j];
     fa_ztf_filter(pr->a, e, cur, ni);
-    double peak = 0.0;
-    for (int j = 0; j < ni; j++) peak = fmax(peak, fabs(cur[j]));
+    double peak = 0.0, ex = 0.0;
+    for (int j = 0; j < ni; j++) {
+        peak = fmax(peak, fabs(cur[j]));
+        if (i_max > 0.0 && fabs(cur[j]) > i_max) ex += (fabs(cur[j]) - i_max) * (fabs(cur[j]) - i_max) * pr->T_inner;
+    }
+    if (excess) *excess = ex;
     free(w);
     return peak;
 }
 
 static void fa__comp_ztf(const fa_inner_ff *o, const fa_ztf *f, fa_ztf *comp);
+
+/* the ISE through the caller's loop model for u = C x(k + D) */
+static double fa__loop_cost(const fa__fctx *x, const fa_ztf *f)
+{
+    const fa_inner_ff_problem *pr = x->pr;
+    int n = pr->n, D = x->o->D;
+    fa_ztf comp;
+    fa__comp_ztf(x->o, f, &comp);
+    double *w = malloc(2 * (size_t)n * sizeof *w);
+    if (!w) return INFINITY;
+    for (int k = 0; k < n; k++) w[k] = pr->x[k + D < n ? k + D : n - 1] - pr->x[0];
+    fa_ztf_filter(&comp, w, w + n, n);
+    double v = pr->loop_ise(pr->loop_ctx, w + n, n);
+    free(w);
+    return v;
+}
 
 /* f from the denominator coefficients d[0..m-1] (f_d = 1 + d1 w + ...): b0, b1 by eq. 54 */
 static void fa__f_from(const fa__fctx *x, const double *dcoef, fa_ztf *f)
@@ -218,16 +259,19 @@ static double fa__cost(const gsl_vector *v, void *params)
     fa_ztf f, U;
     fa__f_from(x, dc, &f);
     U = fa_ztf_mul(x->rho_factor, &f);
-    double base = fa_inner_ff_ise(&U, x->p, x->n, x->T);
     double viol = fa__violation(&f);
-    if (viol > 0.0) return 1e6 * (1.0 + base) * (1.0 + viol) + 1e6 * viol;
+    if (viol > 0.0) return 1e6 * (1.0 + viol) * (1.0 + viol);
+    double base = x->pr->loop_ise ? fa__loop_cost(x, &f) : fa_inner_ff_ise(&U, x->p, x->n, x->T);
+    if (!isfinite(base)) return 1e300;   /* an unstable loop model diverges: the simplex needs a finite value */
     if (x->i_max > 0.0 && x->pr->x) {
         fa_ztf comp;
+        double e;
         fa__comp_ztf(x->o, &f, &comp);
-        double ex = fa_inner_ff_peak_current(x->pr, &comp, x->o->D) / x->i_max - 1.0;
+        (void)fa__current(x->pr, &comp, x->o->D, x->i_max, &e);
+        double ex = (e - x->excess_ref) / x->excess_scale;
         if (ex > 0.0) base += x->ise_ref * 1e3 * ex * ex;
     }
-    return base;
+    return isfinite(base) ? base : 1e300;
 }
 
 static void fa__comp_ztf(const fa_inner_ff *o, const fa_ztf *f, fa_ztf *comp)
@@ -294,14 +338,17 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     o->n_sigma = nsig;
     for (int j = 0; j < nsig; j++) o->sigma[j] = sig[j];
     o->c_gain = beta0 * creal(g);
-    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T, pr, o, 0.0, 0.0};
+    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T, pr, o, 0.0, 0.0, 0.0, 1.0};
     /* the penalty's scale: the uncompensated ISE (1 % excess current costs 0.1 of it) */
     x.ise_ref = fmax(fa_inner_ff_ise(&o->Mr, p, n, o->T), 1e-30);
+    if (pr->loop_ise && !pr->x) return fa_errf(err, errlen, "inner-loop feedforward: the loop's ISE needs x");
     /* the bound: the available current, or what the uncompensated feedforward already asks
      * when that is more (the correction must not saturate the amplifier more than it) */
-    o->i_peak_uncompensated = fa_inner_ff_peak_current(pr, NULL, 0);
-    o->i_max = pr->i_max > 0.0 ? fmax(pr->i_max, o->i_peak_uncompensated) : 0.0;
+    o->i_max = pr->i_max;
     x.i_max = o->i_max;
+    o->i_peak_uncompensated = fa__current(pr, NULL, 0, o->i_max, &o->excess_uncompensated);
+    x.excess_ref = o->excess_uncompensated;
+    x.excess_scale = fmax(o->excess_uncompensated, 0.01 * o->i_max * o->i_max * pr->T_inner);
     double best[8] = {0};
     if (x.m > 0) {
         const gsl_multimin_fminimizer_type *ty = gsl_multimin_fminimizer_nmsimplex2;
@@ -314,9 +361,10 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
             return fa_errf(err, errlen, "inner-loop feedforward: out of memory");
         }
         gsl_multimin_function fn = {fa__cost, (size_t)x.m, &x};
+        gsl_error_handler_t *old_handler = gsl_set_error_handler_off();
         double bestc = INFINITY;
-        /* starts: all poles at 0, and a real pole at 0.3, 0.6, 0.9 (the rest at 0) */
-        const double starts[] = {0.0, -0.3, -0.6, -0.9};
+        /* starts: all poles at 0, and a real pole at 0.6 and 0.9 (the rest at 0) */
+        const double starts[] = {0.0, -0.6, -0.9};
         for (size_t k = 0; k < sizeof starts / sizeof starts[0]; k++) {
             for (int j = 0; j < x.m; j++) gsl_vector_set(v, (size_t)j, j == 0 ? starts[k] : 0.0);
             gsl_vector_set_all(st, 0.1);
@@ -326,13 +374,14 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
                 status = gsl_multimin_fminimizer_iterate(s);
                 if (status) break;
                 status = gsl_multimin_test_size(gsl_multimin_fminimizer_size(s), 1e-10);
-            } while (status == GSL_CONTINUE && ++it < 4000);
+            } while (status == GSL_CONTINUE && ++it < 600);
             o->minimiser_iter += it;
             if (s->fval < bestc) {
                 bestc = s->fval;
                 for (int j = 0; j < x.m; j++) best[j] = gsl_vector_get(s->x, (size_t)j);
             }
         }
+        gsl_set_error_handler(old_handler);
         gsl_multimin_fminimizer_free(s);
         gsl_vector_free(v);
         gsl_vector_free(st);
@@ -346,9 +395,18 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     o->U = fa_ztf_mul(&o->rho_factor, &o->f);
     o->ise = fa_inner_ff_ise(&o->U, p, n, o->T);
     o->ise_uncompensated = fa_inner_ff_ise(&o->Mr, p, n, o->T);
+    if (pr->loop_ise && pr->x) {   /* through the loop: with the correction, and with u = x(k) */
+        o->ise = fa__loop_cost(&x, &o->f);
+        double *w = malloc((size_t)n * sizeof *w);
+        if (w) {
+            for (int k = 0; k < n; k++) w[k] = pr->x[k] - pr->x[0];
+            o->ise_uncompensated = pr->loop_ise(pr->loop_ctx, w, n);
+            free(w);
+        }
+    }
     /* C = A(w) fn(w) / (β0 Π(1 - ρ) Π(1 - σ w) f_d(w)) */
     fa__comp_ztf(o, &o->f, &o->comp);
-    o->i_peak = fa_inner_ff_peak_current(pr, &o->comp, o->D);
+    o->i_peak = fa__current(pr, &o->comp, o->D, o->i_max, &o->excess);
     /* factored form for the sections: zeros = poles of M and the zero of f_n, poles = σ and f's */
     {
         double complex zz[FA_POLY_MAX + 2], pp[FA_POLY_MAX + 2];

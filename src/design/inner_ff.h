@@ -25,8 +25,8 @@
  * the oscillating inverse the ρ factor avoids) and inside |z| <= 0.99 (GSL nmsimplex2).
  * The paper's other physical limit (§5.2.2.2) enters too: inverting M asks for current
  * impulses at every jump of the move's top derivative, so when a current bound is given the
- * peak current of the linear inner loop a(z) (θmr - b(z) θm) on the move is kept within it
- * (a penalty on the excess; when no admissible f keeps it, the excess is made least).
+ * current of the linear inner loop a(z) (θmr - b(z) θm) on the move may exceed it no more
+ * than the uncompensated feedforward's does (the excess sum (|i| - i_max)^2 T, a penalty).
  *
  * With a multirate loop (outer period = r inner periods) M is taken at the outer period
  * with θmr held over it (the lifted state-space model), so D counts outer periods.
@@ -62,7 +62,8 @@ typedef struct {
     double ise;                /* ISE [rad^2 s] of (1 - U) P_p on the design move */
     double ise_uncompensated;  /* the same with θmr = x(k) (no correction, no preview): 1 - M */
     double i_peak, i_peak_uncompensated;   /* peak current of the linear loop [A] (x given) */
-    double i_max;
+    double i_max;                          /* the bound [A]; 0: none */
+    double excess, excess_uncompensated;   /* sum of (|i| - i_max)^2 T over the move [A^2 s] */
     int minimiser_iter;
 } fa_inner_ff;
 
@@ -76,6 +77,11 @@ typedef struct {
     const fa_ztf *a, *b;       /* inner a(z), b(z) at T_inner (the current) */
     double i_max;              /* current available to a(z) e [A]; 0: no bound */
     int fd_order;              /* < 0: eq. 56 */
+    /* the tracking error's ISE for a feedforward u = C x(k + D) (n samples at the outer period,
+     * from rest), e.g. through the whole closed loop (eq. 41); NULL: (1 - U) p, the
+     * feedforward alone with M as given */
+    double (*loop_ise)(void *ctx, const double *u, int n);
+    void *loop_ctx;
 } fa_inner_ff_problem;
 
 /* 0, or -1 with a message. */
@@ -94,5 +100,8 @@ double fa_ztf_deriv_at_1(const fa_ztf *g, int k);
 /* M at the period r T with the input held over it (exact lifting of a state-space
  * realisation).  0 or -1. */
 int fa_ztf_lift_hold(const fa_ztf *M, int r, fa_ztf *out);
+
+/* The transfer function of x+ = A x + B u, y = C x + D u (n states, row-major A). 0 or -1. */
+int fa_ss_to_ztf(int n, const double *A, const double *B, const double *C, double D, fa_ztf *out);
 
 #endif

@@ -12,6 +12,7 @@
 #include "design/design.h"
 #include "model/discretize.h"
 #include "design/schemes.h"
+#include "analysis/loop_model.h"
 
 void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o)
 {
@@ -703,6 +704,35 @@ int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, doubl
     return m;
 }
 
+/* The tracking error's ISE for an inner-loop correction u (added to θmr like δ1) with the
+ * reference θnr, through the closed loop's linear model; both from rest. */
+typedef struct {
+    fa_loop_ss *ss;
+    const double *thnr;
+    int n;
+    int minus_ref;             /* scheme 2: θmr = θn + (ĝ_n P_p - θnr) + C R2 (θnr - θn) */
+} fa__ia_ctx;
+
+static double fa__ia_loop_ise(void *ctx, const double *u, int n)
+{
+    const fa__ia_ctx *q = ctx;
+    const fa_loop_ss *ss = q->ss;
+    int nz = ss->nz, nu = ss->nu;
+    double z[FA_LOOP_MAX_STATE] = {0}, zn[FA_LOOP_MAX_STATE], ise = 0.0;
+    for (int k = 0; k < n && k < q->n; k++) {
+        double r = q->thnr[k] - q->thnr[0], tip = 0.0;
+        for (int i = 0; i < nz; i++) tip += ss->C[FA_LOUT_TIP * nz + i] * z[i];
+        ise += (r - tip) * (r - tip);
+        for (int i = 0; i < nz; i++) {
+            double a = ss->B[i * nu + FA_LIN_REF] * r + ss->B[i * nu + FA_LIN_MOTOR_DIST] * (u[k] - (q->minus_ref ? r : 0.0));
+            for (int j = 0; j < nz; j++) a += ss->A[i * nz + j] * z[j];
+            zn[i] = a;
+        }
+        memcpy(z, zn, (size_t)nz * sizeof *z);
+    }
+    return ise * ss->T;
+}
+
 /* The breakpoint taps of every trajectory-fed block for the configured move: the blocks
  * step at the outer period from t = 0 (fa_runner_outer_step). */
 static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa_controllers *ctl)
@@ -743,8 +773,22 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
         /* the current a(z) e may use: the limit less the Coulomb compensation added on top */
         double i_av = fmin(c->inner_current_limit, c->motor_current_limit) -
                       fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg);
-        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1};
+        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1, NULL, NULL};
+        /* the ISE through the whole linear loop as it runs (eq. 41: the feedback, the real inner
+         * loop with its coupling and decoupling, the periods): the correction enters as δ1 */
+        fa__ia_ctx lc = {NULL, pm, ns, o->scheme2_ff_minus_ref};
+        fa_arm arm;
+        fa_config_arm(c, &arm);
+        /* scheme 3's model takes the rigid shape as every mass's reference, not Υ θnr: there
+         * the feedforward's own error (1 - U) θnr is the cost */
+        lc.ss = o->scheme != 3 ? malloc(sizeof *lc.ss) : NULL;
+        char e2[256];
+        if (lc.ss && fa_loop_model_closed_io(c, &arm, ctl, 0, lc.ss, e2, sizeof e2) == 0) {
+            pr.loop_ise = fa__ia_loop_ise;
+            pr.loop_ctx = &lc;
+        }
         int st = fa_inner_ff_design(&pr, &ctl->inner_ff, ctl->inner_ff_note, sizeof ctl->inner_ff_note);
+        free(lc.ss);
         free(pm);
         if (st != 0) return -3;
         ctl->has_inner_ff = 1;
