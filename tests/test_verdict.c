@@ -37,6 +37,52 @@ static fa_verdict synthetic(const fa_config *c, double t_arr, double amp, double
     return v;
 }
 
+/* The summary's modal split of the residual (fa_metrics): after the move arrives, the tip
+ * is end + c + A1 sin(ω1 τ + 0.3) + A2 cos(ω2 τ) at the two-mass arm's natural frequencies
+ * (6.014, 40.01 rad/s); the fit returns A1 and A2 and no misfit.  Also with one mode only. */
+static void residual_split(double A1, double A2, fa_metrics *m)
+{
+    fa_config c;
+    fa_metrics_acc *a = malloc(sizeof *a);
+    fa_test_load(&c, FA_TEST_DATA("two_mass_scheme1.ini"), NULL, 0);
+    ck_assert(a != NULL);
+    fa_metrics_init(a, &c);
+    ck_assert_int_eq(a->n_modes, 2);
+    ck_assert_msg(fabs(a->modal_omega[0] - 6.014029) < 1e-4 && fabs(a->modal_omega[1] - 40.011656) < 1e-4, "ω %g %g",
+                  a->modal_omega[0], a->modal_omega[1]);
+    long steps = (long)floor(c.sim_duration / c.inner_period + 0.5);
+    double t_arr = 0.43;
+    for (long k = 0; k < steps; k++) {
+        fa_trace_row r;
+        memset(&r, 0, sizeof r);
+        r.t = k * c.inner_period;
+        double tau = r.t - t_arr;
+        r.theta_ref = tau < 0 ? c.traj_start + (c.traj_end - c.traj_start) * fmax(0.0, r.t - c.traj_t0) / (t_arr - c.traj_t0)
+                              : c.traj_end;
+        double tip = tau < 0 ? r.theta_ref
+                             : c.traj_end + 1e-3 + A1 * sin(a->modal_omega[0] * tau + 0.3) + A2 * cos(a->modal_omega[1] * tau);
+        r.theta_nr = r.theta_ref;
+        r.theta[0] = r.theta[1] = r.theta_m = tip;
+        fa_metrics_add(a, &r, 2);
+    }
+    fa_metrics_finish(a, m);
+    free(a);
+}
+
+START_TEST(test_residual_modes)
+{
+    fa_metrics m;
+    residual_split(0.004, 0.002, &m);   /* 2 % and 1 % of the 0.2 rad move */
+    ck_assert_int_eq(m.n_modes, 2);
+    ck_assert_msg(fabs(m.tip_residual_mode_pct[0] - 2.0) < 1e-6 && fabs(m.tip_residual_mode_pct[1] - 1.0) < 1e-6,
+                  "modes %g %% %g %%", m.tip_residual_mode_pct[0], m.tip_residual_mode_pct[1]);
+    ck_assert_msg(m.tip_residual_fit_pct < 1e-6, "misfit %g %%", m.tip_residual_fit_pct);
+    residual_split(0.0, 0.005, &m);
+    ck_assert_msg(m.tip_residual_mode_pct[0] < 1e-6 && fabs(m.tip_residual_mode_pct[1] - 2.5) < 1e-6, "modes %g %% %g %%",
+                  m.tip_residual_mode_pct[0], m.tip_residual_mode_pct[1]);
+}
+END_TEST
+
 START_TEST(test_rules_synthetic)
 {
     fa_config c;
@@ -390,6 +436,7 @@ int main(void)
     Suite *s = suite_create("verdict");
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 120);
+    tcase_add_test(tc, test_residual_modes);
     tcase_add_test(tc, test_rules_synthetic);
     tcase_add_test(tc, test_run_unstable);
     tcase_add_test(tc, test_run_limit_and_saturated);

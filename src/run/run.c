@@ -3,6 +3,9 @@
 #include "run/run.h"
 
 #include <errno.h>
+#include <gsl/gsl_eigen.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_linalg.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -109,9 +112,121 @@ void fa_trace_write(FILE *f, const fa_trace_row *r, int n)
 
 /* ---------- metrics (incremental: no history needed, usable in a real-time loop) ---------- */
 
+/* The natural frequencies of the beam, sqrt(-eig(M^-1 A)) ascending; their number (0 when
+ * the eigenproblem fails or a mode is not oscillatory). */
+static int fa__modal_omega(const fa_config *c, double *omega)
+{
+    fa_arm arm;
+    fa_config_arm(c, &arm);
+    const fa_beam *b = &arm.beam;
+    int n = b->n, ok = 0, sg;
+    if (n < 1 || n > FA_MAX_MASSES) return 0;
+    gsl_matrix *Mm = gsl_matrix_alloc((size_t)n, (size_t)n), *K = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_matrix *Ri = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_permutation *perm = gsl_permutation_alloc((size_t)n);
+    gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)n);
+    gsl_eigen_nonsymm_workspace *ws = gsl_eigen_nonsymm_alloc((size_t)n);
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    if (Mm && K && Ri && perm && ev && ws) {
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) gsl_matrix_set(Mm, (size_t)i, (size_t)j, b->M[i][j]);
+        if (gsl_linalg_LU_decomp(Mm, perm, &sg) == 0 && gsl_linalg_LU_invert(Mm, perm, Ri) == 0) {
+            for (int i = 0; i < n; i++)
+                for (int j = 0; j < n; j++) {
+                    double v = 0.0;
+                    for (int k = 0; k < n; k++) v += gsl_matrix_get(Ri, (size_t)i, (size_t)k) * b->A[k][j];
+                    gsl_matrix_set(K, (size_t)i, (size_t)j, v);
+                }
+            if (gsl_eigen_nonsymm(K, ev, ws) == 0) {
+                ok = 1;
+                for (int i = 0; i < n; i++) {
+                    double lr = GSL_REAL(gsl_vector_complex_get(ev, (size_t)i));
+                    if (!(lr < 0.0)) ok = 0;
+                    omega[i] = sqrt(fabs(lr));
+                }
+                for (int i = 1; i < n; i++)
+                    for (int j = i; j > 0 && omega[j] < omega[j - 1]; j--) {
+                        double t = omega[j]; omega[j] = omega[j - 1]; omega[j - 1] = t;
+                    }
+            }
+        }
+    }
+    gsl_set_error_handler(old);
+    if (Mm) gsl_matrix_free(Mm);
+    if (K) gsl_matrix_free(K);
+    if (Ri) gsl_matrix_free(Ri);
+    if (perm) gsl_permutation_free(perm);
+    if (ev) gsl_vector_complex_free(ev);
+    if (ws) gsl_eigen_nonsymm_free(ws);
+    return ok ? n : 0;
+}
+
+/* The modal split of the residual (fa_metrics): least squares over the kept samples. */
+static void fa__residual_fit(const fa_metrics_acc *a, fa_metrics *m)
+{
+    int nm = a->n_modes, np = 1 + 2 * nm;
+    double dt = a->T * (double)a->res_stride;
+    m->n_modes = nm;
+    for (int k = 0; k < nm; k++) m->tip_residual_omega[k] = a->modal_omega[k];
+    m->tip_residual_fit_pct = -1.0;
+    for (int k = 0; k < nm; k++) m->tip_residual_mode_pct[k] = -1.0;
+    if (nm == 0 || a->n_res < 4 * np) return;
+    gsl_matrix *X = gsl_matrix_alloc((size_t)a->n_res, (size_t)np), *V = gsl_matrix_alloc((size_t)np, (size_t)np);
+    gsl_vector *y = gsl_vector_alloc((size_t)a->n_res), *c = gsl_vector_alloc((size_t)np), *S = gsl_vector_alloc((size_t)np);
+    gsl_vector *work = gsl_vector_alloc((size_t)np);
+    if (X && V && y && c && S && work) {
+        for (long i = 0; i < a->n_res; i++) {
+            double tau = (double)i * dt;
+            gsl_matrix_set(X, (size_t)i, 0, 1.0);
+            for (int k = 0; k < nm; k++) {
+                gsl_matrix_set(X, (size_t)i, (size_t)(1 + 2 * k), cos(a->modal_omega[k] * tau));
+                gsl_matrix_set(X, (size_t)i, (size_t)(2 + 2 * k), sin(a->modal_omega[k] * tau));
+            }
+            gsl_vector_set(y, (size_t)i, a->res_v[i]);
+        }
+        gsl_matrix *U = gsl_matrix_alloc((size_t)a->n_res, (size_t)np);
+        if (U) {
+            gsl_matrix_memcpy(U, X);
+            gsl_error_handler_t *old = gsl_set_error_handler_off();
+            if (gsl_linalg_SV_decomp(U, V, S, work) == 0) {
+                /* drop directions within 1e-10 of the largest (modes too close to tell apart) */
+                double smax = gsl_vector_get(S, 0);
+                for (int j = 0; j < np; j++)
+                    if (gsl_vector_get(S, (size_t)j) < 1e-10 * smax) gsl_vector_set(S, (size_t)j, 0.0);
+                if (gsl_linalg_SV_solve(U, V, S, y, c) == 0) {
+                    double misfit = 0.0;
+                    for (int k = 0; k < nm; k++) m->tip_residual_mode_pct[k] = 0.0;
+                    for (long i = 0; i < a->n_res; i++) {
+                        double tau = (double)i * dt, fit = gsl_vector_get(c, 0);
+                        for (int k = 0; k < nm; k++) {
+                            double ac = gsl_vector_get(c, (size_t)(1 + 2 * k)), as = gsl_vector_get(c, (size_t)(2 + 2 * k));
+                            double env = 100.0 * hypot(ac, as) / a->scale;
+                            if (env > m->tip_residual_mode_pct[k]) m->tip_residual_mode_pct[k] = env;
+                            fit += ac * cos(a->modal_omega[k] * tau) + as * sin(a->modal_omega[k] * tau);
+                        }
+                        misfit = fmax(misfit, fabs(a->res_v[i] - fit));
+                    }
+                    m->tip_residual_fit_pct = 100.0 * misfit / a->scale;
+                }
+            }
+            gsl_set_error_handler(old);
+            gsl_matrix_free(U);
+        }
+    }
+    if (X) gsl_matrix_free(X);
+    if (V) gsl_matrix_free(V);
+    if (y) gsl_vector_free(y);
+    if (c) gsl_vector_free(c);
+    if (S) gsl_vector_free(S);
+    if (work) gsl_vector_free(work);
+}
+
 void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
 {
     memset(a, 0, sizeof *a);
+    if (c->exp_kind != FA_EXP_MOTOR_STEP) a->n_modes = fa__modal_omega(c, a->modal_omega);
+    /* residual samples after arrival: every stride-th, so the rest of the run fits the buffer */
+    a->res_stride = 1 + (long)(c->sim_duration / c->inner_period / FA_METRICS_WINDOW);
     a->T = c->inner_period;
     a->motor_step = c->exp_kind == FA_EXP_MOTOR_STEP;
     if (a->motor_step) {
@@ -158,10 +273,13 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
         double track = fabs(tip - r->theta_nr), dev = fabs(tip - a->end_ref);
         if (track > a->max_track) a->max_track = track;
         /* ripple: the largest deviation once the reference has arrived */
-        if (fabs(r->theta_ref - a->end_ref) > 1e-9 * a->scale) a->ripple = 0.0, a->t_arrive = -1.0;
+        if (fabs(r->theta_ref - a->end_ref) > 1e-9 * a->scale) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
         else {
             if (dev > a->ripple) a->ripple = dev;
-            if (a->t_arrive < 0.0) a->t_arrive = r->t;
+            if (a->t_arrive < 0.0) a->t_arrive = r->t, a->res_t0 = r->t;
+            /* kept for the modal split of the residual (fa__residual_fit) */
+            long j = (long)floor((r->t - a->res_t0) / a->T + 0.5);
+            if (j % a->res_stride == 0 && a->n_res < FA_METRICS_WINDOW) a->res_v[a->n_res++] = tip - a->end_ref;
         }
         double tc = a->t_check >= 0.0 ? a->t_check : a->t_arrive >= 0.0 ? a->t_arrive + a->allowance : INFINITY;
         if (a->err_check < 0.0 && r->t >= tc - 0.5 * a->T) a->err_check = dev;
@@ -214,6 +332,7 @@ void fa_metrics_finish(const fa_metrics_acc *a, fa_metrics *m)
     m->tip_error_check_time = a->t_check >= 0.0 ? a->t_check - a->t_start
                               : a->t_arrive >= 0.0 ? a->t_arrive + a->allowance - a->t_start : -1.0;
     m->tip_ripple_pct = 100.0 * a->ripple / a->scale;
+    fa__residual_fit(a, m);
     m->tip_max_tracking_error = a->max_track;
     m->dist_peak = a->dist_peak;
     m->dist_ise = a->dist_ise;
@@ -287,6 +406,15 @@ void fa_metrics_write_ini(FILE *f, const fa_config *c, const fa_controllers *ctl
         fa__kv(f, "tip_error_at_check_pct", m->tip_error_at_check < 0 ? -1.0 : 100.0 * m->tip_error_at_check / fabs(c->traj_end - c->traj_start),
                "% of the move");
         fa__kv(f, "tip_ripple_pct", m->tip_ripple_pct, "% of the move, largest |tip - end| after the reference arrived");
+        for (int k = 0; k < m->n_modes; k++) {
+            char key[48], cm[160];
+            snprintf(key, sizeof key, "tip_residual_mode%d_pct", k + 1);
+            snprintf(cm, sizeof cm, "%% of the move, mode %d's part of tip - end after the reference arrived (amplitude "
+                     "of a least-squares sinusoid at %.4g rad/s)", k + 1, m->tip_residual_omega[k]);
+            fa__kv(f, key, m->tip_residual_mode_pct[k], cm);
+        }
+        if (m->n_modes > 0)
+            fa__kv(f, "tip_residual_fit_pct", m->tip_residual_fit_pct, "% of the move, largest misfit of that modal fit");
         fa__kv(f, "tip_max_tracking_error_rad", m->tip_max_tracking_error, "rad, max |tip - theta_nr|");
         if (m->dist_peak >= 0) {
             fa__kv(f, "disturbance_peak_error_rad", m->dist_peak, "rad, max |tip - theta_nr| from the first disturbance on");

@@ -108,6 +108,12 @@ typedef struct {
     double tip_ripple_pct;           /* largest |tip - end| after the reference reached the end, % of the move */
     double tip_max_tracking_error;   /* max |tip - θnr| [rad] */
     double dist_peak, dist_ise;      /* max |tip - θnr| and its ISE from the first disturbance on; -1: none */
+    /* the residual tip - end after the reference arrived, split by the beam's modes: a least-
+     * squares fit of c + Σ_k (a_k cos ω_k τ + b_k sin ω_k τ), ω_k the natural frequencies of
+     * M^-1 A (ascending), τ the time since arrival; each mode's part is its amplitude, % of the
+     * move; fit_pct the largest misfit (-1: no move or too few samples) */
+    int n_modes;
+    double tip_residual_mode_pct[FA_MAX_MASSES], tip_residual_omega[FA_MAX_MASSES], tip_residual_fit_pct;
     long n_rows;
     fa_verdict verdict;              /* status: unstable / limit / saturated / ok (verdict.h) */
 } fa_metrics;
@@ -120,6 +126,10 @@ typedef struct {
     double ise, max_defl, peak_current, peak_over, last_out_1, last_out_2, last_out_5;
     double end_ref, err_check, t_check, allowance, t_arrive, ripple, max_track, t_dist, dist_peak, dist_ise;
     long n;
+    int n_modes;                     /* the modal split of the residual (fa_metrics) */
+    double modal_omega[FA_MAX_MASSES];
+    long n_res, res_stride;          /* residual samples kept after arrival (every res_stride-th) */
+    double res_t0, res_v[FA_METRICS_WINDOW];
     double ring_tip[FA_METRICS_WINDOW], ring_motor[FA_METRICS_WINDOW];   /* last 50 ms */
     fa_verdict_acc verdict;
 } fa_metrics_acc;
