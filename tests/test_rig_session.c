@@ -461,6 +461,16 @@ START_TEST(test_lockstep_inner_scheme3)
 }
 END_TEST
 
+/* the feedforward corrected for the inner loop reads the move ahead in the rig session as in
+ * the reference run (the rig closing the inner loop, and the host closing it) */
+START_TEST(test_lockstep_inner_aware)
+{
+    const char *sets[] = {"rig.max_deflection=1", "sensors.encoder_cpr=40000", "scheme.feedforward=inner_aware", "rig.mode=inner"};
+    compare_with_reference(FA_TEST_DATA("two_mass_scheme1.ini"), sets, 4);
+    compare_with_reference(FA_TEST_DATA("two_mass_scheme1.ini"), sets, 3);
+}
+END_TEST
+
 START_TEST(test_lockstep_inner_motor_step)
 {
     const char *sets[] = {"rig.max_deflection=1", "rig.mode=inner"};
@@ -1107,6 +1117,7 @@ int main(void)
     tcase_add_test(tc, test_lockstep_inner);
     tcase_add_test(tc, test_lockstep_inner_motor_step);
     tcase_add_test(tc, test_lockstep_inner_scheme3);
+    tcase_add_test(tc, test_lockstep_inner_aware);
     tcase_add_test(tc, test_reference_is_the_simulation);
     suite_add_tcase(s, tc);
     TCase *tf = tcase_create("faults");
