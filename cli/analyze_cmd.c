@@ -16,29 +16,6 @@
 #include "cli.h"
 #include "run/outfile.h"
 
-/* the plot script: $FLEXARM_SCRIPTS, next to the binary (build/../scripts), or installed */
-static int find_script(char *path, size_t len)
-{
-    const char *env = getenv("FLEXARM_SCRIPTS");
-    if (env && *env) {
-        snprintf(path, len, "%s/plot-analysis.gp", env);
-        return access(path, R_OK);
-    }
-    char exe[PATH_MAX];
-    ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
-    if (k <= 0) return -1;
-    exe[k] = 0;
-    char *slash = strrchr(exe, '/');
-    if (!slash) return -1;
-    *slash = 0;
-    static const char *const rel[] = {"../scripts", "../share/flexarm/scripts"};
-    for (size_t i = 0; i < sizeof rel / sizeof rel[0]; i++) {
-        snprintf(path, len, "%s/%s/plot-analysis.gp", exe, rel[i]);
-        if (access(path, R_OK) == 0) return 0;
-    }
-    return -1;
-}
-
 /* gnuplot -e "dir='DIR'; outdir='OUT'" SCRIPT; 0, 1 when gnuplot failed, -1 when it is not there */
 static int run_gnuplot(const char *script, const char *dir, const char *outdir)
 {
@@ -99,7 +76,7 @@ int fa_cli_analyze(int argc, char **argv)
         goto done;
     }
     int plotted = 0;
-    if (find_script(script, sizeof script)) {
+    if (fa_cli_find_script("plot-analysis.gp", script, sizeof script)) {
         fprintf(stderr, "flexarm-run: warning: scripts/plot-analysis.gp not found (set FLEXARM_SCRIPTS): no plots\n");
     } else {
         /* gnuplot writes into a private directory; the PNGs are renamed out of it */

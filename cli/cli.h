@@ -48,6 +48,10 @@ int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t
  * FILE:LINE error printed. */
 int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl);
 
+/* NAME from $FLEXARM_SCRIPTS, next to the binary (build/../scripts) or installed
+ * (../share/flexarm/scripts) into path; 0 when found and readable, -1 otherwise */
+int fa_cli_find_script(const char *name, char *path, size_t len);
+
 /* The subcommands; each takes the arguments after its name. */
 int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */
 int fa_cli_config_doc(int argc, char **argv); /* cli/run_cmd.c */

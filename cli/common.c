@@ -4,11 +4,13 @@
  * `--` ends the options. The subcommands depend on this file and main.c on them, never back. */
 #include <errno.h>
 #include <getopt.h>
+#include <limits.h>
 #include <signal.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "analysis/loop_model.h"
 #include "cli.h"
@@ -206,4 +208,27 @@ int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controll
     }
     free(m);
     return rc;
+}
+
+/* a plot script NAME: $FLEXARM_SCRIPTS, next to the binary (build/../scripts), or installed */
+int fa_cli_find_script(const char *name, char *path, size_t len)
+{
+    const char *env = getenv("FLEXARM_SCRIPTS");
+    if (env && *env) {
+        snprintf(path, len, "%s/%s", env, name);
+        return access(path, R_OK);
+    }
+    char exe[PATH_MAX];
+    ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
+    if (k <= 0) return -1;
+    exe[k] = 0;
+    char *slash = strrchr(exe, '/');
+    if (!slash) return -1;
+    *slash = 0;
+    static const char *const rel[] = {"../scripts", "../share/flexarm/scripts"};
+    for (size_t i = 0; i < sizeof rel / sizeof rel[0]; i++) {
+        snprintf(path, len, "%s/%s/%s", exe, rel[i], name);
+        if (access(path, R_OK) == 0) return 0;
+    }
+    return -1;
 }

@@ -60,29 +60,6 @@ static void fa__show_progress(void *user, long done, long total)
     fprintf(stderr, "\r%s\033[K%s", line, done == total ? "\n" : "");
 }
 
-/* the plot script: $FLEXARM_SCRIPTS, next to the binary (build/../scripts), or installed */
-static int fa__find_script(const char *name, char *path, size_t len)
-{
-    const char *env = getenv("FLEXARM_SCRIPTS");
-    if (env && *env) {
-        snprintf(path, len, "%s/%s", env, name);
-        return access(path, R_OK);
-    }
-    char exe[PATH_MAX];
-    ssize_t k = readlink("/proc/self/exe", exe, sizeof exe - 1);
-    if (k <= 0) return -1;
-    exe[k] = 0;
-    char *slash = strrchr(exe, '/');
-    if (!slash) return -1;
-    *slash = 0;
-    static const char *const rel[] = {"../scripts", "../share/flexarm/scripts"};
-    for (size_t i = 0; i < sizeof rel / sizeof rel[0]; i++) {
-        snprintf(path, len, "%s/%s/%s", exe, rel[i], name);
-        if (access(path, R_OK) == 0) return 0;
-    }
-    return -1;
-}
-
 /* gnuplot -e "dir='DIR'" SCRIPT; 0, 1 when gnuplot failed, -1 when it is not there */
 static int fa__gnuplot(const char *script, const char *dir)
 {
@@ -234,7 +211,7 @@ int fa_cli_sweep(int argc, char **argv)
         fa__write_file(dir, "sweep_labels.gp", s, res, 2)) { rc = 1; goto done; }
     char script[PATH_MAX + 64];
     int plotted = 0;
-    if (fa__find_script("plot-sweep.gp", script, sizeof script)) {
+    if (fa_cli_find_script("plot-sweep.gp", script, sizeof script)) {
         fprintf(stderr, "flexarm-run: warning: scripts/plot-sweep.gp not found (set FLEXARM_SCRIPTS): no plots\n");
     } else {
         int g = fa__gnuplot(script, dir);
