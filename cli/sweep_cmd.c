@@ -15,6 +15,7 @@
 #include <unistd.h>
 
 #include "cli.h"
+#include "run/outfile.h"
 #include "sweep/sweep.h"
 
 static const struct option fa__sweep_opts[] = {
@@ -77,7 +78,8 @@ static int fa__gnuplot(const char *script, const char *dir)
         /* gnuplot's notes (an empty range adjusted, ...) go to DIR/plot.log */
         char log[FA_PATH_MAX + 16];
         snprintf(log, sizeof log, "%s/plot.log", dir);
-        FILE *lf = fopen(log, "w");
+        char e[FA_PATH_MAX + 96];
+        FILE *lf = fa_outfile_open_in_place(log, e, sizeof e);
         if (lf) dup2(fileno(lf), 2);
         execlp("gnuplot", "gnuplot", "-e", expr, script, (char *)NULL);
         _exit(127);
@@ -92,20 +94,15 @@ static int fa__gnuplot(const char *script, const char *dir)
  * half-written aggregate where an old one was. */
 static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, const fa_sweep_result *res, int what)
 {
-    char path[FA_PATH_MAX + 64], tmp[FA_PATH_MAX + 80];
-    snprintf(path, sizeof path, "%s/%s", dir, name);
-    snprintf(tmp, sizeof tmp, "%s.tmp%ld", path, (long)getpid());
-    FILE *f = fopen(tmp, "w");
-    if (!f) { fprintf(stderr, "flexarm-run: error: cannot write %s: %s\n", tmp, strerror(errno)); return 1; }
+    fa_outfile o;
+    char err[2 * FA_PATH_MAX];
+    if (fa_outfile_open(&o, dir, name, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 1; }
     int bad = 0;
-    if (what == 0) fa_sweep_write_csv(f, s, res);
-    else if (what == 1) bad = fa_sweep_write_json(f, s, res) != 0;
-    else fa_sweep_write_plot_labels(f, s);
-    if (ferror(f) | fclose(f) | bad || rename(tmp, path)) {
-        fprintf(stderr, "flexarm-run: error: writing %s failed\n", path);
-        remove(tmp);
-        return 1;
-    }
+    if (what == 0) fa_sweep_write_csv(o.f, s, res);
+    else if (what == 1) bad = fa_sweep_write_json(o.f, s, res) != 0;
+    else fa_sweep_write_plot_labels(o.f, s);
+    if (bad) { fa_outfile_discard(&o); fprintf(stderr, "flexarm-run: error: writing %s/%s failed\n", dir, name); return 1; }
+    if (fa_outfile_commit(&o, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 1; }
     return 0;
 }
 

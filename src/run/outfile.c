@@ -4,6 +4,7 @@
 
 #include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -22,6 +23,22 @@ static char *fa__join(const char *dir, const char *pre, const char *name, const 
     char *p = malloc(n);
     if (p) snprintf(p, n, "%s/%s%s%s", dir, pre, name, post);
     return p;
+}
+
+FILE *fa_outfile_open_in_place(const char *path, char *err, size_t errlen)
+{
+    struct stat st;
+    if (lstat(path, &st) == 0 && S_ISLNK(st.st_mode) && unlink(path)) {
+        snprintf(err, errlen, "%s: error: cannot remove the symlink in its place: %s", path, strerror(errno));
+        return NULL;
+    }
+    int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW, 0666);
+    FILE *f = fd < 0 ? NULL : fdopen(fd, "w");
+    if (!f) {
+        snprintf(err, errlen, "%s: error: cannot write it: %s", path, strerror(errno));
+        if (fd >= 0) close(fd);
+    }
+    return f;
 }
 
 int fa_outfile_open(fa_outfile *o, const char *dir, const char *name, char *err, size_t errlen)

@@ -9,6 +9,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "run/outfile.h"
 #include "sweep/sweep.h"
 
 #define FA__PLAN_MAGIC "# flexarm-run sweep plan 1"
@@ -16,9 +17,8 @@
 static int fa__open(FILE **f, const char *dir, const char *name, char *path, size_t plen, char *err, size_t errlen)
 {
     snprintf(path, plen, "%s/%s", dir, name);
-    *f = fopen(path, "w");
-    if (!*f) { snprintf(err, errlen, "sweep: error: cannot write %s: %s", path, strerror(errno)); return 1; }
-    return 0;
+    *f = fa_outfile_open_in_place(path, err, errlen);   /* a planted symlink is replaced */
+    return *f == NULL;
 }
 
 static int fa__close(FILE *f, const char *path, char *err, size_t errlen)
