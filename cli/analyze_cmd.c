@@ -16,34 +16,6 @@
 #include "cli.h"
 #include "run/outfile.h"
 
-/* gnuplot -e "dir='DIR'; outdir='OUT'" SCRIPT; 0, 1 when gnuplot failed, -1 when it is not there */
-static int run_gnuplot(const char *script, const char *dir, const char *outdir)
-{
-    char expr[4 * FA_PATH_MAX + 64], *o = expr;
-    o += sprintf(o, "dir='");
-    for (const char *s = dir; *s; s++) {
-        if (*s == '\'') *o++ = '\'';
-        *o++ = *s;
-    }
-    o += sprintf(o, "'; outdir='");
-    for (const char *s = outdir; *s; s++) {
-        if (*s == '\'') *o++ = '\'';
-        *o++ = *s;
-    }
-    strcpy(o, "'");
-    fflush(NULL);
-    pid_t pid = fork();
-    if (pid < 0) return 1;
-    if (pid == 0) {
-        execlp("gnuplot", "gnuplot", "-e", expr, script, (char *)NULL);
-        _exit(127);
-    }
-    int st;
-    if (waitpid(pid, &st, 0) < 0) return 1;
-    if (WIFEXITED(st) && WEXITSTATUS(st) == 127) return -1;
-    return WIFEXITED(st) && WEXITSTATUS(st) == 0 ? 0 : 1;
-}
-
 int fa_cli_analyze(int argc, char **argv)
 {
     fa_cli_args a;
@@ -82,7 +54,7 @@ int fa_cli_analyze(int argc, char **argv)
         /* gnuplot writes into a private directory; the PNGs are renamed out of it */
         char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
         if (!pd) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
-        int g = run_gnuplot(script, dir, pd);
+        int g = fa_cli_gnuplot(script, (const char *const[]){"dir", dir, "outdir", pd, NULL}, NULL);
         if (g == 0 && fa_outdir_tmp_commit(pd, dir, fa_analysis_plot_names, err, sizeof err)) g = 2;
         else if (g) fa_outdir_tmp_discard(pd, fa_analysis_plot_names);
         free(pd);

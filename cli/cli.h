@@ -51,6 +51,9 @@ int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controll
 /* NAME from $FLEXARM_SCRIPTS, next to the binary (build/../scripts) or installed
  * (../share/flexarm/scripts) into path; 0 when found and readable, -1 otherwise */
 int fa_cli_find_script(const char *name, char *path, size_t len);
+/* gnuplot -e "NAME='VALUE'; ..." SCRIPT (vars: NULL-terminated name/value pairs), its
+ * messages to log unless NULL; 0, 1 when gnuplot failed, -1 when it is not installed */
+int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log);
 
 /* The subcommands; each takes the arguments after its name. */
 int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */

@@ -10,12 +10,15 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/types.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "analysis/loop_model.h"
 #include "cli.h"
 #include "config/config.h"
 #include "config/ini.h"
+#include "run/outfile.h"
 
 int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t len)
 {
@@ -231,4 +234,41 @@ int fa_cli_find_script(const char *name, char *path, size_t len)
         if (access(path, R_OK) == 0) return 0;
     }
     return -1;
+}
+
+/* gnuplot -e "NAME='VALUE'; ..." SCRIPT for the NULL-terminated name/value pairs of vars
+ * (quotes doubled); its messages to log when log is not NULL (never through a symlink).
+ * 0, 1 when gnuplot failed, -1 when it is not there. */
+int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
+{
+    size_t n = 1;
+    for (const char *const *v = vars; *v; v++) n += 2 * strlen(*v) + 8;
+    char *expr = malloc(n), *o = expr;
+    if (!expr) return 1;
+    for (const char *const *v = vars; v[0] && v[1]; v += 2) {
+        o += sprintf(o, "%s%s='", v == vars ? "" : "; ", v[0]);
+        for (const char *s = v[1]; *s; s++) {
+            if (*s == '\'') *o++ = '\'';
+            *o++ = *s;
+        }
+        *o++ = '\'';
+    }
+    *o = 0;
+    fflush(NULL);
+    pid_t pid = fork();
+    if (pid < 0) { free(expr); return 1; }
+    if (pid == 0) {
+        if (log) {
+            char e[256];
+            FILE *lf = fa_outfile_open_in_place(log, e, sizeof e);
+            if (lf) dup2(fileno(lf), 2);
+        }
+        execlp("gnuplot", "gnuplot", "-e", expr, script, (char *)NULL);
+        _exit(127);
+    }
+    free(expr);
+    int st;
+    if (waitpid(pid, &st, 0) < 0) return 1;
+    if (WIFEXITED(st) && WEXITSTATUS(st) == 127) return -1;
+    return WIFEXITED(st) && WEXITSTATUS(st) == 0 ? 0 : 1;
 }

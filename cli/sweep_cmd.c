@@ -61,35 +61,6 @@ static void fa__show_progress(void *user, long done, long total)
     fprintf(stderr, "\r%s\033[K%s", line, done == total ? "\n" : "");
 }
 
-/* gnuplot -e "dir='DIR'" SCRIPT; 0, 1 when gnuplot failed, -1 when it is not there */
-static int fa__gnuplot(const char *script, const char *dir)
-{
-    char expr[2 * FA_PATH_MAX + 16], *o = expr;
-    o += sprintf(o, "dir='");
-    for (const char *s = dir; *s; s++) {
-        if (*s == '\'') *o++ = '\'';
-        *o++ = *s;
-    }
-    strcpy(o, "'");
-    fflush(NULL);
-    pid_t pid = fork();
-    if (pid < 0) return 1;
-    if (pid == 0) {
-        /* gnuplot's notes (an empty range adjusted, ...) go to DIR/plot.log */
-        char log[FA_PATH_MAX + 16];
-        snprintf(log, sizeof log, "%s/plot.log", dir);
-        char e[FA_PATH_MAX + 96];
-        FILE *lf = fa_outfile_open_in_place(log, e, sizeof e);
-        if (lf) dup2(fileno(lf), 2);
-        execlp("gnuplot", "gnuplot", "-e", expr, script, (char *)NULL);
-        _exit(127);
-    }
-    int st;
-    if (waitpid(pid, &st, 0) < 0) return 1;
-    if (WIFEXITED(st) && WEXITSTATUS(st) == 127) return -1;
-    return WIFEXITED(st) && WEXITSTATUS(st) == 0 ? 0 : 1;
-}
-
 /* Write DIR/NAME through a temporary file renamed into place: a failed sweep never leaves a
  * half-written aggregate where an old one was. */
 static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, const fa_sweep_result *res, int what)
@@ -211,7 +182,9 @@ int fa_cli_sweep(int argc, char **argv)
     if (fa_cli_find_script("plot-sweep.gp", script, sizeof script)) {
         fprintf(stderr, "flexarm-run: warning: scripts/plot-sweep.gp not found (set FLEXARM_SCRIPTS): no plots\n");
     } else {
-        int g = fa__gnuplot(script, dir);
+        char log[FA_PATH_MAX + 16];   /* gnuplot's notes (an empty range adjusted, ...) */
+        snprintf(log, sizeof log, "%s/plot.log", dir);
+        int g = fa_cli_gnuplot(script, (const char *const[]){"dir", dir, NULL}, log);
         if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: sweep.csv and sweep.json are written, no plots\n");
         else if (g > 0) {
             fprintf(stderr, "flexarm-run: error: gnuplot failed on %s (its messages: %s/plot.log)\n", script, dir);
