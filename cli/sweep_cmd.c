@@ -63,6 +63,28 @@ static void fa__show_progress(void *user, long done, long total)
 
 /* Write DIR/NAME through a temporary file renamed into place: a failed sweep never leaves a
  * half-written aggregate where an old one was. */
+/* What a sweep writes into its directory (besides a plan's files and runs): the tables, the
+ * plot labels, gnuplot's log and the plots, scatter_K.png for each possible --vary. */
+static const char *const *fa__sweep_output_names(void)
+{
+    static char scatter[FA_SWEEP_MAX_VARY][24];
+    static const char *names[FA_SWEEP_MAX_VARY + 6];
+    if (!names[0]) {
+        int k = 0;
+        names[k++] = "sweep.csv";
+        names[k++] = "sweep.json";
+        names[k++] = "sweep_labels.gp";
+        names[k++] = "plot.log";
+        names[k++] = "histograms.png";
+        for (int p = 0; p < FA_SWEEP_MAX_VARY; p++) {
+            snprintf(scatter[p], sizeof scatter[p], "scatter_%d.png", p + 1);
+            names[k++] = scatter[p];
+        }
+        names[k] = NULL;
+    }
+    return names;
+}
+
 static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, const fa_sweep_result *res, int what)
 {
     fa_outfile o;
@@ -162,6 +184,9 @@ int fa_cli_sweep(int argc, char **argv)
         rc = 0;
         goto done;
     }
+    /* the earlier sweep's files go first (a sweep of fewer parameters leaves no stale scatter
+     * plot); each file is complete or absent (run/outfile.h) */
+    if (fa_outfile_remove_stale(dir, fa__sweep_output_names(), err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
     res = malloc((size_t)s->n_samples * sizeof *res);
     if (!res) { fprintf(stderr, "flexarm-run: error: out of memory for %ld samples\n", s->n_samples); rc = 1; goto done; }
     fa__progress pr = {fa__now(), 0};
@@ -184,7 +209,18 @@ int fa_cli_sweep(int argc, char **argv)
     } else {
         char log[FA_PATH_MAX + 16];   /* gnuplot's notes (an empty range adjusted, ...) */
         snprintf(log, sizeof log, "%s/plot.log", dir);
-        int g = fa_cli_gnuplot(script, (const char *const[]){"dir", dir, NULL}, log);
+        /* gnuplot writes into a private directory; the PNGs are renamed out of it */
+        char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
+        if (!pd) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
+        int g = fa_cli_gnuplot(script, (const char *const[]){"dir", dir, "outdir", pd, NULL}, log);
+        if (g == 0 && fa_outdir_tmp_commit(pd, dir, fa__sweep_output_names(), err, sizeof err)) {
+            free(pd);
+            fprintf(stderr, "%s\n", err);
+            rc = 1;
+            goto done;
+        }
+        if (g) fa_outdir_tmp_discard(pd, fa__sweep_output_names());
+        free(pd);
         if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: sweep.csv and sweep.json are written, no plots\n");
         else if (g > 0) {
             fprintf(stderr, "flexarm-run: error: gnuplot failed on %s (its messages: %s/plot.log)\n", script, dir);

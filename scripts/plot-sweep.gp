@@ -5,12 +5,14 @@
 # whose verdict is not ok) and dir/histograms.png (every figure; settling times that were not
 # reached are counted in the title, not plotted).
 if (!exists("dir")) dir = '.'
+if (!exists("outdir")) outdir = dir   # where the PNGs go (flexarm-run: a private directory, renamed from)
 load dir.'/sweep_labels.gp'    # config_name, n_params, n_figs, the columns and their labels
 
 set datafile separator ','
 set grid
 set terminal pngcairo size 1500,1150 enhanced font 'sans,9'
 f(n) = dir.'/'.n
+o(n) = outdir.'/'.n
 csv = f('sweep.csv')
 cols = n_figs <= 4 ? 2 : 3
 rows = int((n_figs + cols - 1) / cols)
@@ -22,7 +24,7 @@ okc(dummy) = strcol(status_col) eq 'ok' ? 0x1f77b4 : 0xd62728
 
 do for [p = 1:n_params] {
     pc = value('param_col_'.p)
-    set output f(sprintf('scatter_%d.png', p))
+    set output o(sprintf('scatter_%d.png', p))
     set multiplot layout rows, cols title config_name.sprintf(': %d samples, figures against ', n_samples).value('param_label_'.p).' (red: verdict not ok)'
     set xlabel value('param_label_'.p)
     do for [k = 1:n_figs] {
@@ -39,7 +41,7 @@ do for [p = 1:n_params] {
     unset multiplot
 }
 
-set output f('histograms.png')
+set output o('histograms.png')
 set multiplot layout rows, cols title config_name.sprintf(': distribution of each figure over %d samples', n_samples)
 set style fill solid 0.6 border -1
 set ylabel 'samples'
