@@ -21,7 +21,7 @@ START_TEST(test_cmsis_matches_sos)
     char cmd[2048], d[128], line[256];
     snprintf(d, sizeof d, "/tmp/flexarm-cmsis-%d-%d", (int)getpid(), _i);
     snprintf(cmd, sizeof cmd,
-             "set -e; d=%s; rm -rf $d; mkdir -p $d; build/flexarm-run design %s --emit-header $d/c.h --cmsis --quiet 2>/dev/null; "
+             "set -e; d=%s; rm -rf $d; mkdir -p $d; ${FLEXARM_RUN:-build/flexarm-run} design %s --emit-header $d/c.h --cmsis --quiet 2>/dev/null; "
              "cc -std=c99 -pedantic -Wall -Wextra -Werror -DFLEXARM_REAL_FLOAT -Iinclude -include $d/c.h tests/cmsis_replay.c "
              "-o $d/replay -lm; $d/replay > $d/result",
              d, configs[_i]);
@@ -54,10 +54,10 @@ END_TEST
  * arm has the pole 0.94174 (R_den = 1 -0.94174), so -a1 = +0.94174. */
 START_TEST(test_cmsis_sign)
 {
-    char cmd[512], d[128];
+    char cmd[1024], d[128];
     static char buf[1 << 20];
     snprintf(d, sizeof d, "/tmp/flexarm-cmsis-sign-%d", (int)getpid());
-    snprintf(cmd, sizeof cmd, "mkdir -p %s && build/flexarm-run design data/two_mass_scheme1.ini --emit-header %s/c.h --cmsis "
+    snprintf(cmd, sizeof cmd, "mkdir -p %s && ${FLEXARM_RUN:-build/flexarm-run} design data/two_mass_scheme1.ini --emit-header %s/c.h --cmsis "
              "--quiet 2>/dev/null", d, d);
     ck_assert_int_eq(system(cmd), 0);
     snprintf(cmd, sizeof cmd, "%s/c.h", d);
@@ -72,7 +72,7 @@ START_TEST(test_cmsis_sign)
     ck_assert_int_eq(sscanf(strchr(p, '{') + 1, " %ff, %ff, %ff, %ff, %ff", &c[0], &c[1], &c[2], &c[3], &c[4]), 5);
     ck_assert_msg(fabsf(c[3] - 0.94174f) < 1e-6f && c[4] == 0.0f, "-a1 = %g, -a2 = %g", (double)c[3], (double)c[4]);
     /* --cmsis alone is a command-line error */
-    ck_assert_int_eq(WEXITSTATUS(system("build/flexarm-run design data/two_mass_scheme1.ini --cmsis --quiet 2>/dev/null")), 2);
+    ck_assert_int_eq(WEXITSTATUS(system("${FLEXARM_RUN:-build/flexarm-run} design data/two_mass_scheme1.ini --cmsis --quiet 2>/dev/null")), 2);
     snprintf(cmd, sizeof cmd, "rm -rf %s", d);
     ck_assert_int_eq(system(cmd), 0);
 }

@@ -164,20 +164,20 @@ END_TEST
 START_TEST(test_unreadable_and_usage)
 {
     char out[2048] = "";
-    FILE *p = popen("build/flexarm-run run /nonexistent/x.ini 2>&1 >/dev/null", "r");
+    FILE *p = popen("${FLEXARM_RUN:-build/flexarm-run} run /nonexistent/x.ini 2>&1 >/dev/null", "r");
     size_t n = fread(out, 1, sizeof out - 1, p);
     out[n] = '\0';
     int st = pclose(p);
     ck_assert_int_eq(WEXITSTATUS(st), 2);
     ck_assert_msg(strstr(out, "/nonexistent/x.ini: error: cannot read config") != NULL, "%s", out);
-    p = popen("build/flexarm-run run data/single_mass_scheme1.ini --bogus 2>&1 >/dev/null", "r");
+    p = popen("${FLEXARM_RUN:-build/flexarm-run} run data/single_mass_scheme1.ini --bogus 2>&1 >/dev/null", "r");
     n = fread(out, 1, sizeof out - 1, p);
     out[n] = '\0';
     st = pclose(p);
     ck_assert_int_eq(WEXITSTATUS(st), 2);
     ck_assert_msg(strstr(out, "unknown option '--bogus'") != NULL, "%s", out);
-    ck_assert_int_eq(WEXITSTATUS(system("build/flexarm-run --help >/dev/null")), 0);
-    ck_assert_int_eq(WEXITSTATUS(system("build/flexarm-run --version >/dev/null")), 0);
+    ck_assert_int_eq(WEXITSTATUS(system("${FLEXARM_RUN:-build/flexarm-run} --help >/dev/null")), 0);
+    ck_assert_int_eq(WEXITSTATUS(system("${FLEXARM_RUN:-build/flexarm-run} --version >/dev/null")), 0);
 }
 END_TEST
 

@@ -41,8 +41,8 @@ START_TEST(test_emit_replay)
     char cmd[2048], out[256] = "";
     snprintf(cmd, sizeof cmd,
              "set -e; d=/tmp/flexarm-emit-%d-%d; rm -rf $d; mkdir -p $d; "
-             "build/flexarm-run design %s %s --emit-header $d/c.h --quiet; "
-             "build/flexarm-run run %s %s --out $d --quiet; "
+             "${FLEXARM_RUN:-build/flexarm-run} design %s %s --emit-header $d/c.h --quiet; "
+             "${FLEXARM_RUN:-build/flexarm-run} run %s %s --out $d --quiet; "
              "cc -std=c99 -pedantic -Wall -Wextra -Werror -Iinclude -include $d/c.h tests/emit_replay.c -o $d/replay -lm; "
              "$d/replay < $d/trace.csv > $d/result",
              (int)getpid(), _i, cfg, extra[_i], cfg, extra[_i]);

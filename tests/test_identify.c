@@ -197,7 +197,7 @@ START_TEST(test_cli_identify)
              "ln -s ../victim %s/out/identify.txt && echo old > %s/out/friction.dat && echo mine > %s/out/keep.txt",
              dir, dir, dir, dir, dir, dir);
     ck_assert_int_eq(system(cmd), 0);
-    snprintf(cmd, sizeof cmd, "build/flexarm-run identify data/single_mass_scheme1.ini --modes %s/free.csv --current-step %s/step.csv "
+    snprintf(cmd, sizeof cmd, "${FLEXARM_RUN:-build/flexarm-run} identify data/single_mass_scheme1.ini --modes %s/free.csv --current-step %s/step.csv "
              "--out %s/out --quiet 2>&1", dir, dir, dir);
     ck_assert_int_eq(WEXITSTATUS(system(cmd)), 0);
     snprintf(cmd, sizeof cmd, "grep -qx precious %s/victim && [ -f %s/out/identify.txt ] && [ ! -L %s/out/identify.txt ] && "
@@ -205,12 +205,12 @@ START_TEST(test_cli_identify)
              "[ -z \"$(ls -A %s/out | grep '^\\.')\" ]", dir, dir, dir, dir, dir, dir, dir);
     ck_assert_msg(system(cmd) == 0, "identify followed a symlink, kept a stale fit or left a temporary file");
     /* an --out of 600 characters is used whole */
-    snprintf(cmd, sizeof cmd, "d=%s/$(printf '%%0200d/%%0200d/%%0194d' 0 0 0) && build/flexarm-run identify "
+    snprintf(cmd, sizeof cmd, "d=%s/$(printf '%%0200d/%%0200d/%%0194d' 0 0 0) && ${FLEXARM_RUN:-build/flexarm-run} identify "
              "data/single_mass_scheme1.ini --current-step %s/step.csv --out $d --quiet 2>&1 && [ -s $d/identify.ini ]", dir, dir);
     ck_assert_msg(system(cmd) == 0, "identify --out of 600 characters");
     /* a config name with a newline adds no key to identify.ini (the newline is literal inside
      * the shell's double quotes) */
-    snprintf(cmd, sizeof cmd, "cp data/single_mass_scheme1.ini \"%s/n\nK = 9.ini\" && build/flexarm-run identify "
+    snprintf(cmd, sizeof cmd, "cp data/single_mass_scheme1.ini \"%s/n\nK = 9.ini\" && ${FLEXARM_RUN:-build/flexarm-run} identify "
              "\"%s/n\nK = 9.ini\" --current-step %s/step.csv --out %s/inj --quiet 2>&1 && [ -s %s/inj/identify.ini ] && "
              "! grep -q '^K = 9' %s/inj/identify.ini", dir, dir, dir, dir, dir, dir);
     ck_assert_msg(system(cmd) == 0, "a newline in the config name added keys to identify.ini");
@@ -234,7 +234,7 @@ START_TEST(test_cli_identify)
         ck_assert_msg(access(path, R_OK) == 0, "no modes.png");
     }
     /* a malformed row: FILE:LINE, exit 2 */
-    snprintf(cmd, sizeof cmd, "printf 't_s,tip_rad\n0,1\n0.003,x\n' > %s/bad.csv; build/flexarm-run identify data/single_mass_scheme1.ini "
+    snprintf(cmd, sizeof cmd, "printf 't_s,tip_rad\n0,1\n0.003,x\n' > %s/bad.csv; ${FLEXARM_RUN:-build/flexarm-run} identify data/single_mass_scheme1.ini "
              "--modes %s/bad.csv --out %s/out2 --quiet 2>%s/err", dir, dir, dir, dir);
     ck_assert_int_eq(WEXITSTATUS(system(cmd)), 2);
     snprintf(path, sizeof path, "%s/err", dir);

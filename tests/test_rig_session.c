@@ -28,7 +28,7 @@
 
 /* the normal build even under make check-sanitize: these sessions are timed, and a sanitized
  * host is several times slower */
-#define BIN "build/flexarm-run"
+#define BIN fa_test_bin()   /* $FLEXARM_RUN (make check-sanitize), else build/flexarm-run */
 #define MAX_ARGS 48
 #define MAX_COLS 40
 #define MAX_ROWS 4000
