@@ -795,10 +795,11 @@ START_TEST(test_rig_outputs)
     snprintf(victim, sizeof victim, "%s/victim", dir);
     ck_assert_str_eq(v = fa_test_slurp(victim, NULL), "precious\n");
     free(v);
-    /* a trace over 40 kB (of about 100 kB) */
+    /* a trace over 12 kB (of about 100 kB): the write fails in the session's first eighth, so
+     * that its stop before the end shows even when a loaded machine runs the writer late */
     vrig_start(&vp, FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"--lockstep", NULL});
     next_out_dir = dir;
-    next_fsize_limit = 40000;
+    next_fsize_limit = 12000;
     host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), vp.pty, NULL);
     ck_assert_msg(h.rc == 1 && strstr(h.err, "/trace.csv: write failed: File too large"), "rc %d: %s", h.rc, h.err);
     wait_child(vp.pid, 3.0);
