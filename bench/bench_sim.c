@@ -266,6 +266,7 @@ int main(int argc, char **argv)
         printf("  exact plant, trace on       %10.0f x real time  (%8.3f s wall, %6.2f us per period, %.1f MB trace in /tmp)\n",
                cfg.sim_duration / best_on, best_on, 1e6 * best_on / (double)periods, (double)trace_bytes / 1e6);
     printf("@ sim.substeps %d\n", cfg.sim_substeps);
+    printf("@ sim.period_s %.9g\n", cfg.inner_period);
     printf("@ sim.trace_off.x %.0f\n", cfg.sim_duration / best_off);
     printf("@ sim.rk4.x %.0f\n", cfg.sim_duration / best_rk4);
     printf("@ sim.exact_over_rk4 %.1f\n", best_rk4 / best_off);
