@@ -319,6 +319,38 @@ START_TEST(test_closed_loop_sizing_largest)
 }
 END_TEST
 
+/* A candidate move is simulated to its end plus the settling horizon (docs/model.md), not
+ * for the whole [sim] duration: a long run sizes the same move, in the same simulations. */
+START_TEST(test_closed_loop_sizing_horizon)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_arm arm;
+    char err[1024];
+    double acc[2], horizon[2];
+    int evals[2];
+    const char *durations[] = {"sim.duration=1", "sim.duration=30"};
+    for (int k = 0; k < 2; k++) {
+        fa_test_load(c, FA_TEST_DATA("single_mass_scheme1.ini"), &durations[k], 1);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        ck_assert_int_eq(ctl->sizing.method, FA_SIZING_CLOSED_LOOP);
+        acc[k] = ctl->acceleration;
+        horizon[k] = ctl->sizing.sim_duration;
+        evals[k] = ctl->sizing.evaluations;
+        /* the move's end, one period of the slowest mode (6.6 rad/s) and 0.1 s */
+        double t_end = c->traj_t0 + fa_controllers_trajectory_duration(ctl);
+        ck_assert_msg(horizon[k] > t_end && horizon[k] < t_end + 2.0 * M_PI / 6.0 + 0.1, "%s: simulated to %g s, the move "
+                      "ends at %g s", durations[k], horizon[k], t_end);
+    }
+    ck_assert_double_eq(acc[0], acc[1]);
+    ck_assert_double_eq(horizon[0], horizon[1]);
+    ck_assert_int_eq(evals[0], evals[1]);
+    free(ctl);
+    free(c);
+}
+END_TEST
+
 /* Perturbed arms: the single-mass beam with its stiffness, mass and motor inertia scaled at
  * random by 0.6..1.6 (the loop keeps its R(z)), and the two-mass beam under an LQR designed for
  * it, each sized against a random limit. */
@@ -442,6 +474,7 @@ int main(void)
     tcase_add_test(tc, test_run_limit_and_saturated);
     tcase_add_test(tc, test_shipped_verdicts);
     tcase_add_test(tc, test_closed_loop_sizing_largest);
+    tcase_add_test(tc, test_closed_loop_sizing_horizon);
     tcase_add_test(tc, test_closed_loop_sizing_random_arms);
     tcase_add_test(tc, test_qparabola_reports_reached_acceleration);
     tcase_add_test(tc, test_closed_loop_sizing_config_errors);

@@ -52,8 +52,9 @@ static int fa__simulate(const fa_config *c, const fa_arm *arm, const fa_design *
     if (!cc || !cl) { free(cc); free(cl); snprintf(err, errlen, "error: out of memory"); return -1; }
     *cc = *c;
     *cl = *ctl;
-    double horizon = ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) + fa__settle(d);
-    cc->sim_duration = horizon > c->sim_duration ? horizon : c->sim_duration;
+    /* the move and its settling only: a long hold after it adds nothing to the move's peaks
+     * but its simulation time, for every candidate */
+    cc->sim_duration = ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) + fa__settle(d);
     cc->motor_disturbance = cc->tip_disturbance = 0.0;
     cl->motor_disturbance = 0.0;
     if (!ctl->payload_retuned) cc->payload_scale = 1.0;   /* retuned: the feedforward is for that payload */
