@@ -17,6 +17,8 @@
 #include "sim/sim.h"
 #include "support_run.h"
 
+#include <gsl/gsl_complex_math.h>
+#include <gsl/gsl_eigen.h>
 #include <gsl/gsl_rng.h>
 
 static const char *const LINEAR[] = {
@@ -141,6 +143,165 @@ START_TEST(gain_margin_brute_force)
 }
 END_TEST
 
+/* The margins by the brute-force scan (independent of src/analysis): the spectral radius of
+ * Φo + g Γo (I - g Do)^-1 Co from fa_loop_model_cut, a complex g through the real form
+ * [[Re, -Im], [Im, Re]]; the gain up from 1 in steps of REF_STEP to 1e3 and down to 1e-3,
+ * the phase in REF_DEG steps to 180°, each first crossing bisected to the last bit. */
+#define REF_STEP 1.03
+#define REF_DEG 0.5
+static double ref_rho(const fa_loop_ss *s, double complex g)
+{
+    int nz = s->nz, m = s->nu, real = cimag(g) == 0.0, N = real ? nz : 2 * nz;
+    static double complex K[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    for (int c = 0; c < m; c++)
+        for (int r = 0; r < m; r++) {
+            double complex v = r == c ? 1.0 : 0.0;
+            for (int k = 0; k < r; k++) v += g * s->D[r * m + k] * K[k * m + c];
+            K[r * m + c] = v;
+        }
+    for (int i = 0; i < m * m; i++) K[i] *= g;
+    gsl_matrix *R = gsl_matrix_alloc((size_t)N, (size_t)N);
+    gsl_vector_complex *e = gsl_vector_complex_alloc((size_t)N);
+    gsl_eigen_nonsymm_workspace *w = gsl_eigen_nonsymm_alloc((size_t)N);
+    for (int i = 0; i < nz; i++)
+        for (int j = 0; j < nz; j++) {
+            double complex v = s->A[i * nz + j];
+            for (int r = 0; r < m; r++)
+                for (int c = 0; c < m; c++) v += s->B[i * m + r] * K[r * m + c] * s->C[c * nz + j];
+            gsl_matrix_set(R, (size_t)i, (size_t)j, creal(v));
+            if (!real) {
+                gsl_matrix_set(R, (size_t)i, (size_t)(nz + j), -cimag(v));
+                gsl_matrix_set(R, (size_t)(nz + i), (size_t)j, cimag(v));
+                gsl_matrix_set(R, (size_t)(nz + i), (size_t)(nz + j), creal(v));
+            }
+        }
+    ck_assert_int_eq(gsl_eigen_nonsymm(R, e, w), 0);
+    double r = 0.0;
+    for (int i = 0; i < N; i++) r = fmax(r, gsl_complex_abs(gsl_vector_complex_get(e, (size_t)i)));
+    gsl_matrix_free(R);
+    gsl_vector_complex_free(e);
+    gsl_eigen_nonsymm_free(w);
+    return r;
+}
+
+static double ref_gain(const fa_loop_ss *s, double step, double g_end)
+{
+    for (double g = 1.0; step > 1.0 ? g < g_end : g > g_end; g *= step) {
+        if (ref_rho(s, g * step) < 1.0) continue;
+        double a = log(g), c = log(g * step);
+        for (int it = 0; it < 60; it++) {
+            double mid = 0.5 * (a + c);
+            if (ref_rho(s, exp(mid)) >= 1.0) c = mid; else a = mid;
+        }
+        return exp(0.5 * (a + c));
+    }
+    return step > 1.0 ? INFINITY : 0.0;
+}
+
+static double ref_phase(const fa_loop_ss *s)
+{
+    for (double d = REF_DEG; d <= 180.0 + 1e-9; d += REF_DEG) {
+        if (ref_rho(s, cexp(I * d * M_PI / 180.0)) < 1.0) continue;
+        double a = d - REF_DEG, c = d;
+        for (int it = 0; it < 45; it++) {
+            double mid = 0.5 * (a + c);
+            if (ref_rho(s, cexp(I * mid * M_PI / 180.0)) >= 1.0) c = mid; else a = mid;
+        }
+        return 0.5 * (a + c);
+    }
+    return 180.0;
+}
+
+/* The model's margins at every break of the loaded config against the brute-force scan:
+ * the gain margins to 1e-6 relative (or both none), the phase margin to 1e-4°.  Counts the
+ * conditionally stable breaks (a gain margin down) in *n_down; returns the breaks compared. */
+static int margins_vs_scan(const fa_config *c, const char *name, int *n_down)
+{
+    fa_arm arm;
+    static fa_controllers ctl;
+    static fa_loop_model m;
+    static fa_loop_ss ss;
+    char err[1024];
+    int done = 0;
+    fa_config_arm(c, &arm);
+    if (fa_controllers_build(c, &arm, &ctl, err, sizeof err)) { printf("%s: %s\n", name, err); return 0; }
+    ck_assert_msg(fa_loop_model_build(c, &arm, &ctl, &m, err, sizeof err) == 0, "%s: %s", name, err);
+    for (int b = 0; b < FA_N_BREAKS; b++) {
+        const fa_loop_margins *g = &m.margins[b];
+        if (!g->valid) continue;
+        ck_assert_msg(fa_loop_model_cut(c, &arm, &ctl, b, 0, &ss, err, sizeof err) == 0, "%s: %s", name, err);
+        if (ref_rho(&ss, 1.0) >= 1.0) {
+            printf("%s break %d: unstable as it runs (spectral radius %.6f): no margins\n", name, b, ref_rho(&ss, 1.0));
+            /* unstable as it runs: no margin */
+            ck_assert_msg(g->gm_up == 1.0 && g->gm_down == 1.0 && g->pm_deg == 0.0, "%s break %d: unstable loop, margins %g %g %g",
+                          name, b, g->gm_up, g->gm_down, g->pm_deg);
+            continue;
+        }
+        double up = ref_gain(&ss, REF_STEP, 1e3), dn = ref_gain(&ss, 1.0 / REF_STEP, 1e-3), pm = ref_phase(&ss);
+        printf("%s break %d (%d states, %d signals): gain x%.12g (scan %.12g), x%.12g down (scan %.12g), phase %.9f° (scan %.9f°)\n",
+               name, b, ss.nz, ss.nu, g->gm_up, up, g->gm_down, dn, g->pm_deg, pm);
+        if (isinf(up)) ck_assert_msg(isinf(g->gm_up), "%s break %d: gain up %.9g, the scan finds none", name, b, g->gm_up);
+        else ck_assert_msg(fabs(g->gm_up / up - 1.0) < 1e-6, "%s break %d: gain up %.12g, scan %.12g", name, b, g->gm_up, up);
+        if (dn == 0.0) ck_assert_msg(g->gm_down == 0.0, "%s break %d: gain down %.9g, the scan finds none", name, b, g->gm_down);
+        else ck_assert_msg(fabs(g->gm_down / dn - 1.0) < 1e-6, "%s break %d: gain down %.12g, scan %.12g", name, b, g->gm_down, dn);
+        ck_assert_msg(fabs(g->pm_deg - pm) < 1e-4, "%s break %d: phase %.9f°, scan %.9f°", name, b, g->pm_deg, pm);
+        if (dn > 0.0) (*n_down)++;
+        done++;
+    }
+    return done;
+}
+
+/* The margins against the brute-force scan on every shipped config and on random arms of
+ * 1 to 6 masses (scheme 3 by LQR, 3 and 6 ms; conditionally stable breaks among them). */
+START_TEST(margins_match_fine_scan)
+{
+    static const char *const cfgs[] = {"single_mass_motor_step.ini", "single_mass_scheme1.ini", "single_mass_scheme2.ini",
+                                       "two_mass_motor_step.ini",    "two_mass_scheme1.ini",    "two_mass_scheme2.ini",
+                                       "two_mass_scheme3.ini"};
+    fa_config *c = malloc(sizeof *c);
+    char path[256];
+    int n_down = 0, done = 0, arms = 0, per_n[7] = {0};
+    for (size_t i = 0; i < sizeof cfgs / sizeof cfgs[0]; i++) {
+        snprintf(path, sizeof path, "data/%s", cfgs[i]);
+        fa_test_load(c, path, NULL, 0);
+        done += margins_vs_scan(c, cfgs[i], &n_down);
+    }
+    ck_assert_int_ge(done, 12);
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    for (unsigned seed = 1; seed <= 60 && arms < 18; seed++) {
+        gsl_rng_set(r, 1000 + seed);
+        /* scheme 3 by LQR, scheme 1 with the paper's R(z) x 0.3, or the inner loop alone
+         * (a motor step, the tip clamped) on the random arm */
+        int n = 1 + (int)(seed % 6), scheme = (int)(seed / 6) % 3 + 1;
+        if (per_n[n] >= 3) continue;
+        fa_test_chain_text txt;
+        const char *sets[16];
+        int ns = fa_test_random_chain(r, n, seed % 4 < 2, &txt, sets);
+        sets[ns++] = "inner.decoupling=exact";
+        sets[ns++] = "scheme.allow_unstable=true";
+        sets[ns++] = "scheme.feedforward=none";   /* the move is outside the loop */
+        if (scheme == 1) sets[ns++] = "scheme.R_num=1.4673 -1.445451903";   /* the paper's R(z) x 0.3 */
+        char damp[128] = "beam.modal_damping=";
+        for (int i = 0; i < n; i++) strcat(damp, i ? " 0.02" : "0.02");
+        if (scheme != 3) sets[ns++] = damp;   /* 2 % in every mode: the middle masses settle */
+        const char *base = scheme == 1 ? FA_TEST_DATA("two_mass_scheme1.ini")
+                           : scheme == 2 ? FA_TEST_DATA("two_mass_motor_step.ini") : FA_TEST_DATA("two_mass_scheme3.ini");
+        fa_test_load(c, base, sets, ns);
+        char name[128];
+        snprintf(name, sizeof name, "random arm %u (%d masses, %s, %s)", seed, n,
+                 scheme == 1 ? "scheme 1" : scheme == 2 ? "inner loop" : "scheme 3", txt.T + 14);
+        int k = margins_vs_scan(c, name, &n_down);
+        if (k) { arms++; per_n[n]++; }
+        done += k;
+    }
+    printf("margins against the scan: %d breaks, %d random arms, %d conditionally stable\n", done, arms, n_down);
+    for (int n = 1; n <= 6; n++) ck_assert_msg(per_n[n] >= 1, "no random arm of %d masses", n);
+    ck_assert_int_ge(n_down, 1);
+    gsl_rng_free(r);
+    free(c);
+}
+END_TEST
+
 /* An LQR pole pair far beyond what a 3 ms inner loop and 6 ms sampling can carry: the
  * ideal-loop design is stable, the real loop is not, and the check refuses it at [scheme]
  * with the eigenvalue; allow_unstable lets it through. */
@@ -253,6 +414,10 @@ int main(void)
     tcase_add_test(tc, unstable_loop_is_refused);
     tcase_add_test(tc, random_arms_rate_matches);
     suite_add_tcase(s, tc);
+    TCase *tm = tcase_create("margins");
+    tcase_set_timeout(tm, 300);
+    tcase_add_test(tm, margins_match_fine_scan);
+    suite_add_tcase(s, tm);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
     int nf = srunner_ntests_failed(sr);

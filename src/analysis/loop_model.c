@@ -7,6 +7,7 @@
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_matrix.h>
+#include <gsl/gsl_roots.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -183,80 +184,279 @@ typedef struct {
     double C[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], D[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
 } fa__broken;
 
-static double fa__rho_gain(const fa__broken *b, double complex g)
+/* The margins' scans.  A margin is the first parameter t along a path of gains - t = ln g
+ * (g real, up to 1e3 or down to 1e-3) or t = φ (g = e^{jφ}, to 180°) - at which the
+ * spectral radius ρ(t) of the loop with the gain g reaches 1, starting from the real loop
+ * (t = 0, ρ < 1).  An eigenvalue must move out through the unit circle there, so the scan
+ * follows every eigenvalue λ_i(t) in steps sized so that none can leave the disc between
+ * two points: each eigenvalue of a new point is matched to its nearest of the last one and
+ * compared with the straight-line extrapolation of its last two positions; the gap is about
+ * |λ''| h (h + h_prev) / 2, and the path within the step departs from its chord by about
+ * |λ''| h^2 / 8.  The chord of two points inside the disc stays at least
+ * (1 - s) d0 + s d1 >= (√d0 + √d1)^2 / (4 s (1 - s)) from the circle (d = 1 - |λ|, the
+ * disc convex), so the step is taken when twice the estimated departure is below
+ * (√d0 + √d1)^2 / 4 for every eigenvalue, shrunk and retried when not, and grown or shrunk
+ * for the next step by the square root of the worst ratio (a second-order error).  A
+ * mismatched eigenvalue only looks curved: it costs a smaller step, never a missed
+ * crossing.  Eigenvalues far inside the disc therefore cost nothing, and the slow approach
+ * of the rigid-body mode to z = 1 as g -> 0 is taken in large steps.  The first point
+ * beyond the circle brackets the crossing, found by Brent's method (fa__scan_root). */
+#define FA__MAX_EV (2 * FA_LOOP_MAX_STATE)
+
+typedef struct {
+    const fa__broken *b;
+    int phase;                         /* 0: t = ln g; 1: t = φ, g = e^{jφ} */
+    gsl_matrix *R[2];                  /* nz x nz (a real g) and its 2nz x 2nz real form (a complex one) */
+    gsl_vector_complex *ev[2];
+    gsl_eigen_nonsymm_workspace *ws[2];
+    double bt[2], brho[2];             /* the bracket's ends, not evaluated again by the root finder */
+    double complex bc[2];              /* the crossing eigenvalue there */
+    int track;
+    double last_t, last_rho, last_c;
+} fa__scan;
+
+/* The eigenvalues of Φo + g Γo (I - g Do)^-1 Co at t: their number (nz, or 2nz for a
+ * complex g: those of the real form, the loop's and their conjugates), -1 on failure. */
+static int fa__scan_eig(fa__scan *S, double t, double complex *ev, double *rho)
 {
+    const fa__broken *b = S->b;
     int nz = b->nz, m = b->m;
-    double complex K[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    double complex g = S->phase ? cexp(I * t) : exp(t);
+    if (S->phase && (t == 0.0 || t == M_PI)) g = creal(g) > 0.0 ? 1.0 : -1.0;   /* real there: the small problem */
+    int real = cimag(g) == 0.0, N = real ? nz : 2 * nz, k = real ? 0 : 1;
+    double complex K[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], KC[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
     /* K = g (I - g D)^-1: D is strictly lower triangular (causal within the period) */
     for (int c = 0; c < m; c++)
         for (int r = 0; r < m; r++) {
             double complex v = r == c ? 1.0 : 0.0;
-            for (int k = 0; k < r; k++) v += g * b->D[r * m + k] * K[k * m + c];
+            for (int q = 0; q < r; q++) v += g * b->D[r * m + q] * K[q * m + c];
             K[r * m + c] = v;
         }
-    for (int i = 0; i < m * m; i++) K[i] *= g;
-    static double R[4 * FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
-    int real = cimag(g) == 0.0, N = real ? nz : 2 * nz;
+    for (int r = 0; r < m; r++)
+        for (int j = 0; j < nz; j++) {
+            double complex v = 0.0;
+            for (int c = 0; c < m; c++) v += K[r * m + c] * b->C[c * nz + j];
+            KC[r * nz + j] = g * v;
+        }
+    gsl_matrix *R = S->R[k];
+    size_t td = R->tda;
     for (int i = 0; i < nz; i++)
         for (int j = 0; j < nz; j++) {
             double complex v = b->Phi[i * nz + j];
-            for (int r = 0; r < m; r++) {
-                double complex kc = 0.0;
-                for (int c = 0; c < m; c++) kc += K[r * m + c] * b->C[c * nz + j];
-                v += b->Gam[i * m + r] * kc;
-            }
-            if (real) R[i * N + j] = creal(v);
+            for (int r = 0; r < m; r++) v += b->Gam[i * m + r] * KC[r * nz + j];
+            if (real) R->data[(size_t)i * td + (size_t)j] = creal(v);
             else {
-                R[i * N + j] = creal(v);
-                R[i * N + nz + j] = -cimag(v);
-                R[(nz + i) * N + j] = cimag(v);
-                R[(nz + i) * N + nz + j] = creal(v);
+                R->data[(size_t)i * td + (size_t)j] = creal(v);
+                R->data[(size_t)i * td + (size_t)(nz + j)] = -cimag(v);
+                R->data[(size_t)(nz + i) * td + (size_t)j] = cimag(v);
+                R->data[(size_t)(nz + i) * td + (size_t)(nz + j)] = creal(v);
             }
         }
-    return fa__rho(R, N);
+    if (gsl_eigen_nonsymm(R, S->ev[k], S->ws[k]) != GSL_SUCCESS) return -1;
+    double r = 0.0;
+    for (int i = 0; i < N; i++) {
+        gsl_complex z = gsl_vector_complex_get(S->ev[k], (size_t)i);
+        ev[i] = GSL_REAL(z) + I * GSL_IMAG(z);
+        r = fmax(r, cabs(ev[i]));
+    }
+    *rho = r;
+    if (S->phase && real) {
+        /* the real form of a real g: its eigenvalues twice */
+        for (int i = 0; i < N; i++) ev[N + i] = ev[i];
+        N *= 2;
+    }
+    return N;
 }
 
-/* first g along g = g0 * step^k (k = 1..) with ρ >= 1, refined by bisection on log g */
-static double fa__gain_crossing(const fa__broken *b, double step, double g_end)
+/* ρ(t) - 1, or with a tracked eigenvalue (S->track) |λ_c(t)| - 1: λ_c the eigenvalue nearest
+ * to the straight line between its positions at the bracket's ends.  Each evaluation
+ * leaves ρ and |λ_c| there in S->last_rho, S->last_c. */
+static double fa__scan_f(double t, void *p)
 {
-    double lo = 1.0, g = 1.0;
-    while ((step > 1.0 ? g < g_end : g > g_end)) {
-        double gn = g * step;
-        if (fa__rho_gain(b, gn) >= 1.0) {
-            double a = log(g), c = log(gn);
-            for (int it = 0; it < 40; it++) {
-                double mid = 0.5 * (a + c);
-                if (fa__rho_gain(b, exp(mid)) >= 1.0) c = mid; else a = mid;
-            }
-            return exp(0.5 * (a + c));
-        }
-        g = gn;
-        lo = g;
+    fa__scan *S = p;
+    double complex ev[FA__MAX_EV];
+    double rho;
+    for (int e = 0; e < 2; e++)
+        if (t == S->bt[e]) return (S->track ? cabs(S->bc[e]) : S->brho[e]) - 1.0;
+    if (t == S->last_t) return (S->track ? S->last_c : S->last_rho) - 1.0;
+    int n = fa__scan_eig(S, t, ev, &rho);
+    if (n < 0) return NAN;
+    S->last_t = t;
+    S->last_rho = S->last_c = rho;
+    if (S->track) {
+        double complex pr = S->bc[0] + (t - S->bt[0]) / (S->bt[1] - S->bt[0]) * (S->bc[1] - S->bc[0]);
+        double bd = INFINITY;
+        for (int i = 0; i < n; i++)
+            if (cabs(ev[i] - pr) < bd) { bd = cabs(ev[i] - pr); S->last_c = cabs(ev[i]); }
+        return S->last_c - 1.0;
     }
-    (void)lo;
-    return step > 1.0 ? INFINITY : 0.0;
+    return rho - 1.0;
+}
+
+static double fa__brent(fa__scan *S, double a, double b, double tol)
+{
+    gsl_function F = {fa__scan_f, S};
+    /* converged when the bracket is within tol, or when |f| is within a tenth of tol times
+     * the bracket's slope (the root then within about tol) */
+    double fa = fa__scan_f(a, S), fb = fa__scan_f(b, S), ftol = 0.1 * tol * fabs(fb - fa) / fabs(b - a);
+    gsl_root_fsolver *sv = gsl_root_fsolver_alloc(gsl_root_fsolver_brent);
+    double lo = fmin(a, b), hi = fmax(a, b), root = NAN;
+    if (sv && gsl_root_fsolver_set(sv, &F, lo, hi) == GSL_SUCCESS) {
+        for (int it = 0; it < 200; it++) {
+            if (gsl_root_fsolver_iterate(sv) != GSL_SUCCESS) { root = NAN; break; }
+            root = gsl_root_fsolver_root(sv);
+            lo = gsl_root_fsolver_x_lower(sv);
+            hi = gsl_root_fsolver_x_upper(sv);
+            if (gsl_root_test_interval(lo, hi, tol, 0.0) == GSL_SUCCESS) break;
+            if (fabs(fa__scan_f(root, S)) < ftol) break;
+        }
+    }
+    if (sv) gsl_root_fsolver_free(sv);
+    return root;
+}
+
+/* The root of ρ(t) = 1 in [a, b] (ρ(a) < 1 <= ρ(b), either order) to tol in t, by Brent's
+ * method.  When one eigenvalue λ_c (with its conjugate) is outside the circle at b, the
+ * root is that of |λ_c(t)| = 1, smooth where ρ has a corner (where λ_c overtakes the
+ * largest one); accepted when λ_c is the largest at the root (ρ = |λ_c| there, Brent's
+ * root being its last evaluation), else the root of ρ - 1 itself. */
+static double fa__scan_root(fa__scan *S, double a, double rho_a, const double complex *ev_a, double b, double rho_b,
+                            const double complex *ev_b, const int *match, int n, double tol)
+{
+    /* λ_c: of those outside at b, the first out by the straight line between the ends */
+    int c = -1;
+    double first = INFINITY;
+    for (int i = 0; i < n; i++) {
+        double ra = cabs(ev_a[match[i]]), rb = cabs(ev_b[i]);
+        if (rb < 1.0) continue;
+        double s = (1.0 - ra) / (rb - ra);
+        if (s < first) { first = s; c = i; }
+    }
+    double root = NAN;
+    S->bt[0] = a; S->brho[0] = rho_a;
+    S->bt[1] = b; S->brho[1] = rho_b;
+    if (c >= 0) {
+        S->track = 1;
+        S->bc[0] = ev_a[match[c]];
+        S->bc[1] = ev_b[c];
+        S->last_t = S->last_rho = S->last_c = NAN;
+        root = fa__brent(S, a, b, tol);
+        S->track = 0;
+        if (!(fabs(S->last_rho - S->last_c) <= 1e-12)) root = NAN;
+    }
+    S->last_t = NAN;
+    if (isnan(root)) root = fa__brent(S, a, b, tol);
+    S->bt[0] = S->bt[1] = NAN;
+    return root;
+}
+
+/* The first t in (0, t_end] (t_end < 0: [t_end, 0)) with ρ(t) >= 1 into *t_cross, from the
+ * eigenvalues at 0 (n of them, all inside the circle): 1, 0 when there is none up to t_end,
+ * -1 when an eigenvalue problem or the root finder failed. */
+static int fa__scan_crossing(fa__scan *S, const double complex *ev0, int n, double t_end, double h_max, double h_min,
+                             double tol, double *t_cross)
+{
+    double complex cur[FA__MAX_EV], vel[FA__MAX_EV], tr[FA__MAX_EV], nvel[FA__MAX_EV];
+    int used[FA__MAX_EV], match[FA__MAX_EV];
+    double dir = t_end > 0.0 ? 1.0 : -1.0, t = 0.0, rho_t = 0.0, h = 0.25 * h_max, h_prev = 0.0;
+    memcpy(cur, ev0, sizeof(double complex) * (size_t)n);
+    for (int i = 0; i < n; i++) { vel[i] = 0.0; rho_t = fmax(rho_t, cabs(cur[i])); }
+    while (dir * t < dir * t_end) {
+        double tn = t + dir * h, rho_n;
+        if (dir * tn > dir * t_end) { tn = t_end; h = fabs(tn - t); }
+        if (fa__scan_eig(S, tn, tr, &rho_n) != n) return -1;
+        /* match each eigenvalue of the trial to the nearest unmatched one of the last point */
+        memset(used, 0, sizeof(int) * (size_t)n);
+        for (int i = 0; i < n; i++) {
+            int best = -1;
+            double bd = INFINITY;
+            for (int j = 0; j < n; j++) {
+                if (used[j]) continue;
+                double dd = cabs(tr[i] - (cur[j] + vel[j] * (tn - t)));
+                if (dd < bd) { bd = dd; best = j; }
+            }
+            used[best] = 1;
+            match[i] = best;
+        }
+        /* the worst departure from the chord against what the disc allows */
+        double q = 0.0;
+        for (int i = 0; i < n; i++) {
+            int j = match[i];
+            double gap = cabs(tr[i] - (cur[j] + vel[j] * (tn - t)));
+            double dep = h_prev > 0.0 ? gap * h / (h + h_prev) : gap;   /* 2 x |λ''| h^2 / 8; the whole move at first */
+            double d0 = fmax(1.0 - cabs(cur[j]), 0.0), d1 = fmax(1.0 - cabs(tr[i]), 0.0);
+            double room = 0.25 * (sqrt(d0) + sqrt(d1)) * (sqrt(d0) + sqrt(d1));
+            q = fmax(q, dep / fmax(room, 1e-14));
+        }
+        if (q > 1.0 && h > h_min) {
+            h = fmax(h_min, h * fmax(0.2, 0.8 / sqrt(q)));
+            continue;
+        }
+        if (rho_n >= 1.0) {
+            *t_cross = fa__scan_root(S, t, rho_t, cur, tn, rho_n, tr, match, n, tol);
+            return isnan(*t_cross) ? -1 : 1;
+        }
+        for (int i = 0; i < n; i++) nvel[i] = (tr[i] - cur[match[i]]) / (tn - t);
+        memcpy(cur, tr, sizeof(double complex) * (size_t)n);
+        memcpy(vel, nvel, sizeof(double complex) * (size_t)n);
+        t = tn;
+        rho_t = rho_n;
+        h_prev = h;
+        h = fmin(h_max, fmax(h_min, h * fmin(2.0, 0.8 / sqrt(fmax(q, 1e-12)))));
+    }
+    return 0;
 }
 
 static void fa__margins(const fa__broken *b, double T, fa_loop_margins *mg)
 {
-    mg->valid = 1;
-    mg->gm_up = fa__gain_crossing(b, 1.05, 1e3);
-    mg->gm_down = fa__gain_crossing(b, 1.0 / 1.05, 1e-3);
-    /* phase: g = e^{jφ}, φ in (0, 180] degrees (−φ gives the conjugate loop) */
-    mg->pm_deg = 180.0;
-    for (int d = 1; d <= 180; d++) {
-        if (fa__rho_gain(b, cexp(I * d * M_PI / 180.0)) >= 1.0) {
-            double a = d - 1, c = d;
-            for (int it = 0; it < 30; it++) {
-                double mid = 0.5 * (a + c);
-                if (fa__rho_gain(b, cexp(I * mid * M_PI / 180.0)) >= 1.0) c = mid; else a = mid;
-            }
-            mg->pm_deg = 0.5 * (a + c);
-            break;
-        }
-    }
-    /* peak sensitivity over a log grid up to the Nyquist frequency of the period */
     int nz = b->nz, m = b->m;
+    fa__scan sc;
+    memset(&sc, 0, sizeof sc);
+    sc.b = b;
+    sc.bt[0] = sc.bt[1] = NAN;
+    mg->valid = 1;
+    mg->gm_up = mg->gm_down = mg->pm_deg = NAN;
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    for (int k = 0; k < 2; k++) {
+        size_t N = (size_t)(k ? 2 * nz : nz);
+        sc.R[k] = gsl_matrix_alloc(N, N);
+        sc.ev[k] = gsl_vector_complex_alloc(N);
+        sc.ws[k] = gsl_eigen_nonsymm_alloc(N);
+        if (sc.ws[k]) gsl_eigen_nonsymm_params(0, 1, sc.ws[k]);
+    }
+    double complex ev0[FA__MAX_EV];
+    double rho0;
+    int n0 = sc.R[0] && sc.R[1] && sc.ev[0] && sc.ev[1] && sc.ws[0] && sc.ws[1] ? fa__scan_eig(&sc, 0.0, ev0, &rho0) : -1;
+    if (n0 < 0) {
+        /* not modelled: NAN margins */
+    } else if (rho0 >= 1.0) {
+        /* unstable as it runs: no margin at all */
+        mg->gm_up = mg->gm_down = 1.0;
+        mg->pm_deg = 0.0;
+    } else {
+        /* gains: steps of at most x1.5, at least x1.002; ln g to 1e-9 */
+        const double lg = log(1e3);
+        double t;
+        int st = fa__scan_crossing(&sc, ev0, n0, lg, log(1.5), log(1.002), 1e-9, &t);
+        mg->gm_up = st > 0 ? exp(t) : st == 0 ? INFINITY : NAN;
+        st = fa__scan_crossing(&sc, ev0, n0, -lg, log(1.5), log(1.002), 1e-9, &t);
+        mg->gm_down = st > 0 ? exp(t) : st == 0 ? 0.0 : NAN;
+        /* phase: g = e^{jφ}, φ in (0, 180°] (−φ gives the conjugate loop); the real form at
+         * φ = 0 has the loop's eigenvalues twice */
+        double complex ev2[FA__MAX_EV];
+        for (int i = 0; i < n0; i++) ev2[i] = ev2[n0 + i] = ev0[i];
+        sc.phase = 1;
+        /* steps of 0.05° to 8°; φ to 1e-7 rad */
+        st = fa__scan_crossing(&sc, ev2, 2 * n0, M_PI, 8.0 * M_PI / 180.0, 0.05 * M_PI / 180.0, 1e-7, &t);
+        mg->pm_deg = st > 0 ? t * 180.0 / M_PI : st == 0 ? 180.0 : NAN;
+    }
+    for (int k = 0; k < 2; k++) {
+        if (sc.R[k]) gsl_matrix_free(sc.R[k]);
+        if (sc.ev[k]) gsl_vector_complex_free(sc.ev[k]);
+        if (sc.ws[k]) gsl_eigen_nonsymm_free(sc.ws[k]);
+    }
+    gsl_set_error_handler(old);
+    /* peak sensitivity over a log grid up to the Nyquist frequency of the period */
     gsl_matrix_complex *Z = gsl_matrix_complex_alloc((size_t)nz, (size_t)nz);
     gsl_permutation *perm = gsl_permutation_alloc((size_t)nz);
     gsl_vector_complex *rhs = gsl_vector_complex_alloc((size_t)nz), *x = gsl_vector_complex_alloc((size_t)nz);

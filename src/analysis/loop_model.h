@@ -17,7 +17,9 @@
  * y = Co z + Do w (w what the loop receives, y what the controller produced); the loop
  * with a gain g at the break is Φo + g Γo (I - g Do)^-1 Co, and g = 1 is the real loop.
  *   gain margins   the real g > 1 and g < 1 nearest 1 that put an eigenvalue on |z| = 1;
- *   phase margin   the smallest φ with g = e^{jφ} on the boundary;
+ *   phase margin   the smallest φ with g = e^{jφ} on the boundary
+ *                  (both found by following every eigenvalue along g in steps that none
+ *                  can leave the unit disc within, then Brent's method on the crossing);
  *   peak sensitivity  max over ω of σ_max((I - T(e^{jωT}))^-1), T = Co (zI - Φo)^-1 Γo + Do
  *                  (the classic |1/(1 + L)| for a single-rate loop, L = -T).
  */
@@ -39,6 +41,7 @@ typedef struct {
     int valid;                /* 0: the break is not in this loop (e.g. no outer loop) */
     double gm_up, gm_down;    /* gain factors (> 1, < 1); INFINITY / 0 when none within 1e3 / 1e-3 */
     double pm_deg;            /* phase margin [deg]; 180 when none */
+                              /* (a loop unstable as it runs: 1, 1, 0; NAN: not computed) */
     double ms;                /* peak sensitivity */
     double ms_omega;          /* where [rad/s] */
 } fa_loop_margins;
