@@ -19,6 +19,8 @@
 #include "config/config.h"
 #include "config/ini.h"
 #include "run/outfile.h"
+#include "run/run.h"
+#include "sim/sim.h"
 
 int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t len)
 {
@@ -193,6 +195,24 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
         return 2;
     }
     fputs(cfg->warnings, stderr);
+    /* a plant the exact simulator refuses (sim/sim.h FA_SIM_MAX_SUBSTEPS) is a config error
+     * at its likeliest line, before any design simulates it */
+    if (cfg->sim_method == FA_SIM_EXACT) {
+        fa_arm arm;
+        fa_sim sim;
+        fa_sim_opts so;
+        char why[768];
+        fa_config_arm(cfg, &arm);
+        fa_config_sim_opts(cfg, &so);
+        if (fa_sim_init(&sim, &arm, &so, why, sizeof why) == 0) fa_sim_free(&sim);
+        else if (strstr(why, "too stiff")) {
+            const char *w = strncmp(why, "simulator: ", 11) ? why : why + 11;
+            int by_v = arm.motor.J > 0.0 && arm.motor.V / arm.motor.J >= 0.5 * sim.gen_norm;
+            fa_config_error_at(cfg, by_v ? "motor" : "beam", by_v ? "V" : "A", err, sizeof err, "%s", w);
+            fprintf(stderr, "%s\n", err);
+            return 2;
+        }
+    }
     return 0;
 }
 

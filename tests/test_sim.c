@@ -41,6 +41,36 @@ START_TEST(test_energy_conservation)
 }
 END_TEST
 
+/* A plant too stiff for the exact method's sub-steps (the series that locate stick/slip
+ * events need ‖A‖ h small) is refused with its figures, not simulated for minutes with
+ * 10^5 sub-steps a period (a viscous coefficient 10^8 times the paper's: J/V = 4.5 ns). */
+START_TEST(test_too_stiff_refused)
+{
+    fa_arm arm;
+    fa_sim sim;
+    fa_sim_opts o = {.T = 0.003, .substeps = 10, .seed = 1, .payload_scale = 1.0};
+    char err[512] = "";
+    memset(&arm, 0, sizeof arm);
+    arm.beam.n = 1;
+    arm.beam.M[0][0] = 0.12136; arm.beam.A[0][0] = -5.3095; arm.beam.B[0] = 5.3095;
+    arm.coupling.H[0] = -0.0761519; arm.coupling.h = 0.0761519;
+    arm.motor.K = 0.112985; arm.motor.J = 2.861311e-4; arm.motor.i_max = 6;
+    arm.friction.coulomb_pos = arm.friction.coulomb_neg = 0.014914;
+    arm.friction.stiction_window = 1e-3;
+    arm.motor.V = 6.322469e-4;   /* the paper's: a couple of sub-steps */
+    ck_assert_int_eq(fa_sim_init(&sim, &arm, &o, err, sizeof err), 0);
+    ck_assert_int_le(sim.n_sub, 4);
+    fa_sim_free(&sim);
+    arm.motor.V = 6.3e4;
+    ck_assert_int_ne(fa_sim_init(&sim, &arm, &o, err, sizeof err), 0);
+    ck_assert_msg(strstr(err, "too stiff") && strstr(err, "sub-steps") && strstr(err, "V/J = 2.2e+08"), "%s", err);
+    /* the RK4 reference has no sub-step series: it is left to the user's substeps */
+    o.method = FA_SIM_RK4;
+    ck_assert_int_eq(fa_sim_init(&sim, &arm, &o, err, sizeof err), 0);
+    fa_sim_free(&sim);
+}
+END_TEST
+
 /* Karnopp: a torque below the Coulomb level leaves the motor exactly still (no creep),
  * one above breaks it away. */
 START_TEST(test_stiction_holds)
@@ -292,6 +322,7 @@ int main(void)
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, test_energy_conservation);
+    tcase_add_test(tc, test_too_stiff_refused);
     tcase_add_test(tc, test_stiction_holds);
     tcase_add_test(tc, test_inner_loop_matches_Mz);
     tcase_add_test(tc, test_motor_step_compensation);

@@ -210,7 +210,11 @@ static int fa__exact_init(fa_sim *s)
     nb = nb > nbs ? nb : nbs;
     s->gen_norm = nb;
     double m = ceil(nb * s->T / FA__NORM_H);
-    s->n_sub = m < 1 ? 1 : m > 1000000 ? 1000000 : (int)m;
+    if (!(m <= FA_SIM_MAX_SUBSTEPS)) {   /* more would be slow, and the cap would void the bound */
+        s->n_sub = m < 2e9 ? (int)m : 2000000000;
+        return -2;
+    }
+    s->n_sub = m < 1 ? 1 : (int)m;
     s->h_sub = s->T / s->n_sub;
     s->K = fa__taylor_order(nb * s->h_sub, FA_SIM_KMAX);
     if (s->K < 4) s->K = 4;
@@ -339,7 +343,15 @@ int fa_sim_init(fa_sim *s, const fa_arm *arm, const fa_sim_opts *o, char *err, s
     /* the RK4 closed form is built for either method: the firmware's sim plant is made of it */
     fa__rk4_closed_form(s, s->T / s->substeps, 0);
     fa__rk4_closed_form(s, s->T / s->substeps, 1);
-    if (s->method != FA_SIM_RK4 && fa__exact_init(s)) {
+    int ex = s->method != FA_SIM_RK4 ? fa__exact_init(s) : 0;
+    if (ex == -2) {
+        snprintf(err, errlen, "simulator: the plant is too stiff for the exact method: its generator's norm %.3g 1/s "
+                 "needs %d sub-steps of the %.4g ms period (at most %d); check the units of [motor] J and V "
+                 "(V/J = %.3g 1/s) and of the beam's matrices, or set [sim] method = rk4 with enough substeps",
+                 s->gen_norm, s->n_sub, 1e3 * s->T, FA_SIM_MAX_SUBSTEPS, s->arm.motor.V / s->arm.motor.J);
+        return -1;
+    }
+    if (ex) {
         snprintf(err, errlen, "simulator: the plant's matrix exponential failed");
         return -1;
     }

@@ -123,6 +123,10 @@ typedef struct {
 
 /* Integration methods ([sim] method). */
 enum { FA_SIM_EXACT = 0, FA_SIM_RK4 = 1 };
+/* The exact method's sub-steps per period at most: ‖A‖ T / 0.5 beyond this (‖A‖ above about
+ * 1.7e6 1/s at a 3 ms period: a mode near 300 kHz, or J/V below a microsecond) is refused by
+ * fa_sim_init rather than run 10^4 times slower than usual. */
+#define FA_SIM_MAX_SUBSTEPS 10000
 
 typedef struct {
     double T;
