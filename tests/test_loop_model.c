@@ -212,9 +212,43 @@ static double ref_phase(const fa_loop_ss *s)
     return 180.0;
 }
 
+/* The peak sensitivity over the model's grid (400 frequencies, log-spaced from 1e-4 of the
+ * Nyquist frequency to it): σ_min(I - T) from T = fa_loop_ss_freq (a complex LU per
+ * frequency) and the eigenvalues of (I - T)^H (I - T); the value at omega into *at. */
+static double ref_ms(const fa_loop_ss *s, double omega, double *at)
+{
+    int m = s->nu;
+    double best = 0.0, wn = M_PI / s->T;
+    *at = NAN;
+    gsl_matrix_complex *S = gsl_matrix_complex_alloc((size_t)m, (size_t)m);
+    gsl_vector *ev = gsl_vector_alloc((size_t)m);
+    gsl_eigen_herm_workspace *hw = gsl_eigen_herm_alloc((size_t)m);
+    for (int k = 0; k < 400; k++) {
+        double w = wn * pow(10.0, -4.0 * (1.0 - k / 399.0));
+        static double complex H[FA_LOOP_SS_MAX_IO * FA_LOOP_SS_MAX_IO];
+        ck_assert_int_eq(fa_loop_ss_freq(s, w, H), 0);
+        for (int r = 0; r < m; r++)
+            for (int c = 0; c < m; c++) {
+                double complex v = 0.0;
+                for (int q = 0; q < m; q++) v += conj((q == r) - H[q * m + r]) * ((q == c) - H[q * m + c]);
+                gsl_matrix_complex_set(S, (size_t)r, (size_t)c, gsl_complex_rect(creal(v), cimag(v)));
+            }
+        ck_assert_int_eq(gsl_eigen_herm(S, ev, hw), 0);
+        double ms = 1.0 / sqrt(gsl_vector_min(ev));
+        best = fmax(best, ms);
+        if (w == omega) *at = ms;
+    }
+    gsl_matrix_complex_free(S);
+    gsl_vector_free(ev);
+    gsl_eigen_herm_free(hw);
+    return best;
+}
+
 /* The model's margins at every break of the loaded config against the brute-force scan:
- * the gain margins to 1e-6 relative (or both none), the phase margin to 1e-4°.  Counts the
+ * the gain margins to 1e-6 relative (or both none), the phase margin to 1e-4°, the peak
+ * sensitivity on its grid to 1e-9 (worst in ms_err).  Counts the
  * conditionally stable breaks (a gain margin down) in *n_down; returns the breaks compared. */
+static double ms_err;
 static int margins_vs_scan(const fa_config *c, const char *name, int *n_down)
 {
     fa_arm arm;
@@ -245,6 +279,10 @@ static int margins_vs_scan(const fa_config *c, const char *name, int *n_down)
         if (dn == 0.0) ck_assert_msg(g->gm_down == 0.0, "%s break %d: gain down %.9g, the scan finds none", name, b, g->gm_down);
         else ck_assert_msg(fabs(g->gm_down / dn - 1.0) < 1e-6, "%s break %d: gain down %.12g, scan %.12g", name, b, g->gm_down, dn);
         ck_assert_msg(fabs(g->pm_deg - pm) < 1e-4, "%s break %d: phase %.9f°, scan %.9f°", name, b, g->pm_deg, pm);
+        double at, ms = ref_ms(&ss, g->ms_omega, &at);
+        ck_assert_msg(fabs(g->ms / ms - 1.0) < 1e-9 && fabs(at / ms - 1.0) < 1e-9, "%s break %d: peak sensitivity %.12g at %g rad/s, "
+                      "by LU %.12g (%.12g there)", name, b, g->ms, g->ms_omega, ms, at);
+        ms_err = fmax(ms_err, fabs(g->ms / ms - 1.0));
         if (dn > 0.0) (*n_down)++;
         done++;
     }
@@ -294,7 +332,8 @@ START_TEST(margins_match_fine_scan)
         if (k) { arms++; per_n[n]++; }
         done += k;
     }
-    printf("margins against the scan: %d breaks, %d random arms, %d conditionally stable\n", done, arms, n_down);
+    printf("margins against the scan: %d breaks, %d random arms, %d conditionally stable; peak sensitivity within %.2g\n", done,
+           arms, n_down, ms_err);
     for (int n = 1; n <= 6; n++) ck_assert_msg(per_n[n] >= 1, "no random arm of %d masses", n);
     ck_assert_int_ge(n_down, 1);
     gsl_rng_free(r);

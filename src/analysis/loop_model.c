@@ -2,6 +2,7 @@
 /* loop_model.c - see loop_model.h */
 #include "analysis/loop_model.h"
 
+#include <gsl/gsl_blas.h>
 #include <gsl/gsl_complex_math.h>
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>
@@ -407,9 +408,11 @@ static int fa__scan_crossing(fa__scan *S, const double complex *ev0, int n, doub
     return 0;
 }
 
+static void fa__peak_sensitivity(const fa__broken *b, double T, fa_loop_margins *mg);
+
 static void fa__margins(const fa__broken *b, double T, fa_loop_margins *mg)
 {
-    int nz = b->nz, m = b->m;
+    int nz = b->nz;
     fa__scan sc;
     memset(&sc, 0, sizeof sc);
     sc.b = b;
@@ -456,37 +459,124 @@ static void fa__margins(const fa__broken *b, double T, fa_loop_margins *mg)
         if (sc.ws[k]) gsl_eigen_nonsymm_free(sc.ws[k]);
     }
     gsl_set_error_handler(old);
-    /* peak sensitivity over a log grid up to the Nyquist frequency of the period */
+    fa__peak_sensitivity(b, T, mg);
+}
+
+/* Φo = Q S Q^H with S upper triangular (complex Schur form): the real Schur form Φo = Z T Z^T
+ * (gsl_eigen_nonsymm_Z, no balancing: Z orthogonal), each 2 x 2 block of T (a complex pair)
+ * made triangular by the unitary [v, (-v2*, v1*)], v its unit eigenvector for λ.  Row-major
+ * nz x nz.  0, or -1 when the Schur form failed. */
+static int fa__complex_schur(const double *Phi, int n, double complex *S, double complex *Q)
+{
+    gsl_matrix *A = gsl_matrix_alloc((size_t)n, (size_t)n), *Z = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)n);
+    gsl_eigen_nonsymm_workspace *w = gsl_eigen_nonsymm_alloc((size_t)n);
+    int rc = -1;
+    if (A && Z && ev && w) {
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) gsl_matrix_set(A, (size_t)i, (size_t)j, Phi[i * n + j]);
+        gsl_eigen_nonsymm_params(1, 0, w);
+        if (gsl_eigen_nonsymm_Z(A, ev, Z, w) == GSL_SUCCESS) {
+            for (int i = 0; i < n; i++)
+                for (int j = 0; j < n; j++) {
+                    S[i * n + j] = j >= i - 1 ? gsl_matrix_get(A, (size_t)i, (size_t)j) : 0.0;
+                    Q[i * n + j] = gsl_matrix_get(Z, (size_t)i, (size_t)j);
+                }
+            rc = 0;
+        }
+    }
+    if (A) gsl_matrix_free(A);
+    if (Z) gsl_matrix_free(Z);
+    if (ev) gsl_vector_complex_free(ev);
+    if (w) gsl_eigen_nonsymm_free(w);
+    if (rc) return rc;
+    for (int k = 0; k + 1 < n; k++) {
+        if (S[(k + 1) * n + k] == 0.0) continue;
+        double a = creal(S[k * n + k]), bb = creal(S[k * n + k + 1]), c = creal(S[(k + 1) * n + k]), d = creal(S[(k + 1) * n + k + 1]);
+        double disc = 0.25 * (a - d) * (a - d) + bb * c;
+        double complex lam = 0.5 * (a + d) + (disc < 0.0 ? I * sqrt(-disc) : sqrt(disc));
+        double complex v1 = bb, v2 = lam - a, u1 = lam - d, u2 = c;
+        if (cabs(u1) * cabs(u1) + cabs(u2) * cabs(u2) > cabs(v1) * cabs(v1) + cabs(v2) * cabs(v2)) { v1 = u1; v2 = u2; }
+        double nv = sqrt(creal(v1 * conj(v1) + v2 * conj(v2)));
+        v1 /= nv;
+        v2 /= nv;
+        /* U = [[v1, -conj(v2)], [v2, conj(v1)]]: rows k, k+1 by U^H, columns k, k+1 by U */
+        for (int j = k; j < n; j++) {
+            double complex x = S[k * n + j], y = S[(k + 1) * n + j];
+            S[k * n + j] = conj(v1) * x + conj(v2) * y;
+            S[(k + 1) * n + j] = -v2 * x + v1 * y;
+        }
+        for (int i = 0; i < n; i++) {
+            if (i <= k + 1) {
+                double complex x = S[i * n + k], y = S[i * n + k + 1];
+                S[i * n + k] = x * v1 + y * v2;
+                S[i * n + k + 1] = -x * conj(v2) + y * conj(v1);
+            }
+            double complex x = Q[i * n + k], y = Q[i * n + k + 1];
+            Q[i * n + k] = x * v1 + y * v2;
+            Q[i * n + k + 1] = -x * conj(v2) + y * conj(v1);
+        }
+        S[(k + 1) * n + k] = 0.0;
+        k++;
+    }
+    return 0;
+}
+
+/* The peak sensitivity over a log grid up to the Nyquist frequency of the period: with
+ * Φo = Q S Q^H, T(z) = Co Q (zI - S)^-1 Q^H Γo + Do, a triangular solve per frequency
+ * (gsl_blas_ztrsv) for each of the m signals. */
+static void fa__peak_sensitivity(const fa__broken *b, double T, fa_loop_margins *mg)
+{
+    int nz = b->nz, m = b->m;
+    static double complex Sc[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], Q[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    static double complex Gq[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], Cq[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    mg->ms = 0.0;
+    mg->ms_omega = 0.0;
+    if (nz == 0 || fa__complex_schur(b->Phi, nz, Sc, Q)) { mg->ms = mg->ms_omega = NAN; return; }
+    /* Q^H Γo (nz x m) and Co Q (m x nz) */
+    for (int i = 0; i < nz; i++)
+        for (int c = 0; c < m; c++) {
+            double complex v = 0.0;
+            for (int q = 0; q < nz; q++) v += conj(Q[q * nz + i]) * b->Gam[q * m + c];
+            Gq[i * m + c] = v;
+        }
+    for (int r = 0; r < m; r++)
+        for (int j = 0; j < nz; j++) {
+            double complex v = 0.0;
+            for (int q = 0; q < nz; q++) v += b->C[r * nz + q] * Q[q * nz + j];
+            Cq[r * nz + j] = v;
+        }
     gsl_matrix_complex *Z = gsl_matrix_complex_alloc((size_t)nz, (size_t)nz);
-    gsl_permutation *perm = gsl_permutation_alloc((size_t)nz);
-    gsl_vector_complex *rhs = gsl_vector_complex_alloc((size_t)nz), *x = gsl_vector_complex_alloc((size_t)nz);
+    gsl_vector_complex *x = gsl_vector_complex_alloc((size_t)nz);
     gsl_matrix_complex *S = gsl_matrix_complex_alloc((size_t)m, (size_t)m);
     gsl_vector *ev = gsl_vector_alloc((size_t)m);
     gsl_eigen_herm_workspace *hw = gsl_eigen_herm_alloc((size_t)m);
-    mg->ms = 0.0;
-    mg->ms_omega = 0.0;
-    if (Z && perm && rhs && x && S && ev && hw) {
+    if (Z && x && S && ev && hw) {
         double wn = M_PI / T;
+        size_t tz = Z->tda;
         for (int k = 0; k < 400; k++) {
             double w = wn * pow(10.0, -4.0 * (1.0 - k / 399.0));
             double complex z = cexp(I * w * T);
+            int singular = 0;
             for (int i = 0; i < nz; i++)
-                for (int j = 0; j < nz; j++) {
-                    double complex v = (i == j ? z : 0.0) - b->Phi[i * nz + j];
-                    gsl_matrix_complex_set(Z, (size_t)i, (size_t)j, gsl_complex_rect(creal(v), cimag(v)));
+                for (int j = i; j < nz; j++) {
+                    double complex v = (i == j ? z : 0.0) - Sc[i * nz + j];
+                    if (i == j && v == 0.0) singular = 1;
+                    Z->data[2 * ((size_t)i * tz + (size_t)j)] = creal(v);
+                    Z->data[2 * ((size_t)i * tz + (size_t)j) + 1] = cimag(v);
                 }
-            int sg;
-            if (gsl_linalg_complex_LU_decomp(Z, perm, &sg) != GSL_SUCCESS) continue;
+            if (singular) continue;   /* z an eigenvalue of Φo */
             double complex Tm[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
             for (int c = 0; c < m; c++) {
-                for (int i = 0; i < nz; i++) gsl_vector_complex_set(rhs, (size_t)i, gsl_complex_rect(b->Gam[i * m + c], 0.0));
-                gsl_linalg_complex_LU_solve(Z, perm, rhs, x);
+                for (int i = 0; i < nz; i++) {
+                    x->data[2 * (size_t)i * x->stride] = creal(Gq[i * m + c]);
+                    x->data[2 * (size_t)i * x->stride + 1] = cimag(Gq[i * m + c]);
+                }
+                gsl_blas_ztrsv(CblasUpper, CblasNoTrans, CblasNonUnit, Z, x);
                 for (int r = 0; r < m; r++) {
                     double complex v = b->D[r * m + c];
-                    for (int i = 0; i < nz; i++) {
-                        gsl_complex xi = gsl_vector_complex_get(x, (size_t)i);
-                        v += b->C[r * nz + i] * (GSL_REAL(xi) + I * GSL_IMAG(xi));
-                    }
+                    for (int i = 0; i < nz; i++)
+                        v += Cq[r * nz + i] * (x->data[2 * (size_t)i * x->stride] + I * x->data[2 * (size_t)i * x->stride + 1]);
                     Tm[r * m + c] = (r == c ? 1.0 : 0.0) - v;   /* I - T */
                 }
             }
@@ -505,8 +595,6 @@ static void fa__margins(const fa__broken *b, double T, fa_loop_margins *mg)
         }
     }
     if (Z) gsl_matrix_complex_free(Z);
-    if (perm) gsl_permutation_free(perm);
-    if (rhs) gsl_vector_complex_free(rhs);
     if (x) gsl_vector_complex_free(x);
     if (S) gsl_matrix_complex_free(S);
     if (ev) gsl_vector_free(ev);
