@@ -186,9 +186,10 @@ static double ref_rho(const fa_loop_ss *s, double complex g)
 
 static double ref_gain(const fa_loop_ss *s, double step, double g_end)
 {
-    for (double g = 1.0; step > 1.0 ? g < g_end : g > g_end; g *= step) {
-        if (ref_rho(s, g * step) < 1.0) continue;
-        double a = log(g), c = log(g * step);
+    for (double g = 1.0, gn; step > 1.0 ? g < g_end : g > g_end; g = gn) {
+        gn = step > 1.0 ? fmin(g * step, g_end) : fmax(g * step, g_end);   /* none beyond g_end */
+        if (ref_rho(s, gn) < 1.0) continue;
+        double a = log(g), c = log(gn);
         for (int it = 0; it < 60; it++) {
             double mid = 0.5 * (a + c);
             if (ref_rho(s, exp(mid)) >= 1.0) c = mid; else a = mid;

@@ -425,6 +425,8 @@ static void fa__margins(const fa__broken *b, double T, fa_loop_margins *mg)
         sc.R[k] = gsl_matrix_alloc(N, N);
         sc.ev[k] = gsl_vector_complex_alloc(N);
         sc.ws[k] = gsl_eigen_nonsymm_alloc(N);
+        /* balanced: without it 2 % fewer instructions, but the grazing crossings (ρ within
+         * 1e-5 of 1 over decades of g) move 4x further from the brute-force scan */
         if (sc.ws[k]) gsl_eigen_nonsymm_params(0, 1, sc.ws[k]);
     }
     double complex ev0[FA__MAX_EV];
