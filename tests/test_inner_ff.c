@@ -67,7 +67,7 @@ START_TEST(paper_single_mass)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL};
+    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
     fa_inner_ff o;
     char err[256];
     ck_assert_msg(fa_inner_ff_design(&pr, &o, err, sizeof err) == 0, "%s", err);
@@ -126,7 +126,7 @@ START_TEST(ise_against_brent)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL};
+    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
     fa_inner_ff o;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&pr, &o, err, sizeof err), 0);
@@ -174,8 +174,8 @@ START_TEST(loop_ise_path)
     double p[NP];
     parabola(0.003, p, NP);
     mloop ml = {&M, p};
-    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL};
-    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, mloop_ise, &ml};
+    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
+    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, mloop_ise, &ml, NULL};
     fa_inner_ff oa, ob;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&a, &oa, err, sizeof err), 0);
@@ -185,6 +185,66 @@ START_TEST(loop_ise_path)
                   ob.ise_uncompensated, oa.ise_uncompensated);
     ck_assert_int_eq(ob.f.a.deg, oa.f.a.deg);
     for (int j = 0; j <= oa.f.b.deg; j++) ck_assert(fabs(ob.f.b.c[j] - oa.f.b.c[j]) < 1e-6);
+}
+END_TEST
+
+/* a loop model that diverges on the move (every u overflows) ranks no f: the design falls back
+ * to the feedforward's own error, the f of the closed form, instead of running its simplex to
+ * the iteration cap from every start */
+static double diverging_ise(void *v, const double *u, int n)
+{
+    (void)v; (void)u; (void)n;
+    return INFINITY;
+}
+
+START_TEST(diverging_loop_model)
+{
+    fa_ztf M;
+    paper_M(&M);
+    double p[NP];
+    parabola(0.003, p, NP);
+    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
+    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, diverging_ise, NULL, NULL};
+    fa_inner_ff oa, ob;
+    char err[256];
+    ck_assert_int_eq(fa_inner_ff_design(&a, &oa, err, sizeof err), 0);
+    ck_assert_msg(fa_inner_ff_design(&b, &ob, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(oa.loop_diverges, 0);
+    ck_assert_int_eq(ob.loop_diverges, 1);
+    ck_assert_int_eq(ob.minimiser_iter, oa.minimiser_iter);
+    ck_assert_int_eq(ob.f.a.deg, oa.f.a.deg);
+    for (int j = 0; j <= oa.f.a.deg; j++) ck_assert(ob.f.a.c[j] == oa.f.a.c[j]);
+    for (int j = 0; j <= oa.f.b.deg; j++) ck_assert(ob.f.b.c[j] == oa.f.b.c[j]);
+    ck_assert(ob.ise == oa.ise);
+}
+END_TEST
+
+/* a warm start from the f of a nearby move (the sizing's): one simplex start, fewer
+ * iterations, the same f to the stop tolerance; on the same move, the same f */
+START_TEST(warm_start)
+{
+    fa_ztf M;
+    paper_M(&M);
+    double p[NP], q[NP];
+    parabola(0.003, p, NP);
+    for (int k = 0; k < NP; k++) q[k] = p[k * 49 / 50];   /* the move 2 % slower, sampled alike */
+    fa_inner_ff_problem cold = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL};
+    fa_inner_ff_problem near = {&M, 0.003, 1, q, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL};
+    fa_inner_ff oc, on, ow;
+    char err[256];
+    ck_assert_int_eq(fa_inner_ff_design(&cold, &oc, err, sizeof err), 0);
+    ck_assert_int_eq(fa_inner_ff_design(&near, &on, err, sizeof err), 0);
+    ck_assert_int_eq(oc.starts, 3);
+    fa_inner_ff_problem warm = cold;
+    warm.warm = &on.f;
+    ck_assert_int_eq(fa_inner_ff_design(&warm, &ow, err, sizeof err), 0);
+    ck_assert_int_eq(ow.starts, 1);
+    ck_assert_msg(ow.minimiser_iter < oc.minimiser_iter / 2, "warm %d iterations, cold %d", ow.minimiser_iter,
+                  oc.minimiser_iter);
+    ck_assert_int_eq(ow.f.a.deg, oc.f.a.deg);
+    for (int j = 0; j <= oc.f.a.deg; j++)
+        ck_assert_msg(fabs(ow.f.a.c[j] - oc.f.a.c[j]) < 1e-5, "d%d: warm %.9g cold %.9g", j, ow.f.a.c[j], oc.f.a.c[j]);
+    ck_assert_msg(ow.ise <= oc.ise * (1.0 + 1e-6), "warm ISE %.9g cold %.9g", ow.ise, oc.ise);
 }
 END_TEST
 
@@ -233,7 +293,7 @@ START_TEST(random_loops)
         if (!stable) continue;
         double p[NP];
         parabola(T * ratio, p, NP);
-        fa_inner_ff_problem pr = {&M, T, ratio, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL};
+        fa_inner_ff_problem pr = {&M, T, ratio, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
         fa_inner_ff o;
         char err[256];
         ck_assert_msg(fa_inner_ff_design(&pr, &o, err, sizeof err) == 0, "trial %d: %s", trial, err);
@@ -264,6 +324,8 @@ int main(void)
     tcase_add_test(tc, ise_against_brent);
     tcase_add_test(tc, lifted_M);
     tcase_add_test(tc, loop_ise_path);
+    tcase_add_test(tc, diverging_loop_model);
+    tcase_add_test(tc, warm_start);
     tcase_add_test(tc, random_loops);
     suite_add_tcase(su, tc);
     SRunner *sr = srunner_create(su);

@@ -342,6 +342,26 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     /* the penalty's scale: the uncompensated ISE (1 % excess current costs 0.1 of it) */
     x.ise_ref = fmax(fa_inner_ff_ise(&o->Mr, p, n, o->T), 1e-30);
     if (pr->loop_ise && !pr->x) return fa_errf(err, errlen, "inner-loop feedforward: the loop's ISE needs x");
+    /* a loop model that diverges on the uncompensated move ranks no f (every candidate costs the
+     * same overflow, and the simplex would run its cap on every start): the feedforward's own
+     * error is the cost then */
+    fa_inner_ff_problem pr_own;
+    if (pr->loop_ise) {
+        double *w = malloc((size_t)n * sizeof *w), u0 = NAN;
+        if (w) {
+            for (int k = 0; k < n; k++) w[k] = pr->x[k] - pr->x[0];
+            u0 = pr->loop_ise(pr->loop_ctx, w, n);
+            free(w);
+        }
+        if (!isfinite(u0) || u0 > 1e100) {
+            pr_own = *pr;
+            pr_own.loop_ise = NULL;
+            pr_own.loop_ctx = NULL;
+            pr = &pr_own;
+            x.pr = pr;
+            o->loop_diverges = 1;
+        }
+    }
     /* the bound: the available current, or what the uncompensated feedforward already asks
      * when that is more (the correction must not saturate the amplifier more than it) */
     o->i_max = pr->i_max;
@@ -363,17 +383,23 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
         gsl_multimin_function fn = {fa__cost, (size_t)x.m, &x};
         gsl_error_handler_t *old_handler = gsl_set_error_handler_off();
         double bestc = INFINITY;
-        /* starts: all poles at 0, and a real pole at 0.6 and 0.9 (the rest at 0) */
+        /* starts: all poles at 0, and a real pole at 0.6 and 0.9 (the rest at 0); warm: the
+         * previous f's denominator alone, with a smaller first simplex */
         const double starts[] = {0.0, -0.6, -0.9};
-        for (size_t k = 0; k < sizeof starts / sizeof starts[0]; k++) {
-            for (int j = 0; j < x.m; j++) gsl_vector_set(v, (size_t)j, j == 0 ? starts[k] : 0.0);
-            gsl_vector_set_all(st, 0.1);
+        int warm = pr->warm && pr->warm->a.deg <= x.m && pr->warm->a.c[0] == 1.0;
+        size_t n_starts = warm ? 1 : sizeof starts / sizeof starts[0];
+        for (size_t k = 0; k < n_starts; k++) {
+            for (int j = 0; j < x.m; j++)
+                gsl_vector_set(v, (size_t)j, warm ? (j + 1 <= pr->warm->a.deg ? pr->warm->a.c[j + 1] : 0.0)
+                                                  : j == 0 ? starts[k] : 0.0);
+            gsl_vector_set_all(st, warm ? 0.02 : 0.1);
+            o->starts++;
             gsl_multimin_fminimizer_set(s, &fn, v, st);
             int it = 0, status;
             do {
                 status = gsl_multimin_fminimizer_iterate(s);
                 if (status) break;
-                status = gsl_multimin_test_size(gsl_multimin_fminimizer_size(s), 1e-10);
+                status = gsl_multimin_test_size(gsl_multimin_fminimizer_size(s), warm ? 1e-7 : 1e-10);
             } while (status == GSL_CONTINUE && ++it < 600);
             o->minimiser_iter += it;
             if (s->fval < bestc) {

@@ -64,7 +64,10 @@ typedef struct {
     double i_peak, i_peak_uncompensated;   /* peak current of the linear loop [A] (x given) */
     double i_max;                          /* the bound [A]; 0: none */
     double excess, excess_uncompensated;   /* sum of (|i| - i_max)^2 T over the move [A^2 s] */
-    int minimiser_iter;
+    int minimiser_iter;        /* simplex iterations over all starts */
+    int starts;                /* simplex starts (3 cold, 1 warm) */
+    int loop_diverges;         /* the caller's loop model diverged on the uncompensated move: the
+                                * feedforward's own error (1 - U) θnr was the cost instead */
 } fa_inner_ff;
 
 typedef struct {
@@ -82,6 +85,10 @@ typedef struct {
      * feedforward alone with M as given */
     double (*loop_ise)(void *ctx, const double *u, int n);
     void *loop_ctx;
+    /* a previous f (designed on a nearby move, same M and order): one simplex start from its
+     * denominator instead of the three cold ones, a smaller first simplex (0.02) and the simplex
+     * stopped at size 1e-7 instead of 1e-10; NULL: cold */
+    const fa_ztf *warm;
 } fa_inner_ff_problem;
 
 /* 0, or -1 with a message. */

@@ -851,6 +851,7 @@ static double fa__ia_loop_ise(void *ctx, const double *u, int n)
         double r = q->thnr[k] - q->thnr[0], tip = 0.0;
         for (int i = 0; i < nz; i++) tip += ss->C[FA_LOUT_TIP * nz + i] * z[i];
         ise += (r - tip) * (r - tip);
+        if (!(ise < 1e200)) return INFINITY;   /* a diverging model: no need to run it out */
         for (int i = 0; i < nz; i++) {
             double a = ss->B[i * nu + FA_LIN_REF] * r + ss->B[i * nu + FA_LIN_MOTOR_DIST] * (u[k] - (q->minus_ref ? r : 0.0));
             for (int j = 0; j < nz; j++) a += ss->A[i * nz + j] * z[j];
@@ -870,7 +871,16 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
     int order = fa_traj_kind_order(ctl->traj_kind);
     int n = fa_controllers_trajectory_breaks(ctl, t, jump);
     fa_outer_coeffs *o = &ctl->outer;
-    if (o->use_feedforward && o->use_inner_comp) {
+    if (o->use_feedforward && o->use_inner_comp && ctl->has_inner_ff && ctl->inner_ff_mode == 1) {
+        /* sizing holds f(z) (sizing.c): C(z) does not depend on the move, only the taps move */
+        double ts[FA_TRAJ_MAX_BREAKS];
+        for (int b = 0; b < n; b++) {
+            ts[b] = t[b] - o->preview;
+            if (ts[b] < -1e-12) return -2;
+            if (ts[b] < 0.0) ts[b] = 0.0;
+        }
+        if (fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, ts, jump)) return -1;
+    } else if (o->use_feedforward && o->use_inner_comp) {
         /* f(z) by the ISE of the feedforward's error on this move (§5.2.3), then the
          * feedforward block reads the move D periods ahead: its breakpoints come earlier */
         int ns = (int)ceil((ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) + 0.3) / T) + 1;
@@ -898,10 +908,12 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
         za.a = dop->n_inner_a_den ? fa_poly_from_coeffs(dop->inner_a_den, dop->n_inner_a_den - 1) : fa_poly_const(1.0);
         zb.b = fa_poly_from_coeffs(dop->inner_b, dop->n_inner_b - 1);
         zb.a = dop->n_inner_b_den ? fa_poly_from_coeffs(dop->inner_b_den, dop->n_inner_b_den - 1) : fa_poly_const(1.0);
-        /* the current a(z) e may use: the limit less the Coulomb compensation added on top */
-        double i_av = fmin(c->inner_current_limit, c->motor_current_limit) -
+        /* the current a(z) e may use: the limit less the Coulomb compensation added on top, with
+         * 1 % left (the verdict and closed-loop sizing call 99.5 % of the limit "at the limit": an
+         * f that spends the whole limit would fail every sized move on current) */
+        double i_av = 0.99 * fmin(c->inner_current_limit, c->motor_current_limit) -
                       fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg);
-        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1, NULL, NULL};
+        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1, NULL, NULL, NULL};
         /* the ISE through the whole linear loop as it runs (eq. 41: the feedback, the real inner
          * loop with its coupling and decoupling, the periods): the correction enters as δ1 */
         fa__ia_ctx lc = {NULL, pm, ns, o->scheme2_ff_minus_ref};
@@ -915,6 +927,7 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
             pr.loop_ise = fa__ia_loop_ise;
             pr.loop_ctx = &lc;
         }
+        if (ctl->inner_ff_mode == 2) pr.warm = &ctl->inner_ff_warm;   /* sizing: from the f of a nearby move */
         int st = fa_inner_ff_design(&pr, &ctl->inner_ff, ctl->inner_ff_note, sizeof ctl->inner_ff_note);
         free(lc.ss);
         free(pm);

@@ -58,6 +58,10 @@ typedef struct {
     int has_inner_ff;
     fa_inner_ff inner_ff;
     char inner_ff_note[200];
+    /* closed-loop sizing (sizing.c): 1 keeps inner_ff's f(z) on a resized move (only the
+     * feedforward's taps are rescheduled), 2 designs it warm-started from inner_ff_warm; 0: cold */
+    int inner_ff_mode;
+    fa_ztf inner_ff_warm;
 } fa_controllers;
 
 /* Run the design engine for a config (outer period, inner model, deflection limit). */

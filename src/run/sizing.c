@@ -101,6 +101,10 @@ static int fa__feasible(const fa_config *c, const fa_arm *arm, const fa_design *
     if (fa_controllers_resize(c, dff, ctl, acc, acc * ratio))
         return fa_config_error_at(c, "trajectory", "sizing", err, errlen, "[trajectory] sizing: invalid move at "
                                   "acceleration %g rad/s^2", acc), -1;
+    if (ctl->inner_ff_mode == 2) {   /* f(z) designed for this move */
+        s->ff_designs++;
+        s->ff_iter += ctl->inner_ff.minimiser_iter;
+    }
     int r = fa__simulate(c, arm, d, ctl, s, err, errlen);
     if (r < 0) return -1;
     s->evaluations++;
@@ -110,12 +114,91 @@ static int fa__feasible(const fa_config *c, const fa_arm *arm, const fa_design *
     return *why == 0;
 }
 
+/* A candidate within the limits in mode 2: later candidates start from its f(z); *anchor keeps
+ * what its own started from */
+static void fa__took(fa_controllers *ctl, fa_ztf *anchor)
+{
+    if (ctl->inner_ff_mode != 2) return;
+    *anchor = ctl->inner_ff_warm;
+    ctl->inner_ff_warm = ctl->inner_ff.f;
+}
+
+/* One search from a_0: up (or down) by the factor step until a move crosses a limit (gallop:
+ * the step's excess over 1 doubles after each move, up to a factor 2), then a bisection to
+ * FA_SIZING_REL_TOL.  1: *lo is the largest move within the limits found (best its
+ * simulation), 0: none down to step^-24 a_0 (*late: the search stopped at a move that would end
+ * after the simulation), -1: error.  *why_hi: what the smallest move beyond *lo exceeds. */
+static int fa__search(const fa_config *c, const fa_arm *arm, const fa_design *d, const fa_design *dff,
+                      fa_controllers *ctl, double a_0, double step, int gallop, double ratio, fa_sizing *s,
+                      fa_sizing *best, double *lo_out, int *why_hi, int *late, char *err, size_t errlen)
+{
+    double lo, hi;
+    int why = 0, f, k;
+    fa_ztf anchor = ctl->inner_ff_warm;   /* mode 2: what the best candidate's f(z) started from */
+    *late = 0;
+    f = fa__feasible(c, arm, d, dff, ctl, a_0, ratio, s, &why, err, errlen);
+    if (f < 0) return -1;
+    *best = *s;
+    if (f) fa__took(ctl, &anchor);
+    if (f) {
+        lo = a_0;
+        hi = step * a_0;
+        for (k = 0; k < FA_SIZING_MAX_STEPS; k++) {
+            f = fa__feasible(c, arm, d, dff, ctl, hi, ratio, s, &why, err, errlen);
+            if (f < 0) return -1;
+            if (!f) { *why_hi = why; break; }
+            *best = *s;
+            fa__took(ctl, &anchor);
+            lo = hi;
+            if (gallop) step = fmin(2.0, 2.0 * step - 1.0);
+            hi *= step;
+        }
+        if (f) hi = lo;   /* nothing bounds it within step^24 x a_0: keep the largest tried */
+    } else {
+        *why_hi = why;
+        hi = a_0;
+        lo = a_0 / step;
+        for (k = 0; k < FA_SIZING_MAX_STEPS; k++) {
+            /* a gentler move only ends later: once it ends after the simulation, no move that fits
+             * is within the limits (and each candidate would be simulated for longer).  The move
+             * alone is set for that check: its feedforward is not designed for it */
+            if (fa_controllers_set_move(ctl, lo, lo * ratio) == FA_OK &&
+                ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) > c->sim_duration) {
+                *late = 1;
+                break;
+            }
+            f = fa__feasible(c, arm, d, dff, ctl, lo, ratio, s, &why, err, errlen);
+            if (f < 0) return -1;
+            if (f) { *best = *s; fa__took(ctl, &anchor); break; }
+            *why_hi = why;
+            hi = lo;
+            if (gallop) step = fmin(2.0, 2.0 * step - 1.0);
+            lo /= step;
+        }
+        if (!f) { *lo_out = lo; ctl->inner_ff_warm = anchor; return 0; }
+    }
+    while (hi > lo * (1.0 + FA_SIZING_REL_TOL)) {
+        double mid = sqrt(lo * hi);
+        f = fa__feasible(c, arm, d, dff, ctl, mid, ratio, s, &why, err, errlen);
+        if (f < 0) return -1;
+        if (f) { lo = mid; *best = *s; fa__took(ctl, &anchor); }
+        else { hi = mid; *why_hi = why; }
+    }
+    *lo_out = lo;
+    ctl->inner_ff_warm = anchor;   /* resizing to *lo_out in mode 2 gives the f(z) it was tried with */
+    return 1;
+}
+
 int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design *d, const fa_design *dff,
                           fa_controllers *ctl, char *err, size_t errlen)
 {
     fa_sizing s, best;
-    double a_g = ctl->acceleration, snap_g = ctl->acc_dd, ratio = 0.0, lo, hi;
-    int why = 0, why_hi = 0, f, k;
+    double a_g = ctl->acceleration, snap_g = ctl->acc_dd, ratio = 0.0, lo;
+    int why_hi = 0, late = 0, r;
+    /* feedforward = inner_aware: f(z) is held while the first search runs (fa_controllers_build
+     * designed it on the guess move), then designed for each candidate of a narrow second
+     * search (docs/model.md) */
+    int ia = ctl->has_inner_ff && ctl->outer.use_inner_comp;
     memset(&s, 0, sizeof s);
     s.method = FA_SIZING_CLOSED_LOOP;
     s.defl_limit = fa_config_given(c, "trajectory", "max_deflection") ? c->traj_max_deflection : c->beam_max_deflection;
@@ -130,72 +213,63 @@ int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design
     if (!(a_g > 0.0) || !isfinite(a_g))
         return fa_config_error_at(c, "trajectory", "sizing", err, errlen, "[trajectory] sizing = closed_loop: eq. 52 "
                                   "gives no first guess for this arm"), -1;
-    f = fa__feasible(c, arm, d, dff, ctl, a_g, ratio, &s, &why, err, errlen);
-    if (f < 0) return -1;
-    best = s;
-    if (f) {
-        lo = a_g;
-        hi = 2.0 * a_g;
-        for (k = 0; k < FA_SIZING_MAX_STEPS; k++) {
-            f = fa__feasible(c, arm, d, dff, ctl, hi, ratio, &s, &why, err, errlen);
-            if (f < 0) return -1;
-            if (!f) { why_hi = why; break; }
-            best = s;
-            lo = hi;
-            hi *= 2.0;
+    ctl->inner_ff_mode = ia ? 1 : 0;
+    s.acc_held = ia ? a_g : 0.0;
+    r = fa__search(c, arm, d, dff, ctl, a_g, 2.0, 0, ratio, &s, &best, &lo, &why_hi, &late, err, errlen);
+    ctl->inner_ff_mode = 0;
+    if (r < 0) return -1;
+    if (r == 0) {
+        ctl->inner_ff_mode = ia ? 1 : 0;   /* the guess move with the f designed for it */
+        fa_controllers_resize(c, dff, ctl, a_g, a_g * ratio);
+        ctl->inner_ff_mode = 0;
+        /* an unstable loop bounds no move: keep the guess, so that the loop model refuses it (or
+         * it runs on purpose, [scheme] allow_unstable, and its verdict says what happened) */
+        fa_loop_model *lm = malloc(sizeof *lm);
+        char why_lm[512];
+        int unstable = lm && fa_loop_model_build(c, arm, ctl, lm, why_lm, sizeof why_lm) == 0 && lm->rho >= 1.0;
+        free(lm);
+        if (unstable) {
+            s.bound = -1;
+            ctl->sizing = s;
+            return 0;
         }
-        if (f) hi = lo;   /* nothing bounds it within 2^24 x the guess: keep the largest tried */
-    } else {
-        int late = 0;
-        why_hi = why;
-        hi = a_g;
-        lo = 0.5 * a_g;
-        for (k = 0; k < FA_SIZING_MAX_STEPS; k++) {
-            /* a gentler move only ends later: once it ends after the simulation, no move that fits
-             * is within the limits (and each candidate would be simulated for longer) */
-            if (fa_controllers_resize(c, dff, ctl, lo, lo * ratio) == 0 &&
-                ctl->traj_t0 + fa_controllers_trajectory_duration(ctl) > c->sim_duration) {
-                late = 1;
-                break;
-            }
-            f = fa__feasible(c, arm, d, dff, ctl, lo, ratio, &s, &why, err, errlen);
-            if (f < 0) return -1;
-            if (f) { best = s; break; }
-            why_hi = why;
-            hi = lo;
-            lo *= 0.5;
-        }
-        if (!f) {
-            fa_controllers_resize(c, dff, ctl, a_g, a_g * ratio);
-            /* an unstable loop bounds no move: keep the guess, so that the loop model refuses it (or
-             * it runs on purpose, [scheme] allow_unstable, and its verdict says what happened) */
-            fa_loop_model *lm = malloc(sizeof *lm);
-            char why_lm[512];
-            int unstable = lm && fa_loop_model_build(c, arm, ctl, lm, why_lm, sizeof why_lm) == 0 && lm->rho >= 1.0;
-            free(lm);
-            if (unstable) {
-                s.bound = -1;
-                ctl->sizing = s;
-                return 0;
-            }
-            if (late)
-                return fa_config_error_at(c, "sim", "duration", err, errlen,
-                                          "[trajectory] sizing = closed_loop: every move that ends by the end of the "
-                                          "simulation ([sim] duration = %.4g s) exceeds %s; at %.3g rad/s^2 (%.3g x the "
-                                          "eq. 52 guess) the move would end after it", c->sim_duration,
-                                          why_hi == 2 ? "the current limit" : "the deflection limit", lo, lo / a_g), -1;
-            return fa_config_error_at(c, "trajectory", "sizing", err, errlen,
-                                      "[trajectory] sizing = closed_loop: no move within the limits down to %.3g "
-                                      "rad/s^2 (%.3g x the eq. 52 guess): the loop exceeds %s even then; is it stable?",
-                                      lo, lo / a_g, why == 2 ? "the current limit" : "the deflection limit"), -1;
-        }
+        if (late)
+            return fa_config_error_at(c, "sim", "duration", err, errlen,
+                                      "[trajectory] sizing = closed_loop: every move that ends by the end of the "
+                                      "simulation ([sim] duration = %.4g s) exceeds %s; at %.3g rad/s^2 (%.3g x the "
+                                      "eq. 52 guess) the move would end after it", c->sim_duration,
+                                      why_hi == 2 ? "the current limit" : "the deflection limit", lo, lo / a_g), -1;
+        return fa_config_error_at(c, "trajectory", "sizing", err, errlen,
+                                  "[trajectory] sizing = closed_loop: no move within the limits down to %.3g "
+                                  "rad/s^2 (%.3g x the eq. 52 guess): the loop exceeds %s even then; is it stable?",
+                                  lo, lo / a_g, why_hi == 2 ? "the current limit" : "the deflection limit"), -1;
     }
-    while (hi > lo * (1.0 + FA_SIZING_REL_TOL)) {
-        double mid = sqrt(lo * hi);
-        f = fa__feasible(c, arm, d, dff, ctl, mid, ratio, &s, &why, err, errlen);
-        if (f < 0) return -1;
-        if (f) { lo = mid; best = s; best.evaluations = s.evaluations; }
-        else { hi = mid; why_hi = why; }
+    if (ia) {
+        /* the search again from the move found, in a narrow galloping bracket, each candidate
+         * with f(z) designed on it: warm-started from the f(z) of the last candidate within the
+         * limits (the guess's at first); the move kept is run with the f(z) it was tried with */
+        double held = lo;
+        s.acc_held = held;
+        ctl->inner_ff_warm = ctl->inner_ff.f;
+        ctl->inner_ff_mode = 2;
+        r = fa__search(c, arm, d, dff, ctl, held, 1.02, 1, ratio, &s, &best, &lo, &why_hi, &late, err, errlen);
+        if (r == 0)
+            fa_config_error_at(c, "trajectory", "sizing", err, errlen, "[trajectory] sizing = closed_loop: with f(z) "
+                               "designed for each move, no move within the limits down to %.3g rad/s^2 (with f(z) "
+                               "held: %.4g rad/s^2)", lo, held);
+        if (r == 1 && fa_controllers_resize(c, dff, ctl, lo, lo * ratio)) {
+            fa_config_error_at(c, "trajectory", "sizing", err, errlen, "[trajectory] sizing: invalid move");
+            r = -1;
+        }
+        ctl->inner_ff_mode = 0;
+        if (r != 1) return -1;
+        best.ff_designs = s.ff_designs;
+        best.ff_iter = s.ff_iter;
+        best.acc_held = s.acc_held;
+        best.evaluations = s.evaluations;
+        best.bound = why_hi;
+        ctl->sizing = best;
+        return 0;
     }
     best.evaluations = s.evaluations;
     best.bound = why_hi;
@@ -208,10 +282,14 @@ int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design
 void fa_sizing_print(FILE *f, const fa_config *c, const fa_sizing *s)
 {
     if (c->exp_kind != FA_EXP_TIP_TRAJECTORY) return;
+    char ff[160] = "";
+    if (s->ff_designs > 0)
+        snprintf(ff, sizeof ff, ", f(z) held while searching from the guess to %.6g rad/s^2, then designed for each "
+                 "of %d moves near it", s->acc_held, s->ff_designs);
     if (s->method == FA_SIZING_CLOSED_LOOP)
         fprintf(f, "  sized by simulating the closed loop: largest move with peak deflection <= %.4g mrad and current "
-                   "< %.4g A (eq. 52 guess %.6g rad/s^2, %d simulations; %s)\n", 1e3 * s->defl_limit,
-                FA_VERDICT_SAT_LEVEL * s->i_limit, s->acc_guess, s->evaluations,
+                   "< %.4g A (eq. 52 guess %.6g rad/s^2, %d simulations%s; %s)\n", 1e3 * s->defl_limit,
+                FA_VERDICT_SAT_LEVEL * s->i_limit, s->acc_guess, s->evaluations, ff,
                 s->bound == 1 ? "the deflection limits it" : s->bound == 2 ? "the current limits it"
                 : s->bound < 0 ? "the loop is unstable, no move is within the limits: eq. 52's guess kept" : "nothing limits it");
     else if (s->method == FA_SIZING_FEEDFORWARD && s->defl_limit > 0.0)

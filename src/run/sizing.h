@@ -8,7 +8,9 @@
  * snap in the ratio eq. 52 gives it, running the real runner (fa_run) on the simulator: the
  * largest move whose peak |θm − θn| stays within the limit and whose current never reaches the
  * current limit.  Friction, the inner loop, the computation delay, the outer period and the
- * amplifier are therefore all in.
+ * amplifier are therefore all in.  With feedforward = inner_aware the first search holds the
+ * f(z) designed on the guess move, and a second, narrow one designs f(z) for each candidate,
+ * warm-started (docs/model.md).
  */
 #ifndef FLEXARM_SIZING_H
 #define FLEXARM_SIZING_H
@@ -24,6 +26,10 @@ typedef struct {
     double i_limit;                /* current limit [A] */
     double acc_guess, snap_guess;  /* eq. 52 [rad/s^2], [rad/s^4] (0: not sized) */
     int evaluations;               /* simulations run by the bisection */
+    int ff_designs, ff_iter;       /* feedforward = inner_aware: f(z) minimisations run by the sizing
+                                    * (after the one on the eq. 52 guess move) and their simplex
+                                    * iterations */
+    double acc_held;               /* the move the search with the guess's f(z) held found [rad/s^2] */
     int bound;                     /* what stops a faster move: 1 deflection, 2 current, 0 neither/unknown;
                                     * -1: the loop is unstable (loop model), the eq. 52 guess is kept */
     /* the simulation of the chosen move (every method) */
