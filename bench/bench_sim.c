@@ -5,11 +5,12 @@
  * the same process, and the exact plant with the trace written to a file in /tmp; then
  * the plant alone (the closed loop's currents replayed into each), with the ratios.
  *
- * Usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--set SECTION.KEY=VALUE]...
+ * Usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--ref-substeps N] [--set SECTION.KEY=VALUE]...
  *        bench_sim [--config FILE] [--set ...] --count plant_exact|plant_rk4 N   (N plant periods, untimed)
  * Defaults: data/single_mass_scheme1.ini (scheme 1; RK4 with its 10 substeps per 3 ms
- * period), 1000 simulated seconds, best of 3 runs.  Lines starting with "@ " are for
- * scripts/run-bench's summary.
+ * period), 1000 simulated seconds, best of 3 runs; besides, the whole run with RK4 at
+ * --ref-substeps (100: the substeps the exact plant's agreement is stated against; 0: not
+ * run).  Lines starting with "@ " are for scripts/run-bench's summary.
  */
 #include <math.h>
 #include <stdio.h>
@@ -133,9 +134,9 @@ static double *record_currents(const fa_config *cfg, const fa_arm *arm, const fa
 int main(int argc, char **argv)
 {
     const char *cfg_path = "data/single_mass_scheme1.ini";
-    double duration = 1000.0, best_off = -1.0, best_on = -1.0, best_rk4 = -1.0;
+    double duration = 1000.0, best_off = -1.0, best_on = -1.0, best_rk4 = -1.0, best_ref = -1.0;
     double cpu_off = -1.0, cpu_rk4 = -1.0, cpu_pe = -1.0, cpu_pr = -1.0;   /* best CPU times */
-    int runs = 3, i, r, fd, trace_off_only = 0;
+    int runs = 3, i, r, fd, trace_off_only = 0, ref_substeps = 100;
     const char *count = NULL;
     long count_n = 0;
     char set_duration[64], trace_path[] = "/tmp/flexarm-bench-trace-XXXXXX.csv";
@@ -152,10 +153,12 @@ int main(int argc, char **argv)
         else if (!strcmp(argv[i], "--duration") && i + 1 < argc) duration = atof(argv[++i]);
         else if (!strcmp(argv[i], "--runs") && i + 1 < argc) runs = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--trace-off-only")) trace_off_only = 1;
+        else if (!strcmp(argv[i], "--ref-substeps") && i + 1 < argc) ref_substeps = atoi(argv[++i]);
         else if (!strcmp(argv[i], "--count") && i + 2 < argc) { count = argv[++i]; count_n = atol(argv[++i]); }
         else if (!strcmp(argv[i], "--set") && i + 1 < argc && n_sets < 17) sets[n_sets++] = argv[++i];
         else {
-            fprintf(stderr, "usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--set SECTION.KEY=VALUE]...\n");
+            fprintf(stderr, "usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--ref-substeps N] "
+                            "[--set SECTION.KEY=VALUE]...\n");
             return 2;
         }
     }
@@ -194,17 +197,29 @@ int main(int argc, char **argv)
     fa_config_arm(&cfg, &arm);
     if (fa_controllers_build(&cfg, &arm, &ctl, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
     periods = (long)(cfg.sim_duration / cfg.inner_period + 0.5) + 1;
+    fa_config *ref_cfg = NULL;
+    if (ref_substeps > 0 && ref_substeps != cfg.sim_substeps) {
+        ref_cfg = malloc(sizeof *ref_cfg);
+        if (!ref_cfg) return 1;
+        *ref_cfg = cfg;
+        ref_cfg->sim_substeps = ref_substeps;
+    }
 
     fd = mkstemps(trace_path, 4);
     if (fd < 0) { perror("bench_sim: mkstemps"); return 2; }
     close(fd);
     for (r = 0; r < runs; r++) {
-        double dt_off, dt_on = 0.0, dt_rk4;
+        double dt_off, dt_on = 0.0, dt_rk4, dt_ref = 0.0;
         FILE *f;
         dt_off = time_run(&cfg, &arm, &ctl, NULL, FA_SIM_EXACT);
         if (cpu_off < 0.0 || last_cpu < cpu_off) cpu_off = last_cpu;
         dt_rk4 = time_run(&cfg, &arm, &ctl, NULL, FA_SIM_RK4);
         if (cpu_rk4 < 0.0 || last_cpu < cpu_rk4) cpu_rk4 = last_cpu;
+        if (ref_cfg) {   /* RK4 at the substeps the agreement target is stated against */
+            dt_ref = time_run(ref_cfg, &arm, &ctl, NULL, FA_SIM_RK4);
+            if (dt_ref < 0.0) { remove(trace_path); return 1; }
+            if (best_ref < 0.0 || dt_ref < best_ref) best_ref = dt_ref;
+        }
         if (!trace_off_only) {
             f = fopen(trace_path, "w");
             if (!f) { perror("bench_sim: trace file"); remove(trace_path); return 2; }
@@ -243,6 +258,9 @@ int main(int argc, char **argv)
     printf("  RK4 plant (%3d substeps)    %10.0f x real time  (%8.3f s wall, %6.3f us per period)\n",
            cfg.sim_substeps, cfg.sim_duration / best_rk4, best_rk4, 1e6 * best_rk4 / (double)periods);
     printf("  exact / RK4                 %10.1f x\n", best_rk4 / best_off);
+    if (ref_cfg)
+        printf("  RK4 plant (%3d substeps)    %10.0f x real time  (%8.3f s wall, %6.3f us per period): exact / RK4 %.1f x\n",
+               ref_substeps, cfg.sim_duration / best_ref, best_ref, 1e6 * best_ref / (double)periods, best_ref / best_off);
     printf("  plant alone, exact          %10.0f x real time  (%8.3f s wall, %6.3f us per period)\n",
            cfg.sim_duration / best_pe, best_pe, 1e6 * best_pe / (double)periods);
     printf("  plant alone, RK4            %10.0f x real time  (%8.3f s wall, %6.3f us per period)\n",
@@ -270,6 +288,13 @@ int main(int argc, char **argv)
     printf("@ sim.trace_off.x %.0f\n", cfg.sim_duration / best_off);
     printf("@ sim.rk4.x %.0f\n", cfg.sim_duration / best_rk4);
     printf("@ sim.exact_over_rk4 %.1f\n", best_rk4 / best_off);
+    if (ref_cfg) {
+        printf("@ sim.ref.substeps %d\n", ref_substeps);
+        printf("@ sim.ref.x %.0f\n", cfg.sim_duration / best_ref);
+        printf("@ sim.ref.us_per_period %.3f\n", 1e6 * best_ref / (double)periods);
+        printf("@ sim.exact_over_ref %.1f\n", best_ref / best_off);
+        free(ref_cfg);
+    }
     printf("@ sim.trace_off.us_per_period %.3f\n", 1e6 * best_off / (double)periods);
     printf("@ sim.rk4.us_per_period %.3f\n", 1e6 * best_rk4 / (double)periods);
     if (!trace_off_only) {
