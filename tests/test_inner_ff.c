@@ -67,7 +67,7 @@ START_TEST(paper_single_mass)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
+    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
     fa_inner_ff o;
     char err[256];
     ck_assert_msg(fa_inner_ff_design(&pr, &o, err, sizeof err) == 0, "%s", err);
@@ -126,7 +126,7 @@ START_TEST(ise_against_brent)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
+    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
     fa_inner_ff o;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&pr, &o, err, sizeof err), 0);
@@ -167,6 +167,14 @@ static double mloop_ise(void *v, const double *u, int n)
     return 0.003 * s;
 }
 
+static void mloop_err(void *v, const double *u, double *e, int n)
+{
+    const mloop *m = v;
+    double y[NP];
+    fa_ztf_filter(m->M, u, y, n);
+    for (int k = 0; k < n; k++) e[k] = m->p[k] - m->p[0] - y[k];
+}
+
 START_TEST(loop_ise_path)
 {
     fa_ztf M;
@@ -174,8 +182,8 @@ START_TEST(loop_ise_path)
     double p[NP];
     parabola(0.003, p, NP);
     mloop ml = {&M, p};
-    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
-    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, mloop_ise, &ml, NULL};
+    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, mloop_ise, &ml, NULL, NULL};
     fa_inner_ff oa, ob;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&a, &oa, err, sizeof err), 0);
@@ -185,6 +193,17 @@ START_TEST(loop_ise_path)
                   ob.ise_uncompensated, oa.ise_uncompensated);
     ck_assert_int_eq(ob.f.a.deg, oa.f.a.deg);
     for (int j = 0; j <= oa.f.b.deg; j++) ck_assert(fabs(ob.f.b.c[j] - oa.f.b.c[j]) < 1e-6);
+    /* the error sequence given too: the minimisation filters one loop run per candidate instead
+     * of running the loop, and finds the same f (the reported figures run the loop itself) */
+    fa_inner_ff_problem c = b;
+    fa_inner_ff oc;
+    c.loop_err = mloop_err;
+    ck_assert_msg(fa_inner_ff_design(&c, &oc, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(oc.f.a.deg, ob.f.a.deg);
+    for (int j = 0; j <= ob.f.a.deg; j++)
+        ck_assert_msg(fabs(oc.f.a.c[j] - ob.f.a.c[j]) < 1e-7, "d%d %.12g vs %.12g", j, oc.f.a.c[j], ob.f.a.c[j]);
+    for (int j = 0; j <= ob.f.b.deg; j++) ck_assert(fabs(oc.f.b.c[j] - ob.f.b.c[j]) < 1e-7);
+    ck_assert_msg(fabs(oc.ise - ob.ise) <= 1e-9 * ob.ise, "ISE %.12g vs %.12g", oc.ise, ob.ise);
 }
 END_TEST
 
@@ -203,8 +222,8 @@ START_TEST(diverging_loop_model)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
-    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, diverging_ise, NULL, NULL};
+    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, diverging_ise, NULL, NULL, NULL};
     fa_inner_ff oa, ob;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&a, &oa, err, sizeof err), 0);
@@ -228,8 +247,8 @@ START_TEST(warm_start)
     double p[NP], q[NP];
     parabola(0.003, p, NP);
     for (int k = 0; k < NP; k++) q[k] = p[k * 49 / 50];   /* the move 2 % slower, sampled alike */
-    fa_inner_ff_problem cold = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL};
-    fa_inner_ff_problem near = {&M, 0.003, 1, q, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL};
+    fa_inner_ff_problem cold = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem near = {&M, 0.003, 1, q, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL, NULL};
     fa_inner_ff oc, on, ow;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&cold, &oc, err, sizeof err), 0);
@@ -293,7 +312,7 @@ START_TEST(random_loops)
         if (!stable) continue;
         double p[NP];
         parabola(T * ratio, p, NP);
-        fa_inner_ff_problem pr = {&M, T, ratio, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL};
+        fa_inner_ff_problem pr = {&M, T, ratio, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
         fa_inner_ff o;
         char err[256];
         ck_assert_msg(fa_inner_ff_design(&pr, &o, err, sizeof err) == 0, "trial %d: %s", trial, err);

@@ -150,6 +150,13 @@ typedef struct {
     double ise_ref;            /* the penalty's scale */
     double i_max;              /* the current bound [A]; 0: none */
     double excess_ref, excess_scale;   /* the uncompensated saturation excess [A^2 s], its scale */
+    /* linearity (fa__linear_setup): u = C x(k + D) = f(z) w with w = P x(k + D), P = C / f the
+     * part of C that does not depend on f.  lin: e0 = e(0), q = e(0) − e(w) from loop_err, so
+     * e(u) = e0 − f q; cur_lin: g = the linear inner loop's current for θmr = w held (inner
+     * rate), whose phase j at the outer samples, filtered by f, is the current for u */
+    int lin, cur_lin;
+    double *e0, *q, *g, *buf, *buf2;   /* n, n, n r, n, n */
+    double *mem;                       /* their allocation (NULL: none) */
 } fa__fctx;
 
 /* peak |i| and, with i_max > 0, the saturation excess sum max(0, |i| - i_max)^2 T_inner */
@@ -251,6 +258,33 @@ static double fa__violation(const fa_ztf *f)
     return v;
 }
 
+/* ISE T Σ (e0 − f q)² (x->lin) */
+static double fa__lin_ise(const fa__fctx *x, const fa_ztf *f)
+{
+    int n = x->pr->n;
+    fa_ztf_filter(f, x->q, x->buf, n);
+    double s = 0.0;
+    for (int k = 0; k < n; k++) s += (x->e0[k] - x->buf[k]) * (x->e0[k] - x->buf[k]);
+    return x->T * s;
+}
+
+/* the saturation excess Σ max(0, |i| − i_max)² T_inner of the current for u = f w (x->cur_lin) */
+static double fa__lin_excess(const fa__fctx *x, const fa_ztf *f)
+{
+    const fa_inner_ff_problem *pr = x->pr;
+    int n = pr->n, r = pr->ratio;
+    double ex = 0.0;
+    for (int j = 0; j < r; j++) {
+        for (int k = 0; k < n; k++) x->buf2[k] = x->g[k * r + j];
+        fa_ztf_filter(f, x->buf2, x->buf, n);
+        for (int k = 0; k < n; k++) {
+            double a = fabs(x->buf[k]);
+            if (a > x->i_max) ex += (a - x->i_max) * (a - x->i_max) * pr->T_inner;
+        }
+    }
+    return ex;
+}
+
 static double fa__cost(const gsl_vector *v, void *params)
 {
     const fa__fctx *x = params;
@@ -261,13 +295,17 @@ static double fa__cost(const gsl_vector *v, void *params)
     U = fa_ztf_mul(x->rho_factor, &f);
     double viol = fa__violation(&f);
     if (viol > 0.0) return 1e6 * (1.0 + viol) * (1.0 + viol);
-    double base = x->pr->loop_ise ? fa__loop_cost(x, &f) : fa_inner_ff_ise(&U, x->p, x->n, x->T);
+    double base = x->lin ? fa__lin_ise(x, &f) : x->pr->loop_ise ? fa__loop_cost(x, &f)
+                : fa_inner_ff_ise(&U, x->p, x->n, x->T);
     if (!isfinite(base)) return 1e300;   /* an unstable loop model diverges: the simplex needs a finite value */
     if (x->i_max > 0.0 && x->pr->x) {
         fa_ztf comp;
         double e;
-        fa__comp_ztf(x->o, &f, &comp);
-        (void)fa__current(x->pr, &comp, x->o->D, x->i_max, &e);
+        if (x->cur_lin) e = fa__lin_excess(x, &f);
+        else {
+            fa__comp_ztf(x->o, &f, &comp);
+            (void)fa__current(x->pr, &comp, x->o->D, x->i_max, &e);
+        }
         double ex = (e - x->excess_ref) / x->excess_scale;
         if (ex > 0.0) base += x->ise_ref * 1e3 * ex * ex;
     }
@@ -285,6 +323,51 @@ static void fa__comp_ztf(const fa_inner_ff *o, const fa_ztf *f, fa_ztf *comp)
     double a0 = comp->a.c[0];
     comp->a = fa_poly_scale(&comp->a, 1.0 / a0);
     comp->b = fa_poly_scale(&comp->b, 1.0 / a0);
+}
+
+/* The fixed parts of the cost (see fa__fctx); 0, or -1 out of memory */
+static int fa__linear_setup(fa__fctx *x)
+{
+    const fa_inner_ff_problem *pr = x->pr;
+    int n = pr->n, r = pr->ratio, D = x->o->D, ni = n * r;
+    int want_cur = x->i_max > 0.0 && pr->x && pr->a && pr->b;
+    x->lin = x->cur_lin = 0;
+    if (!(pr->loop_ise && pr->loop_err) && !want_cur) return 0;
+    double *m = calloc(4 * (size_t)n + 4 * (size_t)ni, sizeof *m);
+    if (!m) return -1;
+    x->mem = m;
+    x->e0 = m;
+    x->q = m + n;
+    x->buf = m + 2 * n;
+    x->buf2 = m + 3 * n;
+    x->g = m + 4 * n;
+    double *w = x->g + ni, *t1 = w + ni, *t2 = t1 + ni;   /* w: n; t1, t2: ni */
+    fa_ztf one, P;
+    one.b = fa_poly_const(1.0);
+    one.a = fa_poly_const(1.0);
+    fa__comp_ztf(x->o, &one, &P);
+    for (int k = 0; k < n; k++) x->buf[k] = pr->x[k + D < n ? k + D : n - 1] - pr->x[0];
+    fa_ztf_filter(&P, x->buf, w, n);
+    if (pr->loop_ise && pr->loop_err) {
+        memset(x->buf, 0, (size_t)n * sizeof *x->buf);
+        pr->loop_err(pr->loop_ctx, x->buf, x->e0, n);
+        pr->loop_err(pr->loop_ctx, w, x->q, n);
+        int ok = 1;
+        for (int k = 0; k < n; k++) {
+            x->q[k] = x->e0[k] - x->q[k];
+            if (!isfinite(x->q[k]) || !isfinite(x->e0[k])) ok = 0;
+        }
+        x->lin = ok;
+    }
+    if (want_cur) {   /* as fa__current, for θmr = w held over the outer period */
+        for (int j = 0; j < ni; j++) t1[j] = w[j / r];
+        fa_ztf_filter(pr->M, t1, t2, ni);
+        fa_ztf_filter(pr->b, t2, x->g, ni);
+        for (int j = 0; j < ni; j++) t2[j] = t1[j] - x->g[j];
+        fa_ztf_filter(pr->a, t2, x->g, ni);
+        x->cur_lin = 1;
+    }
+    return 0;
 }
 
 int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err, size_t errlen)
@@ -338,7 +421,8 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     o->n_sigma = nsig;
     for (int j = 0; j < nsig; j++) o->sigma[j] = sig[j];
     o->c_gain = beta0 * creal(g);
-    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T, pr, o, 0.0, 0.0, 0.0, 1.0};
+    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T, pr, o, 0.0, 0.0, 0.0, 1.0,
+                  0, 0, NULL, NULL, NULL, NULL, NULL, NULL};
     /* the penalty's scale: the uncompensated ISE (1 % excess current costs 0.1 of it) */
     x.ise_ref = fmax(fa_inner_ff_ise(&o->Mr, p, n, o->T), 1e-30);
     if (pr->loop_ise && !pr->x) return fa_errf(err, errlen, "inner-loop feedforward: the loop's ISE needs x");
@@ -356,6 +440,7 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
         if (!isfinite(u0) || u0 > 1e100) {
             pr_own = *pr;
             pr_own.loop_ise = NULL;
+            pr_own.loop_err = NULL;
             pr_own.loop_ctx = NULL;
             pr = &pr_own;
             x.pr = pr;
@@ -369,6 +454,7 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     o->i_peak_uncompensated = fa__current(pr, NULL, 0, o->i_max, &o->excess_uncompensated);
     x.excess_ref = o->excess_uncompensated;
     x.excess_scale = fmax(o->excess_uncompensated, 0.01 * o->i_max * o->i_max * pr->T_inner);
+    if (fa__linear_setup(&x)) return fa_errf(err, errlen, "inner-loop feedforward: out of memory");
     double best[8] = {0};
     if (x.m > 0) {
         const gsl_multimin_fminimizer_type *ty = gsl_multimin_fminimizer_nmsimplex2;
@@ -378,6 +464,7 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
             if (s) gsl_multimin_fminimizer_free(s);
             if (v) gsl_vector_free(v);
             if (st) gsl_vector_free(st);
+            free(x.mem);
             return fa_errf(err, errlen, "inner-loop feedforward: out of memory");
         }
         gsl_multimin_function fn = {fa__cost, (size_t)x.m, &x};
@@ -415,6 +502,9 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
         for (int j = 0; j < x.m; j++)
             if (fabs(best[j]) < 1e-9) best[j] = 0.0;
     }
+    free(x.mem);
+    x.mem = NULL;
+    x.lin = x.cur_lin = 0;   /* the figures below through the loop as given */
     fa__f_from(&x, best, &o->f);
     if (fa__violation(&o->f) > 1e-9) return fa_errf(err, errlen, "inner-loop feedforward: no admissible f(z) found");
     fa_poly_trim(&o->f.a, 0.0);

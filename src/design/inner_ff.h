@@ -89,6 +89,12 @@ typedef struct {
      * denominator instead of the three cold ones, a smaller first simplex (0.02) and the simplex
      * stopped at size 1e-7 instead of 1e-10; NULL: cold */
     const fa_ztf *warm;
+    /* optional, with loop_ise: the tracking error e[0..n-1] itself for the feedforward u, affine
+     * in u (a linear loop model), loop_ise = T Σ e² with T the outer period.  The minimisation
+     * then runs the loop twice (u = 0, and u = the move through C's part that does not depend on
+     * f) instead of once per candidate: with u = f(z) w, e(u) = e(0) − f(z) (e(0) − e(w)).  The
+     * current of the linear inner loop is likewise filtered from one run (always) */
+    void (*loop_err)(void *ctx, const double *u, double *e, int n);
 } fa_inner_ff_problem;
 
 /* 0, or -1 with a message. */

@@ -862,6 +862,26 @@ static double fa__ia_loop_ise(void *ctx, const double *u, int n)
     return ise * ss->T;
 }
 
+/* The same error sequence, e[k] = θnr − tip (fa_inner_ff_problem.loop_err) */
+static void fa__ia_loop_err(void *ctx, const double *u, double *e, int n)
+{
+    const fa__ia_ctx *q = ctx;
+    const fa_loop_ss *ss = q->ss;
+    int nz = ss->nz, nu = ss->nu;
+    double z[FA_LOOP_MAX_STATE] = {0}, zn[FA_LOOP_MAX_STATE];
+    for (int k = 0; k < n; k++) {
+        double r = k < q->n ? q->thnr[k] - q->thnr[0] : 0.0, tip = 0.0;
+        for (int i = 0; i < nz; i++) tip += ss->C[FA_LOUT_TIP * nz + i] * z[i];
+        e[k] = r - tip;
+        for (int i = 0; i < nz; i++) {
+            double a = ss->B[i * nu + FA_LIN_REF] * r + ss->B[i * nu + FA_LIN_MOTOR_DIST] * (u[k] - (q->minus_ref ? r : 0.0));
+            for (int j = 0; j < nz; j++) a += ss->A[i * nz + j] * z[j];
+            zn[i] = a;
+        }
+        memcpy(z, zn, (size_t)nz * sizeof *z);
+    }
+}
+
 /* The breakpoint taps of every trajectory-fed block for the configured move: the blocks
  * step at the outer period from t = 0 (fa_runner_outer_step). */
 static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa_controllers *ctl)
@@ -913,7 +933,7 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
          * f that spends the whole limit would fail every sized move on current) */
         double i_av = 0.99 * fmin(c->inner_current_limit, c->motor_current_limit) -
                       fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg);
-        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1, NULL, NULL, NULL};
+        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1, NULL, NULL, NULL, NULL};
         /* the ISE through the whole linear loop as it runs (eq. 41: the feedback, the real inner
          * loop with its coupling and decoupling, the periods): the correction enters as δ1 */
         fa__ia_ctx lc = {NULL, pm, ns, o->scheme2_ff_minus_ref};
@@ -925,6 +945,7 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
         char e2[256];
         if (lc.ss && fa_loop_model_closed_io(c, &arm, ctl, 0, lc.ss, e2, sizeof e2) == 0) {
             pr.loop_ise = fa__ia_loop_ise;
+            pr.loop_err = fa__ia_loop_err;
             pr.loop_ctx = &lc;
         }
         if (ctl->inner_ff_mode == 2) pr.warm = &ctl->inner_ff_warm;   /* sizing: from the f of a nearby move */
