@@ -479,18 +479,23 @@ START_TEST(test_lockstep_inner_motor_step)
 END_TEST
 
 /* The wire's binary32 rounding is the only thing between the reference and the plain
- * simulation of the config: they agree to float precision, not better. */
+ * simulation of the config: they agree to float precision, not better.  With the encoder a
+ * rounding can move a sample across a count (157 µrad on the motor), so how close they stay
+ * depends on the move: the bound is for the paper's feedforward (feedforward = design); with
+ * the shipped inner_aware one they differ by up to 1.8e-5 rad late in the run (6e-5 without
+ * friction), a count's effect rather than the rounding's (test_lockstep_inner_aware checks that
+ * path against its reference bit for bit). */
 START_TEST(test_reference_is_the_simulation)
 {
     fa_config *cfg = malloc(sizeof *cfg);
-    const char *sets[] = {"sensors.encoder_cpr=40000"};
+    const char *sets[] = {"sensors.encoder_cpr=40000", "scheme.feedforward=design"};
     char ref_path[96], sim_path[96];
     csv ref, sim;
     fa_metrics m;
     tmpname(ref_path, sizeof ref_path, "ref.csv");
     tmpname(sim_path, sizeof sim_path, "sim.csv");
-    reference_trace(FA_TEST_DATA("single_mass_scheme1.ini"), sets, 1, ref_path);
-    fa_test_load(cfg, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 1);
+    reference_trace(FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2, ref_path);
+    fa_test_load(cfg, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2);
     ck_assert_int_eq(fa_test_simulate(cfg, &m, sim_path), 0);
     ck_assert_int_eq(csv_load(&ref, ref_path), 0);
     ck_assert_int_eq(csv_load(&sim, sim_path), 0);
