@@ -882,6 +882,20 @@ static void fa__ia_loop_err(void *ctx, const double *u, double *e, int n)
     }
 }
 
+/* The feedforward block of an inner-loop correction reads the move `preview` ahead: its
+ * breakpoints come that much earlier.  0, -2 when one would fall before t = 0, -1. */
+static int fa__schedule_ahead(fa_outer_coeffs *o, const fa_design *dff, double T, int order, int n, const double *t,
+                              const double *jump)
+{
+    double ts[FA_TRAJ_MAX_BREAKS];
+    for (int b = 0; b < n; b++) {
+        ts[b] = t[b] - o->preview;
+        if (ts[b] < -1e-12) return -2;
+        if (ts[b] < 0.0) ts[b] = 0.0;
+    }
+    return fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, ts, jump) ? -1 : 0;
+}
+
 /* The breakpoint taps of every trajectory-fed block for the configured move: the blocks
  * step at the outer period from t = 0 (fa_runner_outer_step). */
 static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa_controllers *ctl)
@@ -893,13 +907,8 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
     fa_outer_coeffs *o = &ctl->outer;
     if (o->use_feedforward && o->use_inner_comp && ctl->has_inner_ff && ctl->inner_ff_mode == 1) {
         /* sizing holds f(z) (sizing.c): C(z) does not depend on the move, only the taps move */
-        double ts[FA_TRAJ_MAX_BREAKS];
-        for (int b = 0; b < n; b++) {
-            ts[b] = t[b] - o->preview;
-            if (ts[b] < -1e-12) return -2;
-            if (ts[b] < 0.0) ts[b] = 0.0;
-        }
-        if (fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, ts, jump)) return -1;
+        int rc = fa__schedule_ahead(o, dff, T, order, n, t, jump);
+        if (rc) return rc;
     } else if (o->use_feedforward && o->use_inner_comp) {
         /* f(z) by the ISE of the feedforward's error on this move (§5.2.3), then the
          * feedforward block reads the move D periods ahead: its breakpoints come earlier */
@@ -956,13 +965,8 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, fa
         ctl->has_inner_ff = 1;
         o->inner_comp = ctl->inner_ff.sos;
         o->preview = ctl->inner_ff.preview;
-        double ts[FA_TRAJ_MAX_BREAKS];
-        for (int b = 0; b < n; b++) {
-            ts[b] = t[b] - o->preview;
-            if (ts[b] < -1e-12) return -2;
-            if (ts[b] < 0.0) ts[b] = 0.0;
-        }
-        if (fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, ts, jump)) return -1;
+        int rc = fa__schedule_ahead(o, dff, T, order, n, t, jump);
+        if (rc) return rc;
     } else if (o->use_feedforward && c->ff_kind != FA_FF_EXPLICIT &&   /* an explicit polynomial has no remainder */
                fa_feedforward_schedule(&o->ff, &dff->ff_rem, T, order, n, t, jump))
         return -1;
