@@ -2,6 +2,8 @@
 /* support_run.c - see support_run.h */
 #include "support_run.h"
 
+#include "sim/sim.h"
+
 #include <math.h>
 #include <stdio.h>
 
@@ -103,4 +105,23 @@ int fa_test_random_chain(gsl_rng *r, int n, int outer_6ms, fa_test_chain_text *t
     snprintf(t->T, sizeof t->T, "scheme.period=%s", outer_6ms ? "0.006" : "0.003");
     sets[0] = t->M; sets[1] = t->A; sets[2] = t->B; sets[3] = t->H; sets[4] = t->h; sets[5] = t->R1; sets[6] = t->T;
     return 7;
+}
+
+int fa_test_simulate_ctl(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, double duration, fa_metrics *m)
+{
+    fa_config *cc = malloc(sizeof *cc);
+    fa_sim sim;
+    fa_sim_opts so;
+    char err[512];
+    ck_assert_ptr_nonnull(cc);
+    *cc = *c;
+    cc->sim_duration = duration;
+    fa_config_sim_opts(cc, &so);
+    ck_assert_int_eq(fa_sim_init(&sim, arm, &so, err, sizeof err), 0);
+    fa_plant_io io = fa_sim_plant_io(&sim);
+    fa_run_opts ro = {NULL, 1, 1, 0};
+    int rc = fa_run(cc, ctl, &io, &ro, m, err, sizeof err);
+    fa_sim_free(&sim);
+    free(cc);
+    return rc;
 }

@@ -19,6 +19,10 @@ void fa_test_load(fa_config *cfg, const char *path, const char *const *sets, int
  * non-NULL the CSV goes there. */
 int fa_test_simulate(const fa_config *cfg, fa_metrics *m, const char *trace_path);
 
+/* Run built controllers on the simulator for `duration` seconds of c (no trace); returns
+ * fa_run's code, metrics in m. */
+int fa_test_simulate_ctl(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, double duration, fa_metrics *m);
+
 /* Write text to a fresh temporary file and return its path (static buffer per call slot). */
 const char *fa_test_tmpfile(const char *text, const char *suffix);
 

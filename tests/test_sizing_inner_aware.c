@@ -16,24 +16,6 @@
 #include "sim/sim.h"
 #include "support_run.h"
 
-static int simulate_ctl(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, double duration, fa_metrics *m)
-{
-    fa_config *cc = malloc(sizeof *cc);
-    fa_sim sim;
-    fa_sim_opts so;
-    char err[512];
-    *cc = *c;
-    cc->sim_duration = duration;
-    fa_config_sim_opts(cc, &so);
-    ck_assert_int_eq(fa_sim_init(&sim, arm, &so, err, sizeof err), 0);
-    fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {NULL, 1, 1, 0};
-    int rc = fa_run(cc, ctl, &io, &ro, m, err, sizeof err);
-    fa_sim_free(&sim);
-    free(cc);
-    return rc;
-}
-
 /* Size c's move; check it and return the sizing's f(z) minimisation iterations over those of
  * one cold design on the sized move. */
 static double check_sized(const fa_config *c, const char *what)
@@ -51,7 +33,7 @@ static double check_sized(const fa_config *c, const char *what)
     ck_assert_msg(ctl->has_inner_ff && ctl->inner_ff_mode == 0, "%s: no f(z), or left held", what);
     ck_assert_msg(s->bound == 1 || s->bound == 2, "%s: bound %d", what, s->bound);
     /* the move as built runs within both limits, with exactly the figures the sizing reports */
-    ck_assert_int_eq(simulate_ctl(c, &arm, ctl, s->sim_duration, &m), 0);
+    ck_assert_int_eq(fa_test_simulate_ctl(c, &arm, ctl, s->sim_duration, &m), 0);
     ck_assert_msg(m.max_deflection <= s->defl_limit, "%s: %g > %g rad", what, m.max_deflection, s->defl_limit);
     ck_assert_msg(m.peak_current < FA_VERDICT_SAT_LEVEL * s->i_limit, "%s: %g A", what, m.peak_current);
     ck_assert_msg(m.max_deflection == s->peak_deflection && m.peak_current == s->peak_current,

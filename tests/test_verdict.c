@@ -240,24 +240,6 @@ END_TEST
 
 /* ---------- sizing ---------- */
 
-static int simulate_ctl(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, double duration, fa_metrics *m)
-{
-    fa_config *cc = malloc(sizeof *cc);
-    fa_sim sim;
-    fa_sim_opts so;
-    char err[512];
-    *cc = *c;
-    cc->sim_duration = duration;
-    fa_config_sim_opts(cc, &so);
-    ck_assert_int_eq(fa_sim_init(&sim, arm, &so, err, sizeof err), 0);
-    fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {NULL, 1, 1, 0};
-    int rc = fa_run(cc, ctl, &io, &ro, m, err, sizeof err);
-    fa_sim_free(&sim);
-    free(cc);
-    return rc;
-}
-
 /* The closed-loop sized move is within both limits, and a slightly faster one is not: the
  * peak deflection is a sawtooth in the acceleration (the trajectory's corners move across the
  * sampling grid: a tooth is 2T/t_half, 3.6 % for the demo), so the bisection's 0.1 % lands on
@@ -275,7 +257,7 @@ static void check_sized(const fa_config *c)
     const fa_sizing *s = &ctl->sizing;
     ck_assert_int_eq(s->method, FA_SIZING_CLOSED_LOOP);
     double dur = s->sim_duration, acc = ctl->acceleration, snap = ctl->acc_dd;
-    ck_assert_int_eq(simulate_ctl(c, &arm, ctl, dur, &m), 0);
+    ck_assert_int_eq(fa_test_simulate_ctl(c, &arm, ctl, dur, &m), 0);
     ck_assert_msg(m.max_deflection <= s->defl_limit, "%g > %g rad", m.max_deflection, s->defl_limit);
     ck_assert_msg(m.peak_current < FA_VERDICT_SAT_LEVEL * s->i_limit, "%g A", m.peak_current);
     ck_assert_double_eq_tol(m.max_deflection, s->peak_deflection, 1e-12);
@@ -285,7 +267,7 @@ static void check_sized(const fa_config *c)
     for (int j = 1; j <= 20 && !crossed; j++) {
         double k = 1.0 + 0.005 * j;
         ck_assert_int_eq(fa_controllers_resize(c, d, ctl, a_nom * k, snap * k), 0);
-        int rc = simulate_ctl(c, &arm, ctl, dur, &m);
+        int rc = fa_test_simulate_ctl(c, &arm, ctl, dur, &m);
         crossed = rc != 0 || m.max_deflection > s->defl_limit || m.peak_current >= FA_VERDICT_SAT_LEVEL * s->i_limit;
     }
     ck_assert_msg(crossed, "%s: 10 %% faster still within the limits", c->path);
