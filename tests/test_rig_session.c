@@ -614,9 +614,12 @@ static void fault_at_30(const char *fault, const char *msg1, const char *msg2, d
 
 START_TEST(test_fault_stall)
 {
-    /* 5 periods of 3 ms without a SAMPLE, then a STOP that goes unanswered for 0.3 s */
+    /* 5 periods of 3 ms without a SAMPLE, then a STOP that goes unanswered for 0.3 s: the host
+     * gives up on its own timeouts, well before the rig's 2 s stall would end.  The bound
+     * counts from the host's start, so it also holds its design (0.2 s for this config's
+     * closed-loop sizing in the sanitizer build) and the 30 periods before the stall. */
     static const char *const sets[] = {"rig.max_deflection=1", "rig.sample_timeout_periods=5"};
-    fault_at_30_sets("stall:0.6@30", "no SAMPLE from the rig for 5 periods", NULL, 0.55, sets, 2);
+    fault_at_30_sets("stall:2@30", "no SAMPLE from the rig for 5 periods", NULL, 1.5, sets, 2);
 }
 END_TEST
 
