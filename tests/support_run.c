@@ -125,3 +125,20 @@ int fa_test_simulate_ctl(const fa_config *c, const fa_arm *arm, const fa_control
     free(cc);
     return rc;
 }
+
+const char *fa_test_config_without(const char *path, const char *const *prefixes)
+{
+    long len;
+    char *txt = fa_test_slurp(path, &len), *out = txt ? malloc((size_t)len + 1) : NULL, *o = out;
+    ck_assert_msg(txt && out, "cannot read %s", path);
+    *o = '\0';
+    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n")) {
+        int drop = 0;
+        for (const char *const *q = prefixes; *q && !drop; q++) drop = !strncmp(line, *q, strlen(*q));
+        if (!drop) o += sprintf(o, "%s\n", line);
+    }
+    const char *t = fa_test_tmpfile(out, ".ini");
+    free(txt);
+    free(out);
+    return t;
+}

@@ -23,6 +23,10 @@ int fa_test_simulate(const fa_config *cfg, fa_metrics *m, const char *trace_path
  * fa_run's code, metrics in m. */
 int fa_test_simulate_ctl(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, double duration, fa_metrics *m);
 
+/* A temporary copy of the config at path without the lines that start with one of prefixes
+ * (NULL-terminated); its path (as fa_test_tmpfile). */
+const char *fa_test_config_without(const char *path, const char *const *prefixes);
+
 /* Write text to a fresh temporary file and return its path (static buffer per call slot). */
 const char *fa_test_tmpfile(const char *text, const char *suffix);
 

@@ -87,12 +87,7 @@ START_TEST(random_arms)
     fa_config *c = malloc(sizeof *c);
     fa_controllers *ctl = malloc(sizeof *ctl);
     fa_loop_model *lm = malloc(sizeof *lm);
-    long len;
-    char *txt = fa_test_slurp(FA_TEST_DATA("two_mass_scheme3.ini"), &len), *out = malloc((size_t)len + 1), *o = out;
-    ck_assert(txt && out);
-    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
-        if (strncmp(line, "acceleration", 12) && strncmp(line, "acc_dd", 6)) o += sprintf(o, "%s\n", line);
-    const char *tmp = fa_test_tmpfile(out, ".ini");
+    const char *tmp = fa_test_config_without(FA_TEST_DATA("two_mass_scheme3.ini"), (const char *const[]){"acceleration", "acc_dd", NULL});
     int done = 0, masses = 0;
     for (unsigned seed = 1; seed <= 40 && done < 6; seed++)
         for (int para = 0; para < 2; para++) {   /* a quasi-parabola, or where eq. 52 cannot size one, a parabola */
@@ -128,8 +123,6 @@ START_TEST(random_arms)
         }
     ck_assert_msg(done >= 4, "only %d random arms sized", done);
     ck_assert_msg((masses & (1 << 1)) && (masses & ~3 & ~(1 << 2)), "masses covered: %#x", masses);
-    free(txt);
-    free(out);
     free(c);
     free(ctl);
     free(lm);
@@ -144,12 +137,7 @@ END_TEST
  * checks the design's fallback when the loop model diverges) */
 START_TEST(unstable_loop)
 {
-    long len;
-    char *txt = fa_test_slurp(FA_TEST_DATA("single_mass_scheme1.ini"), &len), *out = malloc((size_t)len + 1), *o = out;
-    ck_assert(txt && out);
-    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
-        if (strncmp(line, "R_num", 5) && strncmp(line, "R_den", 5)) o += sprintf(o, "%s\n", line);
-    const char *pid = fa_test_tmpfile(out, ".ini");
+    const char *pid = fa_test_config_without(FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"R_num", "R_den", NULL});
     fa_config *c = malloc(sizeof *c);
     fa_controllers *ctl = malloc(sizeof *ctl);
     fa_arm arm;
@@ -166,8 +154,6 @@ START_TEST(unstable_loop)
     ck_assert_msg(ctl->sizing.evaluations <= 12, "%d simulations", ctl->sizing.evaluations);
     printf("unstable loop: %d simulations, f(z) on the guess move in %d iterations\n", ctl->sizing.evaluations,
            ctl->inner_ff.minimiser_iter);
-    free(txt);
-    free(out);
     free(c);
     free(ctl);
 }

@@ -153,15 +153,7 @@ static fa_verdict run_cfg(const char *path, const char *const *sets, int n, fa_m
 /* data/single_mass_scheme1.ini with R(z) replaced by the PID gains of sets */
 static const char *pid_config(void)
 {
-    long len;
-    char *txt = fa_test_slurp(FA_TEST_DATA("single_mass_scheme1.ini"), &len), *out = malloc((size_t)len + 1), *o = out;
-    ck_assert(txt && out);
-    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
-        if (strncmp(line, "R_num", 5) && strncmp(line, "R_den", 5)) o += sprintf(o, "%s\n", line);
-    const char *p = fa_test_tmpfile(out, ".ini");
-    free(txt);
-    free(out);
-    return p;
+    return fa_test_config_without(FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"R_num", "R_den", NULL});
 }
 
 START_TEST(test_run_unstable)
@@ -285,17 +277,11 @@ START_TEST(test_closed_loop_sizing_largest)
     static const char *const qp[] = {"two_mass_scheme1.ini", "two_mass_scheme2.ini", "two_mass_scheme3.ini"};
     for (int k = 0; k < 3; k++) {
         char path[128];
-        long len;
         snprintf(path, sizeof path, "data/%s", qp[k]);
-        char *txt = fa_test_slurp(path, &len), *out = malloc((size_t)len + 64), *o = out;
-        for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
-            if (strncmp(line, "acceleration", 12) && strncmp(line, "acc_dd", 6)) o += sprintf(o, "%s\n", line);
-        const char *tmp = fa_test_tmpfile(out, ".ini");
+        const char *tmp = fa_test_config_without(path, (const char *const[]){"acceleration", "acc_dd", NULL});
         const char *sets[] = {"trajectory.sizing=closed_loop", "trajectory.max_deflection=0.3"};
         fa_test_load(c, tmp, sets, 2);
         check_sized(c);
-        free(txt);
-        free(out);
     }
     free(c);
 }
@@ -362,11 +348,7 @@ START_TEST(test_closed_loop_sizing_random_arms)
     }
     /* two masses: the eq. 98 beam with its stiffness and both masses scaled at random, scheme 3
      * with Λ by LQR for that arm, a quasi-parabola */
-    long len;
-    char *txt = fa_test_slurp(FA_TEST_DATA("two_mass_scheme3.ini"), &len), *out = malloc((size_t)len + 1), *o = out;
-    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
-        if (strncmp(line, "acceleration", 12) && strncmp(line, "acc_dd", 6)) o += sprintf(o, "%s\n", line);
-    const char *tmp = fa_test_tmpfile(out, ".ini");
+    const char *tmp = fa_test_config_without(FA_TEST_DATA("two_mass_scheme3.ini"), (const char *const[]){"acceleration", "acc_dd", NULL});
     for (int trial = 0; trial < 4; trial++) {
         double r[4];
         for (int k = 0; k < 4; k++) {
@@ -386,8 +368,6 @@ START_TEST(test_closed_loop_sizing_random_arms)
         fa_test_load(c, tmp, sets, 9);
         check_sized(c);
     }
-    free(txt);
-    free(out);
     free(c);
 }
 END_TEST
@@ -400,11 +380,7 @@ START_TEST(test_qparabola_reports_reached_acceleration)
     fa_controllers *ctl = malloc(sizeof *ctl);
     fa_arm arm;
     char err[1024];
-    long len;
-    char *txt = fa_test_slurp(FA_TEST_DATA("two_mass_scheme1.ini"), &len), *out = malloc((size_t)len + 1), *o = out;
-    for (char *line = strtok(txt, "\n"); line; line = strtok(NULL, "\n"))
-        if (strncmp(line, "acceleration", 12) && strncmp(line, "acc_dd", 6)) o += sprintf(o, "%s\n", line);
-    const char *tmp = fa_test_tmpfile(out, ".ini");
+    const char *tmp = fa_test_config_without(FA_TEST_DATA("two_mass_scheme1.ini"), (const char *const[]){"acceleration", "acc_dd", NULL});
     static const char *const lims[] = {"trajectory.max_deflection=0.05", "trajectory.max_deflection=0.2",
                                        "trajectory.max_deflection=0.5"};
     int lowered = 0;
@@ -424,7 +400,7 @@ START_TEST(test_qparabola_reports_reached_acceleration)
         if (ctl->sizing.acc_guess > 0 && peak < 0.9 * 0.9 * ctl->sizing.acc_guess) lowered++;
     }
     ck_assert_msg(lowered >= 1, "no case exercised the short-move branch");
-    free(txt); free(out); free(c); free(ctl);
+    free(c); free(ctl);
 }
 END_TEST
 
