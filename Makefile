@@ -40,7 +40,7 @@ CLI       := $(BUILD)/flexarm-run
 .SECONDARY:
 
 .PHONY: all deps demo check check-sanitize check-headers fuzz fuzz-build fuzz-lib bench bench-rig install uninstall clean firmware reproduce \
-        check-firmware bench-firmware
+        check-firmware bench-firmware check-fresh
 
 all: $(CLI) $(LIB)
 
@@ -120,6 +120,10 @@ fuzz:
 check-headers:
 	@scripts/check-headers
 
+# README's two commands on a minimal Debian root (root, mmdebstrap, minutes; not part of check)
+check-fresh:
+	@scripts/check-fresh
+
 bench: deps
 	@$(MAKE) --no-print-directory all $(BENCH_BIN)
 	@scripts/run-bench $(BENCH_BIN)
@@ -163,7 +167,7 @@ bench-firmware: deps all
 	@scripts/bench-firmware
 
 # make install: the MIT header library (include/flexarm, flexarm.pc) and, separately named, the
-# GPL host library that links GSL and inih (libflexarm-host.a, its headers under
+# GPL host library that links GSL (libflexarm-host.a, its headers under
 # include/flexarm-host/, flexarm-host.pc); the CLI, plot-trace and its gnuplot script, the man
 # page, the docs it cites, the licences and bash completion.  make uninstall removes all of it.
 VERSION      = $(shell sed -n 's/.*FLEXARM_VERSION_STRING "\(.*\)"/\1/p' include/flexarm/types.h)
