@@ -64,12 +64,6 @@ int fa_cli_identify(int argc, char **argv);   /* cli/identify_cmd.c */
 int fa_cli_sweep(int argc, char **argv);      /* cli/sweep_cmd.c */
 int fa_cli_virtual_rig(int argc, char **argv); /* cli/rig_cmd.c */
 
-/* one subcommand of main.c's table */
-typedef struct {
-    const char *name;
-    int (*fn)(int argc, char **argv);
-} fa_cli_command;
-
 /* flexarm-run rig (cli/rig_cmd.c): also what `run` does when [experiment] target = rig */
 int fa_cli_rig(int argc, char **argv);
 

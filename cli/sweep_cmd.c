@@ -23,7 +23,8 @@ static const struct option fa__sweep_opts[] = {
     {"samples", required_argument, NULL, 'n'}, {"jobs", required_argument, NULL, 'j'},
     {"seed", required_argument, NULL, 'S'},    {"out", required_argument, NULL, 'o'},
     {"plan", required_argument, NULL, 'P'},    {"merge", required_argument, NULL, 'M'},
-    {"quiet", no_argument, NULL, 'q'},         {NULL, 0, NULL, 0},
+    {"quiet", no_argument, NULL, 'q'},         {"program", required_argument, NULL, 'X'},
+    {NULL, 0, NULL, 0},
 };
 
 static int fa__long_arg(const char *opt, const char *v, long lo, long hi, long *out)
@@ -102,7 +103,7 @@ static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, 
 int fa_cli_sweep(int argc, char **argv)
 {
     const char *varies[FA_SWEEP_MAX_VARY], *sets[FA_SWEEP_MAX_SETS];
-    const char *config = NULL, *out = NULL, *plan = NULL, *merge = NULL;
+    const char *config = NULL, *out = NULL, *plan = NULL, *merge = NULL, *program = NULL;
     int n_vary = 0, n_sets = 0, quiet = 0, c, rc = 2;
     long samples = 0, jobs = 1, seed = 1;
     char err[2048] = "", dir[FA_PATH_MAX], abscfg[PATH_MAX];
@@ -138,6 +139,7 @@ int fa_cli_sweep(int argc, char **argv)
         case 'o': out = optarg; break;
         case 'P': plan = optarg; break;
         case 'M': merge = optarg; break;
+        case 'X': program = optarg; break;
         case 'q': quiet = 1; break;
         }
     }
@@ -167,6 +169,15 @@ int fa_cli_sweep(int argc, char **argv)
         }
     }
     rc = 2;
+    if (program && !plan) { fprintf(stderr, "flexarm-run: error: --program PATH goes with --plan DIR (the program the planned jobs call)\n"); goto done; }
+    if (plan) {   /* the jobs call this very binary by its absolute path, unless told otherwise */
+        char self[PATH_MAX];
+        if (!program && realpath("/proc/self/exe", self)) program = self;
+        if (program && snprintf(s->program, sizeof s->program, "%s", program) >= (int)sizeof s->program) {
+            fprintf(stderr, "flexarm-run: error: --program: the path is longer than %d characters\n", (int)sizeof s->program - 1);
+            goto done;
+        }
+    }
     {
         int n = out ? snprintf(dir, sizeof dir, "%s", out)
                 : plan ? snprintf(dir, sizeof dir, "%s", plan)

@@ -29,6 +29,8 @@ _flexarm_run()
             return 0 ;;
         --plan|--merge)
             COMPREPLY=($(compgen -d -- "$cur")); return 0 ;;
+        --program)
+            COMPREPLY=($(compgen -f -- "$cur")); return 0 ;;
         --set)
             local keys
             keys=$("${COMP_WORDS[0]}" config-doc --list-keys 2>/dev/null)
@@ -59,7 +61,7 @@ _flexarm_run()
         design) opts="--emit-header --cmsis --json --set --quiet" ;;
         identify) opts="--modes --friction --current-step --out --set --quiet" ;;
         analyze) opts="--out --set --quiet" ;;
-        sweep) opts="--vary --samples --jobs --seed --out --plan --merge --set --quiet" ;;
+        sweep) opts="--vary --samples --jobs --seed --out --plan --program --merge --set --quiet" ;;
         config-doc) opts="--man" ;;
         rig) opts="--device --out --set --quiet" ;;
         virtual-rig) opts="--pty --device --lockstep --fault --start-angle --set --quiet" ;;

@@ -342,7 +342,8 @@ static size_t fa__quote(char *o, size_t room, const char *s)
 
 int fa_sweep_command(const fa_sweep *s, const fa_sweep_point *p, const char *extra, char *buf, size_t len)
 {
-    size_t o = (size_t)snprintf(buf, len, "flexarm-run run ");
+    size_t o = s->program[0] ? fa__quote(buf, len, s->program) : (size_t)snprintf(buf, len, "flexarm-run");
+    if (o < len) o += (size_t)snprintf(buf + o, len - o, " run ");
     if (o >= len) return -1;
     o += fa__quote(buf + o, len - o, s->config);
     for (int i = 0; i < p->n_sets && o < len; i++) {

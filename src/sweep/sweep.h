@@ -75,6 +75,7 @@ typedef struct {
 typedef struct {
     char config[FA_PATH_MAX];      /* CONFIG as given */
     char config_name[FA_NAME_MAX];
+    char program[FA_PATH_MAX];     /* the flexarm-run a sample's command calls ("": by name) */
     int n_sets;
     char sets[FA_SWEEP_MAX_SETS][1024];
     int n_vary;
