@@ -2,6 +2,9 @@
 # flexarm trace plots (gnuplot >= 5.2, pngcairo or svg).  Called by plot-trace:
 #   gnuplot -c plot.gp TRACE OUTDIR TITLE EXPERIMENT N_MASSES CURRENT_LIMIT DEFL_LIMIT DESIGN_DEFL FORMAT
 # Arguments arrive as strings (any path works, apostrophes included); empty limits are not drawn.
+# A motor step's settling band comes as numbers before -c (plot-trace reads them from summary.ini):
+#   -e "step_amp = A; settle_t = T"   the step's size [rad] and its 1 % settling time [s from t = 0]
+# (absent or NaN: no band; settle_t < 0: did not settle, the band without the time).
 # Writes OUTDIR/tip, error, motor, current, deflection, parts and overview .png (or .svg).
 trace  = ARG1
 outdir = ARG2
@@ -13,6 +16,10 @@ dlim   = (ARG7 eq '' ? NaN : ARG7 + 0.0)
 ddes   = (ARG8 eq '' ? NaN : ARG8 + 0.0)
 fmt    = (ARG9 eq 'svg' ? 'svg' : 'png')
 step   = (exper eq 'motor_step')
+if (!exists("step_amp")) step_amp = NaN
+if (!exists("settle_t")) settle_t = NaN
+band   = step && step_amp == step_amp && step_amp != 0
+bw     = 0.01 * abs(step_amp)   # the band's half-width: 1 % of the step
 
 set datafile separator ','
 set datafile columnheaders
@@ -54,6 +61,13 @@ if (step) {
     stats trace using (abs(column('tip_rad') - column('theta_ref_rad'))) nooutput name 'S'
     if (S_max > m_err) { m_err = S_max }
 }
+# the step's target: the reference at the end of the run (the band is around it)
+target = NaN
+if (band) {
+    stats trace using 0 nooutput name 'N'
+    stats trace using (column(0) == N_max ? column('theta_mr_rad') : NaN) nooutput name 'L'
+    target = L_max
+}
 stats trace using (abs(column('deflection_rad'))) nooutput name 'S'
 m_defl = S_max
 if (dlim == dlim && dlim > m_defl) { m_defl = dlim }
@@ -69,6 +83,10 @@ se = uscale(m_err);    ue = uname(m_err)
 sd = uscale(m_defl);   ud = uname(m_defl)
 sp = uscale(m_parts);  up = uname(m_parts)
 lim_txt(x, s, u) = sprintf('%.4g %s', s * x, u)
+# the settling band's legend, and the settling time marked on the time axis
+band_txt = band ? '±1 % of the step' : ''
+settle_mark = band && settle_t >= 0
+settle_txt = settle_mark ? sprintf('1 %% settled, t = %.3g s', settle_t) : (band && settle_t < 0 ? 'not settled (1 %)' : '')
 
 if (fmt eq 'svg') {
     set terminal svg size 1000,560 enhanced font 'sans,11' background '#ffffff'
@@ -98,7 +116,12 @@ set output outdir.'/error'.ext
 set title ttl.(step ? ': motor error' : ': tracking error')
 set ylabel 'error ['.ue.']'
 if (step) {
-    plot trace using 't_s':(se * (column('theta_m_rad') - column('theta_mr_rad'))) with lines lw 2 lc rgb '#d62728' title 'θ_m − θ_{mr}'
+    if (settle_mark) { set arrow 1 from settle_t, graph 0 to settle_t, graph 1 nohead dt 2 lw 1 lc rgb '#2ca02c' }
+    plot trace using 't_s':(band ? -se * bw : NaN):(se * bw) with filledcurves \
+               fs transparent solid 0.25 noborder lc rgb '#2ca02c' title band_txt, \
+         NaN with lines dt 2 lw 1 lc rgb '#2ca02c' title settle_txt, \
+         ''    using 't_s':(se * (column('theta_m_rad') - column('theta_mr_rad'))) with lines lw 2 lc rgb '#d62728' title 'θ_m − θ_{mr}'
+    unset arrow 1
 } else {
     plot trace using 't_s':(se * (column('tip_rad') - column('theta_nr_rad'))) with lines lw 2 lc rgb '#d62728' title 'tip − θ_{nr}', \
          ''    using 't_s':(se * (column('tip_rad') - column('theta_ref_rad'))) with lines lw 1 lc rgb '#555555' title 'tip − desired P_p'
@@ -109,8 +132,13 @@ set output outdir.'/motor'.ext
 set title ttl.': motor angle'
 set ylabel 'angle ['.ua.']'
 if (step) {
-    plot trace using 't_s':(sa * column('theta_mr_rad')) with steps lw 1 lc rgb '#1f77b4' title 'reference θ_{mr}', \
+    if (settle_mark) { set arrow 1 from settle_t, graph 0 to settle_t, graph 1 nohead dt 2 lw 1 lc rgb '#2ca02c' }
+    plot trace using 't_s':(band ? sa * (target - bw) : NaN):(sa * (target + bw)) with filledcurves \
+               fs transparent solid 0.25 noborder lc rgb '#2ca02c' title band_txt, \
+         NaN with lines dt 2 lw 1 lc rgb '#2ca02c' title settle_txt, \
+         ''    using 't_s':(sa * column('theta_mr_rad')) with steps lw 1 lc rgb '#1f77b4' title 'reference θ_{mr}', \
          ''    using 't_s':(sa * column('theta_m_rad')) with lines lw 2 lc rgb '#d62728' title 'motor θ_m'
+    unset arrow 1
 } else {
     plot trace using 't_s':(sa * column('theta_mr_rad')) with steps lw 1 lc rgb '#1f77b4' title 'reference θ_{mr}', \
          ''    using 't_s':(sa * column('theta_m_rad')) with lines lw 2 lc rgb '#d62728' title 'motor θ_m', \
@@ -177,15 +205,23 @@ if (step) {
 set title (step ? 'motor error' : 'tracking error')
 set ylabel ue
 if (step) {
-    plot trace using 't_s':(se * (column('theta_m_rad') - column('theta_mr_rad'))) with lines lw 2 lc rgb '#d62728' title 'θ_m − θ_{mr}'
+    if (settle_mark) { set arrow 1 from settle_t, graph 0 to settle_t, graph 1 nohead dt 2 lw 1 lc rgb '#2ca02c' }
+    plot trace using 't_s':(band ? -se * bw : NaN):(se * bw) with filledcurves \
+               fs transparent solid 0.25 noborder lc rgb '#2ca02c' title (band ? '±1 % band' : ''), \
+         ''    using 't_s':(se * (column('theta_m_rad') - column('theta_mr_rad'))) with lines lw 2 lc rgb '#d62728' title 'θ_m − θ_{mr}'
+    unset arrow 1
 } else {
     plot trace using 't_s':(se * (column('tip_rad') - column('theta_nr_rad'))) with lines lw 2 lc rgb '#d62728' title 'tip − θ_{nr}', \
          ''    using 't_s':(se * (column('tip_rad') - column('theta_ref_rad'))) with lines lw 1 lc rgb '#555555' title 'tip − desired'
 }
 set title 'motor'
 set ylabel ua
-plot trace using 't_s':(sa * column('theta_mr_rad')) with steps lw 1 lc rgb '#1f77b4' title 'θ_{mr}', \
+if (settle_mark) { set arrow 1 from settle_t, graph 0 to settle_t, graph 1 nohead dt 2 lw 1 lc rgb '#2ca02c' }
+plot trace using 't_s':(band ? sa * (target - bw) : NaN):(sa * (target + bw)) with filledcurves \
+           fs transparent solid 0.25 noborder lc rgb '#2ca02c' title (band ? '±1 % band' : ''), \
+     ''    using 't_s':(sa * column('theta_mr_rad')) with steps lw 1 lc rgb '#1f77b4' title 'θ_{mr}', \
      ''    using 't_s':(sa * column('theta_m_rad')) with lines lw 2 lc rgb '#d62728' title 'θ_m'
+unset arrow 1
 set title 'current'
 set ylabel 'A'
 plot trace using 't_s':'current_A' with steps lw 2 lc rgb '#d62728' title 'applied', \
