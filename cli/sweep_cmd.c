@@ -85,6 +85,26 @@ static const char *const *fa__sweep_output_names(void)
     return names;
 }
 
+/* The limits the samples' summaries state, for the plots' limit lines: per key the samples that
+ * give it and its smallest and largest value (a band when a --vary moves it). */
+static void fa__write_limits(FILE *f, const fa_sweep *s, const fa_sweep_result *res)
+{
+    for (int k = 0; k < FA_SWEEP_N_LIMITS; k++) {
+        long n = 0;
+        double lo = 0, hi = 0;
+        for (long i = 0; i < s->n_samples; i++) {
+            char *end;
+            double x = strtod(res[i].lim[k], &end);
+            if (end == res[i].lim[k] || *end) continue;
+            if (!n || x < lo) lo = x;
+            if (!n || x > hi) hi = x;
+            n++;
+        }
+        fprintf(f, "lim_%s_n = %ld\nlim_%s_lo = %.10g\nlim_%s_hi = %.10g\n", fa_sweep_limit_keys[k], n,
+                fa_sweep_limit_keys[k], lo, fa_sweep_limit_keys[k], hi);
+    }
+}
+
 static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, const fa_sweep_result *res, int what)
 {
     fa_outfile o;
@@ -93,7 +113,10 @@ static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, 
     int bad = 0;
     if (what == 0) fa_sweep_write_csv(o.f, s, res);
     else if (what == 1) bad = fa_sweep_write_json(o.f, s, res) != 0;
-    else fa_sweep_write_plot_labels(o.f, s);
+    else {
+        fa_sweep_write_plot_labels(o.f, s);
+        fa__write_limits(o.f, s, res);
+    }
     if (bad) { fa_outfile_discard(&o); fprintf(stderr, "flexarm-run: error: writing %s/%s failed\n", dir, name); return 1; }
     if (fa_outfile_commit(&o, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 1; }
     return 0;

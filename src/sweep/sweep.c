@@ -48,6 +48,8 @@ static const fa_sweep_fig fa__figs_dist[] = {
     {"disturbance_ise", "disturbance_ise_rad2s", "rad^2 s", "ISE after the disturbance [rad^2 s]", 1, 0},
 };
 
+const char *const fa_sweep_limit_keys[FA_SWEEP_N_LIMITS] = {"deflection_limit_rad", "current_limit_A", "tip_error_check_time_s"};
+
 const char *fa_sweep_status_name(int status)
 {
     switch (status) {
@@ -214,6 +216,7 @@ void fa_sweep_result_from_summary(const fa_sweep *s, const char *text, fa_sweep_
 {
     int in_summary = 0, have_status = 0;
     for (int i = 0; i < s->n_figs; i++) r->fig[i][0] = '\0';
+    for (int i = 0; i < FA_SWEEP_N_LIMITS; i++) r->lim[i][0] = '\0';
     for (const char *l = text; *l;) {
         size_t len = strcspn(l, "\n");
         const char *e = l + len;
@@ -237,6 +240,12 @@ void fa_sweep_result_from_summary(const fa_sweep *s, const char *text, fa_sweep_
                     if (strlen(s->figs[i].key) == kl && !strncmp(l, s->figs[i].key, kl) && vl < FA_SWEEP_FIG_LEN) {
                         memcpy(r->fig[i], v, vl);
                         r->fig[i][vl] = '\0';
+                    }
+                for (int i = 0; i < FA_SWEEP_N_LIMITS; i++)
+                    if (strlen(fa_sweep_limit_keys[i]) == kl && !strncmp(l, fa_sweep_limit_keys[i], kl) && vl < FA_SWEEP_FIG_LEN)
+                    {
+                        memcpy(r->lim[i], v, vl);
+                        r->lim[i][vl] = '\0';
                     }
             }
         }

@@ -119,11 +119,16 @@ enum { FA_SWEEP_INVALID = 5,       /* the sample's config is refused (bad value)
        FA_SWEEP_N_STATUS = 8 };
 const char *fa_sweep_status_name(int status);
 
+/* The limits a sample's summary.ini states, which the plots draw beside the figures. */
+#define FA_SWEEP_N_LIMITS 3
+extern const char *const fa_sweep_limit_keys[FA_SWEEP_N_LIMITS];
+
 typedef struct {
     long index;
     uint32_t seed;
     int status;
     char fig[FA_SWEEP_MAX_FIGS][FA_SWEEP_FIG_LEN];   /* "" when summary.ini has none */
+    char lim[FA_SWEEP_N_LIMITS][FA_SWEEP_FIG_LEN];   /* its limits, as fa_sweep_limit_keys (plots only) */
     char msg[240];
 } fa_sweep_result;
 
