@@ -114,7 +114,7 @@ do for [k = 1:n_figs] {
     } else {
         set title 'no sample has a value'
         unset xrange
-        plot 0 with lines lc rgb 'gray' notitle
+        plot [0:1] [0:1] NaN notitle   # (a constant would be an empty y range)
     }
 }
 unset multiplot
