@@ -154,6 +154,7 @@ R = 1.3
 Rb = 0.95 * R
 beyond(set, kind) = is(set, kind) && (abs($3) > R || abs($4) > R)
 bs(re, im) = Rb / (abs(re) > abs(im) ? abs(re) : abs(im))
+labdir(re, im) = (im > 0 && abs(im) >= abs(re)) ? -1 : 1   # away from the top border
 rootval(re, im) = abs(im) < 1e-9 * abs(re) ? sprintf('%.4g', re) : sprintf('%.3g%+.3gj', re, im)
 do for [w in "loop inner"] {
     stats pz using (beyond(w, 'pole') || beyond(w, 'zero') ? 1 : 0) nooutput
@@ -171,6 +172,7 @@ do for [view in "loop slow inner"] {
     if (view eq 'loop')  { set xrange [-R:R]; set yrange [-R:R];          set title 'whole loop, z-plane (outer period; zeros of tip per reference)' }
     if (view eq 'slow')  { set xrange [0.6:1.1]; set yrange [-0.25:0.25]; set title 'whole loop near z = 1 (the slow modes)' }
     if (view eq 'inner') { set xrange [-R:R]; set yrange [-R:R];          set title 'inner loop alone, z-plane (inner period; {/Symbol q}_m per {/Symbol q}_{mr})' }
+    nlab = 0   # the labels of the roots beyond, stacked one above the other (several on one ray)
     if (view eq 'slow') {
         plot cos(t), sin(t) with lines lc rgb 'gray' notitle, \
              pz using (is(w, 'pole') ? $3 : NaN):4 with points pt 2 ps 1.5 lw 2 lc rgb 'red' title 'poles', \
@@ -184,8 +186,9 @@ do for [view in "loop slow inner"] {
                  lc rgb (k eq 'pole' ? 'red' : 'blue') notitle, \
              for [k in "pole zero"] '' using (beyond(w, k) ? bs($3, $4) * $3 : NaN):(bs($3, $4) * $4) \
                  with points pt (k eq 'pole' ? 2 : 6) ps 1.5 lw 2 lc rgb (k eq 'pole' ? 'red' : 'blue') notitle, \
-             for [k in "pole zero"] '' using (beyond(w, k) ? 0.72 * bs($3, $4) * $3 : NaN):(0.72 * bs($3, $4) * $4 + 0.09 * R): \
-                 (k.' '.rootval($3, $4)) with labels center tc rgb (k eq 'pole' ? 'red' : 'blue') notitle
+             for [k in "pole zero"] '' using (beyond(w, k) ? (nlab = nlab + 1, 0.72 * bs($3, $4) * $3) : NaN): \
+                 (0.72 * bs($3, $4) * $4 + labdir($3, $4) * (0.09 + 0.08 * (nlab - 1)) * R):(k.' '.rootval($3, $4)) \
+                 with labels center tc rgb (k eq 'pole' ? 'red' : 'blue') notitle
     }
     eval(report('polezero_'.view))
     if (rangefile ne '' && view ne 'slow') {
