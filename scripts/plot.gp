@@ -84,9 +84,9 @@ sd = uscale(m_defl);   ud = uname(m_defl)
 sp = uscale(m_parts);  up = uname(m_parts)
 lim_txt(x, s, u) = sprintf('%.4g %s', s * x, u)
 # the settling band's legend, and the settling time marked on the time axis
-band_txt = band ? '±1 % of the step' : ''
+band_txt = band ? '±1 % of the step'.(settle_t < 0 ? ': not settled' : '') : ''
 settle_mark = band && settle_t >= 0
-settle_txt = settle_mark ? sprintf('1 %% settled, t = %.3g s', settle_t) : (band && settle_t < 0 ? 'not settled (1 %)' : '')
+settle_txt = settle_mark ? sprintf('1 %% settled, t = %.3g s', settle_t) : ''
 
 if (fmt eq 'svg') {
     set terminal svg size 1000,560 enhanced font 'sans,11' background '#ffffff'
