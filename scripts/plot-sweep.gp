@@ -42,6 +42,7 @@ limits(k) = sprintf("nm = value('fig_name_%d'); lk = limkey(nm); ln = lk ne '' &
     "(llo == llo ? thrtxt(nm) : '')", k)
 set key top right samplen 1.5 font ',8'
 
+set offsets graph 0.03, graph 0.03, 0, 0   # no sample on the border
 do for [p = 1:n_params] {
     pc = value('param_col_'.p)
     set output o(sprintf('scatter_%d.png', p))
