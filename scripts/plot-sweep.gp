@@ -8,7 +8,7 @@
 # of the move plus the settling allowance) as the samples' summaries state them (lim_* in
 # sweep_labels.gp; two lines when a --vary moves the limit: its smallest and largest value), and
 # the verdicts' thresholds (saturated from 20 % of the move at the limit, unstable above an
-# envelope growth of 1.5; docs/model.md).
+# envelope growth of 1.5; docs/model.md), as sweep_labels.gp gives them from src/run/verdict.h.
 # rangefile='FILE' (optional): each panel's y range (x for a histogram) and its limit, appended.
 if (!exists("dir")) dir = '.'
 if (!exists("outdir")) outdir = dir   # where the PNGs go (flexarm-run: a private directory, renamed from)
@@ -33,8 +33,11 @@ if (!exists("rangefile")) rangefile = ''
 limkey(n) = n eq 'max_deflection_rad' ? 'deflection_limit_rad' : n eq 'peak_current_A' ? 'current_limit_A' : \
     (n eq 'tip_settling_time_2pct_s' || n eq 'tip_settling_time_5pct_s') ? 'tip_error_check_time_s' : ''
 limtxt(n) = n eq 'max_deflection_rad' ? 'beam limit' : n eq 'peak_current_A' ? 'current limit' : 'settling goal (check time)'
-thr(n) = n eq 'saturation_share_pct' ? 20 : n eq 'envelope_growth' ? 1.5 : NaN
-thrtxt(n) = n eq 'saturation_share_pct' ? 'saturated from 20 %' : 'unstable above 1.5'
+if (!exists("verdict_saturation_share_pct")) verdict_saturation_share_pct = NaN
+if (!exists("verdict_envelope_growth")) verdict_envelope_growth = NaN
+thr(n) = n eq 'saturation_share_pct' ? verdict_saturation_share_pct : n eq 'envelope_growth' ? verdict_envelope_growth : NaN
+thrtxt(n) = n eq 'saturation_share_pct' ? sprintf('saturated from %g %%', verdict_saturation_share_pct) : \
+    sprintf('unstable above %g', verdict_envelope_growth)
 # into llo, lhi, ltxt (llo NaN: none)
 limits(k) = sprintf("nm = value('fig_name_%d'); lk = limkey(nm); ln = lk ne '' && exists('lim_'.lk.'_n') ? value('lim_'.lk.'_n') : 0; " . \
     "llo = ln > 0 ? value('lim_'.lk.'_lo') : thr(nm); lhi = ln > 0 ? value('lim_'.lk.'_hi') : llo; " . \

@@ -13,6 +13,7 @@
 #include "analysis/loop_model.h"
 #include "run/run.h"
 #include "sim/sim.h"
+#include "run/verdict.h"
 #include "sweep/sweep.h"
 
 /* ---------- the figures ---------- */
@@ -537,6 +538,9 @@ void fa_sweep_write_plot_labels(FILE *f, const fa_sweep *s)
     fprintf(f, "config_name = ");
     fa__gp_str(f, s->config_name, 1);
     fprintf(f, "\nn_samples = %ld\nn_params = %d\nn_figs = %d\n", s->n_samples, s->n_vary, s->n_figs);
+    /* the verdicts' thresholds, drawn beside their figures (run/verdict.h) */
+    fprintf(f, "verdict_saturation_share_pct = %.10g\nverdict_envelope_growth = %.10g\n", 100.0 * FA_VERDICT_SAT_SHARE,
+            FA_VERDICT_GROWTH);
     for (int k = 0; k < s->n_vary; k++) {
         fprintf(f, "param_col_%d = %d\nparam_label_%d = ", k + 1, 3 + k, k + 1);
         const fa_vary *v = &s->vary[k];
