@@ -14,7 +14,7 @@
 
 #include "analysis/analysis.h"
 #include "cli.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 
 int fa_cli_analyze(int argc, char **argv)
 {
@@ -34,7 +34,7 @@ int fa_cli_analyze(int argc, char **argv)
         rc = rc ? rc : 1;
         goto done;
     }
-    /* the earlier analysis's files go first; each file is complete or absent (run/outfile.h) */
+    /* the earlier analysis's files go first; each file is complete or absent (base/outfile.h) */
     if (fa_outfile_remove_stale(dir, fa_analysis_output_names, err, sizeof err) ||
         fa_outfile_remove_stale(dir, fa_analysis_plot_names, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);

@@ -18,7 +18,7 @@
 #include "cli.h"
 #include "config/config.h"
 #include "config/ini.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 #include "run/run.h"
 #include "sim/sim.h"
 

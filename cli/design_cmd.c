@@ -9,7 +9,7 @@
 
 #include "analysis/loop_model.h"
 #include "cli.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 #include "design/design.h"
 #include "emit/emit.h"
 #include "emit/json.h"
@@ -139,7 +139,7 @@ static int write_json(const fa_cli_args *a, const fa_config *cfg, const fa_arm *
     int to_stdout = !strcmp(a->json, "-");
     fa_loop_model *lm = malloc(sizeof *lm);
     if (lm && fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err)) { free(lm); lm = NULL; }
-    fa_outfile o;   /* complete or absent, never through a planted symlink (run/outfile.h) */
+    fa_outfile o;   /* complete or absent, never through a planted symlink (base/outfile.h) */
     if (!to_stdout && fa_outfile_open_path(&o, a->json, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
         free(lm);
@@ -197,7 +197,7 @@ int fa_cli_design(int argc, char **argv)
         free(lm);
     }
     if (a.emit_header) {
-        fa_outfile o;   /* complete or absent, never through a planted symlink (run/outfile.h) */
+        fa_outfile o;   /* complete or absent, never through a planted symlink (base/outfile.h) */
         if (fa_outfile_open_path(&o, a.emit_header, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; goto out; }
         int e = fa_controllers_emit_header(cfg, &ctl, d, o.f);
         if (!e && a.cmsis) e = fa_controllers_emit_cmsis(&ctl, o.f);

@@ -10,7 +10,7 @@
 
 #include "cli.h"
 #include "config/ini.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 #include "design/design.h"
 #include "identify/identify.h"
 #include "run/run.h"
@@ -83,7 +83,7 @@ static int fa__read_csv(const char *path, const char *ca, const char *cb, fa__se
     return 0;
 }
 
-/* what identify writes in its directory; each file complete or absent (run/outfile.h) */
+/* what identify writes in its directory; each file complete or absent (base/outfile.h) */
 static const char *const fa__id_names[] = {
     "identify.txt", "identify.ini", "identify.gp", "friction.dat", "current_step.dat", "modes.dat", NULL,
 };

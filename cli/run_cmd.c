@@ -9,7 +9,7 @@
 #include "cli.h"
 #include "config/config.h"
 #include "config/ini.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 #include "run/run.h"
 #include "sim/sim.h"
 
@@ -59,7 +59,7 @@ int fa_cli_run(int argc, char **argv)
     }
     /* the earlier run's files go first (a run without a trace leaves no old trace.csv
      * beside its summary); then each output is written to a temporary file and renamed over
-     * its name when complete (src/run/outfile.h) */
+     * its name when complete (src/base/outfile.h) */
     fa_outfile tr, sm;
     memset(&tr, 0, sizeof tr);
     if (fa_outfile_remove_stale(dir, fa_run_output_names, err, sizeof err) ||

@@ -15,7 +15,7 @@
 #include <unistd.h>
 
 #include "cli.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 #include "sweep/sweep.h"
 
 static const struct option fa__sweep_opts[] = {
@@ -219,7 +219,7 @@ int fa_cli_sweep(int argc, char **argv)
         goto done;
     }
     /* the earlier sweep's files go first (a sweep of fewer parameters leaves no stale scatter
-     * plot); each file is complete or absent (run/outfile.h) */
+     * plot); each file is complete or absent (base/outfile.h) */
     if (fa_outfile_remove_stale(dir, fa__sweep_output_names(), err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
     res = malloc((size_t)s->n_samples * sizeof *res);
     if (!res) { fprintf(stderr, "flexarm-run: error: out of memory for %ld samples\n", s->n_samples); rc = 1; goto done; }

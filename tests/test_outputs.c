@@ -18,7 +18,7 @@
 
 #include "config/config.h"
 #include "config/ini.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 #include "support_run.h"
 
 static const char *flexarm_run(void) { return fa_test_bin(); }
@@ -210,7 +210,7 @@ START_TEST(test_close_failure_message)
 }
 END_TEST
 
-/* ---------- complete or absent (run/outfile.h) ---------- */
+/* ---------- complete or absent (base/outfile.h) ---------- */
 
 static char *read_text(const char *dir, const char *name)
 {

@@ -10,11 +10,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "config/errmsg.h"
+#include "base/errmsg.h"
 #include "flexarm/shaper.h"
 #include "design/lqr.h"
 #include "design/pole_place.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 #include "sim/sim.h"
 
 static double complex rat_eval(const fa_rat *g, double complex s)
@@ -438,7 +438,7 @@ static double unwrap(double prev, double complex v, int first)
 }
 
 /* The file being written (one at a time): a temporary file renamed over its name when
- * complete (run/outfile.h). */
+ * complete (base/outfile.h). */
 static fa_outfile fa__out;
 static int fa__out_failed;
 

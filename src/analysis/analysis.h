@@ -92,7 +92,7 @@ void fa_an_standard_eval(const fa_an_standard *s, double omega, double complex *
 
 /* Everything of `flexarm-run analyze` into dir: analysis.json and the CSV files (the
  * plots are drawn by scripts/plot-analysis.gp from them), each file complete or absent
- * (run/outfile.h).  0, -1 with a message, or -2 when a file could not be written. */
+ * (base/outfile.h).  0, -1 with a message, or -2 when a file could not be written. */
 int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const char *dir, char *err,
                       size_t errlen);
 /* the names fa_analysis_write writes, and those of scripts/plot-analysis.gp (NULL-terminated) */

@@ -13,7 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "config/errmsg.h"
+#include "base/errmsg.h"
 #include "flexarm/inner.h"
 #include "flexarm/outer.h"
 #include "sim/sim.h"

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* design.c - see design.h.  Printing and header emission are in design_report.c. */
-#include "config/errmsg.h"
+#include "base/errmsg.h"
 #include "design/design.h"
 
 #include "flexarm/qparabola.h"

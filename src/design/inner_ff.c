@@ -2,7 +2,7 @@
 /* inner_ff.c - see inner_ff.h. */
 #include "design/inner_ff.h"
 
-#include "config/errmsg.h"
+#include "base/errmsg.h"
 
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>

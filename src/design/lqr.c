@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* lqr.c - see lqr.h */
-#include "config/errmsg.h"
+#include "base/errmsg.h"
 #include "design/lqr.h"
 
 #include <gsl/gsl_eigen.h>

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* pole_place.c - see pole_place.h */
-#include "config/errmsg.h"
+#include "base/errmsg.h"
 #include "design/pole_place.h"
 
 #include <gsl/gsl_blas.h>

@@ -12,7 +12,7 @@
 #include <gsl/gsl_multifit_nlinear.h>
 #include <gsl/gsl_vector.h>
 
-#include "config/errmsg.h"
+#include "base/errmsg.h"
 
 static int fa__uniform(const double *t, int n, double *dt, char *err, size_t errlen)
 {

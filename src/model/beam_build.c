@@ -11,7 +11,7 @@
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 
-#include "config/errmsg.h"
+#include "base/errmsg.h"
 
 void fa_cantilever_flexibility(const fa_cantilever *c, double *F)
 {

@@ -18,7 +18,7 @@
 
 #include "config/ini.h"
 #include "rig/serial.h"
-#include "run/outfile.h"
+#include "base/outfile.h"
 
 #define FA__TRACE_RING 16384       /* rows buffered between the loop and the writer (16 s at 1 kHz) */
 #define FA__HELLO_RETRY_NS 250000000LL
@@ -507,7 +507,7 @@ static int fa__phase_prepare(fa__sess *s)
     snprintf(s->path, sizeof s->path, "%s/trace.csv", s->o->out_dir);
     s->w.n_masses = s->n;
     /* the earlier run's files go; each output is written to a temporary file and renamed
-     * when complete (run/outfile.h) */
+     * when complete (base/outfile.h) */
     if (fa_outfile_remove_stale(s->o->out_dir, fa_run_output_names, s->failure, sizeof s->failure) ||
         (s->cfg->write_trace && fa_outfile_open(&s->trace, s->o->out_dir, "trace.csv", s->failure, sizeof s->failure))) {
         s->rc = 1;

@@ -58,7 +58,7 @@ typedef struct {
 
 /* Run the configured experiment on the rig.  Writes out_dir/trace.csv (the simulation's
  * columns plus rig_time_us and seq) and out_dir/summary.ini, each complete or absent
- * (run/outfile.h), after removing the files of an earlier run.  Returns the exit code:
+ * (base/outfile.h), after removing the files of an earlier run.  Returns the exit code:
  * 0 ok, 1 runtime failure, safety stop or the first failed write (message in err, also in
  * res->failure), 2 the device does not exist or the config cannot run on a rig, 130/143
  * stopped by SIGINT/SIGTERM (summary status = interrupted). */

@@ -9,7 +9,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
-#include "run/outfile.h"
+#include "base/outfile.h"
 #include "sweep/sweep.h"
 
 #define FA__PLAN_MAGIC "# flexarm-run sweep plan 1"

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* outfile.c - see outfile.h */
-#include "run/outfile.h"
+#include "base/outfile.h"
 
 #include <dirent.h>
 #include <errno.h>
