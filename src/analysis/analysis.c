@@ -15,7 +15,7 @@
 #include "design/lqr.h"
 #include "design/pole_place.h"
 #include "base/outfile.h"
-#include "sim/sim.h"
+#include "sim/sim_config.h"
 
 static double complex rat_eval(const fa_rat *g, double complex s)
 {

@@ -37,7 +37,8 @@
 #include "analysis/loop_model.h"
 #include "config/config.h"
 #include "design/design.h"
-#include "run/run.h"
+#include "design/controllers.h"
+#include "sim/sim.h"
 
 /* margins read off a SISO loop gain L (negative feedback: the loop closes as 1 + L) */
 typedef struct {

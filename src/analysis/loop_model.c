@@ -16,7 +16,7 @@
 #include "base/errmsg.h"
 #include "flexarm/inner.h"
 #include "flexarm/outer.h"
-#include "sim/sim.h"
+#include "sim/sim_config.h"
 
 #define NXP FA_SIM_NX
 

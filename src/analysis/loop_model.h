@@ -31,7 +31,7 @@
 #include <stdio.h>
 
 #include "config/config.h"
-#include "run/run.h"
+#include "design/controllers.h"
 
 #define FA_LOOP_MAX_STATE 96
 
@@ -104,6 +104,13 @@ int fa_loop_model_cut(const fa_config *c, const fa_arm *arm, const fa_controller
  * outer period; inner_only: the inner loop alone at the inner period).  0 or -1. */
 int fa_loop_model_closed_io(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int inner_only,
                             fa_loop_ss *ss, char *err, size_t errlen);
+
+/* fa_controllers_loop.inner_ff_loop (design/controllers.h) on this model: feedforward =
+ * inner_aware's f(z) minimises the tracking error's ISE through the whole linear loop, the
+ * correction entering as δ1 (src/analysis/loop_cost.c).  Not for scheme 3, whose model takes
+ * the rigid shape as every mass's reference: there the feedforward's own error is the cost. */
+void *fa_loop_model_inner_ff_loop(const fa_config *cfg, const fa_controllers *ctl, const double *thnr, int n,
+                                  fa_inner_ff_problem *pr);
 
 /* H = C (zI - A)^-1 B + D at z = e^{jωT}, ny x nu row-major.  0, or -1 when z is an eigenvalue. */
 int fa_loop_ss_freq(const fa_loop_ss *ss, double omega, double complex *H);

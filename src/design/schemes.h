@@ -8,7 +8,7 @@
 #include "config/config.h"
 #include "design/design.h"
 #include "design/pole_place.h"
-#include "run/run.h"
+#include "design/controllers.h"
 
 /* Pole placement of R(s) = (r0 + .. + r_nn s^nn)/(s^I (1 + τ s)^k (1 + d1 s + ..)) on plant g
  * from [scheme] poles and the pp_* keys.  extra_improper: how far the realised loop C R

@@ -8,6 +8,7 @@
 #include <stdio.h>
 
 #include "config/config.h"
+#include "design/controllers.h"
 #include "design/design.h"
 #include "design/inner_ff.h"
 #include "run/sizing.h"
@@ -22,51 +23,11 @@
 #include "flexarm/shaper.h"
 #include "flexarm/trajectory.h"
 #include "sim/sim.h"
+#include "sim/sim_config.h"
 
-/* The controllers of one run, all in the header library's own types. */
-typedef struct {
-    fa_inner_coeffs inner;
-    /* the outer loop of the configured scheme (include/flexarm/outer.h): feedforward, tip
-     * reference filter (non-minimum-phase arms: θnr = f̂ P_p, eq. 45), and scheme 1
-     * (R(z)), 2 (θmr = θn + C ĝ'' P_p + C R2 (θnr - θn); with the designed feedforward
-     * C ĝ'' P_p = ĝ_n P_p - θnr, with an explicit one C is a gain folded into ff) or 3
-     * (γ = Λ1 (Θr - Θ) + Λ2 Δ(Θr - Θ)/T, Θr = mass_ref P_p, eqs. 60-61) */
-    fa_outer_coeffs outer;
-    int traj_kind;                   /* fa_traj_kind */
-    fa_parabola_coeffs parabola;
-    fa_qparabola_coeffs qparabola;
-    double traj_t0, traj_start, traj_end;
-    double acceleration;             /* the move's acceleration [rad/s^2] (given or from max_deflection) */
-    double design_deflection;        /* peak |θm − θn| the design predicts for the move [rad]; NAN: none */
-    double acc_dd;                   /* quasi-parabola: bound on d^2(acc)/dt^2 [rad/s^4] */
-    fa_shaper_coeffs shaper;         /* [trajectory] shaper on the move (n = 0: none) */
-    int shaper_kind, shaper_n_modes;
-    double shaper_omega[FA_MAX_MASSES], shaper_zeta[FA_MAX_MASSES];   /* the modes it was designed for */
-    int outer_ratio;                 /* outer period / inner period */
-    int n_masses;
-    double lambda[2 * FA_MAX_MASSES];
-    /* the designed outer loop (ideal inner loop, M = 1): every closed-loop pole */
-    int n_cl_poles;
-    double cl_pole_re[FA_POLY_MAX], cl_pole_im[FA_POLY_MAX];
-    char outer_note[256];            /* what was designed, one line */
-    double lqr_residual;
-    int payload_retuned;             /* feedforward parts retuned to the simulated tip mass (eq. 67) */
-    /* disturbance δ1 added to θmr (eq. 74) */
-    double motor_disturbance, motor_disturbance_time;
-    fa_sizing sizing;                /* how the move was sized, and its simulated peaks (sizing.h) */
-    /* [scheme] feedforward = inner_aware: the M(z) correction designed for the move (inner_ff.h) */
-    int has_inner_ff;
-    fa_inner_ff inner_ff;
-    char inner_ff_note[200];
-    /* closed-loop sizing (sizing.c): 1 keeps inner_ff's f(z) on a resized move (only the
-     * feedforward's taps are rescheduled), 2 designs it warm-started from inner_ff_warm; 0: cold */
-    int inner_ff_mode;
-    fa_ztf inner_ff_warm;
-} fa_controllers;
-
-/* Run the design engine for a config (outer period, inner model, deflection limit). */
-int fa_config_design(const fa_config *cfg, const fa_arm *arm, fa_design *d, char *err, size_t errlen);
-
+/* fa_controllers_design (design/controllers.h) with the closed loop of this layer: the loop
+ * model (src/analysis/loop_cost.c) and closed-loop sizing (src/run/sizing.c). */
+extern const fa_controllers_loop fa_run_loop;
 int fa_controllers_build(const fa_config *cfg, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen);
 
 /* Sizing by the whole loop (src/run/sizing.c, docs/model.md).  fa_sizing_closed_loop sets
@@ -79,22 +40,8 @@ int fa_sizing_predict(const fa_config *cfg, const fa_arm *arm, const fa_design *
                       size_t errlen);
 /* How the move was sized and what the simulation predicts, for `design` (two or three lines). */
 void fa_sizing_print(FILE *f, const fa_config *cfg, const fa_sizing *s);
-/* Set ctl's trajectory to acceleration acc (and snap for a quasi-parabola): 0, or FA_EINVAL.
- * The feedforward blocks are scheduled on the move's breakpoints: fa_controllers_resize sets
- * the move of built controllers and reschedules them with the feedforward design dff (0 or -1). */
-int fa_controllers_set_move(fa_controllers *ctl, double acc, double snap);
+/* fa_controllers_reschedule with fa_run_loop. */
 int fa_controllers_resize(const fa_config *cfg, const fa_design *dff, fa_controllers *ctl, double acc, double snap);
-
-/* The configured tip trajectory at time t, and its duration. */
-/* The piecewise-constant derivative of a trajectory kind (0 step, 2 parabola, 4 quasi-parabola). */
-int fa_traj_kind_order(int kind);
-/* The configured move's breakpoints: that derivative jumps by jump[b] at t[b] [s]; their
- * number (room for FA_TRAJ_MAX_BREAKS: the shaper multiplies them). */
-#define FA_TRAJ_MAX_BREAKS (FLEXARM_QPARABOLA_MAX_BREAKS * FLEXARM_SHAPER_MAX)
-int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, double *jump);
-/* (shaped by ctl->shaper: the sum of its impulses' delayed copies, flexarm/shaper.h) */
-fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t);
-double fa_controllers_trajectory_duration(const fa_controllers *ctl);
 
 /* One traced row (all SI). */
 typedef struct {
@@ -185,7 +132,5 @@ void fa_trace_write(FILE *f, const fa_trace_row *r, int n_masses);
 void fa_metrics_write_ini(FILE *f, const fa_config *cfg, const fa_controllers *ctl, const fa_metrics *m);
 void fa_metrics_print(FILE *f, const fa_config *cfg, const fa_metrics *m);
 
-/* The simulator options a config implies. */
-void fa_config_sim_opts(const fa_config *cfg, fa_sim_opts *o);
 
 #endif

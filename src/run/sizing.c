@@ -12,20 +12,6 @@
 #define FA_SIZING_REL_TOL 1e-3   /* bisection stops when hi / lo < 1 + this */
 #define FA_SIZING_MAX_STEPS 24   /* doublings / halvings from the eq. 52 guess */
 
-int fa_controllers_set_move(fa_controllers *ctl, double acc, double snap)
-{
-    if (fa_parabola_init(&ctl->parabola, ctl->traj_t0, ctl->traj_start, ctl->traj_end, acc) != FA_OK) return FA_EINVAL;
-    ctl->acceleration = acc;
-    if (ctl->traj_kind == FA_TRAJ_QUASI_PARABOLIC) {
-        if (fa_qparabola_init(&ctl->qparabola, ctl->traj_t0, ctl->traj_start, ctl->traj_end, acc, snap) != FA_OK)
-            return FA_EINVAL;
-        ctl->acc_dd = snap;
-        /* a move too short for a plateau peaks lower (qparabola.h): report what it reaches */
-        if (ctl->traj_end != ctl->traj_start) ctl->acceleration = (double)ctl->qparabola.acc_peak;
-    }
-    return FA_OK;
-}
-
 /* The horizon after the move: a period of the slowest mode (its first overshoot after the stop
  * comes within half of one) and 0.1 s. */
 static double fa__settle(const fa_design *d)

@@ -17,28 +17,10 @@
 
 #include <stddef.h>
 
-#include "config/config.h"
-#include "model/arm.h"
+#include "design/controllers.h"   /* fa_sizing, fa_controllers */
 
-typedef struct {
-    int method;                    /* fa_sizing_kind; -1: the move was given (acceleration) */
-    double defl_limit;             /* the deflection the move is sized for [rad] (0: none) */
-    double i_limit;                /* current limit [A] */
-    double acc_guess, snap_guess;  /* eq. 52 [rad/s^2], [rad/s^4] (0: not sized) */
-    int evaluations;               /* simulations run by the bisection */
-    int ff_designs, ff_iter;       /* feedforward = inner_aware: f(z) minimisations run by the sizing
-                                    * (after the one on the eq. 52 guess move) and their simplex
-                                    * iterations */
-    double acc_held;               /* the move the search with the guess's f(z) held found [rad/s^2] */
-    int bound;                     /* what stops a faster move: 1 deflection, 2 current, 0 neither/unknown;
-                                    * -1: the loop is unstable (loop model), the eq. 52 guess is kept */
-    /* the simulation of the chosen move (every method) */
-    int predicted;                 /* 1 when the figures below were simulated */
-    double peak_deflection;        /* max |θm − θn| [rad] */
-    double peak_current;           /* max |applied current| [A] */
-    double sim_duration;           /* the simulated horizon [s] */
-} fa_sizing;
 
-/* The functions (they take fa_controllers) are declared in run/run.h. */
+/* fa_sizing is declared in design/controllers.h (fa_controllers carries one); the functions
+ * in run/run.h. */
 
 #endif
