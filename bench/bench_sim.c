@@ -169,7 +169,7 @@ int main(int argc, char **argv)
         fa_sim_opts so;
         long np;
         double *cur;
-        if (fa_config_load(&cfg, cfg_path, sets + 1, n_sets - 1, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
+        if (fa_config_load_designed(&cfg, cfg_path, sets + 1, n_sets - 1, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
         fa_config_arm(&cfg, &arm);
         if (fa_controllers_build(&cfg, &arm, &ctl, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
         np = count_n > 0 ? count_n : 1;
@@ -193,7 +193,7 @@ int main(int argc, char **argv)
     if (!(duration > 0.0) || runs < 1) { fprintf(stderr, "bench_sim: --duration > 0 and --runs >= 1\n"); return 2; }
     snprintf(set_duration, sizeof set_duration, "sim.duration=%.17g", duration);
     sets[0] = set_duration;
-    if (fa_config_load(&cfg, cfg_path, sets, n_sets, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
+    if (fa_config_load_designed(&cfg, cfg_path, sets, n_sets, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
     fa_config_arm(&cfg, &arm);
     if (fa_controllers_build(&cfg, &arm, &ctl, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
     periods = (long)(cfg.sim_duration / cfg.inner_period + 0.5) + 1;

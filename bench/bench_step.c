@@ -149,7 +149,7 @@ static void record_table(const char *cfg_path, bench_table *tab)
     bench_ctl b;
     char err[1024];
     int k;
-    if (fa_config_load(&cfg, cfg_path, sets, 1, err, sizeof err) != 0) {
+    if (fa_config_load_designed(&cfg, cfg_path, sets, 1, err, sizeof err) != 0) {
         fprintf(stderr, "bench_step: %s\n", err);
         exit(2);
     }

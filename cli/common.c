@@ -190,7 +190,7 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
                 return 2;
             }
     }
-    if (fa_config_load(cfg, a->config, a->sets, a->n_sets, err, sizeof err)) {
+    if (fa_config_load_designed(cfg, a->config, a->sets, a->n_sets, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
         return 2;
     }

@@ -16,7 +16,7 @@
 void fa_test_load(fa_config *cfg, const char *path, const char *const *sets, int n_sets)
 {
     char err[1024];
-    int rc = fa_config_load(cfg, path, sets, n_sets, err, sizeof err);
+    int rc = fa_config_load_designed(cfg, path, sets, n_sets, err, sizeof err);
     ck_assert_msg(rc == 0, "config %s failed to load: %s", path, err);
 }
 

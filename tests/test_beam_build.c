@@ -13,6 +13,7 @@
 #include <gsl/gsl_rng.h>
 
 #include "config/config.h"
+#include "design/inner_config.h"
 #include "design/design.h"
 #include "model/beam_build.h"
 
@@ -278,7 +279,7 @@ static int load_text(const char *text, fa_config *cfg, char *err, size_t len)
     FILE *f = fdopen(fd, "w");
     fputs(text, f);
     fclose(f);
-    int rc = fa_config_load(cfg, path, NULL, 0, err, len);
+    int rc = fa_config_load_designed(cfg, path, NULL, 0, err, len);
     unlink(path);
     return rc;
 }

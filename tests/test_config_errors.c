@@ -153,7 +153,7 @@ START_TEST(test_base_is_valid)
     const char *path = write_case(&ok, dir);
     fa_config cfg;
     char err[512];
-    ck_assert_msg(fa_config_load(&cfg, path, NULL, 0, err, sizeof err) == 0, "%s", err);
+    ck_assert_msg(fa_config_load_designed(&cfg, path, NULL, 0, err, sizeof err) == 0, "%s", err);
     ck_assert_int_eq(fa_config_n_masses(&cfg), 1);
     ck_assert_double_eq_tol(cfg.motor_J, 2.861311e-4, 1e-15);
     unlink(path);

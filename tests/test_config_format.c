@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include "config/config.h"
+#include "design/inner_config.h"
 #include "config/ini.h"
 
 static const char *const base =
@@ -33,7 +34,7 @@ static void write_file(const char *data, size_t len)
 
 static int load(fa_config *cfg, char *err, size_t errlen)
 {
-    int rc = fa_config_load(cfg, path, NULL, 0, err, errlen);
+    int rc = fa_config_load_designed(cfg, path, NULL, 0, err, errlen);
     unlink(path);
     return rc;
 }

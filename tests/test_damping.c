@@ -103,9 +103,9 @@ START_TEST(sim_and_config)
     ck_assert(m1.motor_settling_5pct > 0 && m1.motor_settling_5pct < m0.motor_settling_5pct);
     char err[512];
     const char *bad[] = {"beam.modal_damping=0.1 0.1 0.1"}, *bad2[] = {"beam.modal_damping=1.5"};
-    ck_assert_int_eq(fa_config_load(cfg, FA_TEST_DATA("two_mass_motor_step.ini"), bad, 1, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(cfg, FA_TEST_DATA("two_mass_motor_step.ini"), bad, 1, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "--set: error: [beam] modal_damping has 3 values for 2 modes") != NULL, "%s", err);
-    ck_assert_int_eq(fa_config_load(cfg, FA_TEST_DATA("two_mass_motor_step.ini"), bad2, 1, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(cfg, FA_TEST_DATA("two_mass_motor_step.ini"), bad2, 1, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "must be in [0, 1)") != NULL, "%s", err);
     free(cfg);
 }

@@ -225,7 +225,7 @@ START_TEST(config_design)
     const char *bad = fa_test_tmpfile("[beam]\nM = 1\nA = -1\nB = 1\n[motor]\nK = 0.1\nJ = 1e-4\ncurrent_limit = 1\n"
                                       "[inner]\ndesign = paper\ncoulomb_comp = 2\n", ".ini");
     char err[512];
-    ck_assert_int_eq(fa_config_load(cfg, bad, NULL, 0, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(cfg, bad, NULL, 0, err, sizeof err), 2);
     ck_assert_msg(strstr(err, ":10: error: [inner] design") != NULL, "%s", err);
     free(cfg);
 }

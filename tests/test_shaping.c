@@ -200,13 +200,13 @@ START_TEST(refusals)
     fa_config *c = malloc(sizeof *c);
     char err[1024];
     const char *ff[] = {"trajectory.shaper=zv"};
-    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("single_mass_scheme1.ini"), ff, 1, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, FA_TEST_DATA("single_mass_scheme1.ini"), ff, 1, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "feedforward = explicit"), "%s", err);
     const char *step[] = {"trajectory.shaper=zv"};
-    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("single_mass_motor_step.ini"), step, 1, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, FA_TEST_DATA("single_mass_motor_step.ini"), step, 1, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "motor_step"), "%s", err);
     const char *bad[] = {"trajectory.shaper=zvdd"};
-    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("single_mass_scheme1.ini"), bad, 1, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, FA_TEST_DATA("single_mass_scheme1.ini"), bad, 1, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "none|zv|zvd|ei"), "%s", err);
     const char *modes[] = {"scheme.feedforward=none", "trajectory.shaper=zv", "trajectory.shaper_modes=3"};
     fa_test_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), modes, 3);

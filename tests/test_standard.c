@@ -189,17 +189,17 @@ START_TEST(refusals)
     const char *step[] = {"scheme.type=standard"};
     const char *per[] = {"scheme.type=standard", "scheme.period=0.006"};
     const char *zero[] = {"scheme.type=0"};
-    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), rig, 2, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, FA_TEST_DATA("two_mass_scheme1.ini"), rig, 2, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "rig.mode") || strstr(err, "[rig] mode = inner"), "%s", err);
-    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("two_mass_motor_step.ini"), step, 1, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, FA_TEST_DATA("two_mass_motor_step.ini"), step, 1, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "motor_step"), "%s", err);
-    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), per, 2, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, FA_TEST_DATA("two_mass_scheme1.ini"), per, 2, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "must equal"), "%s", err);
-    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), zero, 1, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, FA_TEST_DATA("two_mass_scheme1.ini"), zero, 1, err, sizeof err), 2);
     /* a file error names its line */
     const char *path = fa_test_tmpfile("[beam]\nM = 1\nA = -4\nB = 4\n[motor]\nK = 0.1\nJ = 1e-3\ncurrent_limit = 5\n"
                                        "[scheme]\ntype = standard\n[rig]\nmode = inner\n", ".ini");
-    ck_assert_int_eq(fa_config_load(c, path, NULL, 0, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, path, NULL, 0, err, sizeof err), 2);
     char want[128];
     snprintf(want, sizeof want, "%s:12: error:", path);
     ck_assert_msg(strstr(err, want), "%s", err);

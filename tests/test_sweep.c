@@ -292,7 +292,7 @@ START_TEST(test_rel_matrix_random_arms)
             ck_assert(fa_sweep_point_make(s, i, p, err, sizeof err) == 0);
             double f = p->value[0];
             ck_assert(f >= 0.8 && f < 1.2);
-            ck_assert_msg(fa_config_load(c1, FA_TEST_DATA("two_mass_scheme3.ini"), p->sets, p->n_sets, err, sizeof err) == 0,
+            ck_assert_msg(fa_config_load_designed(c1, FA_TEST_DATA("two_mass_scheme3.ini"), p->sets, p->n_sets, err, sizeof err) == 0,
                           "n = %d: %s", n, err);
             ck_assert_int_eq(c1->beam_A.n, n * n);
             ck_assert_int_eq(c1->beam_A.rows, n);

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "config/config.h"
+#include "design/inner_config.h"
 #include "config/units.h"
 
 static int load_text(const char *text, fa_config *cfg, char *err, size_t len)
@@ -19,7 +20,7 @@ static int load_text(const char *text, fa_config *cfg, char *err, size_t len)
     FILE *f = fdopen(fd, "w");
     fputs(text, f);
     fclose(f);
-    int rc = fa_config_load(cfg, path, NULL, 0, err, len);
+    int rc = fa_config_load_designed(cfg, path, NULL, 0, err, len);
     unlink(path);
     return rc;
 }
@@ -92,10 +93,10 @@ START_TEST(test_values_convert)
         FILE *f = fdopen(fd, "w");
         fputs(CFG("start = 0\nend = 0.1\nacceleration = 1"), f);
         fclose(f);
-        ck_assert_msg(fa_config_load(&c, path, sets, 1, err, sizeof err) == 0, "%s", err);
+        ck_assert_msg(fa_config_load_designed(&c, path, sets, 1, err, sizeof err) == 0, "%s", err);
         ck_assert_double_eq_tol(c.traj_end, M_PI / 6, 1e-15);
         const char *bad[] = {"inner.period=3 A"};
-        ck_assert_int_eq(fa_config_load(&c, path, bad, 1, err, sizeof err), 2);
+        ck_assert_int_eq(fa_config_load_designed(&c, path, bad, 1, err, sizeof err), 2);
         ck_assert_msg(strstr(err, "--set: error: [inner] period: '3 A' is a current, but the key takes a time (s)"), "%s", err);
         unlink(path);
     }

@@ -410,7 +410,7 @@ START_TEST(test_closed_loop_sizing_config_errors)
     fa_config *c = malloc(sizeof *c);
     char err[1024];
     const char *sets[] = {"trajectory.sizing=closed_loop"};
-    ck_assert_int_eq(fa_config_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), sets, 1, err, sizeof err), 2);
+    ck_assert_int_eq(fa_config_load_designed(c, FA_TEST_DATA("two_mass_scheme1.ini"), sets, 1, err, sizeof err), 2);
     ck_assert_msg(strstr(err, "data/two_mass_scheme1.ini:") && strstr(err, ": error: [trajectory] sizing = closed_loop sizes "
                   "the move itself; remove acceleration"), "%s", err);
     /* [rig] max_deflection defaults to [beam] max_deflection */

@@ -12,7 +12,6 @@
 
 #include "config/ini.h"
 #include "flexarm/inner.h"
-#include "design/inner_design.h"
 #include "flexarm/pid.h"
 #include "config/units.h"
 #include "model/beam_build.h"
@@ -959,54 +958,6 @@ static int fa__build_beam(fa_parse_ctx *p)
     return 0;
 }
 
-/* [inner] design: a(z), b(z) from the motor (src/design/inner_design.c) replace a, b */
-static int fa__design_inner(fa_parse_ctx *p)
-{
-    fa_config *c = p->cfg;
-    /* the Coulomb compensation current comes on top of a(z) e: design within what is left */
-    double i_lim = fmin(c->inner_current_limit, c->motor_current_limit) -
-                   fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg);
-    fa_inner_plant pl = {c->motor_K, c->motor_J, c->motor_V, c->inner_period, c->inner_delay, i_lim};
-    if (!(i_lim > 0.0))
-        return fa__fail_key(p, "inner", "design", "[inner] design: the Coulomb compensation (%g A) leaves no current "
-                            "within the limit (%g A)", fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg),
-                            fmin(c->inner_current_limit, c->motor_current_limit));
-    fa_inner_design_opts o = {c->inner_design - 1, c->inner_design_step, c->inner_max_overshoot, c->inner_settling_target};
-    fa_inner_design_result *r = malloc(sizeof *r);
-    char why[256];
-    if (!r) return fa__fail_key(p, "inner", "design", "[inner] design: out of memory");
-    if (fa_inner_design(&pl, &o, r, why, sizeof why)) {
-        free(r);
-        return fa__fail_key(p, "inner", "design", "[inner] design: %s", why);
-    }
-    c->inner_a.n = c->inner_a_den.n = c->inner_b.n = c->inner_b_den.n = 2;
-    c->inner_a.rows = c->inner_a_den.rows = c->inner_b.rows = c->inner_b_den.rows = 1;
-    for (int k = 0; k < 2; k++) {
-        c->inner_a.v[k] = r->ctrl.an[k];
-        c->inner_a_den.v[k] = r->ctrl.n_ad > k ? r->ctrl.ad[k] : 0.0;
-        c->inner_b.v[k] = r->ctrl.bn[k];
-        c->inner_b_den.v[k] = r->ctrl.n_bd > k ? r->ctrl.bd[k] : 0.0;
-    }
-    c->inner_design_met = r->met;
-    snprintf(c->inner_design_note, sizeof c->inner_design_note, "%s", r->note);
-    free(r);
-    return 0;
-}
-
-int fa_config_inner_figures(const fa_config *c, double step, fa_inner_step_figures *f)
-{
-    fa_inner_plant pl = {c->motor_K, c->motor_J, c->motor_V, c->inner_period, c->inner_delay,
-                         fmin(c->inner_current_limit, c->motor_current_limit)};
-    fa_inner_ctrl ic;
-    memset(&ic, 0, sizeof ic);
-    ic.n_an = c->inner_a.n; ic.n_ad = c->inner_a_den.n; ic.n_bn = c->inner_b.n; ic.n_bd = c->inner_b_den.n;
-    for (int k = 0; k < 3; k++) {
-        ic.an[k] = c->inner_a.v[k]; ic.ad[k] = c->inner_a_den.v[k];
-        ic.bn[k] = c->inner_b.v[k]; ic.bd[k] = c->inner_b_den.v[k];
-    }
-    return fa_inner_step_eval(&pl, &ic, step, 0.0, f);
-}
-
 /* The model's numbers within what the design's double-precision polynomial algebra carries:
  * products of the entries (characteristic polynomials up to degree 2n) must neither
  * overflow nor underflow. */
@@ -1205,7 +1156,12 @@ static int fa__validate(fa_parse_ctx *p)
             return fa__fail_key(p, "inner", "H", "[inner] H needs %d value%s (one per mass), got %d", n, n > 1 ? "s" : "", c->inner_H.n);
     } else c->inner_H = c->coupling_H;
     if (!fa__given(c, "inner", "h")) c->inner_h = c->coupling_h;
-    if (c->inner_design && fa__design_inner(p)) return -1;
+    /* [inner] design: a(z), b(z) are designed after loading (design/inner_config.h); here
+     * only that the design has a current to work with */
+    if (c->inner_design && !(fa_config_inner_design_current(c) > 0.0))
+        return fa__fail_key(p, "inner", "design", "[inner] design: the Coulomb compensation (%g A) leaves no current "
+                            "within the limit (%g A)", fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg),
+                            fmin(c->inner_current_limit, c->motor_current_limit));
 
     /* outer loop */
     if (!fa__given(c, "scheme", "period")) c->outer_period = c->inner_period;
@@ -1367,6 +1323,12 @@ int fa_config_load(fa_config *cfg, const char *path, const char *const *sets, in
     if (fa__validate(&p)) return 2;
     if (p.failed) return 2;
     return 0;
+}
+
+double fa_config_inner_design_current(const fa_config *c)
+{
+    /* the Coulomb compensation current comes on top of a(z) e: design within what is left */
+    return fmin(c->inner_current_limit, c->motor_current_limit) - fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg);
 }
 
 long fa_config_samples(const fa_config *c)

@@ -11,7 +11,6 @@
 #include <stddef.h>
 #include <stdio.h>
 
-#include "design/inner_design.h"
 #include "model/arm.h"
 
 #define FA_LIST_MAX (4 * FA_MAX_MASSES * FA_MAX_MASSES)   /* a 2n x 2n state-space matrix */
@@ -78,7 +77,9 @@ typedef struct {
     fa_list inner_H;               /* exact decoupling estimate (default: [coupling] H) */
     double inner_h;
     double inner_current_limit;
-    int inner_design;              /* 0 none, else fa_inner_structure + 1 */
+    /* [inner] design's options; the design (design/inner_config.h, after loading) replaces
+     * a, a_den, b, b_den and fills inner_design_met and inner_design_note */
+    int inner_design;              /* 0 none, else fa_inner_structure + 1 (design/inner_design.h) */
     double inner_design_step, inner_max_overshoot, inner_settling_target;
     int inner_design_met;          /* design: every target reached */
     char inner_design_note[512];   /* design: what was reached, and why a target was missed */
@@ -141,7 +142,9 @@ typedef struct {
     char warnings[2048];
 } fa_config;
 
-/* Diagnostics: errors are formatted "FILE:LINE: error: ..." (or "--set: error: ...")
+/* Parse and validate a config: the description only, nothing designed ([inner] design: see
+ * fa_config_load_designed, design/inner_config.h, for a config loaded for use).
+ * Diagnostics: errors are formatted "FILE:LINE: error: ..." (or "--set: error: ...")
  * into err; the return value is 0 on success, 2 for a configuration error.  sets are
  * section.key=value overrides applied in order (a later one of the same key overrides an
  * earlier, for layered callers; the command line refuses a key given twice, cli/common.c). */
@@ -172,9 +175,9 @@ void fa_config_write_doc_man(FILE *f);
 /* Every key as section.key, one per line (shell completion of --set). */
 void fa_config_write_key_list(FILE *f);
 
-/* Step figures of the configured (or designed) inner loop for a θmr step of `step` rad
- * (src/design/inner_design.c: linear loop, friction and coupling compensated). */
-int fa_config_inner_figures(const fa_config *cfg, double step, fa_inner_step_figures *f);
+/* The current [inner] design may give a(z) e: the limit less the Coulomb compensation on top
+ * (fa_config_load refuses a design with none; the design itself: design/inner_config.h). */
+double fa_config_inner_design_current(const fa_config *cfg);
 
 /* The slowest [rig] baud that carries a SAMPLE every inner period (bit/s), and the check a
  * rig session makes: 0, or 2 with "FILE:LINE: error:" at [rig] baud in err. */

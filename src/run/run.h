@@ -10,6 +10,7 @@
 #include "config/config.h"
 #include "design/controllers.h"
 #include "design/design.h"
+#include "design/inner_config.h"
 #include "design/inner_ff.h"
 #include "run/sizing.h"
 #include "run/verdict.h"

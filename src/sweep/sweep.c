@@ -87,7 +87,7 @@ int fa_sweep_init(fa_sweep *s, const char *config, const char *const *sets, int 
         snprintf(s->sets[i], sizeof s->sets[0], "%s", sets[i]);
     }
     s->n_sets = n_sets;
-    if (fa_config_load(cfg, config, sets, n_sets, err, errlen)) goto done;
+    if (fa_config_load_designed(cfg, config, sets, n_sets, err, errlen)) goto done;
     if (cfg->target == FA_TARGET_RIG) {
         snprintf(err, errlen, "%s: error: sweep runs in simulation; [experiment] target = rig is not swept", config);
         goto done;
@@ -194,7 +194,7 @@ static int fa__prepare(const fa_sweep *s, const fa_sweep_point *p, fa_config *cf
                        fa_loop_model *lm, fa_sweep_result *r)
 {
     char err[1024];
-    if (fa_config_load(cfg, s->config, p->sets, p->n_sets, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
+    if (fa_config_load_designed(cfg, s->config, p->sets, p->n_sets, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
     fa_config_arm(cfg, arm);
     if (fa_controllers_build(cfg, arm, ctl, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
     /* with [scheme] allow_unstable the check passes whatever the model: it is not built */

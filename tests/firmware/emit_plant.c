@@ -5,6 +5,7 @@
 #include <stdlib.h>
 
 #include "config/config.h"
+#include "design/inner_config.h"
 #include "rig/plant_emit.h"
 
 int main(int argc, char **argv)
@@ -17,7 +18,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: emit_plant CONFIG OUT.h [section.key=value]...\n");
         return 2;
     }
-    if (fa_config_load(&cfg, argv[1], (const char *const *)(argv + 3), argc - 3, err, sizeof err)) {
+    if (fa_config_load_designed(&cfg, argv[1], (const char *const *)(argv + 3), argc - 3, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
         return 2;
     }

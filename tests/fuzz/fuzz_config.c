@@ -80,7 +80,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fa_controllers *ctl = malloc(sizeof *ctl);
     char err[1024];
     memset(err, 'x', sizeof err);
-    int rc = fa_config_load(cfg, path, sets, n_sets, err, sizeof err);
+    int rc = fa_config_load_designed(cfg, path, sets, n_sets, err, sizeof err);
     CHECK(rc == 0 || rc == 2);
     if (rc) {
         check_error(err);
