@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* config.h - the flexarm run configuration (INI, read by src/config/ini.c) and its validation.
  *
- * Every key is described once, in the key table of config.c (type, unit, default,
+ * Every key is described once, in the key table of keys.c (type, unit, default,
  * range, documentation); docs/config.md and the man page's key summary are generated
  * from that table (`flexarm-run config-doc`), and a test checks they are current.
  */
