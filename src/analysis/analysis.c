@@ -544,40 +544,36 @@ typedef struct {
     fa_an_standard std;
     double w_in[NW], w_out[NW], w7[NW];
     double complex L_in[NW], L_out[NW];
+    double target;                   /* the standard loop's speed [rad/s] */
+    double w1, wmax, Ti, To;         /* the slowest and fastest mode [rad/s], the periods [s] */
+    fa_an_margins mg[2];             /* at the inner and the outer break */
+    double complex zl[FA_LOOP_MAX_STATE + 1], zi[FA_LOOP_MAX_STATE + 1];   /* loop and inner zeros */
+    int nzl, nzi;
+    fa_shaper_coeffs shp[4];         /* by fa_shaper_kind */
+    int nmodes;                      /* the modes the shapers cancel */
 } fa__work;
 
-int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const char *dir, char *err,
-                      size_t errlen)
+/* V ± h for the sensitivity to the viscous coefficient */
+static const double fa__an_hv = 1e-4;
+
+/* The loop's models, §7's designs, the standard loop and the frequency grids. */
+static int fa__an_models(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa__work *W, char *err,
+                         size_t errlen)
 {
-    if (c->exp_kind != FA_EXP_TIP_TRAJECTORY)
-        return fa_config_error_at(c, "experiment", "type", err, errlen,
-                                  "analyze needs a tip-trajectory experiment (the outer loop and the free tip)");
-    if (c->scheme_type == FA_SCHEME_STANDARD)
-        return fa_config_error_at(c, "scheme", "type", err, errlen,
-                                  "analyze studies the nested loops (the inner break, M(z), §2.2 against a standard "
-                                  "loop and §7 among schemes 1-3); [scheme] type = standard has no inner loop: "
-                                  "`design` prints its loop model (eigenvalues, margins at the current)");
-    fa__work *W = calloc(1, sizeof *W);
-    fa__out_failed = 0;
-    if (!W) return fa_errf(err, errlen, "analyze: out of memory");
-    int rc = -1;
-    FILE *f = NULL;
-    const int n = arm->beam.n;
     if (fa_loop_model_build(c, arm, ctl, &W->m, err, errlen) ||
         fa_loop_model_cut(c, arm, ctl, FA_BREAK_CURRENT, 1, &W->cut_in, err, errlen) ||
         fa_loop_model_cut(c, arm, ctl, FA_BREAK_THETA_MR, 0, &W->cut_out, err, errlen) ||
         fa_loop_model_closed_io(c, arm, ctl, 0, &W->io, err, errlen) ||
         fa_loop_model_closed_io(c, arm, ctl, 1, &W->io_in, err, errlen) ||
         fa_an_seven_design(c, arm, ctl, &W->seven, err, errlen))
-        goto out;
-    /* V ± h for the sensitivity to the viscous coefficient */
-    const double hv = 1e-4;
+        return -1;
+    const double hv = fa__an_hv;
     {
         fa_arm a2 = *arm;
         a2.motor.V = arm->motor.V * (1.0 + hv);
-        if (fa_loop_model_closed_io(c, &a2, ctl, 0, &W->io_vp, err, errlen)) goto out;
+        if (fa_loop_model_closed_io(c, &a2, ctl, 0, &W->io_vp, err, errlen)) return -1;
         a2.motor.V = arm->motor.V * (1.0 - hv);
-        if (fa_loop_model_closed_io(c, &a2, ctl, 0, &W->io_vm, err, errlen)) goto out;
+        if (fa_loop_model_closed_io(c, &a2, ctl, 0, &W->io_vm, err, errlen)) return -1;
     }
     /* the standard loop's speed: the nested design's slowest pole */
     double target = INFINITY;
@@ -586,23 +582,30 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
         if (mod > 1e-9) target = fmin(target, mod);
     }
     if (!isfinite(target)) target = cabs(W->seven.dom);
-    if (fa_an_standard_design(c, arm, target, &W->std, err, errlen)) goto out;
+    W->target = target;
+    if (fa_an_standard_design(c, arm, target, &W->std, err, errlen)) return -1;
 
     const fa_design *d = &W->seven.d;
-    double w1 = d->n_modes > 0 ? d->omega[0] : 1.0;
-    double wmax = d->n_modes > 0 ? d->omega[d->n_modes - 1] : 10.0;
-    double Ti = W->cut_in.T, To = W->cut_out.T;
-    logspace(W->w_in, NW, 0.02 * w1, M_PI / Ti * 0.999);
-    logspace(W->w_out, NW, 0.02 * w1, M_PI / To * 0.999);
-    logspace(W->w7, NW, 0.05 * w1, 30.0 * wmax);
+    W->w1 = d->n_modes > 0 ? d->omega[0] : 1.0;
+    W->wmax = d->n_modes > 0 ? d->omega[d->n_modes - 1] : 10.0;
+    W->Ti = W->cut_in.T;
+    W->To = W->cut_out.T;
+    logspace(W->w_in, NW, 0.02 * W->w1, M_PI / W->Ti * 0.999);
+    logspace(W->w_out, NW, 0.02 * W->w1, M_PI / W->To * 0.999);
+    logspace(W->w7, NW, 0.05 * W->w1, 30.0 * W->wmax);
+    return 0;
+}
 
-    /* loop gains */
+/* loop_inner.csv, loop_outer.csv: the loop gains at the two breaks, and their margins */
+static int fa__an_write_loop_gains(fa__work *W, const char *dir, char *err, size_t errlen)
+{
     const char *lg[2] = {"loop_inner.csv", "loop_outer.csv"};
     for (int b = 0; b < 2; b++) {
         const fa_loop_ss *ss = b ? &W->cut_out : &W->cut_in;
         const double *w = b ? W->w_out : W->w_in;
         double complex *L = b ? W->L_out : W->L_in;
-        if (!(f = open_in(dir, lg[b], err, errlen))) goto out;
+        FILE *f = open_in(dir, lg[b], err, errlen);
+        if (!f) return -1;
         fprintf(f, "omega_rad_s,mag_db,phase_deg\n");
         double ph = 0.0;
         for (int k = 0; k < NW; k++) {
@@ -610,31 +613,37 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
             ph = unwrap(ph, L[k], k == 0);
             fprintf(f, "%.8g,%.8g,%.8g\n", w[k], db(L[k]), ph);
         }
-        if (close_file(f, dir, lg[b], err, errlen)) { f = NULL; goto out; }
-        f = NULL;
+        if (close_file(f, dir, lg[b], err, errlen)) return -1;
     }
-    fa_an_margins mg[2];
-    fa_an_margins_from_curve(W->w_in, W->L_in, NW, &mg[0]);
-    fa_an_margins_from_curve(W->w_out, W->L_out, NW, &mg[1]);
+    fa_an_margins_from_curve(W->w_in, W->L_in, NW, &W->mg[0]);
+    fa_an_margins_from_curve(W->w_out, W->L_out, NW, &W->mg[1]);
+    return 0;
+}
 
-    /* closed loop */
-    if (!(f = open_in(dir, "closed_loop.csv", err, errlen))) goto out;
+/* closed_loop.csv: the tip's responses to the reference and the disturbances */
+static int fa__an_write_closed_loop(const fa__work *W, const char *dir, char *err, size_t errlen)
+{
+    FILE *f = open_in(dir, "closed_loop.csv", err, errlen);
+    if (!f) return -1;
     fprintf(f, "omega_rad_s,ref_db,ref_phase_deg,motor_dist_db,tip_dist_db,friction_db,noise_db\n");
-    {
-        double ph = 0.0;
-        for (int k = 0; k < NW; k++) {
-            double complex H[FA_LOUT_N * FA_LIN_N_IN];
-            if (fa_loop_ss_freq(&W->io, W->w_out[k], H)) continue;
-            const double complex *t = H + FA_LOUT_TIP * FA_LIN_N_IN;
-            ph = unwrap(ph, t[FA_LIN_REF], k == 0);
-            fprintf(f, "%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g\n", W->w_out[k], db(t[FA_LIN_REF]), ph, db(t[FA_LIN_MOTOR_DIST]),
-                    db(t[FA_LIN_TIP_DIST]), db(t[FA_LIN_FRICTION]), db(t[FA_LIN_NOISE]));
-        }
+    double ph = 0.0;
+    for (int k = 0; k < NW; k++) {
+        double complex H[FA_LOUT_N * FA_LIN_N_IN];
+        if (fa_loop_ss_freq(&W->io, W->w_out[k], H)) continue;
+        const double complex *t = H + FA_LOUT_TIP * FA_LIN_N_IN;
+        ph = unwrap(ph, t[FA_LIN_REF], k == 0);
+        fprintf(f, "%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g\n", W->w_out[k], db(t[FA_LIN_REF]), ph, db(t[FA_LIN_MOTOR_DIST]),
+                db(t[FA_LIN_TIP_DIST]), db(t[FA_LIN_FRICTION]), db(t[FA_LIN_NOISE]));
     }
-    if (close_file(f, dir, "closed_loop.csv", err, errlen)) { f = NULL; goto out; }
+    return close_file(f, dir, "closed_loop.csv", err, errlen);
+}
 
-    /* §2.2 */
-    if (!(f = open_in(dir, "snr.csv", err, errlen))) goto out;
+/* snr.csv: §2.2, the nested loops against the standard one */
+static int fa__an_write_snr(const fa__work *W, const fa_arm *arm, const char *dir, char *err, size_t errlen)
+{
+    const double hv = fa__an_hv;
+    FILE *f = open_in(dir, "snr.csv", err, errlen);
+    if (!f) return -1;
     fprintf(f, "omega_rad_s,nested_snr_db,standard_snr_db,nested_sv_db,standard_sv_db\n");
     for (int k = 0; k < NW; k++) {
         double w = W->w_out[k];
@@ -655,10 +664,14 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
         double complex svs = (srp - srm) / (2.0 * hv * sr);
         fprintf(f, "%.8g,%.8g,%.8g,%.8g,%.8g\n", w, db(ref / eps), db(sr / se), db(sv), db(svs));
     }
-    if (close_file(f, dir, "snr.csv", err, errlen)) { f = NULL; goto out; }
+    return close_file(f, dir, "snr.csv", err, errlen);
+}
 
-    /* §7 */
-    if (!(f = open_in(dir, "seven.csv", err, errlen))) goto out;
+/* seven.csv: §7's indices among schemes 1-3 */
+static int fa__an_write_seven(const fa__work *W, const char *dir, char *err, size_t errlen)
+{
+    FILE *f = open_in(dir, "seven.csv", err, errlen);
+    if (!f) return -1;
     fprintf(f, "omega_rad_s,rho21,rho31,rho32,tau21,tau31,tau32,lambda21,lambda31,lambda32,tau21_open\n");
     for (int k = 0; k < NW; k++) {
         fa_an_seven_point p;
@@ -667,27 +680,35 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
                 cabs(p.rho32), cabs(p.tau21), cabs(p.tau31), cabs(p.tau32), cabs(p.lam21), cabs(p.lam31), cabs(p.lam32),
                 cabs(p.tau21_open));
     }
-    if (close_file(f, dir, "seven.csv", err, errlen)) { f = NULL; goto out; }
+    return close_file(f, dir, "seven.csv", err, errlen);
+}
 
-    /* pole-zero */
-    double complex zl[FA_LOOP_MAX_STATE + 1], zi[FA_LOOP_MAX_STATE + 1];
-    int nzl = fa_loop_ss_zeros(&W->io, FA_LOUT_TIP, FA_LIN_REF, zl);
-    int nzi = fa_loop_ss_zeros(&W->io_in, FA_LOUT_MOTOR, FA_LIN_REF, zi);
-    if (!(f = open_in(dir, "polezero.csv", err, errlen))) goto out;
+/* polezero.csv: the poles and zeros of the loop, the inner loop and the arm */
+static int fa__an_write_polezero(fa__work *W, const char *dir, char *err, size_t errlen)
+{
+    const fa_design *d = &W->seven.d;
+    W->nzl = fa_loop_ss_zeros(&W->io, FA_LOUT_TIP, FA_LIN_REF, W->zl);
+    W->nzi = fa_loop_ss_zeros(&W->io_in, FA_LOUT_MOTOR, FA_LIN_REF, W->zi);
+    FILE *f = open_in(dir, "polezero.csv", err, errlen);
+    if (!f) return -1;
     fprintf(f, "set,kind,re,im\n");
     for (int i = 0; i < W->m.nz; i++) fprintf(f, "loop,pole,%.10g,%.10g\n", creal(W->m.eig[i]), cimag(W->m.eig[i]));
-    for (int i = 0; i < nzl; i++) fprintf(f, "loop,zero,%.10g,%.10g\n", creal(zl[i]), cimag(zl[i]));
+    for (int i = 0; i < W->nzl; i++) fprintf(f, "loop,zero,%.10g,%.10g\n", creal(W->zl[i]), cimag(W->zl[i]));
     for (int i = 0; i < W->m.nzi; i++) fprintf(f, "inner,pole,%.10g,%.10g\n", creal(W->m.eig_inner[i]), cimag(W->m.eig_inner[i]));
-    for (int i = 0; i < nzi; i++) fprintf(f, "inner,zero,%.10g,%.10g\n", creal(zi[i]), cimag(zi[i]));
+    for (int i = 0; i < W->nzi; i++) fprintf(f, "inner,zero,%.10g,%.10g\n", creal(W->zi[i]), cimag(W->zi[i]));
     for (int i = 0; i < d->n_poles; i++) fprintf(f, "arm,pole,%.10g,%.10g\n", creal(d->poles[i]), cimag(d->poles[i]));
     for (int i = 0; i < d->n_zeros; i++) fprintf(f, "arm,zero,%.10g,%.10g\n", creal(d->zeros[i]), cimag(d->zeros[i]));
-    if (close_file(f, dir, "polezero.csv", err, errlen)) { f = NULL; goto out; }
+    return close_file(f, dir, "polezero.csv", err, errlen);
+}
 
-    /* input shapers on the arm's modes (up to 3, convolved): residual vibration of each mode
-     * against the error in its frequency */
-    fa_shaper_coeffs shp[4];
-    int nmodes = d->n_modes < 3 ? d->n_modes : 3;
-    memset(shp, 0, sizeof shp);
+/* shaper.csv: input shapers on the arm's modes (up to 3, convolved): residual vibration of
+ * each mode against the error in its frequency */
+static int fa__an_write_shaper(fa__work *W, const char *dir, char *err, size_t errlen)
+{
+    const fa_design *d = &W->seven.d;
+    fa_shaper_coeffs *shp = W->shp;
+    int nmodes = W->nmodes = d->n_modes < 3 ? d->n_modes : 3;
+    memset(W->shp, 0, sizeof W->shp);
     for (int kind = FA_SHAPER_ZV; kind <= FA_SHAPER_EI; kind++) {
         fa_shaper_coeffs one, acc;
         acc.n = 0;
@@ -697,7 +718,8 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
             acc = shp[kind];
         }
     }
-    if (!(f = open_in(dir, "shaper.csv", err, errlen))) goto out;
+    FILE *f = open_in(dir, "shaper.csv", err, errlen);
+    if (!f) return -1;
     fprintf(f, "frequency_ratio");
     for (int i = 0; i < nmodes; i++) fprintf(f, ",zv_mode%d,zvd_mode%d,ei_mode%d", i + 1, i + 1, i + 1);
     fprintf(f, "\n");
@@ -709,51 +731,57 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
                 fprintf(f, ",%.8g", fa_shaper_residual(&shp[kind], r * d->omega[i], fmax(0.0, d->zeta[i])));
         fprintf(f, "\n");
     }
-    if (close_file(f, dir, "shaper.csv", err, errlen)) { f = NULL; goto out; }
+    return close_file(f, dir, "shaper.csv", err, errlen);
+}
 
-    /* labels and margins for the plot script */
-    if (!(f = open_in(dir, "labels.gp", err, errlen))) goto out;
-    {
-        const char *base = strrchr(c->path, '/');
-        base = base ? base + 1 : c->path;
-        fprintf(f, "config_name = ");
-        gp_string(f, base);
-        fprintf(f, "\nT_inner_ms = %.6g\nT_outer_ms = %.6g\nn_modes = %d\n", 1e3 * Ti, 1e3 * To, nmodes);
-        for (int b = 0; b < 2; b++) {
-            const char *nm = b ? "outer" : "inner";
-            fprintf(f, "%s_gm_db = %.8g\n%s_gm_w = %.8g\n%s_pm_deg = %.8g\n%s_pm_w = %.8g\n", nm,
-                    isfinite(mg[b].gm_db) ? mg[b].gm_db : 0.0, nm, isfinite(mg[b].gm_omega) ? mg[b].gm_omega : 0.0, nm,
-                    isfinite(mg[b].pm_deg) ? mg[b].pm_deg : 0.0, nm, isfinite(mg[b].pm_omega) ? mg[b].pm_omega : 0.0);
-            fprintf(f, "%s_has_gm = %d\n%s_has_pm = %d\n", nm, isfinite(mg[b].gm_db), nm, isfinite(mg[b].pm_deg));
-        }
+/* labels.gp: labels and margins for the plot script */
+static int fa__an_write_labels(const fa_config *c, const fa__work *W, const char *dir, char *err, size_t errlen)
+{
+    const fa_an_margins *mg = W->mg;
+    FILE *f = open_in(dir, "labels.gp", err, errlen);
+    if (!f) return -1;
+    const char *base = strrchr(c->path, '/');
+    base = base ? base + 1 : c->path;
+    fprintf(f, "config_name = ");
+    gp_string(f, base);
+    fprintf(f, "\nT_inner_ms = %.6g\nT_outer_ms = %.6g\nn_modes = %d\n", 1e3 * W->Ti, 1e3 * W->To, W->nmodes);
+    for (int b = 0; b < 2; b++) {
+        const char *nm = b ? "outer" : "inner";
+        fprintf(f, "%s_gm_db = %.8g\n%s_gm_w = %.8g\n%s_pm_deg = %.8g\n%s_pm_w = %.8g\n", nm,
+                isfinite(mg[b].gm_db) ? mg[b].gm_db : 0.0, nm, isfinite(mg[b].gm_omega) ? mg[b].gm_omega : 0.0, nm,
+                isfinite(mg[b].pm_deg) ? mg[b].pm_deg : 0.0, nm, isfinite(mg[b].pm_omega) ? mg[b].pm_omega : 0.0);
+        fprintf(f, "%s_has_gm = %d\n%s_has_pm = %d\n", nm, isfinite(mg[b].gm_db), nm, isfinite(mg[b].pm_deg));
     }
-    if (close_file(f, dir, "labels.gp", err, errlen)) { f = NULL; goto out; }
+    return close_file(f, dir, "labels.gp", err, errlen);
+}
 
-    /* analysis.json */
-    if (!(f = open_in(dir, "analysis.json", err, errlen))) goto out;
+/* analysis.json: the loops' poles and zeros, the margins and the standard loop */
+static void fa__an_json_loops(FILE *f, const fa_config *c, const fa_controllers *ctl, const fa__work *W, int n)
+{
+    const fa_design *d = &W->seven.d;
     fprintf(f, "{\n  \"config\": ");
     json_string(f, c->path);
     fprintf(f, ",\n  \"masses\": %d,\n  \"scheme\": %d,\n  \"T_inner_s\": %.10g,\n  \"T_outer_s\": %.10g,\n", n,
-            ctl->outer.scheme, Ti, To);
+            ctl->outer.scheme, W->Ti, W->To);
     fprintf(f, "  \"loop\": {\"states\": %d, \"spectral_radius\": ", W->m.nz);
     json_num(f, W->m.rho);
     fprintf(f, ", \"stable\": %s, \"poles_z\": ", W->m.rho < 1.0 ? "true" : "false");
     json_poles(f, W->m.eig, W->m.nz);
     fprintf(f, ", \"tip_ref_zeros_z\": ");
-    json_poles(f, zl, nzl);
+    json_poles(f, W->zl, W->nzl);
     fprintf(f, "},\n  \"inner_loop\": {\"states\": %d, \"spectral_radius\": ", W->m.nzi);
     json_num(f, W->m.rho_inner);
     fprintf(f, ", \"poles_z\": ");
     json_poles(f, W->m.eig_inner, W->m.nzi);
     fprintf(f, ", \"zeros_z\": ");
-    json_poles(f, zi, nzi);
+    json_poles(f, W->zi, W->nzi);
     fprintf(f, "},\n  \"arm\": {\"poles_s\": ");
     json_poles(f, d->poles, d->n_poles);
     fprintf(f, ", \"tip_zeros_s\": ");
     json_poles(f, d->zeros, d->n_zeros);
     fprintf(f, "},\n  \"margins\": {\n");
-    json_margins(f, "inner_break_current", &mg[0], NULL, 0);
-    json_margins(f, "outer_break_theta_mr", &mg[1], &W->m.margins[FA_BREAK_THETA_MR], 1);
+    json_margins(f, "inner_break_current", &W->mg[0], NULL, 0);
+    json_margins(f, "outer_break_theta_mr", &W->mg[1], &W->m.margins[FA_BREAK_THETA_MR], 1);
     fprintf(f, "  },\n  \"standard_loop\": {\"kc1_A_per_rad\": ");
     json_num(f, W->std.kc1);
     fprintf(f, ", \"lqr_tip_weight\": ");
@@ -763,7 +791,12 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
     fprintf(f, "], \"poles_s\": ");
     json_poles(f, W->std.poles, W->std.nx);
     fprintf(f, ", \"slowest_pole_target_rad_s\": ");
-    json_num(f, target);
+    json_num(f, W->target);
+}
+
+/* analysis.json: §7's designs and indices */
+static void fa__an_json_seven(FILE *f, const fa__work *W, int n)
+{
     fprintf(f, "},\n  \"section7\": {\n    \"note\": ");
     json_string(f, W->seven.note);
     fprintf(f, ",\n    \"dominant_pole_s\": [");
@@ -787,56 +820,90 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
         fprintf(f, ",\n");
     }
     /* the indices at low and high frequency, and how far τ is from ρ and λ21 from ρ21 */
-    {
-        fa_an_seven_point lo, hi, p;
-        fa_an_seven_eval(&W->seven, 0.1 * w1, &lo);
-        fa_an_seven_eval(&W->seven, 30.0 * wmax, &hi);
-        double dtau = 0.0, dlam = 0.0;
-        for (int k = 0; k < NW; k++) {
-            fa_an_seven_eval(&W->seven, W->w7[k], &p);
-            dtau = fmax(dtau, cabs(p.tau21 - p.rho21) / cabs(p.rho21));
-            dtau = fmax(dtau, cabs(p.tau31 - p.rho31) / cabs(p.rho31));
-            dtau = fmax(dtau, cabs(p.tau32 - p.rho32) / cabs(p.rho32));
-            dlam = fmax(dlam, cabs(p.lam21 - p.rho21) / cabs(p.rho21));
-        }
-        const char *nm[5] = {"rho21", "rho31", "rho32", "lambda31", "lambda32"};
-        double complex vl[5] = {lo.rho21, lo.rho31, lo.rho32, lo.lam31, lo.lam32};
-        double complex vh[5] = {hi.rho21, hi.rho31, hi.rho32, hi.lam31, hi.lam32};
-        fprintf(f, "    \"low_omega_rad_s\": %.6g, \"high_omega_rad_s\": %.6g,\n", 0.1 * w1, 30.0 * wmax);
-        for (int k = 0; k < 5; k++) {
-            fprintf(f, "    \"%s\": {\"low\": ", nm[k]);
-            json_num(f, cabs(vl[k]));
-            fprintf(f, ", \"high\": ");
-            json_num(f, cabs(vh[k]));
-            fprintf(f, "},\n");
-        }
-        fprintf(f, "    \"max_rel_tau_minus_rho\": ");
-        json_num(f, dtau);
-        fprintf(f, ", \"max_rel_lambda21_minus_rho21\": ");
-        json_num(f, dlam);
-        fprintf(f, "\n  },\n");
+    fa_an_seven_point lo, hi, p;
+    fa_an_seven_eval(&W->seven, 0.1 * W->w1, &lo);
+    fa_an_seven_eval(&W->seven, 30.0 * W->wmax, &hi);
+    double dtau = 0.0, dlam = 0.0;
+    for (int k = 0; k < NW; k++) {
+        fa_an_seven_eval(&W->seven, W->w7[k], &p);
+        dtau = fmax(dtau, cabs(p.tau21 - p.rho21) / cabs(p.rho21));
+        dtau = fmax(dtau, cabs(p.tau31 - p.rho31) / cabs(p.rho31));
+        dtau = fmax(dtau, cabs(p.tau32 - p.rho32) / cabs(p.rho32));
+        dlam = fmax(dlam, cabs(p.lam21 - p.rho21) / cabs(p.rho21));
     }
-    fprintf(f, "  \"shapers\": {\"modes\": %d", nmodes);
+    const char *nm[5] = {"rho21", "rho31", "rho32", "lambda31", "lambda32"};
+    double complex vl[5] = {lo.rho21, lo.rho31, lo.rho32, lo.lam31, lo.lam32};
+    double complex vh[5] = {hi.rho21, hi.rho31, hi.rho32, hi.lam31, hi.lam32};
+    fprintf(f, "    \"low_omega_rad_s\": %.6g, \"high_omega_rad_s\": %.6g,\n", 0.1 * W->w1, 30.0 * W->wmax);
+    for (int k = 0; k < 5; k++) {
+        fprintf(f, "    \"%s\": {\"low\": ", nm[k]);
+        json_num(f, cabs(vl[k]));
+        fprintf(f, ", \"high\": ");
+        json_num(f, cabs(vh[k]));
+        fprintf(f, "},\n");
+    }
+    fprintf(f, "    \"max_rel_tau_minus_rho\": ");
+    json_num(f, dtau);
+    fprintf(f, ", \"max_rel_lambda21_minus_rho21\": ");
+    json_num(f, dlam);
+    fprintf(f, "\n  },\n");
+}
+
+/* analysis.json: the shapers, and the list of files */
+static void fa__an_json_shapers(FILE *f, const fa__work *W)
+{
+    const fa_design *d = &W->seven.d;
+    fprintf(f, "  \"shapers\": {\"modes\": %d", W->nmodes);
     static const char *const sk[4] = {"", "zv", "zvd", "ei"};
     for (int kind = FA_SHAPER_ZV; kind <= FA_SHAPER_EI; kind++) {
-        fprintf(f, ",\n    \"%s\": {\"impulses\": %d, \"duration_s\": ", sk[kind], shp[kind].n);
-        json_num(f, fa_shaper_duration(&shp[kind]));
+        fprintf(f, ",\n    \"%s\": {\"impulses\": %d, \"duration_s\": ", sk[kind], W->shp[kind].n);
+        json_num(f, fa_shaper_duration(&W->shp[kind]));
         fprintf(f, ", \"residual_at_0.8_1.0_1.2\": [");
-        for (int i = 0; i < nmodes; i++)
+        for (int i = 0; i < W->nmodes; i++)
             for (int e = 0; e < 3; e++) {
                 fputs(i || e ? ", " : "", f);
-                json_num(f, fa_shaper_residual(&shp[kind], (0.8 + 0.2 * e) * d->omega[i], fmax(0.0, d->zeta[i])));
+                json_num(f, fa_shaper_residual(&W->shp[kind], (0.8 + 0.2 * e) * d->omega[i], fmax(0.0, d->zeta[i])));
             }
         fputs("]}", f);
     }
     fprintf(f, "\n  },\n");
     fprintf(f, "  \"files\": [\"loop_inner.csv\", \"loop_outer.csv\", \"closed_loop.csv\", \"polezero.csv\", \"snr.csv\", "
                "\"seven.csv\", \"shaper.csv\", \"labels.gp\"]\n}\n");
-    if (close_file(f, dir, "analysis.json", err, errlen)) { f = NULL; goto out; }
-    f = NULL;
-    rc = 0;
-out:
-    if (f && rc) fa_outfile_discard(&fa__out);
+}
+
+static int fa__an_write_json(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const fa__work *W,
+                             const char *dir, char *err, size_t errlen)
+{
+    FILE *f = open_in(dir, "analysis.json", err, errlen);
+    if (!f) return -1;
+    fa__an_json_loops(f, c, ctl, W, arm->beam.n);
+    fa__an_json_seven(f, W, arm->beam.n);
+    fa__an_json_shapers(f, W);
+    return close_file(f, dir, "analysis.json", err, errlen);
+}
+
+int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const char *dir, char *err,
+                      size_t errlen)
+{
+    if (c->exp_kind != FA_EXP_TIP_TRAJECTORY)
+        return fa_config_error_at(c, "experiment", "type", err, errlen,
+                                  "analyze needs a tip-trajectory experiment (the outer loop and the free tip)");
+    if (c->scheme_type == FA_SCHEME_STANDARD)
+        return fa_config_error_at(c, "scheme", "type", err, errlen,
+                                  "analyze studies the nested loops (the inner break, M(z), §2.2 against a standard "
+                                  "loop and §7 among schemes 1-3); [scheme] type = standard has no inner loop: "
+                                  "`design` prints its loop model (eigenvalues, margins at the current)");
+    fa__work *W = calloc(1, sizeof *W);
+    fa__out_failed = 0;
+    if (!W) return fa_errf(err, errlen, "analyze: out of memory");
+    /* every file goes whole or not at all (close_file); the first failure stops the rest */
+    int rc = fa__an_models(c, arm, ctl, W, err, errlen) || fa__an_write_loop_gains(W, dir, err, errlen) ||
+             fa__an_write_closed_loop(W, dir, err, errlen) || fa__an_write_snr(W, arm, dir, err, errlen) ||
+             fa__an_write_seven(W, dir, err, errlen) || fa__an_write_polezero(W, dir, err, errlen) ||
+             fa__an_write_shaper(W, dir, err, errlen) || fa__an_write_labels(c, W, dir, err, errlen) ||
+             fa__an_write_json(c, arm, ctl, W, dir, err, errlen)
+                 ? -1
+                 : 0;
     if (rc && fa__out_failed) rc = -2;
     free(W);
     return rc;
