@@ -370,15 +370,15 @@ static int fa__linear_setup(fa__fctx *x)
     return 0;
 }
 
-int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err, size_t errlen)
+/* M at the outer period and its factors: the delay D, the zeros ρ f cannot cancel (negative
+ * or outside the unit circle, in Π(1 - ρ w)/(1 - ρ)), the rest σ; sig, *nsig: σ, *beta0: M's
+ * first non-zero numerator coefficient, *g: Π(1 - ρ).  0, or -1 with err. */
+static int fa__ff_factor_M(const fa_inner_ff_problem *pr, fa_inner_ff *o, double complex *sig, int *nsig,
+                           double *beta0, double complex *g_out, char *err, size_t errlen)
 {
     const fa_ztf *M = pr->M;
     double T_inner = pr->T_inner;
-    int ratio = pr->ratio, n = pr->n, fd_order = pr->fd_order;
-    const double *p = pr->p;
-    memset(o, 0, sizeof *o);
-    if (!(T_inner > 0.0) || ratio < 1 || n < 4 || !p)
-        return fa_errf(err, errlen, "inner-loop feedforward: bad period, ratio or move");
+    int ratio = pr->ratio, fd_order = pr->fd_order;
     o->ratio = ratio;
     o->T = ratio * T_inner;
     if (fa_ztf_lift_hold(M, ratio, &o->Mr) != 0)
@@ -389,11 +389,11 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     o->D = 0;
     while (o->D < o->Mr.b.deg && fabs(o->Mr.b.c[o->D]) <= 1e-12 * bmax) o->D++;
     o->preview = o->D * o->T;
-    double beta0 = o->Mr.b.c[o->D];
+    *beta0 = o->Mr.b.c[o->D];
     /* zeros of M: roots of z^nb + (b_{D+1}/β0) z^(nb-1) + .. */
     int nb = o->Mr.b.deg - o->D;
-    double complex zr[FA_POLY_MAX], sig[FA_POLY_MAX];
-    int nsig = 0;
+    double complex zr[FA_POLY_MAX];
+    *nsig = 0;
     if (nb > FA_INNER_FF_MAX_ZEROS) return fa_errf(err, errlen, "inner-loop feedforward: M(z) has too many zeros");
     if (nb > 0) {
         fa_poly zp = fa_poly_const(0.0);
@@ -406,7 +406,7 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
         double complex z = zr[j];
         if (fabs(cimag(z)) <= 1e-9 * fmax(1.0, cabs(z))) z = creal(z);
         if (creal(z) < 0.0 || cabs(z) > 1.0) { o->rho[o->n_rho++] = z; g *= 1.0 - z; }
-        else sig[nsig++] = z;
+        else sig[(*nsig)++] = z;
     }
     /* Π(1 - ρ w)/(1 - ρ) */
     {
@@ -418,18 +418,28 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     }
     o->fd_order = fd_order >= 0 ? fd_order : o->n_rho + 1;   /* eq. 56 with D' = ν = 0 */
     if (o->fd_order > 6) o->fd_order = 6;
-    o->n_sigma = nsig;
-    for (int j = 0; j < nsig; j++) o->sigma[j] = sig[j];
-    o->c_gain = beta0 * creal(g);
-    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T, pr, o, 0.0, 0.0, 0.0, 1.0,
-                  0, 0, NULL, NULL, NULL, NULL, NULL, NULL};
+    o->n_sigma = *nsig;
+    for (int j = 0; j < *nsig; j++) o->sigma[j] = sig[j];
+    o->c_gain = *beta0 * creal(g);
+    *g_out = g;
+    return 0;
+}
+
+/* The cost's scales and bounds (x set up by the caller): the uncompensated ISE, the loop model
+ * or, when it diverges on the uncompensated move, the feedforward's own error (*pr_own then
+ * holds the problem without the loop), the current bound; then fa__linear_setup.  0, or -1
+ * with err. */
+static int fa__ff_cost_setup(fa__fctx *x, fa_inner_ff_problem *pr_own, fa_inner_ff *o, char *err, size_t errlen)
+{
+    const fa_inner_ff_problem *pr = x->pr;
+    const double *p = x->p;
+    int n = x->n;
     /* the penalty's scale: the uncompensated ISE (1 % excess current costs 0.1 of it) */
-    x.ise_ref = fmax(fa_inner_ff_ise(&o->Mr, p, n, o->T), 1e-30);
+    x->ise_ref = fmax(fa_inner_ff_ise(&o->Mr, p, n, o->T), 1e-30);
     if (pr->loop_ise && !pr->x) return fa_errf(err, errlen, "inner-loop feedforward: the loop's ISE needs x");
     /* a loop model that diverges on the uncompensated move ranks no f (every candidate costs the
      * same overflow, and the simplex would run its cap on every start): the feedforward's own
      * error is the cost then */
-    fa_inner_ff_problem pr_own;
     if (pr->loop_ise) {
         double *w = malloc((size_t)n * sizeof *w), u0 = NAN;
         if (w) {
@@ -438,81 +448,97 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
             free(w);
         }
         if (!isfinite(u0) || u0 > 1e100) {
-            pr_own = *pr;
-            pr_own.loop_ise = NULL;
-            pr_own.loop_err = NULL;
-            pr_own.loop_ctx = NULL;
-            pr = &pr_own;
-            x.pr = pr;
+            *pr_own = *pr;
+            pr_own->loop_ise = NULL;
+            pr_own->loop_err = NULL;
+            pr_own->loop_ctx = NULL;
+            pr = pr_own;
+            x->pr = pr;
             o->loop_diverges = 1;
         }
     }
     /* the bound: the available current, or what the uncompensated feedforward already asks
      * when that is more (the correction must not saturate the amplifier more than it) */
     o->i_max = pr->i_max;
-    x.i_max = o->i_max;
+    x->i_max = o->i_max;
     o->i_peak_uncompensated = fa__current(pr, NULL, 0, o->i_max, &o->excess_uncompensated);
-    x.excess_ref = o->excess_uncompensated;
-    x.excess_scale = fmax(o->excess_uncompensated, 0.01 * o->i_max * o->i_max * pr->T_inner);
-    if (fa__linear_setup(&x)) return fa_errf(err, errlen, "inner-loop feedforward: out of memory");
-    double best[8] = {0};
-    if (x.m > 0) {
-        const gsl_multimin_fminimizer_type *ty = gsl_multimin_fminimizer_nmsimplex2;
-        gsl_multimin_fminimizer *s = gsl_multimin_fminimizer_alloc(ty, (size_t)x.m);
-        gsl_vector *v = gsl_vector_alloc((size_t)x.m), *st = gsl_vector_alloc((size_t)x.m);
-        if (!s || !v || !st) {
-            if (s) gsl_multimin_fminimizer_free(s);
-            if (v) gsl_vector_free(v);
-            if (st) gsl_vector_free(st);
-            free(x.mem);
-            return fa_errf(err, errlen, "inner-loop feedforward: out of memory");
-        }
-        gsl_multimin_function fn = {fa__cost, (size_t)x.m, &x};
-        gsl_error_handler_t *old_handler = gsl_set_error_handler_off();
-        double bestc = INFINITY;
-        /* starts: all poles at 0, and a real pole at 0.6 and 0.9 (the rest at 0); warm: the
-         * previous f's denominator alone, with a smaller first simplex */
-        const double starts[] = {0.0, -0.6, -0.9};
-        int warm = pr->warm && pr->warm->a.deg <= x.m && pr->warm->a.c[0] == 1.0;
-        size_t n_starts = warm ? 1 : sizeof starts / sizeof starts[0];
-        for (size_t k = 0; k < n_starts; k++) {
-            for (int j = 0; j < x.m; j++)
-                gsl_vector_set(v, (size_t)j, warm ? (j + 1 <= pr->warm->a.deg ? pr->warm->a.c[j + 1] : 0.0)
-                                                  : j == 0 ? starts[k] : 0.0);
-            gsl_vector_set_all(st, warm ? 0.02 : 0.1);
-            o->starts++;
-            gsl_multimin_fminimizer_set(s, &fn, v, st);
-            int it = 0, status;
-            do {
-                status = gsl_multimin_fminimizer_iterate(s);
-                if (status) break;
-                status = gsl_multimin_test_size(gsl_multimin_fminimizer_size(s), warm ? 1e-7 : 1e-10);
-            } while (status == GSL_CONTINUE && ++it < 600);
-            o->minimiser_iter += it;
-            if (s->fval < bestc) {
-                bestc = s->fval;
-                for (int j = 0; j < x.m; j++) best[j] = gsl_vector_get(s->x, (size_t)j);
-            }
-        }
-        gsl_set_error_handler(old_handler);
-        gsl_multimin_fminimizer_free(s);
-        gsl_vector_free(v);
-        gsl_vector_free(st);
-        /* coefficients within rounding of 0 are 0 (the optimum often sits at a pole at 0) */
-        for (int j = 0; j < x.m; j++)
-            if (fabs(best[j]) < 1e-9) best[j] = 0.0;
+    x->excess_ref = o->excess_uncompensated;
+    x->excess_scale = fmax(o->excess_uncompensated, 0.01 * o->i_max * o->i_max * pr->T_inner);
+    if (fa__linear_setup(x)) return fa_errf(err, errlen, "inner-loop feedforward: out of memory");
+    return 0;
+}
+
+/* f's denominator by the simplex from a few starts (or warm from pr->warm): best[0..x->m-1].
+ * 0, or -1 with err (x->mem is freed then). */
+static int fa__ff_minimise(fa__fctx *x, fa_inner_ff *o, double *best, char *err, size_t errlen)
+{
+    const fa_inner_ff_problem *pr = x->pr;
+    if (x->m <= 0) return 0;
+    const gsl_multimin_fminimizer_type *ty = gsl_multimin_fminimizer_nmsimplex2;
+    gsl_multimin_fminimizer *s = gsl_multimin_fminimizer_alloc(ty, (size_t)x->m);
+    gsl_vector *v = gsl_vector_alloc((size_t)x->m), *st = gsl_vector_alloc((size_t)x->m);
+    if (!s || !v || !st) {
+        if (s) gsl_multimin_fminimizer_free(s);
+        if (v) gsl_vector_free(v);
+        if (st) gsl_vector_free(st);
+        free(x->mem);
+        return fa_errf(err, errlen, "inner-loop feedforward: out of memory");
     }
-    free(x.mem);
-    x.mem = NULL;
-    x.lin = x.cur_lin = 0;   /* the figures below through the loop as given */
-    fa__f_from(&x, best, &o->f);
+    gsl_multimin_function fn = {fa__cost, (size_t)x->m, x};
+    gsl_error_handler_t *old_handler = gsl_set_error_handler_off();
+    double bestc = INFINITY;
+    /* starts: all poles at 0, and a real pole at 0.6 and 0.9 (the rest at 0); warm: the
+     * previous f's denominator alone, with a smaller first simplex */
+    const double starts[] = {0.0, -0.6, -0.9};
+    int warm = pr->warm && pr->warm->a.deg <= x->m && pr->warm->a.c[0] == 1.0;
+    size_t n_starts = warm ? 1 : sizeof starts / sizeof starts[0];
+    for (size_t k = 0; k < n_starts; k++) {
+        for (int j = 0; j < x->m; j++)
+            gsl_vector_set(v, (size_t)j, warm ? (j + 1 <= pr->warm->a.deg ? pr->warm->a.c[j + 1] : 0.0)
+                                              : j == 0 ? starts[k] : 0.0);
+        gsl_vector_set_all(st, warm ? 0.02 : 0.1);
+        o->starts++;
+        gsl_multimin_fminimizer_set(s, &fn, v, st);
+        int it = 0, status;
+        do {
+            status = gsl_multimin_fminimizer_iterate(s);
+            if (status) break;
+            status = gsl_multimin_test_size(gsl_multimin_fminimizer_size(s), warm ? 1e-7 : 1e-10);
+        } while (status == GSL_CONTINUE && ++it < 600);
+        o->minimiser_iter += it;
+        if (s->fval < bestc) {
+            bestc = s->fval;
+            for (int j = 0; j < x->m; j++) best[j] = gsl_vector_get(s->x, (size_t)j);
+        }
+    }
+    gsl_set_error_handler(old_handler);
+    gsl_multimin_fminimizer_free(s);
+    gsl_vector_free(v);
+    gsl_vector_free(st);
+    /* coefficients within rounding of 0 are 0 (the optimum often sits at a pole at 0) */
+    for (int j = 0; j < x->m; j++)
+        if (fabs(best[j]) < 1e-9) best[j] = 0.0;
+    return 0;
+}
+
+/* f from the minimiser's best, U = Π f, the figures (ISE through the loop when there is one,
+ * with and without the correction), C and its peak current.  0, or -1 with err. */
+static int fa__ff_figures(fa__fctx *x, fa_inner_ff *o, const double *best, char *err, size_t errlen)
+{
+    const fa_inner_ff_problem *pr = x->pr;
+    const double *p = x->p;
+    int n = x->n;
+    free(x->mem);
+    x->mem = NULL;
+    x->lin = x->cur_lin = 0;   /* the figures below through the loop as given */
+    fa__f_from(x, best, &o->f);
     if (fa__violation(&o->f) > 1e-9) return fa_errf(err, errlen, "inner-loop feedforward: no admissible f(z) found");
     fa_poly_trim(&o->f.a, 0.0);
     o->U = fa_ztf_mul(&o->rho_factor, &o->f);
     o->ise = fa_inner_ff_ise(&o->U, p, n, o->T);
     o->ise_uncompensated = fa_inner_ff_ise(&o->Mr, p, n, o->T);
     if (pr->loop_ise && pr->x) {   /* through the loop: with the correction, and with u = x(k) */
-        o->ise = fa__loop_cost(&x, &o->f);
+        o->ise = fa__loop_cost(x, &o->f);
         double *w = malloc((size_t)n * sizeof *w);
         if (w) {
             for (int k = 0; k < n; k++) w[k] = pr->x[k] - pr->x[0];
@@ -523,37 +549,63 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     /* C = A(w) fn(w) / (β0 Π(1 - ρ) Π(1 - σ w) f_d(w)) */
     fa__comp_ztf(o, &o->f, &o->comp);
     o->i_peak = fa__current(pr, &o->comp, o->D, o->i_max, &o->excess);
-    /* factored form for the sections: zeros = poles of M and the zero of f_n, poles = σ and f's */
-    {
-        double complex zz[FA_POLY_MAX + 2], pp[FA_POLY_MAX + 2];
-        int nz = 0, np = 0;
-        fa_poly az = fa_poly_const(0.0);
-        az.deg = o->Mr.a.deg;
-        for (int j = 0; j <= az.deg; j++) az.c[j] = o->Mr.a.c[az.deg - j];
-        if (az.deg > 0 && (nz = fa_poly_roots(&az, zz)) != az.deg)
-            return fa_errf(err, errlen, "inner-loop feedforward: poles of M(z) not found");
-        double b0 = o->f.b.c[0], b1 = o->f.b.deg >= 1 ? o->f.b.c[1] : 0.0;
-        if (b1 != 0.0) zz[nz++] = -b1 / b0;
-        for (int j = 0; j < nsig; j++) pp[np++] = sig[j];
-        if (o->f.a.deg > 0) {
-            fa_poly fz = fa_poly_const(0.0);
-            fz.deg = o->f.a.deg;
-            for (int j = 0; j <= fz.deg; j++) fz.c[j] = o->f.a.c[fz.deg - j];
-            int s0 = 0;
-            while (s0 < fz.deg && fz.c[s0] == 0.0) { pp[np++] = 0.0; s0++; }
-            if (s0) {
-                for (int j = 0; j + s0 <= fz.deg; j++) fz.c[j] = fz.c[j + s0];
-                fz.deg -= s0;
-            }
-            if (fz.deg > 0) {
-                int k = fa_poly_roots(&fz, pp + np);
-                if (k != fz.deg) return fa_errf(err, errlen, "inner-loop feedforward: poles of f(z) not found");
-                np += k;
-            }
-        }
-        int rc = fa_zpk_to_sos(zz, nz, pp, np, b0 / (beta0 * creal(g)), 0, &o->sos);
-        if (rc == -2) return fa_errf(err, errlen, "inner-loop feedforward: C(z) needs more than %d sections", FLEXARM_SOS_MAX);
-        if (rc != 0) return fa_errf(err, errlen, "inner-loop feedforward: C(z) cannot be factored into sections");
-    }
     return 0;
+}
+
+/* C's factored form for the sections: zeros = poles of M and the zero of f_n, poles = σ and
+ * f's.  0, or -1 with err. */
+static int fa__ff_sections(fa_inner_ff *o, const double complex *sig, int nsig, double beta0, double complex g,
+                           char *err, size_t errlen)
+{
+    double complex zz[FA_POLY_MAX + 2], pp[FA_POLY_MAX + 2];
+    int nz = 0, np = 0;
+    fa_poly az = fa_poly_const(0.0);
+    az.deg = o->Mr.a.deg;
+    for (int j = 0; j <= az.deg; j++) az.c[j] = o->Mr.a.c[az.deg - j];
+    if (az.deg > 0 && (nz = fa_poly_roots(&az, zz)) != az.deg)
+        return fa_errf(err, errlen, "inner-loop feedforward: poles of M(z) not found");
+    double b0 = o->f.b.c[0], b1 = o->f.b.deg >= 1 ? o->f.b.c[1] : 0.0;
+    if (b1 != 0.0) zz[nz++] = -b1 / b0;
+    for (int j = 0; j < nsig; j++) pp[np++] = sig[j];
+    if (o->f.a.deg > 0) {
+        fa_poly fz = fa_poly_const(0.0);
+        fz.deg = o->f.a.deg;
+        for (int j = 0; j <= fz.deg; j++) fz.c[j] = o->f.a.c[fz.deg - j];
+        int s0 = 0;
+        while (s0 < fz.deg && fz.c[s0] == 0.0) { pp[np++] = 0.0; s0++; }
+        if (s0) {
+            for (int j = 0; j + s0 <= fz.deg; j++) fz.c[j] = fz.c[j + s0];
+            fz.deg -= s0;
+        }
+        if (fz.deg > 0) {
+            int k = fa_poly_roots(&fz, pp + np);
+            if (k != fz.deg) return fa_errf(err, errlen, "inner-loop feedforward: poles of f(z) not found");
+            np += k;
+        }
+    }
+    int rc = fa_zpk_to_sos(zz, nz, pp, np, b0 / (beta0 * creal(g)), 0, &o->sos);
+    if (rc == -2) return fa_errf(err, errlen, "inner-loop feedforward: C(z) needs more than %d sections", FLEXARM_SOS_MAX);
+    if (rc != 0) return fa_errf(err, errlen, "inner-loop feedforward: C(z) cannot be factored into sections");
+    return 0;
+}
+
+int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err, size_t errlen)
+{
+    int n = pr->n;
+    const double *p = pr->p;
+    memset(o, 0, sizeof *o);
+    if (!(pr->T_inner > 0.0) || pr->ratio < 1 || n < 4 || !p)
+        return fa_errf(err, errlen, "inner-loop feedforward: bad period, ratio or move");
+    double complex sig[FA_POLY_MAX], g = 1.0;
+    double beta0 = 0.0;
+    int nsig = 0;
+    if (fa__ff_factor_M(pr, o, sig, &nsig, &beta0, &g, err, errlen)) return -1;
+    fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T, pr, o, 0.0, 0.0, 0.0, 1.0,
+                  0, 0, NULL, NULL, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem pr_own;
+    double best[8] = {0};
+    if (fa__ff_cost_setup(&x, &pr_own, o, err, errlen) || fa__ff_minimise(&x, o, best, err, errlen) ||
+        fa__ff_figures(&x, o, best, err, errlen))
+        return -1;
+    return fa__ff_sections(o, sig, nsig, beta0, g, err, errlen);
 }
