@@ -102,6 +102,158 @@ static int fa__write_dat(const char *dir, const char *name, const fa__series *s,
     return 0;
 }
 
+/* The fits, each from its CSV: a paragraph of the report (rep), config lines (ini), a .dat of
+ * fit against data and its plot (gp).  Each sets *rc and returns 1 when identify stops there
+ * (the CSV or the fit failed), 0 to go on (*rc = 1 when a .dat could not be written). */
+static int fa__id_friction(const fa_cli_args *a, const fa_config *cfg, const char *dir, FILE *rep, FILE *ini, FILE *gp,
+                           double *coulomb_A, int *rc)
+{
+    char err[FA_PATH_MAX + 256];
+    fa__series s;
+    fa_friction_fit f;
+    if ((*rc = fa__read_csv(a->id_friction, "theta_m_rad", "current_A", &s))) return 1;
+    if (fa_identify_friction(s.t, s.a, s.b, s.n, &f, err, sizeof err)) {
+        fprintf(stderr, "%s: error: %s\n", a->id_friction, err);
+        fa__series_free(&s);
+        *rc = 1;
+        return 1;
+    }
+    *coulomb_A = 0.5 * (f.coulomb_pos_A + f.coulomb_neg_A);
+    double K = cfg->motor_K;
+    fprintf(rep, "\nFriction (%s, %d samples in motion at a constant current, residual %.3g A):\n", a->id_friction, f.n_used, f.rms);
+    fprintf(rep, "  Coulomb  +%.6g A / -%.6g A  = %.6g / %.6g N m with K = %g N m/A   (config: %.6g / %.6g N m)\n",
+            f.coulomb_pos_A, f.coulomb_neg_A, K * f.coulomb_pos_A, K * f.coulomb_neg_A, K, cfg->coulomb_pos, cfg->coulomb_neg);
+    fprintf(rep, "  viscous  %.6g A s/rad = %.6g N m s/rad   (config: V + viscous = %.6g)\n", f.viscous_A, K * f.viscous_A,
+            cfg->motor_V + cfg->friction_viscous);
+    fprintf(rep, "  inertia  %.6g A s^2/rad: K/J = %.6g rad/(A s^2)   (config: %.6g)\n", f.inertia_A,
+            f.inertia_A > 0 ? 1.0 / f.inertia_A : NAN, cfg->motor_K / cfg->motor_J);
+    fprintf(ini, "[friction]\ncoulomb_pos = %.6g\ncoulomb_neg = %.6g\n[motor]\nV = %.6g\n", K * f.coulomb_pos_A,
+            K * f.coulomb_neg_A, K * f.viscous_A);
+    /* the model's current along the trace: the plot compares it with the measured one */
+    {
+        double *w = calloc((size_t)s.n, sizeof(double)), *fit = calloc((size_t)s.n, sizeof(double));
+        for (int i = 1; i + 1 < s.n && w && fit; i++) w[i] = (s.a[i + 1] - s.a[i - 1]) / (s.t[i + 1] - s.t[i - 1]);
+        for (int i = 2; i + 2 < s.n && w && fit; i++) {
+            double acc = (w[i + 1] - w[i - 1]) / (s.t[i + 1] - s.t[i - 1]);
+            fit[i] = (w[i] > 0 ? f.coulomb_pos_A : w[i] < 0 ? -f.coulomb_neg_A : 0.0) + f.viscous_A * w[i] + f.inertia_A * acc;
+        }
+        if (w && fit && fa__write_dat(dir, "friction", &s, s.b, fit)) *rc = 1;
+        free(w);
+        free(fit);
+    }
+    fprintf(gp, "set output outdir.'/friction.png'\nset title 'friction: measured current and the fitted model'\nset xlabel 't [s]'\n"
+                "set ylabel 'current [A]'\nplot 'friction.dat' u 1:2 w l t 'measured', '' u 1:3 w l t 'fit: F/K sign(w) + (V/K) w + (J/K) dw/dt'\n");
+    fa__series_free(&s);
+    return 0;
+}
+
+static int fa__id_step(const fa_cli_args *a, const fa_config *cfg, const char *dir, FILE *rep, FILE *ini, FILE *gp,
+                           double *coulomb_A, int *rc)
+{
+    char err[FA_PATH_MAX + 256];
+    fa__series s;
+    fa_step_fit f;
+    if ((*rc = fa__read_csv(a->id_step, "theta_m_rad", "current_A", &s))) return 1;
+    if (!a->id_friction) *coulomb_A = 0.5 * (cfg->coulomb_pos + cfg->coulomb_neg) / cfg->motor_K;
+    if (fa_identify_current_step(s.t, s.a, s.b, s.n, *coulomb_A, &f, err, sizeof err)) {
+        fprintf(stderr, "%s: error: %s\n", a->id_step, err);
+        fa__series_free(&s);
+        *rc = 1;
+        return 1;
+    }
+    fprintf(rep, "\nCurrent step (%s: %.6g A, Coulomb %.6g A %s, residual %.3g rad):\n", a->id_step, f.i0, *coulomb_A,
+            a->id_friction ? "from the friction fit" : "from the config", f.rms);
+    fprintf(rep, "  K/J = %.6g rad/(A s^2)   (config: %.6g)\n  V/J = %.6g 1/s   (config: %.6g)\n", f.K_over_J,
+            cfg->motor_K / cfg->motor_J, f.V_over_J, (cfg->motor_V + cfg->friction_viscous) / cfg->motor_J);
+    fprintf(rep, "  with K = %g N m/A: J = %.6g kg m^2, V = %.6g N m s/rad\n", cfg->motor_K, cfg->motor_K / f.K_over_J,
+            cfg->motor_K / f.K_over_J * f.V_over_J);
+    fprintf(ini, "[motor]\nJ = %.6g\n; V from the step: %.6g\n", cfg->motor_K / f.K_over_J, cfg->motor_K / f.K_over_J * f.V_over_J);
+    double *fit = malloc(sizeof(double) * (size_t)s.n);
+    if (fit) {
+        for (int i = 0; i < s.n; i++) fit[i] = fa_step_eval(&f, s.t[i]);
+        if (fa__write_dat(dir, "current_step", &s, s.a, fit)) *rc = 1;
+        free(fit);
+    }
+    fprintf(gp, "set output outdir.'/current_step.png'\nset title 'current step: motor angle and the fitted first-order motor'\n"
+                "set xlabel 't [s]'\nset ylabel 'motor angle [rad]'\n"
+                "plot 'current_step.dat' u 1:2 w p pt 7 ps 0.3 t 'measured', '' u 1:3 w l t 'fit'\n");
+    fa__series_free(&s);
+    return 0;
+}
+
+static int fa__id_modes(const fa_cli_args *a, const fa_config *cfg, const char *dir, FILE *rep, FILE *ini, FILE *gp,
+                           int have_d, const fa_design *d, int *rc)
+{
+    char err[FA_PATH_MAX + 256];
+    fa__series s;
+    fa_modes_fit f;
+    int n = fa_config_n_masses(cfg);
+    if ((*rc = fa__read_csv(a->id_modes, "tip_rad", NULL, &s))) return 1;
+    if (fa_identify_modes(s.t, s.a, s.n, n, &f, err, sizeof err)) {
+        fprintf(stderr, "%s: error: %s\n", a->id_modes, err);
+        fa__series_free(&s);
+        *rc = 1;
+        return 1;
+    }
+    fprintf(rep, "\nModes of the beam (%s, tip, %d mode%s, residual %.3g rad of %.3g rad RMS):\n", a->id_modes, n, n > 1 ? "s" : "",
+            f.rms, f.rms_data);
+    for (int k = 0; k < n; k++) {
+        fprintf(rep, "  omega_%d = %.6g rad/s (%.5g Hz), damping ratio %.4g   (FFT start %.5g rad/s", k + 1, f.omega[k],
+                f.omega[k] / (2 * M_PI), f.zeta[k], f.omega_fft[k]);
+        if (have_d && k < d->n_modes) fprintf(rep, "; config: %.6g rad/s, %.4g", d->omega[k], d->zeta[k]);
+        fprintf(rep, ")\n");
+    }
+    if (n == 1) {
+        double w2 = f.omega[0] * f.omega[0];
+        fprintf(ini, "[beam]\nmodel = transfer_function\nnum = %.6g\nden = 1 %.6g %.6g\n", w2, 2 * f.zeta[0] * f.omega[0], w2);
+    } else {
+        fprintf(ini, "; beam modes [rad/s]:");
+        for (int k = 0; k < n; k++) fprintf(ini, " %.6g (zeta %.4g)", f.omega[k], f.zeta[k]);
+        fprintf(ini, "\n");
+    }
+    double *fit = malloc(sizeof(double) * (size_t)s.n);
+    if (fit) {
+        for (int i = 0; i < s.n; i++) fit[i] = fa_modes_eval(&f, s.t[i]);
+        if (fa__write_dat(dir, "modes", &s, s.a, fit)) *rc = 1;
+        free(fit);
+    }
+    fprintf(gp, "set output outdir.'/modes.png'\nset title 'free oscillation: tip angle and the fitted modes'\nset xlabel 't [s]'\n"
+                "set ylabel 'tip angle [rad]'\nplot 'modes.dat' u 1:2 w p pt 7 ps 0.3 t 'measured', '' u 1:3 w l t 'fit'\n");
+    fa__series_free(&s);
+    return 0;
+}
+
+/* The PNGs, when gnuplot is there, and the closing line: 0, or 1 when they could not be
+ * renamed into dir. */
+static int fa__id_plots_render(const char *dir, size_t dirsize, int quiet)
+{
+    char err[FA_PATH_MAX + 256];
+    int rc = 0;
+    /* the PNGs, when gnuplot is there, into a private directory and renamed out of it: the
+     * directory goes to the shell as $1, quoted; the private one's name as $2 */
+    char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
+    char *q = malloc(4 * dirsize), *sh = malloc(4 * dirsize + 256);
+    int st = -1;
+    if (pd && q && sh) {
+        size_t k = 0;
+        for (const char *p = dir; *p; p++) {
+            if (*p == '\'') { memcpy(q + k, "'\\''", 4); k += 4; }
+            else q[k++] = *p;
+        }
+        q[k] = '\0';
+        snprintf(sh, 4 * dirsize + 256, "sh -c 'command -v gnuplot >/dev/null 2>&1 && cd \"$1\" && "
+                 "gnuplot -e \"outdir=\\\"$2\\\"\" identify.gp' sh '%s' '%s'", q, strrchr(pd, '/') + 1);
+        st = system(sh);
+        if (st == 0 && fa_outdir_tmp_commit(pd, dir, fa__id_plots, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; }
+        else if (st != 0) fa_outdir_tmp_discard(pd, fa__id_plots);
+    } else if (!pd) fprintf(stderr, "%s\n", err);
+    free(pd); free(q); free(sh);
+    if (!quiet)
+        printf("\nwrote %s/: identify.txt, identify.ini, the fits as .dat, identify.gp%s\n", dir,
+               st == 0 ? " and its PNGs" : " (no PNGs: gnuplot is not installed)");
+    return rc;
+}
+
 int fa_cli_identify(int argc, char **argv)
 {
     fa_cli_args a;
@@ -151,109 +303,9 @@ int fa_cli_identify(int argc, char **argv)
     fprintf(gp, "# gnuplot script of flexarm-run identify: fit against data\nset terminal pngcairo size 900,500 noenhanced\n"
                 "set grid\nset key outside right top\nif (!exists(\"outdir\")) outdir = '.'\n");
 
-    if (a.id_friction) {
-        fa__series s;
-        fa_friction_fit f;
-        if ((rc = fa__read_csv(a.id_friction, "theta_m_rad", "current_A", &s))) goto out;
-        if (fa_identify_friction(s.t, s.a, s.b, s.n, &f, err, sizeof err)) {
-            fprintf(stderr, "%s: error: %s\n", a.id_friction, err);
-            fa__series_free(&s);
-            rc = 1;
-            goto out;
-        }
-        coulomb_A = 0.5 * (f.coulomb_pos_A + f.coulomb_neg_A);
-        double K = cfg->motor_K;
-        fprintf(rep, "\nFriction (%s, %d samples in motion at a constant current, residual %.3g A):\n", a.id_friction, f.n_used, f.rms);
-        fprintf(rep, "  Coulomb  +%.6g A / -%.6g A  = %.6g / %.6g N m with K = %g N m/A   (config: %.6g / %.6g N m)\n",
-                f.coulomb_pos_A, f.coulomb_neg_A, K * f.coulomb_pos_A, K * f.coulomb_neg_A, K, cfg->coulomb_pos, cfg->coulomb_neg);
-        fprintf(rep, "  viscous  %.6g A s/rad = %.6g N m s/rad   (config: V + viscous = %.6g)\n", f.viscous_A, K * f.viscous_A,
-                cfg->motor_V + cfg->friction_viscous);
-        fprintf(rep, "  inertia  %.6g A s^2/rad: K/J = %.6g rad/(A s^2)   (config: %.6g)\n", f.inertia_A,
-                f.inertia_A > 0 ? 1.0 / f.inertia_A : NAN, cfg->motor_K / cfg->motor_J);
-        fprintf(ini, "[friction]\ncoulomb_pos = %.6g\ncoulomb_neg = %.6g\n[motor]\nV = %.6g\n", K * f.coulomb_pos_A,
-                K * f.coulomb_neg_A, K * f.viscous_A);
-        /* the model's current along the trace: the plot compares it with the measured one */
-        {
-            double *w = calloc((size_t)s.n, sizeof(double)), *fit = calloc((size_t)s.n, sizeof(double));
-            for (int i = 1; i + 1 < s.n && w && fit; i++) w[i] = (s.a[i + 1] - s.a[i - 1]) / (s.t[i + 1] - s.t[i - 1]);
-            for (int i = 2; i + 2 < s.n && w && fit; i++) {
-                double acc = (w[i + 1] - w[i - 1]) / (s.t[i + 1] - s.t[i - 1]);
-                fit[i] = (w[i] > 0 ? f.coulomb_pos_A : w[i] < 0 ? -f.coulomb_neg_A : 0.0) + f.viscous_A * w[i] + f.inertia_A * acc;
-            }
-            if (w && fit && fa__write_dat(dir, "friction", &s, s.b, fit)) rc = 1;
-            free(w);
-            free(fit);
-        }
-        fprintf(gp, "set output outdir.'/friction.png'\nset title 'friction: measured current and the fitted model'\nset xlabel 't [s]'\n"
-                    "set ylabel 'current [A]'\nplot 'friction.dat' u 1:2 w l t 'measured', '' u 1:3 w l t 'fit: F/K sign(w) + (V/K) w + (J/K) dw/dt'\n");
-        fa__series_free(&s);
-    }
-    if (a.id_step) {
-        fa__series s;
-        fa_step_fit f;
-        if ((rc = fa__read_csv(a.id_step, "theta_m_rad", "current_A", &s))) goto out;
-        if (!a.id_friction) coulomb_A = 0.5 * (cfg->coulomb_pos + cfg->coulomb_neg) / cfg->motor_K;
-        if (fa_identify_current_step(s.t, s.a, s.b, s.n, coulomb_A, &f, err, sizeof err)) {
-            fprintf(stderr, "%s: error: %s\n", a.id_step, err);
-            fa__series_free(&s);
-            rc = 1;
-            goto out;
-        }
-        fprintf(rep, "\nCurrent step (%s: %.6g A, Coulomb %.6g A %s, residual %.3g rad):\n", a.id_step, f.i0, coulomb_A,
-                a.id_friction ? "from the friction fit" : "from the config", f.rms);
-        fprintf(rep, "  K/J = %.6g rad/(A s^2)   (config: %.6g)\n  V/J = %.6g 1/s   (config: %.6g)\n", f.K_over_J,
-                cfg->motor_K / cfg->motor_J, f.V_over_J, (cfg->motor_V + cfg->friction_viscous) / cfg->motor_J);
-        fprintf(rep, "  with K = %g N m/A: J = %.6g kg m^2, V = %.6g N m s/rad\n", cfg->motor_K, cfg->motor_K / f.K_over_J,
-                cfg->motor_K / f.K_over_J * f.V_over_J);
-        fprintf(ini, "[motor]\nJ = %.6g\n; V from the step: %.6g\n", cfg->motor_K / f.K_over_J, cfg->motor_K / f.K_over_J * f.V_over_J);
-        double *fit = malloc(sizeof(double) * (size_t)s.n);
-        if (fit) {
-            for (int i = 0; i < s.n; i++) fit[i] = fa_step_eval(&f, s.t[i]);
-            if (fa__write_dat(dir, "current_step", &s, s.a, fit)) rc = 1;
-            free(fit);
-        }
-        fprintf(gp, "set output outdir.'/current_step.png'\nset title 'current step: motor angle and the fitted first-order motor'\n"
-                    "set xlabel 't [s]'\nset ylabel 'motor angle [rad]'\n"
-                    "plot 'current_step.dat' u 1:2 w p pt 7 ps 0.3 t 'measured', '' u 1:3 w l t 'fit'\n");
-        fa__series_free(&s);
-    }
-    if (a.id_modes) {
-        fa__series s;
-        fa_modes_fit f;
-        int n = fa_config_n_masses(cfg);
-        if ((rc = fa__read_csv(a.id_modes, "tip_rad", NULL, &s))) goto out;
-        if (fa_identify_modes(s.t, s.a, s.n, n, &f, err, sizeof err)) {
-            fprintf(stderr, "%s: error: %s\n", a.id_modes, err);
-            fa__series_free(&s);
-            rc = 1;
-            goto out;
-        }
-        fprintf(rep, "\nModes of the beam (%s, tip, %d mode%s, residual %.3g rad of %.3g rad RMS):\n", a.id_modes, n, n > 1 ? "s" : "",
-                f.rms, f.rms_data);
-        for (int k = 0; k < n; k++) {
-            fprintf(rep, "  omega_%d = %.6g rad/s (%.5g Hz), damping ratio %.4g   (FFT start %.5g rad/s", k + 1, f.omega[k],
-                    f.omega[k] / (2 * M_PI), f.zeta[k], f.omega_fft[k]);
-            if (have_d && k < d->n_modes) fprintf(rep, "; config: %.6g rad/s, %.4g", d->omega[k], d->zeta[k]);
-            fprintf(rep, ")\n");
-        }
-        if (n == 1) {
-            double w2 = f.omega[0] * f.omega[0];
-            fprintf(ini, "[beam]\nmodel = transfer_function\nnum = %.6g\nden = 1 %.6g %.6g\n", w2, 2 * f.zeta[0] * f.omega[0], w2);
-        } else {
-            fprintf(ini, "; beam modes [rad/s]:");
-            for (int k = 0; k < n; k++) fprintf(ini, " %.6g (zeta %.4g)", f.omega[k], f.zeta[k]);
-            fprintf(ini, "\n");
-        }
-        double *fit = malloc(sizeof(double) * (size_t)s.n);
-        if (fit) {
-            for (int i = 0; i < s.n; i++) fit[i] = fa_modes_eval(&f, s.t[i]);
-            if (fa__write_dat(dir, "modes", &s, s.a, fit)) rc = 1;
-            free(fit);
-        }
-        fprintf(gp, "set output outdir.'/modes.png'\nset title 'free oscillation: tip angle and the fitted modes'\nset xlabel 't [s]'\n"
-                    "set ylabel 'tip angle [rad]'\nplot 'modes.dat' u 1:2 w p pt 7 ps 0.3 t 'measured', '' u 1:3 w l t 'fit'\n");
-        fa__series_free(&s);
-    }
+    if (a.id_friction && fa__id_friction(&a, cfg, dir, rep, ini, gp, &coulomb_A, &rc)) goto out;
+    if (a.id_step && fa__id_step(&a, cfg, dir, rep, ini, gp, &coulomb_A, &rc)) goto out;
+    if (a.id_modes && fa__id_modes(&a, cfg, dir, rep, ini, gp, have_d, d, &rc)) goto out;
 out:
     if (rc == 0) {   /* the report, its config lines and the plot script: each whole, or none */
         fa_outfile *o[3] = {&ro, &io, &go};
@@ -270,28 +322,7 @@ out:
             while (f && (ch = fgetc(f)) != EOF) putchar(ch);
             if (f) fclose(f);
         }
-        /* the PNGs, when gnuplot is there, into a private directory and renamed out of it: the
-         * directory goes to the shell as $1, quoted; the private one's name as $2 */
-        char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
-        char *q = malloc(4 * sizeof dir), *sh = malloc(4 * sizeof dir + 256);
-        int st = -1;
-        if (pd && q && sh) {
-            size_t k = 0;
-            for (const char *p = dir; *p; p++) {
-                if (*p == '\'') { memcpy(q + k, "'\\''", 4); k += 4; }
-                else q[k++] = *p;
-            }
-            q[k] = '\0';
-            snprintf(sh, 4 * sizeof dir + 256, "sh -c 'command -v gnuplot >/dev/null 2>&1 && cd \"$1\" && "
-                     "gnuplot -e \"outdir=\\\"$2\\\"\" identify.gp' sh '%s' '%s'", q, strrchr(pd, '/') + 1);
-            st = system(sh);
-            if (st == 0 && fa_outdir_tmp_commit(pd, dir, fa__id_plots, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; }
-            else if (st != 0) fa_outdir_tmp_discard(pd, fa__id_plots);
-        } else if (!pd) fprintf(stderr, "%s\n", err);
-        free(pd); free(q); free(sh);
-        if (!a.quiet)
-            printf("\nwrote %s/: identify.txt, identify.ini, the fits as .dat, identify.gp%s\n", dir,
-                   st == 0 ? " and its PNGs" : " (no PNGs: gnuplot is not installed)");
+        if (fa__id_plots_render(dir, sizeof dir, a.quiet)) rc = 1;
     }
     free(cfg);
     free(d);
