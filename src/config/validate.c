@@ -213,19 +213,12 @@ int fa_config_check_rig_baud(const fa_config *c, char *err, size_t errlen)
     return fa_config_error_at(c, "rig", "baud", err, errlen, "%s", fa__baud_message(c));
 }
 
-int fa__validate(fa_parse_ctx *p)
+/* [beam], [coupling] and [friction]: 1 to FA_MAX_MASSES masses ([beam] B), the matrices'
+ * shapes and scale, the coupling's and the friction's defaults. */
+static int fa__validate_beam(fa_parse_ctx *p)
 {
     fa_config *c = p->cfg;
-    int n;
-    static const char *const req[][2] = {{"motor", "K"}, {"motor", "J"}, {"motor", "current_limit"},
-                                         {"inner", "a"}, {"inner", "b"}};
-    if (fa__build_beam(p)) return -1;
-    for (size_t r = 0; r < sizeof req / sizeof req[0]; r++)
-        if (!fa__given(c, req[r][0], req[r][1]) &&
-            !((c->inner_design || c->scheme_type == FA_SCHEME_STANDARD) && !strcmp(req[r][0], "inner")))
-            return fa__fail(p, p->line, "missing required key '%s' in [%s]", req[r][1], req[r][0]), -1;
-
-    n = c->beam_B.n;
+    int n = c->beam_B.n;
     if (n < 1 || n > FA_MAX_MASSES)
         return fa__fail_key(p, "beam", "B", "[beam] B has %d values; 1 to %d masses are supported", n, FA_MAX_MASSES);
     if (c->beam_M.n != n * n || c->beam_M.rows != n)
@@ -270,8 +263,13 @@ int fa__validate(fa_parse_ctx *p)
     }
     if (!fa__given(c, "friction", "coulomb_pos")) c->coulomb_pos = c->coulomb;
     if (!fa__given(c, "friction", "coulomb_neg")) c->coulomb_neg = c->coulomb;
+    return 0;
+}
 
-    /* inner loop */
+/* [inner] and the defaults that follow the motor: the rig's limits, the decoupling estimate. */
+static int fa__validate_inner(fa_parse_ctx *p, int n)
+{
+    fa_config *c = p->cfg;
     if (c->inner_a.n > 3 || c->inner_b.n > 3 || c->inner_a_den.n > 3 || c->inner_b_den.n > 3)
         return fa__fail_key(p, "inner", c->inner_a.n > 3 ? "a" : c->inner_b.n > 3 ? "b" : c->inner_a_den.n > 3 ? "a_den" : "b_den",
                             "[inner] a(z) and b(z) are limited to second order (3 coefficients)");
@@ -299,8 +297,13 @@ int fa__validate(fa_parse_ctx *p)
         return fa__fail_key(p, "inner", "design", "[inner] design: the Coulomb compensation (%g A) leaves no current "
                             "within the limit (%g A)", fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg),
                             fmin(c->inner_current_limit, c->motor_current_limit));
+    return 0;
+}
 
-    /* outer loop */
+/* [scheme]: the outer period, R(z), the controller choice, the PID's range, the feedforward. */
+static int fa__validate_scheme(fa_parse_ctx *p, int n)
+{
+    fa_config *c = p->cfg;
     if (!fa__given(c, "scheme", "period")) c->outer_period = c->inner_period;
     {
         double ratio = c->outer_period / c->inner_period;
@@ -329,8 +332,13 @@ int fa__validate(fa_parse_ctx *p)
         if (c->ff_coeffs.n > 5)
             return fa__fail_key(p, "scheme", "ff_coeffs", "[scheme] ff_coeffs has %d values; at most 5 (θ..θ'''')", c->ff_coeffs.n);
     }
+    return 0;
+}
 
-    /* trajectory */
+/* [trajectory]: the move's size, its sizing, the shaper. */
+static int fa__validate_trajectory(fa_parse_ctx *p)
+{
+    fa_config *c = p->cfg;
     if (c->exp_kind == FA_EXP_TIP_TRAJECTORY && c->traj_kind != FA_TRAJ_STEP) {
         int ga = fa__given(c, "trajectory", "acceleration"), gd = fa__given(c, "trajectory", "max_deflection");
         if (c->traj_sizing == FA_SIZING_CLOSED_LOOP) {
@@ -360,6 +368,22 @@ int fa__validate(fa_parse_ctx *p)
             return fa__fail_key(p, "trajectory", "shaper", "[trajectory] shaper: scheme 3 takes its mass references from "
                                 "the designed feedforward; use scheme 1, 2 or standard");
     }
+    return 0;
+}
+
+int fa__validate(fa_parse_ctx *p)
+{
+    fa_config *c = p->cfg;
+    static const char *const req[][2] = {{"motor", "K"}, {"motor", "J"}, {"motor", "current_limit"},
+                                         {"inner", "a"}, {"inner", "b"}};
+    if (fa__build_beam(p)) return -1;
+    for (size_t r = 0; r < sizeof req / sizeof req[0]; r++)
+        if (!fa__given(c, req[r][0], req[r][1]) &&
+            !((c->inner_design || c->scheme_type == FA_SCHEME_STANDARD) && !strcmp(req[r][0], "inner")))
+            return fa__fail(p, p->line, "missing required key '%s' in [%s]", req[r][1], req[r][0]), -1;
+    if (fa__validate_beam(p) || fa__validate_inner(p, c->beam_B.n) || fa__validate_scheme(p, c->beam_B.n) ||
+        fa__validate_trajectory(p))
+        return -1;
     fa__check_plausible(p);
     if (c->exp_kind == FA_EXP_MOTOR_STEP && c->step_time >= c->sim_duration)
         return fa__fail_key(p, "experiment", "step_time", "[experiment] step_time (%g s) is not before the end of the simulation (%g s)",
