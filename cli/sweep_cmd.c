@@ -123,6 +123,52 @@ static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, 
     return 0;
 }
 
+/* The PNGs from the sweep's files (scripts/plot-sweep.gp), when gnuplot is there: 0 (*plotted:
+ * they were made), or 1 with the message printed. */
+static int fa__sweep_plots(const char *dir, int *plotted)
+{
+    char err[2048] = "";
+    char script[PATH_MAX + 64];
+    *plotted = 0;
+    if (fa_cli_find_script("plot-sweep.gp", script, sizeof script)) {
+        fprintf(stderr, "flexarm-run: warning: scripts/plot-sweep.gp not found (set FLEXARM_SCRIPTS): no plots\n");
+    } else {
+        char log[FA_PATH_MAX + 16];   /* gnuplot's notes (an empty range adjusted, ...) */
+        snprintf(log, sizeof log, "%s/plot.log", dir);
+        /* gnuplot writes into a private directory; the PNGs are renamed out of it */
+        char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
+        if (!pd) { fprintf(stderr, "%s\n", err); return 1; }
+        int g = fa_cli_gnuplot(script, (const char *const[]){"dir", dir, "outdir", pd, NULL}, log);
+        if (g == 0 && fa_outdir_tmp_commit(pd, dir, fa__sweep_output_names(), err, sizeof err)) {
+            free(pd);
+            fprintf(stderr, "%s\n", err);
+            return 1;
+        }
+        if (g) fa_outdir_tmp_discard(pd, fa__sweep_output_names());
+        free(pd);
+        if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: sweep.csv and sweep.json are written, no plots\n");
+        else if (g > 0) {
+            fprintf(stderr, "flexarm-run: error: gnuplot failed on %s (its messages: %s/plot.log)\n", script, dir);
+            return 1;
+        }
+        *plotted = g == 0;
+    }
+    return 0;
+}
+
+/* The closing lines: the samples by status, the time, the files. */
+static void fa__sweep_report(const fa_sweep *s, const fa_sweep_result *res, double elapsed, long jobs, const char *dir,
+                             int plotted)
+{
+    long count[FA_SWEEP_N_STATUS] = {0};
+    for (long i = 0; i < s->n_samples; i++) count[res[i].status]++;
+    printf("sweep %s: %ld samples in %.3g s (%.4g samples/s, %ld job%s):", s->config_name, s->n_samples, elapsed,
+           elapsed > 0 ? (double)s->n_samples / elapsed : 0.0, jobs, jobs == 1 ? "" : "s");
+    for (int st = 0; st < FA_SWEEP_N_STATUS; st++)
+        if (count[st]) printf(" %s %ld", fa_sweep_status_name(st), count[st]);
+    printf("\n  wrote %s/sweep.csv and %s/sweep.json%s\n", dir, dir, plotted ? " and PNG plots" : "");
+}
+
 int fa_cli_sweep(int argc, char **argv)
 {
     const char *varies[FA_SWEEP_MAX_VARY], *sets[FA_SWEEP_MAX_SETS];
@@ -236,42 +282,9 @@ int fa_cli_sweep(int argc, char **argv)
     for (long i = 0; i < s->n_samples; i++) missing += res[i].status == FA_SWEEP_MISSING;
     if (fa__write_file(dir, "sweep.csv", s, res, 0) || fa__write_file(dir, "sweep.json", s, res, 1) ||
         fa__write_file(dir, "sweep_labels.gp", s, res, 2)) { rc = 1; goto done; }
-    char script[PATH_MAX + 64];
     int plotted = 0;
-    if (fa_cli_find_script("plot-sweep.gp", script, sizeof script)) {
-        fprintf(stderr, "flexarm-run: warning: scripts/plot-sweep.gp not found (set FLEXARM_SCRIPTS): no plots\n");
-    } else {
-        char log[FA_PATH_MAX + 16];   /* gnuplot's notes (an empty range adjusted, ...) */
-        snprintf(log, sizeof log, "%s/plot.log", dir);
-        /* gnuplot writes into a private directory; the PNGs are renamed out of it */
-        char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
-        if (!pd) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
-        int g = fa_cli_gnuplot(script, (const char *const[]){"dir", dir, "outdir", pd, NULL}, log);
-        if (g == 0 && fa_outdir_tmp_commit(pd, dir, fa__sweep_output_names(), err, sizeof err)) {
-            free(pd);
-            fprintf(stderr, "%s\n", err);
-            rc = 1;
-            goto done;
-        }
-        if (g) fa_outdir_tmp_discard(pd, fa__sweep_output_names());
-        free(pd);
-        if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: sweep.csv and sweep.json are written, no plots\n");
-        else if (g > 0) {
-            fprintf(stderr, "flexarm-run: error: gnuplot failed on %s (its messages: %s/plot.log)\n", script, dir);
-            rc = 1;
-            goto done;
-        }
-        plotted = g == 0;
-    }
-    if (!quiet) {
-        long count[FA_SWEEP_N_STATUS] = {0};
-        for (long i = 0; i < s->n_samples; i++) count[res[i].status]++;
-        printf("sweep %s: %ld samples in %.3g s (%.4g samples/s, %ld job%s):", s->config_name, s->n_samples, elapsed,
-               elapsed > 0 ? (double)s->n_samples / elapsed : 0.0, jobs, jobs == 1 ? "" : "s");
-        for (int st = 0; st < FA_SWEEP_N_STATUS; st++)
-            if (count[st]) printf(" %s %ld", fa_sweep_status_name(st), count[st]);
-        printf("\n  wrote %s/sweep.csv and %s/sweep.json%s\n", dir, dir, plotted ? " and PNG plots" : "");
-    }
+    if (fa__sweep_plots(dir, &plotted)) { rc = 1; goto done; }
+    if (!quiet) fa__sweep_report(s, res, elapsed, jobs, dir, plotted);
     if (missing) {
         fprintf(stderr, "flexarm-run: error: %ld of %ld planned runs have no summary.ini (status 'missing' in sweep.csv)\n",
                 missing, s->n_samples);
