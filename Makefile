@@ -39,7 +39,7 @@ CLI       := $(BUILD)/flexarm-run
 
 .SECONDARY:
 
-.PHONY: all deps demo check check-sanitize check-headers fuzz fuzz-build fuzz-lib bench bench-rig install uninstall clean firmware reproduce \
+.PHONY: all deps demo check check-sanitize check-headers check-layers fuzz fuzz-build fuzz-lib bench bench-rig install uninstall clean firmware reproduce \
         check-firmware bench-firmware check-fresh
 
 all: $(CLI) $(LIB)
@@ -119,6 +119,10 @@ fuzz:
 
 check-headers:
 	@scripts/check-headers
+
+# The folders of src/ include each other without a cycle (docs/architecture.md); make check runs it.
+check-layers:
+	@scripts/check-layers
 
 # README's two commands on a minimal Debian root (root, mmdebstrap, minutes; not part of check)
 check-fresh:
