@@ -130,9 +130,9 @@ bench-rig: deps all
 reproduce: deps all
 	@scripts/reproduce
 
-# make firmware [BOARD=m4f|stm32f405] [HAL=sim] [CONFIG=data/x.ini]: with CONFIG, the rig's inner
+# make firmware [BOARD=stm32f405] [HAL=sim] [CONFIG=data/x.ini]: with CONFIG, the rig's inner
 # loop (and, for HAL=sim, the simulated arm) comes from that config
-BOARD ?= m4f
+BOARD ?= stm32f405
 FW_DIR = $(BUILD)/firmware
 firmware:
 ifneq ($(CONFIG),)

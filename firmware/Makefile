@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: MIT
 # firmware/Makefile - cross-build of the rig firmware for a Cortex-M4F.
-# `make` (or `make firmware` at the top) builds build/firmware/rig-m4f.elf and .bin (the
-# generic template) and prints the flash/RAM use; FW_BOARD=stm32f405 builds the STM32F405
-# board (rig-stm32f405.elf), and FW_SIM_PLANT=plant.h its `sim` HAL variant
-# (rig-stm32f405-sim.elf).  Without arm-none-eabi-gcc it says so and succeeds.
+# `make` (or `make firmware` at the top) builds the STM32F405 board,
+# build/firmware/rig-stm32f405.elf and .bin, and prints the flash/RAM use; FW_SIM_PLANT=plant.h
+# builds its `sim` HAL variant (rig-stm32f405-sim.elf).  Every board links the shared
+# Cortex-M4F start-up (cm4/startup.c) with its own board_vectors.h.  Without
+# arm-none-eabi-gcc it says so and succeeds.
 # Variables are prefixed FW_ so that a top-level `make CC=... CFLAGS=...` does not leak in.
 
 FW_CROSS  ?= arm-none-eabi-
@@ -16,8 +17,8 @@ FW_BUILD  ?= $(FW_TOP)/build/firmware
 FW_ARCH   := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 FW_CFLAGS := -std=c99 -pedantic -Wall -Wextra -Werror -Wdouble-promotion -Wshadow \
              -Os -g -ffunction-sections -fdata-sections $(FW_ARCH) -DFLEXARM_REAL_FLOAT $(FW_EXTRA_CFLAGS)
-FW_BOARD  ?= m4f
-FW_CPPFLAGS := -I$(FW_TOP)/include -Icommon -I$(FW_BOARD)
+FW_BOARD  ?= stm32f405
+FW_CPPFLAGS := -I$(FW_TOP)/include -Icommon -Icm4 -I$(FW_BOARD)
 # FW_CONTROLLERS: a header from `flexarm-run design --emit-header` (the top-level
 # `make firmware CONFIG=...` writes one) that supplies the rig's inner loop
 # The header sizes the blocks' arrays to the controller (FLEXARM_SOS_MAX ...): -include puts it
@@ -26,12 +27,9 @@ ifneq ($(FW_CONTROLLERS),)
 FW_CPPFLAGS += -DFLEXARM_RIG_CONTROLLERS='"$(FW_CONTROLLERS)"' -include $(FW_CONTROLLERS)
 endif
 FW_NAME   := rig-$(FW_BOARD)
-FW_SRC    := common/rig.c $(FW_BOARD)/startup.c $(FW_BOARD)/board.c $(FW_BOARD)/main.c
+FW_SRC    := common/rig.c cm4/startup.c $(FW_BOARD)/board.c $(FW_BOARD)/main.c
 FW_LD     := $(FW_BOARD)/$(FW_BOARD).ld
-FW_MEM    := 256 KiB / 64 KiB
-ifeq ($(FW_BOARD),stm32f405)
 FW_MEM    := 1 MiB / 128 KiB
-endif
 ifneq ($(FW_SIM_PLANT),)
 FW_CPPFLAGS += -DFLEXARM_SIM_PLANT='"$(FW_SIM_PLANT)"'
 FW_SRC    += $(FW_BOARD)/sim_plant.c

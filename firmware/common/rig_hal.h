@@ -2,7 +2,7 @@
 /* rig_hal.h - what the portable rig logic needs from the hardware.
  *
  * A struct of function pointers plus a context pointer, so the same rig logic runs on
- * a microcontroller (firmware/m4f/), against a mock in a host test, or against the
+ * a microcontroller (firmware/stm32f405/), against a mock in a host test, or against the
  * simulated plant as a virtual rig.  Every function must return promptly: the rig
  * logic is polled from a main loop and never waits.
  */

@@ -1,10 +1,17 @@
 /* SPDX-License-Identifier: MIT */
-/* startup.c - STM32F405 start-up: vector table (16 core exceptions, 82 interrupts),
- * reset handler, default handlers.  The rig uses two interrupts: TIM3 (the period)
- * and USART2 (the host link); every other slot is Default_Handler. */
+/* startup.c - Cortex-M4F start-up shared by the boards: vector table, reset handler,
+ * default handlers.
+ *
+ * The 16 core exceptions are the same on every Cortex-M4; the external interrupts that
+ * follow them are the part's.  The board directory (on the include path) supplies them in
+ * board_vectors.h: BOARD_N_IRQ slots, and BOARD_IRQ_VECTORS, their initialisers, written
+ * with FA_VEC_DEFAULT for an unused slot and FA_VEC(handler) for one the board serves.
+ * Core handlers are weak aliases of Default_Handler: a board defines one with the same
+ * name to serve it (SysTick_Handler, for instance).
+ */
 #include <stdint.h>
 
-#include "board.h"
+#include "board_vectors.h"
 
 extern uint32_t _sidata, _sdata, _edata, _sbss, _ebss, _estack;
 int main(void);
@@ -43,14 +50,17 @@ void Default_Handler(void)
     }
 }
 
+/* The table holds the initial stack pointer (data) and handlers (code): a union keeps
+ * both without converting between object and function pointers. */
 typedef union {
     void (*handler)(void);
     const void *stack;
 } vector_entry;
 
-#define FA__D {.handler = Default_Handler}
+#define FA_VEC(h) {.handler = h}
+#define FA_VEC_DEFAULT FA_VEC(Default_Handler)
 
-__attribute__((section(".isr_vector"), used)) const vector_entry vector_table[16 + 82] = {
+__attribute__((section(".isr_vector"), used)) const vector_entry vector_table[16 + BOARD_N_IRQ] = {
     {.stack = &_estack},
     {.handler = Reset_Handler},
     {.handler = NMI_Handler},
@@ -64,14 +74,5 @@ __attribute__((section(".isr_vector"), used)) const vector_entry vector_table[16
     {.handler = 0},                                                   /* reserved */
     {.handler = PendSV_Handler},
     {.handler = SysTick_Handler},
-    FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D,
-    FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D,
-    FA__D, FA__D, FA__D, FA__D, FA__D,
-    {.handler = TIM3_IRQHandler},      /* 29 TIM3: the period */
-    FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D,
-    {.handler = USART2_IRQHandler},    /* 38 USART2: the host link */
-    FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D,
-    FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D,
-    FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D,
-    FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D,
+    BOARD_IRQ_VECTORS
 };
