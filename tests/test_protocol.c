@@ -159,6 +159,25 @@ static fa_msg msg_status(void)
     return m;
 }
 
+static fa_msg msg_rig_stop(void)
+{
+    fa_msg m = mk(FA_MSG_RIG_STOP, 13);
+    m.u.rig_stop.reason = FA_STOP_LOCAL_ESTOP;
+    m.u.rig_stop.code = FA_FAULT_ESTOP;
+    m.u.rig_stop.detail = -0.25f;
+    m.u.rig_stop.where = 0x80000001u;
+    return m;
+}
+
+static fa_msg msg_clock(void)
+{
+    fa_msg m = mk(FA_MSG_CLOCK, 14);
+    m.u.clock.source = FA_CLOCK_HSI;
+    m.u.clock.event = FA_CLOCK_AT_RUNTIME;
+    m.u.clock.sysclk_hz = 16000000u;
+    return m;
+}
+
 /* field-by-field equality (floats by bit pattern) */
 static int msg_equal(const fa_msg *a, const fa_msg *b)
 {
@@ -200,6 +219,13 @@ static int msg_equal(const fa_msg *a, const fa_msg *b)
                a->u.status.frames_ok == b->u.status.frames_ok &&
                a->u.status.frames_dropped == b->u.status.frames_dropped &&
                a->u.status.tx_dropped == b->u.status.tx_dropped;
+    case FA_MSG_RIG_STOP:
+        return a->u.rig_stop.reason == b->u.rig_stop.reason && a->u.rig_stop.code == b->u.rig_stop.code &&
+               f32_bits(a->u.rig_stop.detail) == f32_bits(b->u.rig_stop.detail) &&
+               a->u.rig_stop.where == b->u.rig_stop.where;
+    case FA_MSG_CLOCK:
+        return a->u.clock.source == b->u.clock.source && a->u.clock.event == b->u.clock.event &&
+               a->u.clock.sysclk_hz == b->u.clock.sysclk_hz;
     default:
         return 1;
     }
@@ -305,6 +331,8 @@ static void build_all(void)
     all_msgs[n_all_msgs++] = msg_ack();
     all_msgs[n_all_msgs++] = mk(FA_MSG_STATUS_REQ, 12);
     all_msgs[n_all_msgs++] = msg_status();
+    all_msgs[n_all_msgs++] = msg_rig_stop();
+    all_msgs[n_all_msgs++] = msg_clock();
 }
 
 START_TEST(test_round_trip_every_message)
@@ -327,7 +355,7 @@ START_TEST(test_round_trip_every_message)
         ck_assert_msg(msg_equal(&all_msgs[i], &out), "message %d (type %d) differs", i, all_msgs[i].type);
         seen_types |= 1 << all_msgs[i].type;
     }
-    ck_assert_int_eq(seen_types, 0xFFE);   /* types 1..11 all covered */
+    ck_assert_int_eq(seen_types, 0xFFE | 1 << FA_MSG_RIG_STOP | 1 << FA_MSG_CLOCK);   /* types 1..11, 0x10, 0x11 */
 }
 END_TEST
 
@@ -360,6 +388,37 @@ START_TEST(test_special_values_and_limits)
     n = fa_proto_encode(&m, f, sizeof f);
     ck_assert_int_eq(fa_proto_decode_frame(f, n - 1, &out), FA_PROTO_OK);
     ck_assert_str_eq(out.u.hello.name, "0123456789abcde");
+}
+END_TEST
+
+/* RIG_STOP and CLOCK: their bodies byte by byte (docs/protocol.md), the exact length
+ * enforced, and the types between STATUS and RIG_STOP still unknown. */
+START_TEST(test_rig_stop_and_clock_frames)
+{
+    static const uint8_t stop_payload[] = {0x01, 0x10, 0x0D, 0x00, 0x01, 0x04, 0x00, 0x00, 0x00, 0x80, 0xBE,
+                                           0x01, 0x00, 0x00, 0x80};
+    static const uint8_t clock_payload[] = {0x01, 0x11, 0x0E, 0x00, 0x01, 0x01, 0x00, 0x24, 0xF4, 0x00};
+    uint8_t raw[FA_PROTO_MAX_PAYLOAD + 8], f[FA_PROTO_MAX_FRAME + 16];
+    fa_msg m = msg_rig_stop(), c = msg_clock(), out;
+    size_t n;
+    int t;
+    ck_assert_uint_eq(fa_proto_serialise(&m, raw), sizeof stop_payload);
+    ck_assert_int_eq(memcmp(raw, stop_payload, sizeof stop_payload), 0);
+    ck_assert_int_eq(fa_proto_parse(raw, sizeof stop_payload, &out), FA_PROTO_OK);
+    ck_assert(msg_equal(&m, &out));
+    ck_assert_int_eq(fa_proto_parse(raw, sizeof stop_payload - 1, &out), FA_PROTO_ELENGTH);
+    ck_assert_uint_eq(fa_proto_serialise(&c, raw), sizeof clock_payload);
+    ck_assert_int_eq(memcmp(raw, clock_payload, sizeof clock_payload), 0);
+    ck_assert_int_eq(fa_proto_parse(raw, sizeof clock_payload, &out), FA_PROTO_OK);
+    ck_assert(msg_equal(&c, &out));
+    raw[sizeof clock_payload] = 0;
+    ck_assert_int_eq(fa_proto_parse(raw, sizeof clock_payload + 1, &out), FA_PROTO_ELENGTH);
+    n = fa_proto_encode(&m, f, sizeof f);
+    ck_assert_uint_eq(n, sizeof stop_payload + 1 + FA_PROTO_TRAILER_LEN + 1);
+    ck_assert_int_eq(fa_proto_decode_frame(f, n - 1, &out), FA_PROTO_OK);
+    ck_assert(msg_equal(&m, &out));
+    for (t = FA_MSG_STATUS + 1; t < FA_MSG_RIG_STOP; t++) ck_assert_int_eq(fa_proto_body_len(t, 0), -1);
+    ck_assert_int_eq(fa_proto_body_len(FA_MSG_CLOCK + 1, 0), -1);
 }
 END_TEST
 
@@ -509,7 +568,7 @@ static void random_stream(uint32_t seed, unsigned zero_one_in, long n_bytes)
         if (fa_proto_decoder_push(&d, b, &out)) {
             delivered++;
             ck_assert(trailer_crc_ok(d.buf, d.frame_len));
-            ck_assert_int_le(out.type, FA_MSG_STATUS);
+            ck_assert(out.type <= FA_MSG_STATUS || out.type == FA_MSG_RIG_STOP || out.type == FA_MSG_CLOCK);
         }
     }
     ck_assert_int_eq((long)d.stats.frames_ok, delivered);
@@ -610,7 +669,7 @@ START_TEST(test_fast_paths_match_reference_construction)
 {
     static const uint8_t types[] = {FA_MSG_HELLO_REQ, FA_MSG_HELLO, FA_MSG_START, FA_MSG_COMMAND, FA_MSG_SAMPLE,
                                     FA_MSG_STOP, FA_MSG_ESTOP, FA_MSG_FAULT, FA_MSG_ACK, FA_MSG_STATUS_REQ,
-                                    FA_MSG_STATUS};
+                                    FA_MSG_STATUS, FA_MSG_RIG_STOP, FA_MSG_CLOCK};
     uint8_t buf[300 + 4], payload[FA_PROTO_MAX_PAYLOAD], ref[FA_PROTO_MAX_FRAME + 8], enc[FA_PROTO_MAX_FRAME + 8];
     int i, k;
     size_t n, off, len;
@@ -739,6 +798,7 @@ int main(void)
     tcase_add_test(tc, test_round_trip_every_message);
     tcase_add_test(tc, test_special_values_and_limits);
     tcase_add_test(tc, test_documented_command_frame);
+    tcase_add_test(tc, test_rig_stop_and_clock_frames);
     tcase_add_test(tc, test_rejects_bad_version_type_length);
     tcase_add_test(tc, test_every_single_byte_corruption_rejected);
     tcase_add_test(tc, test_random_streams);

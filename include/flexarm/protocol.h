@@ -172,6 +172,45 @@ typedef struct {
     uint32_t tx_dropped;           /* frames the rig could not queue for sending */
 } fa_msg_status;
 
+/* ---- rig-side stops and the clock: unsolicited rig -> host frames ------------------------
+ * Types appended after the first eleven (0x0C..0x0F are left free); the version stays 1:
+ * a host that predates them counts them as frames of an unknown type and carries on. */
+#define FA_MSG_RIG_STOP 0x10       /* rig -> host: the rig cut the drive on its own, and why */
+#define FA_MSG_CLOCK 0x11          /* rig -> host: the MCU runs on its fallback clock */
+#define FA_PROTO_RIG_STOP_LEN 11
+#define FA_PROTO_CLOCK_LEN 6
+
+/* RIG_STOP.reason */
+#define FA_STOP_LOCAL_ESTOP 1      /* the rig's e-stop input; code FA_FAULT_ESTOP; sent before that FAULT */
+#define FA_STOP_FAULT 2            /* a fault latched while running; code and detail as its FAULT, sent after it */
+#define FA_STOP_CLOCK 3            /* the crystal failed while running; code FA_FAULT_CLOCK, detail the new
+                                      core clock [Hz] */
+#define FA_STOP_CPU_FAULT 4        /* after a reset that a CPU fault caused (sent after HELLO at boot):
+                                      code the exception number (2 NMI, 3 HardFault, 4 MemManage, 5 BusFault,
+                                      6 UsageFault, others: an unexpected interrupt), where the stacked PC */
+
+/* FAULT.code of a crystal failure while running (CLOCK and RIG_STOP follow the FAULT) */
+#define FA_FAULT_CLOCK 16
+
+/* CLOCK.source, CLOCK.event */
+#define FA_CLOCK_HSE 0             /* the crystal (through the PLL) */
+#define FA_CLOCK_HSI 1             /* the internal RC oscillator: about 1 % accurate */
+#define FA_CLOCK_AT_BOOT 0         /* the crystal did not start; sent after every HELLO */
+#define FA_CLOCK_AT_RUNTIME 1      /* the clock security system saw the crystal stop */
+
+typedef struct {
+    uint8_t reason;                /* FA_STOP_* */
+    uint16_t code;                 /* fa_fault_code (FA_STOP_CPU_FAULT: the exception number) */
+    float detail;                  /* as the FAULT's */
+    uint32_t where;                /* the period index it happened at (FA_STOP_CPU_FAULT: the PC) */
+} fa_msg_rig_stop;
+
+typedef struct {
+    uint8_t source;                /* FA_CLOCK_HSE / FA_CLOCK_HSI */
+    uint8_t event;                 /* FA_CLOCK_AT_BOOT / FA_CLOCK_AT_RUNTIME */
+    uint32_t sysclk_hz;            /* the core clock now */
+} fa_msg_clock;
+
 typedef struct {
     uint8_t type;                  /* fa_msg_type */
     uint16_t seq;                  /* sender's frame counter */
@@ -183,6 +222,8 @@ typedef struct {
         fa_msg_fault fault;
         fa_msg_ack ack;
         fa_msg_status status;
+        fa_msg_rig_stop rig_stop;
+        fa_msg_clock clock;
     } u;
 } fa_msg;
 
@@ -389,6 +430,41 @@ typedef char fa__proto_float_is_32_bits[(sizeof(float) == 4 && sizeof(uint32_t) 
 
 /* ---- messages ------------------------------------------------------------------------ */
 
+/* The RIG_STOP and CLOCK bodies (kept apart from the first eleven types' code). */
+static inline int fa__proto_ext_body_len(int type)
+{
+    return type == FA_MSG_RIG_STOP ? FA_PROTO_RIG_STOP_LEN : type == FA_MSG_CLOCK ? FA_PROTO_CLOCK_LEN : -1;
+}
+
+static inline uint8_t *fa__proto_ext_put(const fa_msg *m, uint8_t *p)
+{
+    if (m->type == FA_MSG_RIG_STOP) {
+        p = fa__put_u8(p, m->u.rig_stop.reason);
+        p = fa__put_u16(p, m->u.rig_stop.code);
+        p = fa__put_f32(p, m->u.rig_stop.detail);
+        p = fa__put_u32(p, m->u.rig_stop.where);
+    } else if (m->type == FA_MSG_CLOCK) {
+        p = fa__put_u8(p, m->u.clock.source);
+        p = fa__put_u8(p, m->u.clock.event);
+        p = fa__put_u32(p, m->u.clock.sysclk_hz);
+    }
+    return p;
+}
+
+static inline void fa__proto_ext_get(fa_msg *m, const uint8_t *p)
+{
+    if (m->type == FA_MSG_RIG_STOP) {
+        m->u.rig_stop.reason = p[0];
+        m->u.rig_stop.code = fa__get_u16(p + 1);
+        m->u.rig_stop.detail = fa__get_f32(p + 3);
+        m->u.rig_stop.where = fa__get_u32(p + 7);
+    } else if (m->type == FA_MSG_CLOCK) {
+        m->u.clock.source = p[0];
+        m->u.clock.event = p[1];
+        m->u.clock.sysclk_hz = fa__get_u32(p + 2);
+    }
+}
+
 /* Body length of a message of this type, or -1 for an unknown type (SAMPLE: with n_inter). */
 static inline int fa_proto_body_len(int type, int n_inter)
 {
@@ -401,7 +477,7 @@ static inline int fa_proto_body_len(int type, int n_inter)
     case FA_MSG_FAULT: return FA_PROTO_FAULT_LEN;
     case FA_MSG_ACK: return FA_PROTO_ACK_LEN;
     case FA_MSG_STATUS: return FA_PROTO_STATUS_LEN;
-    default: return -1;
+    default: return fa__proto_ext_body_len(type);
     }
 }
 
@@ -473,7 +549,8 @@ static inline size_t fa_proto_serialise(const fa_msg *m, uint8_t *payload)
         p = fa__put_u32(p, m->u.status.frames_dropped);
         p = fa__put_u32(p, m->u.status.tx_dropped);
         break;
-    default: /* empty bodies */
+    default: /* empty bodies, and RIG_STOP and CLOCK */
+        p = fa__proto_ext_put(m, p);
         break;
     }
     return (size_t)(p - payload);
@@ -554,6 +631,7 @@ static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
         m->u.status.tx_dropped = fa__get_u32(p + 11);
         break;
     default:
+        fa__proto_ext_get(m, p);
         break;
     }
     return FA_PROTO_OK;
