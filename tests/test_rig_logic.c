@@ -11,6 +11,8 @@
 #include "flexarm/protocol.h"
 #include "rig.h"
 #include "rig_clock.h"
+#include "rig_encoder.h"
+#include "rig_estop.h"
 
 #define CPR (1L << 24)          /* fine encoder: quantisation 3.7e-7 rad */
 #define POLL_US 100u            /* main-loop poll interval of the mock */
@@ -34,6 +36,13 @@ typedef struct {
     size_t to_rig_len, to_rig_pos;
     size_t write_limit;         /* bytes the UART accepts per write (0 = all) */
 
+    int enable;                 /* the drive enable line (set_enable) */
+    long enable_calls;
+    int live_at_report;         /* a FAULT or RIG_STOP left the rig with the enable on or a current */
+    int on_without_enable;      /* a non-zero current was commanded with the enable off */
+    int enc16;                  /* the encoder is a 16-bit counter extended by rig_encoder.h */
+    fa_enc16 e16;
+
     fa_proto_decoder host;      /* host side */
     fa_msg msgs[MAX_MSGS];
     uint32_t msg_t[MAX_MSGS];   /* mock time each message arrived */
@@ -42,9 +51,18 @@ typedef struct {
 } mock;
 
 static uint32_t m_micros(void *c) { return ((mock *)c)->t_us; }
+static int32_t m_counts(const mock *m) { return (int32_t)lround(m->theta * (double)CPR / (2.0 * M_PI)); }
 static int32_t m_encoder(void *c)
 {
-    return (int32_t)lround(((mock *)c)->theta * (double)CPR / (2.0 * M_PI));
+    mock *m = (mock *)c;
+    if (m->enc16) return fa_enc16_update(&m->e16, (uint16_t)(uint32_t)m_counts(m));   /* the 16-bit TIM4 count */
+    return m_counts(m);
+}
+static void m_set_enable(void *c, int on)
+{
+    mock *m = (mock *)c;
+    m->enable = on;
+    m->enable_calls++;
 }
 static int m_sensors(void *c, fa_real *tip, fa_real *inter, int n)
 {
@@ -61,6 +79,7 @@ static void m_set_current(void *c, fa_real a)
     if (a != m->i_set) m->i_set_t = m->t_us;
     m->i_set = a;
     m->set_calls++;
+    if (a != 0 && !m->enable) m->on_without_enable = 1;
     if (fabs(a) > m->max_abs_i) m->max_abs_i = fabs(a);
 }
 static size_t m_read(void *c, uint8_t *buf, size_t cap)
@@ -80,6 +99,8 @@ static size_t m_write(void *c, const uint8_t *buf, size_t n)
     for (k = 0; k < n; k++) {
         fa_msg out;
         if (fa_proto_decoder_push(&m->host, buf[k], &out) && m->n_msgs < MAX_MSGS) {
+            if ((out.type == FA_MSG_FAULT || out.type == FA_MSG_RIG_STOP) && (m->enable || m->i_set != 0.0))
+                m->live_at_report = 1;
             m->msg_t[m->n_msgs] = m->t_us;
             m->msgs[m->n_msgs++] = out;
         }
@@ -98,6 +119,7 @@ static fa_rig_hal mock_hal(mock *m)
     h.set_current = m_set_current;
     h.uart_read = m_read;
     h.uart_write = m_write;
+    h.set_enable = m_set_enable;
     return h;
 }
 
@@ -468,9 +490,11 @@ START_TEST(test_angle_limit)
         if (M.msgs[k].type == FA_MSG_SAMPLE) prev = k;
     ck_assert_int_ge(prev, 0);
     ck_assert_float_le(fa_rig_counts_to_rad(&R, M.msgs[prev].u.sample.encoder), lim);
-    ck_assert_uint_eq(M.msgs[f + 1].type, FA_MSG_SAMPLE);
-    ck_assert_float_gt(fa_rig_counts_to_rad(&R, M.msgs[f + 1].u.sample.encoder), lim);
-    ck_assert(M.msgs[f + 1].u.sample.status & FA_STATUS_FAULT);
+    ck_assert_uint_eq(M.msgs[f + 1].type, FA_MSG_RIG_STOP);   /* the rig-side stop, then that period's SAMPLE */
+    ck_assert_uint_eq(M.msgs[f + 2].type, FA_MSG_SAMPLE);
+    ck_assert_uint_eq(M.msgs[f + 1].u.rig_stop.where, M.msgs[f + 2].u.sample.index);
+    ck_assert_float_gt(fa_rig_counts_to_rad(&R, M.msgs[f + 2].u.sample.encoder), lim);
+    ck_assert(M.msgs[f + 2].u.sample.status & FA_STATUS_FAULT);
     ck_assert(M.i_set == 0.0);
 }
 END_TEST
@@ -523,6 +547,239 @@ START_TEST(test_estop)
     fa_rig_estop(&R);
     ck_assert(M.i_set == 0.0);
     ck_assert(R.estop);
+}
+END_TEST
+
+/* ---- the drive enable, rig-side stops, the e-stop input, the clock, the encoder ---------- */
+
+START_TEST(test_enable_follows_the_session)
+{
+    fa_rig_config c = base_config();
+    fa_rig_hal h;
+    int f;
+    boot(&c);
+    ck_assert_int_eq(M.enable, 0);
+    ck_assert_int_ge(M.enable_calls, 1);                /* dropped at init */
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    run(&R, &M, POLL_US);
+    ck_assert_int_eq(M.enable, 1);                      /* on at START, at 0 A */
+    ck_assert(M.i_set == 0.0);
+    command_for(3, 2.0f, 3000, FA_MODE_CURRENT);
+    run(&R, &M, 3000);
+    ck_assert(M.i_set == 2.0 && M.enable == 1);
+    send_simple(&M, FA_MSG_STOP);                       /* STOP: off */
+    run(&R, &M, POLL_US);
+    ck_assert(M.i_set == 0.0 && M.enable == 0);
+    /* a fault: off before the FAULT leaves, and a RIG_STOP after it with the code and period */
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(3, 9.0f, 3000, FA_MODE_CURRENT);        /* over the 5 A limit */
+    run(&R, &M, 6000);
+    ck_assert(M.i_set == 0.0 && M.enable == 0);
+    f = find_type(&M, 0, FA_MSG_FAULT);
+    ck_assert_int_ge(f, 0);
+    ck_assert_uint_eq(M.msgs[f].u.fault.code, FA_FAULT_CURRENT_LIMIT);
+    ck_assert_uint_eq(M.msgs[f + 1].type, FA_MSG_RIG_STOP);
+    ck_assert_uint_eq(M.msgs[f + 1].u.rig_stop.reason, FA_STOP_FAULT);
+    ck_assert_uint_eq(M.msgs[f + 1].u.rig_stop.code, FA_FAULT_CURRENT_LIMIT);
+    ck_assert_float_eq(M.msgs[f + 1].u.rig_stop.detail, 9.0f);
+    ck_assert_uint_le(M.msgs[f + 1].u.rig_stop.where, 3);
+    /* ESTOP from the host: off */
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(2, 1.0f, 3000, FA_MODE_CURRENT);
+    ck_assert(M.enable == 1);
+    send_simple(&M, FA_MSG_ESTOP);
+    run(&R, &M, POLL_US);
+    ck_assert(M.i_set == 0.0 && M.enable == 0);
+    ck_assert_int_eq(M.live_at_report, 0);
+    ck_assert_int_eq(M.on_without_enable, 0);
+    /* optional: a HAL without an enable line works as before */
+    mock_init(&M);
+    h = mock_hal(&M);
+    h.set_enable = NULL;
+    ck_assert_int_eq(fa_rig_init(&R, &c, &h), FA_OK);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    M.enable = 1;   /* as if a line were on: the rig must not need one */
+    command_for(2, 1.0f, 3000, FA_MODE_CURRENT);
+    ck_assert(M.i_set == 1.0);
+    send_simple(&M, FA_MSG_STOP);
+    run(&R, &M, POLL_US);
+    ck_assert(M.i_set == 0.0);
+}
+END_TEST
+
+START_TEST(test_estop_input_latches_and_tells_the_host)
+{
+    fa_rig_config c = base_config();
+    int k, s0, after, n_before;
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(4, 2.0f, 3000, FA_MODE_CURRENT);
+    run(&R, &M, 1000);
+    ck_assert(M.i_set == 2.0 && M.enable == 1);
+    n_before = M.n_msgs;
+    fa_rig_estop_input(&R, 1);                          /* the button, debounced by the board */
+    ck_assert(M.i_set == 0.0 && M.enable == 0);         /* at once, before anything is sent */
+    run(&R, &M, POLL_US);
+    s0 = find_type(&M, n_before, FA_MSG_RIG_STOP);
+    ck_assert_int_ge(s0, 0);
+    ck_assert_uint_eq(M.msgs[s0].u.rig_stop.reason, FA_STOP_LOCAL_ESTOP);
+    ck_assert_uint_eq(M.msgs[s0].u.rig_stop.code, FA_FAULT_ESTOP);
+    ck_assert_uint_eq(M.msgs[s0].u.rig_stop.where, R.index);
+    ck_assert_uint_eq(M.msgs[s0 + 1].type, FA_MSG_FAULT);  /* then the FAULT an older host knows */
+    ck_assert_uint_eq(M.msgs[s0 + 1].u.fault.code, FA_FAULT_ESTOP);
+    /* held: once reported; SAMPLEs flagged at 0 A; commands do nothing */
+    for (k = 0; k < 10; k++) { fa_rig_estop_input(&R, 1); run(&R, &M, 1000); }
+    send_cmd(&M, FA_MODE_CURRENT, 2.0f);
+    run(&R, &M, 6000);
+    ck_assert_int_eq(count_type(&M, n_before, FA_MSG_RIG_STOP), 1);
+    for (k = s0; k < M.n_msgs; k++)
+        if (M.msgs[k].type == FA_MSG_SAMPLE) ck_assert(M.msgs[k].u.sample.status & FA_STATUS_ESTOP);
+    ck_assert(M.i_set == 0.0 && M.enable == 0);
+    /* STOP while the input is still active: START refused */
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    after = M.n_msgs;
+    run(&R, &M, 1000);
+    ck_assert_int_eq(count_type(&M, after, FA_MSG_ACK), 2);
+    ck_assert_uint_eq(M.msgs[find_type(&M, after + 1, FA_MSG_ACK)].u.ack.result, FA_FAULT_LATCHED);
+    ck_assert(M.enable == 0);
+    /* released, then STOP: a new session */
+    fa_rig_estop_input(&R, 0);
+    send_simple(&M, FA_MSG_STOP);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    after = M.n_msgs;
+    run(&R, &M, 1000);
+    k = find_type(&M, find_type(&M, after, FA_MSG_ACK) + 1, FA_MSG_ACK);
+    ck_assert_int_ge(k, 0);
+    ck_assert_uint_eq(M.msgs[k].u.ack.result, FA_FAULT_NONE);
+    ck_assert(M.enable == 1);
+    /* the input while idle latches ESTOP too */
+    send_simple(&M, FA_MSG_STOP);
+    run(&R, &M, 1000);
+    fa_rig_estop_input(&R, 1);
+    ck_assert(R.estop);
+    ck_assert_int_eq(M.live_at_report, 0);
+    ck_assert_int_eq(M.on_without_enable, 0);
+}
+END_TEST
+
+START_TEST(test_estop_debounce)
+{
+    fa_debounce d;
+    int k;
+    fa_debounce_init(&d, 3, 20, 0);
+    ck_assert_int_eq(fa_debounce_step(&d, 1), 0);
+    ck_assert_int_eq(fa_debounce_step(&d, 1), 0);     /* a 2-sample glitch */
+    ck_assert_int_eq(fa_debounce_step(&d, 0), 0);
+    ck_assert_int_eq(fa_debounce_step(&d, 1), 0);
+    ck_assert_int_eq(fa_debounce_step(&d, 1), 0);
+    ck_assert_int_eq(fa_debounce_step(&d, 1), 1);     /* the third in a row */
+    for (k = 0; k < 19; k++) ck_assert_int_eq(fa_debounce_step(&d, k % 5 != 4), 1);   /* bounce */
+    for (k = 0; k < 19; k++) ck_assert_int_eq(fa_debounce_step(&d, 0), 1);
+    ck_assert_int_eq(fa_debounce_step(&d, 0), 0);     /* 20 clean samples */
+    fa_debounce_init(&d, 0, 0, 1);                    /* at least one sample each way */
+    ck_assert_int_eq(fa_debounce_step(&d, 0), 0);
+    ck_assert_int_eq(fa_debounce_step(&d, 1), 1);
+}
+END_TEST
+
+START_TEST(test_clock_fallback)
+{
+    fa_rig_config c = base_config();
+    int k, after;
+    boot(&c);
+    fa_rig_clock_fallback(&R, 16000000u, FA_CLOCK_AT_BOOT);   /* the crystal did not start */
+    send_simple(&M, FA_MSG_HELLO_REQ);
+    run(&R, &M, 1000);
+    ck_assert_uint_eq(M.msgs[0].type, FA_MSG_HELLO);
+    ck_assert_uint_eq(M.msgs[1].type, FA_MSG_CLOCK);
+    ck_assert_uint_eq(M.msgs[1].u.clock.source, FA_CLOCK_HSI);
+    ck_assert_uint_eq(M.msgs[1].u.clock.event, FA_CLOCK_AT_BOOT);
+    ck_assert_uint_eq(M.msgs[1].u.clock.sysclk_hz, 16000000u);
+    ck_assert_uint_eq(M.msgs[2].type, FA_MSG_HELLO);          /* and after every HELLO */
+    ck_assert_uint_eq(M.msgs[3].type, FA_MSG_CLOCK);
+    ck_assert_int_eq(count_type(&M, 0, FA_MSG_FAULT), 0);     /* idle: nothing to stop */
+    /* at run time (the clock security system): the drive off, FAULT CLOCK, CLOCK, RIG_STOP */
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    command_for(3, 2.0f, 3000, FA_MODE_CURRENT);
+    run(&R, &M, 1000);
+    ck_assert(M.i_set == 2.0 && M.enable == 1);
+    after = M.n_msgs;
+    fa_rig_clock_fallback(&R, 16000000u, FA_CLOCK_AT_RUNTIME);
+    ck_assert(M.i_set == 0.0 && M.enable == 0);
+    run(&R, &M, 6000);
+    k = find_type(&M, after, FA_MSG_FAULT);
+    ck_assert_int_ge(k, 0);
+    ck_assert_uint_eq(M.msgs[k].u.fault.code, FA_FAULT_CLOCK);
+    ck_assert_uint_eq(M.msgs[k + 1].type, FA_MSG_CLOCK);
+    ck_assert_uint_eq(M.msgs[k + 1].u.clock.event, FA_CLOCK_AT_RUNTIME);
+    ck_assert_uint_eq(M.msgs[k + 2].type, FA_MSG_RIG_STOP);
+    ck_assert_uint_eq(M.msgs[k + 2].u.rig_stop.reason, FA_STOP_CLOCK);
+    ck_assert_uint_eq(M.msgs[k + 2].u.rig_stop.code, FA_FAULT_CLOCK);
+    ck_assert(M.i_set == 0.0 && M.enable == 0);
+    for (k = k + 3; k < M.n_msgs; k++)
+        if (M.msgs[k].type == FA_MSG_SAMPLE) ck_assert(M.msgs[k].u.sample.status & FA_STATUS_FAULT);
+    ck_assert_int_eq(M.live_at_report, 0);
+}
+END_TEST
+
+START_TEST(test_cpu_fault_reported_after_the_reset)
+{
+    fa_rig_config c = base_config();
+    int after;
+    boot(&c);
+    fa_rig_cpu_fault_report(&R, 3, 0x08001234u);   /* HardFault at that PC, before the reset */
+    run(&R, &M, 1000);
+    ck_assert_uint_eq(M.msgs[1].type, FA_MSG_RIG_STOP);
+    ck_assert_uint_eq(M.msgs[1].u.rig_stop.reason, FA_STOP_CPU_FAULT);
+    ck_assert_uint_eq(M.msgs[1].u.rig_stop.code, 3);
+    ck_assert_uint_eq(M.msgs[1].u.rig_stop.where, 0x08001234u);
+    send_simple(&M, FA_MSG_HELLO_REQ);             /* repeated after a HELLO, until a START */
+    run(&R, &M, 1000);
+    ck_assert_uint_eq(M.msgs[M.n_msgs - 1].type, FA_MSG_RIG_STOP);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    send_simple(&M, FA_MSG_STOP);
+    send_simple(&M, FA_MSG_HELLO_REQ);
+    after = M.n_msgs;
+    run(&R, &M, 1000);
+    ck_assert_int_eq(count_type(&M, after, FA_MSG_RIG_STOP), 0);
+}
+END_TEST
+
+/* TIM4 is a 16-bit counter; the board extends it every millisecond (SysTick), idle or not.
+ * The arm moved by hand between sessions by 40 000 counts (more than 32 767) in 20 ms: the
+ * next session's first SAMPLE must read it, not 40 000 - 65 536. */
+START_TEST(test_encoder_extended_while_idle)
+{
+    fa_rig_config c = base_config();
+    int k, s0;
+    int32_t want;
+    boot(&c);
+    M.enc16 = 1;
+    fa_enc16_init(&M.e16, (uint16_t)(uint32_t)m_counts(&M));
+    for (k = 0; k < 20; k++) {                     /* 2 000 counts a millisecond, idle */
+        M.theta += 2000.0 * 2.0 * M_PI / (double)CPR;
+        M.t_us += 1000;
+        (void)fa_enc16_update(&M.e16, (uint16_t)(uint32_t)m_counts(&M));   /* the SysTick update */
+        fa_rig_poll(&R);
+    }
+    want = m_counts(&M);
+    ck_assert_int_eq(want, 40000);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    run(&R, &M, POLL_US);
+    s0 = find_type(&M, 0, FA_MSG_SAMPLE);
+    ck_assert_int_ge(s0, 0);
+    ck_assert_int_eq(M.msgs[s0].u.sample.encoder, want);
+    /* the same move without the idle updates aliases: what the rig read before */
+    fa_enc16_init(&M.e16, 0);
+    ck_assert_int_eq(fa_enc16_update(&M.e16, (uint16_t)40000u), 40000 - 65536);
+    /* backwards, and across the extended count's own 32-bit wrap */
+    fa_enc16_init(&M.e16, 100);
+    for (k = 0; k < 40; k++) (void)fa_enc16_update(&M.e16, (uint16_t)(100 - 3000 * (k + 1)));
+    ck_assert_int_eq(M.e16.count, -120000);
+    M.e16.count = INT32_MAX - 5;
+    ck_assert_int_eq(fa_enc16_update(&M.e16, (uint16_t)(M.e16.last + 10u)), INT32_MIN + 4);
 }
 END_TEST
 
@@ -905,6 +1162,12 @@ int main(void)
     tcase_add_test(tc, test_watchdog_clock_step_back_is_not_a_timeout);
     tcase_add_test(tc, test_inner_loop_for_another_arm_is_a_fault_on_the_wire);
     tcase_add_test(tc, test_systick_clock_monotonic_across_late_interrupts);
+    tcase_add_test(tc, test_enable_follows_the_session);
+    tcase_add_test(tc, test_estop_input_latches_and_tells_the_host);
+    tcase_add_test(tc, test_estop_debounce);
+    tcase_add_test(tc, test_clock_fallback);
+    tcase_add_test(tc, test_cpu_fault_reported_after_the_reset);
+    tcase_add_test(tc, test_encoder_extended_while_idle);
     suite_add_tcase(s, tc);
     sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

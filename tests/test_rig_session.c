@@ -651,7 +651,10 @@ END_TEST
 
 START_TEST(test_fault_estop)
 {
-    fault_at_30("fault:estop@30", "FAULT: emergency stop", NULL, 1.0);
+    /* the rig's local e-stop input, pressed at period 30: the rig says so before its FAULT
+     * ESTOP, and the host names the input, not just "emergency stop" */
+    fault_at_30("fault:estop@30", "the rig stopped the drive on its own at period 30: its local e-stop input is active",
+                "until the input is released", 1.0);
 }
 END_TEST
 

@@ -177,6 +177,7 @@ int main(void)
     hal.set_current = h_set;
     hal.uart_read = h_read;
     hal.uart_write = h_write;
+    hal.set_enable = NULL;
     rc.name = "bench";
     rc.sensors = (uint8_t)(FA_SENSOR_ENCODER | FA_SENSOR_TIP | (FLEXARM_N_MASSES > 1 ? FA_SENSOR_INTERMEDIATE : 0u));
     rc.n_intermediate = FLEXARM_N_MASSES - 1;

@@ -76,6 +76,7 @@ static void rig_msg(fa_msg *m, uint8_t type)
 }
 
 static void rig_send_fault(fa_rig *r, int code, fa_real detail);
+static void rig_send_boot_notes(fa_rig *r);
 
 static void rig_send_hello(fa_rig *r)
 {
@@ -95,6 +96,7 @@ static void rig_send_hello(fa_rig *r)
     m.u.hello.watchdog_us = c->watchdog_us;
     rig_send(r, &m);
     if (r->config_fault) rig_send_fault(r, FA_FAULT_CONFIG, r->config_detail);
+    rig_send_boot_notes(r);   /* CLOCK on the fallback clock, RIG_STOP after a CPU fault */
 }
 
 static void rig_send_status(fa_rig *r)
@@ -130,14 +132,23 @@ static void rig_send_fault(fa_rig *r, int code, fa_real detail)
 
 /* ---- safety -------------------------------------------------------------------------- */
 
+static void rig_enable(fa_rig *r, int on)
+{
+    if (r->hal.set_enable) r->hal.set_enable(r->hal.ctx, on);
+}
+
+/* The power goes first: drive enable off, then the current to 0. */
 static void rig_zero_current(fa_rig *r)
 {
+    rig_enable(r, 0);
     r->hal.set_current(r->hal.ctx, FA_R(0.0));
     r->applied_current = FA_R(0.0);
     r->next_current = FA_R(0.0);
 }
 
-static int rig_latched(const fa_rig *r) { return r->fault != FA_FAULT_NONE || r->estop; }
+static int rig_latched(const fa_rig *r) { return r->fault != FA_FAULT_NONE || r->estop || r->estop_input; }
+
+static void rig_send_stop(fa_rig *r, int reason, int code, fa_real detail, uint32_t where);
 
 /* Zero the current now and latch the first fault; later ones are not reported. */
 static void rig_latch(fa_rig *r, int code, fa_real detail)
@@ -146,6 +157,7 @@ static void rig_latch(fa_rig *r, int code, fa_real detail)
     if (r->fault != FA_FAULT_NONE) return;
     r->fault = (uint16_t)code;
     rig_send_fault(r, code, detail);
+    if (r->running) rig_send_stop(r, FA_STOP_FAULT, code, detail, r->index);
 }
 
 void fa_rig_estop(fa_rig *rig)
@@ -154,6 +166,68 @@ void fa_rig_estop(fa_rig *rig)
     if (rig->estop) return;
     rig->estop = 1;
     rig_send_fault(rig, FA_FAULT_ESTOP, FA_R(0.0));
+}
+
+/* ---- rig-side stops and the clock ---------------------------------------------------- */
+
+static void rig_send_stop(fa_rig *r, int reason, int code, fa_real detail, uint32_t where)
+{
+    fa_msg m;
+    rig_msg(&m, FA_MSG_RIG_STOP);
+    m.u.rig_stop.reason = (uint8_t)reason;
+    m.u.rig_stop.code = (uint16_t)code;
+    m.u.rig_stop.detail = (float)detail;
+    m.u.rig_stop.where = where;
+    rig_send(r, &m);
+}
+
+static void rig_send_clock(fa_rig *r)
+{
+    fa_msg m;
+    rig_msg(&m, FA_MSG_CLOCK);
+    m.u.clock.source = FA_CLOCK_HSI;
+    m.u.clock.event = r->clock_event;
+    m.u.clock.sysclk_hz = r->clock_hz;
+    rig_send(r, &m);
+}
+
+static void rig_send_boot_notes(fa_rig *r)
+{
+    if (r->clock_fallback) rig_send_clock(r);
+    if (r->cpu_fault) rig_send_stop(r, FA_STOP_CPU_FAULT, r->cpu_fault, FA_R(0.0), r->cpu_fault_pc);
+}
+
+void fa_rig_estop_input(fa_rig *rig, int active)
+{
+    rig->estop_input = active != 0;
+    if (!active) return;
+    rig_zero_current(rig);
+    if (rig->estop) return;
+    rig->estop = 1;
+    rig_send_stop(rig, FA_STOP_LOCAL_ESTOP, FA_FAULT_ESTOP, FA_R(0.0), rig->index);
+    rig_send_fault(rig, FA_FAULT_ESTOP, FA_R(0.0));
+}
+
+void fa_rig_clock_fallback(fa_rig *rig, uint32_t sysclk_hz, int event)
+{
+    int stop = rig->running;
+    if (stop) rig_zero_current(rig);
+    rig->clock_fallback = 1;
+    rig->clock_event = (uint8_t)event;
+    rig->clock_hz = sysclk_hz;
+    if (stop && rig->fault == FA_FAULT_NONE) {
+        rig->fault = FA_FAULT_CLOCK;
+        rig_send_fault(rig, FA_FAULT_CLOCK, (fa_real)sysclk_hz);
+    }
+    rig_send_clock(rig);
+    if (stop) rig_send_stop(rig, FA_STOP_CLOCK, FA_FAULT_CLOCK, (fa_real)sysclk_hz, rig->index);
+}
+
+void fa_rig_cpu_fault_report(fa_rig *rig, int exception, uint32_t pc)
+{
+    rig->cpu_fault = (uint16_t)exception;
+    rig->cpu_fault_pc = pc;
+    if (exception) rig_send_stop(rig, FA_STOP_CPU_FAULT, exception, FA_R(0.0), pc);
 }
 
 /* ---- received messages --------------------------------------------------------------- */
@@ -183,7 +257,9 @@ static void rig_on_start(fa_rig *r, const fa_msg *m)
     r->index = 0;
     r->have_cmd = r->cmd_fresh = r->cmd_gap = r->inner_started = r->overrun = 0;
     r->cmd_value = FA_R(0.0);
+    r->cpu_fault = 0;        /* reported until a session starts */
     rig_zero_current(r);
+    rig_enable(r, 1);        /* the drive on, at 0 A */
     rig_send_ack(r, m->type, m->seq, FA_FAULT_NONE);
 }
 

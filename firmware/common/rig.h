@@ -86,6 +86,14 @@ typedef struct {
     uint8_t tx[FA_RIG_TX_QUEUE];
     size_t tx_head, tx_len;       /* ring buffer */
     fa_rig_counters count;
+
+    /* rig-side stops and the clock (fa_rig_estop_input, fa_rig_clock_fallback) */
+    int estop_input;              /* the local e-stop input is active (debounced by the board) */
+    int clock_fallback;           /* the MCU runs on its fallback clock: CLOCK after every HELLO */
+    uint8_t clock_event;          /* FA_CLOCK_AT_BOOT / FA_CLOCK_AT_RUNTIME */
+    uint32_t clock_hz;            /* the core clock then */
+    uint16_t cpu_fault;           /* the exception that caused the last reset, 0 = none */
+    uint32_t cpu_fault_pc;        /* its stacked PC */
 } fa_rig;
 
 /* Validate the configuration, make the drive safe (current 0) and queue a HELLO.
@@ -105,6 +113,23 @@ void fa_rig_step_period(fa_rig *rig);
 
 /* Emergency stop from the rig side (e.g. a button): as if ESTOP had been received. */
 void fa_rig_estop(fa_rig *rig);
+
+/* The local e-stop input, debounced by the board (rig_estop.h), given at every main-loop
+ * pass.  Becoming active (or still active after a STOP) latches ESTOP as fa_rig_estop does
+ * -- drive enable off, current 0 -- then sends RIG_STOP (FA_STOP_LOCAL_ESTOP, the period)
+ * and FAULT ESTOP.  While it is active every START is refused (LATCHED). */
+void fa_rig_estop_input(fa_rig *rig, int active);
+
+/* The MCU fell back to its internal clock (sysclk_hz now): at boot (FA_CLOCK_AT_BOOT, the
+ * crystal did not start) or at run time (FA_CLOCK_AT_RUNTIME, the clock security system).
+ * While running: the drive goes off and FAULT CLOCK (FA_FAULT_CLOCK) is latched, then CLOCK
+ * and RIG_STOP (FA_STOP_CLOCK).  CLOCK is sent now and after every HELLO. */
+void fa_rig_clock_fallback(fa_rig *rig, uint32_t sysclk_hz, int event);
+
+/* The last reset followed a CPU fault (exception number, stacked PC; the board's fault
+ * handlers record them): RIG_STOP (FA_STOP_CPU_FAULT) now and after every HELLO until the
+ * next START. */
+void fa_rig_cpu_fault_report(fa_rig *rig, int exception, uint32_t pc);
 
 /* Motor angle [rad] from encoder counts. */
 fa_real fa_rig_counts_to_rad(const fa_rig *rig, int32_t counts);

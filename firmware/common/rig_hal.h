@@ -37,6 +37,12 @@ typedef struct fa_rig_hal {
      * write up to n bytes (returns how many were accepted, possibly fewer). */
     size_t (*uart_read)(void *ctx, uint8_t *buf, size_t cap);
     size_t (*uart_write)(void *ctx, const uint8_t *buf, size_t n);
+
+    /* Drive enable (the amplifier's enable input): on = 1 at START, after the current is
+     * zeroed; off = 0 first of all on every stop and fault, before the current is zeroed and
+     * before anything is reported.  Optional: NULL for a rig without an enable line (the
+     * host's virtual rig, a mock). */
+    void (*set_enable)(void *ctx, int on);
 } fa_rig_hal;
 
 #endif /* FLEXARM_RIG_HAL_H */

@@ -309,7 +309,45 @@ static const char *fa__fault_name(int code)
     case FA_FAULT_LATCHED: return "fault latched";
     case FA_FAULT_SENSOR: return "sensor";
     case FA_FAULT_CONFIG: return "firmware built for another arm";
+    case FA_FAULT_CLOCK: return "crystal failed (clock security system)";
     default: return "unknown";
+    }
+}
+
+static const char *fa__exception_name(int n)
+{
+    switch (n) {
+    case 2: return "NMI";
+    case 3: return "HardFault";
+    case 4: return "MemManage fault";
+    case 5: return "BusFault";
+    case 6: return "UsageFault";
+    default: return "unexpected interrupt";
+    }
+}
+
+/* A RIG_STOP (the rig cut the drive on its own) as the session's reason, naming the cause. */
+static void fa__fail_rig_stop(fa__sess *s, const fa_msg_rig_stop *st)
+{
+    switch (st->reason) {
+    case FA_STOP_LOCAL_ESTOP:
+        fa__fail(s, 1, "the rig stopped the drive on its own at period %lu: its local e-stop input is active "
+                 "(ESTOP latched, drive enable off; the rig refuses START until the input is released and a STOP "
+                 "clears it)", (unsigned long)st->where);
+        break;
+    case FA_STOP_CLOCK:
+        fa__fail(s, 1, "the rig stopped the drive on its own at period %lu: its crystal failed and it runs on the "
+                 "internal %.0f MHz clock (FAULT clock)", (unsigned long)st->where, 1e-6 * (double)st->detail);
+        break;
+    case FA_STOP_CPU_FAULT:
+        fa__fail(s, 1, "the rig reset after a CPU fault (%s, exception %u, at PC 0x%08lx): its fault handler cut "
+                 "the drive; the session is lost", fa__exception_name(st->code), (unsigned)st->code,
+                 (unsigned long)st->where);
+        break;
+    default:
+        fa__fail(s, 1, "the rig stopped the drive on its own at period %lu: FAULT %s (detail %g)",
+                 (unsigned long)st->where, fa__fault_name(st->code), (double)st->detail);
+        break;
     }
 }
 
@@ -543,6 +581,13 @@ static int fa__phase_start(fa__sess *s)
         if (r == -1) { fa__fail(s, 1, "rig device %s vanished", s->device); return -1; }
         if (r == -2) { fa__fail(s, FA_RUN_INTERRUPTED, "interrupted by signal %d", (int)fa__signal); return -1; }
         if (m.type == FA_MSG_FAULT && m.u.fault.code == FA_FAULT_CONFIG) config_masses = (double)m.u.fault.detail;
+        if (m.type == FA_MSG_CLOCK && !s->o->quiet)
+            fprintf(stderr, "flexarm-run: warning: rig on %s runs on its internal %.0f MHz clock: its crystal %s; its "
+                    "period is only as accurate as that oscillator (about 1 %%)\n", s->device, 1e-6 * (double)m.u.clock.sysclk_hz,
+                    m.u.clock.event == FA_CLOCK_AT_BOOT ? "did not start" : "failed");
+        if (m.type == FA_MSG_RIG_STOP && m.u.rig_stop.reason == FA_STOP_CPU_FAULT && !s->o->quiet)
+            fprintf(stderr, "flexarm-run: note: rig on %s was reset after a CPU fault (%s at PC 0x%08lx); its fault handler "
+                    "cut the drive\n", s->device, fa__exception_name(m.u.rig_stop.code), (unsigned long)m.u.rig_stop.where);
         if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_START && m.u.ack.seq == start_seq) break;
     }
     if (m.u.ack.result == FA_FAULT_CONFIG) {
@@ -577,6 +622,7 @@ static int fa__loop_frame(fa__sess *s, fa__loop *L, const fa_msg *m)
         fa__fail(s, 1, "the rig reported FAULT: %s (detail %g)", fa__fault_name(m->u.fault.code), (double)m->u.fault.detail);
         return 1;
     }
+    if (m->type == FA_MSG_RIG_STOP) { fa__fail_rig_stop(s, &m->u.rig_stop); return 1; }
     return 0;
 }
 

@@ -216,6 +216,8 @@ typedef struct {
     int sampled;
     int64_t last_sample_ns;
     double i_now, i_interval;        /* the drive's current now / over the interval since the last sample */
+    int enable;                      /* the drive enable line */
+    int estop_input;                 /* the local e-stop input (fault:estop presses and holds it) */
     fa_sample raw;
     int32_t counts;
     float tip, inter[FA_PROTO_MAX_INTER], current;
@@ -293,6 +295,14 @@ static void fa__vr_set_current(void *c, fa_real a)
     fa__vrig *v = (fa__vrig *)c;
     v->i_now = (double)a;
     if (v->rig.fault != FA_FAULT_NONE || v->rig.estop) v->i_interval = 0.0;   /* a latch cuts the drive at once */
+}
+
+/* The drive enable: off cuts the drive at once, whatever the current reference says. */
+static void fa__vr_set_enable(void *c, int on)
+{
+    fa__vrig *v = (fa__vrig *)c;
+    v->enable = on;
+    if (!on) v->i_interval = 0.0;
 }
 
 static void fa__vr_flush(fa__vrig *v)
@@ -404,6 +414,7 @@ static size_t fa__vr_uart_read(void *c, uint8_t *buf, size_t cap)
 
 static void fa__vr_poll(fa__vrig *v)
 {
+    fa_rig_estop_input(&v->rig, v->estop_input);   /* as a board's main loop gives its debounced input */
     fa_rig_poll(&v->rig);
     if (v->rig.running && !v->was_running && v->o.lockstep) v->owed++;   /* START: the first period at once */
     v->was_running = v->rig.running;
@@ -471,7 +482,7 @@ static int fa__vr_events(fa__vrig *v, int64_t now)
         if (v->rig.running && o->faults[k].kind == FA_VFAULT_FAULT && o->faults[k].estop && !v->fault_done[k] &&
             (long)v->rig.index >= o->faults[k].at) {
             v->fault_done[k] = 1;
-            fa_rig_estop(&v->rig);
+            v->estop_input = 1;   /* the local e-stop input, pressed and held */
         }
     return 0;
 }
@@ -582,6 +593,7 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
     hal.set_current = fa__vr_set_current;
     hal.uart_read = fa__vr_uart_read;
     hal.uart_write = fa__vr_uart_write;
+    hal.set_enable = fa__vr_set_enable;
 
     if (o->device) {
         int not_found;

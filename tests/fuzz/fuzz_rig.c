@@ -136,6 +136,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     hal.set_current = m_set_current;
     hal.uart_read = m_read;
     hal.uart_write = m_write;
+    hal.set_enable = NULL;
     m.rig = NULL;
     if (fa_rig_init(&rig, &rc, &hal) != FA_OK) abort();
     m.rig = &rig;
