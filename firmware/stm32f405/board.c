@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "rig_clock.h"
+#include "rig_estop.h"
 #include "stm32f405.h"
 
 #define BOARD_WAIT_LOOPS 200000u   /* bound on every wait for a ready flag */
@@ -17,6 +18,13 @@ static uint8_t tx_ring[BOARD_UART_TX_RING];       /* filled before tx_head moves
 static volatile uint32_t tx_head, tx_tail;   /* head written by the main loop, tail by the ISR */
 static volatile uint32_t rx_overruns;
 static volatile uint32_t ticks;
+static board_ctx *the_board;                 /* for SysTick's encoder update */
+static fa_debounce estop_db;                 /* written by SysTick only */
+static volatile int estop_test;              /* test builds: the input forced active */
+static volatile int clock_failed, clock_test;
+
+/* 0 A on the DAC: the drive's code, read by the fault handlers too (firmware/cm4/startup.c) */
+const uint32_t board_dac_zero_code = BOARD_DAC_ZERO_CODE;
 
 /* ---- clocks ------------------------------------------------------------------------ */
 
@@ -54,6 +62,7 @@ static void clock_init(board_ctx *b)
     if (!wait_set(&RCC_CR, RCC_CR_PLLRDY, RCC_CR_PLLRDY)) { b->clock_fallback = 1; return; }
     RCC_CFGR = RCC_CFGR_PPRE1_DIV4 | RCC_CFGR_PPRE2_DIV2 | RCC_CFGR_SW_PLL;
     if (!wait_set(&RCC_CFGR, RCC_CFGR_SWS_MASK, RCC_CFGR_SWS_PLL)) { b->clock_fallback = 1; return; }
+    RCC_CR |= RCC_CR_CSSON;   /* from now on a failing crystal raises the NMI (NMI_Handler) */
     b->sysclk_hz = 168000000u;
     b->apb1_hz = 42000000u;
     b->tim_hz = 84000000u;   /* APB1 prescaler > 1: timers at twice PCLK1 */
@@ -151,7 +160,14 @@ static size_t hal_uart_write(void *ctx, const uint8_t *buf, size_t n)
 static volatile uint32_t systick_ms;
 static uint32_t systick_reload, systick_ticks_per_us;
 
-void SysTick_Handler(void) { systick_ms++; }
+/* The ms count; the encoder extended whether a session runs or not (a move of more than
+ * 32767 counts between two periods, or while idle, would alias); the e-stop input sampled. */
+void SysTick_Handler(void)
+{
+    systick_ms++;
+    if (the_board) (void)fa_enc16_update(&the_board->enc, (uint16_t)TIM_CNT(TIM4_BASE));
+    (void)fa_debounce_step(&estop_db, ((GPIO_IDR(GPIOB_BASE) >> 13) & 1u) || estop_test);
+}
 
 uint32_t board_micros(void)
 {
@@ -182,7 +198,6 @@ static void micros_init(const board_ctx *b)
 {
     systick_ticks_per_us = b->sysclk_hz / 1000000u;
     systick_reload = b->sysclk_hz / 1000u - 1u;
-    systick_ms = 0;
     SYST_RVR = systick_reload;
     SYST_CVR = 0;
     SYST_CSR = 0x7u;   /* core clock, interrupt, enable */
@@ -246,18 +261,20 @@ static void encoder_init(board_ctx *b)
     TIM_ARR(TIM4_BASE) = 0xFFFFu;
     TIM_CNT(TIM4_BASE) = 0;
     TIM_CR1(TIM4_BASE) = TIM_CR1_CEN;
-    b->enc_last = 0;
-    b->enc_count = 0;
+    fa_enc16_init(&b->enc, 0);
+    the_board = b;
 }
 
+/* The period's read, under the interrupt mask: SysTick updates the same count. */
 static int32_t hal_read_encoder(void *ctx)
 {
     board_ctx *b = (board_ctx *)ctx;
-    uint16_t now = (uint16_t)TIM_CNT(TIM4_BASE);
-    /* modular 16-bit difference: read at least once per 32768 counts (every period is) */
-    b->enc_count += (int16_t)(uint16_t)(now - b->enc_last);
-    b->enc_last = now;
-    return b->enc_count;
+    uint32_t primask;
+    int32_t n;
+    __asm__ volatile("mrs %0, primask\n\tcpsid i" : "=r"(primask) :: "memory");
+    n = fa_enc16_update(&b->enc, (uint16_t)TIM_CNT(TIM4_BASE));
+    __asm__ volatile("msr primask, %0" :: "r"(primask) : "memory");
+    return n;
 }
 
 /* ---- ADC1 ---------------------------------------------------------------------------- */
@@ -325,15 +342,65 @@ static void hal_set_current(void *ctx, fa_real amps)
     b->current_cmd = amps;
 }
 
+/* Drive enable PB12: the rig raises it at START (the DAC at 0 A) and drops it first on every
+ * stop and fault; the fault handlers drop it with the same store. */
+static void hal_set_enable(void *ctx, int on)
+{
+    (void)ctx;
+    GPIO_BSRR(GPIOB_BASE) = on ? 1u << 12 : 1u << (12 + 16);
+}
+
 static void dac_init(void)
 {
     RCC_APB1ENR |= RCC_APB1ENR_DAC;
     pin_mode(GPIOA_BASE, 4, GPIO_MODE_ANALOG, 0);
-    DAC_DHR12R1 = (uint32_t)(BOARD_DAC_ZERO_V * (4095.0f / 3.3f) + 0.5f);   /* 0 A before it is enabled */
+    DAC_DHR12R1 = BOARD_DAC_ZERO_CODE;   /* 0 A before it is enabled */
     DAC_CR = DAC_CR_EN1;
-    /* drive enable PB12: output, high once the reference holds 0 A */
+    /* drive enable PB12: low before the pin becomes an output, and low until a START */
+    GPIO_BSRR(GPIOB_BASE) = 1u << (12 + 16);
     pin_mode(GPIOB_BASE, 12, GPIO_MODE_OUT, 0);
-    GPIO_BSRR(GPIOB_BASE) = 1u << 12;
+}
+
+/* ---- the local e-stop input (PB13) and the clock security system ------------------------ */
+
+static void estop_init(void)
+{
+    pin_mode(GPIOB_BASE, 13, GPIO_MODE_IN, 0);
+    GPIO_PUPDR(GPIOB_BASE) = (GPIO_PUPDR(GPIOB_BASE) & ~(3u << (2 * 13))) | (1u << (2 * 13));   /* pull-up */
+    fa_debounce_init(&estop_db, BOARD_ESTOP_ON_MS, BOARD_ESTOP_OFF_MS, 0);
+}
+
+int board_estop_active(void) { return estop_db.state; }
+
+void board_test_estop(int active) { estop_test = active; }
+
+/* The crystal failed (CSSF; or a test build's injection): the drive off first, in stores, then
+ * the flag for the main loop.  The hardware has already switched SYSCLK to the HSI.  Any other
+ * NMI is a fault (Default_Handler). */
+void NMI_Handler(void)
+{
+    if ((RCC_CIR & RCC_CIR_CSSF) || clock_test) {
+        GPIO_BSRR(GPIOB_BASE) = 1u << (12 + 16);
+        DAC_DHR12R1 = BOARD_DAC_ZERO_CODE;
+        RCC_CIR = RCC_CIR_CSSC;
+        clock_test = 0;
+        clock_failed = 1;
+        return;
+    }
+    __asm__ volatile("b Default_Handler");
+}
+
+void board_test_clock_fail(void)
+{
+    clock_test = 1;
+    SCB_ICSR = SCB_ICSR_NMIPENDSET;
+}
+
+int board_clock_failed_take(void)
+{
+    int f = clock_failed;
+    clock_failed = 0;
+    return f;
 }
 
 /* ---- independent watchdog ---------------------------------------------------------------- */
@@ -367,11 +434,28 @@ void board_init(board_ctx *b, uint32_t baud)
     tick_tim_hz = b->tim_hz;
     RCC_AHB1ENR |= RCC_AHB1ENR_GPIOA | RCC_AHB1ENR_GPIOB | RCC_AHB1ENR_GPIOC;
     dac_init();
+    systick_ms = 0;
+    estop_init();
     micros_init(b);
     encoder_init(b);
     adc_init();
     rx_head = rx_tail = tx_head = tx_tail = 0;
     usart2_init(b, baud);
+}
+
+/* After the clock security system moved SYSCLK to the HSI (the PLL is off, the prescalers
+ * stay): the buses without prescalers (16 MHz each; /4 would leave USART2 below its baud),
+ * SysTick at 16 MHz (its ms count continues) and the USART's divider.  QEMU models none of
+ * it: there the clocks have not changed. */
+void board_clock_retime(board_ctx *b, uint32_t baud)
+{
+    b->clock_fallback = 1;
+    b->sysclk_hz = b->apb1_hz = b->tim_hz = 16000000u;
+    if (b->emulated) return;   /* (the µs clock keeps the machine's fixed rate) */
+    RCC_CFGR &= ~(RCC_CFGR_PPRE1_MASK | RCC_CFGR_PPRE2_MASK);
+    tick_tim_hz = b->tim_hz;
+    micros_init(b);
+    USART_BRR(USART2_BASE) = (b->apb1_hz + baud / 2u) / baud;
 }
 
 fa_rig_hal board_hal(board_ctx *b)
@@ -385,5 +469,6 @@ fa_rig_hal board_hal(board_ctx *b)
     h.set_current = hal_set_current;
     h.uart_read = hal_uart_read;
     h.uart_write = hal_uart_write;
+    h.set_enable = hal_set_enable;
     return h;
 }

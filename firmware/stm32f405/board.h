@@ -9,8 +9,13 @@
  *   TIM4      quadrature encoder on PB6 / PB7 (theta_m), extended to 32 bits in software
  *   ADC1      current sense PC0 (IN10), tip / strain PC1 (IN11), intermediate sensors
  *             PC2..PC5 (IN12..IN15), PB0, PB1 (IN8, IN9)
- *   DAC1      PA4: the current amplifier's reference; PB12 drive enable (high = on)
+ *   DAC1      PA4: the current amplifier's reference; PB12 drive enable (high = on, low
+ *             from reset until a START, and again first of all on every stop and fault)
+ *   PB13      local e-stop input (pull-up; a normally-closed contact to ground: open, pressed
+ *             or a broken wire reads high = stop), debounced every SysTick
  *   IWDG      independent watchdog, ~50 ms, refreshed by the main loop
+ *   CSS       clock security system on the HSE: its NMI cuts the drive, the main loop moves
+ *             the clocks to the HSI and tells the rig (fa_rig_clock_fallback)
  *
  * QEMU's netduinoplus2 (7.2) models the USART, SysTick and, partly, TIM2..TIM5, but not
  * RCC, GPIO, DAC or IWDG (reads 0, writes ignored); board_init detects it (RCC_CR reads
@@ -25,6 +30,7 @@
 
 #include <stdint.h>
 
+#include "rig_encoder.h"
 #include "rig_hal.h"
 
 #ifndef BOARD_HSE_HZ
@@ -52,6 +58,17 @@
 #define BOARD_ANGLE_RAD_PER_V 0.5f
 #endif
 
+/* the DAC code of 0 A: the same expression the drive and the fault handlers use */
+#define BOARD_DAC_ZERO_CODE ((uint32_t)(BOARD_DAC_ZERO_V * (4095.0f / 3.3f) + 0.5f))
+/* the e-stop input's debounce, in SysTick samples (1 ms): asserted after BOARD_ESTOP_ON_MS
+ * samples high in a row, released after BOARD_ESTOP_OFF_MS low in a row */
+#ifndef BOARD_ESTOP_ON_MS
+#define BOARD_ESTOP_ON_MS 3u
+#endif
+#ifndef BOARD_ESTOP_OFF_MS
+#define BOARD_ESTOP_OFF_MS 50u
+#endif
+
 #define BOARD_UART_RX_RING 256u   /* powers of two */
 #define BOARD_UART_TX_RING 512u
 
@@ -60,8 +77,7 @@ typedef struct {
     int emulated;                         /* RCC reads as 0: QEMU's model */
     int clock_fallback;                   /* HSE or PLL did not come up: HSI 16 MHz */
     int iwdg_reset;                       /* the last reset came from the independent watchdog */
-    uint16_t enc_last;
-    int32_t enc_count;
+    fa_enc16 enc;                         /* TIM4 extended to 32 bits: every period and every SysTick */
     fa_real current_cmd;                  /* last command given to the drive [A] */
 } board_ctx;
 
@@ -79,6 +95,15 @@ uint32_t board_ticks_take(void);
 /* Independent watchdog: start (about 50 ms) and refresh. */
 void board_iwdg_start(void);
 void board_iwdg_refresh(void);
+/* The local e-stop input, debounced (1 = stop). */
+int board_estop_active(void);
+/* 1 once after the clock security system saw the HSE fail (the NMI has cut the drive). */
+int board_clock_failed_take(void);
+/* After a clock failure: the buses to the HSI without prescalers, SysTick and USART2 retimed. */
+void board_clock_retime(board_ctx *b, uint32_t baud);
+/* Test builds only (FW_TEST_*): the e-stop input reads active / a clock failure is injected. */
+void board_test_estop(int active);
+void board_test_clock_fail(void);
 /* Sleep until the next interrupt. */
 void board_idle(void);
 /* Received bytes not yet read / period interrupts not yet taken. */
@@ -88,5 +113,6 @@ int board_ticks_pending(void);
 void USART2_IRQHandler(void);
 void TIM3_IRQHandler(void);
 void SysTick_Handler(void);
+void NMI_Handler(void);
 
 #endif /* FLEXARM_STM32F405_BOARD_H */

@@ -9,6 +9,18 @@
 
 #define BOARD_N_IRQ 82
 
+/* The board's safe state for the fault handlers: straight-line stores, nothing read but
+ * constants, no call.  First the drive enable PB12 low (GPIOB_BSRR = BR12), then the DAC
+ * at 0 A (DAC_DHR12R1 = board_dac_zero_code, the drive's own 0 A code).  r2, r3 only. */
+#define BOARD_SAFE_STATE_ASM                                                          \
+    "ldr r2, =0x40020418\n\t"      /* GPIOB_BSRR */                                   \
+    "mov r3, #0x10000000\n\t"      /* BR12 */                                         \
+    "str r3, [r2]\n\t"             /* drive enable off */                             \
+    "ldr r2, =0x40007408\n\t"      /* DAC_DHR12R1 */                                  \
+    "ldr r3, =board_dac_zero_code\n\t"                                                \
+    "ldr r3, [r3]\n\t"                                                                \
+    "str r3, [r2]\n\t"             /* 0 A */
+
 #define FA__D FA_VEC_DEFAULT
 #define FA__D8 FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D, FA__D
 #define BOARD_IRQ_VECTORS                                                   \

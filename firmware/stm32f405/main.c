@@ -11,10 +11,18 @@
  *             anyway, and the rig's watchdog latches in it (SysTick wakes the loop every
  *             millisecond for that check).
  * The independent watchdog is refreshed once per loop: a hung loop resets the part.
+ * Each loop also gives the rig the debounced e-stop input and a clock failure the NMI saw.
+ * At boot the rig learns whether the crystal started and whether the last reset followed a
+ * CPU fault (the record the fault handler left), and tells the host after every HELLO.
+ *
+ * Test builds (firmware-in-the-loop, scripts/check-firmware): FW_TEST_HARDFAULT=N executes an
+ * undefined instruction at period N of a session; FW_TEST_ESTOP_AT=N holds the e-stop input
+ * active from period N; FW_TEST_CLOCK_FAIL_AT=N raises the clock-failure NMI at period N.
  */
 #include "board.h"
 #include "rig.h"
 #include "rig_params.h"
+#include "startup.h"
 #ifdef FLEXARM_SIM_PLANT
 #include "sim_plant.h"
 #endif
@@ -65,8 +73,19 @@ int main(void)
         for (;;) {
             /* bad build-time parameters: current at zero; the IWDG is not started */
         }
+    {
+        int exc;
+        uint32_t pc;
+        if (fa_fault_record_take(&exc, &pc)) fa_rig_cpu_fault_report(&rig, exc, pc);
+    }
+    if (board.clock_fallback) fa_rig_clock_fallback(&rig, board.sysclk_hz, FA_CLOCK_AT_BOOT);
     board_iwdg_start();
     for (;;) {
+        if (board_clock_failed_take()) {
+            board_clock_retime(&board, BOARD_BAUD);
+            fa_rig_clock_fallback(&rig, board.sysclk_hz, FA_CLOCK_AT_RUNTIME);
+        }
+        fa_rig_estop_input(&rig, board_estop_active());
         fa_rig_poll(&rig);
         if (rig.running && !was_running) {
             if (!BOARD_PACE_LOCKSTEP) board_tick_start(rig.period_us);
@@ -93,6 +112,15 @@ int main(void)
             }
             while (owed > 0) {
                 owed--;
+#ifdef FW_TEST_HARDFAULT
+                if (rig.index == (uint32_t)(FW_TEST_HARDFAULT)) __asm__ volatile("udf #0");
+#endif
+#ifdef FW_TEST_ESTOP_AT
+                if (rig.index == (uint32_t)(FW_TEST_ESTOP_AT)) board_test_estop(1);
+#endif
+#ifdef FW_TEST_CLOCK_FAIL_AT
+                if (rig.index == (uint32_t)(FW_TEST_CLOCK_FAIL_AT)) board_test_clock_fail();
+#endif
                 last_period_us = board_micros();
                 fa_rig_step_period(&rig);
                 fa_rig_poll(&rig);

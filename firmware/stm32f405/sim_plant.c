@@ -102,6 +102,12 @@ static fa_rig_hal board_part;
 static uint32_t tr_micros(void *ctx) { (void)ctx; return board_part.micros(board_part.ctx); }
 static size_t tr_read(void *ctx, uint8_t *b, size_t n) { (void)ctx; return board_part.uart_read(board_part.ctx, b, n); }
 static size_t tr_write(void *ctx, const uint8_t *b, size_t n) { (void)ctx; return board_part.uart_write(board_part.ctx, b, n); }
+/* the board's enable line (PB12) as it is, and the plant's drive cut when it drops */
+static void tr_set_enable(void *ctx, int on)
+{
+    if (board_part.set_enable) board_part.set_enable(board_part.ctx, on);
+    if (!on) ((fa_sim_plant *)ctx)->i_interval = 0.0f;
+}
 
 void fa_sim_plant_attach(fa_sim_plant *p, fa_rig_hal *h)
 {
@@ -110,6 +116,7 @@ void fa_sim_plant_attach(fa_sim_plant *p, fa_rig_hal *h)
     h->micros = tr_micros;
     h->uart_read = tr_read;
     h->uart_write = tr_write;
+    h->set_enable = tr_set_enable;
     h->read_encoder = plant_encoder;
     h->read_sensors = plant_sensors;
     h->read_current = plant_current;

@@ -14,6 +14,7 @@
 #define SYST_CVR FA_REG(0xE000E018u)
 #define SCB_ICSR FA_REG(0xE000ED04u)
 #define SCB_ICSR_PENDSTSET (1u << 26)
+#define SCB_ICSR_NMIPENDSET (1u << 31)
 #define NVIC_ISER(n) FA_REG(0xE000E100u + 4u * (n))
 #define NVIC_ISPR(n) FA_REG(0xE000E200u + 4u * (n))
 #define NVIC_IPR8(irq) (*(volatile uint8_t *)(uintptr_t)(0xE000E400u + (irq)))
@@ -23,6 +24,7 @@
 #define RCC_CR FA_REG(RCC_BASE + 0x00u)
 #define RCC_PLLCFGR FA_REG(RCC_BASE + 0x04u)
 #define RCC_CFGR FA_REG(RCC_BASE + 0x08u)
+#define RCC_CIR FA_REG(RCC_BASE + 0x0Cu)
 #define RCC_AHB1ENR FA_REG(RCC_BASE + 0x30u)
 #define RCC_APB1ENR FA_REG(RCC_BASE + 0x40u)
 #define RCC_APB2ENR FA_REG(RCC_BASE + 0x44u)
@@ -31,6 +33,7 @@
 #define RCC_CR_HSIRDY (1u << 1)
 #define RCC_CR_HSEON (1u << 16)
 #define RCC_CR_HSERDY (1u << 17)
+#define RCC_CR_CSSON (1u << 19)
 #define RCC_CR_PLLON (1u << 24)
 #define RCC_CR_PLLRDY (1u << 25)
 #define RCC_PLLCFGR_SRC_HSE (1u << 22)
@@ -39,6 +42,10 @@
 #define RCC_CFGR_SWS_PLL (0x2u << 2)
 #define RCC_CFGR_PPRE1_DIV4 (0x5u << 10)
 #define RCC_CFGR_PPRE2_DIV2 (0x4u << 13)
+#define RCC_CFGR_PPRE1_MASK (0x7u << 10)
+#define RCC_CFGR_PPRE2_MASK (0x7u << 13)
+#define RCC_CIR_CSSF (1u << 7)          /* clock security system: the HSE failed */
+#define RCC_CIR_CSSC (1u << 23)         /* write 1: clear CSSF */
 #define RCC_AHB1ENR_GPIOA (1u << 0)
 #define RCC_AHB1ENR_GPIOB (1u << 1)
 #define RCC_AHB1ENR_GPIOC (1u << 2)
@@ -68,9 +75,11 @@
 #define GPIO_MODER(b) FA_REG((b) + 0x00u)
 #define GPIO_OSPEEDR(b) FA_REG((b) + 0x08u)
 #define GPIO_PUPDR(b) FA_REG((b) + 0x0Cu)
+#define GPIO_IDR(b) FA_REG((b) + 0x10u)
 #define GPIO_BSRR(b) FA_REG((b) + 0x18u)
 #define GPIO_AFRL(b) FA_REG((b) + 0x20u)
 #define GPIO_AFRH(b) FA_REG((b) + 0x24u)
+#define GPIO_MODE_IN 0u
 #define GPIO_MODE_OUT 1u
 #define GPIO_MODE_AF 2u
 #define GPIO_MODE_ANALOG 3u

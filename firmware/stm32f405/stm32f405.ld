@@ -38,6 +38,13 @@ SECTIONS
         _edata = .;
     } > RAM AT > FLASH
 
+    /* not cleared at reset: the fault record a fault handler leaves for the next boot */
+    .noinit (NOLOAD) : ALIGN(4)
+    {
+        *(.noinit .noinit.*)
+        . = ALIGN(4);
+    } > RAM
+
     .bss (NOLOAD) : ALIGN(4)
     {
         _sbss = .;
