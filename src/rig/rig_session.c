@@ -584,7 +584,7 @@ static int fa__phase_start(fa__sess *s)
         if (m.type == FA_MSG_CLOCK && !s->o->quiet)
             fprintf(stderr, "flexarm-run: warning: rig on %s runs on its internal %.0f MHz clock: its crystal %s; its "
                     "period is only as accurate as that oscillator (about 1 %%)\n", s->device, 1e-6 * (double)m.u.clock.sysclk_hz,
-                    m.u.clock.event == FA_CLOCK_AT_BOOT ? "did not start" : "failed");
+                    m.u.clock.event == FA_CLOCK_AT_BOOT ? "(or its PLL) did not come up at boot" : "failed");
         if (m.type == FA_MSG_RIG_STOP && m.u.rig_stop.reason == FA_STOP_CPU_FAULT && !s->o->quiet)
             fprintf(stderr, "flexarm-run: note: rig on %s was reset after a CPU fault (%s at PC 0x%08lx); its fault handler "
                     "cut the drive\n", s->device, fa__exception_name(m.u.rig_stop.code), (unsigned long)m.u.rig_stop.where);
