@@ -642,7 +642,10 @@ START_TEST(test_estop_input_latches_and_tells_the_host)
     after = M.n_msgs;
     run(&R, &M, 1000);
     ck_assert_int_eq(count_type(&M, after, FA_MSG_ACK), 2);
-    ck_assert_uint_eq(M.msgs[find_type(&M, after + 1, FA_MSG_ACK)].u.ack.result, FA_FAULT_LATCHED);
+    k = find_type(&M, find_type(&M, after, FA_MSG_ACK) + 1, FA_MSG_ACK);
+    ck_assert_uint_eq(M.msgs[k].u.ack.result, FA_FAULT_LATCHED);
+    ck_assert_uint_eq(M.msgs[k - 1].type, FA_MSG_RIG_STOP);   /* the refusal says why */
+    ck_assert_uint_eq(M.msgs[k - 1].u.rig_stop.reason, FA_STOP_LOCAL_ESTOP);
     ck_assert(M.enable == 0);
     /* released, then STOP: a new session */
     fa_rig_estop_input(&R, 0);

@@ -241,7 +241,11 @@ static void rig_on_start(fa_rig *r, const fa_msg *m)
         rig_send_ack(r, m->type, m->seq, FA_FAULT_CONFIG);
         return;
     }
-    if (rig_latched(r)) { rig_send_ack(r, m->type, m->seq, FA_FAULT_LATCHED); return; }
+    if (rig_latched(r)) {
+        if (r->estop_input) rig_send_stop(r, FA_STOP_LOCAL_ESTOP, FA_FAULT_ESTOP, FA_R(0.0), r->index);   /* why */
+        rig_send_ack(r, m->type, m->seq, FA_FAULT_LATCHED);
+        return;
+    }
     if (r->running || s->period_us < r->cfg.min_period_us || s->period_us > r->cfg.max_period_us ||
         !(s->mode == FA_MODE_CURRENT || (s->mode == FA_MODE_INNER && r->cfg.inner))) {
         rig_send_ack(r, m->type, m->seq, FA_FAULT_BAD_START);

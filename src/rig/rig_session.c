@@ -572,6 +572,7 @@ static int fa__phase_start(fa__sess *s)
     m.u.start.watchdog_us = (uint32_t)floor(s->cfg->rig_watchdog * 1e6 + 0.5);   /* <= 60 s */
     uint16_t start_seq = s->tx_seq;
     double config_masses = 0.0;   /* FAULT CONFIG: the masses the rig's inner loop is for */
+    int estop_input = 0;          /* RIG_STOP LOCAL_ESTOP: the rig's e-stop input is active */
     if (fa__send(s, &m)) { fa__fail(s, 1, "rig device %s: cannot send START", s->device); return -1; }
     s->started = 1;
     int64_t deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
@@ -585,6 +586,7 @@ static int fa__phase_start(fa__sess *s)
             fprintf(stderr, "flexarm-run: warning: rig on %s runs on its internal %.0f MHz clock: its crystal %s; its "
                     "period is only as accurate as that oscillator (about 1 %%)\n", s->device, 1e-6 * (double)m.u.clock.sysclk_hz,
                     m.u.clock.event == FA_CLOCK_AT_BOOT ? "(or its PLL) did not come up at boot" : "failed");
+        if (m.type == FA_MSG_RIG_STOP && m.u.rig_stop.reason == FA_STOP_LOCAL_ESTOP) estop_input = 1;
         if (m.type == FA_MSG_RIG_STOP && m.u.rig_stop.reason == FA_STOP_CPU_FAULT && !s->o->quiet)
             fprintf(stderr, "flexarm-run: note: rig on %s was reset after a CPU fault (%s at PC 0x%08lx); its fault handler "
                     "cut the drive\n", s->device, fa__exception_name(m.u.rig_stop.code), (unsigned long)m.u.rig_stop.where);
@@ -596,6 +598,11 @@ static int fa__phase_start(fa__sess *s)
         fa__fail(s, 1, "rig '%s' on %s refused START: its firmware's inner loop is for %g mass%s, but it measures %d "
                  "(FAULT CONFIG); build the firmware with the emitted header of a config for this arm", name, s->device,
                  config_masses, config_masses == 1.0 ? "" : "es", s->hello.n_intermediate + 1);
+        return -1;
+    }
+    if (m.u.ack.result == FA_FAULT_LATCHED && estop_input) {
+        fa__fail(s, 1, "rig on %s refused START: its local e-stop input is active (release it; the next STOP then "
+                 "clears the latched ESTOP)", s->device);
         return -1;
     }
     if (m.u.ack.result != FA_FAULT_NONE) {
