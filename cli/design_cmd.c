@@ -13,6 +13,8 @@
 #include "design/design.h"
 #include "emit/emit.h"
 #include "emit/json.h"
+#include "flexarm/design_hash.h"
+#include "flexarm/protocol.h"
 #include "run/run.h"
 
 static void print_sos(FILE *f, const char *name, const fa_sos_coeffs *c)
@@ -56,6 +58,15 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, ", h = %.6g N m/rad", (double)ctl->inner.h);
     }
     fprintf(f, "\n");
+    }
+    {   /* what a rig built from this design reports in HELLO (flexarm/design_hash.h) */
+        uint32_t h[FA_DESIGN_BLOCKS];
+        char name[FA_PROTO_DESIGN_NAME_LEN];
+        fa_design_hash_inner(&ctl->inner, h);
+        fa_design_name(c, name);
+        fprintf(f, "  design hash 0x%08lx (%s: inner 0x%08lx, Coulomb 0x%08lx, decoupling 0x%08lx, clamp 0x%08lx)\n",
+                (unsigned long)fa_design_hash_coeffs(h), name, (unsigned long)h[0], (unsigned long)h[1], (unsigned long)h[2],
+                (unsigned long)h[3]);
     }
     fprintf(f, "  outer loop: %s\n", ctl->outer_note[0] ? ctl->outer_note : "scheme 1");
     if (ctl->outer.scheme == 3) {

@@ -14,9 +14,9 @@
 #include "run/run.h"
 #include "rig/virtual_rig.h"
 
-#define FA__RIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET)
+#define FA__RIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_RIG_SAFETY)
 #define FA__VRIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_PTY | FA_OPT_LOCKSTEP | FA_OPT_FAULT | FA_OPT_SET | FA_OPT_QUIET | \
-                       FA_OPT_START_ANGLE)
+                       FA_OPT_START_ANGLE | FA_OPT_SESSIONS)
 
 static int cmd_rig(int argc, char **argv)
 {
@@ -39,6 +39,8 @@ static int cmd_rig(int argc, char **argv)
     so.device = a.device;
     so.out_dir = dir;
     so.quiet = a.quiet;
+    so.accept_design_mismatch = a.accept_design_mismatch;
+    so.clear_fault = a.clear_fault;
     rc = fa_rig_session_run(cfg, &ctl, &so, res, err, sizeof err);
     if (rc) fprintf(stderr, "%s\n", err);
     else fa_verdict_warn(stderr, cfg->name, &res->metrics.verdict);
@@ -84,6 +86,16 @@ static int cmd_virtual_rig(int argc, char **argv)
         }
         vo.has_start_angle = 1;
         vo.start_angle = v;
+    }
+    if (a.sessions) {
+        char *end;
+        long n = strtol(a.sessions, &end, 10);
+        if (*end || n < 1 || n > 1000000) {
+            fprintf(stderr, "virtual-rig: error: --sessions '%s' is not a number of sessions (1..1000000)\n", a.sessions);
+            rc = 2;
+            goto out;
+        }
+        vo.sessions = (int)n;
     }
     vo.device = a.device;
     vo.lockstep = a.lockstep;

@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "flexarm/design_hash.h"
 #include "flexarm/protocol.h"
 
 /* ---- independent references ---------------------------------------------------------- */
@@ -86,6 +87,12 @@ static fa_msg msg_hello(void)
     m.u.hello.min_period_us = 1000;
     m.u.hello.max_period_us = 100000;
     m.u.hello.watchdog_us = 30000;
+    m.u.hello.design_hash = 0xA1B2C3D4u;
+    for (int k = 0; k < 6; k++) m.u.hello.block_hash[k] = 0x01010101u * (uint32_t)(k + 1) ^ 0x80000000u;
+    m.u.hello.baud = 460800;
+    m.u.hello.clock = FA_CLOCK_CRYSTAL;
+    m.u.hello.design_flags = FA_DESIGN_INNER | FA_DESIGN_COULOMB | FA_DECOUPLE_EXACT;
+    strcpy(m.u.hello.design_name, "two_mass_scheme3");
     return m;
 }
 
@@ -95,6 +102,7 @@ static fa_msg msg_start(void)
     m.u.start.period_us = 3000;
     m.u.start.mode = FA_MODE_INNER;
     m.u.start.watchdog_us = 0x01020304u;
+    m.u.start.design_hash = 0xFEDCBA98u;
     return m;
 }
 
@@ -172,11 +180,14 @@ static int msg_equal(const fa_msg *a, const fa_msg *b)
                x->counts_per_rev == y->counts_per_rev &&
                f32_bits(x->current_limit) == f32_bits(y->current_limit) &&
                f32_bits(x->angle_limit) == f32_bits(y->angle_limit) && x->min_period_us == y->min_period_us &&
-               x->max_period_us == y->max_period_us && x->watchdog_us == y->watchdog_us;
+               x->max_period_us == y->max_period_us && x->watchdog_us == y->watchdog_us &&
+               x->design_hash == y->design_hash && memcmp(x->block_hash, y->block_hash, sizeof x->block_hash) == 0 &&
+               x->baud == y->baud && x->clock == y->clock && x->design_flags == y->design_flags &&
+               strcmp(x->design_name, y->design_name) == 0;
     }
     case FA_MSG_START:
         return a->u.start.period_us == b->u.start.period_us && a->u.start.mode == b->u.start.mode &&
-               a->u.start.watchdog_us == b->u.start.watchdog_us;
+               a->u.start.watchdog_us == b->u.start.watchdog_us && a->u.start.design_hash == b->u.start.design_hash;
     case FA_MSG_COMMAND:
         return a->u.command.mode == b->u.command.mode &&
                f32_bits(a->u.command.value) == f32_bits(b->u.command.value);
@@ -334,11 +345,13 @@ END_TEST
 START_TEST(test_special_values_and_limits)
 {
     uint8_t f[FA_PROTO_MAX_FRAME];
-    fa_msg m = msg_sample(FA_PROTO_MAX_INTER), out;
+    fa_msg m = msg_hello(), out;
     size_t n;
-    /* the longest message is exactly the maximum frame */
+    /* the longest message (a HELLO) is exactly the maximum frame */
     ck_assert_uint_eq(fa_proto_encode(&m, f, sizeof f), FA_PROTO_MAX_FRAME);
     ck_assert_uint_eq(fa_proto_encode(&m, f, FA_PROTO_MAX_FRAME - 1), 0);
+    m = msg_sample(FA_PROTO_MAX_INTER);
+    ck_assert_uint_eq(fa_proto_encode(&m, f, sizeof f), FA_PROTO_HEADER_LEN + FA_PROTO_SAMPLE_LEN + 4 * FA_PROTO_MAX_INTER + 5);
     /* NaN, infinities, -0 and INT32_MIN travel bit-exactly */
     m.u.sample.tip = (float)NAN;
     m.u.sample.current = -(float)INFINITY;
@@ -360,15 +373,21 @@ START_TEST(test_special_values_and_limits)
     n = fa_proto_encode(&m, f, sizeof f);
     ck_assert_int_eq(fa_proto_decode_frame(f, n - 1, &out), FA_PROTO_OK);
     ck_assert_str_eq(out.u.hello.name, "0123456789abcde");
+    /* design names: 23 characters kept */
+    m = msg_hello();
+    memcpy(m.u.hello.design_name, "0123456789abcdefghijklmnopq", FA_PROTO_DESIGN_NAME_LEN);
+    n = fa_proto_encode(&m, f, sizeof f);
+    ck_assert_int_eq(fa_proto_decode_frame(f, n - 1, &out), FA_PROTO_OK);
+    ck_assert_str_eq(out.u.hello.design_name, "0123456789abcdefghijklm");
 }
 END_TEST
 
 /* The example in docs/protocol.md: COMMAND seq 7, current mode, 1.5 A. */
 START_TEST(test_documented_command_frame)
 {
-    static const uint8_t payload[] = {0x01, 0x04, 0x07, 0x00, 0x00, 0x00, 0x00, 0xC0, 0x3F};
-    static const uint8_t expect[] = {0x04, 0x01, 0x04, 0x07, 0x01, 0x01, 0x01, 0x03, 0xC0, 0x3F,
-                                     0xFB, 0xC1, 0x82, 0x00};
+    static const uint8_t payload[] = {0x02, 0x04, 0x07, 0x00, 0x00, 0x00, 0x00, 0xC0, 0x3F};
+    static const uint8_t expect[] = {0x04, 0x02, 0x04, 0x07, 0x01, 0x01, 0x01, 0x03, 0xC0, 0x3F,
+                                     0xBF, 0x9B, 0x82, 0x00};
     uint8_t f[FA_PROTO_MAX_FRAME], raw[FA_PROTO_MAX_PAYLOAD];
     fa_msg m = msg_command(7, 1.5f);
     size_t n = fa_proto_encode(&m, f, sizeof f);
@@ -389,11 +408,11 @@ START_TEST(test_rejects_bad_version_type_length)
     int got = 0;
     fa_proto_decoder_init(&d);
     n = fa_proto_serialise(&m, raw);
-    raw[0] = 2;                                             /* future version */
+    raw[0] = 3;                                             /* future version */
     n = frame_from_payload(raw, n, f);
     for (k = 0; k < n; k++) got += fa_proto_decoder_push(&d, f[k], &out);
     ck_assert_uint_eq(d.stats.bad_version, 1);
-    ck_assert_uint_eq(d.last_bad_version, 2);
+    ck_assert_uint_eq(d.last_bad_version, 3);
     n = fa_proto_serialise(&m, raw);
     raw[1] = 0x7E;                                          /* unknown type */
     n = frame_from_payload(raw, n, f);
@@ -724,6 +743,145 @@ START_TEST(test_partial_reads)
 }
 END_TEST
 
+/* ---- the design hash (flexarm/design_hash.h) ---------------------------------------- */
+
+static fa_inner_coeffs dh_inner(void)
+{
+    fa_inner_coeffs c;
+    const fa_real an[3] = {FA_R(17.442), FA_R(-2.442), FA_R(0.1)}, ad[2] = {FA_R(-0.3), FA_R(0.02)};
+    const fa_real bn[3] = {FA_R(6.667), FA_R(-5.667), FA_R(0.0)}, bd[2] = {FA_R(0.1), FA_R(0.0)};
+    memset(&c, 0, sizeof c);
+    ck_assert_int_eq(fa_inner_loop_init(&c, an, ad, bn, bd, FA_R(0.112985)), FA_OK);
+    ck_assert_int_eq(fa_sos_set_section(&c.a, 1, FA_R(1.5), FA_R(-0.5), FA_R(0.25), FA_R(-0.75), FA_R(0.125)), FA_OK);
+    c.a.n_sections = 2;
+    c.coulomb_pos_A = FA_R(0.132);
+    c.coulomb_neg_A = FA_R(0.128);
+    c.sign_limit = FA_R(0.002);
+    c.decoupling = FA_DECOUPLE_EXACT;
+    c.n_masses = 3;
+    c.H[0] = FA_R(1.25); c.H[1] = FA_R(-2.5); c.H[2] = FA_R(0.75);
+    c.h = FA_R(0.5);
+    c.c0 = FA_R(3.0);
+    c.i_limit = FA_R(6.0);
+    return c;
+}
+
+/* which blocks differ between two inner loops: a bit per block */
+static unsigned dh_diff(const fa_inner_coeffs *x, const fa_inner_coeffs *y)
+{
+    uint32_t a[FA_DESIGN_BLOCKS], b[FA_DESIGN_BLOCKS];
+    unsigned d = 0;
+    memset(a, 0, sizeof a);
+    memset(b, 0, sizeof b);
+    fa_design_hash_inner(x, a);
+    fa_design_hash_inner(y, b);
+    for (int k = 0; k < FA_DESIGN_BLOCKS; k++)
+        if (a[k] != b[k]) d |= 1u << k;
+    if (d) ck_assert_uint_ne(fa_design_hash_total(a), fa_design_hash_total(b));
+    if (d) ck_assert_uint_ne(fa_design_hash_coeffs(a), fa_design_hash_coeffs(b));
+    return d;
+}
+
+/* Property: changing any one coefficient the rig uses changes its block's hash (and only
+ * that block's), and the design hash; every field of fa_inner_coeffs is visited. */
+START_TEST(test_design_hash_every_coefficient)
+{
+    const fa_inner_coeffs base = dh_inner();
+    fa_inner_coeffs c;
+    /* a(z), b(z): gain and every coefficient of every used section */
+    for (int which = 0; which < 2; which++) {
+        for (int k = -1; k < (which ? base.b.n_sections : base.a.n_sections); k++)
+            for (int j = 0; j < (k < 0 ? 1 : 5); j++) {
+                c = base;
+                fa_sos_coeffs *sos = which ? &c.b : &c.a;
+                fa_real *v = k < 0 ? &sos->gain : (&sos->sec[k].b0) + j;
+                *v = *v * FA_R(1.001) + FA_R(1e-3);
+                ck_assert_msg(dh_diff(&base, &c) == 1u << FA_DESIGN_BLOCK_INNER, "%c section %d coefficient %d", which ? 'b' : 'a', k, j);
+            }
+        c = base;
+        (which ? &c.b : &c.a)->n_sections++;
+        ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_INNER);
+    }
+    c = base; c.inv_K *= FA_R(1.01);
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_INNER);
+    c = base; c.coulomb_pos_A += FA_R(1e-4);
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_COULOMB);
+    c = base; c.coulomb_neg_A += FA_R(1e-4);
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_COULOMB);
+    c = base; c.sign_limit *= FA_R(2.0);
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_COULOMB);
+    for (int k = 0; k < base.n_masses; k++) {
+        c = base; c.H[k] += FA_R(0.01);
+        ck_assert_msg(dh_diff(&base, &c) == 1u << FA_DESIGN_BLOCK_DECOUPLING, "H[%d]", k);
+    }
+    c = base; c.h += FA_R(0.01);
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_DECOUPLING);
+    c = base; c.n_masses = 2;
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_DECOUPLING);
+    c = base; c.decoupling = FA_DECOUPLE_NONE;
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_DECOUPLING);
+    c = base; c.decoupling = FA_DECOUPLE_CONSTANT;
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_DECOUPLING);
+    {   /* constant decoupling: C0 and the tip's index count */
+        fa_inner_coeffs k0 = base;
+        k0.decoupling = FA_DECOUPLE_CONSTANT;
+        c = k0; c.c0 += FA_R(0.1);
+        ck_assert_uint_eq(dh_diff(&k0, &c), 1u << FA_DESIGN_BLOCK_DECOUPLING);
+        c = k0; c.n_masses = 2;
+        ck_assert_uint_eq(dh_diff(&k0, &c), 1u << FA_DESIGN_BLOCK_DECOUPLING);
+        c = k0; c.H[0] += FA_R(1.0);   /* not used by constant decoupling */
+        ck_assert_uint_eq(dh_diff(&k0, &c), 0u);
+    }
+    c = base; c.i_limit += FA_R(0.5);
+    ck_assert_uint_eq(dh_diff(&base, &c), 1u << FA_DESIGN_BLOCK_CLAMP);
+    c = base; c.direct = 1;
+    ck_assert(dh_diff(&base, &c) & (1u << FA_DESIGN_BLOCK_CLAMP));
+    ck_assert(dh_diff(&base, NULL) != 0u);
+    /* what the rig does not use does not count: decoupling none ignores ℋ, h and C0; no
+     * Coulomb compensation ignores the sign limit; -0 is +0; sections beyond n_sections */
+    {
+        fa_inner_coeffs n0 = base;
+        n0.decoupling = FA_DECOUPLE_NONE;
+        c = n0; c.H[1] = FA_R(9.0); c.h = FA_R(-1.0); c.c0 = FA_R(7.0); c.n_masses = 1;
+        ck_assert_uint_eq(dh_diff(&n0, &c), 0u);
+        n0.coulomb_pos_A = n0.coulomb_neg_A = FA_R(0.0);
+        c = n0; c.sign_limit = FA_R(0.5); c.coulomb_pos_A = -FA_R(0.0);
+        ck_assert_uint_eq(dh_diff(&n0, &c), 0u);
+        c = n0; c.a.sec[FLEXARM_SOS_MAX - 1].b0 = FA_R(42.0);
+        if (c.a.n_sections < FLEXARM_SOS_MAX) ck_assert_uint_eq(dh_diff(&n0, &c), 0u);
+    }
+    /* the flags name what differs */
+    c = base;
+    ck_assert_uint_eq(fa_design_flags(&c), FA_DESIGN_INNER | FA_DESIGN_COULOMB | FA_DECOUPLE_EXACT);
+    c.decoupling = FA_DECOUPLE_NONE; c.coulomb_pos_A = c.coulomb_neg_A = FA_R(0.0);
+    ck_assert_uint_eq(fa_design_flags(&c), FA_DESIGN_INNER);
+    ck_assert_uint_eq(fa_design_flags(NULL), 0u);
+}
+END_TEST
+
+/* The rig and link blocks: every HELLO field, the version and the baud. */
+START_TEST(test_design_hash_rig_and_link)
+{
+    uint32_t b0 = fa_design_hash_rig(0x0F, 1, 3, 16384, 6.5f, 1.5f, 1000, 20000, 30000);
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0B, 1, 3, 16384, 6.5f, 1.5f, 1000, 20000, 30000));
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0F, 2, 3, 16384, 6.5f, 1.5f, 1000, 20000, 30000));
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0F, 1, 1, 16384, 6.5f, 1.5f, 1000, 20000, 30000));
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0F, 1, 3, 16385, 6.5f, 1.5f, 1000, 20000, 30000));
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0F, 1, 3, 16384, 6.25f, 1.5f, 1000, 20000, 30000));
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0F, 1, 3, 16384, 6.5f, 1.25f, 1000, 20000, 30000));
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0F, 1, 3, 16384, 6.5f, 1.5f, 1001, 20000, 30000));
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0F, 1, 3, 16384, 6.5f, 1.5f, 1000, 20001, 30000));
+    ck_assert_uint_ne(b0, fa_design_hash_rig(0x0F, 1, 3, 16384, 6.5f, 1.5f, 1000, 20000, 30001));
+    ck_assert_uint_ne(fa_design_hash_link(2, 460800), fa_design_hash_link(2, 115200));
+    ck_assert_uint_ne(fa_design_hash_link(2, 460800), fa_design_hash_link(1, 460800));
+    /* FNV-1a's published vectors: "" and "a" */
+    ck_assert_uint_eq(fa_fnv1a(FA_FNV1A_INIT, (const uint8_t *)"", 0), 0x811C9DC5u);
+    ck_assert_uint_eq(fa_fnv1a(FA_FNV1A_INIT, (const uint8_t *)"a", 1), 0xE40C292Cu);
+    /* a double host and a float firmware hash the same binary32 value alike */
+    ck_assert_uint_eq(fa_dh_real(FA_FNV1A_INIT, 0.1), fa_dh_real(FA_FNV1A_INIT, (double)0.1f));
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("protocol");
@@ -747,6 +905,8 @@ int main(void)
     tcase_add_test(tc, test_partial_reads);
     tcase_add_test(tc, test_fast_paths_match_reference_construction);
     tcase_add_test(tc, test_feed_equals_push_on_noise);
+    tcase_add_test(tc, test_design_hash_every_coefficient);
+    tcase_add_test(tc, test_design_hash_rig_and_link);
     suite_add_tcase(s, tc);
     sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

@@ -93,6 +93,13 @@ static void rig_send_hello(fa_rig *r)
     m.u.hello.min_period_us = c->min_period_us;
     m.u.hello.max_period_us = c->max_period_us;
     m.u.hello.watchdog_us = c->watchdog_us;
+    m.u.hello.design_hash = r->design_hash;
+    for (k = 0; k < FA_DESIGN_BLOCKS; k++) m.u.hello.block_hash[k] = r->block_hash[k];
+    m.u.hello.baud = c->baud;
+    m.u.hello.clock = c->clock_source;
+    m.u.hello.design_flags = r->design_flags;
+    for (k = 0; c->design_name && k + 1 < FA_PROTO_DESIGN_NAME_LEN && c->design_name[k] != '\0'; k++)
+        m.u.hello.design_name[k] = c->design_name[k];
     rig_send(r, &m);
     if (r->config_fault) rig_send_fault(r, FA_FAULT_CONFIG, r->config_detail);
 }
@@ -168,6 +175,10 @@ static void rig_on_start(fa_rig *r, const fa_msg *m)
         return;
     }
     if (rig_latched(r)) { rig_send_ack(r, m->type, m->seq, FA_FAULT_LATCHED); return; }
+    if (s->design_hash != 0u && s->design_hash != r->design_hash) {   /* another design than the host's */
+        rig_send_ack(r, m->type, m->seq, FA_FAULT_DESIGN);
+        return;
+    }
     if (r->running || s->period_us < r->cfg.min_period_us || s->period_us > r->cfg.max_period_us ||
         !(s->mode == FA_MODE_CURRENT || (s->mode == FA_MODE_INNER && r->cfg.inner))) {
         rig_send_ack(r, m->type, m->seq, FA_FAULT_BAD_START);
@@ -181,7 +192,7 @@ static void rig_on_start(fa_rig *r, const fa_msg *m)
     r->next_tick_us = now;   /* first period at once */
     r->last_cmd_us = now;    /* the first COMMAND is due within one watchdog time */
     r->index = 0;
-    r->have_cmd = r->cmd_fresh = r->cmd_gap = r->inner_started = r->overrun = 0;
+    r->have_cmd = r->cmd_fresh = r->cmd_gap = r->inner_started = r->overrun = r->have_sample = 0;
     r->cmd_value = FA_R(0.0);
     rig_zero_current(r);
     rig_send_ack(r, m->type, m->seq, FA_FAULT_NONE);
@@ -200,6 +211,17 @@ static void rig_on_command(fa_rig *r, const fa_msg *m)
 {
     fa_real v = (fa_real)m->u.command.value;
     if (!r->running || rig_latched(r)) { r->count.ignored++; return; }
+    if (r->have_cmd && m->seq == r->cmd_seq) {
+        /* the host sent its COMMAND again: it lost the SAMPLE, or this COMMAND's first copy
+         * reached the rig after all.  Nothing changes; the host gets the latest SAMPLE again
+         * (in lockstep pacing no period runs: the driver counts accepted COMMANDs) */
+        r->count.cmd_repeats++;
+        if (r->have_sample) {
+            fa_msg again = r->last_sample;
+            rig_send(r, &again);
+        }
+        return;
+    }
     if (m->u.command.mode != r->mode || !fa__is_finite(v)) { rig_latch(r, FA_FAULT_BAD_COMMAND, v); return; }
     if (r->mode == FA_MODE_INNER && FA__FABS(v) > r->cfg.angle_limit) {
         rig_latch(r, FA_FAULT_ANGLE_LIMIT, v);
@@ -316,6 +338,8 @@ void fa_rig_step_period(fa_rig *rig)
     m.u.sample.n_inter = (uint8_t)n_inter;
     for (k = 0; k < n_inter; k++) m.u.sample.inter[k] = (float)inter[k];
     rig_send(r, &m);
+    r->last_sample = m;
+    r->have_sample = 1;
     r->count.samples++;
 }
 
@@ -377,6 +401,31 @@ static int rig_inner_mismatch(const fa_rig_config *c)
     return in->n_masses;
 }
 
+/* The design's identity (flexarm/design_hash.h).  An image built with its config's emitted
+ * header reports the block hashes the host computed when it emitted them (the header's
+ * FLEXARM_DESIGN_BLOCK_HASH_*); otherwise they are computed from cfg.inner here. */
+static void rig_design_identity(fa_rig *r)
+{
+    const fa_rig_config *c = &r->cfg;
+    uint8_t modes = (uint8_t)((1u << FA_MODE_CURRENT) | (c->inner ? (1u << FA_MODE_INNER) : 0u));
+    fa_design_hash_inner(c->inner, r->block_hash);
+    r->design_flags = fa_design_flags(c->inner);
+#if defined(FLEXARM_CONTROLLERS_H) && defined(FLEXARM_DESIGN_BLOCK_HASH_INNER)
+    if (c->inner) {
+        r->block_hash[FA_DESIGN_BLOCK_INNER] = FLEXARM_DESIGN_BLOCK_HASH_INNER;
+        r->block_hash[FA_DESIGN_BLOCK_COULOMB] = FLEXARM_DESIGN_BLOCK_HASH_COULOMB;
+        r->block_hash[FA_DESIGN_BLOCK_DECOUPLING] = FLEXARM_DESIGN_BLOCK_HASH_DECOUPLING;
+        r->block_hash[FA_DESIGN_BLOCK_CLAMP] = FLEXARM_DESIGN_BLOCK_HASH_CLAMP;
+    }
+    if (!r->cfg.design_name) r->cfg.design_name = FLEXARM_DESIGN_NAME;
+#endif
+    r->block_hash[FA_DESIGN_BLOCK_RIG] =
+        fa_design_hash_rig(c->sensors, (uint8_t)c->n_intermediate, modes, c->counts_per_rev, (float)c->current_limit,
+                           (float)c->angle_limit, c->min_period_us, c->max_period_us, c->watchdog_us);
+    r->block_hash[FA_DESIGN_BLOCK_LINK] = fa_design_hash_link(FA_PROTO_VERSION, c->baud);
+    r->design_hash = fa_design_hash_total(r->block_hash);
+}
+
 int fa_rig_init(fa_rig *rig, const fa_rig_config *cfg, const fa_rig_hal *hal)
 {
     static const uint8_t flush = 0x00;   /* ends whatever partial frame the host holds */
@@ -387,6 +436,7 @@ int fa_rig_init(fa_rig *rig, const fa_rig_config *cfg, const fa_rig_hal *hal)
     fa_proto_decoder_init(&rig->dec);
     rig_zero_current(rig);
     rig->config_detail = (fa_real)rig_inner_mismatch(cfg);
+    rig_design_identity(rig);
     rig->config_fault = rig->config_detail != FA_R(0.0);
     rig_queue_bytes(rig, &flush, 1);
     rig_send_hello(rig);   /* with FAULT CONFIG after it when the inner loop is for another arm */

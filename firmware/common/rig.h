@@ -22,6 +22,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "flexarm/design_hash.h"
 #include "flexarm/inner.h"
 #include "flexarm/protocol.h"
 #include "flexarm/types.h"
@@ -43,12 +44,18 @@ typedef struct {
     const fa_inner_coeffs *inner; /* inner-loop coefficients; NULL: inner mode unavailable */
     int lockstep;                 /* non-zero: fa_rig_poll never runs a period by the clock;
                                      the driver calls fa_rig_step_period */
+    uint32_t baud;                /* the line's speed, in HELLO and the design hash (0: not a UART) */
+    uint8_t clock_source;         /* fa_clock_source, in HELLO */
+    const char *design_name;      /* the config the inner loop came from (NULL: the emitted
+                                     header's FLEXARM_DESIGN_NAME, or none) */
 } fa_rig_config;
 
 typedef struct {
     uint32_t frames_ok;           /* same as the decoder's, kept for STATUS */
     uint32_t commands;            /* COMMANDs accepted */
     uint32_t cmd_seq_gaps;        /* COMMANDs whose seq was not the previous + 1 */
+    uint32_t cmd_repeats;         /* COMMANDs sent again by the host (the seq of the latest): the
+                                     last SAMPLE is sent again, no period runs */
     uint32_t ignored;             /* valid frames that made no sense in the current state */
     uint32_t samples;             /* SAMPLEs queued */
     uint32_t overruns;            /* periods started late */
@@ -81,6 +88,12 @@ typedef struct {
     int config_fault;             /* the inner loop is for another arm than the sensors measure:
                                      FAULT CONFIG after each HELLO, every START refused */
     fa_real config_detail;        /* the masses that inner loop is for */
+
+    uint32_t block_hash[FA_DESIGN_BLOCKS]; /* the design's identity (HELLO, flexarm/design_hash.h) */
+    uint32_t design_hash;
+    uint8_t design_flags;
+    fa_msg last_sample;           /* sent again when the host repeats the COMMAND it answers */
+    int have_sample;
 
     uint16_t tx_seq;
     uint8_t tx[FA_RIG_TX_QUEUE];

@@ -16,6 +16,7 @@ int main(void)
     board_init(&board);
     hal = board_hal(&board);
     hal.set_current(hal.ctx, FA_R(0.0));
+    memset(&cfg, 0, sizeof cfg);   /* baud, clock, design name: none known here */
     if (rig_params(&cfg, &inner) != FA_OK || fa_rig_init(&rig, &cfg, &hal) != FA_OK)
         for (;;) {
             /* bad build-time parameters: stay here with the current at zero */

@@ -61,6 +61,9 @@ int main(void)
     (void)rig_is_latched;
 #endif
     hal.set_current(hal.ctx, FA_R(0.0));
+    memset(&cfg, 0, sizeof cfg);
+    cfg.baud = BOARD_BAUD;   /* the link and the clock: in HELLO and the design hash */
+    cfg.clock_source = (uint8_t)(board.clock_fallback ? FA_CLOCK_INTERNAL : FA_CLOCK_CRYSTAL);
     if (rig_params(&cfg, &inner) != FA_OK || fa_rig_init(&rig, &cfg, &hal) != FA_OK)
         for (;;) {
             /* bad build-time parameters: current at zero; the IWDG is not started */

@@ -32,7 +32,7 @@
 #include <stdint.h>
 #include <string.h>
 
-#define FA_PROTO_VERSION 1
+#define FA_PROTO_VERSION 2   /* 2: HELLO carries the design identity, START the design it expects */
 
 /* On a little-endian machine a field's bytes are its object representation: one
  * (unaligned) load or store (fields, and four bytes at a time in the CRC and COBS loops), which compilers emit for a 4-byte memcpy.  Elsewhere the
@@ -45,22 +45,24 @@
 
 
 #define FA_PROTO_NAME_LEN 16          /* rig name field, NUL-padded, at most 15 characters */
+#define FA_PROTO_DESIGN_NAME_LEN 24   /* HELLO design name field, NUL-padded, at most 23 characters */
 #define FA_PROTO_MAX_INTER 6          /* intermediate sensors per SAMPLE */
 #define FA_PROTO_HEADER_LEN 4         /* version, type, seq */
 #define FA_PROTO_TRAILER_LEN 3        /* CRC-16 in three 7-bit groups */
 
 /* body lengths of the messages (SAMPLE: plus 4 bytes per intermediate sensor) */
-#define FA_PROTO_HELLO_LEN 43
-#define FA_PROTO_START_LEN 9
+#define FA_PROTO_HELLO_LEN 101
+#define FA_PROTO_START_LEN 13
 #define FA_PROTO_COMMAND_LEN 5
 #define FA_PROTO_SAMPLE_LEN 29
 #define FA_PROTO_FAULT_LEN 6
 #define FA_PROTO_ACK_LEN 4
 #define FA_PROTO_STATUS_LEN 15
 
-/* Longest payload (a SAMPLE with every intermediate sensor), and longest frame on the
+/* Longest payload (a HELLO), and longest frame on the
  * wire including the delimiter.  Payloads stay below 254 bytes, so COBS adds one byte. */
-#define FA_PROTO_MAX_PAYLOAD (FA_PROTO_HEADER_LEN + FA_PROTO_SAMPLE_LEN + 4 * FA_PROTO_MAX_INTER)
+#define FA_PROTO_MAX_PAYLOAD (FA_PROTO_HEADER_LEN + FA_PROTO_HELLO_LEN)
+typedef char fa__proto_hello_is_longest[FA_PROTO_HELLO_LEN >= FA_PROTO_SAMPLE_LEN + 4 * FA_PROTO_MAX_INTER ? 1 : -1];
 #define FA_PROTO_MAX_FRAME (FA_PROTO_MAX_PAYLOAD + 1 + FA_PROTO_TRAILER_LEN + 1)
 
 typedef enum {
@@ -109,10 +111,19 @@ typedef enum {
     FA_FAULT_BAD_START = 6,       /* ACK only; detail n/a: period or mode not supported */
     FA_FAULT_LATCHED = 7,         /* ACK only: START refused while a fault/ESTOP is latched */
     FA_FAULT_SENSOR = 8,          /* detail: 0; a sensor read failed while running */
-    FA_FAULT_CONFIG = 9           /* detail: the masses the rig's inner loop is for; the firmware
+    FA_FAULT_CONFIG = 9,          /* detail: the masses the rig's inner loop is for; the firmware
                                      was built for another arm than its sensors measure (sent
                                      after HELLO and before the ACK refusing START) */
+    FA_FAULT_DESIGN = 10          /* ACK only: START's design hash is not the rig's (HELLO) */
 } fa_fault_code;
+
+/* HELLO.clock: what paces the rig's clock */
+typedef enum {
+    FA_CLOCK_UNKNOWN = 0,
+    FA_CLOCK_HOST = 1,            /* a virtual rig: the host's monotonic clock */
+    FA_CLOCK_CRYSTAL = 2,         /* the board's crystal (HSE) through the PLL */
+    FA_CLOCK_INTERNAL = 3         /* the internal RC oscillator (HSI): the crystal failed to start */
+} fa_clock_source;
 
 /* STATUS.state */
 typedef enum { FA_RIG_IDLE = 0, FA_RIG_RUNNING = 1 } fa_rig_state;
@@ -127,12 +138,20 @@ typedef struct {
     float angle_limit;             /* |θm| above this faults [rad] */
     uint32_t min_period_us, max_period_us;
     uint32_t watchdog_us;          /* default COMMAND watchdog */
+    /* the design identity (protocol 2; flexarm/design_hash.h) */
+    uint32_t design_hash;          /* over the six block hashes */
+    uint32_t block_hash[6];        /* inner, coulomb, decoupling, clamp, rig, link */
+    uint32_t baud;                 /* the board's line speed [bit/s] (0: not a UART) */
+    uint8_t clock;                 /* fa_clock_source */
+    uint8_t design_flags;          /* FA_DESIGN_* bits of the inner loop */
+    char design_name[FA_PROTO_DESIGN_NAME_LEN]; /* the config the design came from, NUL-terminated ("" unknown) */
 } fa_msg_hello;
 
 typedef struct {
     uint32_t period_us;
     uint8_t mode;                  /* fa_rig_mode */
     uint32_t watchdog_us;          /* 0 = the rig's default */
+    uint32_t design_hash;          /* the design the host expects (HELLO.design_hash); 0 = any */
 } fa_msg_start;
 
 typedef struct {
@@ -432,12 +451,23 @@ static inline size_t fa_proto_serialise(const fa_msg *m, uint8_t *payload)
         p = fa__put_u32(p, h->min_period_us);
         p = fa__put_u32(p, h->max_period_us);
         p = fa__put_u32(p, h->watchdog_us);
+        p = fa__put_u32(p, h->design_hash);
+        for (k = 0; k < 6; k++) p = fa__put_u32(p, h->block_hash[k]);
+        p = fa__put_u32(p, h->baud);
+        p = fa__put_u8(p, h->clock);
+        p = fa__put_u8(p, h->design_flags);
+        ended = 0;
+        for (k = 0; k < FA_PROTO_DESIGN_NAME_LEN; k++) {
+            if (k == FA_PROTO_DESIGN_NAME_LEN - 1 || h->design_name[k] == '\0') ended = 1;
+            p = fa__put_u8(p, ended ? 0 : (uint8_t)h->design_name[k]);
+        }
         break;
     }
     case FA_MSG_START:
         p = fa__put_u32(p, m->u.start.period_us);
         p = fa__put_u8(p, m->u.start.mode);
         p = fa__put_u32(p, m->u.start.watchdog_us);
+        p = fa__put_u32(p, m->u.start.design_hash);
         break;
     case FA_MSG_COMMAND:
         p = fa__put_u8(p, m->u.command.mode);
@@ -511,12 +541,20 @@ static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
         h->min_period_us = fa__get_u32(p + 15);
         h->max_period_us = fa__get_u32(p + 19);
         h->watchdog_us = fa__get_u32(p + 23);
+        h->design_hash = fa__get_u32(p + 27);
+        for (k = 0; k < 6; k++) h->block_hash[k] = fa__get_u32(p + 31 + 4 * k);
+        h->baud = fa__get_u32(p + 55);
+        h->clock = p[59];
+        h->design_flags = p[60];
+        for (k = 0; k < FA_PROTO_DESIGN_NAME_LEN; k++) h->design_name[k] = (char)p[61 + k];
+        h->design_name[FA_PROTO_DESIGN_NAME_LEN - 1] = '\0';
         break;
     }
     case FA_MSG_START:
         m->u.start.period_us = fa__get_u32(p);
         m->u.start.mode = p[4];
         m->u.start.watchdog_us = fa__get_u32(p + 5);
+        m->u.start.design_hash = fa__get_u32(p + 9);
         break;
     case FA_MSG_COMMAND:
         m->u.command.mode = p[0];

@@ -301,6 +301,14 @@ static const fa_key fa_keys[] = {
      NULL, "Rig side: no valid COMMAND for this long gives zero current and a latched fault."},
     {"rig", "realtime", KT_BOOL, OFF(rig_realtime), "true", R_ANY, 0, INF, NULL,
      NULL, "Try SCHED_FIFO and mlockall for the control loop (reports when not permitted)."},
+    {"rig", "resend_periods", KT_INT, OFF(rig_resend_periods), "3", R_GE, 0, 100000, "periods",
+     NULL, "Send the last COMMAND again (same sequence number) when no new SAMPLE has come for this many periods "
+           "after it: a COMMAND or SAMPLE lost to line noise is recovered well inside the watchdog, in lockstep and "
+           "clock pacing (the rig answers a repeated COMMAND with its latest SAMPLE and runs no period for it). Again "
+           "every as many periods, until [rig] sample_timeout_periods; 0: never."},
+    {"rig", "first_seq", KT_INT, OFF(rig_first_seq), "0", R_GE, 0, 65535, NULL,
+     NULL, "Sequence number of the host's first frame; the 16-bit sequence wraps from 65535 to 0 (e.g. 65528 "
+           "tests the wrap within the first periods)."},
 
     {"output", "trace", KT_BOOL, OFF(write_trace), "true", R_ANY, 0, INF, NULL, NULL, "Write trace.csv."},
     {"output", "decimate", KT_INT, OFF(trace_decimate), "1", R_GE, 1, 1000000, NULL,

@@ -128,6 +128,8 @@ typedef struct {
     double rig_hello_timeout, rig_max_corrupt_rate, rig_max_motor_angle, rig_max_deflection, rig_max_current,
         rig_watchdog;
     double rig_max_loss_rate;      /* lost SAMPLEs over the last second, share */
+    int rig_resend_periods;        /* COMMAND sent again after this many periods without a SAMPLE (0: never) */
+    int rig_first_seq;             /* the host's first frame's sequence number */
     /* [output] */
     int write_trace;
     int trace_decimate;

@@ -6,6 +6,8 @@
 #include <string.h>
 
 #include "config/ini.h"
+#include "flexarm/design_hash.h"
+#include "flexarm/protocol.h"
 
 static void fa__r(FILE *f, const char *name, double x, const char *sep)
 {
@@ -44,6 +46,25 @@ static void fa__emit_inner(FILE *f, const fa_inner_coeffs *c)
     fa__r(f, "h", c->h, ", ");
     fa__r(f, "i_limit", c->i_limit, ",\n    ");
     fprintf(f, "FLEXARM_F(direct) %d /* 1: no inner loop, theta_mr is the current (standard scheme) */\n};\n\n", c->direct);
+}
+
+/* The design's identity (flexarm/design_hash.h): the rig reports these in HELLO, the
+ * host compares them with its own config's before START. */
+static void fa__emit_identity(FILE *f, const fa_config *c, const fa_inner_coeffs *in)
+{
+    uint32_t h[FA_DESIGN_BLOCKS];
+    char name[FA_PROTO_DESIGN_NAME_LEN];
+    static const char *const macro[] = {"INNER", "COULOMB", "DECOUPLING", "CLAMP"};
+    fa_design_hash_inner(in, h);
+    fa_design_name(c, name);
+    fprintf(f, "/* design identity (flexarm/design_hash.h, docs/protocol.md): the rig reports it in HELLO with the\n"
+               " * hashes of its own parameters and link; the host refuses START when it is not its config's */\n"
+               "#define FLEXARM_DESIGN_NAME \"%s\"\n#define FLEXARM_DESIGN_HASH 0x%08lxu /* the coefficients' hash */\n",
+            name, (unsigned long)fa_design_hash_coeffs(h));
+    for (int k = 0; k < 4; k++)
+        fprintf(f, "#define FLEXARM_DESIGN_BLOCK_HASH_%s 0x%08lxu /* %s */\n", macro[k], (unsigned long)h[k],
+                fa_design_block_name(k));
+    fprintf(f, "\n");
 }
 
 static void fa__emit_scheme1(FILE *f, const fa_scheme1_coeffs *c)
@@ -145,6 +166,18 @@ static void fa__emit_trajectory(FILE *f, const fa_controllers *ctl)
                "    return fa_shaper_traj(&flexarm_shaper, flexarm_trajectory_raw, 0, t);\n}\n\n");
 }
 
+void fa_design_name(const fa_config *c, char out[FA_PROTO_DESIGN_NAME_LEN])
+{
+    size_t k;
+    for (k = 0; k + 1 < FA_PROTO_DESIGN_NAME_LEN && c->name[k]; k++) {
+        char ch = c->name[k];
+        int ok = (ch >= 'a' && ch <= 'z') || (ch >= 'A' && ch <= 'Z') || (ch >= '0' && ch <= '9') || ch == '_' || ch == '-' ||
+                 ch == '.';
+        out[k] = ok ? ch : '_';
+    }
+    out[k] = '\0';
+}
+
 int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, const fa_design *d, FILE *f)
 {
     int maxsec = ctl->inner.a.n_sections;
@@ -202,6 +235,7 @@ int fa_controllers_emit_header(const fa_config *c, const fa_controllers *ctl, co
     fa_emit_real(f, c->step_time);
     fprintf(f, " /* s */\n\n");
     fa__emit_inner(f, &ctl->inner);
+    fa__emit_identity(f, c, &ctl->inner);
     fa__emit_outer(f, &ctl->outer);
     fprintf(f, "/* the motor-angle disturbance delta_1 of the experiment (eq. 74), added to theta_mr */\n"
                "#define FLEXARM_MOTOR_DISTURBANCE ");

@@ -12,6 +12,10 @@
 
 #include "run/run.h"
 
+/* The config's name as a design name (HELLO, FLEXARM_DESIGN_NAME): at most 23 characters,
+ * anything but letters, digits, '_', '-', '.' as '_'. */
+void fa_design_name(const fa_config *cfg, char out[24]);
+
 int fa_controllers_emit_header(const fa_config *cfg, const fa_controllers *ctl, const fa_design *d, FILE *f);
 
 /* `--emit-header FILE --cmsis` (src/emit/cmsis.c): every SOS cascade of the run again as

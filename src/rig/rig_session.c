@@ -17,6 +17,8 @@
 #include <unistd.h>
 
 #include "config/ini.h"
+#include "emit/emit.h"
+#include "flexarm/design_hash.h"
 #include "rig/serial.h"
 #include "run/outfile.h"
 
@@ -175,6 +177,13 @@ typedef struct {
     int64_t last_rx, last_tx;
     int64_t home_counts;         /* homing: the rig's encoder reading of the move's start */
     double home_rad;             /* the same in rad: rig frame = trajectory frame + home_rad */
+    int64_t last_send;           /* when the last COMMAND (or its repeat) was written */
+    int resends_run;             /* repeats of the current COMMAND */
+    /* the encoder-jump check: the last two SAMPLEs in a row */
+    int enc_have;
+    uint32_t enc_index;
+    int32_t enc[2];              /* counts at enc_index - 1, enc_index */
+    double enc_ct;               /* |coupling torque| at enc_index [N m] */
 } fa__loop;
 
 typedef struct {
@@ -209,6 +218,9 @@ typedef struct {
     char path[FA_PATH_MAX + 32];
     char failure[512];
     int rc;
+    uint8_t last_cmd[FA_PROTO_MAX_FRAME];   /* the last COMMAND as written: sent again as it was */
+    size_t last_cmd_len;
+    fa_arm arm;                  /* the encoder-jump bound's motor, friction and coupling */
 } fa__sess;
 
 static void fa__fail(fa__sess *s, int rc, const char *fmt, ...)
@@ -272,6 +284,7 @@ static int fa__send(fa__sess *s, fa_msg *m)
     if (s->dead) return -1;
     m->seq = s->tx_seq++;
     n = fa_proto_encode(m, f, sizeof f);
+    if (m->type == FA_MSG_COMMAND) { memcpy(s->last_cmd, f, n); s->last_cmd_len = n; }
     if (fa_write_all(s->fd, f, n, fa_now_ns() + 4 * s->T_ns + 10000000) != 0) {
         if (errno != ETIMEDOUT) s->dead = 1;
         return -1;
@@ -309,6 +322,7 @@ static const char *fa__fault_name(int code)
     case FA_FAULT_LATCHED: return "fault latched";
     case FA_FAULT_SENSOR: return "sensor";
     case FA_FAULT_CONFIG: return "firmware built for another arm";
+    case FA_FAULT_DESIGN: return "another design";
     default: return "unknown";
     }
 }
@@ -371,6 +385,72 @@ static int fa__check_hello(fa__sess *s, const fa_msg_hello *h, uint32_t period_u
     return 0;
 }
 
+static const char *fa__decoupling_name(unsigned kind)
+{
+    return kind == FA_DECOUPLE_CONSTANT ? "constant" : kind == FA_DECOUPLE_EXACT ? "exact" : "none";
+}
+
+/* The design the config expects against the one the rig reports (flexarm/design_hash.h):
+ * the blocks 0-3 from the config's inner loop, the rig block from HELLO's own fields, the
+ * link from this protocol version and [rig] baud.  Fills res's identity fields, and
+ * res->design_diff with what differs, named from both sides where HELLO tells. */
+static void fa__design_check(fa__sess *s, const fa_msg_hello *h)
+{
+    fa_rig_session_result *res = s->res;
+    uint32_t b[FA_DESIGN_BLOCKS];
+    uint8_t flags = fa_design_flags(&s->ctl->inner);
+    size_t len = 0;
+    fa_design_hash_inner(&s->ctl->inner, b);
+    res->design_hash = fa_design_hash_coeffs(b);
+    b[FA_DESIGN_BLOCK_RIG] = fa_design_hash_rig(h->sensors, h->n_intermediate, h->modes, h->counts_per_rev, h->current_limit,
+                                                h->angle_limit, h->min_period_us, h->max_period_us, h->watchdog_us);
+    b[FA_DESIGN_BLOCK_LINK] = fa_design_hash_link(FA_PROTO_VERSION, (uint32_t)s->cfg->rig_baud);
+    res->expected_hash = fa_design_hash_total(b);
+    res->rig_design_hash = h->design_hash;
+    res->rig_coeff_hash = fa_design_hash_coeffs(h->block_hash);
+    memcpy(res->rig_design_name, h->design_name, sizeof res->rig_design_name);
+    res->rig_clock = h->clock;
+    res->design_mismatch = res->expected_hash != h->design_hash;
+    res->design_diff[0] = '\0';
+    if (!res->design_mismatch) return;
+    for (int k = 0; k < FA_DESIGN_BLOCKS; k++) {
+        char item[128];
+        if (b[k] == h->block_hash[k]) continue;
+        if (k == FA_DESIGN_BLOCK_COULOMB && (flags & FA_DESIGN_COULOMB) != (h->design_flags & FA_DESIGN_COULOMB))
+            snprintf(item, sizeof item, "Coulomb compensation: host %s, rig %s", flags & FA_DESIGN_COULOMB ? "on" : "off",
+                     h->design_flags & FA_DESIGN_COULOMB ? "on" : "off");
+        else if (k == FA_DESIGN_BLOCK_DECOUPLING &&
+                 (flags & FA_DESIGN_DECOUPLING_MASK) != (h->design_flags & FA_DESIGN_DECOUPLING_MASK))
+            snprintf(item, sizeof item, "decoupling: host %s, rig %s", fa__decoupling_name(flags & FA_DESIGN_DECOUPLING_MASK),
+                     fa__decoupling_name(h->design_flags & FA_DESIGN_DECOUPLING_MASK));
+        else if (k <= FA_DESIGN_BLOCK_CLAMP && (flags & FA_DESIGN_DIRECT) != (h->design_flags & FA_DESIGN_DIRECT))
+            snprintf(item, sizeof item, "%s: host %s, rig %s", fa_design_block_name(k),
+                     flags & FA_DESIGN_DIRECT ? "no inner loop" : "inner loop", h->design_flags & FA_DESIGN_DIRECT ? "no inner loop" : "inner loop");
+        else if (k == FA_DESIGN_BLOCK_LINK && h->baud != (uint32_t)s->cfg->rig_baud)
+            snprintf(item, sizeof item, "baud: host %d, rig %lu bit/s", s->cfg->rig_baud, (unsigned long)h->baud);
+        else if (k == FA_DESIGN_BLOCK_RIG)
+            snprintf(item, sizeof item, "rig parameters (its HELLO fields are not what its hash covers)");
+        else snprintf(item, sizeof item, "%s (coefficients)", fa_design_block_name(k));
+        len += (size_t)snprintf(res->design_diff + len, len < sizeof res->design_diff ? sizeof res->design_diff - len : 0, "%s%s",
+                                len ? "; " : "", item);
+        if (len >= sizeof res->design_diff) break;
+    }
+}
+
+/* The mismatch as an error: both configs, both hashes, what differs, the way out. */
+static void fa__design_fail(fa__sess *s, const char *how)
+{
+    const fa_rig_session_result *res = s->res;
+    char name[4 * FA_PROTO_NAME_LEN], dname[4 * FA_PROTO_DESIGN_NAME_LEN];
+    fa_ini_escape(s->hello.name, name, sizeof name);
+    fa_ini_escape(res->rig_design_name, dname, sizeof dname);
+    fa__fail(s, 1, "rig '%s' on %s %s: it runs the design of %s%s%s (design hash 0x%08lx), this host's config %s expects "
+             "0x%08lx; they differ in %s.  Build the firmware with this config's emitted header (flexarm-run design %s "
+             "--emit-header FILE), or run with --accept-design-mismatch", name, s->device, how, dname[0] ? "'" : "",
+             dname[0] ? dname : "an unnamed config", dname[0] ? "'" : "", (unsigned long)res->rig_design_hash, s->cfg->name,
+             (unsigned long)res->expected_hash, res->design_diff, s->cfg->path);
+}
+
 /* Make the motor safe and end the session: zero command, ESTOP when the session was
  * aborted, STOP, wait for its ACK. */
 static void fa__shutdown(fa__sess *s)
@@ -429,6 +509,23 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
             fa_ini_escape(res->rig_name, name, sizeof name), cfg->rig_mode == FA_RIG_MODE_INNER ? "inner" : "current",
             res->periods, res->samples_missed, res->overruns, res->frames_ok, res->frames_corrupt, res->trace_rows_lost,
             res->sched_fifo ? "yes" : "no", res->mlocked ? "yes" : "no");
+    {
+        char dn[4 * FA_PROTO_DESIGN_NAME_LEN], fc[4 * sizeof res->fault_cleared], dd[4 * sizeof res->design_diff];
+        static const char *const clocks[] = {"unknown", "host", "crystal", "internal RC (crystal failed)"};
+        fprintf(f, "design_hash = 0x%08lx   ; this config's coefficients (flexarm-run design, the emitted header)\n"
+                   "rig_design_hash = 0x%08lx   ; the rig's coefficients (HELLO)\n"
+                   "rig_design = %s\nrig_identity = 0x%08lx   ; HELLO's design hash (with the rig's parameters and link)\n"
+                   "expected_identity = 0x%08lx\ndesign_match = %s\n",
+                (unsigned long)res->design_hash, (unsigned long)res->rig_coeff_hash,
+                fa_ini_escape(res->rig_design_name, dn, sizeof dn), (unsigned long)res->rig_design_hash,
+                (unsigned long)res->expected_hash, !res->design_mismatch ? "yes" : "no (--accept-design-mismatch)");
+        if (res->design_mismatch) fprintf(f, "design_diff = %s\n", fa_ini_escape(res->design_diff, dd, sizeof dd));
+        fprintf(f, "rig_clock = %s\nfault_cleared = %s   ; a latched fault from before the session, cleared with STOP\n"
+                   "resends = %ld   ; COMMANDs sent again: no SAMPLE within [rig] resend_periods\n"
+                   "cmd_seq_gaps = %ld   ; SAMPLEs whose rig saw a gap in the COMMAND sequence numbers\n",
+                clocks[res->rig_clock >= 0 && res->rig_clock <= 3 ? res->rig_clock : 0],
+                res->fault_cleared[0] ? fa_ini_escape(res->fault_cleared, fc, sizeof fc) : "none", res->resends, res->cmd_gap_flags);
+    }
     fprintf(f, "home_offset_rad = %.9g   ; homing: the rig's motor angle at the first SAMPLE minus the move's start\nhome_offset_counts = %ld\n",
             res->home_offset_rad, res->home_offset_counts);
     fprintf(f, "loss_rate = %.6g   ; SAMPLEs missed / (answered + missed)\nhost_behind_max = %ld   ; most SAMPLEs queued "
@@ -485,6 +582,13 @@ static int fa__phase_open(fa__sess *s)
     if (s->fd < 0) { fa__fail(s, not_found ? 2 : 1, "%s", operr); return -1; }
     if (fa__handshake(s, &s->hello) || fa__check_hello(s, &s->hello, s->period_us, s->mode)) return -1;
     memcpy(s->res->rig_name, s->hello.name, sizeof s->res->rig_name);
+    fa__design_check(s, &s->hello);
+    if (s->res->design_mismatch && s->o->accept_design_mismatch && !s->o->quiet) {
+        char name[4 * FA_PROTO_NAME_LEN];
+        fprintf(stderr, "flexarm-run: note: rig '%s' runs another design than %s (design hash 0x%08lx, expected 0x%08lx; %s): "
+                "running it anyway (--accept-design-mismatch)\n", fa_ini_escape(s->hello.name, name, sizeof name), s->cfg->name,
+                (unsigned long)s->res->rig_design_hash, (unsigned long)s->res->expected_hash, s->res->design_diff);
+    }
     return 0;
 }
 
@@ -523,41 +627,105 @@ static int fa__phase_prepare(fa__sess *s)
     return 0;
 }
 
-/* Phase 3: START and its ACK. */
+/* A latched fault a host can clear: one a host left behind (its watchdog, its bad COMMAND),
+ * not one that needs a person to look at the arm first. */
+static int fa__fault_clearable(int code)
+{
+    return code == FA_FAULT_WATCHDOG || code == FA_FAULT_BAD_COMMAND;
+}
+
+/* START was refused as latched (or as a second session): ask the rig why, and clear what
+ * this host may clear with STOP.  0 cleared (START again), 1 nothing to clear (the refusal
+ * stands), -1 failed (message set). */
+static int fa__recover(fa__sess *s, int refusal)
+{
+    fa_msg m;
+    char name[4 * FA_PROTO_NAME_LEN];
+    int64_t deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
+    int r, code, was_running;
+    fa_ini_escape(s->hello.name, name, sizeof name);
+    if (fa__send_simple(s, FA_MSG_STATUS_REQ)) return 1;
+    for (;;) {   /* a latched session's SAMPLEs keep coming meanwhile */
+        r = fa__next_msg(s, deadline, &m);
+        if (r != 1) return 1;
+        if (m.type == FA_MSG_STATUS) break;
+    }
+    code = m.u.status.fault;
+    was_running = m.u.status.state == FA_RIG_RUNNING;
+    if (refusal == FA_FAULT_LATCHED && code == FA_FAULT_NONE) return 1;
+    if (refusal == FA_FAULT_BAD_START && (code != FA_FAULT_NONE || !was_running)) return 1;
+    if (code != FA_FAULT_NONE && !fa__fault_clearable(code) && !s->o->clear_fault) {
+        fa__fail(s, 1, "rig '%s' on %s refused START: it holds a latched %s fault from before this session, which needs a "
+                 "person: check the arm, the drive and the sensors, then run with --clear-fault to clear it", name, s->device,
+                 fa__fault_name(code));
+        return -1;
+    }
+    snprintf(s->res->fault_cleared, sizeof s->res->fault_cleared, "%s", code ? fa__fault_name(code) : "session left running");
+    if (!s->o->quiet)
+        fprintf(stderr, "flexarm-run: note: rig '%s' on %s %s%s%s; clearing it with STOP%s\n", name, s->device,
+                code ? "holds a latched " : "still runs a session (its host gone?)", code ? fa__fault_name(code) : "",
+                code ? " fault from before this session" : "", code && !fa__fault_clearable(code) ? " (--clear-fault)" : "");
+    if (fa__send_simple(s, FA_MSG_STOP)) return 1;
+    deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
+    for (;;) {
+        r = fa__next_msg(s, deadline, &m);
+        if (r != 1) {
+            fa__fail(s, 1, "rig '%s' on %s did not acknowledge the STOP that clears its latched %s fault", name, s->device,
+                     fa__fault_name(code));
+            return -1;
+        }
+        if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_STOP) return 0;
+    }
+}
+
+/* Phase 3: START and its ACK; a latched fault left by an earlier session cleared first. */
 static int fa__phase_start(fa__sess *s)
 {
     fa_msg m;
-    memset(&m, 0, sizeof m);
-    m.type = FA_MSG_START;
-    m.u.start.period_us = s->period_us;
-    m.u.start.mode = (uint8_t)s->mode;
-    m.u.start.watchdog_us = (uint32_t)floor(s->cfg->rig_watchdog * 1e6 + 0.5);   /* <= 60 s */
-    uint16_t start_seq = s->tx_seq;
-    double config_masses = 0.0;   /* FAULT CONFIG: the masses the rig's inner loop is for */
-    if (fa__send(s, &m)) { fa__fail(s, 1, "rig device %s: cannot send START", s->device); return -1; }
-    s->started = 1;
-    int64_t deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
-    for (;;) {
-        int r = fa__next_msg(s, deadline, &m);
-        if (r == 0) { fa__fail(s, 1, "rig on %s did not acknowledge START within 1 s", s->device); return -1; }
-        if (r == -1) { fa__fail(s, 1, "rig device %s vanished", s->device); return -1; }
-        if (r == -2) { fa__fail(s, FA_RUN_INTERRUPTED, "interrupted by signal %d", (int)fa__signal); return -1; }
-        if (m.type == FA_MSG_FAULT && m.u.fault.code == FA_FAULT_CONFIG) config_masses = (double)m.u.fault.detail;
-        if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_START && m.u.ack.seq == start_seq) break;
+    for (int attempt = 0;; attempt++) {
+        memset(&m, 0, sizeof m);
+        m.type = FA_MSG_START;
+        m.u.start.period_us = s->period_us;
+        m.u.start.mode = (uint8_t)s->mode;
+        m.u.start.watchdog_us = (uint32_t)floor(s->cfg->rig_watchdog * 1e6 + 0.5);   /* <= 60 s */
+        m.u.start.design_hash = s->o->accept_design_mismatch ? 0u : s->res->expected_hash;   /* the rig refuses another */
+        uint16_t start_seq = s->tx_seq;
+        double config_masses = 0.0;   /* FAULT CONFIG: the masses the rig's inner loop is for */
+        if (fa__send(s, &m)) { fa__fail(s, 1, "rig device %s: cannot send START", s->device); return -1; }
+        s->started = 1;
+        int64_t deadline = fa_now_ns() + FA__ACK_TIMEOUT_NS;
+        for (;;) {
+            int r = fa__next_msg(s, deadline, &m);
+            if (r == 0) { fa__fail(s, 1, "rig on %s did not acknowledge START within 1 s", s->device); return -1; }
+            if (r == -1) { fa__fail(s, 1, "rig device %s vanished", s->device); return -1; }
+            if (r == -2) { fa__fail(s, FA_RUN_INTERRUPTED, "interrupted by signal %d", (int)fa__signal); return -1; }
+            if (m.type == FA_MSG_FAULT && m.u.fault.code == FA_FAULT_CONFIG) config_masses = (double)m.u.fault.detail;
+            if (m.type == FA_MSG_ACK && m.u.ack.type == FA_MSG_START && m.u.ack.seq == start_seq) break;
+        }
+        if (m.u.ack.result == FA_FAULT_CONFIG) {
+            char name[4 * FA_PROTO_NAME_LEN];
+            fa_ini_escape(s->hello.name, name, sizeof name);
+            fa__fail(s, 1, "rig '%s' on %s refused START: its firmware's inner loop is for %g mass%s, but it measures %d "
+                     "(FAULT CONFIG); build the firmware with the emitted header of a config for this arm", name, s->device,
+                     config_masses, config_masses == 1.0 ? "" : "es", s->hello.n_intermediate + 1);
+            return -1;
+        }
+        if (m.u.ack.result == FA_FAULT_DESIGN || (m.u.ack.result == FA_FAULT_NONE && s->res->design_mismatch &&
+                                                  !s->o->accept_design_mismatch)) {
+            fa__design_fail(s, "refused START");
+            return -1;
+        }
+        if (attempt == 0 && (m.u.ack.result == FA_FAULT_LATCHED || m.u.ack.result == FA_FAULT_BAD_START)) {
+            int rr = fa__recover(s, m.u.ack.result);
+            if (rr == 0) continue;   /* cleared: START at once */
+            if (rr < 0) return -1;
+        }
+        if (m.u.ack.result != FA_FAULT_NONE) {
+            fa__fail(s, 1, "rig on %s refused START (%s)", s->device, fa__fault_name(m.u.ack.result));
+            return -1;
+        }
+        return 0;
     }
-    if (m.u.ack.result == FA_FAULT_CONFIG) {
-        char name[4 * FA_PROTO_NAME_LEN];
-        fa_ini_escape(s->hello.name, name, sizeof name);
-        fa__fail(s, 1, "rig '%s' on %s refused START: its firmware's inner loop is for %g mass%s, but it measures %d "
-                 "(FAULT CONFIG); build the firmware with the emitted header of a config for this arm", name, s->device,
-                 config_masses, config_masses == 1.0 ? "" : "es", s->hello.n_intermediate + 1);
-        return -1;
-    }
-    if (m.u.ack.result != FA_FAULT_NONE) {
-        fa__fail(s, 1, "rig on %s refused START (%s)", s->device, fa__fault_name(m.u.ack.result));
-        return -1;
-    }
-    return 0;
 }
 
 /* The loop, per message: corrupt-frame rate and FAULT.  1: stop. */
@@ -604,6 +772,7 @@ static int fa__loop_account(fa__sess *s, fa__loop *L, const fa_msg_sample *sm, i
     s->rjit[s->n_rjit++] = fabs((double)(uint32_t)(sm->t_us - L->last_t_us) -
                                 1e-3 * (double)s->T_ns * (double)(sm->index - L->last_index));
     if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) res->overruns++;
+    if (sm->status & FA_STATUS_CMD_GAP) res->cmd_gap_flags++;
     if (sm->cmd_seq == L->last_cmd_seq) {
         L->stale_run = L->behind_run = 0;
         if (L->latency_open) { s->lat[s->n_lat++] = 1e-3 * (double)(t_rx - L->last_tx); L->latency_open = 0; }
@@ -679,6 +848,45 @@ static int fa__loop_limits(fa__sess *s, const fa_sample *smp, const fa_msg_sampl
     return 0;
 }
 
+/* Per SAMPLE: an encoder jump the motor cannot make (docs/rig.md, "Encoder jumps").  Over
+ * two periods the second difference of the motor angle is the acceleration integrated
+ * twice, |θ[k] - 2θ[k-1] + θ[k-2]| <= a_max T², with J a_max = K I_max + Ĉ_F + V |ω| + |C_t|:
+ * I_max the larger of the rig's current limit and [rig] max_current, Ĉ_F the larger
+ * Coulomb torque, V the viscous friction at the last speed, C_t = ℋΘ + h θm the coupling
+ * torque at the last sample.  The bound is twice that (the speed and the coupling change
+ * within the two periods, K and J are estimates) plus 4 counts (each reading is within
+ * half a count).  1: stop. */
+static int fa__loop_encoder(fa__sess *s, fa__loop *L, const fa_msg_sample *sm, const fa_sample *smp)
+{
+    const fa_arm *a = &s->arm;
+    double q = 2.0 * M_PI / (double)L->cpr, T = s->T;
+    int in_row = L->enc_have && sm->index == L->enc_index + 1;
+    double ct = a->coupling.h * smp->theta_m;
+    for (int i = 0; i < s->n; i++) ct += a->coupling.H[i] * smp->theta[i];
+    if (in_row && L->enc_have >= 2 && a->motor.J > 0) {
+        int64_t d2 = (int64_t)sm->encoder - 2 * (int64_t)L->enc[1] + (int64_t)L->enc[0];
+        double w = q * fabs((double)((int64_t)L->enc[1] - L->enc[0])) / T;
+        double i_max = fmax((double)s->hello.current_limit, s->cfg->rig_max_current);
+        double cf = fmax(a->friction.coulomb_pos, a->friction.coulomb_neg);
+        double acc = (a->motor.K * i_max + cf + (a->motor.V + a->friction.viscous) * w + fabs(L->enc_ct)) / a->motor.J;
+        double bound = 2.0 * acc * T * T + 4.0 * q;
+        if (q * fabs((double)d2) > bound) {
+            fa__fail(s, 1, "the motor encoder jumped at SAMPLE %lu: the motor angle's change per period changed by %.4f rad "
+                     "(%lld counts) where the motor can change it by %.4f rad at most (current %.3g A, J %.3g kg m^2, friction "
+                     "and coupling, T %g ms; docs/rig.md): a miscount or a slipping encoder, emergency stop",
+                     (unsigned long)sm->index, q * (double)d2, (long long)d2, bound, i_max, a->motor.J, 1e3 * T);
+            return 1;
+        }
+    }
+    if (!in_row) L->enc_have = 0;
+    L->enc[0] = L->enc[1];
+    L->enc[1] = sm->encoder;
+    L->enc_ct = ct;
+    L->enc_index = sm->index;
+    if (L->enc_have < 2) L->enc_have++;
+    return 0;
+}
+
 /* Phase 4: the control loop.  Nothing here allocates or prints. */
 static void fa__phase_loop(fa__sess *s)
 {
@@ -692,12 +900,24 @@ static void fa__phase_loop(fa__sess *s)
     L.last_rx = fa_now_ns();
     L.cpr = s->hello.counts_per_rev ? s->hello.counts_per_rev : fa_rig_counts_per_rev(cfg);
     L.timeout_periods = cfg->rig_sample_timeout_periods;
+    int64_t resend_ns = (int64_t)cfg->rig_resend_periods * s->T_ns;
     for (;;) {
-        int64_t deadline = L.last_rx + (int64_t)L.timeout_periods * s->T_ns;
-        int r = fa__next_msg(s, deadline, &m);
+        int64_t deadline = L.last_rx + (int64_t)L.timeout_periods * s->T_ns, wake = deadline;
+        /* no SAMPLE since the last COMMAND for resend_periods: it or its SAMPLE was lost (line
+         * noise); the same COMMAND again, same seq (the rig answers with its latest SAMPLE) */
+        if (resend_ns > 0 && !L.first && s->last_cmd_len && L.last_send + resend_ns < wake) wake = L.last_send + resend_ns;
+        int r = fa__next_msg(s, wake, &m);
+        if (r == 0 && wake < deadline) {
+            L.last_send = fa_now_ns();
+            if (fa_write_all(s->fd, s->last_cmd, s->last_cmd_len, L.last_send + 4 * s->T_ns + 10000000) != 0 && errno != ETIMEDOUT)
+                s->dead = 1;
+            s->res->resends++;
+            L.resends_run++;
+            continue;
+        }
         if (r == 0) {
-            fa__fail(s, 1, "no SAMPLE from the rig for %d periods (%.1f ms)", L.timeout_periods,
-                     1e-6 * (double)((int64_t)L.timeout_periods * s->T_ns));
+            fa__fail(s, 1, "no SAMPLE from the rig for %d periods (%.1f ms; the last COMMAND sent %d times)", L.timeout_periods,
+                     1e-6 * (double)((int64_t)L.timeout_periods * s->T_ns), 1 + L.resends_run);
             return;
         }
         if (r == -1) { fa__fail(s, 1, "rig device %s vanished (read error or hang-up)", s->device); return; }
@@ -713,6 +933,7 @@ static void fa__phase_loop(fa__sess *s)
         if (L.first) fa__home(s, &L, sm);
         fa__convert(s, &L, sm, &smp);
         if (fa__loop_nonfinite(s, &smp, sm->index)) return;
+        if (fa__loop_encoder(s, &L, sm, &smp)) return;
         double value;
         if (L.first) fa_runner_init(s->runner, cfg, s->ctl, &smp);
         s->runner->k = (long)sm->index;   /* the time base follows the rig across lost samples */
@@ -746,7 +967,8 @@ static void fa__phase_loop(fa__sess *s)
             fa__fail(s, 1, "rig device %s: writing a COMMAND failed (%s)", s->device, s->dead ? "device gone" : "timed out");
             return;
         }
-        L.last_tx = fa_now_ns();
+        L.last_tx = L.last_send = fa_now_ns();
+        L.resends_run = 0;
         L.queued_at_send = fa__queued(s);
         L.latency_open = 1;
         s->rea[s->n_rea] = 1e-3 * (double)(L.last_tx - t_rx);
@@ -827,6 +1049,8 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     s->T = cfg->inner_period;
     s->T_ns = (int64_t)s->period_us * 1000;
     s->fd = -1;
+    s->tx_seq = (uint16_t)cfg->rig_first_seq;
+    fa_config_arm(cfg, &s->arm);
     fa_proto_decoder_init(&s->dec);
     fa__signals_take(s);
     if (fa__phase_open(s) == 0 && fa__phase_prepare(s) == 0) {

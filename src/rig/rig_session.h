@@ -35,6 +35,8 @@ typedef struct {
     const char *device;          /* NULL: [rig] device */
     const char *out_dir;         /* where trace.csv and summary.ini go (must exist) */
     int quiet;
+    int accept_design_mismatch;  /* run a rig whose design hash is not the config's (START with hash 0) */
+    int clear_fault;             /* clear a latched fault that needs a person (e-stop, limits, sensor) */
 } fa_rig_session_opts;
 
 typedef struct {
@@ -52,6 +54,18 @@ typedef struct {
     long home_offset_counts;     /* homing: the encoder's reading of the move's start, counts */
     double home_offset_rad;      /* the same in rad (rig frame = trajectory frame + this) */
     char rig_name[FA_PROTO_NAME_LEN];
+    /* the design's identity (flexarm/design_hash.h) */
+    uint32_t design_hash;        /* the config's coefficients (as `design` and the emitted header show) */
+    uint32_t expected_hash;      /* the design hash the host expects in HELLO (with the rig's parameters) */
+    uint32_t rig_design_hash;    /* HELLO's design hash */
+    uint32_t rig_coeff_hash;     /* the rig's coefficients' hash (its HELLO blocks 0-3) */
+    char rig_design_name[FA_PROTO_DESIGN_NAME_LEN];
+    int rig_clock;               /* fa_clock_source */
+    int design_mismatch;         /* the hashes differ (run only with accept_design_mismatch) */
+    char design_diff[256];       /* what differs, when they do */
+    char fault_cleared[64];      /* the latched fault this session cleared before START, "" none */
+    long resends;                /* COMMANDs sent again (no SAMPLE within [rig] resend_periods) */
+    long cmd_gap_flags;          /* SAMPLEs with FA_STATUS_CMD_GAP: the rig saw a COMMAND sequence gap */
     fa_metrics metrics;
     char failure[512];           /* empty on success */
 } fa_rig_session_result;

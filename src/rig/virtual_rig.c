@@ -18,6 +18,7 @@
 #include "rig.h"
 #include "rig/rig_session.h"
 #include "rig/serial.h"
+#include "emit/emit.h"
 
 /* ---------- fault specifications ---------- */
 
@@ -53,6 +54,15 @@ int fa_vfault_parse(const char *spec, fa_vfault *f, char *err, size_t errlen)
     } else if (!strcmp(kind, "disconnect") || !strcmp(kind, "ignore")) {
         f->kind = kind[0] == 'd' ? FA_VFAULT_DISCONNECT : FA_VFAULT_IGNORE;
         if (arg[0]) goto bad;
+    } else if (!strcmp(kind, "noise")) {
+        f->kind = FA_VFAULT_NOISE;
+        double v = strtod(arg, &e);
+        if (!arg[0] || *e || !(v >= 1 && v <= 4096) || v != floor(v)) goto bad;
+        f->bytes = (long)v;
+    } else if (!strcmp(kind, "encoder")) {
+        f->kind = FA_VFAULT_ENCODER;
+        f->shift = strtod(arg, &e);
+        if (!arg[0] || *e || !(fabs(f->shift) <= 100.0)) goto bad;
     } else if (!strcmp(kind, "fault")) {
         f->kind = FA_VFAULT_FAULT;
         if (!strcmp(arg, "estop")) f->estop = 1;
@@ -68,7 +78,8 @@ int fa_vfault_parse(const char *spec, fa_vfault *f, char *err, size_t errlen)
     return 0;
 bad:
     snprintf(err, errlen, "virtual-rig: error: bad --fault '%s' (drop:N|P, corrupt:N|P, stall:SECONDS, disconnect, "
-             "fault[:sensor|estop], ignore; optional @PERIOD; N an integer 2..1e9, 0 < P < 1, 0 < SECONDS <= 3600)", spec);
+             "fault[:sensor|estop], ignore, noise:BYTES, encoder:RAD; optional @PERIOD; N an integer 2..1e9, 0 < P < 1, "
+             "0 < SECONDS <= 3600, BYTES 1..4096, |RAD| <= 100)", spec);
     return -1;
 }
 
@@ -226,6 +237,10 @@ typedef struct {
     uint8_t pass[FA__VR_PASS];
     size_t pass_len, pass_pos;
     long owed;                       /* lockstep: periods to run */
+    uint32_t commands_seen;          /* lockstep: the rig's accepted COMMANDs already paid a period */
+    int noise_rx;                    /* a noise burst is due in the next COMMAND frame: its fault */
+    long noise_bursts;
+    int sessions_ended;
     int stop_seen, was_running;
     long commands_ignored;
     /* rig -> host */
@@ -235,6 +250,7 @@ typedef struct {
     size_t out_len;
     long samples, dropped, corrupted, out_overflow;
     gsl_rng *rng;
+    char design_name[FA_PROTO_DESIGN_NAME_LEN];
     int fault_done[FA_VRIG_MAX_FAULTS];
     int64_t stall_until;
 } fa__vrig;
@@ -272,6 +288,9 @@ static int32_t fa__vr_encoder(void *c)
     v->last_sample_ns = now;
     v->i_interval = v->i_now;
     fa_vrig_measure(&v->sim, v->cpr, &v->raw, &v->counts, &v->tip, v->inter, &v->current);
+    for (int k = 0; k < v->o.n_faults; k++)   /* a miscount: the plant did not move, the reading did */
+        if (v->o.faults[k].kind == FA_VFAULT_ENCODER && v->rig.running && (long)v->rig.index >= v->o.faults[k].at)
+            return v->counts + (int32_t)lround(v->o.faults[k].shift / (2.0 * M_PI) * (double)v->cpr);
     return v->counts;
 }
 
@@ -319,6 +338,27 @@ static void fa__vr_out(fa__vrig *v, const uint8_t *p, size_t n)
     v->out_len += n;
 }
 
+/* A burst of random bytes (any value, 0x00 too) on the line in the middle of a frame of n
+ * bytes (with its delimiter): to the host, or into what the rig logic reads. */
+static void fa__vr_noise_into(fa__vrig *v, const uint8_t *frame, size_t n, long bytes, int to_host)
+{
+    uint8_t burst[4096];
+    size_t half = n / 2;
+    for (long b = 0; b < bytes; b++) burst[b] = (uint8_t)gsl_rng_uniform_int(v->rng, 256);
+    v->noise_bursts++;
+    if (to_host) {
+        fa__vr_out(v, frame, half);
+        fa__vr_out(v, burst, (size_t)bytes);
+        fa__vr_out(v, frame + half, n - half);
+        return;
+    }
+    if (v->pass_len + n + (size_t)bytes > FA__VR_PASS) return;
+    memcpy(v->pass + v->pass_len, frame, half);
+    memcpy(v->pass + v->pass_len + half, burst, (size_t)bytes);
+    memcpy(v->pass + v->pass_len + half + (size_t)bytes, frame + half, n - half);
+    v->pass_len += n + (size_t)bytes;
+}
+
 /* one frame from the rig logic, with the injected faults */
 static void fa__vr_tx_frame(fa__vrig *v)
 {
@@ -327,6 +367,13 @@ static void fa__vr_tx_frame(fa__vrig *v)
     v->tx_frame_len = 0;
     if (n > 1 && fa_proto_decode_frame(v->tx_frame, n - 1, &m) == FA_PROTO_OK && m.type == FA_MSG_SAMPLE) {
         v->samples++;
+        for (int k = 0; k < v->o.n_faults; k++)
+            if (v->o.faults[k].kind == FA_VFAULT_NOISE && !v->fault_done[k] && (long)m.u.sample.index == v->o.faults[k].at) {
+                v->fault_done[k] = 1;
+                v->noise_rx = k + 1;   /* the host's next COMMAND frame gets the same */
+                fa__vr_noise_into(v, v->tx_frame, n, v->o.faults[k].bytes, 1);
+                return;
+            }
         for (int k = 0; k < v->o.n_faults; k++) {
             const fa_vfault *f = &v->o.faults[k];
             long i = (long)m.u.sample.index - f->at;
@@ -368,10 +415,26 @@ static void fa__vr_rx_frame(fa__vrig *v)
     if (v->rx_overflow) { v->rx_overflow = 0; return; }
     if (n > 0 && fa_proto_decode_frame(v->rx_frame, n, &m) == FA_PROTO_OK) {
         if (m.type == FA_MSG_COMMAND) {
-            if (v->o.lockstep && v->rig.running) v->owed++;
-            if (fa__vr_active(v, FA_VFAULT_IGNORE, NULL)) { v->commands_ignored++; return; }
+            /* lockstep: a period per COMMAND the rig accepts (fa__vr_poll), as the board runs it;
+             * a withheld one still runs its period (the rig runs on, deaf) */
+            if (fa__vr_active(v, FA_VFAULT_IGNORE, NULL)) {
+                if (v->o.lockstep && v->rig.running) v->owed++;
+                v->commands_ignored++;
+                return;
+            }
+            if (v->noise_rx) {
+                uint8_t f[FA_PROTO_MAX_FRAME + 1];
+                memcpy(f, v->rx_frame, n);
+                f[n] = 0x00;
+                fa__vr_noise_into(v, f, n + 1, v->o.faults[v->noise_rx - 1].bytes, 0);
+                v->noise_rx = 0;
+                return;
+            }
         }
-        if (m.type == FA_MSG_STOP) v->stop_seen = 1;
+        if (m.type == FA_MSG_STOP) {   /* --sessions N: the N-th STOP that ends a session; else any STOP */
+            if (v->rig.running) v->sessions_ended++;
+            if (v->o.sessions <= 0 || v->sessions_ended >= v->o.sessions) v->stop_seen = 1;
+        }
     }
     if (v->pass_len + n + 1 > FA__VR_PASS) return;
     memcpy(v->pass + v->pass_len, v->rx_frame, n);
@@ -406,6 +469,8 @@ static void fa__vr_poll(fa__vrig *v)
 {
     fa_rig_poll(&v->rig);
     if (v->rig.running && !v->was_running && v->o.lockstep) v->owed++;   /* START: the first period at once */
+    if (v->o.lockstep && v->rig.running) v->owed += (long)(v->rig.count.commands - v->commands_seen);
+    v->commands_seen = v->rig.count.commands;
     v->was_running = v->rig.running;
 }
 
@@ -574,6 +639,10 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
     rc.watchdog_us = (uint32_t)floor(cfg->rig_watchdog * 1e6 + 0.5);
     rc.inner = &v->ctl.inner;
     rc.lockstep = o->lockstep;
+    rc.baud = (uint32_t)cfg->rig_baud;
+    rc.clock_source = FA_CLOCK_HOST;
+    fa_design_name(cfg, v->design_name);
+    rc.design_name = v->design_name;
     hal.ctx = v;
     hal.micros = fa__vr_micros;
     hal.read_encoder = fa__vr_encoder;
@@ -611,10 +680,11 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
     fa__vr_loop(v);
     hal.set_current(v, 0.0);
     if (!o->quiet)
-        fprintf(stderr, "virtual-rig: %ld SAMPLEs, %ld dropped, %ld corrupted, %ld COMMANDs withheld, %ld frames lost "
-                        "unread; rig: %lu COMMANDs, %lu overruns, fault %u\n",
-                v->samples, v->dropped, v->corrupted, v->commands_ignored, v->out_overflow,
-                (unsigned long)v->rig.count.commands, (unsigned long)v->rig.count.overruns, (unsigned)v->rig.fault);
+        fprintf(stderr, "virtual-rig: %ld SAMPLEs, %ld dropped, %ld corrupted, %ld noise bursts, %ld COMMANDs withheld, "
+                        "%ld frames lost unread; rig: %lu COMMANDs, %lu sent again, %lu sequence gaps, %lu overruns, fault %u\n",
+                v->samples, v->dropped, v->corrupted, v->noise_bursts, v->commands_ignored, v->out_overflow,
+                (unsigned long)v->rig.count.commands, (unsigned long)v->rig.count.cmd_repeats,
+                (unsigned long)v->rig.count.cmd_seq_gaps, (unsigned long)v->rig.count.overruns, (unsigned)v->rig.fault);
 out:
     if (v->fd >= 0) close(v->fd);
     if (v->slave_fd >= 0) close(v->slave_fd);

@@ -19,7 +19,10 @@ typedef enum {
     FA_VFAULT_STALL,           /* stop answering (no input, no periods, no output) for ARG seconds */
     FA_VFAULT_DISCONNECT,      /* close the line and exit */
     FA_VFAULT_FAULT,           /* the rig latches a fault: ARG sensor (default) or estop */
-    FA_VFAULT_IGNORE           /* COMMANDs never reach the rig logic */
+    FA_VFAULT_IGNORE,          /* COMMANDs never reach the rig logic */
+    FA_VFAULT_NOISE,           /* a burst of ARG random bytes on the line, both ways: into SAMPLE PERIOD
+                                  and into the next COMMAND frame the host sends after it */
+    FA_VFAULT_ENCODER          /* the encoder reads ARG rad more from PERIOD on (a miscount) */
 } fa_vfault_kind;
 
 typedef struct {
@@ -27,6 +30,8 @@ typedef struct {
     long every;                /* drop/corrupt: every N-th SAMPLE (0: use prob) */
     double prob;               /* drop/corrupt: probability per SAMPLE */
     double seconds;            /* stall */
+    long bytes;                /* noise: the burst's length */
+    double shift;              /* encoder: the shift [rad] */
     int estop;                 /* fault: 1 = local emergency stop, 0 = failed sensor read */
     long at;                   /* first period it applies to */
 } fa_vfault;
@@ -34,7 +39,8 @@ typedef struct {
 #define FA_VRIG_MAX_FAULTS 8
 
 /* Parse "KIND[:ARG][@PERIOD]".  drop:N / drop:P, corrupt:N / corrupt:P (from period 0),
- * stall:SECONDS, disconnect, fault[:sensor|estop], ignore (from period 50 unless @PERIOD).
+ * stall:SECONDS, disconnect, fault[:sensor|estop], ignore, noise:BYTES, encoder:RAD (from
+ * period 50 unless @PERIOD).
  * Returns 0, or -1 with a message. */
 int fa_vfault_parse(const char *spec, fa_vfault *f, char *err, size_t errlen);
 
@@ -47,9 +53,11 @@ typedef struct {
     int has_start_angle;       /* the plant starts at rest at start_angle [rad] (motor), the beam in
                                   equilibrium; otherwise at the experiment's start, as the simulator */
     double start_angle;
+    int sessions;              /* exit at the STOP that ends the sessions-th session (0: 1) */
 } fa_vrig_opts;
 
-/* Serve the configured plant until the host sends STOP (exit 0), SIGINT/SIGTERM (0), an
+/* Serve the configured plant until the host sends STOP (exit 0; with o->sessions, the STOP
+ * that ends that many sessions, a clearing STOP of a latched one included), SIGINT/SIGTERM (0), an
  * injected disconnect (0), or a set-up failure (1/2, message in err).  Prints the pty
  * path on stdout (one line, flushed) and nothing else on stdout. */
 int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t errlen);
