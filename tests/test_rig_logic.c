@@ -881,6 +881,158 @@ START_TEST(test_overrun_flagged_without_burst)
 }
 END_TEST
 
+/* The COMMAND sequence wraps from 0xFFFF to 0 without a gap; a real gap across the wrap
+ * is still one.  (A rig comparing m->seq with cmd_seq + 1u unreduced mod 2^16 counts a
+ * false gap at the wrap.) */
+START_TEST(test_cmd_seq_wrap_is_no_gap)
+{
+    fa_rig_config c = base_config();
+    int k, s;
+    c.lockstep = 1;
+    boot(&c);
+    M.host_seq = 0xFFF8u;
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    fa_rig_poll(&R);
+    for (k = 0; k < 16; k++) {   /* seqs 0xFFF9 .. 0x0008 */
+        send_cmd(&M, FA_MODE_CURRENT, 0.1f);
+        M.t_us += 3000;
+        fa_rig_poll(&R);
+        fa_rig_step_period(&R);
+        fa_rig_poll(&R);
+    }
+    ck_assert_uint_eq(R.cmd_seq, 0x0008u);
+    ck_assert_uint_eq(R.count.commands, 16);
+    ck_assert_uint_eq(R.count.cmd_seq_gaps, 0);
+    for (s = 0; s < M.n_msgs; s++)
+        if (M.msgs[s].type == FA_MSG_SAMPLE) ck_assert(!(M.msgs[s].u.sample.status & FA_STATUS_CMD_GAP));
+    /* across the wrap again, one seq lost (0xFFFF): a gap, flagged in the next SAMPLE */
+    boot(&c);
+    M.host_seq = 0xFFF0u;
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    fa_rig_poll(&R);
+    for (k = 0; k < 20; k++) {
+        if (M.host_seq == 0xFFFFu) M.host_seq++;   /* lost on the line */
+        send_cmd(&M, FA_MODE_CURRENT, 0.1f);
+        M.t_us += 3000;
+        fa_rig_poll(&R);
+        fa_rig_step_period(&R);
+        fa_rig_poll(&R);
+    }
+    ck_assert_uint_eq(R.count.cmd_seq_gaps, 1);
+    for (s = 0, k = 0; s < M.n_msgs; s++)
+        if (M.msgs[s].type == FA_MSG_SAMPLE && (M.msgs[s].u.sample.status & FA_STATUS_CMD_GAP)) {
+            k++;
+            ck_assert_uint_eq(M.msgs[s].u.sample.cmd_seq, 0x0000u);
+        }
+    ck_assert_int_eq(k, 1);
+}
+END_TEST
+
+/* A COMMAND sent again (the host lost its SAMPLE): the latest SAMPLE again, no period, no
+ * gap, the command unchanged; in lockstep the driver sees no new accepted COMMAND. */
+START_TEST(test_repeated_command_sends_the_sample_again)
+{
+    fa_rig_config c = base_config();
+    fa_msg x;
+    int before, k;
+    uint32_t commands;
+    c.lockstep = 1;
+    boot(&c);
+    send_start(&M, 3000, FA_MODE_CURRENT, 0);
+    fa_rig_poll(&R);
+    fa_rig_step_period(&R);   /* SAMPLE 0: nothing to repeat yet before a COMMAND */
+    fa_rig_poll(&R);
+    for (k = 0; k < 3; k++) {
+        send_cmd(&M, FA_MODE_CURRENT, 0.5f);
+        M.t_us += 3000;
+        fa_rig_poll(&R);
+        fa_rig_step_period(&R);
+        fa_rig_poll(&R);
+    }
+    commands = R.count.commands;
+    before = M.n_msgs;
+    ck_assert_uint_eq(M.msgs[before - 1].u.sample.index, 3);
+    for (k = 0; k < 2; k++) {
+        x = msg0(FA_MSG_COMMAND);
+        x.u.command.mode = FA_MODE_CURRENT;
+        x.u.command.value = 0.5f;
+        M.host_seq--;   /* the same seq as the last one */
+        host_send(&M, &x);
+        fa_rig_poll(&R);
+    }
+    ck_assert_int_eq(M.n_msgs, before + 2);
+    for (k = 0; k < 2; k++) {
+        ck_assert_uint_eq(M.msgs[before + k].type, FA_MSG_SAMPLE);
+        ck_assert_uint_eq(M.msgs[before + k].u.sample.index, 3);
+        ck_assert_uint_eq(M.msgs[before + k].u.sample.cmd_seq, M.msgs[before - 1].u.sample.cmd_seq);
+    }
+    ck_assert_uint_eq(R.count.commands, commands);
+    ck_assert_uint_eq(R.count.cmd_repeats, 2);
+    ck_assert_uint_eq(R.count.cmd_seq_gaps, 0);
+    /* the next new COMMAND runs on as before */
+    send_cmd(&M, FA_MODE_CURRENT, 0.75f);
+    fa_rig_poll(&R);
+    fa_rig_step_period(&R);
+    fa_rig_poll(&R);
+    ck_assert_uint_eq(M.msgs[M.n_msgs - 1].u.sample.index, 4);
+    ck_assert_float_eq(M.msgs[M.n_msgs - 1].u.sample.current_cmd, 0.75f);
+    ck_assert_uint_eq(R.count.cmd_seq_gaps, 0);
+}
+END_TEST
+
+/* HELLO's design hash covers the blocks it reports; START with another is refused (DESIGN),
+ * with the rig's own or 0 accepted. */
+START_TEST(test_design_hash_in_hello_and_start)
+{
+    fa_rig_config c = base_config();
+    const fa_msg_hello *h;
+    fa_msg x;
+    uint32_t own;
+    c.baud = 460800;
+    c.clock_source = FA_CLOCK_CRYSTAL;
+    c.design_name = "mock-design";
+    boot(&c);
+    run(&R, &M, 1000);
+    h = &M.msgs[0].u.hello;
+    own = h->design_hash;
+    ck_assert_uint_eq(own, fa_design_hash_total(h->block_hash));
+    ck_assert_uint_eq(h->block_hash[FA_DESIGN_BLOCK_RIG],
+                      fa_design_hash_rig(h->sensors, h->n_intermediate, h->modes, h->counts_per_rev, h->current_limit,
+                                         h->angle_limit, h->min_period_us, h->max_period_us, h->watchdog_us));
+    ck_assert_uint_eq(h->block_hash[FA_DESIGN_BLOCK_LINK], fa_design_hash_link(FA_PROTO_VERSION, 460800));
+    ck_assert_uint_eq(h->baud, 460800);
+    ck_assert_uint_eq(h->clock, FA_CLOCK_CRYSTAL);
+    ck_assert_str_eq(h->design_name, "mock-design");
+    ck_assert_uint_eq(h->design_flags, 0);   /* no inner loop */
+    x = msg0(FA_MSG_START);
+    x.u.start.period_us = 3000;
+    x.u.start.design_hash = own ^ 1u;
+    host_send(&M, &x);
+    run(&R, &M, 500);
+    ck_assert_uint_eq(M.msgs[M.n_msgs - 1].type, FA_MSG_ACK);
+    ck_assert_uint_eq(M.msgs[M.n_msgs - 1].u.ack.result, FA_FAULT_DESIGN);
+    ck_assert(!R.running);
+    x = msg0(FA_MSG_START);
+    x.u.start.period_us = 3000;
+    x.u.start.design_hash = own;
+    host_send(&M, &x);
+    run(&R, &M, 100);
+    {
+        int k = M.n_msgs - 1;
+        while (k > 0 && M.msgs[k].type != FA_MSG_ACK) k--;
+        ck_assert_uint_eq(M.msgs[k].u.ack.result, FA_FAULT_NONE);
+    }
+    ck_assert(R.running);
+    send_simple(&M, FA_MSG_STOP);
+    run(&R, &M, 100);
+    x = msg0(FA_MSG_START);   /* 0: not checked (--accept-design-mismatch) */
+    x.u.start.period_us = 3000;
+    host_send(&M, &x);
+    run(&R, &M, 100);
+    ck_assert(R.running);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("rig_logic");
@@ -905,6 +1057,9 @@ int main(void)
     tcase_add_test(tc, test_watchdog_clock_step_back_is_not_a_timeout);
     tcase_add_test(tc, test_inner_loop_for_another_arm_is_a_fault_on_the_wire);
     tcase_add_test(tc, test_systick_clock_monotonic_across_late_interrupts);
+    tcase_add_test(tc, test_cmd_seq_wrap_is_no_gap);
+    tcase_add_test(tc, test_repeated_command_sends_the_sample_again);
+    tcase_add_test(tc, test_design_hash_in_hello_and_start);
     suite_add_tcase(s, tc);
     sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

@@ -200,6 +200,7 @@ typedef struct {
     sigset_t wait_mask, old_mask; /* during waits: SIGINT/SIGTERM unblocked; and the caller's */
     struct sigaction old_int, old_term;
     int n, mode, started;
+    int keep_latch;              /* a latched fault that needs a person: no STOP (it would clear it) */
     long steps;
     uint32_t period_us;
     double T;
@@ -457,7 +458,7 @@ static void fa__shutdown(fa__sess *s)
 {
     fa_msg m;
     int64_t deadline = fa_now_ns() + FA__STOP_TIMEOUT_NS;
-    if (s->dead) return;
+    if (s->dead || s->keep_latch) return;   /* keep_latch: START was refused, nothing of ours runs */
     if (s->started && s->mode == FA_MODE_CURRENT) fa__send_command(s, s->mode, 0.0);
     if (s->started && s->rc) fa__send_simple(s, FA_MSG_ESTOP);   /* latched at zero current until the STOP */
     if (fa__send_simple(s, FA_MSG_STOP)) return;
@@ -655,6 +656,7 @@ static int fa__recover(fa__sess *s, int refusal)
     if (refusal == FA_FAULT_LATCHED && code == FA_FAULT_NONE) return 1;
     if (refusal == FA_FAULT_BAD_START && (code != FA_FAULT_NONE || !was_running)) return 1;
     if (code != FA_FAULT_NONE && !fa__fault_clearable(code) && !s->o->clear_fault) {
+        s->keep_latch = 1;
         fa__fail(s, 1, "rig '%s' on %s refused START: it holds a latched %s fault from before this session, which needs a "
                  "person: check the arm, the drive and the sensors, then run with --clear-fault to clear it", name, s->device,
                  fa__fault_name(code));
