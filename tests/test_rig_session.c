@@ -1115,6 +1115,242 @@ START_TEST(test_realtime_session)
 }
 END_TEST
 
+/* ---------- design identity, recovery, noise, encoder, sequence wrap ---------- */
+
+static const char *const s3_sets[] = {"rig.mode=inner", "rig.max_deflection=1", "rig.max_motor_angle=10"};
+
+static char *summary_text(const char *dir)
+{
+    char p[160];
+    snprintf(p, sizeof p, "%s/summary.ini", dir);
+    return fa_test_slurp(p, NULL);
+}
+
+/* One lockstep session, the host with extra --set words and options after the rig's. */
+static void lockstep_session2(host_result *h, const char *config, const char *const *sets, int n_sets,
+                              const char *const *faults, const char *const *host_extra, int *vrig_rc)
+{
+    const char *vargs[MAX_ARGS], *hargs[MAX_ARGS];
+    int k = set_args(vargs, sets, n_sets), j;
+    vargs[k++] = "--lockstep";
+    for (int i = 0; faults && faults[i]; i++) { vargs[k++] = "--fault"; vargs[k++] = faults[i]; }
+    vargs[k] = NULL;
+    j = set_args(hargs, sets, n_sets);
+    for (int i = 0; host_extra && host_extra[i]; i++) hargs[j++] = host_extra[i];
+    hargs[j] = NULL;
+    vrig_proc v;
+    vrig_start(&v, config, vargs);
+    host_run(h, config, v.pty, hargs);
+    *vrig_rc = wait_child(v.pid, 3.0);
+}
+
+/* A rig built from two_mass_scheme3 and a host whose config differs only in the
+ * decoupling: START refused, naming both configs and what differs; the override runs it. */
+START_TEST(test_design_mismatch_refused)
+{
+    const char *nodec[] = {"--set", "inner.decoupling=none", NULL};
+    const char *accept[] = {"--set", "inner.decoupling=none", "--accept-design-mismatch", NULL};
+    host_result h;
+    int vrc;
+    char *sum;
+    lockstep_session2(&h, FA_TEST_DATA("two_mass_scheme3.ini"), s3_sets, 3, NULL, nodec, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "refused START: it runs the design of 'two_mass_scheme3'") &&
+                  strstr(h.err, "this host's config two_mass_scheme3 expects") &&
+                  strstr(h.err, "they differ in decoupling: host none, rig constant") && !strstr(h.err, "Coulomb") &&
+                  strstr(h.err, "--accept-design-mismatch"), "%s", h.err);
+    ck_assert_int_le(csv_rows_of(h.dir), 0);
+    ck_assert_int_eq(vrc, 0);
+    fprintf(stderr, "  mismatch: %s\n", h.err);
+    /* Coulomb compensation off as well: both named */
+    const char *both[] = {"--set", "inner.decoupling=none", "--set", "inner.coulomb_comp=0", NULL};
+    lockstep_session2(&h, FA_TEST_DATA("two_mass_scheme3.ini"), s3_sets, 3, NULL, both, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "Coulomb compensation: host off, rig on; decoupling: host none, rig constant"), "%s", h.err);
+    /* the override */
+    lockstep_session2(&h, FA_TEST_DATA("two_mass_scheme3.ini"), s3_sets, 3, NULL, accept, &vrc);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert((sum = summary_text(h.dir)) != NULL);
+    ck_assert_msg(strstr(sum, "\ndesign_match = no (--accept-design-mismatch)\n") &&
+                  strstr(sum, "\ndesign_diff = decoupling: host none, rig constant\n"), "%s", sum);
+    free(sum);
+    /* the same config: the same identity on both sides */
+    lockstep_session2(&h, FA_TEST_DATA("two_mass_scheme3.ini"), s3_sets, 3, NULL, NULL, &vrc);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert((sum = summary_text(h.dir)) != NULL);
+    ck_assert_msg(strstr(sum, "\ndesign_match = yes\n") && strstr(sum, "\nrig_design = two_mass_scheme3\n") &&
+                  strstr(sum, "\nrig_clock = host\n"), "%s", sum);
+    ck_assert_double_eq(summary_value(h.dir, "design_hash"), summary_value(h.dir, "rig_design_hash"));
+    ck_assert_double_eq(summary_value(h.dir, "rig_identity"), summary_value(h.dir, "expected_identity"));
+    free(sum);
+}
+END_TEST
+
+/* Talk to the virtual rig's pty as a host would: one message, no answer awaited. */
+static void poke(const char *pty, int type)
+{
+    char err[256];
+    int nf, fd = fa_serial_open(pty, 115200, &nf, err, sizeof err);
+    fa_msg m;
+    ck_assert_msg(fd >= 0, "%s", err);
+    memset(&m, 0, sizeof m);
+    m.type = (uint8_t)type;
+    send_msg(fd, &m, 0);
+    usleep(50000);
+    close(fd);
+}
+
+/* The host killed mid-session: the rig latches WATCHDOG.  The next host clears it (says
+ * which) and runs at the first try.  An emergency stop is not cleared without --clear-fault,
+ * and the refusal names the flag. */
+START_TEST(test_recover_after_host_killed)
+{
+    const char *vargs[] = {"--lockstep", "--sessions", "2", "--set", "rig.max_deflection=1", NULL};
+    const char *long_run[] = {"--set", "rig.max_deflection=1", "--set", "sim.duration=20", NULL};
+    const char *hargs[] = {"--set", "rig.max_deflection=1", NULL};
+    vrig_proc v;
+    host_result h;
+    char *sum;
+    vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), vargs);
+    int64_t t0 = fa_now_ns();
+    pid_t pid = host_start(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, long_run);
+    usleep(300000);
+    kill(pid, SIGKILL);
+    host_finish(&h, pid, t0, 2.0);
+    usleep(200000);   /* the 50 ms watchdog latches (the lockstep rig runs a period without COMMANDs) */
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, hargs);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert((sum = summary_text(h.dir)) != NULL);
+    ck_assert_msg(strstr(sum, "\nfault_cleared = watchdog "), "%s", sum);
+    free(sum);
+    ck_assert_int_eq(wait_child(v.pid, 3.0), 0);   /* the second session's STOP */
+
+    /* an emergency stop latched on the rig before the session */
+    const char *vargs3[] = {"--lockstep", "--sessions", "2", "--set", "rig.max_deflection=1", NULL};
+    const char *clear[] = {"--set", "rig.max_deflection=1", "--clear-fault", NULL};
+    vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), vargs3);
+    poke(v.pty, FA_MSG_ESTOP);
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, hargs);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "latched emergency stop fault from before this session, which needs a person") &&
+                  strstr(h.err, "--clear-fault"), "%s", h.err);
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, hargs);   /* still latched: not cleared by the refusal */
+    ck_assert_msg(h.rc == 1 && strstr(h.err, "needs a person"), "rc %d: %s", h.rc, h.err);
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, clear);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert((sum = summary_text(h.dir)) != NULL);
+    ck_assert_msg(strstr(sum, "\nfault_cleared = emergency stop "), "%s", sum);
+    free(sum);
+    kill(v.pid, SIGTERM);
+    ck_assert_int_eq(wait_child(v.pid, 3.0), 0);
+}
+END_TEST
+
+/* Line noise in lockstep: bursts of 60 random bytes on the line both ways (into SAMPLE P
+ * and into the next COMMAND frame), and single corrupted bytes.  Each lost COMMAND or
+ * SAMPLE is recovered by sending the COMMAND again: the session ends ok with every
+ * period answered and the corrupt frames counted.  Without the repeats (_i = 1:
+ * resend_periods = 0) the first burst stalls lockstep until the rig's watchdog. */
+START_TEST(test_noise_lockstep)
+{
+    const char *bursts[] = {"noise:60@100", "noise:60@150", "noise:60@200", "noise:1@250", "noise:1@260", NULL};
+    const char *sets[] = {"rig.max_deflection=1", _i ? "rig.resend_periods=0" : "rig.resend_periods=3"};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2, bursts, &vrc);
+    if (_i) {
+        ck_assert_int_eq(h.rc, 1);
+        ck_assert_msg(strstr(h.err, "watchdog") || strstr(h.err, "no SAMPLE"), "%s", h.err);
+        ck_assert(csv_rows_of(h.dir) <= 101);
+        return;
+    }
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert_double_eq(summary_value(h.dir, "samples_missed"), 0.0);
+    ck_assert_int_eq(csv_rows_of(h.dir), 334);
+    double corrupt = summary_value(h.dir, "frames_corrupt"), resends = summary_value(h.dir, "resends");
+    ck_assert_msg(corrupt >= 5, "corrupt %g", corrupt);
+    ck_assert_msg(resends >= 10 && resends <= 40, "resends %g", resends);   /* two per burst on the quiet run */
+    ck_assert_double_eq(summary_value(h.dir, "cmd_seq_gaps"), 0.0);
+    ck_assert_int_eq(vrc, 0);
+    fprintf(stderr, "  noise, lockstep: ok, 334 periods, %g corrupt frames, %g COMMANDs sent again\n", corrupt, resends);
+}
+END_TEST
+
+/* Past the budget: a burst every period for a while, the corrupt share above [rig]
+ * max_corrupt_rate: the session stops cleanly with that reason. */
+START_TEST(test_noise_budget)
+{
+    const char *bursts[] = {"noise:60@100", "noise:60@101", "noise:60@102", "noise:60@103",
+                            "noise:60@104", "noise:60@105", "noise:60@106", "noise:60@107", NULL};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, bursts, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "corrupt frames at ") && strstr(h.err, "above [rig] max_corrupt_rate = 5 %"), "%s", h.err);
+    long rows = csv_rows_of(h.dir);
+    ck_assert_msg(rows >= 100 && rows <= 108, "rows %ld", rows);
+    ck_assert_int_eq(vrc, 0);
+}
+END_TEST
+
+/* Line noise in clock pacing (the rig's clock runs the periods): the same bursts; a lost
+ * SAMPLE is a missed one, a lost COMMAND leaves the last one applied for a period. */
+START_TEST(test_noise_clock)
+{
+    const char *vargs[] = {"--set", "rig.max_deflection=1", "--set", "rig.max_loss_rate=0.2", "--fault", "noise:60@100",
+                           "--fault", "noise:60@150", "--fault", "noise:60@200", "--fault", "noise:1@250", NULL};
+    const char *hargs[] = {"--set", "rig.max_deflection=1", "--set", "rig.max_loss_rate=0.2", NULL};
+    vrig_proc v;
+    host_result h;
+    vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), vargs);
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, hargs);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_int_eq(wait_child(v.pid, 3.0), 0);
+    double periods = summary_value(h.dir, "periods"), missed = summary_value(h.dir, "samples_missed");
+    double corrupt = summary_value(h.dir, "frames_corrupt");
+    ck_assert_double_eq(periods + missed, 334.0);
+    ck_assert_msg(corrupt >= 4, "corrupt %g", corrupt);
+    fprintf(stderr, "  noise, clock pacing: ok, %g periods, %g missed, %g corrupt frames, %g COMMANDs sent again\n", periods,
+            missed, corrupt, summary_value(h.dir, "resends"));
+}
+END_TEST
+
+/* The encoder reads 0.15 rad less from SAMPLE 150 on (the arm did not move): a change the
+ * motor cannot make in a period.  The host stops (zero current, ESTOP, STOP) and says so;
+ * the trace ends before that SAMPLE. */
+START_TEST(test_encoder_jump)
+{
+    const char *faults[] = {_i ? "encoder:0.15@150" : "encoder:-0.15@150", NULL};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
+    ck_assert_int_eq(h.rc, 1);
+    ck_assert_msg(strstr(h.err, "the motor encoder jumped at SAMPLE 150") && strstr(h.err, "emergency stop"), "%s", h.err);
+    ck_assert_int_eq(csv_rows_of(h.dir), 150);
+    ck_assert_int_eq(vrc, 0);
+    if (!_i) fprintf(stderr, "  encoder jump: %s\n", h.err);
+}
+END_TEST
+
+/* The host's COMMAND sequence starts at 0xFFF8 and wraps within the session: no gap on the
+ * rig's side (cmd_seq_gaps, read from the SAMPLEs' gap flags), and the host still sees its
+ * COMMANDs echoed across the wrap. */
+START_TEST(test_seq_wrap_session)
+{
+    const char *sets[] = {"rig.max_deflection=1", "rig.first_seq=65528"};
+    host_result h;
+    int vrc;
+    lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2, NULL, &vrc);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert_double_eq(summary_value(h.dir, "cmd_seq_gaps"), 0.0);
+    ck_assert_double_eq(summary_value(h.dir, "overruns"), 0.0);
+    ck_assert_int_eq(vrc, 0);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("rig_session");
@@ -1153,6 +1389,17 @@ int main(void)
     tcase_add_test(tf, test_nan_sample);
     tcase_add_test(tf, test_wrong_device);
     tcase_add_test(tf, test_realtime_session);
+    suite_add_tcase(s, tf);
+    TCase *ts = tcase_create("safety");   /* CK_RUN_CASE=safety: identity, recovery, noise, encoder, wrap */
+    tcase_set_timeout(ts, 30);
+    tf = ts;
+    tcase_add_test(tf, test_design_mismatch_refused);
+    tcase_add_test(tf, test_recover_after_host_killed);
+    tcase_add_loop_test(tf, test_noise_lockstep, 0, 2);
+    tcase_add_test(tf, test_noise_budget);
+    tcase_add_test(tf, test_noise_clock);
+    tcase_add_loop_test(tf, test_encoder_jump, 0, 2);
+    tcase_add_test(tf, test_seq_wrap_session);
     suite_add_tcase(s, tf);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
