@@ -868,7 +868,8 @@ START_TEST(test_nan_sample)
     int master, slave;
     char name[128], err[256];
     host_result h;
-    const char *args[] = {"--set", "rig.realtime=false", NULL};
+    /* the test's HELLO has no design; it answers at its own pace, COMMANDs are not sent again */
+    const char *args[] = {"--set", "rig.realtime=false", "--set", "rig.resend_periods=0", "--accept-design-mismatch", NULL};
     fa_proto_decoder d;
     fa_msg m;
     ck_assert_int_eq(fa_pty_open(&master, &slave, name, sizeof name, err, sizeof err), 0);
@@ -990,7 +991,7 @@ START_TEST(test_host_behind)
     int master, slave, n_burst = _i ? 5 : 9;
     host_result h;
     const char *args[] = {"--set", "rig.realtime=false", "--set", "rig.sample_timeout_periods=5", "--set", "sim.duration=0.06",
-                          "--set", "trajectory.end=-0.1", NULL};
+                          "--set", "trajectory.end=-0.1", "--set", "rig.resend_periods=0", "--accept-design-mismatch", NULL};
     fa_proto_decoder d;
     fa_msg m;
     int64_t t0 = fa_now_ns();
@@ -1038,7 +1039,8 @@ START_TEST(test_hello_name_injection)
 {
     int master, slave;
     host_result h;
-    const char *args[] = {"--set", "rig.realtime=false", NULL};
+    /* the test's HELLO has no design; it answers at its own pace, COMMANDs are not sent again */
+    const char *args[] = {"--set", "rig.realtime=false", "--set", "rig.resend_periods=0", "--accept-design-mismatch", NULL};
     fa_proto_decoder d;
     fa_msg m;
     char p[256], line[512];
