@@ -148,14 +148,14 @@ else
 	@$(MAKE) --no-print-directory -C firmware FW_BOARD=$(BOARD) FW_BUILD=$(abspath $(FW_DIR))
 endif
 
-$(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog: $(BUILD)/tests/%: tests/firmware/%.c $(LIB)
+$(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog $(BUILD)/tests/fil_proxy: $(BUILD)/tests/%: tests/firmware/%.c $(LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(WARN) -O2 -g -o $@ $< $(LIB) $(LDLIBS)
 
 # Firmware in the loop: the STM32F405 image with the sim HAL under qemu-system-arm
 # (skipped with a reason when qemu-system-arm or arm-none-eabi-gcc is missing)
 check-firmware: deps
-	@$(MAKE) --no-print-directory all $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
+	@$(MAKE) --no-print-directory all $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog $(BUILD)/tests/fil_proxy
 	@scripts/check-firmware
 
 # Instruction counts per call on the emulated Cortex-M4F (in-tree QEMU TCG plugin)

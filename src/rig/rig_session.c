@@ -918,8 +918,8 @@ static void fa__phase_loop(fa__sess *s)
             continue;
         }
         if (r == 0) {
-            fa__fail(s, 1, "no SAMPLE from the rig for %d periods (%.1f ms; the last COMMAND sent %d times)", L.timeout_periods,
-                     1e-6 * (double)((int64_t)L.timeout_periods * s->T_ns), 1 + L.resends_run);
+            fa__fail(s, 1, "no SAMPLE from the rig for %d periods (%.1f ms; the last COMMAND written %d time%s)", L.timeout_periods,
+                     1e-6 * (double)((int64_t)L.timeout_periods * s->T_ns), 1 + L.resends_run, L.resends_run ? "s" : "");
             return;
         }
         if (r == -1) { fa__fail(s, 1, "rig device %s vanished (read error or hang-up)", s->device); return; }
