@@ -50,7 +50,7 @@ _flexarm_run()
             COMPREPLY=($(compgen -f -X '!*.h' -- "$cur") $(compgen -d -S / -- "$cur"))
             compopt -o nospace 2>/dev/null; return 0 ;;
         --fault)
-            COMPREPLY=($(compgen -W "drop: corrupt: stall: disconnect fault fault:sensor fault:estop ignore" -- "$cur"))
+            COMPREPLY=($(compgen -W "drop: corrupt: stall: disconnect fault fault:sensor fault:estop ignore noise: encoder:" -- "$cur"))
             compopt -o nospace 2>/dev/null; return 0 ;;
     esac
     case $cmd in
@@ -61,8 +61,8 @@ _flexarm_run()
         analyze) opts="--out --set --quiet" ;;
         sweep) opts="--vary --samples --jobs --seed --out --plan --merge --set --quiet" ;;
         config-doc) opts="--man" ;;
-        rig) opts="--device --out --set --quiet" ;;
-        virtual-rig) opts="--pty --device --lockstep --fault --start-angle --set --quiet" ;;
+        rig) opts="--device --out --set --accept-design-mismatch --clear-fault --quiet" ;;
+        virtual-rig) opts="--pty --device --lockstep --fault --start-angle --sessions --set --quiet" ;;
         *) return 0 ;;
     esac
     if [[ $cur == -* ]]; then
