@@ -260,7 +260,7 @@ void fa_rig_step_period(fa_rig *rig)
     int k, n_inter = r->cfg.n_intermediate, sensor_bad;
     uint32_t now;
     uint16_t status;
-    fa_msg m;
+    fa_msg *m = &r->last_sample;   /* built in place: kept for a repeated COMMAND */
     if (!r->running) return;
 
     /* 1. apply: in current mode the latest COMMAND (the host's computation is the delay);
@@ -326,19 +326,18 @@ void fa_rig_step_period(fa_rig *rig)
     if (r->cmd_gap) status |= FA_STATUS_CMD_GAP;
     r->cmd_fresh = r->cmd_gap = r->overrun = 0;
 
-    m.type = FA_MSG_SAMPLE;   /* every field of the SAMPLE is set below; nothing else is read */
-    m.u.sample.index = r->index++;
-    m.u.sample.t_us = now;
-    m.u.sample.encoder = counts;
-    m.u.sample.tip = (float)tip;
-    m.u.sample.current = (float)i_meas;
-    m.u.sample.current_cmd = (float)r->applied_current;
-    m.u.sample.status = status;
-    m.u.sample.cmd_seq = r->cmd_seq;
-    m.u.sample.n_inter = (uint8_t)n_inter;
-    for (k = 0; k < n_inter; k++) m.u.sample.inter[k] = (float)inter[k];
-    rig_send(r, &m);
-    r->last_sample = m;
+    m->type = FA_MSG_SAMPLE;   /* every field of the SAMPLE is set below; nothing else is read */
+    m->u.sample.index = r->index++;
+    m->u.sample.t_us = now;
+    m->u.sample.encoder = counts;
+    m->u.sample.tip = (float)tip;
+    m->u.sample.current = (float)i_meas;
+    m->u.sample.current_cmd = (float)r->applied_current;
+    m->u.sample.status = status;
+    m->u.sample.cmd_seq = r->cmd_seq;
+    m->u.sample.n_inter = (uint8_t)n_inter;
+    for (k = 0; k < n_inter; k++) m->u.sample.inter[k] = (float)inter[k];
+    rig_send(r, m);
     r->have_sample = 1;
     r->count.samples++;
 }
