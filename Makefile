@@ -80,7 +80,7 @@ demo: deps
 
 # The test suite: every Check program, then the header variant builds and CLI tests.
 check: deps
-	@$(MAKE) --no-print-directory all $(TEST_BIN) $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
+	@$(MAKE) --no-print-directory all $(TEST_BIN) $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog $(BUILD)/tests/fil_proxy
 	@scripts/run-tests $(TEST_BIN)
 
 # The Check programs and the CLI tests again under AddressSanitizer and UndefinedBehaviorSanitizer.

@@ -7,8 +7,8 @@
  *   - round trip: every decoded message encodes again, and that frame decodes to the same
  *     message;
  *   - strictness: an accepted frame is the canonical encoding of its message, byte for byte
- *     (no second spelling of a message is accepted), except for the HELLO name's bytes after
- *     its terminator, which carry no meaning;
+ *     (no second spelling of a message is accepted), except for the HELLO names' bytes after
+ *     their terminators, which carry no meaning;
  *   - decoded fields are in range (n_inter <= FA_PROTO_MAX_INTER, a terminated name). */
 #include <stdint.h>
 #include <stdio.h>
@@ -60,6 +60,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         CHECK(d.frame_len > 0 && d.frame_len < sizeof d.buf);
         if (m.type == FA_MSG_SAMPLE) CHECK(m.u.sample.n_inter <= FA_PROTO_MAX_INTER);
         if (m.type == FA_MSG_HELLO) CHECK(memchr(m.u.hello.name, '\0', sizeof m.u.hello.name) != NULL);
+        if (m.type == FA_MSG_HELLO) CHECK(memchr(m.u.hello.design_name, '\0', sizeof m.u.hello.design_name) != NULL);
         size_t n = fa_proto_encode(&m, enc, sizeof enc);
         CHECK(n > 1 && n <= FA_PROTO_MAX_FRAME && enc[n - 1] == 0x00);
         CHECK(fa_proto_decode_frame(enc, n - 1, &m2) == FA_PROTO_OK);
