@@ -862,7 +862,8 @@ static int fa__loop_encoder(fa__sess *s, fa__loop *L, const fa_msg_sample *sm, c
 {
     const fa_arm *a = &s->arm;
     double q = 2.0 * M_PI / (double)L->cpr, T = s->T;
-    int in_row = L->enc_have && sm->index == L->enc_index + 1;
+    /* three SAMPLEs in a row, one period apart: a lost period (OVERRUN) starts again */
+    int in_row = L->enc_have && sm->index == L->enc_index + 1 && !(sm->status & FA_STATUS_OVERRUN);
     double ct = a->coupling.h * smp->theta_m;
     for (int i = 0; i < s->n; i++) ct += a->coupling.H[i] * smp->theta[i];
     if (in_row && L->enc_have >= 2 && a->motor.J > 0) {
