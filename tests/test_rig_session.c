@@ -366,7 +366,7 @@ static void send_msg(int fd, fa_msg *m, uint16_t seq)
 START_TEST(test_handshake)
 {
     /* a watchdog longer than the test's pauses: in lockstep it would otherwise run a period */
-    const char *args[] = {"--lockstep", "--set", "rig.watchdog=2", NULL};
+    const char *args[] = {"--lockstep", "--set", "rig.watchdog=5", NULL};
     vrig_proc v;
     char err[256];
     int nf, fd;
@@ -1219,7 +1219,7 @@ START_TEST(test_recover_after_host_killed)
     usleep(300000);
     kill(pid, SIGKILL);
     host_finish(&h, pid, t0, 2.0);
-    usleep(200000);   /* the 50 ms watchdog latches (the lockstep rig runs a period without COMMANDs) */
+    usleep(500000);   /* the 50 ms watchdog latches (the lockstep rig runs a period without COMMANDs) */
     host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, hargs);
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
     ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
@@ -1245,6 +1245,25 @@ START_TEST(test_recover_after_host_killed)
     ck_assert_msg(strstr(sum, "\nfault_cleared = emergency stop "), "%s", sum);
     free(sum);
     kill(v.pid, SIGTERM);
+    ck_assert_int_eq(wait_child(v.pid, 3.0), 0);
+
+    /* the next host comes before the rig's watchdog (5 s) fires: the rig still runs the dead
+     * host's session (START refused as BAD_START); the host stops it, says so, and runs */
+    const char *wd2[] = {"--lockstep", "--sessions", "2", "--set", "rig.max_deflection=1", "--set", "rig.watchdog=5", NULL};
+    const char *long2[] = {"--set", "rig.max_deflection=1", "--set", "rig.watchdog=5", "--set", "sim.duration=20", NULL};
+    const char *h2[] = {"--set", "rig.max_deflection=1", "--set", "rig.watchdog=5", NULL};
+    vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), wd2);
+    t0 = fa_now_ns();
+    pid = host_start(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, long2);
+    usleep(300000);
+    kill(pid, SIGKILL);
+    host_finish(&h, pid, t0, 2.0);
+    host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, h2);
+    ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert((sum = summary_text(h.dir)) != NULL);
+    ck_assert_msg(strstr(sum, "\nfault_cleared = session left running "), "%s", sum);
+    free(sum);
     ck_assert_int_eq(wait_child(v.pid, 3.0), 0);
 }
 END_TEST
