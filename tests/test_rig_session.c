@@ -366,7 +366,7 @@ static void send_msg(int fd, fa_msg *m, uint16_t seq)
 START_TEST(test_handshake)
 {
     /* a watchdog longer than the test's pauses: in lockstep it would otherwise run a period */
-    const char *args[] = {"--lockstep", "--set", "rig.watchdog=5", NULL};
+    const char *args[] = {"--lockstep", "--set", "rig.watchdog=2", NULL};
     vrig_proc v;
     char err[256];
     int nf, fd;
