@@ -80,7 +80,7 @@ demo: deps
 
 # The test suite: every Check program, then the header variant builds and CLI tests.
 check: deps
-	@$(MAKE) --no-print-directory all $(TEST_BIN) $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
+	@$(MAKE) --no-print-directory all $(TEST_BIN) $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog $(BUILD)/tests/fil_proxy
 	@scripts/run-tests $(TEST_BIN)
 
 # The Check programs and the CLI tests again under AddressSanitizer and UndefinedBehaviorSanitizer.
@@ -138,9 +138,9 @@ bench-rig: deps all
 reproduce: deps all
 	@scripts/reproduce
 
-# make firmware [BOARD=m4f|stm32f405] [HAL=sim] [CONFIG=data/x.ini]: with CONFIG, the rig's inner
+# make firmware [BOARD=stm32f405] [HAL=sim] [CONFIG=data/x.ini]: with CONFIG, the rig's inner
 # loop (and, for HAL=sim, the simulated arm) comes from that config
-BOARD ?= m4f
+BOARD ?= stm32f405
 FW_DIR = $(BUILD)/firmware
 firmware:
 ifneq ($(CONFIG),)
@@ -156,14 +156,14 @@ else
 	@$(MAKE) --no-print-directory -C firmware FW_BOARD=$(BOARD) FW_BUILD=$(abspath $(FW_DIR))
 endif
 
-$(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog: $(BUILD)/tests/%: tests/firmware/%.c $(LIB)
+$(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog $(BUILD)/tests/fil_proxy: $(BUILD)/tests/%: tests/firmware/%.c $(LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(CPPFLAGS) $(WARN) -O2 -g -o $@ $< $(LIB) $(LDLIBS)
 
 # Firmware in the loop: the STM32F405 image with the sim HAL under qemu-system-arm
 # (skipped with a reason when qemu-system-arm or arm-none-eabi-gcc is missing)
 check-firmware: deps
-	@$(MAKE) --no-print-directory all $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog
+	@$(MAKE) --no-print-directory all $(BUILD)/tests/emit_plant $(BUILD)/tests/fil_watchdog $(BUILD)/tests/fil_proxy
 	@scripts/check-firmware
 
 # Instruction counts per call on the emulated Cortex-M4F (in-tree QEMU TCG plugin)

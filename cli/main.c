@@ -108,20 +108,24 @@ static const fa__command fa__commands[] = {
      "\nexample:\n"
      "  flexarm-run sweep data/two_mass_scheme1.ini --vary friction.coulomb=rel-uniform:0:3 --samples 200 --jobs 2\n"},
     {"rig", fa_cli_rig,
-     "flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--quiet]",
+     "flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--accept-design-mismatch] [--clear-fault] [--quiet]",
      "run the experiment in real time against a rig on a serial port",
      "Runs the experiment in real time against a rig on a serial port ([rig] device, mode =\n"
      "current | inner); the same trace.csv as a simulation, plus timing figures in summary.ini\n"
-     "(docs/rig.md).\n"
+     "(docs/rig.md). START is refused when the rig's design hash (in its HELLO) is not the\n"
+     "config's; a latched watchdog fault left by an earlier session is cleared (and said), one\n"
+     "that needs a person (e-stop, limits, sensor) is not.\n"
      "\noptions:\n"
      "  --device PATH           serial device (default: [rig] device)\n"
+     "  --accept-design-mismatch  run a rig whose design hash is not the config's\n"
+     "  --clear-fault           clear a latched fault that needs a person: e-stop, limits, sensor\n"
      "  --out DIR               output directory\n"
      "  --set section.key=value override a config key (repeatable)\n"
      "  --quiet, -q             print nothing on success\n"
      "\nexample:\n"
      "  flexarm-run rig data/two_mass_scheme3.ini --device /dev/ttyACM0\n"},
     {"virtual-rig", fa_cli_virtual_rig,
-     "flexarm-run virtual-rig CONFIG [--pty | --device PATH] [--lockstep] [--fault KIND[:ARG][@PERIOD]]... [--start-angle RAD]",
+     "flexarm-run virtual-rig CONFIG [--pty | --device PATH] [--lockstep] [--fault KIND[:ARG][@PERIOD]]... [--start-angle RAD] [--sessions N]",
      "serve the rig firmware logic on the simulator over a pseudo-terminal",
      "Serves the rig firmware's logic on the simulated arm over a pseudo-terminal, for rig\n"
      "sessions without hardware (docs/rig.md).\n"
@@ -130,8 +134,10 @@ static const fa__command fa__commands[] = {
      "  --device PATH           serve on this serial device instead\n"
      "  --lockstep              advance one period per COMMAND (deterministic pacing)\n"
      "  --fault KIND[:ARG][@PERIOD]  inject a fault from PERIOD on: drop:N|P, corrupt:N|P,\n"
-     "                          stall:S, disconnect, fault[:sensor|estop], ignore (repeatable)\n"
+     "                          stall:S, disconnect, fault[:sensor|estop], ignore, noise:BYTES,\n"
+     "                          encoder:RAD (repeatable)\n"
      "  --start-angle RAD       the plant at rest at this motor angle, not at the move's start\n"
+     "  --sessions N            exit at the N-th STOP that ends a session\n"
      "  --set section.key=value override a config key (repeatable)\n"
      "\nexample:\n"
      "  flexarm-run virtual-rig data/two_mass_scheme3.ini --pty &\n"},

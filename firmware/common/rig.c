@@ -76,6 +76,7 @@ static void rig_msg(fa_msg *m, uint8_t type)
 }
 
 static void rig_send_fault(fa_rig *r, int code, fa_real detail);
+static void rig_send_boot_notes(fa_rig *r);
 
 static void rig_send_hello(fa_rig *r)
 {
@@ -93,8 +94,16 @@ static void rig_send_hello(fa_rig *r)
     m.u.hello.min_period_us = c->min_period_us;
     m.u.hello.max_period_us = c->max_period_us;
     m.u.hello.watchdog_us = c->watchdog_us;
+    m.u.hello.design_hash = r->design_hash;
+    for (k = 0; k < FA_DESIGN_BLOCKS; k++) m.u.hello.block_hash[k] = r->block_hash[k];
+    m.u.hello.baud = c->baud;
+    m.u.hello.clock = c->clock_source;
+    m.u.hello.design_flags = r->design_flags;
+    for (k = 0; c->design_name && k + 1 < FA_PROTO_DESIGN_NAME_LEN && c->design_name[k] != '\0'; k++)
+        m.u.hello.design_name[k] = c->design_name[k];
     rig_send(r, &m);
     if (r->config_fault) rig_send_fault(r, FA_FAULT_CONFIG, r->config_detail);
+    rig_send_boot_notes(r);   /* CLOCK on the fallback clock, RIG_STOP after a CPU fault */
 }
 
 static void rig_send_status(fa_rig *r)
@@ -130,14 +139,23 @@ static void rig_send_fault(fa_rig *r, int code, fa_real detail)
 
 /* ---- safety -------------------------------------------------------------------------- */
 
+static void rig_enable(fa_rig *r, int on)
+{
+    if (r->hal.set_enable) r->hal.set_enable(r->hal.ctx, on);
+}
+
+/* The power goes first: drive enable off, then the current to 0. */
 static void rig_zero_current(fa_rig *r)
 {
+    rig_enable(r, 0);
     r->hal.set_current(r->hal.ctx, FA_R(0.0));
     r->applied_current = FA_R(0.0);
     r->next_current = FA_R(0.0);
 }
 
-static int rig_latched(const fa_rig *r) { return r->fault != FA_FAULT_NONE || r->estop; }
+static int rig_latched(const fa_rig *r) { return r->fault != FA_FAULT_NONE || r->estop || r->estop_input; }
+
+static void rig_send_stop(fa_rig *r, int reason, int code, fa_real detail, uint32_t where);
 
 /* Zero the current now and latch the first fault; later ones are not reported. */
 static void rig_latch(fa_rig *r, int code, fa_real detail)
@@ -146,6 +164,7 @@ static void rig_latch(fa_rig *r, int code, fa_real detail)
     if (r->fault != FA_FAULT_NONE) return;
     r->fault = (uint16_t)code;
     rig_send_fault(r, code, detail);
+    if (r->running) rig_send_stop(r, FA_STOP_FAULT, code, detail, r->index);
 }
 
 void fa_rig_estop(fa_rig *rig)
@@ -154,6 +173,68 @@ void fa_rig_estop(fa_rig *rig)
     if (rig->estop) return;
     rig->estop = 1;
     rig_send_fault(rig, FA_FAULT_ESTOP, FA_R(0.0));
+}
+
+/* ---- rig-side stops and the clock ---------------------------------------------------- */
+
+static void rig_send_stop(fa_rig *r, int reason, int code, fa_real detail, uint32_t where)
+{
+    fa_msg m;
+    rig_msg(&m, FA_MSG_RIG_STOP);
+    m.u.rig_stop.reason = (uint8_t)reason;
+    m.u.rig_stop.code = (uint16_t)code;
+    m.u.rig_stop.detail = (float)detail;
+    m.u.rig_stop.where = where;
+    rig_send(r, &m);
+}
+
+static void rig_send_clock(fa_rig *r)
+{
+    fa_msg m;
+    rig_msg(&m, FA_MSG_CLOCK);
+    m.u.clock.source = FA_CLOCK_HSI;
+    m.u.clock.event = r->clock_event;
+    m.u.clock.sysclk_hz = r->clock_hz;
+    rig_send(r, &m);
+}
+
+static void rig_send_boot_notes(fa_rig *r)
+{
+    if (r->clock_fallback) rig_send_clock(r);
+    if (r->cpu_fault) rig_send_stop(r, FA_STOP_CPU_FAULT, r->cpu_fault, FA_R(0.0), r->cpu_fault_pc);
+}
+
+void fa_rig_estop_input(fa_rig *rig, int active)
+{
+    rig->estop_input = active != 0;
+    if (!active) return;
+    rig_zero_current(rig);
+    if (rig->estop) return;
+    rig->estop = 1;
+    rig_send_stop(rig, FA_STOP_LOCAL_ESTOP, FA_FAULT_ESTOP, FA_R(0.0), rig->index);
+    rig_send_fault(rig, FA_FAULT_ESTOP, FA_R(0.0));
+}
+
+void fa_rig_clock_fallback(fa_rig *rig, uint32_t sysclk_hz, int event)
+{
+    int stop = rig->running;
+    if (stop) rig_zero_current(rig);
+    rig->clock_fallback = 1;
+    rig->clock_event = (uint8_t)event;
+    rig->clock_hz = sysclk_hz;
+    if (stop && rig->fault == FA_FAULT_NONE) {
+        rig->fault = FA_FAULT_CLOCK;
+        rig_send_fault(rig, FA_FAULT_CLOCK, (fa_real)sysclk_hz);
+    }
+    rig_send_clock(rig);
+    if (stop) rig_send_stop(rig, FA_STOP_CLOCK, FA_FAULT_CLOCK, (fa_real)sysclk_hz, rig->index);
+}
+
+void fa_rig_cpu_fault_report(fa_rig *rig, int exception, uint32_t pc)
+{
+    rig->cpu_fault = (uint16_t)exception;
+    rig->cpu_fault_pc = pc;
+    if (exception) rig_send_stop(rig, FA_STOP_CPU_FAULT, exception, FA_R(0.0), pc);
 }
 
 /* ---- received messages --------------------------------------------------------------- */
@@ -167,7 +248,15 @@ static void rig_on_start(fa_rig *r, const fa_msg *m)
         rig_send_ack(r, m->type, m->seq, FA_FAULT_CONFIG);
         return;
     }
-    if (rig_latched(r)) { rig_send_ack(r, m->type, m->seq, FA_FAULT_LATCHED); return; }
+    if (rig_latched(r)) {
+        if (r->estop_input) rig_send_stop(r, FA_STOP_LOCAL_ESTOP, FA_FAULT_ESTOP, FA_R(0.0), r->index);   /* why */
+        rig_send_ack(r, m->type, m->seq, FA_FAULT_LATCHED);
+        return;
+    }
+    if (s->design_hash != 0u && s->design_hash != r->design_hash) {   /* another design than the host's */
+        rig_send_ack(r, m->type, m->seq, FA_FAULT_DESIGN);
+        return;
+    }
     if (r->running || s->period_us < r->cfg.min_period_us || s->period_us > r->cfg.max_period_us ||
         !(s->mode == FA_MODE_CURRENT || (s->mode == FA_MODE_INNER && r->cfg.inner))) {
         rig_send_ack(r, m->type, m->seq, FA_FAULT_BAD_START);
@@ -181,9 +270,11 @@ static void rig_on_start(fa_rig *r, const fa_msg *m)
     r->next_tick_us = now;   /* first period at once */
     r->last_cmd_us = now;    /* the first COMMAND is due within one watchdog time */
     r->index = 0;
-    r->have_cmd = r->cmd_fresh = r->cmd_gap = r->inner_started = r->overrun = 0;
+    r->have_cmd = r->cmd_fresh = r->cmd_gap = r->inner_started = r->overrun = r->have_sample = 0;
     r->cmd_value = FA_R(0.0);
+    r->cpu_fault = 0;        /* reported until a session starts */
     rig_zero_current(r);
+    rig_enable(r, 1);        /* the drive on, at 0 A */
     rig_send_ack(r, m->type, m->seq, FA_FAULT_NONE);
 }
 
@@ -200,6 +291,17 @@ static void rig_on_command(fa_rig *r, const fa_msg *m)
 {
     fa_real v = (fa_real)m->u.command.value;
     if (!r->running || rig_latched(r)) { r->count.ignored++; return; }
+    if (r->have_cmd && m->seq == r->cmd_seq) {
+        /* the host sent its COMMAND again: it lost the SAMPLE, or this COMMAND's first copy
+         * reached the rig after all.  Nothing changes; the host gets the latest SAMPLE again
+         * (in lockstep pacing no period runs: the driver counts accepted COMMANDs) */
+        r->count.cmd_repeats++;
+        if (r->have_sample) {
+            fa_msg again = r->last_sample;
+            rig_send(r, &again);
+        }
+        return;
+    }
     if (m->u.command.mode != r->mode || !fa__is_finite(v)) { rig_latch(r, FA_FAULT_BAD_COMMAND, v); return; }
     if (r->mode == FA_MODE_INNER && FA__FABS(v) > r->cfg.angle_limit) {
         rig_latch(r, FA_FAULT_ANGLE_LIMIT, v);
@@ -238,7 +340,7 @@ void fa_rig_step_period(fa_rig *rig)
     int k, n_inter = r->cfg.n_intermediate, sensor_bad;
     uint32_t now;
     uint16_t status;
-    fa_msg m;
+    fa_msg *m = &r->last_sample;   /* built in place: kept for a repeated COMMAND */
     if (!r->running) return;
 
     /* 1. apply: in current mode the latest COMMAND (the host's computation is the delay);
@@ -304,18 +406,19 @@ void fa_rig_step_period(fa_rig *rig)
     if (r->cmd_gap) status |= FA_STATUS_CMD_GAP;
     r->cmd_fresh = r->cmd_gap = r->overrun = 0;
 
-    m.type = FA_MSG_SAMPLE;   /* every field of the SAMPLE is set below; nothing else is read */
-    m.u.sample.index = r->index++;
-    m.u.sample.t_us = now;
-    m.u.sample.encoder = counts;
-    m.u.sample.tip = (float)tip;
-    m.u.sample.current = (float)i_meas;
-    m.u.sample.current_cmd = (float)r->applied_current;
-    m.u.sample.status = status;
-    m.u.sample.cmd_seq = r->cmd_seq;
-    m.u.sample.n_inter = (uint8_t)n_inter;
-    for (k = 0; k < n_inter; k++) m.u.sample.inter[k] = (float)inter[k];
-    rig_send(r, &m);
+    m->type = FA_MSG_SAMPLE;   /* every field of the SAMPLE is set below; nothing else is read */
+    m->u.sample.index = r->index++;
+    m->u.sample.t_us = now;
+    m->u.sample.encoder = counts;
+    m->u.sample.tip = (float)tip;
+    m->u.sample.current = (float)i_meas;
+    m->u.sample.current_cmd = (float)r->applied_current;
+    m->u.sample.status = status;
+    m->u.sample.cmd_seq = r->cmd_seq;
+    m->u.sample.n_inter = (uint8_t)n_inter;
+    for (k = 0; k < n_inter; k++) m->u.sample.inter[k] = (float)inter[k];
+    rig_send(r, m);
+    r->have_sample = 1;
     r->count.samples++;
 }
 
@@ -377,6 +480,31 @@ static int rig_inner_mismatch(const fa_rig_config *c)
     return in->n_masses;
 }
 
+/* The design's identity (flexarm/design_hash.h).  An image built with its config's emitted
+ * header reports the block hashes the host computed when it emitted them (the header's
+ * FLEXARM_DESIGN_BLOCK_HASH_*); otherwise they are computed from cfg.inner here. */
+static void rig_design_identity(fa_rig *r)
+{
+    const fa_rig_config *c = &r->cfg;
+    uint8_t modes = (uint8_t)((1u << FA_MODE_CURRENT) | (c->inner ? (1u << FA_MODE_INNER) : 0u));
+    fa_design_hash_inner(c->inner, r->block_hash);
+    r->design_flags = fa_design_flags(c->inner);
+#if defined(FLEXARM_CONTROLLERS_H) && defined(FLEXARM_DESIGN_BLOCK_HASH_INNER)
+    if (c->inner) {
+        r->block_hash[FA_DESIGN_BLOCK_INNER] = FLEXARM_DESIGN_BLOCK_HASH_INNER;
+        r->block_hash[FA_DESIGN_BLOCK_COULOMB] = FLEXARM_DESIGN_BLOCK_HASH_COULOMB;
+        r->block_hash[FA_DESIGN_BLOCK_DECOUPLING] = FLEXARM_DESIGN_BLOCK_HASH_DECOUPLING;
+        r->block_hash[FA_DESIGN_BLOCK_CLAMP] = FLEXARM_DESIGN_BLOCK_HASH_CLAMP;
+    }
+    if (!r->cfg.design_name) r->cfg.design_name = FLEXARM_DESIGN_NAME;
+#endif
+    r->block_hash[FA_DESIGN_BLOCK_RIG] =
+        fa_design_hash_rig(c->sensors, (uint8_t)c->n_intermediate, modes, c->counts_per_rev, (float)c->current_limit,
+                           (float)c->angle_limit, c->min_period_us, c->max_period_us, c->watchdog_us);
+    r->block_hash[FA_DESIGN_BLOCK_LINK] = fa_design_hash_link(FA_PROTO_VERSION, c->baud);
+    r->design_hash = fa_design_hash_total(r->block_hash);
+}
+
 int fa_rig_init(fa_rig *rig, const fa_rig_config *cfg, const fa_rig_hal *hal)
 {
     static const uint8_t flush = 0x00;   /* ends whatever partial frame the host holds */
@@ -387,6 +515,7 @@ int fa_rig_init(fa_rig *rig, const fa_rig_config *cfg, const fa_rig_hal *hal)
     fa_proto_decoder_init(&rig->dec);
     rig_zero_current(rig);
     rig->config_detail = (fa_real)rig_inner_mismatch(cfg);
+    rig_design_identity(rig);
     rig->config_fault = rig->config_detail != FA_R(0.0);
     rig_queue_bytes(rig, &flush, 1);
     rig_send_hello(rig);   /* with FAULT CONFIG after it when the inner loop is for another arm */

@@ -22,6 +22,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "flexarm/design_hash.h"
 #include "flexarm/inner.h"
 #include "flexarm/protocol.h"
 #include "flexarm/types.h"
@@ -43,12 +44,18 @@ typedef struct {
     const fa_inner_coeffs *inner; /* inner-loop coefficients; NULL: inner mode unavailable */
     int lockstep;                 /* non-zero: fa_rig_poll never runs a period by the clock;
                                      the driver calls fa_rig_step_period */
+    uint32_t baud;                /* the line's speed, in HELLO and the design hash (0: not a UART) */
+    uint8_t clock_source;         /* fa_clock_source, in HELLO */
+    const char *design_name;      /* the config the inner loop came from (NULL: the emitted
+                                     header's FLEXARM_DESIGN_NAME, or none) */
 } fa_rig_config;
 
 typedef struct {
     uint32_t frames_ok;           /* same as the decoder's, kept for STATUS */
     uint32_t commands;            /* COMMANDs accepted */
     uint32_t cmd_seq_gaps;        /* COMMANDs whose seq was not the previous + 1 */
+    uint32_t cmd_repeats;         /* COMMANDs sent again by the host (the seq of the latest): the
+                                     last SAMPLE is sent again, no period runs */
     uint32_t ignored;             /* valid frames that made no sense in the current state */
     uint32_t samples;             /* SAMPLEs queued */
     uint32_t overruns;            /* periods started late */
@@ -82,10 +89,24 @@ typedef struct {
                                      FAULT CONFIG after each HELLO, every START refused */
     fa_real config_detail;        /* the masses that inner loop is for */
 
+    uint32_t block_hash[FA_DESIGN_BLOCKS]; /* the design's identity (HELLO, flexarm/design_hash.h) */
+    uint32_t design_hash;
+    uint8_t design_flags;
+    fa_msg last_sample;           /* sent again when the host repeats the COMMAND it answers */
+    int have_sample;
+
     uint16_t tx_seq;
     uint8_t tx[FA_RIG_TX_QUEUE];
     size_t tx_head, tx_len;       /* ring buffer */
     fa_rig_counters count;
+
+    /* rig-side stops and the clock (fa_rig_estop_input, fa_rig_clock_fallback) */
+    int estop_input;              /* the local e-stop input is active (debounced by the board) */
+    int clock_fallback;           /* the MCU runs on its fallback clock: CLOCK after every HELLO */
+    uint8_t clock_event;          /* FA_CLOCK_AT_BOOT / FA_CLOCK_AT_RUNTIME */
+    uint32_t clock_hz;            /* the core clock then */
+    uint16_t cpu_fault;           /* the exception that caused the last reset, 0 = none */
+    uint32_t cpu_fault_pc;        /* its stacked PC */
 } fa_rig;
 
 /* Validate the configuration, make the drive safe (current 0) and queue a HELLO.
@@ -105,6 +126,23 @@ void fa_rig_step_period(fa_rig *rig);
 
 /* Emergency stop from the rig side (e.g. a button): as if ESTOP had been received. */
 void fa_rig_estop(fa_rig *rig);
+
+/* The local e-stop input, debounced by the board (rig_estop.h), given at every main-loop
+ * pass.  Becoming active (or still active after a STOP) latches ESTOP as fa_rig_estop does
+ * -- drive enable off, current 0 -- then sends RIG_STOP (FA_STOP_LOCAL_ESTOP, the period)
+ * and FAULT ESTOP.  While it is active every START is refused (LATCHED). */
+void fa_rig_estop_input(fa_rig *rig, int active);
+
+/* The MCU fell back to its internal clock (sysclk_hz now): at boot (FA_CLOCK_AT_BOOT, the
+ * crystal did not start) or at run time (FA_CLOCK_AT_RUNTIME, the clock security system).
+ * While running: the drive goes off and FAULT CLOCK (FA_FAULT_CLOCK) is latched, then CLOCK
+ * and RIG_STOP (FA_STOP_CLOCK).  CLOCK is sent now and after every HELLO. */
+void fa_rig_clock_fallback(fa_rig *rig, uint32_t sysclk_hz, int event);
+
+/* The last reset followed a CPU fault (exception number, stacked PC; the board's fault
+ * handlers record them): RIG_STOP (FA_STOP_CPU_FAULT) now and after every HELLO until the
+ * next START. */
+void fa_rig_cpu_fault_report(fa_rig *rig, int exception, uint32_t pc);
 
 /* Motor angle [rad] from encoder counts. */
 fa_real fa_rig_counts_to_rad(const fa_rig *rig, int32_t counts);

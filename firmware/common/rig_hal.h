@@ -2,7 +2,7 @@
 /* rig_hal.h - what the portable rig logic needs from the hardware.
  *
  * A struct of function pointers plus a context pointer, so the same rig logic runs on
- * a microcontroller (firmware/m4f/), against a mock in a host test, or against the
+ * a microcontroller (firmware/stm32f405/), against a mock in a host test, or against the
  * simulated plant as a virtual rig.  Every function must return promptly: the rig
  * logic is polled from a main loop and never waits.
  */
@@ -37,6 +37,12 @@ typedef struct fa_rig_hal {
      * write up to n bytes (returns how many were accepted, possibly fewer). */
     size_t (*uart_read)(void *ctx, uint8_t *buf, size_t cap);
     size_t (*uart_write)(void *ctx, const uint8_t *buf, size_t n);
+
+    /* Drive enable (the amplifier's enable input): on = 1 at START, after the current is
+     * zeroed; off = 0 first of all on every stop and fault, before the current is zeroed and
+     * before anything is reported.  Optional: NULL for a rig without an enable line (the
+     * host's virtual rig, a mock). */
+    void (*set_enable)(void *ctx, int on);
 } fa_rig_hal;
 
 #endif /* FLEXARM_RIG_HAL_H */

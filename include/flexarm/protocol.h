@@ -32,7 +32,7 @@
 #include <stdint.h>
 #include <string.h>
 
-#define FA_PROTO_VERSION 1
+#define FA_PROTO_VERSION 2   /* 2: HELLO carries the design identity, START the design it expects */
 
 /* On a little-endian machine a field's bytes are its object representation: one
  * (unaligned) load or store (fields, and four bytes at a time in the CRC and COBS loops), which compilers emit for a 4-byte memcpy.  Elsewhere the
@@ -45,22 +45,24 @@
 
 
 #define FA_PROTO_NAME_LEN 16          /* rig name field, NUL-padded, at most 15 characters */
+#define FA_PROTO_DESIGN_NAME_LEN 24   /* HELLO design name field, NUL-padded, at most 23 characters */
 #define FA_PROTO_MAX_INTER 6          /* intermediate sensors per SAMPLE */
 #define FA_PROTO_HEADER_LEN 4         /* version, type, seq */
 #define FA_PROTO_TRAILER_LEN 3        /* CRC-16 in three 7-bit groups */
 
 /* body lengths of the messages (SAMPLE: plus 4 bytes per intermediate sensor) */
-#define FA_PROTO_HELLO_LEN 43
-#define FA_PROTO_START_LEN 9
+#define FA_PROTO_HELLO_LEN 101
+#define FA_PROTO_START_LEN 13
 #define FA_PROTO_COMMAND_LEN 5
 #define FA_PROTO_SAMPLE_LEN 29
 #define FA_PROTO_FAULT_LEN 6
 #define FA_PROTO_ACK_LEN 4
 #define FA_PROTO_STATUS_LEN 15
 
-/* Longest payload (a SAMPLE with every intermediate sensor), and longest frame on the
+/* Longest payload (a HELLO), and longest frame on the
  * wire including the delimiter.  Payloads stay below 254 bytes, so COBS adds one byte. */
-#define FA_PROTO_MAX_PAYLOAD (FA_PROTO_HEADER_LEN + FA_PROTO_SAMPLE_LEN + 4 * FA_PROTO_MAX_INTER)
+#define FA_PROTO_MAX_PAYLOAD (FA_PROTO_HEADER_LEN + FA_PROTO_HELLO_LEN)
+typedef char fa__proto_hello_is_longest[FA_PROTO_HELLO_LEN >= FA_PROTO_SAMPLE_LEN + 4 * FA_PROTO_MAX_INTER ? 1 : -1];
 #define FA_PROTO_MAX_FRAME (FA_PROTO_MAX_PAYLOAD + 1 + FA_PROTO_TRAILER_LEN + 1)
 
 typedef enum {
@@ -109,10 +111,19 @@ typedef enum {
     FA_FAULT_BAD_START = 6,       /* ACK only; detail n/a: period or mode not supported */
     FA_FAULT_LATCHED = 7,         /* ACK only: START refused while a fault/ESTOP is latched */
     FA_FAULT_SENSOR = 8,          /* detail: 0; a sensor read failed while running */
-    FA_FAULT_CONFIG = 9           /* detail: the masses the rig's inner loop is for; the firmware
+    FA_FAULT_CONFIG = 9,          /* detail: the masses the rig's inner loop is for; the firmware
                                      was built for another arm than its sensors measure (sent
                                      after HELLO and before the ACK refusing START) */
+    FA_FAULT_DESIGN = 10          /* ACK only: START's design hash is not the rig's (HELLO) */
 } fa_fault_code;
+
+/* HELLO.clock: what paces the rig's clock */
+typedef enum {
+    FA_CLOCK_UNKNOWN = 0,
+    FA_CLOCK_HOST = 1,            /* a virtual rig: the host's monotonic clock */
+    FA_CLOCK_CRYSTAL = 2,         /* the board's crystal (HSE) through the PLL */
+    FA_CLOCK_INTERNAL = 3         /* the internal RC oscillator (HSI): the crystal failed to start */
+} fa_clock_source;
 
 /* STATUS.state */
 typedef enum { FA_RIG_IDLE = 0, FA_RIG_RUNNING = 1 } fa_rig_state;
@@ -127,12 +138,20 @@ typedef struct {
     float angle_limit;             /* |θm| above this faults [rad] */
     uint32_t min_period_us, max_period_us;
     uint32_t watchdog_us;          /* default COMMAND watchdog */
+    /* the design identity (protocol 2; flexarm/design_hash.h) */
+    uint32_t design_hash;          /* over the six block hashes */
+    uint32_t block_hash[6];        /* inner, coulomb, decoupling, clamp, rig, link */
+    uint32_t baud;                 /* the board's line speed [bit/s] (0: not a UART) */
+    uint8_t clock;                 /* fa_clock_source */
+    uint8_t design_flags;          /* FA_DESIGN_* bits of the inner loop */
+    char design_name[FA_PROTO_DESIGN_NAME_LEN]; /* the config the design came from, NUL-terminated ("" unknown) */
 } fa_msg_hello;
 
 typedef struct {
     uint32_t period_us;
     uint8_t mode;                  /* fa_rig_mode */
     uint32_t watchdog_us;          /* 0 = the rig's default */
+    uint32_t design_hash;          /* the design the host expects (HELLO.design_hash); 0 = any */
 } fa_msg_start;
 
 typedef struct {
@@ -172,6 +191,45 @@ typedef struct {
     uint32_t tx_dropped;           /* frames the rig could not queue for sending */
 } fa_msg_status;
 
+/* ---- rig-side stops and the clock: unsolicited rig -> host frames ------------------------
+ * Types appended after the first eleven (0x0C..0x0F are left free); the version stays 1:
+ * a host that predates them counts them as frames of an unknown type and carries on. */
+#define FA_MSG_RIG_STOP 0x10       /* rig -> host: the rig cut the drive on its own, and why */
+#define FA_MSG_CLOCK 0x11          /* rig -> host: the MCU runs on its fallback clock */
+#define FA_PROTO_RIG_STOP_LEN 11
+#define FA_PROTO_CLOCK_LEN 6
+
+/* RIG_STOP.reason */
+#define FA_STOP_LOCAL_ESTOP 1      /* the rig's e-stop input; code FA_FAULT_ESTOP; sent before that FAULT */
+#define FA_STOP_FAULT 2            /* a fault latched while running; code and detail as its FAULT, sent after it */
+#define FA_STOP_CLOCK 3            /* the crystal failed while running; code FA_FAULT_CLOCK, detail the new
+                                      core clock [Hz] */
+#define FA_STOP_CPU_FAULT 4        /* after a reset that a CPU fault caused (sent after HELLO at boot):
+                                      code the exception number (2 NMI, 3 HardFault, 4 MemManage, 5 BusFault,
+                                      6 UsageFault, others: an unexpected interrupt), where the stacked PC */
+
+/* FAULT.code of a crystal failure while running (CLOCK and RIG_STOP follow the FAULT) */
+#define FA_FAULT_CLOCK 16
+
+/* CLOCK.source, CLOCK.event */
+#define FA_CLOCK_HSE 0             /* the crystal (through the PLL) */
+#define FA_CLOCK_HSI 1             /* the internal RC oscillator: about 1 % accurate */
+#define FA_CLOCK_AT_BOOT 0         /* the crystal did not start; sent after every HELLO */
+#define FA_CLOCK_AT_RUNTIME 1      /* the clock security system saw the crystal stop */
+
+typedef struct {
+    uint8_t reason;                /* FA_STOP_* */
+    uint16_t code;                 /* fa_fault_code (FA_STOP_CPU_FAULT: the exception number) */
+    float detail;                  /* as the FAULT's */
+    uint32_t where;                /* the period index it happened at (FA_STOP_CPU_FAULT: the PC) */
+} fa_msg_rig_stop;
+
+typedef struct {
+    uint8_t source;                /* FA_CLOCK_HSE / FA_CLOCK_HSI */
+    uint8_t event;                 /* FA_CLOCK_AT_BOOT / FA_CLOCK_AT_RUNTIME */
+    uint32_t sysclk_hz;            /* the core clock now */
+} fa_msg_clock;
+
 typedef struct {
     uint8_t type;                  /* fa_msg_type */
     uint16_t seq;                  /* sender's frame counter */
@@ -183,6 +241,8 @@ typedef struct {
         fa_msg_fault fault;
         fa_msg_ack ack;
         fa_msg_status status;
+        fa_msg_rig_stop rig_stop;
+        fa_msg_clock clock;
     } u;
 } fa_msg;
 
@@ -389,6 +449,41 @@ typedef char fa__proto_float_is_32_bits[(sizeof(float) == 4 && sizeof(uint32_t) 
 
 /* ---- messages ------------------------------------------------------------------------ */
 
+/* The RIG_STOP and CLOCK bodies (kept apart from the first eleven types' code). */
+static inline int fa__proto_ext_body_len(int type)
+{
+    return type == FA_MSG_RIG_STOP ? FA_PROTO_RIG_STOP_LEN : type == FA_MSG_CLOCK ? FA_PROTO_CLOCK_LEN : -1;
+}
+
+static inline uint8_t *fa__proto_ext_put(const fa_msg *m, uint8_t *p)
+{
+    if (m->type == FA_MSG_RIG_STOP) {
+        p = fa__put_u8(p, m->u.rig_stop.reason);
+        p = fa__put_u16(p, m->u.rig_stop.code);
+        p = fa__put_f32(p, m->u.rig_stop.detail);
+        p = fa__put_u32(p, m->u.rig_stop.where);
+    } else if (m->type == FA_MSG_CLOCK) {
+        p = fa__put_u8(p, m->u.clock.source);
+        p = fa__put_u8(p, m->u.clock.event);
+        p = fa__put_u32(p, m->u.clock.sysclk_hz);
+    }
+    return p;
+}
+
+static inline void fa__proto_ext_get(fa_msg *m, const uint8_t *p)
+{
+    if (m->type == FA_MSG_RIG_STOP) {
+        m->u.rig_stop.reason = p[0];
+        m->u.rig_stop.code = fa__get_u16(p + 1);
+        m->u.rig_stop.detail = fa__get_f32(p + 3);
+        m->u.rig_stop.where = fa__get_u32(p + 7);
+    } else if (m->type == FA_MSG_CLOCK) {
+        m->u.clock.source = p[0];
+        m->u.clock.event = p[1];
+        m->u.clock.sysclk_hz = fa__get_u32(p + 2);
+    }
+}
+
 /* Body length of a message of this type, or -1 for an unknown type (SAMPLE: with n_inter). */
 static inline int fa_proto_body_len(int type, int n_inter)
 {
@@ -401,7 +496,7 @@ static inline int fa_proto_body_len(int type, int n_inter)
     case FA_MSG_FAULT: return FA_PROTO_FAULT_LEN;
     case FA_MSG_ACK: return FA_PROTO_ACK_LEN;
     case FA_MSG_STATUS: return FA_PROTO_STATUS_LEN;
-    default: return -1;
+    default: return fa__proto_ext_body_len(type);
     }
 }
 
@@ -432,12 +527,23 @@ static inline size_t fa_proto_serialise(const fa_msg *m, uint8_t *payload)
         p = fa__put_u32(p, h->min_period_us);
         p = fa__put_u32(p, h->max_period_us);
         p = fa__put_u32(p, h->watchdog_us);
+        p = fa__put_u32(p, h->design_hash);
+        for (k = 0; k < 6; k++) p = fa__put_u32(p, h->block_hash[k]);
+        p = fa__put_u32(p, h->baud);
+        p = fa__put_u8(p, h->clock);
+        p = fa__put_u8(p, h->design_flags);
+        ended = 0;
+        for (k = 0; k < FA_PROTO_DESIGN_NAME_LEN; k++) {
+            if (k == FA_PROTO_DESIGN_NAME_LEN - 1 || h->design_name[k] == '\0') ended = 1;
+            p = fa__put_u8(p, ended ? 0 : (uint8_t)h->design_name[k]);
+        }
         break;
     }
     case FA_MSG_START:
         p = fa__put_u32(p, m->u.start.period_us);
         p = fa__put_u8(p, m->u.start.mode);
         p = fa__put_u32(p, m->u.start.watchdog_us);
+        p = fa__put_u32(p, m->u.start.design_hash);
         break;
     case FA_MSG_COMMAND:
         p = fa__put_u8(p, m->u.command.mode);
@@ -473,7 +579,8 @@ static inline size_t fa_proto_serialise(const fa_msg *m, uint8_t *payload)
         p = fa__put_u32(p, m->u.status.frames_dropped);
         p = fa__put_u32(p, m->u.status.tx_dropped);
         break;
-    default: /* empty bodies */
+    default: /* empty bodies, and RIG_STOP and CLOCK */
+        p = fa__proto_ext_put(m, p);
         break;
     }
     return (size_t)(p - payload);
@@ -511,12 +618,20 @@ static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
         h->min_period_us = fa__get_u32(p + 15);
         h->max_period_us = fa__get_u32(p + 19);
         h->watchdog_us = fa__get_u32(p + 23);
+        h->design_hash = fa__get_u32(p + 27);
+        for (k = 0; k < 6; k++) h->block_hash[k] = fa__get_u32(p + 31 + 4 * k);
+        h->baud = fa__get_u32(p + 55);
+        h->clock = p[59];
+        h->design_flags = p[60];
+        for (k = 0; k < FA_PROTO_DESIGN_NAME_LEN; k++) h->design_name[k] = (char)p[61 + k];
+        h->design_name[FA_PROTO_DESIGN_NAME_LEN - 1] = '\0';
         break;
     }
     case FA_MSG_START:
         m->u.start.period_us = fa__get_u32(p);
         m->u.start.mode = p[4];
         m->u.start.watchdog_us = fa__get_u32(p + 5);
+        m->u.start.design_hash = fa__get_u32(p + 9);
         break;
     case FA_MSG_COMMAND:
         m->u.command.mode = p[0];
@@ -554,6 +669,7 @@ static inline int fa_proto_parse(const uint8_t *payload, size_t n, fa_msg *m)
         m->u.status.tx_dropped = fa__get_u32(p + 11);
         break;
     default:
+        fa__proto_ext_get(m, p);
         break;
     }
     return FA_PROTO_OK;
