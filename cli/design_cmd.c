@@ -46,7 +46,7 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         fprintf(f, "  a(z), b(z) designed ([inner] design = %s): %s\n", c->inner_design == 1 ? "paper" : "lead",
                 c->inner_design_note);
     fa_inner_step_figures fig;
-    if (fa_config_inner_figures(c, c->inner_design_step, &fig) == 0) fa_inner_figures_print(f, &fig, c->inner_current_limit);
+    if (fa_config_inner_figures(c, c->inner_design_step, &fig) == 0) fa_inner_figures_print(f, &fig, c->inner_current_limit, c->inner_accept_overshoot);
     fprintf(f, "  Coulomb compensation +%.6g A / -%.6g A, sign limit %.6g rad\n", (double)ctl->inner.coulomb_pos_A,
             (double)ctl->inner.coulomb_neg_A, (double)ctl->inner.sign_limit);
     fprintf(f, "  decoupling: %s", ctl->inner.decoupling == FA_DECOUPLE_NONE ? "none"

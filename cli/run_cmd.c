@@ -41,11 +41,10 @@ int fa_cli_run(int argc, char **argv)
     }
     {   /* a loop that does not suit the motor is worth a word before a long run */
         fa_inner_step_figures fig;
+        char w[320];
         if (cfg->scheme_type != FA_SCHEME_STANDARD && fa_config_inner_figures(cfg, cfg->inner_design_step, &fig) == 0 &&
-            (fig.pole_radius >= 1.0 || fig.overshoot_pct > FA_INNER_WARN_OVERSHOOT_PCT))
-            fprintf(stderr, "%s: warning: the inner loop %s (%.4g mrad step: overshoot %.3g %%); "
-                    "[inner] design = paper or lead designs a(z), b(z) for this motor\n", cfg->path,
-                    fig.pole_radius >= 1.0 ? "is unstable" : "overshoots", 1e3 * fig.step, fig.overshoot_pct);
+            fa_inner_figures_warning(&fig, cfg->inner_accept_overshoot, w, sizeof w))
+            fprintf(stderr, "%s: warning: %s\n", cfg->path, w);
         if (cfg->inner_design && !cfg->inner_design_met)
             fprintf(stderr, "%s: warning: [inner] design: %s\n", cfg->path, cfg->inner_design_note);
     }

@@ -98,28 +98,40 @@ static const bad_case cases[] = {
      "[trajectory] sizing = closed_loop: every move that ends by the end of the simulation ([sim] duration = 1 s) exceeds"},
     {21, "sizing = closed_loop\ntype = parabolic", "inner.current_limit=0.5", 24,
      "[trajectory] sizing = closed_loop: every move that ends by the end of the simulation ([sim] duration = 1 s) exceeds"},
+    /* what a newcomer writes: milliseconds as a bare number, a decimal comma, no [motor] at all,
+     * given a(z), b(z) beside a design that computes them */
+    {12, "period = 3", NULL, 12, "[inner] period must be <= 1 s (got 3 s; a bare number is in s: did you mean '3 ms'?)"},
+    {0, NULL, "scheme.period=6", -1, "did you mean '6 ms'?"},
+    {12, "period = 3 ms", "sim.duration=5000", -1, "[sim] duration must be"},
+    {8, "J = 8,61e-4", NULL, 8, "[motor] J: '8,61e-4' has a decimal comma; the decimal point is '.' (write 8.61e-4)"},
+    {13, "a = 17.442 -2.442\ndesign = paper", NULL, 13,
+     "[inner] a and [inner] design = paper (line 14) conflict: the design computes a(z), b(z) for this motor"},
+    {13, "design = lead", NULL, 14, "[inner] b and [inner] design = lead (line 13) conflict"},
+    {13, "a = 17.442 -2.442\ndesign = paper", "'inner.a=17 -2'", -1, "[inner] a and [inner] design = paper (line 14) conflict"},
     /* a key given twice by --set: neither wins silently (the words go through the shell) */
     {0, NULL, "motor.K=0.2 --set sim.duration=2 --set motor.K=0.3", -1,
      "[motor] K is given twice: 'motor.K=0.2' (--set 1) and 'motor.K=0.3' (--set 3); give it once"},
 };
 
-static const char *write_case(const bad_case *c, const char *dir)
+/* The base with c's line replaced and lines c->line + 1 .. upto dropped. */
+static const char *write_case(const bad_case *c, const char *dir, int upto)
 {
     static char path[512];
     snprintf(path, sizeof path, "%s/bad.ini", dir);
     FILE *f = fopen(path, "w");
     ck_assert(f != NULL);
-    for (int i = 1; i <= N_BASE; i++) fprintf(f, "%s\n", i == c->line ? c->text : base[i - 1]);
+    for (int i = 1; i <= N_BASE; i++)
+        if (!(i > c->line && i <= upto)) fprintf(f, "%s\n", i == c->line ? c->text : base[i - 1]);
     fclose(f);
     return path;
 }
 
-START_TEST(test_bad_config)
+/* run CONFIG: exit 2, the message at its place, no output directory */
+static void check_refused(const bad_case *c, int upto, int _i)
 {
-    const bad_case *c = &cases[_i];
     char dir[] = "/tmp/flexarm-cfgerr-XXXXXX";
     ck_assert(mkdtemp(dir) != NULL);
-    const char *path = write_case(c, dir);
+    const char *path = write_case(c, dir, upto);
     char cmd[2048], out[4096] = "", outdir[600];
     snprintf(outdir, sizeof outdir, "%s/out", dir);
     snprintf(cmd, sizeof cmd, "%s run %s --out %s %s%s 2>&1 >/dev/null", fa_test_bin(), path, outdir,
@@ -143,6 +155,19 @@ START_TEST(test_bad_config)
     unlink(path);
     rmdir(dir);
 }
+
+START_TEST(test_bad_config)
+{
+    check_refused(&cases[_i], 0, _i);
+}
+END_TEST
+
+/* a config without its [motor] section: the section is named, not its first key at the end */
+START_TEST(test_missing_section)
+{
+    static const bad_case no_motor = {6, "", NULL, 0, "no [motor] section: it must give K, J and current_limit"};
+    check_refused(&no_motor, 10, 0);
+}
 END_TEST
 
 START_TEST(test_base_is_valid)
@@ -150,12 +175,17 @@ START_TEST(test_base_is_valid)
     bad_case ok = {0, NULL, NULL, 0, NULL};
     char dir[] = "/tmp/flexarm-cfgok-XXXXXX";
     ck_assert(mkdtemp(dir) != NULL);
-    const char *path = write_case(&ok, dir);
+    const char *path = write_case(&ok, dir, 0);
     fa_config cfg;
     char err[512];
     ck_assert_msg(fa_config_load_designed(&cfg, path, NULL, 0, err, sizeof err) == 0, "%s", err);
     ck_assert_int_eq(fa_config_n_masses(&cfg), 1);
     ck_assert_double_eq_tol(cfg.motor_J, 2.861311e-4, 1e-15);
+    /* a design asked for on the command line replaces the file's a and b (no conflict) */
+    const char *sets[] = {"inner.design=paper"};
+    ck_assert_msg(fa_config_load_designed(&cfg, path, sets, 1, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(cfg.inner_design, 1);
+    ck_assert(cfg.inner_a.v[0] != 17.442);
     unlink(path);
     rmdir(dir);
 }
@@ -196,6 +226,7 @@ int main(void)
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, test_base_is_valid);
     tcase_add_loop_test(tc, test_bad_config, 0, (int)(sizeof cases / sizeof cases[0]));
+    tcase_add_test(tc, test_missing_section);
     tcase_add_test(tc, test_unreadable_and_usage);
     tcase_add_test(tc, test_config_doc_current);
     suite_add_tcase(su, tc);

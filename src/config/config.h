@@ -81,6 +81,7 @@ typedef struct {
      * a, a_den, b, b_den and fills inner_design_met and inner_design_note */
     int inner_design;              /* 0 none, else fa_inner_structure + 1 (design/inner_design.h) */
     double inner_design_step, inner_max_overshoot, inner_settling_target;
+    double inner_accept_overshoot;  /* [inner] accept_overshoot [%]: a known overshoot that is not warned of */
     int inner_design_met;          /* design: every target reached */
     char inner_design_note[512];   /* design: what was reached, and why a target was missed */
     /* [scheme] */
@@ -196,6 +197,9 @@ typedef struct {
     fa_list list;
 } fa_key_value;
 int fa_config_key_value(const fa_config *cfg, const char *section, const char *key, fa_key_value *out);
+/* The config key nearest to section.key, as "section.key" into buf ("did you mean"); 0, or -1
+ * when none is near. */
+int fa_config_key_suggest(const char *section, const char *key, char *buf, size_t len);
 
 /* Number of masses of a loaded config. */
 static inline int fa_config_n_masses(const fa_config *cfg) { return cfg->beam_B.n; }

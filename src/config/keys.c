@@ -3,10 +3,12 @@
  * and looking keys up (with "did you mean"). */
 #include "config/keys.h"
 
-#include <ctype.h>
 #include <math.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <string.h>
+
+#include "base/suggest.h"
 
 #include "flexarm/inner.h"
 #include "flexarm/pid.h"
@@ -116,6 +118,10 @@ const fa_key fa_keys[] = {
      NULL, "design: the θmr step whose peak current must stay within [inner] current_limit; the step figures are printed for it."},
     {"inner", "max_overshoot", KT_REAL, OFF(inner_max_overshoot), "0", R_GE, 0, INF, "%",
      NULL, "design: overshoot bound of the motor step (0: none)."},
+    {"inner", "accept_overshoot", KT_REAL, OFF(inner_accept_overshoot), "0", R_GE, 0, INF, "%",
+     NULL, "The inner loop's step overshoot (for design_step) that this config knows of and keeps: `run` and `design` "
+           "warn of an overshoot above 5 % only when it is also above this. The shipped configs set 7 % for the paper's "
+           "own a(z), b(z), which overshoot 6.71 % on its motor (§4.1) and are kept to reproduce the paper."},
     {"inner", "settling_time", KT_REAL, OFF(inner_settling_target), "0", R_GE, 0, INF, "s",
      NULL, "design: required 1 % settling time of the motor step; 0 = minimise only. A target the design cannot reach is reported with the reason."},
 
@@ -295,31 +301,12 @@ const fa_key fa_keys[] = {
 const int fa__n_keys = (int)(sizeof fa_keys / sizeof fa_keys[0]);
 typedef char fa__keys_fit[(sizeof fa_keys / sizeof fa_keys[0]) <= sizeof(((fa_config *)0)->given) ? 1 : -1];
 
-/* Levenshtein distance for "did you mean" (short strings only). */
-static int fa__edit_distance(const char *a, const char *b)
-{
-    int la = (int)strlen(a), lb = (int)strlen(b), i, j;
-    int d[64][64];
-    if (la > 63 || lb > 63) return 99;
-    for (i = 0; i <= la; i++) d[i][0] = i;
-    for (j = 0; j <= lb; j++) d[0][j] = j;
-    for (i = 1; i <= la; i++)
-        for (j = 1; j <= lb; j++) {
-            int c = tolower((unsigned char)a[i - 1]) == tolower((unsigned char)b[j - 1]) ? 0 : 1;
-            int m = d[i - 1][j] + 1;
-            if (d[i][j - 1] + 1 < m) m = d[i][j - 1] + 1;
-            if (d[i - 1][j - 1] + c < m) m = d[i - 1][j - 1] + c;
-            d[i][j] = m;
-        }
-    return d[la][lb];
-}
-
 const char *fa__nearest_section(const char *s)
 {
     const char *best = NULL;
     int bd = 99;
     for (int k = 0; k < fa__n_keys; k++) {
-        int d = fa__edit_distance(s, fa_keys[k].section);
+        int d = fa_edit_distance(s, fa_keys[k].section);
         if (d < bd) { bd = d; best = fa_keys[k].section; }
     }
     return bd <= 3 ? best : NULL;
@@ -330,11 +317,20 @@ const fa_key *fa__nearest_key(const char *section, const char *name, int *same_s
     const fa_key *best = NULL;
     int bd = 99;
     for (int k = 0; k < fa__n_keys; k++) {
-        int d = fa__edit_distance(name, fa_keys[k].name) + (strcmp(section, fa_keys[k].section) ? 2 : 0);
+        int d = fa_edit_distance(name, fa_keys[k].name) + (strcmp(section, fa_keys[k].section) ? 2 : 0);
         if (d < bd) { bd = d; best = &fa_keys[k]; }
     }
     *same_section = best && !strcmp(best->section, section);
     return bd <= 4 ? best : NULL;
+}
+
+int fa_config_key_suggest(const char *section, const char *key, char *buf, size_t len)
+{
+    int same;
+    const fa_key *near = fa__nearest_key(section, key, &same);
+    if (!near) return -1;
+    snprintf(buf, len, "%s.%s", near->section, near->name);
+    return 0;
 }
 
 int fa__section_exists(const char *s)

@@ -167,7 +167,14 @@ static int fa__check_range(fa_parse_ctx *p, int line, const fa_key *k, double v)
     fa__key_label(k, lab, sizeof lab);
     if (k->lo_kind == R_GT && !(v > k->lo)) return fa__fail(p, line, "%s must be > %g (got %g)", lab, k->lo, v), -1;
     if (k->lo_kind == R_GE && !(v >= k->lo)) return fa__fail(p, line, "%s must be >= %g (got %g)", lab, k->lo, v), -1;
-    if (isfinite(k->hi) && v > k->hi) return fa__fail(p, line, "%s must be <= %g (got %g)", lab, k->hi, v), -1;
+    if (isfinite(k->hi) && v > k->hi) {
+        /* a bare number where milliseconds were meant: say so */
+        if (!p->had_unit && k->unit && !strcmp(k->unit, "s") && v * 1e-3 <= k->hi &&
+            !(k->lo_kind == R_GT && !(v * 1e-3 > k->lo)) && !(k->lo_kind == R_GE && !(v * 1e-3 >= k->lo)))
+            return fa__fail(p, line, "%s must be <= %g s (got %g s; a bare number is in s: did you mean '%g ms'?)", lab,
+                            k->hi, v, v), -1;
+        return fa__fail(p, line, "%s must be <= %g (got %g)", lab, k->hi, v), -1;
+    }
     return 0;
 }
 
@@ -236,6 +243,11 @@ int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
     p->had_unit = 0;
     if (k->type == KT_REAL || k->type == KT_LIST || k->type == KT_MATRIX) {
         unit = fa__split_unit(value, k->type != KT_REAL, numbuf, sizeof numbuf);
+        if (unit && k->type == KT_REAL && unit[0] == ',' && isdigit((unsigned char)unit[1])) {
+            char fixed[sizeof numbuf + 8];
+            snprintf(fixed, sizeof fixed, "%s.%s", numbuf, unit + 1);
+            return fa__fail(p, line, "%s: '%s' has a decimal comma; the decimal point is '.' (write %s)", lab, value, fixed);
+        }
         if (unit) {
             if (fa__unit_factor(k, value, unit, &factor, why, sizeof why)) {
                 if (k->type != KT_REAL && !strncmp(why, "unknown unit", 12))

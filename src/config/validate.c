@@ -371,12 +371,43 @@ static int fa__validate_trajectory(fa_parse_ctx *p)
     return 0;
 }
 
+/* Any key of the section given (in the file or by --set). */
+static int fa__section_given(const fa_config *c, const char *section)
+{
+    for (int k = 0; k < fa__n_keys; k++)
+        if (!strcmp(fa_keys[k].section, section) && c->given[k]) return 1;
+    return 0;
+}
+
+/* [inner] design computes a(z), b(z): given ones as well would be silently replaced.  Only a
+ * design from --set overrides the file's a and b (the command line names what it changes). */
+static int fa__validate_inner_design_conflict(fa_parse_ctx *p)
+{
+    const fa_config *c = p->cfg;
+    if (!c->inner_design) return 0;
+    int kd = fa__find_key("inner", "design");
+    for (int j = 0; j < 2; j++) {
+        const char *name = j ? "b" : "a";
+        int kk = fa__find_key("inner", name);
+        if (!c->given[kk] || (c->given[kd] == 2 && c->given[kk] != 2)) continue;
+        char where[64];
+        if (c->given[kd] == 2) snprintf(where, sizeof where, "--set");
+        else snprintf(where, sizeof where, "line %d", c->line_of[kd]);
+        return fa__fail_key(p, "inner", name, "[inner] %s and [inner] design = %s (%s) conflict: the design computes a(z), "
+                            "b(z) for this motor; remove a and b, or remove design", name,
+                            c->inner_design == 1 ? "paper" : "lead", where);
+    }
+    return 0;
+}
+
 int fa__validate(fa_parse_ctx *p)
 {
     fa_config *c = p->cfg;
     static const char *const req[][2] = {{"motor", "K"}, {"motor", "J"}, {"motor", "current_limit"},
                                          {"inner", "a"}, {"inner", "b"}};
-    if (fa__build_beam(p)) return -1;
+    if (!fa__section_given(c, "motor"))   /* the whole section, not its first key, is what is missing */
+        return fa__fail(p, 0, "no [motor] section: it must give K, J and current_limit (docs/config.md)"), -1;
+    if (fa__build_beam(p) || fa__validate_inner_design_conflict(p)) return -1;
     for (size_t r = 0; r < sizeof req / sizeof req[0]; r++)
         if (!fa__given(c, req[r][0], req[r][1]) &&
             !((c->inner_design || c->scheme_type == FA_SCHEME_STANDARD) && !strcmp(req[r][0], "inner")))

@@ -489,8 +489,25 @@ int fa_inner_design(const fa_inner_plant *p, const fa_inner_design_opts *o, fa_i
     return 0;
 }
 
-void fa_inner_figures_print(FILE *f, const fa_inner_step_figures *g, double i_limit)
+int fa_inner_figures_warning(const fa_inner_step_figures *g, double accepted_pct, char *buf, size_t len)
 {
+    if (g->pole_radius >= 1.0) {
+        snprintf(buf, len, "the inner loop is unstable (%.4g mrad step: |pole| %.6g >= 1); [inner] design = paper or lead "
+                 "designs a(z), b(z) for this motor", 1e3 * g->step, g->pole_radius);
+        return 1;
+    }
+    if (g->overshoot_pct > FA_INNER_WARN_OVERSHOOT_PCT && g->overshoot_pct > accepted_pct) {
+        snprintf(buf, len, "the inner loop overshoots (%.4g mrad step: overshoot %.3g %% > %g %%); [inner] design = paper or "
+                 "lead designs a(z), b(z) for this motor, or [inner] accept_overshoot = %.3g (%%) keeps them knowingly",
+                 1e3 * g->step, g->overshoot_pct, FA_INNER_WARN_OVERSHOOT_PCT, ceil(g->overshoot_pct));
+        return 1;
+    }
+    return 0;
+}
+
+void fa_inner_figures_print(FILE *f, const fa_inner_step_figures *g, double i_limit, double accepted_pct)
+{
+    char w[320];
     char s1[32], s5[32];
     if (g->settling_1pct < 0) snprintf(s1, sizeof s1, "not within %.3g s", g->horizon);
     else snprintf(s1, sizeof s1, "%.4g ms", 1e3 * g->settling_1pct);
@@ -500,10 +517,7 @@ void fa_inner_figures_print(FILE *f, const fa_inner_step_figures *g, double i_li
     fprintf(f, "    overshoot %.3g %%, settling 1 %% %s, 5 %% %s, peak current %.4g A%s, largest |pole| of M(z) %.6g\n",
             g->overshoot_pct, s1, s5, g->peak_current,
             g->saturates ? " (saturates at the current limit)" : i_limit > 0 ? " (within the limit)" : "", g->pole_radius);
-    if (g->pole_radius >= 1.0)
-        fprintf(f, "  warning: the inner loop is unstable (|pole| %.6g >= 1)\n", g->pole_radius);
+    if (fa_inner_figures_warning(g, accepted_pct, w, sizeof w)) fprintf(f, "  warning: %s\n", w);
     else if (g->overshoot_pct > FA_INNER_WARN_OVERSHOOT_PCT)
-        fprintf(f, "  warning: the inner loop overshoots %.3g %% (> %g %%): a(z), b(z) do not suit this motor; "
-                   "[inner] design = paper or lead designs them\n",
-                g->overshoot_pct, FA_INNER_WARN_OVERSHOOT_PCT);
+        fprintf(f, "  overshoot accepted by the config ([inner] accept_overshoot = %g, in %%)\n", accepted_pct);
 }

@@ -86,8 +86,13 @@ typedef struct {
 int fa_inner_design(const fa_inner_plant *p, const fa_inner_design_opts *o, fa_inner_design_result *r, char *err,
                     size_t errlen);
 
-/* One paragraph: the figures, and a warning line when the overshoot exceeds 5 %. */
-void fa_inner_figures_print(FILE *f, const fa_inner_step_figures *fig, double i_limit);
+/* The warning the step figures call for, into buf: 1 for an unstable loop, or an overshoot above
+ * FA_INNER_WARN_OVERSHOOT_PCT that is more than accepted_pct (a config's [inner]
+ * accept_overshoot: a known property it keeps, e.g. the paper's own a(z), b(z)); 0: none. */
+int fa_inner_figures_warning(const fa_inner_step_figures *fig, double accepted_pct, char *buf, size_t len);
+/* One paragraph: the figures, and the warning line fa_inner_figures_warning calls for (or a line
+ * that names the accepted overshoot). */
+void fa_inner_figures_print(FILE *f, const fa_inner_step_figures *fig, double i_limit, double accepted_pct);
 
 /* Overshoot counted as none [%] (2 µrad on a 200 mrad step, far below any encoder). */
 #define FA_INNER_OVERSHOOT_TOL_PCT 1e-3

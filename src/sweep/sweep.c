@@ -109,8 +109,13 @@ int fa_sweep_init(fa_sweep *s, const char *config, const char *const *sets, int 
             fa_key_value *kv = &v->nominal[j];
             if (!strcmp(v->section[j], "sensors") && !strcmp(v->key[j], "seed")) s->seed_sensors = 0;
             if (fa_config_key_value(cfg, v->section[j], v->key[j], kv)) {
-                snprintf(err, errlen, "--vary: error: '%s.%s' is not a config key (flexarm-run config-doc lists them)",
-                         v->section[j], v->key[j]);
+                char near[160];
+                if (fa_config_key_suggest(v->section[j], v->key[j], near, sizeof near) == 0)
+                    snprintf(err, errlen, "--vary: error: '%s.%s' is not a config key (did you mean '%s'?)", v->section[j],
+                             v->key[j], near);
+                else
+                    snprintf(err, errlen, "--vary: error: '%s.%s' is not a config key (flexarm-run config-doc lists them)",
+                             v->section[j], v->key[j]);
                 goto done;
             }
             for (int q = 0; q < k; q++)
