@@ -6,6 +6,7 @@
  * message and a CSV of exactly the samples received. */
 #define _GNU_SOURCE
 #include <check.h>
+#include <dirent.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -128,6 +129,31 @@ static const char *next_out_dir;
 static long next_fsize_limit;
 
 /* Start `flexarm-run rig CONFIG --device DEV --out DIR ARGS...` (not waited for). */
+/* Wait (at most timeout_s) until the host's session runs: its trace, written through a
+ * temporary name in its output directory, holds rows.  A test that kills the host mid-session
+ * must not kill it while it still designs (which takes longer on a loaded machine). */
+static void wait_session_running(const host_result *h, double timeout_s)
+{
+    int64_t until = fa_now_ns() + (int64_t)(timeout_s * 1e9);
+    for (;;) {
+        DIR *d = opendir(h->dir);
+        struct dirent *e;
+        int rows = 0;
+        while (d && (e = readdir(d)) != NULL) {
+            char path[sizeof h->dir + 300];
+            struct stat st;
+            snprintf(path, sizeof path, "%s/%s", h->dir, e->d_name);
+            if (e->d_name[0] != '.' || strstr(e->d_name, "trace")) {
+                if (stat(path, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) rows = 1;
+            }
+        }
+        if (d) closedir(d);
+        if (rows) return;
+        ck_assert_msg(fa_now_ns() < until, "the host's session did not start within %.0f s", timeout_s);
+        usleep(20000);
+    }
+}
+
 static pid_t host_start(host_result *h, const char *config, const char *device, const char *const *args)
 {
     const char *argv[MAX_ARGS];
@@ -837,7 +863,7 @@ START_TEST(test_host_killed_watchdog)
     vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), vargs);
     int64_t t0 = fa_now_ns();
     pid_t pid = host_start(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, vargs);
-    usleep(300000);
+    wait_session_running(&h, 20.0);
     kill(pid, SIGKILL);
     int64_t t_kill = fa_now_ns();
     host_finish(&h, pid, t0, 2.0);
@@ -1211,7 +1237,9 @@ static void poke(const char *pty, int type)
 START_TEST(test_recover_after_host_killed)
 {
     const char *vargs[] = {"--lockstep", "--sessions", "2", "--set", "rig.max_deflection=1", NULL};
-    const char *long_run[] = {"--set", "rig.max_deflection=1", "--set", "sim.duration=20", NULL};
+    /* the killed session holds the arm at its start (no move): the next one then starts from rest,
+     * as homing assumes, whenever the kill comes */
+    const char *long_run[] = {"--set", "rig.max_deflection=1", "--set", "sim.duration=20", "--set", "trajectory.end=-0.1", NULL};
     const char *hargs[] = {"--set", "rig.max_deflection=1", NULL};
     vrig_proc v;
     host_result h;
@@ -1219,7 +1247,7 @@ START_TEST(test_recover_after_host_killed)
     vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), vargs);
     int64_t t0 = fa_now_ns();
     pid_t pid = host_start(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, long_run);
-    usleep(300000);
+    wait_session_running(&h, 20.0);
     kill(pid, SIGKILL);
     host_finish(&h, pid, t0, 2.0);
     usleep(500000);   /* the 50 ms watchdog latches (the lockstep rig runs a period without COMMANDs) */
@@ -1253,12 +1281,13 @@ START_TEST(test_recover_after_host_killed)
     /* the next host comes before the rig's watchdog (5 s) fires: the rig still runs the dead
      * host's session (START refused as BAD_START); the host stops it, says so, and runs */
     const char *wd2[] = {"--lockstep", "--sessions", "2", "--set", "rig.max_deflection=1", "--set", "rig.watchdog=5", NULL};
-    const char *long2[] = {"--set", "rig.max_deflection=1", "--set", "rig.watchdog=5", "--set", "sim.duration=20", NULL};
+    const char *long2[] = {"--set", "rig.max_deflection=1", "--set", "rig.watchdog=5", "--set", "sim.duration=20",
+                           "--set", "trajectory.end=-0.1", NULL};
     const char *h2[] = {"--set", "rig.max_deflection=1", "--set", "rig.watchdog=5", NULL};
     vrig_start(&v, FA_TEST_DATA("single_mass_scheme1.ini"), wd2);
     t0 = fa_now_ns();
     pid = host_start(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, long2);
-    usleep(300000);
+    wait_session_running(&h, 20.0);
     kill(pid, SIGKILL);
     host_finish(&h, pid, t0, 2.0);
     host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, h2);
