@@ -219,6 +219,11 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
 
 int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl)
 {
+    return fa_cli_check_loop_rho(cfg, arm, ctl, NULL, NULL);
+}
+
+int fa_cli_check_loop_rho(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, double *rho, double *T)
+{
     char err[1024];
     fa_loop_model *m = malloc(sizeof *m);
     int rc = 0;
@@ -228,6 +233,9 @@ int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controll
     } else if (fa_loop_model_check(cfg, m, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
         rc = 2;
+    } else if (rho && T) {
+        *rho = m->rho;
+        *T = m->T_outer;
     }
     free(m);
     return rc;

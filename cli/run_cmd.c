@@ -29,7 +29,8 @@ int fa_cli_run(int argc, char **argv)
         (rc = fa_cli_load(&a, cfg))) { free(cfg); return rc; }
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); free(cfg); return 2; }
-    if ((rc = fa_cli_check_loop(cfg, &arm, &ctl))) { free(cfg); return rc; }
+    double rho = -1.0, rho_T = 0.0;
+    if ((rc = fa_cli_check_loop_rho(cfg, &arm, &ctl, &rho, &rho_T))) { free(cfg); return rc; }
     if (cfg->target == FA_TARGET_RIG) {   /* the same experiment against the rig of [rig] device */
         free(cfg);
         return fa_cli_rig(argc, argv);
@@ -74,6 +75,7 @@ int fa_cli_run(int argc, char **argv)
     fa_cli_catch_stop(1);
     rc = fa_run(cfg, &ctl, &io, &ro, &m, err, sizeof err);
     fa_cli_catch_stop(0);
+    if (!rc) fa_verdict_check_model(&m.verdict, cfg, rho, rho_T, m.peak_current);
     int sig = rc == FA_RUN_INTERRUPTED ? (int)fa_run_stop : 0;
     char why[FA_PATH_MAX + 1100];   /* the failure, for stderr and summary.ini */
     if (rc && tr.f && fa_outfile_failed(&tr)) snprintf(why, sizeof why, "%s/trace.csv: %s", dir, err);

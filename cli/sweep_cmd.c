@@ -247,6 +247,10 @@ int fa_cli_sweep(int argc, char **argv)
                elapsed > 0 ? (double)s->n_samples / elapsed : 0.0, jobs, jobs == 1 ? "" : "s");
         for (int st = 0; st < FA_SWEEP_N_STATUS; st++)
             if (count[st]) printf(" %s %ld", fa_sweep_status_name(st), count[st]);
+        long n_set, n_unset;
+        fa_sweep_count_settled(res, s->n_samples, &n_set, &n_unset);
+        printf("; settled %ld of %ld (the output in its band for a period of the first mode before the end)", n_set,
+               s->n_samples);
         printf("\n  wrote %s/sweep.csv and %s/sweep.json%s\n", dir, dir, plotted ? " and PNG plots" : "");
     }
     if (missing) {

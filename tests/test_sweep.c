@@ -370,7 +370,7 @@ START_TEST(test_jobs_identical)
     ck_assert_msg(fa_sweep_execute(s, 1, NULL, r1, NULL, NULL, err, sizeof err) == 0, "%s", err);
     ck_assert_msg(fa_sweep_execute(s, 3, NULL, r3, NULL, NULL, err, sizeof err) == 0, "%s", err);
     for (long i = 0; i < 60; i++) {
-        ck_assert(r1[i].index == i && r1[i].status <= FA_STATUS_UNSTABLE);
+        ck_assert(r1[i].index == i && r1[i].status < FA_STATUS_N && r1[i].status != FA_STATUS_FAILED);
         ck_assert_msg(memcmp(&r1[i], &r3[i], sizeof r1[i]) == 0, "sample %ld differs", i);
     }
     char *a = NULL, *b = NULL;

@@ -18,12 +18,15 @@
 /* ---------- the rules on synthetic signals ---------- */
 
 /* Feed a verdict accumulator a move that arrives at t_arr, then an error
- * amp exp(sigma (t - t_arr)) sin(40 t); the current sits at the limit over [t0, t0 + t_sat). */
+ * amp exp(sigma (t - t_arr)) sin(40 t); the current sits at the limit over [t0, t0 + t_sat).
+ * The settling dwell is synthetic_dwell (0.2 s unless a test sets it). */
+static double synthetic_dwell = 0.2;
 static fa_verdict synthetic(const fa_config *c, double t_arr, double amp, double sigma, double t_sat, double defl)
 {
     fa_verdict_acc a;
     fa_verdict v;
     fa_verdict_init(&a, c);
+    fa_verdict_set_dwell(&a, synthetic_dwell);
     long steps = (long)floor(c->sim_duration / c->inner_period + 0.5) + 1;
     for (long k = 0; k < steps; k++) {
         double t = k * c->inner_period, moving = t < t_arr;
@@ -36,6 +39,38 @@ static fa_verdict synthetic(const fa_config *c, double t_arr, double amp, double
     fa_verdict_finish(&a, defl, &v);
     return v;
 }
+
+/* The same move; after it, every signal given by a function of τ = t - t_arr (NULL: 0): the
+ * error, the motor error, the current (the move's own current is 2 A), the deflection of
+ * mass 1 of 2; the output is the reference plus the error plus out_offset. */
+typedef double (*sig_fn)(double tau);
+static fa_verdict synthetic_states(const fa_config *c, double t_arr, sig_fn err, sig_fn motor, sig_fn cur, sig_fn defl1,
+                                   double out_offset)
+{
+    fa_verdict_acc a;
+    fa_verdict v;
+    fa_verdict_init(&a, c);
+    fa_verdict_set_dwell(&a, synthetic_dwell);
+    long steps = (long)floor(c->sim_duration / c->inner_period + 0.5) + 1;
+    for (long k = 0; k < steps; k++) {
+        double t = k * c->inner_period, tau = t - t_arr, moving = t < t_arr;
+        double ref = moving ? c->traj_start + (c->traj_end - c->traj_start) * (t > c->traj_t0 ? (t - c->traj_t0) / (t_arr - c->traj_t0) : 0.0)
+                            : c->traj_end;
+        double e = moving || !err ? 0.0 : err(tau);
+        double i = moving ? (t >= c->traj_t0 ? 2.0 : 0.0) : cur ? cur(tau) : 0.0;
+        double d[2] = {moving || !defl1 ? 0.0 : defl1(tau), 0.0};
+        fa_verdict_add(&a, t, ref, e, ref + e + out_offset, i);
+        fa_verdict_add_states(&a, moving || !motor ? 0.0 : motor(tau), d, 2);
+    }
+    fa_verdict_finish(&a, 0.1, &v);
+    return v;
+}
+
+static double f_decay(double tau) { return 4e-3 * exp(-3.0 * tau); }
+static double f_decay_osc(double tau) { return 4e-3 * exp(-3.0 * tau) * cos(40.0 * tau); }
+static double f_grow_osc(double tau) { return 2e-3 * exp(2.5 * tau) * sin(60.0 * tau); }
+static double f_cur_grow(double tau) { return 0.2 * exp(2.5 * tau) * sin(60.0 * tau); }
+static double f_cycle(double tau) { return 1.8e-3 * sin(2.0 * M_PI * tau / 0.28); }
 
 /* The summary's modal split of the residual (fa_metrics): after the move arrives, the tip
  * is end + c + A1 sin(ω1 τ + 0.3) + A2 cos(ω2 τ) at the two-mass arm's natural frequencies
@@ -83,21 +118,30 @@ START_TEST(test_residual_modes)
 }
 END_TEST
 
+/* the synthetic signals are laid over the shipped single-mass run at 1 s */
+static const char *const ONE_S[] = {"sim.duration=1"};
+
 START_TEST(test_rules_synthetic)
 {
     fa_config c;
-    fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), NULL, 0);   /* 0.2 rad move, 1 s, 6 A, 400 mrad */
+    fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), ONE_S, 1);   /* 0.2 rad move, 1 s, 6 A, 400 mrad */
     ck_assert(c.beam_max_deflection == 0.4);
     /* a growing oscillation after the move: unstable; the same decaying: ok */
     fa_verdict v = synthetic(&c, 0.35, 5e-3, 3.0, 0.0, 0.1);
     ck_assert_int_eq(v.status, FA_STATUS_UNSTABLE);
+    ck_assert_int_eq(v.unstable_signal, FA_VSIG_ERROR);
     ck_assert_msg(v.growth > 2.5 && v.growth < 5.0, "growth %g", v.growth);
     v = synthetic(&c, 0.35, 5e-3, -3.0, 0.0, 0.1);
     ck_assert_int_eq(v.status, FA_STATUS_OK);
     ck_assert_msg(v.growth < 0.4, "growth %g", v.growth);
-    /* constant amplitude (a friction limit cycle, noise): not growth */
+    /* constant amplitude above the floor: a limit cycle (friction hunting), not growth; its
+     * period 2π/40 s is within the 0.208 s windows */
     v = synthetic(&c, 0.35, 5e-3, 0.0, 0.0, 0.1);
-    ck_assert_int_eq(v.status, FA_STATUS_OK);
+    ck_assert_msg(v.status == FA_STATUS_LIMIT_CYCLE && !v.unstable, "status %s", fa_status_name(v.status));
+    ck_assert_msg(fabs(v.cycle_period - 2.0 * M_PI / 40.0) < 2.0 * c.inner_period, "period %g", v.cycle_period);
+    ck_assert_msg(fabs(v.cycle_amplitude - 5e-3) < 5e-3 * 0.01, "amplitude %g", v.cycle_amplitude);
+    /* ... below the floor (noise): ok */
+    ck_assert_int_eq(synthetic(&c, 0.35, 5e-4, 0.0, 0.0, 0.1).status, FA_STATUS_OK);
     /* growth far below the floor (0.5 % of the move) is rounding, not instability */
     v = synthetic(&c, 0.35, 1e-7, 3.0, 0.0, 0.1);
     ck_assert_int_eq(v.unstable, 0);
@@ -124,15 +168,157 @@ START_TEST(test_rules_synthetic)
     ck_assert_int_eq(v.status, FA_STATUS_UNSTABLE);
     ck_assert(v.limit && v.saturated && v.unstable);
     FILE *f = tmpfile();
-    ck_assert_int_eq(fa_verdict_warn(f, "x", &v), 3);
+    ck_assert_int_eq(fa_verdict_warn(f, "x", &v), 4);   /* and not_settled: it grows out of the band */
     fa_verdict_write_ini(f, &v, 0);
     rewind(f);
-    char buf[4096];
+    char buf[8192];
     size_t n = fread(buf, 1, sizeof buf - 1, f);
     buf[n] = '\0';
     fclose(f);
-    ck_assert_msg(strstr(buf, "status = unstable\n") && strstr(buf, "verdicts = unstable limit saturated"), "%s", buf);
+    ck_assert_msg(strstr(buf, "status = unstable\n") && strstr(buf, "verdicts = unstable limit saturated not_settled") &&
+                  strstr(buf, "unstable_signal = error "), "%s", buf);
     ck_assert_str_eq(fa_status_name(FA_STATUS_FAILED), "failed");
+}
+END_TEST
+
+/* The windows and the envelope on a monotonic decay e(τ) = 4 mrad exp(-3 τ): the 1 s run's
+ * 96 blocks of 1/96 s; the move arrives at 0.35 s, so the compared part is blocks 34..95 (the
+ * last sample at 1 s falls in the last block), 62 blocks, thirds of 20: early [34, 54), late
+ * [76, 96) / 96 s.  A decay's envelope over a window is its value at the window's first
+ * sample: both are known to rounding. */
+START_TEST(test_rules_windows_exact)
+{
+    fa_config c;
+    fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), ONE_S, 1);
+    ck_assert(c.sim_duration == 1.0 && c.inner_period == 0.003);
+    fa_verdict v = synthetic_states(&c, 0.35, f_decay, NULL, NULL, NULL, 0.0);
+    ck_assert_double_eq_tol(v.window_start, 34.0 / 96.0, 1e-12);
+    ck_assert_double_eq_tol(v.window_mid, 54.0 / 96.0, 1e-12);
+    ck_assert_double_eq_tol(v.window_late, 76.0 / 96.0, 1e-12);
+    ck_assert_double_eq_tol(v.window_len, 20.0 / 96.0, 1e-12);
+    ck_assert_double_eq_tol(v.window_end, 333 * 0.003, 1e-12);
+    /* the first samples at or after 76/96 s and 34/96 s: k = 264 (0.792 s) and 119 (0.357 s) */
+    double late = f_decay(264 * 0.003 - 0.35), early = f_decay(119 * 0.003 - 0.35);
+    ck_assert_msg(fabs(v.env_late - late) <= 1e-12 * late, "late envelope %.17g, want %.17g", v.env_late, late);
+    ck_assert_msg(fabs(v.env_early - early) <= 1e-12 * early, "early envelope %.17g, want %.17g", v.env_early, early);
+    ck_assert_msg(fabs(v.growth - late / early) <= 1e-12 * late / early, "growth %.17g", v.growth);
+    ck_assert_int_eq(v.status, FA_STATUS_OK);
+}
+END_TEST
+
+/* The current's saturation band: 0.995 x the limit counts as at the limit (a rig's measured
+ * current sits below the amplifier's clamp): 0.997 x it for the whole move is saturated,
+ * 0.994 x it is not. */
+START_TEST(test_rules_saturation_band)
+{
+    fa_config c;
+    fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), ONE_S, 1);
+    double lim = c.inner_current_limit < c.motor_current_limit ? c.inner_current_limit : c.motor_current_limit;
+    for (int pass = 0; pass < 2; pass++) {
+        double level = pass ? 0.994 : 0.997;
+        fa_verdict_acc a;
+        fa_verdict v;
+        fa_verdict_init(&a, &c);
+        fa_verdict_set_dwell(&a, 0.2);
+        long steps = (long)floor(c.sim_duration / c.inner_period + 0.5) + 1;
+        for (long k = 0; k < steps; k++) {
+            double t = k * c.inner_period, moving = t < 0.35;
+            double ref = moving ? c.traj_start + (c.traj_end - c.traj_start) * (t > c.traj_t0 ? (t - c.traj_t0) / (0.35 - c.traj_t0) : 0.0)
+                                : c.traj_end;
+            fa_verdict_add(&a, t, ref, 0.0, ref, moving && t >= c.traj_t0 ? level * lim : 0.1);
+        }
+        fa_verdict_finish(&a, 0.1, &v);
+        ck_assert_msg(v.saturated == !pass, "%.3f x the limit: share %g %%", level, 100.0 * v.sat_share);
+        if (!pass) ck_assert_msg(v.sat_share > 0.95 && v.status == FA_STATUS_SATURATED, "share %g", v.sat_share);
+    }
+}
+END_TEST
+
+/* Every state is judged: the tip error decays while the deflection, the current or the motor
+ * error grows; the signal that grew is named. */
+START_TEST(test_rules_every_state)
+{
+    fa_config c;
+    fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"sim.duration=2"}, 1);
+    fa_verdict v = synthetic_states(&c, 0.35, f_decay_osc, NULL, NULL, NULL, 0.0);
+    ck_assert_int_eq(v.status, FA_STATUS_OK);
+    v = synthetic_states(&c, 0.35, f_decay_osc, NULL, NULL, f_grow_osc, 0.0);
+    ck_assert_msg(v.unstable && v.unstable_signal == FA_VSIG_DEFL && v.growth < 0.1, "status %s, signal %d, tip %g",
+                  fa_status_name(v.status), v.unstable_signal, v.growth);
+    ck_assert_msg(v.sig_growth[FA_VSIG_DEFL] > 10.0, "deflection growth %g", v.sig_growth[FA_VSIG_DEFL]);
+    v = synthetic_states(&c, 0.35, f_decay_osc, NULL, f_cur_grow, NULL, 0.0);
+    ck_assert_msg(v.unstable && v.unstable_signal == FA_VSIG_CURRENT, "status %s, signal %d", fa_status_name(v.status),
+                  v.unstable_signal);
+    v = synthetic_states(&c, 0.35, f_decay_osc, f_grow_osc, NULL, NULL, 0.0);
+    ck_assert_msg(v.unstable && v.unstable_signal == FA_VSIG_MOTOR, "status %s, signal %d", fa_status_name(v.status),
+                  v.unstable_signal);
+    /* below its floor (0.5 % of the move), a state's growth is not counted */
+    v = synthetic_states(&c, 0.35, f_decay_osc, NULL, NULL, f_decay, 0.0);
+    ck_assert_int_eq(v.unstable, 0);
+    FILE *f = tmpfile();
+    v = synthetic_states(&c, 0.35, f_decay_osc, NULL, NULL, f_grow_osc, 0.0);
+    fa_verdict_write_ini(f, &v, 0);
+    fa_verdict_warn(f, "x", &v);
+    rewind(f);
+    char buf[8192];
+    size_t n = fread(buf, 1, sizeof buf - 1, f);
+    buf[n] = '\0';
+    fclose(f);
+    ck_assert_msg(strstr(buf, "unstable_signal = deflection1 ") && strstr(buf, "unstable: the deflection1's envelope grew"), "%s", buf);
+}
+END_TEST
+
+/* A bounded cycle of 1.8 mrad and 0.28 s: `limit_cycle` with that amplitude and period
+ * whatever the run's length once the windows hold a period; `undetermined` while they do not
+ * (a 1 s run: 0.21 s windows); a steady offset above the floor is neither. */
+START_TEST(test_rules_limit_cycle)
+{
+    fa_config c;
+    static const char *const durs[] = {"sim.duration=1", "sim.duration=1.6", "sim.duration=2", "sim.duration=3", "sim.duration=6"};
+    for (int k = 0; k < 5; k++) {
+        fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), &durs[k], 1);
+        fa_verdict v = synthetic_states(&c, 0.35, f_cycle, NULL, NULL, NULL, 0.0);
+        if (k == 0) {
+            ck_assert_msg(v.status == FA_STATUS_UNDETERMINED && v.window_len < 0.28, "%s: %s", durs[k], fa_status_name(v.status));
+            continue;
+        }
+        ck_assert_msg(v.status == FA_STATUS_LIMIT_CYCLE, "%s: %s (windows %g s, period %g s)", durs[k],
+                      fa_status_name(v.status), v.window_len, v.period);
+        ck_assert_msg(fabs(v.cycle_period - 0.28) < 2.0 * c.inner_period, "%s: period %g", durs[k], v.cycle_period);
+        ck_assert_msg(fabs(v.cycle_amplitude - 1.8e-3) < 1.8e-3 * 0.01, "%s: amplitude %g", durs[k], v.cycle_amplitude);
+    }
+    /* a steady offset of 3 mrad (friction stopped the arm off its target) */
+    fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), ONE_S, 1);
+    fa_verdict_acc a;
+    fa_verdict v;
+    fa_verdict_init(&a, &c);
+    fa_verdict_set_dwell(&a, 0.2);
+    for (long k = 0; k <= 333; k++) {
+        double t = k * c.inner_period, ref = t < 0.35 ? c.traj_start + (c.traj_end - c.traj_start) * t / 0.35 : c.traj_end;
+        fa_verdict_add(&a, t, ref, t < 0.35 ? 0.0 : 3e-3, ref + (t < 0.35 ? 0.0 : 3e-3), 0.1);
+    }
+    fa_verdict_finish(&a, 0.1, &v);
+    ck_assert_msg(v.status == FA_STATUS_OK, "offset: %s", fa_status_name(v.status));
+}
+END_TEST
+
+/* The output never reaches its target: not_reached; reaches it but swings through the 2 %
+ * band to the end: not_settled (the settling time needs the dwell in the band). */
+START_TEST(test_rules_reached_settled)
+{
+    fa_config c;
+    fa_test_load(&c, FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"sim.duration=2"}, 1);
+    fa_verdict v = synthetic_states(&c, 0.35, f_decay, NULL, NULL, NULL, -0.05);   /* stops 25 % short */
+    ck_assert_msg(v.status == FA_STATUS_NOT_REACHED && v.not_settled, "%s", fa_status_name(v.status));
+    v = synthetic_states(&c, 0.35, f_decay, NULL, NULL, NULL, 0.0);
+    ck_assert_msg(v.status == FA_STATUS_OK && fabs(v.settle_time - 0.30) < 0.01, "%s, settled at %g s",
+                  fa_status_name(v.status), v.settle_time);
+    /* the dwell: one period of the first mode; a run that ends before it is over is not settled */
+    synthetic_dwell = 1.7;
+    v = synthetic_states(&c, 0.35, f_decay, NULL, NULL, NULL, 0.0);
+    ck_assert_msg(v.status == FA_STATUS_NOT_SETTLED && v.settle_time < 0.0, "%s", fa_status_name(v.status));
+    synthetic_dwell = 0.2;
+    ck_assert_double_eq_tol(fa_verdict_first_mode_period(&c), 2.0 * M_PI / sqrt(5.3095 / 0.12136), 1e-9);
 }
 END_TEST
 
@@ -160,10 +346,17 @@ START_TEST(test_run_unstable)
 {
     /* scheme 1 with a tip PID whose gain is raised until the loop diverges */
     const char *pid = pid_config();
-    const char *hi[] = {"scheme.kp=12", "scheme.ki=2", "trajectory.sizing=feedforward", "trajectory.max_deflection=0.2"};
-    fa_verdict v = run_cfg(pid, hi, 4, NULL);
+    const char *hi[] = {"scheme.kp=12", "scheme.ki=2", "trajectory.sizing=feedforward", "trajectory.max_deflection=0.2",
+                        "sim.duration=2"};
+    fa_verdict v = run_cfg(pid, hi, 5, NULL);
     ck_assert_msg(v.status == FA_STATUS_UNSTABLE, "status %s, growth %g", fa_status_name(v.status), v.growth);
-    ck_assert_msg(v.growth > 3.0, "growth %g", v.growth);
+    ck_assert_msg(v.growth > 3.0 && v.unstable_signal == FA_VSIG_ERROR, "growth %g", v.growth);
+    /* over 1 s its 0.21 s windows are shorter than its 0.28 s oscillation (s = 4.19 + 22.6j):
+     * growing x 5.7 or building up to a bounded cycle, the run cannot tell */
+    hi[4] = "sim.duration=1";
+    v = run_cfg(pid, hi, 5, NULL);
+    ck_assert_msg(v.undetermined && !v.unstable && v.window_len < v.period, "status %s, windows %g s, period %g s",
+                  fa_status_name(v.status), v.window_len, v.period);
     /* closed-loop sizing of that unstable loop (the file's own sizing) finds no move within the
      * limits: it keeps eq. 52's guess and leaves the refusal to the loop model */
     {
@@ -428,6 +621,11 @@ int main(void)
     tcase_set_timeout(tc, 120);
     tcase_add_test(tc, test_residual_modes);
     tcase_add_test(tc, test_rules_synthetic);
+    tcase_add_test(tc, test_rules_windows_exact);
+    tcase_add_test(tc, test_rules_saturation_band);
+    tcase_add_test(tc, test_rules_every_state);
+    tcase_add_test(tc, test_rules_limit_cycle);
+    tcase_add_test(tc, test_rules_reached_settled);
     tcase_add_test(tc, test_run_unstable);
     tcase_add_test(tc, test_run_limit_and_saturated);
     tcase_add_test(tc, test_shipped_verdicts);

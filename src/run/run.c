@@ -291,6 +291,9 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
     }
     fa_verdict_add(&a->verdict, r->t, r->theta_ref, a->motor_step ? r->theta_m - r->theta_mr : tip - r->theta_nr, y,
                    r->current);
+    double defl[FA_MAX_MASSES];
+    for (int k = 0; k < n_masses && k < FA_MAX_MASSES; k++) defl[k] = r->theta[k] - r->theta_m;
+    fa_verdict_add_states(&a->verdict, r->theta_m - r->theta_mr, defl, n_masses);
     a->ring_tip[a->n % a->window] = tip;
     a->ring_motor[a->n % a->window] = r->theta_m;
     a->t_last = r->t;
@@ -298,12 +301,12 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
 }
 
 /* settling: time from the start after which the signal stays in its band; -1 if it was
- * still outside at the last sample */
+ * not in it for the dwell (one period of the first mode) before the last sample */
 static double fa__settled(const fa_metrics_acc *a, double last_out)
 {
-    if (last_out < 0) return 0.0;
-    if (last_out >= a->t_last) return -1.0;
-    return last_out + a->T - a->t_start;
+    double from = last_out < 0 ? a->t_start : last_out + a->T;
+    if (last_out >= a->t_last || a->t_last - from < a->verdict.dwell - 0.5 * a->T) return -1.0;
+    return from - a->t_start;
 }
 
 void fa_metrics_finish(const fa_metrics_acc *a, fa_metrics *m)

@@ -3,7 +3,12 @@
 #include "run/verdict.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
+
+#include <gsl/gsl_eigen.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_linalg.h>
 
 void fa_verdict_init(fa_verdict_acc *a, const fa_config *c)
 {
@@ -32,7 +37,75 @@ void fa_verdict_init(fa_verdict_acc *a, const fa_config *c)
     if (c->motor_disturbance != 0.0 && c->motor_disturbance_time > a->t_quiet) a->t_quiet = c->motor_disturbance_time;
     if (c->tip_disturbance != 0.0 && c->tip_disturbance_time > a->t_quiet) a->t_quiet = c->tip_disturbance_time;
     a->t_arrive = a->t_start;
-    for (int k = 0; k < FA_VERDICT_BLOCKS; k++) a->blk[k] = -1.0;
+    for (int k = 0; k < FA_VERDICT_BLOCKS; k++) a->blk[k] = -1.0, a->bmin[k] = INFINITY, a->bmax[k] = -INFINITY;
+    for (int j = 0; j < FA_VERDICT_SIGNALS; j++)
+        for (int k = 0; k < FA_VERDICT_BLOCKS; k++) a->sblk[j][k] = -1.0;
+    a->n_sig = FA_VSIG_CURRENT + 1;
+    a->settle_band = 0.01 * (a->motor_step ? FA_VERDICT_SETTLE_MOTOR_PCT : FA_VERDICT_SETTLE_TIP_PCT) * a->scale;
+    a->t_out = -1.0;
+    fa_verdict_set_dwell(a, fa_verdict_first_mode_period(c));
+}
+
+double fa_verdict_first_mode_period(const fa_config *c)
+{
+    fa_arm arm;
+    fa_config_arm(c, &arm);
+    const fa_beam *b = &arm.beam;
+    /* a motor step clamps the tip: the free masses are the others */
+    int n = c->exp_kind == FA_EXP_MOTOR_STEP ? b->n - 1 : b->n, sg;
+    double w1 = INFINITY;
+    if (n < 1 || n > FA_MAX_MASSES) return 0.0;
+    gsl_matrix *Mm = gsl_matrix_alloc((size_t)n, (size_t)n), *Ri = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_matrix *K = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_permutation *perm = gsl_permutation_alloc((size_t)n);
+    gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)n);
+    gsl_eigen_nonsymm_workspace *ws = gsl_eigen_nonsymm_alloc((size_t)n);
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    if (Mm && Ri && K && perm && ev && ws) {
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) gsl_matrix_set(Mm, (size_t)i, (size_t)j, b->M[i][j]);
+        if (gsl_linalg_LU_decomp(Mm, perm, &sg) == 0 && gsl_linalg_LU_invert(Mm, perm, Ri) == 0) {
+            for (int i = 0; i < n; i++)
+                for (int j = 0; j < n; j++) {
+                    double v = 0.0;
+                    for (int k = 0; k < n; k++) v += gsl_matrix_get(Ri, (size_t)i, (size_t)k) * b->A[k][j];
+                    gsl_matrix_set(K, (size_t)i, (size_t)j, v);
+                }
+            if (gsl_eigen_nonsymm(K, ev, ws) == 0)
+                for (int i = 0; i < n; i++) {
+                    double lr = GSL_REAL(gsl_vector_complex_get(ev, (size_t)i));
+                    if (lr < 0.0 && sqrt(-lr) < w1) w1 = sqrt(-lr);
+                }
+        }
+    }
+    gsl_set_error_handler(old);
+    if (Mm) gsl_matrix_free(Mm);
+    if (Ri) gsl_matrix_free(Ri);
+    if (K) gsl_matrix_free(K);
+    if (perm) gsl_permutation_free(perm);
+    if (ev) gsl_vector_complex_free(ev);
+    if (ws) gsl_eigen_nonsymm_free(ws);
+    return isfinite(w1) && w1 > 0.0 ? 2.0 * M_PI / w1 : 0.0;
+}
+
+void fa_verdict_set_dwell(fa_verdict_acc *a, double dwell)
+{
+    a->dwell = isfinite(dwell) && dwell > 0.0 ? dwell : 0.0;
+}
+
+static int fa__block(const fa_verdict_acc *a, double t)
+{
+    int k = a->duration > 0.0 ? (int)floor(t / a->duration * FA_VERDICT_BLOCKS) : 0;
+    if (k < 0) k = 0;
+    if (k >= FA_VERDICT_BLOCKS) k = FA_VERDICT_BLOCKS - 1;
+    return k;
+}
+
+static void fa__record(double *blk, int k, double x)
+{
+    double e = fabs(x);
+    if (!isfinite(e)) e = HUGE_VAL;
+    if (e > blk[k]) blk[k] = e;
 }
 
 void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current)
@@ -40,27 +113,78 @@ void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, d
     if (fabs(theta_ref - a->end_ref) > 1e-9 * a->scale || t < a->t_start) {
         a->t_arrive = t;
         a->move_done = 0;
+        a->n_cross = 0;
+        a->sign = 0;
     } else if (!a->move_done && fabs(y - a->target) <= 0.01 * FA_VERDICT_BAND_PCT * a->scale) {
         a->move_done = 1;
         a->t_move_end = t;
     }
     if (t >= a->t_start - 0.5 * a->T && !a->move_done && fabs(current) >= FA_VERDICT_SAT_LEVEL * a->i_limit)
         a->t_sat += a->T;
-    int k = a->duration > 0.0 ? (int)floor(t / a->duration * FA_VERDICT_BLOCKS) : 0;
-    if (k < 0) k = 0;
-    if (k >= FA_VERDICT_BLOCKS) k = FA_VERDICT_BLOCKS - 1;
-    double e = fabs(err);
-    if (!isfinite(e)) e = HUGE_VAL;
-    if (e > a->blk[k]) a->blk[k] = e;
+    int k = fa__block(a, t);
+    fa__record(a->blk, k, err);
+    if (err < a->bmin[k]) a->bmin[k] = err;
+    if (err > a->bmax[k]) a->bmax[k] = err;
+    fa__record(a->sblk[FA_VSIG_CURRENT], k, current);
+    /* the error's sign changes after the move and the last disturbance, with a hysteresis of
+     * half the growth floor (noise and rounding do not count) */
+    if (t < a->t_quiet) a->n_cross = 0, a->sign = 0;
+    else {
+        int sg = err > 0.5 * a->floor ? 1 : err < -0.5 * a->floor ? -1 : 0;
+        if (sg && sg != a->sign) {
+            if (a->sign) a->cross[a->n_cross++ % FA_VERDICT_CROSSINGS] = t;
+            a->sign = sg;
+        }
+    }
+    if (t >= a->t_start && !(fabs(y - a->target) <= a->settle_band)) a->t_out = t;
     a->t_last = t;
     a->n++;
 }
 
-static double fa__env(const fa_verdict_acc *a, int k0, int k1)
+void fa_verdict_add_states(fa_verdict_acc *a, double motor_err, const double *defl, int n)
+{
+    int k = fa__block(a, a->t_last);
+    if (n < 0) n = 0;
+    if (n > FA_MAX_MASSES) n = FA_MAX_MASSES;
+    if (!a->motor_step) fa__record(a->sblk[FA_VSIG_MOTOR], k, motor_err);   /* a motor step's error already */
+    for (int j = 0; j < n; j++) fa__record(a->sblk[FA_VSIG_DEFL + j], k, defl[j]);
+    if (FA_VSIG_DEFL + n > a->n_sig) a->n_sig = FA_VSIG_DEFL + n;
+}
+
+static double fa__env_of(const double *blk, int k0, int k1)
 {
     double m = -1.0;
     for (int k = k0; k <= k1; k++)
-        if (a->blk[k] > m) m = a->blk[k];
+        if (blk[k] > m) m = blk[k];
+    return m;
+}
+
+static double fa__env(const fa_verdict_acc *a, int k0, int k1)
+{
+    return fa__env_of(a->blk, k0, k1);
+}
+
+const char *fa_verdict_signal_name(int sig, char *buf, size_t len)
+{
+    if (sig == FA_VSIG_ERROR) snprintf(buf, len, "error");
+    else if (sig == FA_VSIG_MOTOR) snprintf(buf, len, "motor_error");
+    else if (sig == FA_VSIG_CURRENT) snprintf(buf, len, "current");
+    else if (sig >= FA_VSIG_DEFL && sig < FA_VERDICT_SIGNALS) snprintf(buf, len, "deflection%d", sig - FA_VSIG_DEFL + 1);
+    else snprintf(buf, len, "none");
+    return buf;
+}
+
+/* The crossings kept at or after t0: their number, the first and the last */
+static long fa__crossings(const fa_verdict_acc *a, double t0, double *first, double *last)
+{
+    long n = a->n_cross < FA_VERDICT_CROSSINGS ? a->n_cross : FA_VERDICT_CROSSINGS, m = 0;
+    for (long i = a->n_cross - n; i < a->n_cross; i++) {
+        double t = a->cross[i % FA_VERDICT_CROSSINGS];
+        if (t < t0 - 1e-12) continue;
+        if (!m) *first = t;
+        *last = t;
+        m++;
+    }
     return m;
 }
 
@@ -84,7 +208,11 @@ void fa_verdict_finish(const fa_verdict_acc *a, double max_deflection, fa_verdic
     v->saturated = v->sat_share >= FA_VERDICT_SAT_SHARE;
     /* unstable: after the reference arrived and the last disturbance, the blocks to the end
      * are cut in thirds; the envelope of the last third against the first one (a stable loop
-     * has its post-move transient in the first) */
+     * has its post-move transient in the first), for the error and every other state fed */
+    v->unstable_signal = -1;
+    v->period = v->cycle_amplitude = v->cycle_period = v->window_len = -1.0;
+    v->n_sig = a->n_sig;
+    for (int j = 0; j < FA_VERDICT_SIGNALS; j++) v->sig_growth[j] = -1.0;
     if (a->n > 0 && a->duration > 0.0) {
         double bs = a->duration / FA_VERDICT_BLOCKS, tq = a->t_arrive > a->t_quiet ? a->t_arrive : a->t_quiet;
         int k0 = (int)ceil(tq / bs - 1e-9), kl = (int)floor(a->t_last / bs + 1e-9);
@@ -97,13 +225,84 @@ void fa_verdict_finish(const fa_verdict_acc *a, double max_deflection, fa_verdic
             v->window_mid = (k0 + w) * bs;
             v->window_late = (kl - w + 1) * bs;
             v->window_end = a->t_last;
+            v->window_len = w * bs;
             v->growth = v->env_early > 0.0 ? v->env_late / v->env_early : (v->env_late > 0.0 ? HUGE_VAL : 1.0);
+            v->sig_growth[FA_VSIG_ERROR] = v->growth;
+            /* growing: the error, or any other state above its floor (the current's is 5 % of its
+             * peak up to the late window: the amplifier's own scale) */
+            int grew = v->env_late > FA_VERDICT_GROWTH * v->env_early && v->env_late > a->floor;
+            if (grew) v->unstable_signal = FA_VSIG_ERROR;
+            for (int j = 1; j < a->n_sig; j++) {
+                const double *b = a->sblk[j];
+                double e0 = fa__env_of(b, k0, k0 + w - 1), e1 = fa__env_of(b, kl - w + 1, kl), fl = a->floor;
+                if (e0 < 0.0 || e1 < 0.0) continue;   /* not fed */
+                if (j == FA_VSIG_CURRENT) fl = FA_VERDICT_CURRENT_FLOOR * fa__env_of(b, 0, kl - w);
+                v->sig_growth[j] = e0 > 0.0 ? e1 / e0 : (e1 > 0.0 ? HUGE_VAL : 1.0);
+                if (e1 > FA_VERDICT_GROWTH * e0 && e1 > fl && !grew) grew = 1, v->unstable_signal = j;
+            }
+            /* the error's oscillation: its period from the sign changes after the move, and in the
+             * late window */
+            double c0 = 0.0, c1 = 0.0, l0 = 0.0, l1 = 0.0;
+            long nc = fa__crossings(a, tq, &c0, &c1), nl = fa__crossings(a, v->window_late, &l0, &l1);
+            if (nc >= 2) v->period = 2.0 * (c1 - c0) / (double)(nc - 1);
+            if (nc == 2) v->period = fmax(v->period, 2.0 * (a->t_last - c0));   /* at least: one half seen */
+            /* windows shorter than the oscillation's period cannot tell growth from a cycle */
+            if (nl >= 2) v->period = 2.0 * (l1 - l0) / (double)(nl - 1);   /* the late one when seen */
+            int short_w = v->period > 0.0 && v->window_len < v->period;
+            double lo = INFINITY, hi = -INFINITY;
+            for (int k = kl - w + 1; k <= kl; k++) lo = fmin(lo, a->bmin[k]), hi = fmax(hi, a->bmax[k]);
+            v->swing_late = hi > lo ? hi - lo : 0.0;
+            /* below the floor, decaying, or a steady offset (no swing above the floor) */
+            int calm = v->env_late <= a->floor || v->growth < 1.0 / FA_VERDICT_GROWTH || !(v->swing_late > a->floor);
+            int sustained = v->env_late > FA_VERDICT_SUSTAINED * a->scale;
             /* growing; or, held by the current limit, still larger than the move itself */
-            v->unstable = (v->env_late > FA_VERDICT_GROWTH * v->env_early && v->env_late > a->floor) ||
-                          v->env_late > FA_VERDICT_SUSTAINED * a->scale;
+            v->unstable = sustained || (grew && !short_w);
+            if (sustained && v->unstable_signal < 0) v->unstable_signal = FA_VSIG_ERROR;
+            /* ... or too short to see a whole period of it in the late window */
+            if (!v->unstable && (grew || !calm) && (short_w || nl < 2)) v->undetermined = 1;
+            /* a bounded oscillation above the floor that neither grows nor decays, still there at the end */
+            if (!v->unstable && !v->undetermined && !calm && nl >= 2) {
+                v->limit_cycle = 1;
+                v->cycle_amplitude = v->env_late;
+                v->cycle_period = 2.0 * (l1 - l0) / (double)(nl - 1);
+            }
+            if (!v->unstable) v->unstable_signal = -1;
         }
     }
-    v->status = v->unstable ? FA_STATUS_UNSTABLE : v->limit ? FA_STATUS_LIMIT : v->saturated ? FA_STATUS_SATURATED : FA_STATUS_OK;
+    /* not reached: the output never came within 5 % of the move of its target after the
+     * reference arrived */
+    v->not_reached = a->n > 0 && !a->move_done;
+    /* settled: within the band from the last exit on, for the dwell before the end */
+    v->settle_band = a->settle_band;
+    v->dwell = a->dwell;
+    v->settle_time = -1.0;
+    if (a->n > 0) {
+        double from = a->t_out >= 0.0 ? a->t_out + a->T : a->t_start;
+        if (a->t_last - from >= a->dwell - 0.5 * a->T) v->settle_time = from - a->t_start;
+    }
+    v->not_settled = a->n > 0 && v->settle_time < 0.0;
+    v->status = v->unstable ? FA_STATUS_UNSTABLE : v->limit ? FA_STATUS_LIMIT : v->not_reached ? FA_STATUS_NOT_REACHED
+              : v->undetermined ? FA_STATUS_UNDETERMINED : v->limit_cycle ? FA_STATUS_LIMIT_CYCLE
+              : v->saturated ? FA_STATUS_SATURATED : v->not_settled ? FA_STATUS_NOT_SETTLED : FA_STATUS_OK;
+}
+
+void fa_verdict_check_model(fa_verdict *v, const fa_config *c, double rho, double T, double peak_current)
+{
+    fa_arm arm;
+    fa_config_arm(c, &arm);
+    v->model_rho = rho;
+    v->model_ratio = -1.0;
+    int linear = arm.friction.coulomb_pos == 0.0 && arm.friction.coulomb_neg == 0.0 && c->inner_coulomb_comp == 0.0 &&
+                 c->inner_coulomb_comp_pos == 0.0 && c->inner_coulomb_comp_neg == 0.0 && !(c->encoder_cpr > 0.0) &&
+                 c->tip_noise_std == 0.0 && peak_current < FA_VERDICT_SAT_LEVEL * v->i_limit;
+    if (!(rho >= 0.0) || !(T > 0.0)) { v->model_check = FA_MODEL_NOT_COMPARED; return; }
+    if (!linear) { v->model_check = FA_MODEL_NOT_LINEAR; return; }
+    if (v->window_start < 0.0) { v->model_check = FA_MODEL_MARGINAL; return; }
+    /* from the early window's start to the late one's */
+    double d = v->window_late - v->window_start, lam = log(rho) / T;
+    v->model_ratio = exp(lam * d);
+    if (fabs(lam) * d < log(FA_VERDICT_MODEL_MARGIN)) v->model_check = FA_MODEL_MARGINAL;
+    else v->model_check = (rho > 1.0) == (v->unstable != 0) ? FA_MODEL_AGREES : FA_MODEL_DISAGREES;
 }
 
 const char *fa_status_name(int s)
@@ -113,20 +312,50 @@ const char *fa_status_name(int s)
     case FA_STATUS_SATURATED: return "saturated";
     case FA_STATUS_LIMIT: return "limit";
     case FA_STATUS_UNSTABLE: return "unstable";
+    case FA_STATUS_LIMIT_CYCLE: return "limit_cycle";
+    case FA_STATUS_UNDETERMINED: return "undetermined";
+    case FA_STATUS_NOT_REACHED: return "not_reached";
+    case FA_STATUS_NOT_SETTLED: return "not_settled";
     default: return "failed";
     }
 }
 
 void fa_verdict_write_ini(FILE *f, const fa_verdict *v, int failed)
 {
+    char nm[32];
     fprintf(f, "status = %s\n", failed == FA_RUN_INTERRUPTED ? "interrupted" : failed ? "failed" : fa_status_name(v->status));
-    fprintf(f, "verdicts =%s%s%s%s   ; every rule that holds (docs/model.md)\n", v->unstable ? " unstable" : "",
-            v->limit ? " limit" : "", v->saturated ? " saturated" : "",
-            v->unstable || v->limit || v->saturated ? "" : " ok");
+    int any = v->unstable || v->limit || v->saturated || v->limit_cycle || v->undetermined || v->not_reached || v->not_settled;
+    fprintf(f, "verdicts =%s%s%s%s%s%s%s%s   ; every rule that holds (docs/model.md)\n", v->unstable ? " unstable" : "",
+            v->limit ? " limit" : "", v->not_reached ? " not_reached" : "", v->undetermined ? " undetermined" : "",
+            v->limit_cycle ? " limit_cycle" : "", v->saturated ? " saturated" : "", v->not_settled ? " not_settled" : "",
+            any ? "" : " ok");
     fprintf(f, "envelope_growth = %.6g   ; max |tip error| over [%.4g, %.4g] s / over [%.4g, %.4g) s (-1: run too short "
                "after the move); unstable above %.3g\n", v->growth, v->window_late, v->window_end, v->window_start,
             v->window_mid, (double)FA_VERDICT_GROWTH);
     fprintf(f, "envelope_late_rad = %.6g   ; rad, counted as growth above %.6g\n", v->env_late, v->floor);
+    fprintf(f, "envelope_growth_states =");
+    for (int j = 0; j < v->n_sig; j++) fprintf(f, " %.6g", v->sig_growth[j]);
+    fprintf(f, "   ; the same ratio for");
+    for (int j = 0; j < v->n_sig; j++) fprintf(f, " %s", fa_verdict_signal_name(j, nm, sizeof nm));
+    fprintf(f, " (-1: not assessed)\n");
+    fprintf(f, "unstable_signal = %s   ; the state whose growth made the run unstable\n",
+            v->unstable ? fa_verdict_signal_name(v->unstable_signal, nm, sizeof nm) : "none");
+    fprintf(f, "oscillation_period_s = %.6g   ; s, the error's sign changes after the move (-1: none); each compared "
+               "window lasts %.4g s\n", v->period, v->window_len);
+    fprintf(f, "limit_cycle_amplitude_rad = %.6g   ; rad, the late envelope of a bounded oscillation (-1: no limit cycle)\n",
+            v->limit_cycle ? v->cycle_amplitude : -1.0);
+    fprintf(f, "limit_cycle_period_s = %.6g   ; s, its period in the late window\n", v->limit_cycle ? v->cycle_period : -1.0);
+    fprintf(f, "reached = %s   ; the output came within %.3g %% of the move of its target\n", v->not_reached ? "no" : "yes",
+            (double)FA_VERDICT_BAND_PCT);
+    fprintf(f, "settled = %s   ; within %.6g rad of the target from %.6g s on, for at least the dwell of %.4g s "
+               "before the end\n", v->not_settled ? "no" : "yes", v->settle_band, v->settle_time, v->dwell);
+    if (v->model_check != FA_MODEL_NOT_COMPARED) {
+        static const char *const mc[] = {"not_compared", "not_linear", "marginal", "agrees", "disagrees"};
+        fprintf(f, "loop_spectral_radius = %.9g   ; the linear loop model's (src/analysis/loop_model.h)\n", v->model_rho);
+        fprintf(f, "loop_model_check = %s   ; the verdict against it where the run is linear (growth across the windows "
+                   "%.4g x predicted; marginal within %.3g x either way)\n", mc[v->model_check], v->model_ratio,
+                (double)FA_VERDICT_MODEL_MARGIN);
+    }
     fprintf(f, "deflection_limit_rad = %.6g   ; rad, [beam] max_deflection\n", v->defl_limit);
     fprintf(f, "saturation_share_pct = %.6g   ; %% of the move (%.4g s) with |current| >= %.4g x %.6g A; saturated "
                "from %.3g %%\n", 100.0 * v->sat_share, v->move_time, (double)FA_VERDICT_SAT_LEVEL, v->i_limit,
@@ -136,10 +365,37 @@ void fa_verdict_write_ini(FILE *f, const fa_verdict *v, int failed)
 int fa_verdict_warn(FILE *f, const char *name, const fa_verdict *v)
 {
     int k = 0;
+    char nm[32];
     if (v->unstable) {
-        fprintf(f, "flexarm-run: warning: %s: unstable: the tip error's envelope grew %.3g x over the last %.3g s of "
-                   "the run (%.4g -> %.4g mrad)\n", name, v->growth, v->window_end - v->window_start, 1e3 * v->env_early,
-                1e3 * v->env_late);
+        if (v->unstable_signal == FA_VSIG_ERROR)
+            fprintf(f, "flexarm-run: warning: %s: unstable: the tip error's envelope grew %.3g x over the last %.3g s of "
+                       "the run (%.4g -> %.4g mrad)\n", name, v->growth, v->window_end - v->window_start, 1e3 * v->env_early,
+                    1e3 * v->env_late);
+        else
+            fprintf(f, "flexarm-run: warning: %s: unstable: the %s's envelope grew %.3g x over the last %.3g s of the run "
+                       "(the tip error's %.3g x)\n", name, fa_verdict_signal_name(v->unstable_signal, nm, sizeof nm),
+                    v->sig_growth[v->unstable_signal], v->window_end - v->window_start, v->growth);
+        k++;
+    }
+    if (v->model_check == FA_MODEL_DISAGREES) {
+        fprintf(f, "flexarm-run: warning: %s: the verdict (%s) disagrees with the linear loop model (spectral radius "
+                   "%.6f) on this linear run\n", name, v->unstable ? "unstable" : "not unstable", v->model_rho);
+        k++;
+    }
+    if (v->not_reached) {
+        fprintf(f, "flexarm-run: warning: %s: not_reached: the output never came within %.3g %% of the move of its "
+                   "target\n", name, (double)FA_VERDICT_BAND_PCT);
+        k++;
+    }
+    if (v->undetermined) {
+        fprintf(f, "flexarm-run: warning: %s: undetermined: the error oscillates (period %.4g s, %.4g mrad late) and the "
+                   "compared windows last %.4g s: run longer to tell growth from a limit cycle\n", name, v->period,
+                1e3 * v->env_late, v->window_len);
+        k++;
+    }
+    if (v->limit_cycle) {
+        fprintf(f, "flexarm-run: warning: %s: limit_cycle: a bounded oscillation of +-%.4g mrad, period %.4g s, to the end "
+                   "of the run\n", name, 1e3 * v->cycle_amplitude, v->cycle_period);
         k++;
     }
     if (v->limit) {
@@ -150,6 +406,11 @@ int fa_verdict_warn(FILE *f, const char *name, const fa_verdict *v)
     if (v->saturated) {
         fprintf(f, "flexarm-run: warning: %s: saturated: the current sat at its %.4g A limit for %.3g %% of the move\n",
                 name, v->i_limit, 100.0 * v->sat_share);
+        k++;
+    }
+    if (v->not_settled) {
+        fprintf(f, "flexarm-run: warning: %s: not_settled: the output did not stay within %.4g mrad of its target for "
+                   "%.4g s (one period of the first mode) before the end of the run\n", name, 1e3 * v->settle_band, v->dwell);
         k++;
     }
     return k;

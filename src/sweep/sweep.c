@@ -184,6 +184,16 @@ static void fa__result_init(const fa_sweep_point *p, fa_sweep_result *r)
     memset(r, 0, sizeof *r);
     r->index = p->index;
     r->seed = p->seed;
+    r->settled = -1;
+}
+
+void fa_sweep_count_settled(const fa_sweep_result *res, long n, long *settled, long *not_settled)
+{
+    *settled = *not_settled = 0;
+    for (long i = 0; i < n; i++) {
+        if (res[i].settled == 1) ++*settled;
+        else if (res[i].settled == 0) ++*not_settled;
+    }
 }
 
 /* Load, build and check the loop as `run` does: 0 (ready), or the status that stops the sample. */
@@ -227,10 +237,11 @@ void fa_sweep_result_from_summary(const fa_sweep *s, const char *text, fa_sweep_
                 while (v < e && *v == ' ') v++;
                 size_t vl = 0;
                 while (v + vl < e && v[vl] != ' ' && v[vl] != ';' && v[vl] != '\t') vl++;
+                if (kl == 7 && !strncmp(l, "settled", 7)) r->settled = vl == 3 && !strncmp(v, "yes", 3) ? 1 : 0;
                 if (kl == 6 && !strncmp(l, "status", 6)) {
                     have_status = 1;
                     r->status = FA_STATUS_FAILED;
-                    for (int st = 0; st <= FA_STATUS_UNSTABLE; st++)
+                    for (int st = 0; st < FA_STATUS_N; st++)
                         if (strlen(fa_status_name(st)) == vl && !strncmp(v, fa_status_name(st), vl)) r->status = st;
                 }
                 for (int i = 0; i < s->n_figs; i++)
@@ -439,7 +450,9 @@ int fa_sweep_write_json(FILE *f, const fa_sweep *s, const fa_sweep_result *res)
         if (st == FA_SWEEP_MISSING && !count[st]) continue;
         fprintf(f, "%s\"%s\": %ld", st ? ", " : "", fa_sweep_status_name(st), count[st]);
     }
-    fprintf(f, "},\n  \"figures\": {");
+    long n_settled, n_unsettled;
+    fa_sweep_count_settled(res, n, &n_settled, &n_unsettled);
+    fprintf(f, "},\n  \"settled\": %ld,\n  \"not_settled\": %ld,\n  \"figures\": {", n_settled, n_unsettled);
     for (int k = 0; k < s->n_figs; k++) {
         long m = 0, unset = 0;
         for (long i = 0; i < n; i++) {

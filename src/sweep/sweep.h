@@ -27,6 +27,7 @@
 #include <stdio.h>
 
 #include "config/config.h"
+#include "run/verdict.h"
 
 #define FA_SWEEP_MAX_VARY 16       /* --vary options */
 #define FA_SWEEP_MAX_LINKED 8      /* keys joined by '+' in one --vary */
@@ -114,19 +115,22 @@ typedef struct {
 int fa_sweep_point_make(const fa_sweep *s, long index, fa_sweep_point *p, char *err, size_t errlen);
 
 /* What happened to a sample: a run verdict (fa_run_status) or one of these. */
-enum { FA_SWEEP_INVALID = 5,       /* the sample's config is refused (bad value) */
-       FA_SWEEP_REFUSED = 6,       /* `run` refuses its loop (unstable as it runs) */
-       FA_SWEEP_MISSING = 7,       /* merge: no summary.ini */
-       FA_SWEEP_N_STATUS = 8 };
+enum { FA_SWEEP_INVALID = FA_STATUS_N,        /* the sample's config is refused (bad value) */
+       FA_SWEEP_REFUSED = FA_STATUS_N + 1,    /* `run` refuses its loop (unstable as it runs) */
+       FA_SWEEP_MISSING = FA_STATUS_N + 2,    /* merge: no summary.ini */
+       FA_SWEEP_N_STATUS = FA_STATUS_N + 3 };
 const char *fa_sweep_status_name(int status);
 
 typedef struct {
     long index;
     uint32_t seed;
     int status;
+    int settled;                   /* summary.ini's `settled`: 1 yes, 0 no, -1 not given */
     char fig[FA_SWEEP_MAX_FIGS][FA_SWEEP_FIG_LEN];   /* "" when summary.ini has none */
     char msg[240];
 } fa_sweep_result;
+/* How many results settled (`settled = yes`) and how many did not (`settled = no`). */
+void fa_sweep_count_settled(const fa_sweep_result *res, long n, long *settled, long *not_settled);
 
 /* Run one sample in this process, as `run` would (trace off): 0, or -1 on an internal error
  * (no memory).  A refused or failing sample is a status, not an error. */
