@@ -44,7 +44,7 @@ START_TEST(random_arms_unstable_iff_rho_above_1)
     fa_controllers *ctl = malloc(sizeof *ctl);
     fa_loop_model *lm = malloc(sizeof *lm);
     char err[1024];
-    int per_n[FA_MAX_MASSES + 1][2] = {{0}}, n_unstable = 0, n_stable = 0, n_marginal = 0, n_internal = 0, n_skipped = 0;
+    int per_n[FA_MAX_MASSES + 1][2] = {{0}}, n_unstable = 0, n_stable = 0, n_marginal = 0, n_skipped = 0;
     for (unsigned seed = 1; seed <= 300; seed++) {
         int n = 1 + (int)(seed % 6), scheme = (seed / 6) % 2 ? 3 : 1;
         if (per_n[n][0] >= 2 && per_n[n][1] >= 2) continue;
@@ -90,35 +90,66 @@ START_TEST(random_arms_unstable_iff_rho_above_1)
         ck_assert_msg(v.unstable == (lm->rho > 1.0), "seed %u: rho %.6f but %s (growth %g, signal %d)", seed, lm->rho,
                       v.unstable ? "unstable" : fa_status_name(v.status), v.growth, v.unstable_signal);
         ck_assert_int_eq(v.model_check, FA_MODEL_AGREES);
-        if (v.unstable) {
-            n_unstable++;
-            /* an internal state grew while the tip's envelope did not */
-            if (v.unstable_signal != FA_VSIG_ERROR) n_internal++;
-        } else n_stable++;
+        if (v.unstable) n_unstable++;
+        else n_stable++;
         per_n[n][lm->rho > 1.0]++;
-        /* the same arm over a shorter run, the windows 20 x apart: an internal state may grow
-         * past the floor while the tip's envelope does not */
-        if (lm->rho > 1.0) {
-            char d2[64];
-            double L2 = fmax(1.5 * log(20.0) / lam, wd > 0.0 ? 3.0 * 2.0 * 2.0 * M_PI / wd : 0.0);
-            snprintf(d2, sizeof d2, "sim.duration=%.6g", t_arr + fmax(L2, 0.5) + 0.2);
-            sets[ns - 1] = d2;
-            fa_test_load(c, base, sets, ns);
-            ck_assert_int_eq(fa_test_simulate_ctl(c, &arm, ctl, c->sim_duration, &m), 0);
-            if (m.verdict.unstable && m.verdict.unstable_signal != FA_VSIG_ERROR && m.verdict.growth < FA_VERDICT_GROWTH) {
-                char nm[32];
-                printf("  over %.4g s: unstable by the %s (x %.3g), the tip's envelope x %.3g\n", c->sim_duration,
-                       fa_verdict_signal_name(m.verdict.unstable_signal, nm, sizeof nm),
-                       m.verdict.sig_growth[m.verdict.unstable_signal], m.verdict.growth);
-                n_internal++;
-            }
-        }
     }
-    printf("random arms: %d unstable, %d stable (rho < 1), %d marginal (left out), %d not designed; %d unstable "
-           "through an internal state with the tip calm\n", n_unstable, n_stable, n_marginal, n_skipped, n_internal);
+    printf("random arms: %d unstable, %d stable (rho < 1), %d marginal (left out), %d not designed\n", n_unstable,
+           n_stable, n_marginal, n_skipped);
     for (int n = 1; n <= 6; n++) ck_assert_msg(per_n[n][0] + per_n[n][1] >= 1, "no random arm of %d masses", n);
     ck_assert_int_ge(n_unstable, 3);
     ck_assert_int_ge(n_stable, 3);
+    gsl_rng_free(r);
+    free(c);
+    free(ctl);
+    free(lm);
+}
+END_TEST
+
+/* Random arms of 2-6 masses under scheme 1 that are unstable as they run (ρ > 1), over 8 s:
+ * where the growth is slow, the motor error, the current or a deflection grows past its floor
+ * while the tip's envelope does not (the tip error's late / early below 1.5): the run is
+ * `unstable` all the same, by that state. */
+START_TEST(random_arms_internal_state_grows)
+{
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *lm = malloc(sizeof *lm);
+    char err[1024];
+    int found = 0, tried = 0;
+    for (unsigned seed = 1; seed <= 200 && found < 3; seed++) {
+        int n = 2 + (int)(seed % 5);
+        gsl_rng_set(r, seed);
+        fa_test_chain_text txt;
+        const char *sets[N_LINEAR + 16];
+        int ns = 0;
+        for (int i = 0; i < N_LINEAR; i++) sets[ns++] = LINEAR[i];
+        ns += fa_test_random_chain(r, n, seed % 4 < 2, &txt, sets + ns);
+        sets[ns++] = "inner.decoupling=exact";
+        sets[ns++] = "scheme.R_num=1.4673 -1.445451903";
+        sets[ns++] = "sim.duration=8";
+        fa_test_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), sets, ns);
+        fa_arm arm;
+        fa_config_arm(c, &arm);
+        if (fa_controllers_build(c, &arm, ctl, err, sizeof err) || fa_loop_model_build(c, &arm, ctl, lm, err, sizeof err))
+            continue;
+        double lam = log(lm->rho) / lm->T_outer;
+        if (!(lm->rho > 1.0) || lam * 8.0 > 13.0) continue;   /* stable, or past 1000 rad within 8 s */
+        fa_metrics m;
+        ck_assert_int_eq(fa_test_simulate_ctl(c, &arm, ctl, c->sim_duration, &m), 0);
+        tried++;
+        const fa_verdict *v = &m.verdict;
+        if (v->unstable && v->unstable_signal != FA_VSIG_ERROR && v->growth < FA_VERDICT_GROWTH) {
+            char nm[32];
+            printf("random arm %u (%d masses): rho %.6f (%.3g 1/s): unstable by the %s (x %.3g), the tip's envelope x %.3g\n",
+                   seed, n, lm->rho, lam, fa_verdict_signal_name(v->unstable_signal, nm, sizeof nm),
+                   v->sig_growth[v->unstable_signal], v->growth);
+            found++;
+        }
+    }
+    printf("internal states: %d of %d unstable arms grew with the tip calm\n", found, tried);
+    ck_assert_int_ge(found, 3);
     gsl_rng_free(r);
     free(c);
     free(ctl);
@@ -133,6 +164,7 @@ int main(void)
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 600);
     tcase_add_test(tc, random_arms_unstable_iff_rho_above_1);
+    tcase_add_test(tc, random_arms_internal_state_grows);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

@@ -126,14 +126,20 @@ void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, d
     if (err < a->bmin[k]) a->bmin[k] = err;
     if (err > a->bmax[k]) a->bmax[k] = err;
     fa__record(a->sblk[FA_VSIG_CURRENT], k, current);
-    /* the error's sign changes after the move and the last disturbance, with a hysteresis of
-     * half the growth floor (noise and rounding do not count) */
+    /* the error's turning points after the move and the last disturbance: a maximum once it
+     * has fallen half the growth floor below it, a minimum once it has risen as much (noise,
+     * rounding and a steady offset do not count); the first one only sets the direction */
     if (t < a->t_quiet) a->n_cross = 0, a->sign = 0;
+    else if (!a->sign) a->sign = 2, a->ext = err, a->t_ext = t;
     else {
-        int sg = err > 0.5 * a->floor ? 1 : err < -0.5 * a->floor ? -1 : 0;
-        if (sg && sg != a->sign) {
-            if (a->sign) a->cross[a->n_cross++ % FA_VERDICT_CROSSINGS] = t;
-            a->sign = sg;
+        double h = 0.5 * a->floor;
+        int rising = a->sign > 0;
+        if (rising ? err > a->ext : err < a->ext) a->ext = err, a->t_ext = t;
+        else if (rising ? a->ext - err > h : err - a->ext > h) {
+            if (a->sign != 2) a->cross[a->n_cross++ % FA_VERDICT_CROSSINGS] = a->t_ext;
+            a->sign = rising ? -1 : 1;
+            a->ext = err;
+            a->t_ext = t;
         }
     }
     if (t >= a->t_start && !(fabs(y - a->target) <= a->settle_band)) a->t_out = t;
@@ -258,8 +264,9 @@ void fa_verdict_finish(const fa_verdict_acc *a, double max_deflection, fa_verdic
             /* growing; or, held by the current limit, still larger than the move itself */
             v->unstable = sustained || (grew && !short_w);
             if (sustained && v->unstable_signal < 0) v->unstable_signal = FA_VSIG_ERROR;
-            /* ... or too short to see a whole period of it in the late window */
-            if (!v->unstable && (grew || !calm) && (short_w || nl < 2)) v->undetermined = 1;
+            /* a state grew over windows too short for the error's oscillation, or the error swings
+             * above the floor, not decaying, with no whole swing of it in the late window */
+            if (!v->unstable && ((grew && short_w) || (!calm && (short_w || nl < 2)))) v->undetermined = 1;
             /* a bounded oscillation above the floor that neither grows nor decays, still there at the end */
             if (!v->unstable && !v->undetermined && !calm && nl >= 2) {
                 v->limit_cycle = 1;
@@ -340,7 +347,7 @@ void fa_verdict_write_ini(FILE *f, const fa_verdict *v, int failed)
     fprintf(f, " (-1: not assessed)\n");
     fprintf(f, "unstable_signal = %s   ; the state whose growth made the run unstable\n",
             v->unstable ? fa_verdict_signal_name(v->unstable_signal, nm, sizeof nm) : "none");
-    fprintf(f, "oscillation_period_s = %.6g   ; s, the error's sign changes after the move (-1: none); each compared "
+    fprintf(f, "oscillation_period_s = %.6g   ; s, from the error's turning points after the move (-1: none); each compared "
                "window lasts %.4g s\n", v->period, v->window_len);
     fprintf(f, "limit_cycle_amplitude_rad = %.6g   ; rad, the late envelope of a bounded oscillation (-1: no limit cycle)\n",
             v->limit_cycle ? v->cycle_amplitude : -1.0);

@@ -41,7 +41,7 @@
 #define FA_VERDICT_SAT_SHARE 0.2      /* saturated: at the limit for >= 20 % of the move */
 #define FA_VERDICT_BAND_PCT 5.0       /* the move lasts until the output is within 5 % of its end */
 #define FA_VERDICT_CURRENT_FLOOR 0.05 /* current growth counts above 5 % of its peak up to the late window */
-#define FA_VERDICT_CROSSINGS 256      /* error sign changes kept (a ring) for the oscillation's period */
+#define FA_VERDICT_CROSSINGS 256      /* error turning points kept (a ring) for the oscillation's period */
 #define FA_VERDICT_SETTLE_TIP_PCT 2.0 /* not_settled: the tip's band, % of the move */
 #define FA_VERDICT_SETTLE_MOTOR_PCT 5.0   /* ... the motor's, % of the step */
 /* the signals judged for growth: the error, the motor error, the current, each mass's deflection */
@@ -64,9 +64,10 @@ typedef struct {
     /* the other states (fa_verdict_add_states): max |signal| per block, -1: no sample */
     int n_sig;                        /* signals fed: FA_VSIG_DEFL + masses, or 1 (the error alone) */
     double sblk[FA_VERDICT_SIGNALS][FA_VERDICT_BLOCKS];
-    /* sign changes of the error (hysteresis of half the floor) since the reference arrived
+    /* turning points of the error (hysteresis of half the floor) since the reference arrived
      * and the last disturbance: their times, the last FA_VERDICT_CROSSINGS of them */
-    int sign;                         /* +1 / -1 last side beyond the hysteresis, 0 none yet */
+    int sign;                         /* +1 rising, -1 falling, 2 first (rising, not counted), 0 none yet */
+    double ext, t_ext;                /* the extreme since the last turn, and when */
     long n_cross;
     double cross[FA_VERDICT_CROSSINGS];
     /* settling: the output's last time outside its band after the start; the dwell asked for */
