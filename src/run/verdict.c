@@ -238,10 +238,17 @@ void fa_verdict_finish(const fa_verdict_acc *a, double max_deflection, fa_verdic
              * peak up to the late window: the amplifier's own scale) */
             int grew = v->env_late > FA_VERDICT_GROWTH * v->env_early && v->env_late > a->floor;
             if (grew) v->unstable_signal = FA_VSIG_ERROR;
-            for (int j = 1; j < a->n_sig; j++) {
+            /* the other states from the output's arrival in its 5 % band on (not while they
+             * still rise to their new rest), in thirds the same way */
+            int j0 = a->move_done ? (int)ceil(fmax(tq, a->t_move_end) / bs - 1e-9) : kl + 1, ws = (kl - j0 + 1) / 3;
+            for (int j = 1; j < a->n_sig && ws >= FA_VERDICT_MIN_BLOCKS; j++) {
                 const double *b = a->sblk[j];
-                double e0 = fa__env_of(b, k0, k0 + w - 1), e1 = fa__env_of(b, kl - w + 1, kl), fl = a->floor;
+                double e0 = fa__env_of(b, j0, j0 + ws - 1), e1 = fa__env_of(b, kl - ws + 1, kl), fl = a->floor;
+                /* a motor step's states start from rest at the step: against the larger of the
+                 * first two thirds (growth past the rise) */
+                if (a->motor_step) e0 = fmax(e0, fa__env_of(b, j0 + ws, kl - ws));
                 if (e0 < 0.0 || e1 < 0.0) continue;   /* not fed */
+                if (!(e0 > 0.0)) continue;   /* not yet moving in the early window (a step's first samples) */
                 if (j == FA_VSIG_CURRENT) fl = FA_VERDICT_CURRENT_FLOOR * fa__env_of(b, 0, kl - w);
                 v->sig_growth[j] = e0 > 0.0 ? e1 / e0 : (e1 > 0.0 ? HUGE_VAL : 1.0);
                 if (e1 > FA_VERDICT_GROWTH * e0 && e1 > fl && !grew) grew = 1, v->unstable_signal = j;
