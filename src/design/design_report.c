@@ -5,9 +5,12 @@
 
 #include "design/design.h"
 
+/* every coefficient, to 13 digits: what the design holds (and design --json writes) */
+#define FA__PRINT_DIGITS 13
+
 static void fa__print_poly(FILE *f, const fa_poly *p, const char *var)
 {
-    fa_poly_fprint(f, p->c, p->deg + 1, var, 1, 1, 7);
+    fa_poly_fprint_all(f, p->c, p->deg + 1, var, 1, 1, FA__PRINT_DIGITS);
 }
 
 static void fa__print_rat(FILE *f, const char *name, const fa_rat *g)
@@ -22,9 +25,9 @@ static void fa__print_rat(FILE *f, const char *name, const fa_rat *g)
 static void fa__print_ztf(FILE *f, const char *name, const fa_ztf *g, double T)
 {
     fprintf(f, "  %s = (", name);
-    fa_poly_fprint(f, g->b.c, g->b.deg + 1, "z", -1, 0, 10);
+    fa_poly_fprint_all(f, g->b.c, g->b.deg + 1, "z", -1, 0, FA__PRINT_DIGITS);
     fprintf(f, ")\n      / (");
-    fa_poly_fprint(f, g->a.c, g->a.deg + 1, "z", -1, 0, 10);
+    fa_poly_fprint_all(f, g->a.c, g->a.deg + 1, "z", -1, 0, FA__PRINT_DIGITS);
     fprintf(f, ")   [T = %g ms]\n", 1e3 * T);
 }
 
@@ -111,7 +114,7 @@ void fa_design_print(const fa_design *d, FILE *f)
     }
     fprintf(f, "\nOptimal feedforward for parabolas (eqs. 47-50):\n");
     fprintf(f, "  P(s) = ");
-    fa_poly_fprint(f, d->P, 3, "s", 1, 0, 8);
+    fa_poly_fprint_all(f, d->P, 3, "s", 1, 0, FA__PRINT_DIGITS);
     fprintf(f, "\n");
     fa__print_rat(f, "g^_n(s)", &d->ghat);
     fprintf(f, "  polynomial part (eq. 50): ");

@@ -178,14 +178,14 @@ static void fa__superscript(FILE *f, int k)
     for (const char *p = buf; *p; p++) fputs(digit[*p - '0'], f);
 }
 
-void fa_poly_fprint(FILE *f, const double *c, int n, const char *var, int dir, int descending, int prec)
+static void fa__poly_fprint(FILE *f, const double *c, int n, const char *var, int dir, int descending, int prec, int all)
 {
     double scale = 0.0;
     int first = 1;
     for (int k = 0; k < n; k++) scale = fmax(scale, fabs(c[k]));
     for (int j = 0; j < n; j++) {
         int k = descending ? n - 1 - j : j;
-        double v = fa_print_clean(c[k], 1e-12 * scale), a = fabs(v);
+        double v = all ? c[k] : fa_print_clean(c[k], 1e-12 * scale), a = fabs(v);
         if (v == 0.0) continue;
         if (first) fputs(v < 0 ? "−" : "", f);
         else fputs(v < 0 ? " − " : " + ", f);
@@ -197,4 +197,14 @@ void fa_poly_fprint(FILE *f, const double *c, int n, const char *var, int dir, i
         if (dir * k != 1) fa__superscript(f, dir * k);
     }
     if (first) fputs("0", f);
+}
+
+void fa_poly_fprint(FILE *f, const double *c, int n, const char *var, int dir, int descending, int prec)
+{
+    fa__poly_fprint(f, c, n, var, dir, descending, prec, 0);
+}
+
+void fa_poly_fprint_all(FILE *f, const double *c, int n, const char *var, int dir, int descending, int prec)
+{
+    fa__poly_fprint(f, c, n, var, dir, descending, prec, 1);
 }

@@ -44,6 +44,9 @@ fa_poly fa_poly_scale_arg(const fa_poly *a, double k);
  * terms, unit coefficients of x^k (k != 0) are implied and -0 prints 0; all zero prints 0.
  * prec: significant digits. */
 void fa_poly_fprint(FILE *f, const double *c, int n, const char *var, int dir, int descending, int prec);
+/* The same with every nonzero coefficient, however small beside the largest (a beam's
+ * polynomials span many decades: d(s) of four masses has s⁸ = 1 beside 1e20). */
+void fa_poly_fprint_all(FILE *f, const double *c, int n, const char *var, int dir, int descending, int prec);
 /* A number for reading: 0 when |x| <= tiny (also for -0), else x. */
 double fa_print_clean(double x, double tiny);
 
