@@ -13,6 +13,7 @@
 #include <unistd.h>
 
 #include "analysis/analysis.h"
+#include "analysis/breaks.h"
 #include "cli.h"
 #include "run/outfile.h"
 
@@ -63,8 +64,11 @@ int fa_cli_analyze(int argc, char **argv)
         else if (g > 0) { fprintf(stderr, "flexarm-run: error: gnuplot failed on %s\n", script); rc = 1; goto done; }
         plotted = g == 0;
     }
-    if (!a.quiet)
+    if (!a.quiet) {
+        fa_breaks br;
+        if (fa_breaks_compute(cfg, &arm, ctl, &br, err, sizeof err) == 0) fa_breaks_print(stdout, &br);
         printf("analysis written to %s/analysis.json (CSV files%s beside it)\n", dir, plotted ? " and PNG plots" : "");
+    }
     rc = 0;
 done:
     free(cfg);

@@ -26,7 +26,7 @@ do for [b in "inner outer"] {
     gm = value(b.'_gm_db'); gw = value(b.'_gm_w'); hg = value(b.'_has_gm')
     pm = value(b.'_pm_deg'); pw = value(b.'_pm_w'); hp = value(b.'_has_pm')
     per = b eq 'inner' ? T_inner_ms : T_outer_ms
-    where = b eq 'inner' ? 'inner break: current command, inner loop alone' : 'outer break: {/Symbol q}_{mr}, real inner loop inside'
+    where = b eq 'inner' ? 'current break, inner loop alone ({/Symbol q}_{mr} held)' : '{/Symbol q}_{mr} break, real inner loop inside'
     set title where.sprintf(' (T = %g ms)', per)
     set ylabel '|L| [dB]'
     unset arrow; unset label

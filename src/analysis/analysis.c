@@ -752,8 +752,11 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
     fprintf(f, ", \"tip_zeros_s\": ");
     json_poles(f, d->zeros, d->n_zeros);
     fprintf(f, "},\n  \"margins\": {\n");
-    json_margins(f, "inner_break_current", &mg[0], NULL, 0);
-    json_margins(f, "outer_break_theta_mr", &mg[1], &W->m.margins[FA_BREAK_THETA_MR], 1);
+    /* named as analysis/breaks.h; the whole loop at the current is the model's alone */
+    json_margins(f, "current_inner_loop_alone", &mg[0], NULL, 0);
+    json_margins(f, "theta_mr", &mg[1], &W->m.margins[FA_BREAK_THETA_MR], 0);
+    fa_an_margins none = {INFINITY, NAN, INFINITY, NAN};
+    json_margins(f, "current_whole_loop", &none, &W->m.margins[FA_BREAK_CURRENT], 1);
     fprintf(f, "  },\n  \"standard_loop\": {\"kc1_A_per_rad\": ");
     json_num(f, W->std.kc1);
     fprintf(f, ", \"lqr_tip_weight\": ");

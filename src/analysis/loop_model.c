@@ -769,7 +769,9 @@ void fa_loop_model_print(const fa_loop_model *m, FILE *f)
         if (cimag(ev[i]) < 0.0) continue;
         fa__print_eig(f, ev[i], m->T_inner);
     }
-    static const char *const names[FA_N_BREAKS] = {"current command (inner break)", "θmr (outer break)"};
+    /* the names of docs/analysis.md, "Loop breaks" (analysis/breaks.h), as analyze prints them */
+    static const char *const names[FA_N_BREAKS] = {"current break, whole loop (the current command, the outer loop closed)",
+                                                   "θmr break (θmr, the real inner loop inside)"};
     for (int k = 0; k < FA_N_BREAKS; k++) {
         const fa_loop_margins *g = &m->margins[k];
         if (!g->valid) continue;
