@@ -230,12 +230,26 @@ int fa_cli_identify(int argc, char **argv)
         }
         fprintf(rep, "\nModes of the beam (%s, tip, %d mode%s, residual %.3g rad of %.3g rad RMS):\n", a.id_modes, n, n > 1 ? "s" : "",
                 f.rms, f.rms_data);
+        int unsupported = 0;
         for (int k = 0; k < n; k++) {
-            fprintf(rep, "  omega_%d = %.6g rad/s (%.5g Hz), damping ratio %.4g   (FFT start %.5g rad/s", k + 1, f.omega[k],
-                    f.omega[k] / (2 * M_PI), f.zeta[k], f.omega_fft[k]);
+            fprintf(rep, "  omega_%d = %.6g ± %.3g rad/s (%.5g Hz), damping ratio %.4g ± %.3g (95 %%); its part %.3g rad RMS%s"
+                         "   (FFT start %.5g rad/s", k + 1, f.omega[k], 1.96 * f.omega_se[k], f.omega[k] / (2 * M_PI), f.zeta[k],
+                    1.96 * f.zeta_se[k], f.part_rms[k], f.supported[k] ? "" : ", NOT SUPPORTED by the data", f.omega_fft[k]);
             if (have_d && k < d->n_modes) fprintf(rep, "; config: %.6g rad/s, %.4g", d->omega[k], d->zeta[k]);
             fprintf(rep, ")\n");
+            if (!f.supported[k]) {
+                fprintf(stderr, "%s: warning: mode %d (%.5g rad/s) is not supported by the data: its part of the trace is "
+                                "%.3g rad RMS against a residual of %.3g rad RMS, its frequency ± %.3g rad/s (95 %%); the trace "
+                                "may hold fewer modes than the config's %d\n", a.id_modes, k + 1, f.omega[k], f.part_rms[k],
+                        f.rms, 1.96 * f.omega_se[k], n);
+                unsupported++;
+            }
         }
+        if (unsupported)
+            fprintf(rep, "  %d of the %d modes are not supported (a part of the trace below %.3g x the residual, or a "
+                         "95 %% interval of the frequency wider than %.3g of it)\n", unsupported, n,
+                    (double)FA_ID_MODE_PART, (double)FA_ID_MODE_CI);
+        fprintf(ini, "; residual %.6g rad RMS of %.6g rad RMS\n", f.rms, f.rms_data);
         if (n == 1) {
             double w2 = f.omega[0] * f.omega[0];
             fprintf(ini, "[beam]\nmodel = transfer_function\nnum = %.6g\nden = 1 %.6g %.6g\n", w2, 2 * f.zeta[0] * f.omega[0], w2);

@@ -10,6 +10,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gsl/gsl_randist.h>
+#include <gsl/gsl_rng.h>
+
 #include "design/design.h"
 #include "identify/identify.h"
 #include "sim/sim.h"
@@ -80,10 +83,46 @@ START_TEST(test_modes_two_mass)
         ck_assert_msg(fabs(f.zeta[k] - d.zeta[k]) < 2e-3, "mode %d: zeta %g, designed %g", k + 1, f.zeta[k], d.zeta[k]);
     }
     ck_assert_msg(f.rms < 4e-4, "residual %g rad (noise 2e-4)", f.rms);
+    /* both modes stand out of the noise, their frequencies known to well within 10 % */
+    for (int k = 0; k < 2; k++)
+        ck_assert_msg(f.supported[k] && 1.96 * f.omega_se[k] < 0.01 * f.omega[k] && f.part_rms[k] > 2.0 * f.rms,
+                      "mode %d: ± %g rad/s, part %g rad against %g", k + 1, 1.96 * f.omega_se[k], f.part_rms[k], f.rms);
     /* a single mode asked of a two-mode trace fits the stronger one only: a worse residual */
     fa_modes_fit g;
     ck_assert_int_eq(fa_identify_modes(t, y, N, 1, &g, err, sizeof err), 0);
     ck_assert(g.rms > 2.0 * f.rms);
+}
+END_TEST
+
+/* One mode in the trace (6.6 rad/s, ζ 0.02, 50 mrad, 0.2 mrad of noise), two asked for (a
+ * two-mass config): the second "mode" is fitted to the noise and flagged as not supported by
+ * the data (its part below twice the residual or its frequency unknown to 10 %); the real one
+ * is supported, with a 95 % interval that holds the true frequency.  Asked for one, it is. */
+START_TEST(test_modes_noise_not_supported)
+{
+    enum { N = 1500 };
+    static double t[N], y[N];
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    gsl_rng_set(r, 7);
+    const double w = 6.6, z = 0.02;
+    for (int k = 0; k < N; k++) {
+        t[k] = 0.002 * k;
+        y[k] = 0.05 * exp(-z * w * t[k]) * cos(w * sqrt(1.0 - z * z) * t[k]) + gsl_ran_gaussian(r, 2e-4);
+    }
+    gsl_rng_free(r);
+    fa_modes_fit f;
+    char err[256];
+    ck_assert_msg(fa_identify_modes(t, y, N, 2, &f, err, sizeof err) == 0, "%s", err);
+    int real = fabs(f.omega[0] - w) < fabs(f.omega[1] - w) ? 0 : 1, ghost = 1 - real;
+    for (int k = 0; k < 2; k++)
+        printf("fitted mode %d: %.6g ± %.3g rad/s, part %.3g rad RMS, residual %.3g rad RMS: %s\n", k + 1, f.omega[k],
+               1.96 * f.omega_se[k], f.part_rms[k], f.rms, f.supported[k] ? "supported" : "not supported");
+    ck_assert_msg(f.supported[real] && fabs(f.omega[real] - w) < 1.96 * f.omega_se[real] + 1e-9,
+                  "the real mode: %g ± %g rad/s", f.omega[real], 1.96 * f.omega_se[real]);
+    ck_assert_msg(!f.supported[ghost], "a mode at %g rad/s fitted to noise (part %g rad, residual %g, ± %g rad/s) is "
+                  "reported as supported", f.omega[ghost], f.part_rms[ghost], f.rms, 1.96 * f.omega_se[ghost]);
+    ck_assert_msg(fa_identify_modes(t, y, N, 1, &f, err, sizeof err) == 0, "%s", err);
+    ck_assert(f.supported[0] && fabs(f.omega[0] - w) < 1e-2);
 }
 END_TEST
 
@@ -253,6 +292,7 @@ int main(void)
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, test_modes_two_mass);
+    tcase_add_test(tc, test_modes_noise_not_supported);
     tcase_add_test(tc, test_friction_steps);
     tcase_add_test(tc, test_current_step);
     tcase_add_test(tc, test_cli_identify);

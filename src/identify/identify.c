@@ -29,7 +29,16 @@ static int fa__uniform(const double *t, int n, double *dt, char *err, size_t err
 
 typedef int (*fa__resid_fn)(const gsl_vector *p, void *data, gsl_vector *r);
 
+/* cov (np x np, row-major; NULL: not wanted): the parameters' covariance at the solution,
+ * σ² (JᵀJ)⁻¹ with σ² = |r|² / (n - np) */
+static int fa__nls_cov(fa__resid_fn fn, void *data, int n, double *p, int np, double *cov, char *err, size_t errlen);
+
 static int fa__nls(fa__resid_fn fn, void *data, int n, double *p, int np, char *err, size_t errlen)
+{
+    return fa__nls_cov(fn, data, n, p, np, NULL, err, errlen);
+}
+
+static int fa__nls_cov(fa__resid_fn fn, void *data, int n, double *p, int np, double *cov, char *err, size_t errlen)
 {
     const gsl_multifit_nlinear_type *T = gsl_multifit_nlinear_trust;
     gsl_multifit_nlinear_parameters params = gsl_multifit_nlinear_default_parameters();
@@ -52,6 +61,19 @@ static int fa__nls(fa__resid_fn fn, void *data, int n, double *p, int np, char *
     gsl_set_error_handler(old);
     if (st == GSL_SUCCESS || st == GSL_EMAXITER)
         for (int k = 0; k < np; k++) p[k] = gsl_vector_get(w->x, (size_t)k);
+    if (cov && (st == GSL_SUCCESS || st == GSL_EMAXITER)) {
+        gsl_matrix *C = gsl_matrix_alloc((size_t)np, (size_t)np);
+        gsl_vector *f = gsl_multifit_nlinear_residual(w);
+        double chisq = 0.0;
+        for (int i = 0; i < n; i++) chisq += gsl_vector_get(f, (size_t)i) * gsl_vector_get(f, (size_t)i);
+        double s2 = n > np ? chisq / (n - np) : NAN;
+        if (C && gsl_multifit_nlinear_covar(gsl_multifit_nlinear_jac(w), 0.0, C) == GSL_SUCCESS)
+            for (int i = 0; i < np; i++)
+                for (int j = 0; j < np; j++) cov[i * np + j] = s2 * gsl_matrix_get(C, (size_t)i, (size_t)j);
+        else
+            for (int i = 0; i < np * np; i++) cov[i] = NAN;
+        if (C) gsl_matrix_free(C);
+    }
     gsl_multifit_nlinear_free(w);
     if (st != GSL_SUCCESS && st != GSL_EMAXITER) return fa_errf(err, errlen, "the fit did not converge (%s)", gsl_strerror(st));
     return 0;
@@ -164,7 +186,10 @@ int fa_identify_modes(const double *t, const double *y, int n, int n_modes, fa_m
         gsl_matrix_free(X); gsl_matrix_free(cov); gsl_vector_free(yy); gsl_vector_free(c);
     }
     fa__modes_data d = {t, y, n, m, t[0]};
-    if (fa__nls(fa__modes_resid, &d, n, p, 1 + 4 * m, err, errlen)) return -1;
+    const int npar = 1 + 4 * m;
+    double *cov = malloc(sizeof(double) * (size_t)(npar * npar));
+    if (!cov) return fa_errf(err, errlen, "out of memory");
+    if (fa__nls_cov(fa__modes_resid, &d, n, p, npar, cov, err, errlen)) { free(cov); return -1; }
     out->n_modes = m;
     out->offset = p[0];
     out->t0 = t[0];
@@ -173,6 +198,18 @@ int fa_identify_modes(const double *t, const double *y, int n, int n_modes, fa_m
         out->zeta[k] = p[2 + 4 * k];
         out->a[k] = p[3 + 4 * k];
         out->b[k] = p[4 + 4 * k];
+        out->omega_se[k] = sqrt(fabs(cov[(1 + 4 * k) * npar + 1 + 4 * k]));
+        out->zeta_se[k] = sqrt(fabs(cov[(2 + 4 * k) * npar + 2 + 4 * k]));
+    }
+    free(cov);
+    /* each mode's own part of the trace, RMS over the samples */
+    for (int k = 0; k < m; k++) {
+        double sq = 0.0, w = out->omega[k], z = out->zeta[k], wd = w * sqrt(fmax(1.0 - z * z, 1e-12));
+        for (int i = 0; i < n; i++) {
+            double tau = t[i] - t[0], v = exp(-z * w * tau) * (out->a[k] * cos(wd * tau) + out->b[k] * sin(wd * tau));
+            sq += v * v;
+        }
+        out->part_rms[k] = sqrt(sq / n);
     }
     /* ascending frequency */
     for (int i = 0; i < m; i++)
@@ -183,6 +220,9 @@ int fa_identify_modes(const double *t, const double *y, int n, int n_modes, fa_m
                 s = out->zeta[i]; out->zeta[i] = out->zeta[j]; out->zeta[j] = s;
                 s = out->a[i]; out->a[i] = out->a[j]; out->a[j] = s;
                 s = out->b[i]; out->b[i] = out->b[j]; out->b[j] = s;
+                s = out->omega_se[i]; out->omega_se[i] = out->omega_se[j]; out->omega_se[j] = s;
+                s = out->zeta_se[i]; out->zeta_se[i] = out->zeta_se[j]; out->zeta_se[j] = s;
+                s = out->part_rms[i]; out->part_rms[i] = out->part_rms[j]; out->part_rms[j] = s;
             }
     {
         double sr = 0.0, sd = 0.0;
@@ -194,6 +234,11 @@ int fa_identify_modes(const double *t, const double *y, int n, int n_modes, fa_m
         out->rms = sqrt(sr / n);
         out->rms_data = sqrt(sd / n);
     }
+    /* supported: its part of the trace stands out of the residual, and its frequency is
+     * pinned down (the 95 % interval within 10 % of it) */
+    for (int k = 0; k < m; k++)
+        out->supported[k] = out->part_rms[k] > FA_ID_MODE_PART * out->rms &&
+                            1.96 * out->omega_se[k] < FA_ID_MODE_CI * out->omega[k];
     return 0;
 }
 

@@ -29,7 +29,16 @@ typedef struct {
     double offset, t0;               /* y = offset + ... in t - t0 */
     double rms, rms_data;            /* residual and data RMS (about the offset) */
     double omega_fft[FA_ID_MAX_MODES];  /* the FFT's start values */
+    /* how far the data supports each mode: standard errors from the fit's Jacobian
+     * (σ² (JᵀJ)⁻¹, σ² the residual variance; the 95 % interval is ±1.96 of them), the mode's
+     * own part of the trace (RMS over the samples), and whether it is supported: that part
+     * above FA_ID_MODE_PART x the residual RMS and the 95 % interval of ω within
+     * FA_ID_MODE_CI of it.  A mode fitted to noise is not. */
+    double omega_se[FA_ID_MAX_MODES], zeta_se[FA_ID_MAX_MODES], part_rms[FA_ID_MAX_MODES];
+    int supported[FA_ID_MAX_MODES];
 } fa_modes_fit;
+#define FA_ID_MODE_PART 2.0
+#define FA_ID_MODE_CI 0.1
 
 typedef struct {
     double coulomb_pos_A, coulomb_neg_A;   /* F_c± / K [A] */
