@@ -204,9 +204,12 @@ static int fa__prepare(const fa_sweep *s, const fa_sweep_point *p, fa_config *cf
     if (fa_config_load(cfg, s->config, p->sets, p->n_sets, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
     fa_config_arm(cfg, arm);
     if (fa_controllers_build(cfg, arm, ctl, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
-    /* with [scheme] allow_unstable the check passes whatever the model: it is not built */
-    if (!cfg->allow_unstable && fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err) == 0 &&
-        fa_loop_model_check(cfg, lm, err, sizeof err)) {
+    /* with [scheme] allow_unstable the check passes whatever the model: it is not built
+     * (rho -1: the verdict is not compared with it either) */
+    lm->rho = -1.0;
+    if (cfg->allow_unstable) return 0;
+    if (fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err)) lm->rho = -1.0;
+    else if (fa_loop_model_check(cfg, lm, err, sizeof err)) {
         fa__msg(r, err);
         return FA_SWEEP_REFUSED;
     }
@@ -277,6 +280,7 @@ int fa_sweep_run_point(const fa_sweep *s, const fa_sweep_point *p, fa_sweep_resu
     fa_plant_io io = fa_sim_plant_io(&sim);
     fa_run_opts ro = {NULL, 1, 1, 0};
     int rc = fa_run(&w->cfg, &w->ctl, &io, &ro, &m, err, sizeof err);
+    if (!rc) fa_verdict_check_model(&m.verdict, &w->cfg, w->lm.rho, w->lm.T_outer, m.peak_current);
     /* the summary.ini `run` writes, read back as a separate run's is */
     char *text = NULL;
     size_t len = 0;
