@@ -60,7 +60,7 @@ int main(int argc, char **argv)
     long m = n / 100 > 20 ? n / 100 : 20;
     double r3 = run("data/two_mass_scheme1.ini", NULL, 0, vs, 1, m, 1, &ok);
     if (r3 < 0) return 1;
-    printf("sweep: %ld samples of two_mass_scheme1 as shipped (1 s, design and loop check per sample), 1 process: "
+    printf("sweep: %ld samples of two_mass_scheme1 as shipped (2 s, design and loop check per sample), 1 process: "
            "%.1f samples/s (%ld ok)\n", m, r3, ok);
     printf("@ sweep.tiny.samples_per_s %.0f\n@ sweep.tiny.jobs2.samples_per_s %.0f\n@ sweep.shipped.samples_per_s %.1f\n@ sweep.samples %ld\n",
            r1, r2, r3, n);
