@@ -527,11 +527,11 @@ START_TEST(test_fault_drop)
     snprintf(p, sizeof p, "%s/trace.csv", h.dir);
     ck_assert_int_eq(csv_load(&c, p), 0);
     int seq = csv_col(&c, "seq");
-    long steps = 334, expect_missing = 33;   /* 1 s at 3 ms: indices 0..333 */
+    long steps = 668, expect_missing = 66;   /* 2 s at 3 ms: indices 0..667 */
     ck_assert_int_eq(c.n_rows, steps - expect_missing);
     for (long r = 0; r < c.n_rows; r++) ck_assert((long)csv_at(&c, r, seq) % 10 != 9);
     ck_assert_double_eq(summary_value(h.dir, "samples_missed"), (double)expect_missing);
-    ck_assert_double_eq_tol(summary_value(h.dir, "loss_rate"), 33.0 / 334.0, 1e-6);
+    ck_assert_double_eq_tol(summary_value(h.dir, "loss_rate"), 66.0 / 668.0, 1e-6);
     free(c.v);
 }
 END_TEST
@@ -562,8 +562,8 @@ START_TEST(test_fault_drop_random)
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
     long rows = csv_rows_of(h.dir);
     double missed = summary_value(h.dir, "samples_missed");
-    ck_assert_double_eq((double)rows + missed, 334.0);
-    ck_assert(missed >= 4 && missed <= 40);   /* 5 % of 334 = 16.7; 1e-4 tails */
+    ck_assert_double_eq((double)rows + missed, 668.0);
+    ck_assert(missed >= 12 && missed <= 56);   /* 5 % of 668 = 33.4; 1e-4 tails */
 }
 END_TEST
 
@@ -632,7 +632,7 @@ START_TEST(test_fault_short_stall)
     int vrc;
     lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), fault_sets, 1, faults, &vrc);
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
-    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 668.0);
     ck_assert_int_eq(vrc, 0);
 }
 END_TEST
@@ -799,11 +799,11 @@ START_TEST(test_rig_outputs)
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
     ck_assert_int_eq(wait_child(vp.pid, 3.0), 0);
     ck_assert(kind_of(dir, "summary.ini") == 'f' && kind_of(dir, "trace.csv") == 'f');
-    ck_assert_int_eq(csv_rows_of(dir), 334);
+    ck_assert_int_eq(csv_rows_of(dir), 668);
     snprintf(victim, sizeof victim, "%s/victim", dir);
     ck_assert_str_eq(v = fa_test_slurp(victim, NULL), "precious\n");
     free(v);
-    /* a trace over 12 kB (of about 100 kB): the write fails in the session's first eighth, so
+    /* a trace over 12 kB (of about 200 kB): the write fails in the session's first sixteenth, so
      * that its stop before the end shows even when a loaded machine runs the writer late */
     vrig_start(&vp, FA_TEST_DATA("single_mass_scheme1.ini"), (const char *const[]){"--lockstep", NULL});
     next_out_dir = dir;
@@ -812,7 +812,7 @@ START_TEST(test_rig_outputs)
     ck_assert_msg(h.rc == 1 && strstr(h.err, "/trace.csv: write failed: File too large"), "rc %d: %s", h.rc, h.err);
     wait_child(vp.pid, 3.0);
     ck_assert(!kind_of(dir, "trace.csv") && kind_of(dir, "summary.ini") == 'f');
-    ck_assert_msg(summary_value(dir, "periods") < 334, "the session went on after the write error");
+    ck_assert_msg(summary_value(dir, "periods") < 668, "the session went on after the write error");
     char sp[160], *sum;
     snprintf(sp, sizeof sp, "%s/summary.ini", dir);
     ck_assert((sum = fa_test_slurp(sp, NULL)) != NULL);

@@ -19,6 +19,8 @@
 /* Run the config closed loop on the exact plant; drive an RK4 plant (100 substeps) with
  * the same current sequence, so any difference is the integrator.  Returns the largest
  * difference of any angle [rad]; *events: friction events the exact plant located. */
+static double worst_first_second;   /* exact_vs_rk4's largest difference over t < 1 s */
+
 static double exact_vs_rk4(const char *path, const char *const *sets, int n_sets, long *events)
 {
     fa_config cfg;
@@ -48,6 +50,7 @@ static double exact_vs_rk4(const char *path, const char *const *sets, int n_sets
         fa_sim_step(&b, i);
         worst = fmax(worst, fabs(a.theta_m - b.theta_m));
         for (int m = 0; m < a.n; m++) worst = fmax(worst, fabs(a.theta[m] - b.theta[m]));
+        if ((k + 1) * cfg.inner_period < 1.0 + 1e-9) worst_first_second = worst;
     }
     *events = a.events;
     ck_assert_int_eq(a.event_overflow, 0);
@@ -64,8 +67,15 @@ START_TEST(test_exact_matches_rk4_shipped)
     for (size_t k = 0; k < g.gl_pathc; k++) {
         long ev;
         double w = exact_vs_rk4(g.gl_pathv[k], NULL, 0, &ev);
-        printf("  %-36s exact vs RK4/100: %.3g rad, %ld friction events\n", g.gl_pathv[k], w, ev);
-        ck_assert_msg(w <= 1e-7, "%s: exact vs RK4 at 100 substeps differ by %g rad", g.gl_pathv[k], w);
+        printf("  %-36s exact vs RK4/100: %.3g rad over the first second, %.3g rad over the run, %ld friction events\n",
+               g.gl_pathv[k], worst_first_second, w, ev);
+        /* the move and its settling (the first second) to 1e-7; the 2 s runs' hold after it to the
+         * bound RK4's creep sets (a motor that sticks within a substep creeps by up to the window
+         * speed times the substep, 3e-8 rad per event, plus 1e-8), as on the random arms below */
+        ck_assert_msg(worst_first_second <= 1e-7, "%s: exact vs RK4 at 100 substeps differ by %g rad in the first second",
+                      g.gl_pathv[k], worst_first_second);
+        ck_assert_msg(w <= fmax(1e-7, ev * 1e-3 * 0.003 / 100 + 1e-8), "%s: exact vs RK4 at 100 substeps differ by %g rad "
+                      "over %ld events", g.gl_pathv[k], w, ev);
         ck_assert_msg(ev > 0, "%s: no friction event was exercised", g.gl_pathv[k]);
     }
     globfree(&g);
