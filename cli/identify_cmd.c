@@ -235,7 +235,7 @@ int fa_cli_identify(int argc, char **argv)
             fprintf(rep, "  omega_%d = %.6g ± %.3g rad/s (%.5g Hz), damping ratio %.4g ± %.3g (95 %%); its part %.3g rad RMS%s"
                          "   (FFT start %.5g rad/s", k + 1, f.omega[k], 1.96 * f.omega_se[k], f.omega[k] / (2 * M_PI), f.zeta[k],
                     1.96 * f.zeta_se[k], f.part_rms[k], f.supported[k] ? "" : ", NOT SUPPORTED by the data", f.omega_fft[k]);
-            if (have_d && k < d->n_modes) fprintf(rep, "; config: %.6g rad/s, %.4g", d->omega[k], d->zeta[k]);
+            if (have_d && k < d->n_modes) fprintf(rep, "; config: %.6g rad/s, %.4g", d->omega[k], fa_print_clean(d->zeta[k], 1e-12));
             fprintf(rep, ")\n");
             if (!f.supported[k]) {
                 fprintf(stderr, "%s: warning: mode %d (%.5g rad/s) is not supported by the data: its part of the trace is "

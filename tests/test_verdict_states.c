@@ -157,6 +157,84 @@ START_TEST(random_arms_internal_state_grows)
 }
 END_TEST
 
+/* Simulate a shipped config with --set lines; its metrics. */
+static fa_metrics run_shipped(const char *path, const char *const *sets, int n)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_metrics m;
+    fa_test_load(c, path, sets, n);
+    ck_assert_int_eq(fa_test_simulate(c, &m, NULL), 0);
+    free(c);
+    return m;
+}
+
+/* single_mass_scheme1 with 3x the Coulomb friction hunts at ±1.82 mrad with a 0.28 s period
+ * (the linear loop is stable, ρ 0.9925): a limit cycle whatever the run's length once its
+ * windows hold the cycle (1.5-6 s), undetermined while they do not (0.8 s and 1 s: 0.13 s and
+ * 0.21 s windows, the cycle still building up), never unstable. */
+START_TEST(friction_hunting_is_a_limit_cycle)
+{
+    static const char *const durs[] = {"sim.duration=0.8", "sim.duration=1", "sim.duration=1.5", "sim.duration=2",
+                                       "sim.duration=3", "sim.duration=6"};
+    for (int k = 0; k < 6; k++) {
+        const char *sets[] = {"friction.coulomb=0.044742", durs[k]};
+        fa_metrics m = run_shipped(FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2);
+        const fa_verdict *v = &m.verdict;
+        if (v->limit_cycle)
+            printf("3x friction, %s s: limit_cycle, amplitude %.4g mrad, period %.4g s, windows %.3g s\n", durs[k] + 13,
+                   1e3 * v->cycle_amplitude, v->cycle_period, v->window_len);
+        else
+            printf("3x friction, %s s: %s, late envelope %.4g mrad, windows %.3g s\n", durs[k] + 13,
+                   fa_status_name(v->status), 1e3 * v->env_late, v->window_len);
+        ck_assert_msg(!v->unstable, "%s: unstable", durs[k]);
+        if (k < 2) {
+            ck_assert_msg(v->status == FA_STATUS_UNDETERMINED, "%s: %s", durs[k], fa_status_name(v->status));
+            continue;
+        }
+        ck_assert_msg(v->status == FA_STATUS_LIMIT_CYCLE, "%s: %s", durs[k], fa_status_name(v->status));
+        ck_assert_msg(fabs(v->cycle_amplitude - 1.82e-3) < 0.05e-3, "%s: amplitude %g", durs[k], v->cycle_amplitude);
+        ck_assert_msg(fabs(v->cycle_period - 0.28) < 0.01, "%s: period %g", durs[k], v->cycle_period);
+        ck_assert_msg(m.tip_settling_2pct >= 0.0, "%s: a 1.8 mrad cycle is within the 4 mrad band", durs[k]);
+    }
+}
+END_TEST
+
+/* two_mass_scheme1 with 3x friction for 3 s: a ±19.5 mrad tip cycle (10 % of the move) to the
+ * end; it only swings through the 2 % band in the last samples, so it has no settling time. */
+START_TEST(swinging_through_the_band_is_not_settled)
+{
+    const char *sets[] = {"friction.coulomb=0.044742", "sim.duration=3"};
+    fa_metrics m = run_shipped(FA_TEST_DATA("two_mass_scheme1.ini"), sets, 2);
+    ck_assert_msg(m.tip_settling_2pct < 0.0 && m.tip_settling_5pct < 0.0, "settles at %g s (2 %%), %g s (5 %%)",
+                  m.tip_settling_2pct, m.tip_settling_5pct);
+    ck_assert(m.verdict.not_settled && m.verdict.limit_cycle);
+    ck_assert_int_eq(m.verdict.status, FA_STATUS_LIMIT_CYCLE);
+    ck_assert_msg(fabs(m.verdict.cycle_amplitude - 19.5e-3) < 1e-3, "amplitude %g", m.verdict.cycle_amplitude);
+    /* the shipped run settles, with a first-mode period (1.045 s) in the band before its end */
+    m = run_shipped(FA_TEST_DATA("two_mass_scheme1.ini"), NULL, 0);
+    ck_assert_msg(m.verdict.status == FA_STATUS_OK && fabs(m.tip_settling_2pct - 0.787) < 0.002, "%s, %g s",
+                  fa_status_name(m.verdict.status), m.tip_settling_2pct);
+    ck_assert_double_eq_tol(m.verdict.dwell, 2.0 * M_PI / 6.014029, 1e-5);
+}
+END_TEST
+
+/* A motor that never moves is not ok: a torque constant of 1e-12, or a Coulomb friction of
+ * 1e308, keeps the whole 0.2 rad step as error. */
+START_TEST(a_motor_that_never_moves_is_not_reached)
+{
+    const char *k[] = {"motor.K=1e-12"};
+    fa_metrics m = run_shipped(FA_TEST_DATA("single_mass_motor_step.ini"), k, 1);
+    ck_assert_msg(m.verdict.status == FA_STATUS_NOT_REACHED && fabs(m.motor_sse - 0.2) < 1e-6, "%s, error %g",
+                  fa_status_name(m.verdict.status), m.motor_sse);
+    const char *f[] = {"friction.coulomb=1e308"};
+    m = run_shipped(FA_TEST_DATA("two_mass_motor_step.ini"), f, 1);
+    ck_assert_msg(m.verdict.status == FA_STATUS_NOT_REACHED, "%s", fa_status_name(m.verdict.status));
+    /* as shipped: reached, ok */
+    ck_assert_int_eq(run_shipped(FA_TEST_DATA("single_mass_motor_step.ini"), NULL, 0).verdict.status, FA_STATUS_OK);
+    ck_assert_int_eq(run_shipped(FA_TEST_DATA("two_mass_motor_step.ini"), NULL, 0).verdict.status, FA_STATUS_OK);
+}
+END_TEST
+
 int main(void)
 {
     setvbuf(stdout, NULL, _IOLBF, 0);
@@ -165,6 +243,9 @@ int main(void)
     tcase_set_timeout(tc, 600);
     tcase_add_test(tc, random_arms_unstable_iff_rho_above_1);
     tcase_add_test(tc, random_arms_internal_state_grows);
+    tcase_add_test(tc, friction_hunting_is_a_limit_cycle);
+    tcase_add_test(tc, swinging_through_the_band_is_not_settled);
+    tcase_add_test(tc, a_motor_that_never_moves_is_not_reached);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
