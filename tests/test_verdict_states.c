@@ -170,8 +170,8 @@ static fa_metrics run_shipped(const char *path, const char *const *sets, int n)
 
 /* single_mass_scheme1 with 3x the Coulomb friction hunts at ±1.82 mrad with a 0.28 s period
  * (the linear loop is stable, ρ 0.9925): a limit cycle whatever the run's length once its
- * windows hold the cycle (1.5-6 s), undetermined while they do not (0.8 s and 1 s: 0.13 s and
- * 0.21 s windows, the cycle still building up), never unstable. */
+ * windows hold the cycle (1.5-6 s), undetermined while they do not (0.8 s and 1 s: 0.125 s and
+ * 0.19 s windows, the cycle still building up), never unstable. */
 START_TEST(friction_hunting_is_a_limit_cycle)
 {
     static const char *const durs[] = {"sim.duration=0.8", "sim.duration=1", "sim.duration=1.5", "sim.duration=2",
