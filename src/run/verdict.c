@@ -361,8 +361,12 @@ void fa_verdict_write_ini(FILE *f, const fa_verdict *v, int failed)
     fprintf(f, "limit_cycle_period_s = %.6g   ; s, its period in the late window\n", v->limit_cycle ? v->cycle_period : -1.0);
     fprintf(f, "reached = %s   ; the output came within %.3g %% of the move of its target\n", v->not_reached ? "no" : "yes",
             (double)FA_VERDICT_BAND_PCT);
-    fprintf(f, "settled = %s   ; within %.6g rad of the target from %.6g s on, for at least the dwell of %.4g s "
-               "before the end\n", v->not_settled ? "no" : "yes", v->settle_band, v->settle_time, v->dwell);
+    if (v->not_settled)
+        fprintf(f, "settled = no   ; not within %.6g rad of the target for the dwell of %.4g s (one period of the first "
+                   "mode) before the end\n", v->settle_band, v->dwell);
+    else
+        fprintf(f, "settled = yes   ; within %.6g rad of the target from %.6g s on, for at least the dwell of %.4g s (one "
+                   "period of the first mode) before the end\n", v->settle_band, v->settle_time, v->dwell);
     if (v->model_check != FA_MODEL_NOT_COMPARED) {
         static const char *const mc[] = {"not_compared", "not_linear", "marginal", "agrees", "disagrees"};
         fprintf(f, "loop_spectral_radius = %.9g   ; the linear loop model's (src/analysis/loop_model.h)\n", v->model_rho);
