@@ -192,6 +192,16 @@ static void fa__result_init(const fa_sweep_point *p, fa_sweep_result *r)
     memset(r, 0, sizeof *r);
     r->index = p->index;
     r->seed = p->seed;
+    r->settled = -1;
+}
+
+void fa_sweep_count_settled(const fa_sweep_result *res, long n, long *settled, long *not_settled)
+{
+    *settled = *not_settled = 0;
+    for (long i = 0; i < n; i++) {
+        if (res[i].settled == 1) ++*settled;
+        else if (res[i].settled == 0) ++*not_settled;
+    }
 }
 
 /* Load, build and check the loop as `run` does: 0 (ready), or the status that stops the sample. */
@@ -202,9 +212,12 @@ static int fa__prepare(const fa_sweep *s, const fa_sweep_point *p, fa_config *cf
     if (fa_config_load_designed(cfg, s->config, p->sets, p->n_sets, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
     fa_config_arm(cfg, arm);
     if (fa_controllers_build(cfg, arm, ctl, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
-    /* with [scheme] allow_unstable the check passes whatever the model: it is not built */
-    if (!cfg->allow_unstable && fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err) == 0 &&
-        fa_loop_model_check(cfg, lm, err, sizeof err)) {
+    /* with [scheme] allow_unstable the check passes whatever the model: it is not built
+     * (rho -1: the verdict is not compared with it either) */
+    lm->rho = -1.0;
+    if (cfg->allow_unstable) return 0;
+    if (fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err)) lm->rho = -1.0;
+    else if (fa_loop_model_check(cfg, lm, err, sizeof err)) {
         fa__msg(r, err);
         return FA_SWEEP_REFUSED;
     }
@@ -236,10 +249,11 @@ void fa_sweep_result_from_summary(const fa_sweep *s, const char *text, fa_sweep_
                 while (v < e && *v == ' ') v++;
                 size_t vl = 0;
                 while (v + vl < e && v[vl] != ' ' && v[vl] != ';' && v[vl] != '\t') vl++;
+                if (kl == 7 && !strncmp(l, "settled", 7)) r->settled = vl == 3 && !strncmp(v, "yes", 3) ? 1 : 0;
                 if (kl == 6 && !strncmp(l, "status", 6)) {
                     have_status = 1;
                     r->status = FA_STATUS_FAILED;
-                    for (int st = 0; st <= FA_STATUS_UNSTABLE; st++)
+                    for (int st = 0; st < FA_STATUS_N; st++)
                         if (strlen(fa_status_name(st)) == vl && !strncmp(v, fa_status_name(st), vl)) r->status = st;
                 }
                 for (int i = 0; i < s->n_figs; i++)
@@ -281,6 +295,7 @@ int fa_sweep_run_point(const fa_sweep *s, const fa_sweep_point *p, fa_sweep_resu
     fa_plant_io io = fa_sim_plant_io(&sim);
     fa_run_opts ro = {NULL, 1, 1, 0};
     int rc = fa_run(&w->cfg, &w->ctl, &io, &ro, &m, err, sizeof err);
+    if (!rc) fa_verdict_check_model(&m.verdict, &w->cfg, w->lm.rho, w->lm.T_outer, m.peak_current);
     /* the summary.ini `run` writes, read back as a separate run's is */
     char *text = NULL;
     size_t len = 0;
@@ -454,7 +469,9 @@ int fa_sweep_write_json(FILE *f, const fa_sweep *s, const fa_sweep_result *res)
         if (st == FA_SWEEP_MISSING && !count[st]) continue;
         fprintf(f, "%s\"%s\": %ld", st ? ", " : "", fa_sweep_status_name(st), count[st]);
     }
-    fprintf(f, "},\n  \"figures\": {");
+    long n_settled, n_unsettled;
+    fa_sweep_count_settled(res, n, &n_settled, &n_unsettled);
+    fprintf(f, "},\n  \"settled\": %ld,\n  \"not_settled\": %ld,\n  \"figures\": {", n_settled, n_unsettled);
     for (int k = 0; k < s->n_figs; k++) {
         long m = 0, unset = 0;
         for (long i = 0; i < n; i++) {
