@@ -1253,7 +1253,7 @@ START_TEST(test_recover_after_host_killed)
     usleep(500000);   /* the 50 ms watchdog latches (the lockstep rig runs a period without COMMANDs) */
     host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, hargs);
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
-    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 668.0);
     ck_assert((sum = summary_text(h.dir)) != NULL);
     ck_assert_msg(strstr(sum, "\nfault_cleared = watchdog "), "%s", sum);
     free(sum);
@@ -1292,7 +1292,7 @@ START_TEST(test_recover_after_host_killed)
     host_finish(&h, pid, t0, 2.0);
     host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), v.pty, h2);
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
-    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 668.0);
     ck_assert((sum = summary_text(h.dir)) != NULL);
     ck_assert_msg(strstr(sum, "\nfault_cleared = session left running "), "%s", sum);
     free(sum);
@@ -1319,15 +1319,15 @@ START_TEST(test_noise_lockstep)
         return;
     }
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
-    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 668.0);
     ck_assert_double_eq(summary_value(h.dir, "samples_missed"), 0.0);
-    ck_assert_int_eq(csv_rows_of(h.dir), 334);
+    ck_assert_int_eq(csv_rows_of(h.dir), 668);
     double corrupt = summary_value(h.dir, "frames_corrupt"), resends = summary_value(h.dir, "resends");
     ck_assert_msg(corrupt >= 5, "corrupt %g", corrupt);
     ck_assert_msg(resends >= 10 && resends <= 40, "resends %g", resends);   /* two per burst on the quiet run */
     ck_assert_double_eq(summary_value(h.dir, "cmd_seq_gaps"), 0.0);
     ck_assert_int_eq(vrc, 0);
-    fprintf(stderr, "  noise, lockstep: ok, 334 periods, %g corrupt frames, %g COMMANDs sent again\n", corrupt, resends);
+    fprintf(stderr, "  noise, lockstep: ok, 668 periods, %g corrupt frames, %g COMMANDs sent again\n", corrupt, resends);
 }
 END_TEST
 
@@ -1363,7 +1363,7 @@ START_TEST(test_noise_clock)
     ck_assert_int_eq(wait_child(v.pid, 3.0), 0);
     double periods = summary_value(h.dir, "periods"), missed = summary_value(h.dir, "samples_missed");
     double corrupt = summary_value(h.dir, "frames_corrupt");
-    ck_assert_double_eq(periods + missed, 334.0);
+    ck_assert_double_eq(periods + missed, 668.0);
     ck_assert_msg(corrupt >= 4, "corrupt %g", corrupt);
     fprintf(stderr, "  noise, clock pacing: ok, %g periods, %g missed, %g corrupt frames, %g COMMANDs sent again\n", periods,
             missed, corrupt, summary_value(h.dir, "resends"));
@@ -1397,7 +1397,7 @@ START_TEST(test_seq_wrap_session)
     int vrc;
     lockstep_session(&h, FA_TEST_DATA("single_mass_scheme1.ini"), sets, 2, NULL, &vrc);
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
-    ck_assert_double_eq(summary_value(h.dir, "periods"), 334.0);
+    ck_assert_double_eq(summary_value(h.dir, "periods"), 668.0);
     ck_assert_double_eq(summary_value(h.dir, "cmd_seq_gaps"), 0.0);
     ck_assert_double_eq(summary_value(h.dir, "overruns"), 0.0);
     ck_assert_int_eq(vrc, 0);
