@@ -17,6 +17,7 @@ typedef struct {
     const char *start_angle;                        /* virtual-rig: the plant's initial motor angle */
     const char *sessions;                           /* virtual-rig: sessions to serve */
     int accept_design_mismatch, clear_fault;        /* rig */
+    const char *live;                               /* rig: --live[=MODE] ("window" for the bare --live) */
     const char *sets[FA_CLI_MAX_SETS];
     const char *faults[FA_CLI_MAX_FAULTS];
     int n_sets, n_faults, quiet, man, pty, lockstep, list_keys, cmsis;
@@ -28,7 +29,7 @@ enum {
     FA_OPT_EMIT_HEADER = 1u << 4, FA_OPT_DEVICE = 1u << 5, FA_OPT_MAN = 1u << 6, FA_OPT_PTY = 1u << 7,
     FA_OPT_LOCKSTEP = 1u << 8, FA_OPT_FAULT = 1u << 9, FA_OPT_LIST_KEYS = 1u << 10,
     FA_OPT_JSON = 1u << 11, FA_OPT_CMSIS = 1u << 12, FA_OPT_IDENTIFY = 1u << 13, FA_OPT_START_ANGLE = 1u << 14,
-    FA_OPT_RIG_SAFETY = 1u << 15, FA_OPT_SESSIONS = 1u << 16
+    FA_OPT_RIG_SAFETY = 1u << 15, FA_OPT_SESSIONS = 1u << 16, FA_OPT_LIVE = 1u << 17
 };
 
 /* Parse a subcommand's words (those after its name) with getopt_long; an option outside

@@ -73,7 +73,7 @@ static const struct option fa__long_opts[] = {
     {"modes", required_argument, NULL, 'M'},       {"friction", required_argument, NULL, 'F'},
     {"current-step", required_argument, NULL, 'C'},  {"start-angle", required_argument, NULL, 'A'},
     {"accept-design-mismatch", no_argument, NULL, 'D'}, {"clear-fault", no_argument, NULL, 'X'},
-    {"sessions", required_argument, NULL, 'S'},
+    {"sessions", required_argument, NULL, 'S'},    {"live", optional_argument, NULL, 'L'},
     {NULL, 0, NULL, 0},
 };
 
@@ -96,6 +96,7 @@ static unsigned fa__opt_bit(int c)
     case 'A': return FA_OPT_START_ANGLE;
     case 'D': case 'X': return FA_OPT_RIG_SAFETY;
     case 'S': return FA_OPT_SESSIONS;
+    case 'L': return FA_OPT_LIVE;
     default: return 0;
     }
 }
@@ -155,6 +156,7 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
         case 'D': a->accept_design_mismatch = 1; break;
         case 'X': a->clear_fault = 1; break;
         case 'S': a->sessions = optarg; break;
+        case 'L': a->live = optarg ? optarg : "window"; break;
         case 's':
             if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
             a->sets[a->n_sets++] = optarg;

@@ -10,11 +10,12 @@
 
 #include "cli.h"
 #include "config/ini.h"
+#include "rig/live_view.h"
 #include "rig/rig_session.h"
 #include "run/run.h"
 #include "rig/virtual_rig.h"
 
-#define FA__RIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_RIG_SAFETY)
+#define FA__RIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_RIG_SAFETY | FA_OPT_LIVE)
 #define FA__VRIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_PTY | FA_OPT_LOCKSTEP | FA_OPT_FAULT | FA_OPT_SET | FA_OPT_QUIET | \
                        FA_OPT_START_ANGLE | FA_OPT_SESSIONS)
 
@@ -30,6 +31,17 @@ static int cmd_rig(int argc, char **argv)
     fa_config *cfg = malloc(sizeof *cfg);
     if (!cfg || !res) { free(cfg); free(res); return 1; }
     if ((rc = fa_cli_parse_common(argc, argv, "rig", FA__RIG_OPTS, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
+    if (a.live) {
+        int mode;
+        const char *png;
+        if (fa_live_parse(a.live, &mode, &png, err, sizeof err)) { fprintf(stderr, "flexarm-run: error: %s\n", err); rc = 2; goto out; }
+        if (mode == FA_LIVE_WINDOW && !getenv("DISPLAY")) {
+            fprintf(stderr, "flexarm-run: error: --live opens a window and there is no display (DISPLAY is not set); "
+                            "--live=png:FILE or --live=term draw without one\n");
+            rc = 2;
+            goto out;
+        }
+    }
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 2; goto out; }
     if ((rc = fa_cli_check_loop(cfg, &arm, &ctl))) goto out;
@@ -41,6 +53,7 @@ static int cmd_rig(int argc, char **argv)
     so.quiet = a.quiet;
     so.accept_design_mismatch = a.accept_design_mismatch;
     so.clear_fault = a.clear_fault;
+    so.live = a.live;
     rc = fa_rig_session_run(cfg, &ctl, &so, res, err, sizeof err);
     if (rc) fprintf(stderr, "%s\n", err);
     else fa_verdict_warn(stderr, cfg->name, &res->metrics.verdict);

@@ -19,6 +19,7 @@
 #include "config/ini.h"
 #include "emit/emit.h"
 #include "flexarm/design_hash.h"
+#include "rig/live_view.h"
 #include "rig/serial.h"
 #include "base/outfile.h"
 
@@ -222,6 +223,7 @@ typedef struct {
     uint8_t last_cmd[FA_PROTO_MAX_FRAME];   /* the last COMMAND as written: sent again as it was */
     size_t last_cmd_len;
     fa_arm arm;                  /* the encoder-jump bound's motor, friction and coupling */
+    fa_live *live;               /* the status line and --live (rig/live_view.h), NULL none */
 } fa__sess;
 
 static void fa__fail(fa__sess *s, int rc, const char *fmt, ...)
@@ -1003,6 +1005,7 @@ static void fa__phase_loop(fa__sess *s)
         L.last_t_us = sm->t_us;
         L.last_rx = t_rx;
         fa_metrics_add(s->acc, &row, s->n);
+        fa_live_push(s->live, &row, s->n, s->res->overruns, (long)fa_proto_dropped(&s->dec.stats));
         if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
             fa__writer_push(&s->w, &row, sm->t_us, sm->index);
         s->res->periods++;
@@ -1031,6 +1034,17 @@ static void fa__phase_loop(fa__sess *s)
         if (s->rea[s->n_rea] > 1e-3 * (double)s->T_ns) s->res->overruns++;
         s->n_rea++;
     }
+}
+
+/* The live view's counts into the result (summary.ini's [rig] live_frames, live_dropped). */
+static void fa__live_stop(fa__sess *s)
+{
+    fa_live_stats st;
+    fa_live_stop(s->live, &st);
+    s->live = NULL;
+    s->res->live_frames = st.frames;
+    s->res->live_dropped = st.dropped;
+    s->res->live_samples_lost = st.samples_lost;
 }
 
 /* Phase 5: the writer drained, timings summarised, summary.ini written, the caller's
@@ -1072,6 +1086,9 @@ static void fa__phase_finish(fa__sess *s)
         if (fa_outfile_open(&sm, s->o->out_dir, "summary.ini", why, sizeof why)) fa__fail(s, 1, "%s", why);
         else {
             fa__write_summary(sm.f, s->cfg, s->ctl, res, s->rc);
+            if (s->o->live)
+                fprintf(sm.f, "live_frames = %ld   ; the live view's frames drawn\nlive_dropped = %ld   ; frames due while gnuplot "
+                              "was behind, not drawn\nlive_samples_lost = %ld\n", res->live_frames, res->live_dropped, res->live_samples_lost);
             if (fa_outfile_commit(&sm, why, sizeof why)) fa__fail(s, 1, "%s", why);
         }
     }
@@ -1110,8 +1127,10 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     fa_proto_decoder_init(&s->dec);
     fa__signals_take(s);
     if (fa__phase_open(s) == 0 && fa__phase_prepare(s) == 0) {
+        s->live = fa_live_start(cfg, o->live, o->quiet);
         if (fa__phase_start(s) == 0) fa__phase_loop(s);
         fa__shutdown(s);
+        fa__live_stop(s);
     }
     fa__phase_finish(s);
     if (s->rc) snprintf(err, errlen, "%s: %s%s", cfg->path, s->rc == FA_RUN_INTERRUPTED ? "" : "error: ", s->failure);

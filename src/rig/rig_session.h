@@ -37,6 +37,7 @@ typedef struct {
     int quiet;
     int accept_design_mismatch;  /* run a rig whose design hash is not the config's (START with hash 0) */
     int clear_fault;             /* clear a latched fault that needs a person (e-stop, limits, sensor) */
+    const char *live;            /* --live[=MODE]: NULL none, "window", "png:FILE", "term" (rig/live_view.h) */
 } fa_rig_session_opts;
 
 typedef struct {
@@ -66,6 +67,7 @@ typedef struct {
     char fault_cleared[64];      /* the latched fault this session cleared before START, "" none */
     long resends;                /* COMMANDs sent again (no SAMPLE within [rig] resend_periods) */
     long cmd_gap_flags;          /* SAMPLEs with FA_STATUS_CMD_GAP: the rig saw a COMMAND sequence gap */
+    long live_frames, live_dropped, live_samples_lost;   /* the live view (--live): frames drawn, dropped */
     fa_metrics metrics;
     char failure[512];           /* empty on success */
 } fa_rig_session_result;
