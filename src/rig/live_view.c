@@ -8,6 +8,7 @@
 #include <math.h>
 #include <poll.h>
 #include <pthread.h>
+#include <sched.h>
 #include <signal.h>
 #include <spawn.h>
 #include <stdio.h>
@@ -125,7 +126,12 @@ static int fa__spawn(fa_live *v)
     posix_spawnattr_setsigmask(&at, &none);
     posix_spawnattr_setsigdefault(&at, &def);
     posix_spawnattr_setpgroup(&at, 0);
-    posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETPGROUP);
+    /* normal priority: the session's thread may run SCHED_FIFO by now, and a child inherits it */
+    struct sched_param sp;
+    memset(&sp, 0, sizeof sp);
+    posix_spawnattr_setschedpolicy(&at, SCHED_OTHER);
+    posix_spawnattr_setschedparam(&at, &sp);
+    posix_spawnattr_setflags(&at, POSIX_SPAWN_SETSIGMASK | POSIX_SPAWN_SETSIGDEF | POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSCHEDULER);
     rc = posix_spawnp(&v->pid, "gnuplot", &fa, &at, argv, environ);
     posix_spawn_file_actions_destroy(&fa);
     posix_spawnattr_destroy(&at);
@@ -179,8 +185,9 @@ static size_t fa__setup(const fa_live *v, char *b, size_t cap)
     case FA_LIVE_WINDOW:
         n += (size_t)snprintf(b + n, cap - n,
                               "if (strstrt(GPVAL_TERMINALS, ' qt ') > 0) { set terminal qt size 900,760 noraise title 'flexarm %s' } "
-                              "else { set terminal x11 size 900,760 noraise title 'flexarm %s' }\n"
-                              "set mouse\nbind 'q' 'print \"stop\"'\nbind all 'Close' 'print \"stop\"'\n", v->name, v->name);
+                              "else { if (strstrt(GPVAL_TERMINALS, ' x11 ') > 0) { set terminal x11 size 900,760 noraise ctrlq title 'flexarm %s' } "
+                              "else { set terminal wxt size 900,760 noraise ctrlq title 'flexarm %s' } }\n"
+                              "set mouse\nbind 'q' 'print \"stop\"'\nbind all 'Close' 'print \"stop\"'\n", v->name, v->name, v->name);
         break;
     case FA_LIVE_PNG:
         n += (size_t)snprintf(b + n, cap - n, "set terminal pngcairo size 900,760\n");
@@ -219,7 +226,7 @@ static void fa__frame(fa_live *v)
                           "set ylabel 'current [A]'\nset yrange [%.6g:%.6g]\nset xlabel 't [s]'\n"
                           "plot $d u 1:6 t 'current' lw 2, %.6g t 'limit' dt 2 lc 'red', %.6g notitle dt 2 lc 'red'\n"
                           "unset xlabel\nset yrange [*:*]\nunset multiplot\n",
-                          v->name, t1, t0, t1, -1.1 * v->max_defl, 1.1 * v->max_defl, v->max_defl, -v->max_defl,
+                          v->name, v->have_last ? v->last.t : 0.0, t0, t1, -1.1 * v->max_defl, 1.1 * v->max_defl, v->max_defl, -v->max_defl,
                           -1.1 * v->max_current, 1.1 * v->max_current, v->max_current, -v->max_current);
     if (v->mode == FA_LIVE_PNG) n += (size_t)snprintf(b + n, cap - n, "unset output\n");
     n += (size_t)snprintf(b + n, cap - n, "print 'ack'\n");
