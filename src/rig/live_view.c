@@ -28,7 +28,7 @@ extern char **environ;
 #define FA__LIVE_WINDOW_S 5.0          /* its span */
 #define FA__LIVE_TICK_NS 10000000LL    /* the thread wakes every 10 ms */
 #define FA__STATUS_NS 250000000LL      /* status line: at most 4 Hz */
-#define FA__HANG_NS 5000000000LL       /* a frame unanswered this long: gnuplot hangs */
+#define FA__HANG_NS 3000000000LL       /* a frame unanswered this long: gnuplot hangs */
 #define FA__FRAME_MAX (FA__LIVE_POINTS * 96 + 4096)
 
 typedef struct {
@@ -217,16 +217,27 @@ static void fa__frame(fa_live *v)
         n += (size_t)snprintf(b + n, cap - n, "%.4f %.6g %.6g %.6g %.6g %.6g\n", p->t, p->ref, p->tip, p->motor, p->defl, p->current);
     }
     if (!v->win_n) n += (size_t)snprintf(b + n, cap - n, "0 0 0 0 0 0\n");
+    /* the angles' ranges span at least 10 mrad: a settled arm is not drawn as encoder noise */
+    double lo1 = HUGE_VAL, hi1 = -HUGE_VAL, lo2 = HUGE_VAL, hi2 = -HUGE_VAL;
+    for (int k = 0; k < v->win_n; k++) {
+        const fa__live_sample *p = &v->win[k];
+        lo1 = fmin(lo1, fmin(p->ref, p->tip)); hi1 = fmax(hi1, fmax(p->ref, p->tip));
+        lo2 = fmin(lo2, p->motor); hi2 = fmax(hi2, p->motor);
+    }
+    if (!v->win_n) lo1 = hi1 = lo2 = hi2 = 0;
+    if (hi1 - lo1 < 0.01) { double c = 0.5 * (hi1 + lo1); lo1 = c - 0.005; hi1 = c + 0.005; }
+    if (hi2 - lo2 < 0.01) { double c = 0.5 * (hi2 + lo2); lo2 = c - 0.005; hi2 = c + 0.005; }
+    double m1 = 0.08 * (hi1 - lo1), m2 = 0.08 * (hi2 - lo2);
     n += (size_t)snprintf(b + n, cap - n,
                           "EOD\nset multiplot layout 4,1 title sprintf('%s  t = %%.2f s', %.4f)\nset xrange [%.4f:%.4f]\n"
-                          "set ylabel 'tip [rad]'\nplot $d u 1:2 t 'reference' lw 2, $d u 1:3 t 'tip' lw 2\n"
-                          "set ylabel 'motor [rad]'\nplot $d u 1:4 t 'motor angle' lw 2\n"
+                          "set ylabel 'tip [rad]'\nset yrange [%.6g:%.6g]\nplot $d u 1:2 t 'reference' lw 2, $d u 1:3 t 'tip' lw 2\n"
+                          "set ylabel 'motor [rad]'\nset yrange [%.6g:%.6g]\nplot $d u 1:4 t 'motor angle' lw 2\n"
                           "set ylabel 'deflection [rad]'\nset yrange [%.6g:%.6g]\n"
                           "plot $d u 1:5 t 'deflection' lw 2, %.6g t 'limit' dt 2 lc 'red', %.6g notitle dt 2 lc 'red'\n"
                           "set ylabel 'current [A]'\nset yrange [%.6g:%.6g]\nset xlabel 't [s]'\n"
                           "plot $d u 1:6 t 'current' lw 2, %.6g t 'limit' dt 2 lc 'red', %.6g notitle dt 2 lc 'red'\n"
                           "unset xlabel\nset yrange [*:*]\nunset multiplot\n",
-                          v->name, v->have_last ? v->last.t : 0.0, t0, t1, -1.1 * v->max_defl, 1.1 * v->max_defl, v->max_defl, -v->max_defl,
+                          v->name, v->have_last ? v->last.t : 0.0, t0, t1, lo1 - m1, hi1 + m1, lo2 - m2, hi2 + m2, -1.1 * v->max_defl, 1.1 * v->max_defl, v->max_defl, -v->max_defl,
                           -1.1 * v->max_current, 1.1 * v->max_current, v->max_current, -v->max_current);
     if (v->mode == FA_LIVE_PNG) n += (size_t)snprintf(b + n, cap - n, "unset output\n");
     n += (size_t)snprintf(b + n, cap - n, "print 'ack'\n");
@@ -330,7 +341,7 @@ static void *fa__live_main(void *arg)
             fa__read_acks(v);
             if (v->mode != FA_LIVE_OFF) fa__flush(v);
             if (v->mode != FA_LIVE_OFF && v->awaiting && now - v->frame_sent_at > FA__HANG_NS)
-                fa__view_fail(v, "%s", "gets no answer from its gnuplot for 5 s");
+                fa__view_fail(v, "%s", "gets no answer from its gnuplot for 3 s");
             if (v->mode != FA_LIVE_OFF && now >= v->next_frame && v->have_last) {
                 if (v->awaiting || v->out_pos < v->out_len) v->dropped++;   /* gnuplot still on the last one */
                 else {
