@@ -108,15 +108,19 @@ static const fa__command fa__commands[] = {
      "\nexample:\n"
      "  flexarm-run sweep data/two_mass_scheme1.ini --vary friction.coulomb=rel-uniform:0:3 --samples 200 --jobs 2\n"},
     {"rig", fa_cli_rig,
-     "flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--accept-design-mismatch] [--clear-fault] [--quiet]",
+     "flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--accept-design-mismatch] [--clear-fault] [--live[=MODE]] [--quiet]",
      "run the experiment in real time against a rig on a serial port",
      "Runs the experiment in real time against a rig on a serial port ([rig] device, mode =\n"
      "current | inner); the same trace.csv as a simulation, plus timing figures in summary.ini\n"
      "(docs/rig.md). START is refused when the rig's design hash (in its HELLO) is not the\n"
      "config's; a latched watchdog fault left by an earlier session is cleared (and said), one\n"
-     "that needs a person (e-stop, limits, sensor) is not.\n"
+     "that needs a person (e-stop, limits, sensor) is not. A status line on stderr (a terminal,\n"
+     "not --quiet) shows the period, the time left, overruns, corrupt frames and the peaks.\n"
      "\noptions:\n"
      "  --device PATH           serial device (default: [rig] device)\n"
+     "  --live[=MODE]           watch the session in gnuplot: a window (the bare --live; q or\n"
+     "                          closing it stops the session as ^C), png:FILE (rewritten at\n"
+     "                          2 Hz) or term (gnuplot's dumb terminal)\n"
      "  --accept-design-mismatch  run a rig whose design hash is not the config's\n"
      "  --clear-fault           clear a latched fault that needs a person: e-stop, limits, sensor\n"
      "  --out DIR               output directory\n"

@@ -196,7 +196,7 @@ static size_t fa__setup(const fa_live *v, char *b, size_t cap)
         n += (size_t)snprintf(b + n, cap - n, "set terminal dumb size 100,48\n");
         break;
     }
-    n += (size_t)snprintf(b + n, cap - n, "set termoption noenhanced\nset grid\nset key top right opaque\nset lmargin 10\nset style data lines\n");
+    n += (size_t)snprintf(b + n, cap - n, "set termoption noenhanced\nset grid\nset key top right\nset lmargin 10\nset style data lines\n");
     return n;
 }
 
@@ -360,7 +360,20 @@ static void *fa__live_main(void *arg)
         struct timespec ts = {0, FA__LIVE_TICK_NS};
         nanosleep(&ts, NULL);
     }
-    /* the last frame, then the window stays as it was until the view ends */
+    /* the session is over: its last frame, waited for up to 2 s (the loop has ended) */
+    int64_t until = fa_now_ns() + 2000000000LL;
+    int sent = 0;
+    while (v->mode != FA_LIVE_OFF && v->have_last && fa_now_ns() < until) {
+        if (!v->awaiting && v->out_pos == v->out_len) {
+            if (sent) break;
+            fa__frame(v);
+            sent = 1;
+        }
+        fa__flush(v);
+        if (v->mode != FA_LIVE_OFF) fa__read_acks(v);
+        struct timespec ts = {0, 5000000};
+        nanosleep(&ts, NULL);
+    }
     if (v->status_shown) fputs("\r\033[K", stderr);
     return NULL;
 }
