@@ -63,7 +63,7 @@ _flexarm_run()
         analyze) opts="--out --set --quiet" ;;
         sweep) opts="--vary --samples --jobs --seed --out --plan --program --merge --set --quiet" ;;
         config-doc) opts="--man" ;;
-        rig) opts="--device --out --set --accept-design-mismatch --clear-fault --live --live=png: --live=term --quiet" ;;
+        rig) opts="--device --out --set --accept-design-mismatch --clear-fault --live --quiet" ;;
         virtual-rig) opts="--pty --device --lockstep --fault --start-angle --sessions --set --quiet" ;;
         *) return 0 ;;
     esac
