@@ -212,7 +212,7 @@ static void fa__frame(fa_live *v)
     if (!(t1 > t0)) t1 = t0 + 1.0;
     if (v->mode == FA_LIVE_PNG) n += (size_t)snprintf(b + n, cap - n, "set output '%s'\n", v->png_tmp);
     n += (size_t)snprintf(b + n, cap - n, "$d << EOD\n");
-    for (int k = 0; k < v->win_n; k++) {
+    for (int k = 0; k < v->win_n && n < cap - 4096; k++) {   /* a row is under 96 bytes: the room is there */
         const fa__live_sample *p = &v->win[(v->win_head - v->win_n + k + FA__LIVE_POINTS) % FA__LIVE_POINTS];
         n += (size_t)snprintf(b + n, cap - n, "%.4f %.6g %.6g %.6g %.6g %.6g\n", p->t, p->ref, p->tip, p->motor, p->defl, p->current);
     }
