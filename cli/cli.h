@@ -17,7 +17,8 @@ typedef struct {
     const char *start_angle;                        /* virtual-rig: the plant's initial motor angle */
     const char *sessions;                           /* virtual-rig: sessions to serve */
     int accept_design_mismatch, clear_fault;        /* rig */
-    const char *live;                               /* rig: --live[=MODE] ("window" for the bare --live) */
+    const char *live;                               /* rig, run: --live[=MODE] ("window" for the bare --live) */
+    int realtime;                                   /* run: at the speed of the clock */
     const char *sets[FA_CLI_MAX_SETS];
     const char *faults[FA_CLI_MAX_FAULTS];
     int n_sets, n_faults, quiet, man, pty, lockstep, list_keys, cmsis;
@@ -29,7 +30,8 @@ enum {
     FA_OPT_EMIT_HEADER = 1u << 4, FA_OPT_DEVICE = 1u << 5, FA_OPT_MAN = 1u << 6, FA_OPT_PTY = 1u << 7,
     FA_OPT_LOCKSTEP = 1u << 8, FA_OPT_FAULT = 1u << 9, FA_OPT_LIST_KEYS = 1u << 10,
     FA_OPT_JSON = 1u << 11, FA_OPT_CMSIS = 1u << 12, FA_OPT_IDENTIFY = 1u << 13, FA_OPT_START_ANGLE = 1u << 14,
-    FA_OPT_RIG_SAFETY = 1u << 15, FA_OPT_SESSIONS = 1u << 16, FA_OPT_LIVE = 1u << 17
+    FA_OPT_RIG_SAFETY = 1u << 15, FA_OPT_SESSIONS = 1u << 16, FA_OPT_LIVE = 1u << 17,
+    FA_OPT_REALTIME = 1u << 18
 };
 
 /* Parse a subcommand's words (those after its name) with getopt_long; an option outside
@@ -41,6 +43,21 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg);
 /* on: SIGINT and SIGTERM set fa_run_stop (run/run.h) instead of ending the program, once;
  * off: their default action again */
 void fa_cli_catch_stop(int on);
+
+/* --live[=MODE] for rig and run: a known mode, and a display for the window.  0, or 2 with
+ * the message printed (cli/realtime.c). */
+int fa_cli_live_check(const char *live);
+
+/* run --realtime (cli/realtime.c): each period's row waits for the clock (t = k T from the
+ * start) and goes to the live view and status line (rig/live_view.h) */
+typedef struct {
+    struct fa_live *live;
+    long long t0_ns;
+    int n_masses;
+    double T;
+} fa_cli_realtime;
+void fa_cli_realtime_start(fa_cli_realtime *rt, const fa_config *cfg, int n_masses, const char *live, int quiet, fa_run_opts *ro);
+void fa_cli_realtime_stop(fa_cli_realtime *rt);
 
 /* mkdir -p; 0 or -1 with errno set (cli/common.c, like the two above) */
 int fa_cli_mkdir_p(const char *path);

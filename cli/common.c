@@ -74,6 +74,7 @@ static const struct option fa__long_opts[] = {
     {"current-step", required_argument, NULL, 'C'},  {"start-angle", required_argument, NULL, 'A'},
     {"accept-design-mismatch", no_argument, NULL, 'D'}, {"clear-fault", no_argument, NULL, 'X'},
     {"sessions", required_argument, NULL, 'S'},    {"live", optional_argument, NULL, 'L'},
+    {"realtime", no_argument, NULL, 'R'},
     {NULL, 0, NULL, 0},
 };
 
@@ -97,6 +98,7 @@ static unsigned fa__opt_bit(int c)
     case 'D': case 'X': return FA_OPT_RIG_SAFETY;
     case 'S': return FA_OPT_SESSIONS;
     case 'L': return FA_OPT_LIVE;
+    case 'R': return FA_OPT_REALTIME;
     default: return 0;
     }
 }
@@ -157,6 +159,7 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
         case 'X': a->clear_fault = 1; break;
         case 'S': a->sessions = optarg; break;
         case 'L': a->live = optarg ? optarg : "window"; break;
+        case 'R': a->realtime = 1; break;
         case 's':
             if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
             a->sets[a->n_sets++] = optarg;

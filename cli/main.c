@@ -21,7 +21,7 @@ typedef struct {
 
 static const fa__command fa__commands[] = {
     {"run", fa_cli_run,
-     "flexarm-run [run] CONFIG [--out DIR] [--set section.key=value]... [--device PATH] [--quiet]",
+     "flexarm-run [run] CONFIG [--out DIR] [--set section.key=value]... [--device PATH] [--realtime [--live[=MODE]]] [--quiet]",
      "simulate the experiment (the default command)",
      "Designs the controllers of the arm that CONFIG (INI) describes, simulates the configured\n"
      "experiment and writes DIR/trace.csv and DIR/summary.ini (DIR: out/<config name>/).\n"
@@ -30,6 +30,8 @@ static const fa__command fa__commands[] = {
      "  --out DIR               output directory\n"
      "  --set section.key=value override a config key (repeatable)\n"
      "  --device PATH           serial device, when the experiment runs on a rig\n"
+     "  --realtime              run at the speed of the clock (one period per T), a preview\n"
+     "  --live[=MODE]           with --realtime: watch it as a rig session (see rig --help)\n"
      "  --quiet, -q             print nothing on success\n"
      "\nexample:\n"
      "  flexarm-run run data/single_mass_scheme1.ini --set trajectory.end=0.2 --out out/short\n"},

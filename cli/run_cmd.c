@@ -25,7 +25,7 @@ int fa_cli_run(int argc, char **argv)
     char err[1024] = "", dir[FA_PATH_MAX];
     int rc;
     if (!cfg) return 1;
-    if ((rc = fa_cli_parse_common(argc, argv, "run", FA_OPT_CONFIG | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_DEVICE, &a)) ||
+    if ((rc = fa_cli_parse_common(argc, argv, "run", FA_OPT_CONFIG | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_DEVICE | FA_OPT_LIVE | FA_OPT_REALTIME, &a)) ||
         (rc = fa_cli_load(&a, cfg))) { free(cfg); return rc; }
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); free(cfg); return 2; }
@@ -35,6 +35,12 @@ int fa_cli_run(int argc, char **argv)
         free(cfg);
         return fa_cli_rig(argc, argv);
     }
+    if (a.live && !a.realtime) {
+        fprintf(stderr, "flexarm-run: error: run --live needs --realtime (a simulation runs faster than it can be watched)\n");
+        free(cfg);
+        return 2;
+    }
+    if (a.live && fa_cli_live_check(a.live)) { free(cfg); return 2; }
     if (a.device) {
         fprintf(stderr, "flexarm-run: error: --device needs [experiment] target = rig (or 'flexarm-run rig')\n");
         free(cfg);
@@ -70,9 +76,12 @@ int fa_cli_run(int argc, char **argv)
         return 1;
     }
     fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {tr.f, cfg->trace_decimate, a.quiet, !a.quiet && isatty(2) && cfg->sim_duration > 20.0};
+    fa_run_opts ro = {tr.f, cfg->trace_decimate, a.quiet, !a.quiet && isatty(2) && cfg->sim_duration > 20.0, NULL, NULL};
     fa_cli_catch_stop(1);
+    fa_cli_realtime rt;
+    if (a.realtime) fa_cli_realtime_start(&rt, cfg, ctl.n_masses, a.live, a.quiet, &ro);
     rc = fa_run(cfg, &ctl, &io, &ro, &m, err, sizeof err);
+    if (a.realtime) fa_cli_realtime_stop(&rt);
     fa_cli_catch_stop(0);
     if (!rc) fa_verdict_check_model(&m.verdict, cfg, rho, rho_T, m.peak_current);
     int sig = rc == FA_RUN_INTERRUPTED ? (int)fa_run_stop : 0;

@@ -34,7 +34,7 @@ int fa_test_simulate(const fa_config *cfg, fa_metrics *m, const char *trace_path
     ck_assert_int_eq(fa_sim_init(&sim, &arm, &so, err, sizeof err), 0);
     FILE *f = trace_path ? fopen(trace_path, "w") : NULL;
     fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {f, 1, 1, 0};
+    fa_run_opts ro = {f, 1, 1, 0, NULL, NULL};
     rc = fa_run(cfg, &ctl, &io, &ro, m, err, sizeof err);
     if (f) fclose(f);
     fa_sim_free(&sim);
@@ -119,7 +119,7 @@ int fa_test_simulate_ctl(const fa_config *c, const fa_arm *arm, const fa_control
     fa_config_sim_opts(cc, &so);
     ck_assert_int_eq(fa_sim_init(&sim, arm, &so, err, sizeof err), 0);
     fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {NULL, 1, 1, 0};
+    fa_run_opts ro = {NULL, 1, 1, 0, NULL, NULL};
     int rc = fa_run(cc, ctl, &io, &ro, m, err, sizeof err);
     fa_sim_free(&sim);
     free(cc);

@@ -403,7 +403,7 @@ START_TEST(test_run_stops)
         }
         ck_assert_int_eq(fa_sim_init(&sim, &arm, &so, err, sizeof err), 0);
         fa_plant_io io = fa_sim_plant_io(&sim);
-        fa_run_opts ro = {f, 1, 1, 0};
+        fa_run_opts ro = {f, 1, 1, 0, NULL, NULL};
         fa_run_stop = pass == 1 ? SIGTERM : 0;
         int rc = fa_run(&cfg, &ctl, &io, &ro, &m, err, sizeof err);
         fa_run_stop = 0;

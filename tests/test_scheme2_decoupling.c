@@ -29,7 +29,7 @@ static double ripple_pct(const fa_config *cfg, int exact)
     fa_config_sim_opts(cfg, &so);
     ck_assert_int_eq(fa_sim_init(&sim, &arm, &so, err, sizeof err), 0);
     fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {NULL, 1, 1, 0};
+    fa_run_opts ro = {NULL, 1, 1, 0, NULL, NULL};
     int rc = fa_run(cfg, &ctl, &io, &ro, &m, err, sizeof err);
     fa_sim_free(&sim);
     ck_assert_msg(rc == 0, "%s", err);

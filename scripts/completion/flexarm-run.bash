@@ -57,7 +57,7 @@ _flexarm_run()
     esac
     case $cmd in
         "") opts="run design analyze identify sweep config-doc rig virtual-rig help version --help --version" ;;
-        run) opts="--out --set --quiet --device" ;;
+        run) opts="--out --set --quiet --device --realtime --live" ;;
         design) opts="--emit-header --cmsis --json --set --quiet" ;;
         identify) opts="--modes --friction --current-step --out --set --quiet" ;;
         analyze) opts="--out --set --quiet" ;;

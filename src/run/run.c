@@ -496,6 +496,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
         if (k == 0) fa_runner_init(r, c, ctl, &smp);
         double i_cmd = fa_runner_step(r, &smp, &row);
         fa_metrics_add(acc, &row, n);
+        if (o->on_row) o->on_row(o->on_row_ctx, &row);
         if (o->trace && k % o->decimate == 0) {
             fa_trace_write(o->trace, &row, n);
             if (ferror(o->trace)) {   /* the first failed write ends the run: no row is lost unseen */

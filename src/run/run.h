@@ -115,6 +115,8 @@ typedef struct {
     int decimate;
     int quiet;
     int progress;                    /* print progress on stderr */
+    void (*on_row)(void *ctx, const fa_trace_row *r);   /* NULL, or called with each period's row (run --realtime) */
+    void *on_row_ctx;
 } fa_run_opts;
 
 /* Set by a SIGINT/SIGTERM handler (to the signal): fa_run finishes the current row and

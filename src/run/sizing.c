@@ -55,7 +55,7 @@ static int fa__simulate(const fa_config *c, const fa_arm *arm, const fa_design *
         return -1;
     }
     fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {NULL, 1, 1, 0};
+    fa_run_opts ro = {NULL, 1, 1, 0, NULL, NULL};
     rc = fa_run(cc, cl, &io, &ro, &m, why, sizeof why);
     fa_sim_free(&sim);
     out->predicted = 1;

@@ -293,7 +293,7 @@ int fa_sweep_run_point(const fa_sweep *s, const fa_sweep_point *p, fa_sweep_resu
         return 0;
     }
     fa_plant_io io = fa_sim_plant_io(&sim);
-    fa_run_opts ro = {NULL, 1, 1, 0};
+    fa_run_opts ro = {NULL, 1, 1, 0, NULL, NULL};
     int rc = fa_run(&w->cfg, &w->ctl, &io, &ro, &m, err, sizeof err);
     if (!rc) fa_verdict_check_model(&m.verdict, &w->cfg, w->lm.rho, w->lm.T_outer, m.peak_current);
     /* the summary.ini `run` writes, read back as a separate run's is */

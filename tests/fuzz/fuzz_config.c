@@ -112,7 +112,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fa_config_sim_opts(cfg, &so);
         if (fa_sim_init(&sim, &arm, &so, err, sizeof err) == 0) {
             fa_plant_io io = fa_sim_plant_io(&sim);
-            fa_run_opts ro = {NULL, 1, 1, 0};
+            fa_run_opts ro = {NULL, 1, 1, 0, NULL, NULL};
             int r = fa_run(cfg, ctl, &io, &ro, &m, err, sizeof err);
             CHECK(r == 0 || r == 1);
             if (r == 0) {
