@@ -3,7 +3,6 @@
 #include "run/run.h"
 
 #include <errno.h>
-#include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 #include <math.h>
@@ -13,6 +12,7 @@
 
 #include "config/ini.h"
 #include "design/design.h"
+#include "model/damping.h"
 #include "model/discretize.h"
 #include "design/schemes.h"
 #include "analysis/loop_model.h"
@@ -36,53 +36,15 @@ void fa_trace_write(FILE *f, const fa_trace_row *r, int n)
 
 /* ---------- metrics (incremental: no history needed, usable in a real-time loop) ---------- */
 
-/* The natural frequencies of the beam, sqrt(-eig(M^-1 A)) ascending; their number (0 when
- * the eigenproblem fails or a mode is not oscillatory). */
+/* The natural frequencies of the beam ascending (fa_beam_modes); their number, 0 when a mode is
+ * not oscillatory or the modes are not independent. */
 static int fa__modal_omega(const fa_config *c, double *omega)
 {
     fa_arm arm;
+    double Phi[FA_MAX_MASSES][FA_MAX_MASSES], Phi_inv[FA_MAX_MASSES][FA_MAX_MASSES];
+    char err[200];
     fa_config_arm(c, &arm);
-    const fa_beam *b = &arm.beam;
-    int n = b->n, ok = 0, sg;
-    if (n < 1 || n > FA_MAX_MASSES) return 0;
-    gsl_matrix *Mm = gsl_matrix_alloc((size_t)n, (size_t)n), *K = gsl_matrix_alloc((size_t)n, (size_t)n);
-    gsl_matrix *Ri = gsl_matrix_alloc((size_t)n, (size_t)n);
-    gsl_permutation *perm = gsl_permutation_alloc((size_t)n);
-    gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)n);
-    gsl_eigen_nonsymm_workspace *ws = gsl_eigen_nonsymm_alloc((size_t)n);
-    gsl_error_handler_t *old = gsl_set_error_handler_off();
-    if (Mm && K && Ri && perm && ev && ws) {
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++) gsl_matrix_set(Mm, (size_t)i, (size_t)j, b->M[i][j]);
-        if (gsl_linalg_LU_decomp(Mm, perm, &sg) == 0 && gsl_linalg_LU_invert(Mm, perm, Ri) == 0) {
-            for (int i = 0; i < n; i++)
-                for (int j = 0; j < n; j++) {
-                    double v = 0.0;
-                    for (int k = 0; k < n; k++) v += gsl_matrix_get(Ri, (size_t)i, (size_t)k) * b->A[k][j];
-                    gsl_matrix_set(K, (size_t)i, (size_t)j, v);
-                }
-            if (gsl_eigen_nonsymm(K, ev, ws) == 0) {
-                ok = 1;
-                for (int i = 0; i < n; i++) {
-                    double lr = GSL_REAL(gsl_vector_complex_get(ev, (size_t)i));
-                    if (!(lr < 0.0)) ok = 0;
-                    omega[i] = sqrt(fabs(lr));
-                }
-                for (int i = 1; i < n; i++)
-                    for (int j = i; j > 0 && omega[j] < omega[j - 1]; j--) {
-                        double t = omega[j]; omega[j] = omega[j - 1]; omega[j - 1] = t;
-                    }
-            }
-        }
-    }
-    gsl_set_error_handler(old);
-    if (Mm) gsl_matrix_free(Mm);
-    if (K) gsl_matrix_free(K);
-    if (Ri) gsl_matrix_free(Ri);
-    if (perm) gsl_permutation_free(perm);
-    if (ev) gsl_vector_complex_free(ev);
-    if (ws) gsl_eigen_nonsymm_free(ws);
-    return ok ? n : 0;
+    return fa_beam_modes(&arm.beam, omega, Phi, Phi_inv, err, sizeof err) == 0 ? arm.beam.n : 0;
 }
 
 /* The modal split of the residual (fa_metrics): least squares over the kept samples. */

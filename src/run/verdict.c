@@ -6,9 +6,8 @@
 #include <stdio.h>
 #include <string.h>
 
-#include <gsl/gsl_eigen.h>
-#include <gsl/gsl_errno.h>
-#include <gsl/gsl_linalg.h>
+#include "model/damping.h"
+
 
 void fa_verdict_init(fa_verdict_acc *a, const fa_config *c)
 {
@@ -49,43 +48,13 @@ void fa_verdict_init(fa_verdict_acc *a, const fa_config *c)
 double fa_verdict_first_mode_period(const fa_config *c)
 {
     fa_arm arm;
+    double w[FA_MAX_MASSES], Phi[FA_MAX_MASSES][FA_MAX_MASSES], Phi_inv[FA_MAX_MASSES][FA_MAX_MASSES];
+    char err[200];
     fa_config_arm(c, &arm);
-    const fa_beam *b = &arm.beam;
-    /* a motor step clamps the tip: the free masses are the others */
-    int n = c->exp_kind == FA_EXP_MOTOR_STEP ? b->n - 1 : b->n, sg;
-    double w1 = INFINITY;
-    if (n < 1 || n > FA_MAX_MASSES) return 0.0;
-    gsl_matrix *Mm = gsl_matrix_alloc((size_t)n, (size_t)n), *Ri = gsl_matrix_alloc((size_t)n, (size_t)n);
-    gsl_matrix *K = gsl_matrix_alloc((size_t)n, (size_t)n);
-    gsl_permutation *perm = gsl_permutation_alloc((size_t)n);
-    gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)n);
-    gsl_eigen_nonsymm_workspace *ws = gsl_eigen_nonsymm_alloc((size_t)n);
-    gsl_error_handler_t *old = gsl_set_error_handler_off();
-    if (Mm && Ri && K && perm && ev && ws) {
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++) gsl_matrix_set(Mm, (size_t)i, (size_t)j, b->M[i][j]);
-        if (gsl_linalg_LU_decomp(Mm, perm, &sg) == 0 && gsl_linalg_LU_invert(Mm, perm, Ri) == 0) {
-            for (int i = 0; i < n; i++)
-                for (int j = 0; j < n; j++) {
-                    double v = 0.0;
-                    for (int k = 0; k < n; k++) v += gsl_matrix_get(Ri, (size_t)i, (size_t)k) * b->A[k][j];
-                    gsl_matrix_set(K, (size_t)i, (size_t)j, v);
-                }
-            if (gsl_eigen_nonsymm(K, ev, ws) == 0)
-                for (int i = 0; i < n; i++) {
-                    double lr = GSL_REAL(gsl_vector_complex_get(ev, (size_t)i));
-                    if (lr < 0.0 && sqrt(-lr) < w1) w1 = sqrt(-lr);
-                }
-        }
-    }
-    gsl_set_error_handler(old);
-    if (Mm) gsl_matrix_free(Mm);
-    if (Ri) gsl_matrix_free(Ri);
-    if (K) gsl_matrix_free(K);
-    if (perm) gsl_permutation_free(perm);
-    if (ev) gsl_vector_complex_free(ev);
-    if (ws) gsl_eigen_nonsymm_free(ws);
-    return isfinite(w1) && w1 > 0.0 ? 2.0 * M_PI / w1 : 0.0;
+    fa_beam b = arm.beam;
+    if (c->exp_kind == FA_EXP_MOTOR_STEP) b.n--;   /* a motor step clamps the tip: the free masses are the others */
+    if (b.n < 1 || fa_beam_modes(&b, w, Phi, Phi_inv, err, sizeof err) || !(w[0] > 0.0)) return 0.0;
+    return 2.0 * M_PI / w[0];
 }
 
 void fa_verdict_set_dwell(fa_verdict_acc *a, double dwell)
