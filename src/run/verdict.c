@@ -8,7 +8,6 @@
 
 #include "model/damping.h"
 
-
 void fa_verdict_init(fa_verdict_acc *a, const fa_config *c)
 {
     memset(a, 0, sizeof *a);
