@@ -8,6 +8,7 @@
 #include <string.h>
 
 #include "analysis/loop_model.h"
+#include "analysis/real_design.h"
 #include "cli.h"
 #include "base/outfile.h"
 #include "design/design.h"
@@ -31,7 +32,29 @@ static void print_sos(FILE *f, const char *name, const fa_sos_coeffs *c)
     }
 }
 
-static void print_controllers(FILE *f, const fa_config *c, const fa_controllers *ctl, const fa_design *d)
+/* [scheme] design_on: what the design on the loop as it runs did, and the cost of both designs */
+static void print_design_on(FILE *f, const fa_config *c, const fa_arm *arm, const fa_controllers *ctl)
+{
+    if (c->exp_kind != FA_EXP_TIP_TRAJECTORY) return;
+    if (ctl->real_method == 1) {
+        fprintf(f, "  design_on = real: %s\n", ctl->real_note);
+        fprintf(f, "    ideal Λ:");
+        for (int i = 0; i < 2 * ctl->n_masses; i++) fprintf(f, "%s %.7g", i == ctl->n_masses ? " |" : "", ctl->lambda_ideal[i]);
+        fprintf(f, "\n    LQR cost (eq. 58, unit initial (Θ, Θ')): ideal Λ on the ideal model %.6g, as it runs %.6g "
+                   "(spectral radius %.6f); real Λ as it runs %.6g (spectral radius %.6f)\n",
+                ctl->real_cost_model, ctl->real_cost_ideal, ctl->real_rho_ideal, ctl->real_cost, ctl->real_rho);
+    } else if (ctl->real_method == 2) {
+        fprintf(f, "  design_on = real: %s\n", ctl->real_note);
+    } else if (c->design_on == FA_DESIGN_ON_REAL) {
+        fprintf(f, "  design_on = real: %s\n", ctl->real_note);
+    } else if (c->scheme_type == 3 && c->controller == FA_CTRL_LQR) {
+        double rho = NAN, J = fa_real_lqr_cost(c, arm, ctl, ctl->lambda, &rho);
+        fprintf(f, "  LQR cost (eq. 58, unit initial (Θ, Θ')) of Λ as it runs: %.6g (spectral radius %.6f; "
+                   "design_on = real minimises it)\n", J, rho);
+    }
+}
+
+static void print_controllers(FILE *f, const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const fa_design *d)
 {
     fprintf(f, "\nController coefficients\n");
     fprintf(f, "  inner period T = %.6g s, outer period = %.6g s (ratio %d), computation delay %d sample(s)\n",
@@ -74,6 +97,7 @@ static void print_controllers(FILE *f, const fa_config *c, const fa_controllers 
         for (int i = 0; i < 2 * ctl->n_masses; i++) fprintf(f, "%s %.7g", i == ctl->n_masses ? " |" : "", ctl->lambda[i]);
         fprintf(f, "  [rad/rad | rad s/rad]\n");
     }
+    print_design_on(f, c, arm, ctl);
     if (ctl->n_cl_poles > 0) {
         fprintf(f, "  closed-loop poles of the designed outer loop (%s) [rad/s]:\n   ",
                 ctl->inner.direct ? "the sampled loop with its delay, s = ln z / T" : "inner loop ideal, M = 1");
@@ -196,7 +220,7 @@ int fa_cli_design(int argc, char **argv)
     if (!a.quiet) {
         printf("flexarm design of %s\n\n", cfg->path);
         fa_design_print(d, stdout);
-        print_controllers(stdout, cfg, &ctl, d);
+        print_controllers(stdout, cfg, &arm, &ctl, d);
         fa_loop_model *lm = malloc(sizeof *lm);
         if (lm && fa_loop_model_build(cfg, &arm, &ctl, lm, err, sizeof err) == 0) {
             fa_loop_model_print(lm, stdout);

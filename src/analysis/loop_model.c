@@ -30,6 +30,7 @@ typedef struct {
     const double *ext;          /* the disturbance inputs of fa_loop_model_closed_io (FA_LIN_*), or NULL */
     int brk;                    /* -1: closed; else the break (loop_model.h) */
     double gain_at_break;       /* for closed-loop runs with a real gain at brk */
+    double *steps;              /* fa_loop_model_cut_steps: (x, applied current) at each inner step, or NULL */
 } fa__loop;
 
 typedef struct {
@@ -101,6 +102,10 @@ static void fa__period(const fa__loop *L, fa__loop_state *s, const double *w, do
         }
         double ia = L->delay ? s->i_pending : i;
         if (L->delay) s->i_pending = i;
+        if (L->steps) {
+            memcpy(L->steps + j * (L->nx + 1), s->x, sizeof(double) * (size_t)L->nx);
+            L->steps[j * (L->nx + 1) + L->nx] = ia;
+        }
         double xn[NXP];
         double fr = L->ext ? L->ext[FA_LIN_FRICTION] / L->Kt : 0.0, ta = L->ext ? L->ext[FA_LIN_TIP_DIST] : 0.0;
         for (int r = 0; r < L->nx; r++) {
@@ -808,6 +813,44 @@ int fa_loop_model_cut(const fa_config *c, const fa_arm *arm, const fa_controller
     ss->nz = fa__probe(&L, inner_only, m, ss->A, ss->B, ss->C, ss->D);
     ss->nu = ss->ny = m;
     ss->T = inner_only ? c->inner_period : c->inner_period * L.ratio;
+    return 0;
+}
+
+int fa_loop_model_cut_steps(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_ss *ss,
+                            double *steps, int *nx, char *err, size_t errlen)
+{
+    static fa__loop L;
+    static double rec[FA_LOOP_MAX_STATE * (NXP + 1)];
+    if (fa__loop_init(c, arm, ctl, &L, err, errlen)) return -1;
+    if (!L.has_outer) return fa_errf(err, errlen, "loop model: no outer loop to cut at θmr");
+    L.brk = FA_BREAK_THETA_MR;
+    fa__loop_state s;
+    double *p[FA_LOOP_MAX_STATE + 8];
+    memset(ss, 0, sizeof *ss);
+    memset(&s, 0, sizeof s);
+    int nz = fa__state_ptrs(&L, &s, p, 0), m = nz + 1, r = L.nx + 1;
+    ss->nz = nz;
+    ss->nu = ss->ny = 1;
+    ss->T = c->inner_period * L.ratio;
+    *nx = L.nx;
+    for (int j = 0; j < m; j++) {
+        double w = 0.0, y = 0.0;
+        memset(&s, 0, sizeof s);
+        (void)fa__state_ptrs(&L, &s, p, 0);
+        if (j < nz) *p[j] = 1.0;
+        else w = 1.0;
+        L.steps = rec;
+        fa__period(&L, &s, &w, &y, 0);
+        L.steps = NULL;
+        for (int i = 0; i < nz; i++) {
+            if (j < nz) ss->A[i * nz + j] = *p[i];
+            else ss->B[i] = *p[i];
+        }
+        if (j < nz) ss->C[j] = y;
+        else ss->D[0] = y;
+        for (int k = 0; k < L.ratio; k++)
+            for (int i = 0; i < r; i++) steps[(k * r + i) * m + j] = rec[k * r + i];
+    }
     return 0;
 }
 

@@ -100,6 +100,15 @@ double fa_loop_model_rho_at_gain(const fa_config *c, const fa_arm *arm, const fa
 int fa_loop_model_cut(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int brk, int inner_only,
                       fa_loop_ss *ss, char *err, size_t errlen);
 
+/* The whole loop cut at θmr (as fa_loop_model_cut with FA_BREAK_THETA_MR) and, for each of
+ * the ratio inner periods of the outer period, the plant state x (nx = *nx, the simulator's
+ * order) and the current applied over that inner period as linear maps of (z, w):
+ * steps[(k (nx + 1) + i) (nz + 1) + j], row i = x_i (i < nx) or the current (i = nx) at inner
+ * period k, column j = z_j (j < nz) or w (j = nz).  For costs integrated over the period
+ * (src/analysis/real_design.c).  0 or -1. */
+int fa_loop_model_cut_steps(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_ss *ss,
+                            double *steps, int *nx, char *err, size_t errlen);
+
 /* The closed loop with the inputs FA_LIN_* and outputs FA_LOUT_* (the whole loop at the
  * outer period; inner_only: the inner loop alone at the inner period).  0 or -1. */
 int fa_loop_model_closed_io(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int inner_only,

@@ -40,6 +40,7 @@ typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
 typedef enum { FA_SIZING_FEEDFORWARD = 0, FA_SIZING_CLOSED_LOOP = 1 } fa_sizing_kind;
 /* how the outer-loop feedback is obtained */
 typedef enum { FA_CTRL_GIVEN = 0, FA_CTRL_POLE_PLACEMENT = 1, FA_CTRL_LQR = 2 } fa_controller_kind;
+typedef enum { FA_DESIGN_ON_IDEAL = 0, FA_DESIGN_ON_REAL = 1 } fa_design_on;
 /* [scheme] type = standard: the single loop of §2.2 on the motor current, no inner loop */
 #define FA_SCHEME_STANDARD 0
 typedef enum { FA_RIG_MODE_CURRENT = 0, FA_RIG_MODE_INNER = 1 } fa_rig_mode_kind;
@@ -100,6 +101,7 @@ typedef struct {
     double lqr_R2;
     int retune_payload;
     int allow_unstable;            /* run an unstable loop anyway */
+    int design_on;                 /* fa_design_on: the loop the outer controller is designed on */
     /* [trajectory] */
     int traj_kind;
     double traj_start, traj_end, traj_t0, traj_acceleration, traj_max_deflection, traj_acc_dd;

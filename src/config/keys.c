@@ -176,6 +176,11 @@ const fa_key fa_keys[] = {
     {"scheme", "allow_unstable", KT_BOOL, OFF(allow_unstable), "false", R_ANY, 0, INF, NULL,
      NULL, "Run a config whose loop as it runs (inner loop, delay, sampling; `design` prints it) is unstable, on "
            "purpose; without it `run` refuses such a config."},
+    {"scheme", "design_on", KT_ENUM, OFF(design_on), "ideal", R_ANY, 0, INF, NULL, "ideal|real",
+     "The loop the outer controller is designed on: ideal (the paper: inner loop M = 1, continuous time) or real "
+     "(the linear model of the loop as it runs: inner loop, delay, decoupling, multirate; scheme 3 lqr: "
+     "output-feedback LQR of the same cost, Van Loan sampled; schemes 1, 2 pole_placement: the poles placed "
+     "as eigenvalues of that loop). docs/design.md."},
 
     {"trajectory", "type", KT_ENUM, OFF(traj_kind), "parabolic", R_ANY, 0, INF, NULL,
      "parabolic|quasi_parabolic|step", "Tip trajectory shape (§5.2.2)."},

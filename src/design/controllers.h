@@ -74,6 +74,15 @@ typedef struct {
     double cl_pole_re[FA_POLY_MAX], cl_pole_im[FA_POLY_MAX];
     char outer_note[256];            /* what was designed, one line */
     double lqr_residual;
+    /* [scheme] design_on = real (src/analysis/real_design.h): what the design on the loop as it
+     * runs did; real_method 0: not run, 1: scheme 3 output-feedback LQR, 2: pole placement */
+    int real_method;
+    double real_cost_ideal, real_cost;   /* the LQR cost on the real loop of the ideal and real gains */
+    double real_cost_model;              /* the ideal gains' cost on the ideal model (trace P of eq. 58) */
+    double real_rho_ideal, real_rho;     /* spectral radius as run, ideal and real design */
+    double lambda_ideal[2 * FA_MAX_MASSES];
+    int real_evals;                      /* cost evaluations */
+    char real_note[256];
     int payload_retuned;             /* feedforward parts retuned to the simulated tip mass (eq. 67) */
     /* disturbance δ1 added to θmr (eq. 74) */
     double motor_disturbance, motor_disturbance_time;
@@ -102,6 +111,9 @@ typedef struct {
      * (fa_sizing_closed_loop); 0, or -1 with a FILE:LINE: error in err */
     int (*size_closed_loop)(const fa_config *cfg, const fa_arm *arm, const fa_design *d, const fa_design *dff,
                             fa_controllers *ctl, char *err, size_t errlen);
+    /* [scheme] design_on = real: redesign ctl's outer controller on the loop as it runs
+     * (fa_real_design, src/analysis/real_design.h); 0, or -1 with a FILE:LINE: error */
+    int (*design_real)(const fa_config *cfg, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen);
 } fa_controllers_loop;
 
 /* Every coefficient struct for cfg: 0, or -1 (or 2) with a FILE:LINE: error in err. */

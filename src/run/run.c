@@ -16,6 +16,7 @@
 #include "model/discretize.h"
 #include "design/schemes.h"
 #include "analysis/loop_model.h"
+#include "analysis/real_design.h"
 
 /* ---------- trace ---------- */
 
@@ -527,7 +528,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
 
 /* ---------- controllers with the closed loop ---------- */
 
-const fa_controllers_loop fa_run_loop = {fa_loop_model_inner_ff_loop, fa_sizing_closed_loop};
+const fa_controllers_loop fa_run_loop = {fa_loop_model_inner_ff_loop, fa_sizing_closed_loop, fa_real_design};
 
 int fa_controllers_build(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
 {

@@ -1,0 +1,408 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* real_design.c - see real_design.h */
+#include "analysis/real_design.h"
+
+#include <gsl/gsl_complex_math.h>
+#include <gsl/gsl_eigen.h>
+#include <gsl/gsl_errno.h>
+#include <gsl/gsl_linalg.h>
+#include <gsl/gsl_matrix.h>
+#include <gsl/gsl_multimin.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "analysis/loop_model.h"
+#include "base/errmsg.h"
+#include "design/lqr.h"
+#include "flexarm/state_feedback.h"
+#include "sim/sim.h"
+#include "sim/sim_config.h"
+
+#define NZ FA_LOOP_MAX_STATE
+#define NG (2 * FA_MAX_MASSES)
+
+/* The real loop of scheme 3 as an affine function of Λ: cut at θmr, z+ = A z + B w,
+ * w = θmr = (C0 + Σ λk Ck) z (D = 0: the sample is taken before the command), and the cost
+ * of one outer period Σ_k ∫ x'Wx + R2 θm² = [z; w]' Ql [z; w]. */
+typedef struct {
+    int nz, ng;
+    double A[NZ * NZ], B[NZ];
+    double C0[NZ], Ck[NG][NZ];
+    double Ql[(NZ + 1) * (NZ + 1)];
+    double X0[NZ * NZ];              /* initial-state covariance: unit on the plant's states */
+    int evals;
+    double sum_l1;                   /* ΣΛ1 held (fa__hold_static) */
+    /* work */
+    double Acl[NZ * NZ], Q[NZ * NZ], P[NZ * NZ], Ak[NZ * NZ], T1[NZ * NZ], T2[NZ * NZ];
+} fa__lqr_problem;
+
+static void fa__mm(int n, const double *X, const double *Y, double *Z)   /* Z = X Y, n x n */
+{
+    for (int i = 0; i < n; i++) {
+        double *zr = Z + i * n;
+        for (int j = 0; j < n; j++) zr[j] = 0.0;
+        for (int l = 0; l < n; l++) {
+            double x = X[i * n + l];
+            if (x == 0.0) continue;
+            const double *yr = Y + l * n;
+            for (int j = 0; j < n; j++) zr[j] += x * yr[j];
+        }
+    }
+}
+
+static double fa__rho(int n, const double *A)
+{
+    static gsl_matrix *M;
+    static gsl_vector_complex *e;
+    static gsl_eigen_nonsymm_workspace *w;
+    static int nw;
+    if (nw != n) {
+        if (M) { gsl_matrix_free(M); gsl_vector_complex_free(e); gsl_eigen_nonsymm_free(w); }
+        M = gsl_matrix_alloc((size_t)n, (size_t)n);
+        e = gsl_vector_complex_alloc((size_t)n);
+        w = gsl_eigen_nonsymm_alloc((size_t)n);
+        nw = n;
+    }
+    memcpy(M->data, A, sizeof(double) * (size_t)(n * n));
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    int st = gsl_eigen_nonsymm(M, e, w);
+    gsl_set_error_handler(old);
+    if (st != GSL_SUCCESS) return NAN;
+    double r = 0.0;
+    for (int i = 0; i < n; i++) r = fmax(r, gsl_complex_abs(gsl_vector_complex_get(e, (size_t)i)));
+    return r;
+}
+
+/* Acl for the gains lam; returns its spectral radius */
+static double fa__closed(fa__lqr_problem *p, const double *lam, double *G)
+{
+    int n = p->nz;
+    for (int j = 0; j < n; j++) {
+        double g = p->C0[j];
+        for (int k = 0; k < p->ng; k++) g += lam[k] * p->Ck[k][j];
+        G[j] = g;
+    }
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) p->Acl[i * n + j] = p->A[i * n + j] + p->B[i] * G[j];
+    return fa__rho(n, p->Acl);
+}
+
+/* trace(P X0), P = Σ Acl'^k Q Acl^k (Smith doubling); INFINITY when unstable */
+static double fa__cost(fa__lqr_problem *p, const double *lam, double *rho_out)
+{
+    int n = p->nz, m = n + 1;
+    double G[NZ];
+    p->evals++;
+    double rho = fa__closed(p, lam, G);
+    if (rho_out) *rho_out = rho;
+    if (!(rho < 1.0)) return INFINITY;
+    /* Q = [I; G]' Ql [I; G] */
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            double q = p->Ql[i * m + j] + G[i] * p->Ql[n * m + j] + p->Ql[i * m + n] * G[j] + G[i] * p->Ql[n * m + n] * G[j];
+            p->Q[i * n + j] = q;
+        }
+    memcpy(p->P, p->Q, sizeof(double) * (size_t)(n * n));
+    memcpy(p->Ak, p->Acl, sizeof(double) * (size_t)(n * n));
+    for (int it = 0; it < 64; it++) {
+        /* P += Ak' P Ak; Ak = Ak Ak */
+        fa__mm(n, p->P, p->Ak, p->T1);
+        double inc = 0.0, pn = 0.0;
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) {
+                double s = 0.0;
+                for (int l = 0; l < n; l++) s += p->Ak[l * n + i] * p->T1[l * n + j];
+                p->T2[i * n + j] = s;
+            }
+        for (int i = 0; i < n * n; i++) {
+            p->P[i] += p->T2[i];
+            inc = fmax(inc, fabs(p->T2[i]));
+            pn = fmax(pn, fabs(p->P[i]));
+        }
+        if (!isfinite(pn)) return INFINITY;
+        if (inc <= 1e-15 * pn) break;
+        fa__mm(n, p->Ak, p->Ak, p->T1);
+        memcpy(p->Ak, p->T1, sizeof(double) * (size_t)(n * n));
+    }
+    double J = 0.0;
+    for (int i = 0; i < n * n; i++) J += p->P[i] * p->X0[i];
+    return J;
+}
+
+/* exp of a square matrix (row-major, N x N) */
+static int fa__expm(int N, const double *M, double *E)
+{
+    gsl_matrix *a = gsl_matrix_alloc((size_t)N, (size_t)N), *e = gsl_matrix_alloc((size_t)N, (size_t)N);
+    if (!a || !e) { if (a) gsl_matrix_free(a); if (e) gsl_matrix_free(e); return -1; }
+    memcpy(a->data, M, sizeof(double) * (size_t)(N * N));
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    int st = gsl_linalg_exponential_ss(a, e, GSL_PREC_DOUBLE);
+    gsl_set_error_handler(old);
+    memcpy(E, e->data, sizeof(double) * (size_t)(N * N));
+    gsl_matrix_free(a);
+    gsl_matrix_free(e);
+    return st == GSL_SUCCESS ? 0 : -1;
+}
+
+static void fa__set_gains(const fa_config *c, fa_controllers *ctl, int n, const double *lam)
+{
+    fa_real l1[FLEXARM_MAX_MASSES], l2[FLEXARM_MAX_MASSES];
+    for (int i = 0; i < n; i++) { l1[i] = (fa_real)lam[i]; l2[i] = (fa_real)lam[n + i]; }
+    (void)fa_state_feedback_init(&ctl->outer.state_fb, n, l1, l2, (fa_real)c->outer_period);
+}
+
+/* Build the problem for scheme 3 (Λ about lambda0). 0 or -1. */
+static int fa__lqr_setup(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl0, fa__lqr_problem *p,
+                         char *err, size_t errlen)
+{
+    static fa_controllers ctl;
+    static fa_loop_ss ss;
+    static double steps[NZ * (FA_SIM_NX + 1) * (NZ + 1)];
+    int n = ctl0->n_masses, nx = 0;
+    double lam[NG];
+    ctl = *ctl0;
+    memset(p, 0, sizeof *p);
+    p->ng = 2 * n;
+    for (int k = -1; k < 2 * n; k++) {
+        for (int i = 0; i < 2 * n; i++) lam[i] = i == k ? 1.0 : 0.0;
+        fa__set_gains(c, &ctl, n, lam);
+        if (fa_loop_model_cut_steps(c, arm, &ctl, &ss, steps, &nx, err, errlen))
+            return -1;
+        if (fabs(ss.D[0]) > 0.0) return fa_errf(err, errlen, "real design: θmr feeds through within a period");
+        if (k < 0) {
+            p->nz = ss.nz;
+            memcpy(p->A, ss.A, sizeof(double) * (size_t)(ss.nz * ss.nz));
+            memcpy(p->B, ss.B, sizeof(double) * (size_t)ss.nz);
+            memcpy(p->C0, ss.C, sizeof(double) * (size_t)ss.nz);
+        } else {
+            for (int j = 0; j < ss.nz; j++) p->Ck[k][j] = ss.C[j] - p->C0[j];
+        }
+    }
+    /* the steps do not depend on Λ (the gains enter only through w): recompute them at Λ = 0 */
+    for (int i = 0; i < 2 * n; i++) lam[i] = 0.0;
+    fa__set_gains(c, &ctl, n, lam);
+    if (fa_loop_model_cut_steps(c, arm, &ctl, &ss, steps, &nx, err, errlen)) return -1;
+    int nz = p->nz, m = nz + 1, r = nx + 1, ratio = ctl0->outer_ratio > 0 ? ctl0->outer_ratio : 1;
+    /* the continuous plant x' = Ac x + bc i (what the loop model discretises) */
+    fa_sim sim;
+    fa_sim_opts so;
+    char why[256];
+    fa_config_sim_opts(c, &so);
+    so.tip_noise_std = 0.0;
+    so.encoder_cpr = 0.0;
+    so.tip_perturb = 0.0;
+    if (fa_sim_init(&sim, arm, &so, why, sizeof why)) return fa_errf(err, errlen, "real design: %s", why);
+    double Ac[FA_SIM_NX * FA_SIM_NX], bc[FA_SIM_NX];
+    fa_sim_linear_model(&sim, Ac, FA_SIM_NX, bc);
+    int clamp = sim.clamp_tip;
+    fa_sim_free(&sim);
+    if (clamp) return fa_errf(err, errlen, "real design: a clamped tip has no tip to design for");
+    /* Van Loan: F = [[Ac, bc K], [0, 0]], W = the eq. 58 weight on (θm, Θ, Θ'); over one inner
+     * period h, ∫0^h [x; i]' W [x; i] dt = [x0; i]' Qd [x0; i], Qd = E22' E12 of
+     * exp([[-F', W], [0, F]] h) */
+    static double Mv[4 * (FA_SIM_NX + 1) * (FA_SIM_NX + 1)], Ev[4 * (FA_SIM_NX + 1) * (FA_SIM_NX + 1)];
+    double F[(FA_SIM_NX + 1) * (FA_SIM_NX + 1)], W[(FA_SIM_NX + 1) * (FA_SIM_NX + 1)], Qd[(FA_SIM_NX + 1) * (FA_SIM_NX + 1)];
+    memset(F, 0, sizeof F);
+    memset(W, 0, sizeof W);
+    for (int i = 0; i < nx; i++) {
+        for (int j = 0; j < nx; j++) F[i * r + j] = Ac[i * FA_SIM_NX + j];
+        F[i * r + nx] = bc[i] * arm->motor.K;
+    }
+    int m2 = 2 * n;
+    for (int a = 0; a < m2; a++)
+        for (int b = 0; b < m2; b++)
+            W[(2 + a) * r + (2 + b)] = c->lqr_R1.rows == 1 ? (a == b ? c->lqr_R1.v[a] : 0.0) : c->lqr_R1.v[a * m2 + b];
+    W[0] += c->lqr_R2;   /* eq. 58's R2 on the motor angle, the ideal design's input */
+    double h = c->inner_period;
+    int R2 = 2 * r;
+    memset(Mv, 0, sizeof(double) * (size_t)(R2 * R2));
+    for (int i = 0; i < r; i++)
+        for (int j = 0; j < r; j++) {
+            Mv[i * R2 + j] = -F[j * r + i] * h;
+            Mv[i * R2 + r + j] = W[i * r + j] * h;
+            Mv[(r + i) * R2 + r + j] = F[i * r + j] * h;
+        }
+    if (fa__expm(R2, Mv, Ev)) return fa_errf(err, errlen, "real design: the sampled cost's exponential failed");
+    for (int i = 0; i < r; i++)
+        for (int j = 0; j < r; j++) {
+            double s = 0.0;
+            for (int l = 0; l < r; l++) s += Ev[(r + l) * R2 + r + i] * Ev[l * R2 + r + j];
+            Qd[i * r + j] = s;
+        }
+    for (int i = 0; i < r; i++)
+        for (int j = i + 1; j < r; j++) Qd[i * r + j] = Qd[j * r + i] = 0.5 * (Qd[i * r + j] + Qd[j * r + i]);
+    /* lifted: Ql = Σ_k S_k' Qd S_k, S_k = steps of inner period k (r x m) */
+    memset(p->Ql, 0, sizeof p->Ql);
+    for (int k = 0; k < ratio; k++) {
+        const double *S = steps + (size_t)k * r * m;
+        for (int a = 0; a < r; a++)
+            for (int b = 0; b < r; b++) {
+                double q = Qd[a * r + b];
+                if (q == 0.0) continue;
+                for (int i = 0; i < m; i++) {
+                    double si = S[a * m + i] * q;
+                    if (si == 0.0) continue;
+                    for (int j = 0; j < m; j++) p->Ql[i * m + j] += si * S[b * m + j];
+                }
+            }
+    }
+
+    /* X0 = S0' S0 over the rows of (Θ, Θ'): unit covariance on the masses' state at the
+     * period's start, the rest at rest (the ideal LQR's cost trace(P) is for the same) */
+    for (int i = 0; i < nz; i++)
+        for (int j = 0; j < nz; j++) {
+            double s = 0.0;
+            for (int a = 2; a < 2 + 2 * n; a++) s += steps[a * m + i] * steps[a * m + j];
+            p->X0[i * nz + j] = s;
+        }
+    return 0;
+}
+
+/* ΣΛ1, the outer loop's static gain from a rigid tip error, held at the ideal design's:
+ * the cost does not see the friction, which that gain holds the tip against */
+static void fa__hold_static(const fa__lqr_problem *p, double *lam)
+{
+    int n = p->ng / 2;
+    double s = 0.0;
+    for (int i = 0; i < n; i++) s += lam[i];
+    for (int i = 0; i < n; i++) lam[i] += (p->sum_l1 - s) / n;
+}
+
+typedef struct {
+    fa__lqr_problem *p;
+    const double *lam0, *scale;
+    int phase;                       /* 1: minimise the spectral radius; 2: the cost */
+} fa__mm_ctx;
+
+static double fa__nm_f(const gsl_vector *v, void *vp)
+{
+    fa__mm_ctx *x = vp;
+    double lam[NG], rho = NAN;
+    for (int k = 0; k < x->p->ng; k++) lam[k] = x->lam0[k] + x->scale[k] * gsl_vector_get(v, (size_t)k);
+    if (x->phase == 2) fa__hold_static(x->p, lam);
+    if (x->phase == 1) {
+        double G[NZ];
+        x->p->evals++;
+        rho = fa__closed(x->p, lam, G);
+        return isfinite(rho) ? rho : 1e30;
+    }
+    double J = fa__cost(x->p, lam, &rho);
+    if (!isfinite(J)) return 1e30 * (1.0 + (isfinite(rho) ? rho : 1.0));
+    return J;
+}
+
+/* Nelder-Mead from lam (in place), phase 1 or 2; returns the final value */
+static double fa__nm(fa__lqr_problem *p, double *lam, int phase, int max_iter, double stop_below)
+{
+    int ng = p->ng;
+    double lam0[NG], scale[NG], amax = 0.0;
+    for (int k = 0; k < ng; k++) { lam0[k] = lam[k]; amax = fmax(amax, fabs(lam[k])); }
+    for (int k = 0; k < ng; k++) scale[k] = fmax(fabs(lam[k]), 1e-3 * (amax > 0.0 ? amax : 1.0));
+    fa__mm_ctx x = {p, lam0, scale, phase};
+    gsl_multimin_function fn = {fa__nm_f, (size_t)ng, &x};
+    gsl_vector *v = gsl_vector_calloc((size_t)ng), *st = gsl_vector_alloc((size_t)ng);
+    gsl_vector_set_all(st, 0.2);
+    gsl_multimin_fminimizer *s = gsl_multimin_fminimizer_alloc(gsl_multimin_fminimizer_nmsimplex2, (size_t)ng);
+    gsl_multimin_fminimizer_set(s, &fn, v, st);
+    double best = s->fval;
+    for (int it = 0; it < max_iter; it++) {
+        if (gsl_multimin_fminimizer_iterate(s) != GSL_SUCCESS) break;
+        best = s->fval;
+        if (best < stop_below) break;
+        if (gsl_multimin_test_size(gsl_multimin_fminimizer_size(s), 1e-7) == GSL_SUCCESS) break;
+    }
+    for (int k = 0; k < ng; k++) lam[k] = lam0[k] + scale[k] * gsl_vector_get(s->x, (size_t)k);
+    if (phase == 2) fa__hold_static(p, lam);
+    gsl_multimin_fminimizer_free(s);
+    gsl_vector_free(st);
+    gsl_vector_free(v);
+    return best;
+}
+
+double fa_real_lqr_cost(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const double *lambda,
+                        double *rho)
+{
+    static fa__lqr_problem p;
+    if (fa__lqr_setup(c, arm, ctl, &p, NULL, 0)) return NAN;
+    return fa__cost(&p, lambda, rho);
+}
+
+/* trace P of the ideal design on the ideal model (eq. 58 with the ideal inner loop) */
+static double fa__ideal_cost(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl)
+{
+    int n = ctl->n_masses, m2 = 2 * n;
+    double A[FA_LQR_MAX_STATES * FA_LQR_MAX_STATES], B[FA_LQR_MAX_STATES], R1[FA_LQR_MAX_STATES * FA_LQR_MAX_STATES];
+    double K[FA_LQR_MAX_STATES], P[FA_LQR_MAX_STATES * FA_LQR_MAX_STATES];
+    (void)ctl;
+    if (fa_scheme3_model(&arm->beam, A, B, NULL, 0)) return NAN;
+    for (int a = 0; a < m2; a++)
+        for (int b = 0; b < m2; b++)
+            R1[a * m2 + b] = c->lqr_R1.rows == 1 ? (a == b ? c->lqr_R1.v[a] : 0.0) : c->lqr_R1.v[a * m2 + b];
+    if (fa_lqr_solve(m2, 1, A, B, R1, &c->lqr_R2, K, P, NULL, NULL, NULL, 0)) return NAN;
+    double t = 0.0;
+    for (int i = 0; i < m2; i++) t += P[i * m2 + i];
+    return t;
+}
+
+static int fa__real_lqr(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
+{
+    static fa__lqr_problem p;
+    int n = ctl->n_masses, ng = 2 * n;
+    if (fa__lqr_setup(c, arm, ctl, &p, err, errlen)) return -1;
+    double lam[NG], rho0 = NAN, rho = NAN;
+    memcpy(ctl->lambda_ideal, ctl->lambda, sizeof(double) * (size_t)ng);
+    memcpy(lam, ctl->lambda, sizeof(double) * (size_t)ng);
+    double J0 = fa__cost(&p, lam, &rho0);
+    ctl->real_cost_ideal = J0;
+    ctl->real_cost_model = fa__ideal_cost(c, arm, ctl);
+    ctl->real_rho_ideal = rho0;
+    /* an ideal design unstable as it runs: first the least spectral radius, from it */
+    if (!(rho0 < 1.0)) {
+        for (int round = 0; round < 4; round++) {
+            double r = fa__nm(&p, lam, 1, 400 * ng, 0.98);
+            if (r < 0.98) break;
+        }
+    }
+    double J = fa__cost(&p, lam, &rho);
+    if (!isfinite(J))
+        return fa_config_error_at(c, "scheme", "design_on", err, errlen,
+                                  "[scheme] design_on = real: no Λ found that makes the loop as it runs stable "
+                                  "(least spectral radius %.6f; the ideal design's %.6f)", rho, rho0), -1;
+    /* ΣΛ1 held where phase 1 left it (the ideal design's when that was stable) */
+    p.sum_l1 = 0.0;
+    for (int i = 0; i < n; i++) p.sum_l1 += lam[i];
+    /* the cost, restarted until a restart no longer improves it by 1e-9 */
+    for (int round = 0; round < 6; round++) {
+        double Jn = fa__nm(&p, lam, 2, 500 * ng, -INFINITY);
+        int done = !(Jn < J * (1.0 - 1e-9));
+        J = fmin(J, Jn);
+        if (done) break;
+    }
+    J = fa__cost(&p, lam, &rho);
+    if (isfinite(J0) && !(J <= J0)) {   /* the minimiser keeps its best vertex: never worse than the start */
+        memcpy(lam, ctl->lambda_ideal, sizeof(double) * (size_t)ng);
+        J = fa__cost(&p, lam, &rho);
+    }
+    memcpy(ctl->lambda, lam, sizeof(double) * (size_t)ng);
+    fa__set_gains(c, ctl, n, lam);
+    ctl->real_method = 1;
+    ctl->real_cost = J;
+    ctl->real_rho = rho;
+    ctl->real_evals = p.evals;
+    snprintf(ctl->real_note, sizeof ctl->real_note,
+             "output-feedback LQR on the loop as it runs (%d states, %d of them fed back through Λ), "
+             "Nelder-Mead from the ideal Λ, %d cost evaluations", p.nz, ng, p.evals);
+    return 0;
+}
+
+int fa_real_design(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
+{
+    ctl->real_method = 0;
+    ctl->real_note[0] = '\0';
+    if (c->scheme_type == 3 && c->controller == FA_CTRL_LQR) return fa__real_lqr(c, arm, ctl, err, errlen);
+    snprintf(ctl->real_note, sizeof ctl->real_note,
+             "design_on = real changes nothing here: the controller is given, not designed");
+    return 0;
+}
