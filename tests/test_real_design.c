@@ -1,0 +1,159 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* test_real_design.c - [scheme] design_on = real (src/analysis/real_design.c): the outer
+ * controller designed on the linear model of the loop as it runs. */
+#include <check.h>
+#include <complex.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "analysis/loop_model.h"
+#include "analysis/real_design.h"
+#include "config/config.h"
+#include "run/run.h"
+#include "support_run.h"
+
+#include <gsl/gsl_rng.h>
+
+typedef struct {
+    int tried, built, refused, real_stable, real_ok, both_stable, cost_ok;
+} fa__tally;
+
+/* One random arm with the config path and sets: the ideal design, and the real one.
+ * ok: the real design's run stays within the beam and current limits with tip overshoot <= 10 %. */
+static void one_arm(const char *path, const char **sets, int ns, unsigned seed, int n, fa__tally *t, int scheme)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl), *ctr = malloc(sizeof *ctr);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024];
+    fa_arm arm;
+    fa_metrics mt;
+    ck_assert_ptr_nonnull(c);
+    ck_assert_ptr_nonnull(ctl);
+    ck_assert_ptr_nonnull(ctr);
+    ck_assert_ptr_nonnull(m);
+    t->tried++;
+    fa_test_load(c, path, sets, ns);
+    fa_config_arm(c, &arm);
+    if (fa_controllers_build(c, &arm, ctl, err, sizeof err) || fa_loop_model_build(c, &arm, ctl, m, err, sizeof err)) {
+        printf("  scheme %d seed %3u, %d masses: no ideal design: %s\n", scheme, seed, n, err);
+        goto out;
+    }
+    t->built++;
+    double rho_ideal = m->rho, ov_ideal = NAN;
+    int refused = rho_ideal >= 1.0;
+    if (!refused && fa_test_simulate_ctl(c, &arm, ctl, c->sim_duration, &mt) == 0) ov_ideal = mt.tip_overshoot_pct;
+    t->refused += refused;
+    sets[ns] = "scheme.design_on=real";
+    fa_test_load(c, path, sets, ns + 1);
+    if (fa_controllers_build(c, &arm, ctr, err, sizeof err)) {
+        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f, real: %s\n", scheme, seed, n, rho_ideal, err);
+        goto out;
+    }
+    ck_assert_int_eq(fa_loop_model_build(c, &arm, ctr, m, err, sizeof err), 0);
+    int stable = m->rho < 1.0;
+    int ok = 0;
+    if (stable) {
+        int rc = fa_test_simulate_ctl(c, &arm, ctr, c->sim_duration, &mt);
+        ok = rc == 0 && mt.max_deflection <= c->beam_max_deflection && mt.peak_current < arm.motor.i_max * (1.0 - 1e-9) &&
+             mt.tip_overshoot_pct <= 10.0;
+        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f (overshoot %.2f %%), real |z| %.5f; run: overshoot %.2f %%, deflection %.3f "
+               "rad (limit %.3g), current %.3f A (limit %.3g)%s\n", scheme, seed, n, rho_ideal, ov_ideal, m->rho, mt.tip_overshoot_pct,
+               mt.max_deflection, c->beam_max_deflection, mt.peak_current, arm.motor.i_max, ok ? "" : "  NOT OK");
+    } else
+        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f, real |z| %.5f (unstable)\n", scheme, seed, n, rho_ideal, m->rho);
+    if (refused) {
+        t->real_stable += stable;
+        t->real_ok += stable && ok;
+    }
+    if (ctr->real_method == 1 && !refused && stable) {
+        t->both_stable++;
+        t->cost_ok += ctr->real_cost <= ctr->real_cost_ideal * (1.0 + 1e-12);
+        ck_assert_msg(ctr->real_cost <= ctr->real_cost_ideal * (1.0 + 1e-12), "seed %u: real cost %.9g > ideal's %.9g",
+                      seed, ctr->real_cost, ctr->real_cost_ideal);
+        /* the cost the design reports is the one fa_real_lqr_cost evaluates */
+        double rho = 0.0, J = fa_real_lqr_cost(c, &arm, ctr, ctr->lambda_ideal, &rho);
+        ck_assert_msg(fabs(J - ctr->real_cost_ideal) <= 1e-9 * J, "seed %u: %.12g vs %.12g", seed, J, ctr->real_cost_ideal);
+    }
+out:
+    free(c);
+    free(ctl);
+    free(ctr);
+    free(m);
+}
+
+static void report(const char *what, const fa__tally *t)
+{
+    printf("%s: %d arms, %d designed, %d refused as they run (ideal); of those, real stable %d, within limits and "
+           "overshoot <= 10 %% %d; both stable %d, real cost <= ideal's on %d\n", what, t->tried, t->built, t->refused,
+           t->real_stable, t->real_ok, t->both_stable, t->cost_ok);
+}
+
+/* Scheme 3 by LQR on random chain arms of 1-6 masses (fa_test_random_chain), exact
+ * decoupling, none or the paper's constant one, outer period 3 or 6 ms, a 100 mrad quasi-parabola at 2 rad/s^2. */
+START_TEST(lqr_random_arms)
+{
+    const char *path = FA_TEST_DATA("two_mass_scheme3.ini");
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    fa__tally t = {0};
+    for (unsigned seed = 1; seed <= 120; seed++) {
+        gsl_rng_set(r, seed);
+        int n = 1 + (int)(seed % 6);
+        fa_test_chain_text txt;
+        const char *sets[24];
+        int ns = fa_test_random_chain(r, n, seed % 2, &txt, sets);
+        /* exact decoupling, none, or the paper's constant one (eq. 32, c0 of the two-mass arm): a
+         * decoupling that does not fit the arm is where the ideal design fails as it runs */
+        sets[ns++] = seed % 3 == 0 ? "inner.decoupling=exact" : seed % 3 == 1 ? "inner.decoupling=none" : "inner.decoupling=constant";
+        sets[ns++] = "trajectory.start=-0.05";
+        sets[ns++] = "trajectory.end=0.05";
+        sets[ns++] = "trajectory.acceleration=2";
+        sets[ns++] = "trajectory.acc_dd=2000";
+        sets[ns++] = "sim.duration=3";
+        one_arm(path, sets, ns, seed, n, &t, 3);
+    }
+    report("scheme 3 (lqr)", &t);
+    ck_assert_int_ge(t.both_stable, 1);
+    ck_assert_int_eq(t.cost_ok, t.both_stable);
+    gsl_rng_free(r);
+}
+END_TEST
+
+/* two_mass_scheme3 with design_on = real: the real Λ's cost on the loop as it runs is below the
+ * ideal Λ's, and the loop is stable. */
+START_TEST(lqr_two_mass)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    char err[1024];
+    fa_arm arm;
+    const char *sets[] = {"scheme.design_on=real"};
+    fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, 1);
+    fa_config_arm(c, &arm);
+    ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(ctl->real_method, 1);
+    printf("two_mass_scheme3: cost ideal model %.6g, ideal Λ as run %.6g (|z| %.6f), real Λ %.6g (|z| %.6f), %d evaluations\n",
+           ctl->real_cost_model, ctl->real_cost_ideal, ctl->real_rho_ideal, ctl->real_cost, ctl->real_rho, ctl->real_evals);
+    ck_assert(ctl->real_cost < ctl->real_cost_ideal);
+    ck_assert(ctl->real_rho < 1.0);
+    free(c);
+    free(ctl);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("real_design");
+    TCase *tc = tcase_create("lqr");
+    tcase_set_timeout(tc, 600);
+    tcase_add_test(tc, lqr_two_mass);
+    tcase_add_test(tc, lqr_random_arms);
+    suite_add_tcase(s, tc);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int nf = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return nf ? EXIT_FAILURE : EXIT_SUCCESS;
+}
