@@ -8,6 +8,7 @@
 #include <gsl/gsl_linalg.h>
 #include <gsl/gsl_matrix.h>
 #include <gsl/gsl_multimin.h>
+#include <gsl/gsl_multiroots.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -16,6 +17,7 @@
 #include "analysis/loop_model.h"
 #include "base/errmsg.h"
 #include "design/lqr.h"
+#include "design/schemes.h"
 #include "flexarm/state_feedback.h"
 #include "sim/sim.h"
 #include "sim/sim_config.h"
@@ -397,11 +399,216 @@ static int fa__real_lqr(const fa_config *c, const fa_arm *arm, fa_controllers *c
     return 0;
 }
 
+/* ---------- pole placement on the loop as it runs (schemes 1, 2) ---------- */
+
+typedef struct {
+    const fa_config *c;
+    const fa_arm *arm;
+    fa_controllers *ctl;           /* its outer loop is rewritten at every evaluation */
+    int nn, k, nc;                 /* numerator degree, free denominator degree, coefficients */
+    double coef0[FA_POLY_MAX + 2], scale[FA_POLY_MAX + 2];
+    int nreq;                      /* requested poles (one of each pair) */
+    double complex zreq[FA_POLY_MAX];
+    double dnorm[FA_POLY_MAX];     /* |det(z I - Φ)| at the start, per requested pole */
+    int nz, failed;
+    double Phi[NZ * NZ];
+} fa__pp_problem;
+
+/* R(s) from the coefficients: r_0 .. r_nn over F(s) (1 + d_1 s + .. + d_k s^k) */
+static fa_rat fa__pp_R(const fa__pp_problem *p, const double *coef)
+{
+    fa_rat R;
+    double d[FA_POLY_MAX + 1];
+    R.num = fa_poly_from_coeffs(coef, p->nn);
+    d[0] = 1.0;
+    for (int i = 1; i <= p->k; i++) d[i] = coef[p->nn + i];
+    fa_poly rd = fa_poly_from_coeffs(d, p->k);
+    R.den = fa_poly_mul(&p->ctl->pp.form.den_fixed, &rd);
+    return R;
+}
+
+/* Φ of the loop as it runs with the coefficients coef; 0 or -1 */
+static int fa__pp_phi(fa__pp_problem *p, const double *coef)
+{
+    static fa_loop_ss ss;
+    fa_rat R = fa__pp_R(p, coef);
+    if (fa_scheme_pp_realise(p->c, p->ctl, &R, NULL, 0)) return -1;
+    if (fa_loop_model_cut(p->c, p->arm, p->ctl, FA_BREAK_THETA_MR, 0, &ss, NULL, 0)) return -1;
+    if (fabs(1.0 - ss.D[0]) < 1e-12) return -1;
+    p->nz = ss.nz;
+    for (int i = 0; i < ss.nz; i++)
+        for (int j = 0; j < ss.nz; j++) p->Phi[i * ss.nz + j] = ss.A[i * ss.nz + j] + ss.B[i] * ss.C[j] / (1.0 - ss.D[0]);
+    return 0;
+}
+
+/* det(z I - Φ) */
+static double complex fa__det(int n, const double *Phi, double complex z)
+{
+    gsl_matrix_complex *M = gsl_matrix_complex_alloc((size_t)n, (size_t)n);
+    gsl_permutation *pm = gsl_permutation_alloc((size_t)n);
+    int sg = 0;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) {
+            double complex v = (i == j ? z : 0.0) - Phi[i * n + j];
+            gsl_matrix_complex_set(M, (size_t)i, (size_t)j, gsl_complex_rect(creal(v), cimag(v)));
+        }
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    gsl_linalg_complex_LU_decomp(M, pm, &sg);
+    gsl_complex d = gsl_linalg_complex_LU_det(M, sg);
+    gsl_set_error_handler(old);
+    gsl_permutation_free(pm);
+    gsl_matrix_complex_free(M);
+    return GSL_REAL(d) + I * GSL_IMAG(d);
+}
+
+static int fa__pp_f(const gsl_vector *x, void *vp, gsl_vector *f)
+{
+    fa__pp_problem *p = vp;
+    double coef[FA_POLY_MAX + 2];
+    for (int i = 0; i < p->nc; i++) coef[i] = p->coef0[i] + p->scale[i] * gsl_vector_get(x, (size_t)i);
+    if (fa__pp_phi(p, coef)) { p->failed = 1; return GSL_EDOM; }
+    int e = 0;
+    for (int r = 0; r < p->nreq; r++) {
+        double complex d = fa__det(p->nz, p->Phi, p->zreq[r]) / p->dnorm[r];
+        gsl_vector_set(f, (size_t)e++, creal(d));
+        if (cimag(p->zreq[r]) != 0.0) gsl_vector_set(f, (size_t)e++, cimag(d));
+    }
+    return GSL_SUCCESS;
+}
+
+static int fa__cmp_mod_desc(const void *a, const void *b)
+{
+    double x = cabs(*(const double complex *)a), y = cabs(*(const double complex *)b);
+    return x < y ? 1 : x > y ? -1 : 0;
+}
+
+static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
+{
+    static fa__pp_problem p;
+    static fa_loop_model lm;
+    const fa_pp_form *fm = &ctl->pp.form;
+    double T = c->outer_period;
+    memset(&p, 0, sizeof p);
+    p.c = c;
+    p.arm = arm;
+    p.ctl = ctl;
+    p.nn = fm->num_deg;
+    p.k = fm->den_free_deg;
+    p.nc = p.nn + 1 + p.k;
+    /* the ideal R(s) = Rn / (F Rd): Rn as designed, Rd = R.den / F (ascending division after
+     * F's zeros at s = 0), scaled to Rd(0) = 1 */
+    const fa_poly *F = &fm->den_fixed, *D = &ctl->pp.R.den;
+    int a0 = 0;
+    while (a0 < F->deg && F->c[a0] == 0.0) a0++;
+    double rd[FA_POLY_MAX + 1] = {0};
+    for (int j = 0; j <= p.k; j++) {
+        double v = j + a0 <= D->deg ? D->c[j + a0] : 0.0;
+        for (int i = 1; i <= j && i + a0 <= F->deg; i++) v -= F->c[i + a0] * rd[j - i];
+        rd[j] = v / F->c[a0];
+    }
+    if (!(fabs(rd[0]) > 0.0))
+        return fa_config_error_at(c, "scheme", "design_on", err, errlen,
+                                  "[scheme] design_on = real: the ideal R(s) has no constant term in its denominator"), -1;
+    for (int i = 0; i <= p.nn; i++) p.coef0[i] = (i <= ctl->pp.R.num.deg ? ctl->pp.R.num.c[i] : 0.0) / rd[0];
+    for (int i = 1; i <= p.k; i++) p.coef0[p.nn + i] = rd[i] / rd[0];
+    double amax = 0.0;
+    for (int i = 0; i < p.nc; i++) amax = fmax(amax, fabs(p.coef0[i]));
+    for (int i = 0; i < p.nc; i++) p.scale[i] = fabs(p.coef0[i]) > 0.0 ? fabs(p.coef0[i]) : 1e-6 * amax + 1e-12;
+    /* the requested poles, one of each pair, in z at the outer period */
+    int nreq_total = 0;
+    for (int r = 0; r < c->pp_poles.rows && p.nreq < FA_POLY_MAX; r++) {
+        double re = c->pp_poles.v[2 * r], im = fabs(c->pp_poles.v[2 * r + 1]);
+        p.zreq[p.nreq++] = cexp((re + I * im) * T);
+        nreq_total += im != 0.0 ? 2 : 1;
+    }
+    if (nreq_total != p.nc)
+        return fa_config_error_at(c, "scheme", "poles", err, errlen,
+                                  "[scheme] design_on = real: %d poles for %d coefficients", nreq_total, p.nc), -1;
+    if (fa__pp_phi(&p, p.coef0))
+        return fa_config_error_at(c, "scheme", "design_on", err, errlen, "[scheme] design_on = real: the loop model failed"), -1;
+    for (int r = 0; r < p.nreq; r++) {
+        p.dnorm[r] = cabs(fa__det(p.nz, p.Phi, p.zreq[r]));
+        if (!(p.dnorm[r] > 0.0) || !isfinite(p.dnorm[r])) p.dnorm[r] = 1.0;
+    }
+    /* the characteristic equations det(z_i I - Φ(r, d)) = 0, Powell's hybrid method */
+    gsl_multiroot_function fn = {fa__pp_f, (size_t)p.nc, &p};
+    gsl_vector *x = gsl_vector_calloc((size_t)p.nc);
+    gsl_multiroot_fsolver *s = gsl_multiroot_fsolver_alloc(gsl_multiroot_fsolver_hybrids, (size_t)p.nc);
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    int st = gsl_multiroot_fsolver_set(s, &fn, x), it = 0;
+    while (st == GSL_SUCCESS && it < 200) {
+        it++;
+        st = gsl_multiroot_fsolver_iterate(s);
+        if (st != GSL_SUCCESS) break;
+        if (gsl_multiroot_test_residual(s->f, 1e-13) == GSL_SUCCESS) break;
+    }
+    gsl_set_error_handler(old);
+    double coef[FA_POLY_MAX + 2];
+    for (int i = 0; i < p.nc; i++) coef[i] = p.coef0[i] + p.scale[i] * gsl_vector_get(s->x, (size_t)i);
+    gsl_multiroot_fsolver_free(s);
+    gsl_vector_free(x);
+    fa_rat R = fa__pp_R(&p, coef);
+    if (fa_scheme_pp_realise(c, ctl, &R, err, errlen)) return -1;
+    if (fa_loop_model_build(c, arm, ctl, &lm, err, errlen)) return -1;
+    /* each requested pole against the nearest eigenvalue, in s = ln z / T */
+    double miss = 0.0;
+    int used[FA_LOOP_MAX_STATE] = {0};
+    for (int r = 0; r < c->pp_poles.rows; r++) {
+        double re = c->pp_poles.v[2 * r], im = fabs(c->pp_poles.v[2 * r + 1]);
+        for (int sgn = 0; sgn < (im != 0.0 ? 2 : 1); sgn++) {
+            double complex sr = re + I * (sgn ? -im : im);
+            int best = -1;
+            double bd = INFINITY;
+            for (int i = 0; i < lm.nz; i++) {
+                if (used[i] || cabs(lm.eig[i]) == 0.0) continue;
+                double dd = cabs(fa_loop_s_plane(lm.eig[i], lm.T_outer) - sr);
+                if (dd < bd) { bd = dd; best = i; }
+            }
+            if (best >= 0) used[best] = 1;
+            miss = fmax(miss, bd / cabs(sr));
+        }
+    }
+    double rest = 0.0;
+    double complex rest_z[FA_LOOP_MAX_STATE];
+    int nrest = 0;
+    for (int i = 0; i < lm.nz; i++)
+        if (!used[i]) { rest = fmax(rest, cabs(lm.eig[i])); rest_z[nrest++] = lm.eig[i]; }
+    qsort(rest_z, (size_t)nrest, sizeof *rest_z, fa__cmp_mod_desc);
+    ctl->real_method = 2;
+    ctl->real_evals = it;
+    ctl->real_pp_miss = miss;
+    ctl->real_n_req = nreq_total;
+    ctl->real_rho = lm.rho;
+    if (!(miss <= 1e-6)) {
+        double complex z = nrest ? rest_z[0] : 0.0;
+        (void)z;
+        return fa_config_error_at(c, "scheme", "poles", err, errlen,
+                                  "[scheme] design_on = real: no controller of this form puts the requested poles on the "
+                                  "loop as it runs (Powell's hybrid method stopped after %d iterations %s, the worst "
+                                  "requested pole %.3g relative from the nearest eigenvalue)", it,
+                                  p.failed ? "on a failed model" : "", miss), -1;
+    }
+    if (!(rest < 1.0)) {
+        double complex sz = fa_loop_s_plane(rest_z[0], lm.T_outer);
+        return fa_config_error_at(c, "scheme", "poles", err, errlen,
+                                  "[scheme] design_on = real: the requested poles are eigenvalues of the loop as it runs, "
+                                  "but another one is unstable: z = %.6f %+.6fj, |z| = %.6f (s = %.4g %+.4gj rad/s)",
+                                  creal(rest_z[0]), cimag(rest_z[0]), cabs(rest_z[0]), creal(sz), cimag(sz)), -1;
+    }
+    int k = snprintf(ctl->real_note, sizeof ctl->real_note,
+                     "pole placement on the loop as it runs (Powell's hybrid method on det(z I - Φ) = 0, %d iterations): "
+                     "requested poles within %.2g relative; the other eigenvalues' largest |z| %.6f", it, miss, rest);
+    (void)k;
+    return 0;
+}
+
 int fa_real_design(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
 {
     ctl->real_method = 0;
     ctl->real_note[0] = '\0';
     if (c->scheme_type == 3 && c->controller == FA_CTRL_LQR) return fa__real_lqr(c, arm, ctl, err, errlen);
+    if ((c->scheme_type == 1 || c->scheme_type == 2) && c->controller == FA_CTRL_POLE_PLACEMENT)
+        return fa__real_pp(c, arm, ctl, err, errlen);
     snprintf(ctl->real_note, sizeof ctl->real_note,
              "design_on = real changes nothing here: the controller is given, not designed");
     return 0;

@@ -16,6 +16,7 @@
 #include "config/config.h"
 #include "design/design.h"
 #include "design/inner_ff.h"
+#include "design/pole_place.h"
 #include "flexarm/feedforward.h"
 #include "flexarm/inner.h"
 #include "flexarm/outer.h"
@@ -81,7 +82,13 @@ typedef struct {
     double real_cost_model;              /* the ideal gains' cost on the ideal model (trace P of eq. 58) */
     double real_rho_ideal, real_rho;     /* spectral radius as run, ideal and real design */
     double lambda_ideal[2 * FA_MAX_MASSES];
-    int real_evals;                      /* cost evaluations */
+    int real_evals;                      /* cost evaluations (LQR), or solver iterations (pole placement) */
+    /* controller = pole_placement (schemes 1, 2): the ideal design's R(s), and what precedes it
+     * in the realised loop (scheme 2's C(s); 1) */
+    fa_pp_result pp;
+    fa_rat pp_pre;
+    int real_n_req;                      /* requested poles, and the worst relative miss as run */
+    double real_pp_miss;
     char real_note[256];
     int payload_retuned;             /* feedforward parts retuned to the simulated tip mass (eq. 67) */
     /* disturbance δ1 added to θmr (eq. 74) */

@@ -37,6 +37,7 @@ typedef struct {
     fa_poly charpoly;                    /* c(s) */
     int n_poles;                         /* deg c */
     double complex poles[FA_POLY_MAX];   /* every closed-loop pole, by decreasing real part */
+    fa_pp_form form;                     /* the form R was designed in (fa_scheme_pole_placement) */
 } fa_pp_result;
 
 /* Design R of the given form so that the requested poles (real, or conjugate pairs) are

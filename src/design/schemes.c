@@ -88,6 +88,7 @@ static int fa__pole_placement(const fa_config *c, const fa_rat *g, int extra_imp
                                   "[scheme] pole placement refused: %s (closed-loop poles: %s)", why,
                                   out->n_poles ? txt : "none"), -1;
     }
+    out->form = form;
     return 0;
 }
 
@@ -129,6 +130,8 @@ static int fa__scheme1(const fa_config *c, const fa_design *d, fa_controllers *c
     ctl->outer.scheme1.kind = FA_R_SOS;
     if (fa__tustin_sos(c, &pp.R, &ctl->outer.scheme1.r, err, errlen)) return -1;
     fa__add_poles(ctl, pp.poles, pp.n_poles);
+    ctl->pp = pp;
+    ctl->pp_pre.num = ctl->pp_pre.den = fa_poly_const(1.0);
     snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 1: R(s) by pole placement on g_n, Tustin at %g s",
              c->outer_period);
     return 0;
@@ -166,6 +169,8 @@ static int fa__scheme2(const fa_config *c, const fa_design *d, const fa_design *
         L.den = fa_poly_mul(&sp.comp.den, &pp.R.den);
         if (fa__tustin_sos(c, &L, &loop, err, errlen)) return -1;
         fa__add_poles(ctl, pp.poles, pp.n_poles);
+        ctl->pp = pp;
+        ctl->pp_pre = sp.comp;
         snprintf(ctl->outer_note, sizeof ctl->outer_note,
                  "scheme 2: R2(s) by pole placement on g'', C(s) R2(s) Tustin at %g s", c->outer_period);
     } else {
@@ -248,6 +253,21 @@ static int fa__scheme3(const fa_config *c, const fa_design *d, const fa_design *
     if (fa_state_feedback_init(&ctl->outer.state_fb, n, l1, l2, (fa_real)c->outer_period) != FA_OK)
         return fa_config_error_at(c, "scheme", "lambda", err, errlen, "[scheme] Λ is invalid"), -1;
     return 0;
+}
+
+int fa_scheme_pp_realise(const fa_config *c, fa_controllers *ctl, const fa_rat *R, char *err, size_t errlen)
+{
+    fa_rat L;
+    L.num = fa_poly_mul(&ctl->pp_pre.num, &R->num);
+    L.den = fa_poly_mul(&ctl->pp_pre.den, &R->den);
+    if (ctl->outer.scheme == 2) {
+        fa_sos_coeffs loop;
+        if (fa__tustin_sos(c, &L, &loop, err, errlen)) return -1;
+        if (fa_scheme2_init(&ctl->outer.scheme2, &loop) != FA_OK)
+            return fa_config_error_at(c, "scheme", "type", err, errlen, "[scheme] scheme-2 loop coefficients are invalid"), -1;
+        return 0;
+    }
+    return fa__tustin_sos(c, &L, &ctl->outer.scheme1.r, err, errlen);
 }
 
 fa_rat fa_standard_plant(const fa_design *d)

@@ -20,6 +20,11 @@ int fa_scheme_pole_placement(const fa_config *c, const fa_rat *g, int extra_impr
 /* The scheme-2 feedforward on the reduced plant, ĝ'' = f̂ / g'' (eqs. 48-49 on g''). */
 fa_rat fa_scheme2_feedforward_s(const fa_design *d, const fa_scheme2_plant *sp);
 
+/* [scheme] design_on = real: realise the pole-placement controller R(s) (in ctl->pp.form) as
+ * the scheme's discrete loop, behind ctl->pp_pre (scheme 2's compensator C(s); 1 for scheme 1),
+ * Tustin at the outer period, as the ideal design does.  0 or -1. */
+int fa_scheme_pp_realise(const fa_config *c, fa_controllers *ctl, const fa_rat *R, char *err, size_t errlen);
+
 /* The standard scheme's plant (§2.2, Fig. 3): motor current -> tip, from the nominal design,
  *   m(s) g_n(s) = K num_n / ((J s^2 + V s + h) d(s) + sum_i H_i num_i)     (eqs. 14-16). */
 fa_rat fa_standard_plant(const fa_design *d);
