@@ -50,6 +50,8 @@ int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t
 /* Refuse a loop that is unstable as it runs (src/analysis/loop_model.h): 0, or 2 with the
  * FILE:LINE error printed. */
 int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl);
+/* After a refusal as unstable: whether [scheme] design_on = real finds a stable loop (one note to f). */
+void fa_cli_real_hint(const fa_config *cfg, const fa_arm *arm, FILE *f);
 
 /* NAME from $FLEXARM_SCRIPTS, next to the binary (build/../scripts) or installed
  * (../share/flexarm/scripts) into path; 0 when found and readable, -1 otherwise */

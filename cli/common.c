@@ -224,6 +224,37 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
 }
 
 
+/* An ideal design refused as unstable as it runs: whether [scheme] design_on = real finds a
+ * stable loop, one line to f. */
+void fa_cli_real_hint(const fa_config *cfg, const fa_arm *arm, FILE *f)
+{
+    int designed = (cfg->scheme_type == 3 && cfg->controller == FA_CTRL_LQR) ||
+                   ((cfg->scheme_type == 1 || cfg->scheme_type == 2) && cfg->controller == FA_CTRL_POLE_PLACEMENT);
+    if (cfg->design_on != FA_DESIGN_ON_IDEAL || cfg->exp_kind != FA_EXP_TIP_TRAJECTORY) return;
+    if (!designed) {
+        fprintf(f, "%s: note: [scheme] design_on = real designs on the loop as it runs, for controller = lqr (scheme 3) "
+                   "or pole_placement (schemes 1, 2); this controller is given\n", cfg->path);
+        return;
+    }
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024];
+    if (c && ctl && m) {
+        *c = *cfg;
+        c->design_on = FA_DESIGN_ON_REAL;
+        c->allow_unstable = 1;
+        if (fa_controllers_build(c, arm, ctl, err, sizeof err) == 0 && fa_loop_model_build(c, arm, ctl, m, err, sizeof err) == 0)
+            fprintf(f, "%s: note: [scheme] design_on = real %s (spectral radius %.6f as it runs)\n", cfg->path,
+                    m->rho < 1.0 ? "finds a stable loop" : "finds no stable loop either", m->rho);
+        else
+            fprintf(f, "%s: note: [scheme] design_on = real finds no stable loop either: %s\n", cfg->path, err);
+    }
+    free(c);
+    free(ctl);
+    free(m);
+}
+
 int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl)
 {
     char err[1024];
@@ -234,6 +265,7 @@ int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controll
         fprintf(stderr, "%s: warning: the loop could not be modelled, so its stability is not checked: %s\n", cfg->path, err);
     } else if (fa_loop_model_check(cfg, m, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
+        fa_cli_real_hint(cfg, arm, stderr);
         rc = 2;
     }
     free(m);

@@ -227,6 +227,7 @@ int fa_cli_design(int argc, char **argv)
             if (lm->rho >= 1.0)
                 fprintf(stderr, "%s: warning: the loop as it runs is unstable (spectral radius %.6f); `run` refuses it "
                                 "unless [scheme] allow_unstable = true\n", cfg->path, lm->rho);
+            if (lm->rho >= 1.0) fa_cli_real_hint(cfg, &arm, stderr);
         } else if (lm)
             printf("\nThe loop as it runs: not modelled (%s)\n", err);
         free(lm);

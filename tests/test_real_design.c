@@ -92,7 +92,7 @@ static void report(const char *what, const fa__tally *t)
 }
 
 /* Scheme 3 by LQR on random chain arms of 1-6 masses (fa_test_random_chain), exact
- * decoupling, none or the paper's constant one, outer period 3 or 6 ms, a 100 mrad quasi-parabola at 2 rad/s^2. */
+ * decoupling, none or the paper's constant one, outer period 3 to 12 ms, a 100 mrad quasi-parabola at 2 rad/s^2. */
 START_TEST(lqr_random_arms)
 {
     const char *path = FA_TEST_DATA("two_mass_scheme3.ini");
@@ -107,15 +107,19 @@ START_TEST(lqr_random_arms)
         /* exact decoupling, none, or the paper's constant one (eq. 32, c0 of the two-mass arm): a
          * decoupling that does not fit the arm is where the ideal design fails as it runs */
         sets[ns++] = seed % 3 == 0 ? "inner.decoupling=exact" : seed % 3 == 1 ? "inner.decoupling=none" : "inner.decoupling=constant";
-        sets[ns++] = "trajectory.start=-0.05";
-        sets[ns++] = "trajectory.end=0.05";
-        sets[ns++] = "trajectory.acceleration=2";
-        sets[ns++] = "trajectory.acc_dd=2000";
-        sets[ns++] = "sim.duration=3";
+        static const char *const periods[] = {"scheme.period=0.003", "scheme.period=0.006", "scheme.period=0.009",
+                                              "scheme.period=0.012"};
+        sets[ns++] = periods[(seed / 3) % 4];   /* after fa_test_random_chain's: the slower outer loops fail more often */
+        sets[ns++] = "trajectory.start=-0.02";
+        sets[ns++] = "trajectory.end=0.02";
+        sets[ns++] = "trajectory.acceleration=0.5";
+        sets[ns++] = "trajectory.acc_dd=100";
+        sets[ns++] = "sim.duration=4";
         one_arm(path, sets, ns, seed, n, &t, 3);
     }
     report("scheme 3 (lqr)", &t);
     ck_assert_int_ge(t.both_stable, 1);
+    ck_assert_int_eq(t.real_stable, t.refused);   /* every arm refused as it runs is stabilised (linear model) */
     ck_assert_int_eq(t.cost_ok, t.both_stable);
     gsl_rng_free(r);
 }
@@ -143,6 +147,76 @@ START_TEST(lqr_two_mass)
 }
 END_TEST
 
+/* §7.4.2 on two_mass_scheme1: R1(s) of the paper's orders, the requested poles eigenvalues of the
+ * loop model as it runs to 1e-6 relative (as the design checks), and the rest stable. */
+START_TEST(pp_two_mass_742)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024];
+    fa_arm arm;
+    const char *sets[] = {"scheme.controller=pole_placement", "scheme.poles=-3.7901 7.3751|-6.6112 23.3499",
+                          "scheme.pp_num_deg=2", "scheme.pp_den_deg=1", "scheme.pp_filter_tau=0.002", "scheme.design_on=real"};
+    const double complex req[4] = {-3.7901 + 7.3751 * I, -3.7901 - 7.3751 * I, -6.6112 + 23.3499 * I, -6.6112 - 23.3499 * I};
+    for (int mode = 0; mode < 2; mode++) {
+        fa_test_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), sets, mode ? 6 : 5);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        ck_assert_int_eq(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err), 0);
+        double worst = 0.0;
+        for (int r = 0; r < 4; r++) {
+            double best = INFINITY;
+            for (int i = 0; i < m->nz; i++)
+                if (cabs(m->eig[i]) > 0.0) best = fmin(best, cabs(fa_loop_s_plane(m->eig[i], m->T_outer) - req[r]) / cabs(req[r]));
+            worst = fmax(worst, best);
+        }
+        printf("§7.4.2 %s: worst requested pole %.3g relative from an eigenvalue as run, spectral radius %.6f\n",
+               mode ? "design_on = real" : "ideal", worst, m->rho);
+        if (mode) {
+            ck_assert_int_eq(ctl->real_method, 2);
+            ck_assert_msg(worst <= 1e-6, "%.3g", worst);
+            ck_assert(m->rho < 1.0);
+        } else
+            ck_assert(worst > 1e-2);   /* the ideal design misses them as it runs (issue: -2.92 + j9.57) */
+    }
+    free(c);
+    free(ctl);
+    free(m);
+}
+END_TEST
+
+/* design_on = ideal is the default and changes nothing: the shipped configs' controllers are the
+ * same bytes with the key given as with it absent. */
+START_TEST(ideal_is_default)
+{
+    static const char *const cfgs[] = {"single_mass_scheme1.ini", "single_mass_scheme2.ini", "two_mass_scheme1.ini",
+                                       "two_mass_scheme2.ini", "two_mass_scheme3.ini", "two_mass_motor_step.ini"};
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *a = malloc(sizeof *a), *b = malloc(sizeof *b);
+    char err[1024], path[256];
+    fa_arm arm;
+    const char *sets[] = {"scheme.design_on=ideal"};
+    for (size_t k = 0; k < sizeof cfgs / sizeof cfgs[0]; k++) {
+        snprintf(path, sizeof path, "data/%s", cfgs[k]);
+        fa_test_load(c, path, NULL, 0);
+        ck_assert_int_eq(c->design_on, FA_DESIGN_ON_IDEAL);
+        fa_config_arm(c, &arm);
+        memset(a, 0, sizeof *a);
+        ck_assert_msg(fa_controllers_build(c, &arm, a, err, sizeof err) == 0, "%s", err);
+        fa_test_load(c, path, sets, 1);
+        memset(b, 0, sizeof *b);
+        ck_assert_msg(fa_controllers_build(c, &arm, b, err, sizeof err) == 0, "%s", err);
+        ck_assert_int_eq(b->real_method, 0);
+        ck_assert_msg(!memcmp(&a->inner, &b->inner, sizeof a->inner) && !memcmp(&a->outer, &b->outer, sizeof a->outer),
+                      "%s", cfgs[k]);
+    }
+    free(c);
+    free(a);
+    free(b);
+}
+END_TEST
+
 int main(void)
 {
     Suite *s = suite_create("real_design");
@@ -151,6 +225,11 @@ int main(void)
     tcase_add_test(tc, lqr_two_mass);
     tcase_add_test(tc, lqr_random_arms);
     suite_add_tcase(s, tc);
+    TCase *tp = tcase_create("pole_placement");
+    tcase_set_timeout(tp, 300);
+    tcase_add_test(tp, pp_two_mass_742);
+    tcase_add_test(tp, ideal_is_default);
+    suite_add_tcase(s, tp);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);
     int nf = srunner_ntests_failed(sr);
