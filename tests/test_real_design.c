@@ -7,6 +7,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "analysis/loop_model.h"
 #include "analysis/real_design.h"
@@ -18,6 +19,7 @@
 
 typedef struct {
     int tried, built, refused, real_stable, real_ok, both_stable, cost_ok;
+    double ms_max;                   /* the longest real design [ms] */
 } fa__tally;
 
 /* One random arm with the config path and sets: the ideal design, and the real one.
@@ -48,7 +50,11 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     t->refused += refused;
     sets[ns] = "scheme.design_on=real";
     fa_test_load(c, path, sets, ns + 1);
-    if (fa_controllers_build(c, &arm, ctr, err, sizeof err)) {
+    clock_t t0 = clock();
+    int brc = fa_controllers_build(c, &arm, ctr, err, sizeof err);
+    double ms = 1e3 * (double)(clock() - t0) / CLOCKS_PER_SEC;
+    t->ms_max = fmax(t->ms_max, ms);
+    if (brc) {
         printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f, real: %s\n", scheme, seed, n, rho_ideal, err);
         goto out;
     }
@@ -59,8 +65,8 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
         int rc = fa_test_simulate_ctl(c, &arm, ctr, c->sim_duration, &mt);
         ok = rc == 0 && mt.max_deflection <= c->beam_max_deflection && mt.peak_current < arm.motor.i_max * (1.0 - 1e-9) &&
              mt.tip_overshoot_pct <= 10.0;
-        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f (overshoot %.2f %%), real |z| %.5f; run: overshoot %.2f %%, deflection %.3f "
-               "rad (limit %.3g), current %.3f A (limit %.3g)%s\n", scheme, seed, n, rho_ideal, ov_ideal, m->rho, mt.tip_overshoot_pct,
+        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f (overshoot %.2f %%), real |z| %.5f (%.0f ms); run: overshoot %.2f %%, deflection %.3f "
+               "rad (limit %.3g), current %.3f A (limit %.3g)%s\n", scheme, seed, n, rho_ideal, ov_ideal, m->rho, ms, mt.tip_overshoot_pct,
                mt.max_deflection, c->beam_max_deflection, mt.peak_current, arm.motor.i_max, ok ? "" : "  NOT OK");
     } else
         printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f, real |z| %.5f (unstable)\n", scheme, seed, n, rho_ideal, m->rho);
@@ -87,8 +93,8 @@ out:
 static void report(const char *what, const fa__tally *t)
 {
     printf("%s: %d arms, %d designed, %d refused as they run (ideal); of those, real stable %d, within limits and "
-           "overshoot <= 10 %% %d; both stable %d, real cost <= ideal's on %d\n", what, t->tried, t->built, t->refused,
-           t->real_stable, t->real_ok, t->both_stable, t->cost_ok);
+           "overshoot <= 10 %% %d; both stable %d, real cost <= ideal's on %d; longest real design %.0f ms\n", what, t->tried,
+           t->built, t->refused, t->real_stable, t->real_ok, t->both_stable, t->cost_ok, t->ms_max);
 }
 
 /* Scheme 3 by LQR on random chain arms of 1-6 masses (fa_test_random_chain), exact
