@@ -131,6 +131,76 @@ START_TEST(lqr_random_arms)
 }
 END_TEST
 
+/* Schemes 1 and 2 by pole placement on random chain arms of 1 and 2 masses: the §7.4.2 poles
+ * scaled to the arm's modes, ω1 (-0.63 ± j1.23) and, for two masses, ω2 (-0.165 ± j0.58); R of
+ * the §7.4.2 orders (one mass: a PD), filter τ = 2 ms. Where the real design is not refused, the
+ * requested poles are eigenvalues of the loop as it runs to 1e-6 relative. */
+START_TEST(pp_random_arms)
+{
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    fa_config *c = malloc(sizeof *c);
+    fa_design *d = malloc(sizeof *d);
+    fa__tally t[2] = {{0}, {0}};
+    int placed[2] = {0, 0}, refused_real[2] = {0, 0};
+    for (unsigned seed = 1; seed <= 40; seed++) {
+        gsl_rng_set(r, seed);
+        int n = 1 + (int)(seed % 2), scheme = 1 + (int)((seed / 2) % 2);
+        fa_test_chain_text txt;
+        const char *sets[32];
+        char poles[128], num[32];
+        int ns = fa_test_random_chain(r, n, 0, &txt, sets);
+        sets[ns++] = "inner.decoupling=constant";
+        sets[ns++] = "trajectory.start=-0.02";
+        sets[ns++] = "trajectory.end=0.02";
+        sets[ns++] = "trajectory.type=quasi_parabolic";
+        sets[ns++] = "trajectory.acceleration=0.5";
+        sets[ns++] = "trajectory.acc_dd=100";
+        sets[ns++] = "sim.duration=4";
+        sets[ns++] = "scheme.pp_filter_tau=0.002";
+        /* the arm's modes, from its design */
+        const char *path = FA_TEST_DATA("two_mass_scheme1.ini");
+        fa_test_load(c, path, sets, ns);
+        fa_arm arm;
+        fa_config_arm(c, &arm);
+        char err[1024];
+        if (fa_config_design(c, &arm, d, err, sizeof err) || d->n_modes < n) continue;
+        double w1 = d->omega[0], w2 = n > 1 ? d->omega[1] : 0.0;
+        if (n > 1) snprintf(poles, sizeof poles, "scheme.poles=%.9g %.9g|%.9g %.9g", -0.63 * w1, 1.23 * w1, -0.165 * w2, 0.58 * w2);
+        else snprintf(poles, sizeof poles, "scheme.poles=%.9g %.9g", -0.63 * w1, 1.23 * w1);
+        snprintf(num, sizeof num, "scheme.pp_num_deg=%d", n > 1 ? 2 : 1);
+        sets[ns++] = scheme == 1 ? "scheme.type=1" : "scheme.type=2";
+        sets[ns++] = "scheme.controller=pole_placement";
+        sets[ns++] = poles;
+        sets[ns++] = num;
+        sets[ns++] = n > 1 ? "scheme.pp_den_deg=1" : "scheme.pp_den_deg=0";
+        int before = t[scheme - 1].tried;
+        fa_controllers *ctl = malloc(sizeof *ctl);
+        sets[ns] = "scheme.design_on=real";
+        fa_test_load(c, path, sets, ns + 1);
+        int rc = fa_controllers_build(c, &arm, ctl, err, sizeof err);
+        if (rc == 0 && ctl->real_method == 2) {
+            placed[scheme - 1]++;
+            ck_assert_msg(ctl->real_pp_miss <= 1e-6, "seed %u: %.3g", seed, ctl->real_pp_miss);
+        } else if (rc)
+            refused_real[scheme - 1]++;
+        free(ctl);
+        one_arm(path, sets, ns, seed, n, &t[scheme - 1], scheme);
+        (void)before;
+    }
+    for (int k = 0; k < 2; k++) {
+        char what[64];
+        snprintf(what, sizeof what, "scheme %d (pole placement)", k + 1);
+        report(what, &t[k]);
+        printf("  %s: requested poles placed on the loop as it runs on %d arms (to 1e-6), refused by the real design on %d\n",
+               what, placed[k], refused_real[k]);
+    }
+    ck_assert_int_ge(placed[0] + placed[1], 4);
+    gsl_rng_free(r);
+    free(c);
+    free(d);
+}
+END_TEST
+
 /* two_mass_scheme3 with design_on = real: the real Λ's cost on the loop as it runs is below the
  * ideal Λ's, and the loop is stable. */
 START_TEST(lqr_two_mass)
@@ -235,6 +305,7 @@ int main(void)
     tcase_set_timeout(tp, 300);
     tcase_add_test(tp, pp_two_mass_742);
     tcase_add_test(tp, ideal_is_default);
+    tcase_add_test(tp, pp_random_arms);
     suite_add_tcase(s, tp);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

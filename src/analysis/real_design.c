@@ -584,9 +584,9 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
         (void)z;
         return fa_config_error_at(c, "scheme", "poles", err, errlen,
                                   "[scheme] design_on = real: no controller of this form puts the requested poles on the "
-                                  "loop as it runs (Powell's hybrid method stopped after %d iterations %s, the worst "
+                                  "loop as it runs (Powell's hybrid method stopped after %d iterations%s, the worst "
                                   "requested pole %.3g relative from the nearest eigenvalue)", it,
-                                  p.failed ? "on a failed model" : "", miss), -1;
+                                  p.failed ? " on a failed model" : "", miss), -1;
     }
     if (!(rest < 1.0)) {
         double complex sz = fa_loop_s_plane(rest_z[0], lm.T_outer);
