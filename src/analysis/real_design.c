@@ -389,6 +389,17 @@ static int fa__real_lqr(const fa_config *c, const fa_arm *arm, fa_controllers *c
     }
     memcpy(ctl->lambda, lam, sizeof(double) * (size_t)ng);
     fa__set_gains(c, ctl, n, lam);
+    /* the printed poles of the outer loop on the ideal inner loop: those of the real Λ */
+    double Ai[FA_LQR_MAX_STATES * FA_LQR_MAX_STATES], Bi[FA_LQR_MAX_STATES];
+    double complex poles[FA_LQR_MAX_STATES];
+    if (fa_scheme3_model(&arm->beam, Ai, Bi, NULL, 0) == 0 && fa_state_fb_poles(ng, 1, Ai, Bi, lam, poles, NULL, 0) == 0) {
+        ctl->n_cl_poles = 0;
+        for (int i = 0; i < ng && i < FA_POLY_MAX; i++) {
+            ctl->cl_pole_re[i] = creal(poles[i]);
+            ctl->cl_pole_im[i] = cimag(poles[i]);
+            ctl->n_cl_poles++;
+        }
+    }
     ctl->real_method = 1;
     ctl->real_cost = J;
     ctl->real_rho = rho;
