@@ -218,6 +218,19 @@ START_TEST(lqr_two_mass)
            ctl->real_cost_model, ctl->real_cost_ideal, ctl->real_rho_ideal, ctl->real_cost, ctl->real_rho, ctl->real_evals);
     ck_assert(ctl->real_cost < ctl->real_cost_ideal);
     ck_assert(ctl->real_rho < 1.0);
+    /* a local minimum on the constraint ΣΛ1 = the ideal's: no step along Λ2 or along Λ1's
+     * difference lowers the cost */
+    double J = fa_real_lqr_cost(c, &arm, ctl, ctl->lambda, NULL);
+    ck_assert_msg(fabs(J - ctl->real_cost) <= 1e-9 * J, "%.12g vs %.12g", J, ctl->real_cost);
+    for (int k = 0; k < 3; k++)
+        for (int sg = -1; sg <= 1; sg += 2) {
+            double lam[4];
+            memcpy(lam, ctl->lambda, sizeof lam);
+            if (k == 0) { lam[0] += sg * 1e-3 * fabs(lam[0]); lam[1] -= sg * 1e-3 * fabs(lam[0]); }
+            else lam[1 + k] *= 1.0 + sg * 1e-3;
+            double Jp = fa_real_lqr_cost(c, &arm, ctl, lam, NULL);
+            ck_assert_msg(Jp >= J * (1.0 - 1e-7), "direction %d, %+d: %.12g < %.12g", k, sg, Jp, J);
+        }
     free(c);
     free(ctl);
 }
