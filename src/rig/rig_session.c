@@ -190,7 +190,7 @@ typedef struct {
     uint16_t tx_seq;
     sigset_t wait_mask, old_mask; /* during waits: SIGINT/SIGTERM unblocked; and the caller's */
     struct sigaction old_int, old_term;
-    int n, mode, started;
+    int n, mode, started, frames_counted;
     long steps;
     uint32_t period_us;
     double T;
@@ -742,12 +742,14 @@ static void fa__phase_loop(fa__sess *s)
         if (fa__loop_limits(s, &smp, sm, value)) return;
         if ((long)sm->index >= s->steps - 1) return;   /* the experiment is complete */
         L.last_cmd_seq = s->tx_seq;
+        /* looked at before the write: a SAMPLE that arrives after it may be the rig's answer
+         * to it (in lockstep at once), and is not one the host left waiting */
+        L.queued_at_send = fa__queued(s);
         if (fa__send_command(s, s->mode, s->mode == FA_MODE_INNER ? value + L.home_rad : value)) {
             fa__fail(s, 1, "rig device %s: writing a COMMAND failed (%s)", s->device, s->dead ? "device gone" : "timed out");
             return;
         }
         L.last_tx = fa_now_ns();
-        L.queued_at_send = fa__queued(s);
         L.latency_open = 1;
         s->rea[s->n_rea] = 1e-3 * (double)(L.last_tx - t_rx);
         if (s->rea[s->n_rea] > 1e-3 * (double)s->T_ns) s->res->overruns++;
@@ -771,8 +773,10 @@ static void fa__phase_finish(fa__sess *s)
     }
     if (res->mlocked) munlockall();
     res->trace_rows_lost = s->w.lost;
-    res->frames_ok = (long)s->dec.stats.frames_ok;
-    res->frames_corrupt = (long)fa_proto_dropped(&s->dec.stats);
+    if (!s->frames_counted) {   /* no session: the counts so far */
+        res->frames_ok = (long)s->dec.stats.frames_ok;
+        res->frames_corrupt = (long)fa_proto_dropped(&s->dec.stats);
+    }
     if (s->acc) fa_metrics_finish(s->acc, &res->metrics);
     fa__percentiles(s->jit, s->n_jit, &res->jitter_p50_us, &res->jitter_p99_us, &res->jitter_max_us);
     fa__percentiles(s->lat, s->n_lat, &res->latency_p50_us, &res->latency_p99_us, &res->latency_max_us);
@@ -831,6 +835,10 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     fa__signals_take(s);
     if (fa__phase_open(s) == 0 && fa__phase_prepare(s) == 0) {
         if (fa__phase_start(s) == 0) fa__phase_loop(s);
+        /* the frame counts cover the same SAMPLEs as samples_missed: not those read while stopping */
+        res->frames_ok = (long)s->dec.stats.frames_ok;
+        res->frames_corrupt = (long)fa_proto_dropped(&s->dec.stats);
+        s->frames_counted = 1;
         fa__shutdown(s);
     }
     fa__phase_finish(s);

@@ -503,8 +503,11 @@ static int fa__vr_work(fa__vrig *v)
     const fa_vrig_opts *o = &v->o;
     fa__vr_poll(v);
     if (o->lockstep) {
-        /* no COMMAND for longer than the watchdog: run a period, so the rig's own watchdog acts */
-        if (v->rig.running && v->sampled && fa_now_ns() - v->last_sample_ns > (int64_t)v->rig.watchdog_us * 1000)
+        /* no COMMAND for longer than the watchdog: run a period, so the rig's own watchdog acts.
+         * Not when one just came (a period is owed): late, as from a host or rig that did not
+         * run for a while, it still paces the next period alone */
+        if (v->rig.running && v->sampled && v->owed == 0 &&
+            fa_now_ns() - v->last_sample_ns > (int64_t)v->rig.watchdog_us * 1000)
             v->owed++;
         while (v->owed > 0 && !v->hup) {
             v->owed--;
