@@ -15,6 +15,7 @@ typedef struct {
     const char *config, *out, *emit_header, *device, *json;
     const char *id_modes, *id_friction, *id_step;   /* identify: the traces */
     const char *start_angle;                        /* virtual-rig: the plant's initial motor angle */
+    const char *cpu;                                /* rig, virtual-rig: the CPU to run the loop on */
     const char *sets[FA_CLI_MAX_SETS];
     const char *faults[FA_CLI_MAX_FAULTS];
     int n_sets, n_faults, quiet, man, pty, lockstep, list_keys, cmsis;
@@ -25,7 +26,8 @@ enum {
     FA_OPT_CONFIG = 1u << 0, FA_OPT_OUT = 1u << 1, FA_OPT_SET = 1u << 2, FA_OPT_QUIET = 1u << 3,
     FA_OPT_EMIT_HEADER = 1u << 4, FA_OPT_DEVICE = 1u << 5, FA_OPT_MAN = 1u << 6, FA_OPT_PTY = 1u << 7,
     FA_OPT_LOCKSTEP = 1u << 8, FA_OPT_FAULT = 1u << 9, FA_OPT_LIST_KEYS = 1u << 10,
-    FA_OPT_JSON = 1u << 11, FA_OPT_CMSIS = 1u << 12, FA_OPT_IDENTIFY = 1u << 13, FA_OPT_START_ANGLE = 1u << 14
+    FA_OPT_JSON = 1u << 11, FA_OPT_CMSIS = 1u << 12, FA_OPT_IDENTIFY = 1u << 13, FA_OPT_START_ANGLE = 1u << 14,
+    FA_OPT_CPU = 1u << 15
 };
 
 /* Parse a subcommand's words (those after its name) with getopt_long; an option outside

@@ -72,6 +72,7 @@ static const struct option fa__long_opts[] = {
     {"json", required_argument, NULL, 'j'},        {"cmsis", no_argument, NULL, 'c'},
     {"modes", required_argument, NULL, 'M'},       {"friction", required_argument, NULL, 'F'},
     {"current-step", required_argument, NULL, 'C'},  {"start-angle", required_argument, NULL, 'A'},
+    {"cpu", required_argument, NULL, 'U'},
     {NULL, 0, NULL, 0},
 };
 
@@ -92,6 +93,7 @@ static unsigned fa__opt_bit(int c)
     case 'c': return FA_OPT_CMSIS;
     case 'M': case 'F': case 'C': return FA_OPT_IDENTIFY;
     case 'A': return FA_OPT_START_ANGLE;
+    case 'U': return FA_OPT_CPU;
     default: return 0;
     }
 }
@@ -148,6 +150,7 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
         case 'F': a->id_friction = optarg; break;
         case 'C': a->id_step = optarg; break;
         case 'A': a->start_angle = optarg; break;
+        case 'U': a->cpu = optarg; break;
         case 's':
             if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
             a->sets[a->n_sets++] = optarg;

@@ -14,9 +14,24 @@
 #include "run/run.h"
 #include "rig/virtual_rig.h"
 
-#define FA__RIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET)
+#define FA__RIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_OUT | FA_OPT_SET | FA_OPT_QUIET | FA_OPT_CPU)
 #define FA__VRIG_OPTS (FA_OPT_CONFIG | FA_OPT_DEVICE | FA_OPT_PTY | FA_OPT_LOCKSTEP | FA_OPT_FAULT | FA_OPT_SET | FA_OPT_QUIET | \
-                       FA_OPT_START_ANGLE)
+                       FA_OPT_START_ANGLE | FA_OPT_CPU)
+
+/* --cpu N: -1 when absent, -2 (message printed) when not a CPU number */
+static int fa__cpu_arg(const char *cmd, const char *text)
+{
+    char *end;
+    long v;
+    if (!text) return -1;
+    errno = 0;
+    v = strtol(text, &end, 10);
+    if (!*text || *end || errno || v < 0 || v > 1023) {
+        fprintf(stderr, "%s: error: --cpu '%s' is not a CPU number (0..1023)\n", cmd, text);
+        return -2;
+    }
+    return (int)v;
+}
 
 static int cmd_rig(int argc, char **argv)
 {
@@ -29,13 +44,14 @@ static int cmd_rig(int argc, char **argv)
     fa_rig_session_result *res = malloc(sizeof *res);
     fa_config *cfg = malloc(sizeof *cfg);
     if (!cfg || !res) { free(cfg); free(res); return 1; }
+    memset(&so, 0, sizeof so);
     if ((rc = fa_cli_parse_common(argc, argv, "rig", FA__RIG_OPTS, &a)) || (rc = fa_cli_load(&a, cfg))) goto out;
+    if ((so.cpu = fa__cpu_arg("flexarm-run", a.cpu)) == -2) { rc = 2; goto out; }
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, &ctl, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 2; goto out; }
     if ((rc = fa_cli_check_loop(cfg, &arm, &ctl))) goto out;
     if ((rc = fa_cli_out_dir(&a, cfg, dir, sizeof dir))) goto out;
     if (fa_cli_mkdir_p(dir)) { fprintf(stderr, "flexarm-run: error: cannot create output directory '%s': %s\n", dir, strerror(errno)); rc = 1; goto out; }
-    memset(&so, 0, sizeof so);
     so.device = a.device;
     so.out_dir = dir;
     so.quiet = a.quiet;
@@ -85,6 +101,7 @@ static int cmd_virtual_rig(int argc, char **argv)
         vo.has_start_angle = 1;
         vo.start_angle = v;
     }
+    if ((vo.cpu = fa__cpu_arg("virtual-rig", a.cpu)) == -2) { rc = 2; goto out; }
     vo.device = a.device;
     vo.lockstep = a.lockstep;
     vo.quiet = a.quiet;

@@ -626,12 +626,14 @@ static void fault_at_30(const char *fault, const char *msg1, const char *msg2, d
 
 START_TEST(test_fault_stall)
 {
-    /* 5 periods of 3 ms without a SAMPLE, then a STOP that goes unanswered for 0.3 s: the host
-     * gives up on its own timeouts, well before the rig's 2 s stall would end.  The bound
+    /* 100 periods of 3 ms without a SAMPLE, then a STOP that goes unanswered for 0.3 s: the
+     * host gives up on its own timeouts, well before the rig's 2 s stall would end.  The bound
      * counts from the host's start, so it also holds its design (0.2 s for this config's
-     * closed-loop sizing in the sanitizer build) and the 30 periods before the stall. */
-    static const char *const sets[] = {"rig.max_deflection=1", "rig.sample_timeout_periods=5"};
-    fault_at_30_sets("stall:2@30", "no SAMPLE from the rig for 5 periods", NULL, 1.5, sets, 2);
+     * closed-loop sizing in the sanitizer build) and the 30 periods before the stall.  The
+     * timeout is 0.3 s, not 15 ms: a loaded machine can hold the rig off for tens of ms before
+     * the stall, and that must not end the session early. */
+    static const char *const sets[] = {"rig.max_deflection=1", "rig.sample_timeout_periods=100"};
+    fault_at_30_sets("stall:2@30", "no SAMPLE from the rig for 100 periods", NULL, 1.5, sets, 2);
 }
 END_TEST
 

@@ -13,6 +13,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -26,6 +27,9 @@
 #define FA__STOP_TIMEOUT_NS 300000000LL
 #define FA__CORRUPT_BINS 10         /* the corrupt-frame rate is taken over the last second */
 #define FA__CORRUPT_MIN_FRAMES 20   /* ... once it holds this many frames */
+#define FA__CLOCK_WINDOW 1024       /* the rig's schedule on the host's clock: a minimum over 1024..2048 SAMPLEs */
+#define FA__CLOCK_WARMUP 64         /* SAMPLEs before the host sleeps to the schedule */
+#define FA__WAKE_GUARD_NS 200000LL  /* it wakes this long (at most T/4) before a SAMPLE is due */
 
 uint32_t fa_rig_counts_per_rev(const fa_config *cfg)
 {
@@ -173,6 +177,15 @@ typedef struct {
     uint32_t last_index, last_t_us, last_corrupt_seen, cpr;
     uint16_t last_cmd_seq;
     int64_t last_rx, last_tx;
+    /* the host's clock: the rig's schedule, SAMPLE k due at base + k T (the earliest arrival
+     * seen, a minimum over the last window), and how the last COMMAND went out */
+    int64_t base, base_cur, base_prev;
+    long base_n;
+    int64_t due;                 /* when the SAMPLE being waited for is due (0: not known yet) */
+    int64_t ready;               /* when the host was ready for it (back from its COMMAND or its sleep) */
+    int ready_queued;            /* bytes were waiting when it was ready */
+    int64_t prev_host_ns, prev_transport_ns; /* the last answer's lateness: the host's share, the transport's */
+    int prev_tx_late;            /* the last COMMAND went out after the next SAMPLE was due */
     int64_t home_counts;         /* homing: the rig's encoder reading of the move's start */
     double home_rad;             /* the same in rad: rig frame = trajectory frame + home_rad */
 } fa__loop;
@@ -409,6 +422,7 @@ static void fa__realtime(fa__sess *s, fa_rig_session_result *res, int quiet)
 {
     struct sched_param sp;
     (void)s;
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);   /* the absolute sleeps end on time */
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) res->mlocked = 1;
     else if (!quiet) fprintf(stderr, "flexarm-run: note: mlockall not permitted (%s); page faults may delay the loop\n", strerror(errno));
     memset(&sp, 0, sizeof sp);
@@ -431,6 +445,11 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
             res->sched_fifo ? "yes" : "no", res->mlocked ? "yes" : "no");
     fprintf(f, "home_offset_rad = %.9g   ; homing: the rig's motor angle at the first SAMPLE minus the move's start\nhome_offset_counts = %ld\n",
             res->home_offset_rad, res->home_offset_counts);
+    fprintf(f, "; overruns by cause: the rig's tick late (OVERRUN), the host late (woke or answered after the next "
+               "SAMPLE was due), the transport (a SAMPLE or COMMAND on its way)\noverruns_rig = %ld\noverruns_host = %ld\n"
+               "overruns_transport = %ld\ncpu = ", res->overruns_rig, res->overruns_host, res->overruns_transport);
+    if (res->cpu >= 0) fprintf(f, "%d\n", res->cpu);
+    else fprintf(f, "any\n");
     fprintf(f, "loss_rate = %.6g   ; SAMPLEs missed / (answered + missed)\nhost_behind_max = %ld   ; most SAMPLEs queued "
                "unanswered at once\nsample_timeout_periods = %d\n",
             res->periods + res->samples_missed > 0 ? (double)res->samples_missed / (double)(res->periods + res->samples_missed)
@@ -519,6 +538,18 @@ static int fa__phase_prepare(fa__sess *s)
     }
     if (pthread_create(&s->w.thread, NULL, fa__writer_main, &s->w)) { fa__fail(s, 1, "cannot start the trace writer"); return -1; }
     s->w.started = 1;
+    s->res->cpu = -1;
+    if (s->o->cpu >= 0) {   /* the loop's thread only: the writer keeps the process's CPUs */
+        cpu_set_t set;
+        int e;
+        CPU_ZERO(&set);
+        CPU_SET(s->o->cpu, &set);
+        if ((e = pthread_setaffinity_np(pthread_self(), sizeof set, &set))) {
+            fa__fail(s, 2, "--cpu %d: %s", s->o->cpu, strerror(e));
+            return -1;
+        }
+        s->res->cpu = s->o->cpu;
+    }
     if (s->cfg->rig_realtime) fa__realtime(s, s->res, s->o->quiet);
     return 0;
 }
@@ -603,7 +634,15 @@ static int fa__loop_account(fa__sess *s, fa__loop *L, const fa_msg_sample *sm, i
     s->jit[s->n_jit++] = fabs(dt_us);
     s->rjit[s->n_rjit++] = fabs((double)(uint32_t)(sm->t_us - L->last_t_us) -
                                 1e-3 * (double)s->T_ns * (double)(sm->index - L->last_index));
-    if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) res->overruns++;
+    if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) {
+        res->overruns++;
+        /* the cause: the rig's tick was late; or the last COMMAND went out after this SAMPLE
+         * was due, by the host's doing (it woke or answered late) or the transport's (the
+         * last SAMPLE came late); or it went out in time and reached the rig too late */
+        if (sm->status & FA_STATUS_OVERRUN) res->overruns_rig++;
+        else if (L->prev_tx_late && L->prev_host_ns >= L->prev_transport_ns) res->overruns_host++;
+        else res->overruns_transport++;
+    }
     if (sm->cmd_seq == L->last_cmd_seq) {
         L->stale_run = L->behind_run = 0;
         if (L->latency_open) { s->lat[s->n_lat++] = 1e-3 * (double)(t_rx - L->last_tx); L->latency_open = 0; }
@@ -692,8 +731,17 @@ static void fa__phase_loop(fa__sess *s)
     L.last_rx = fa_now_ns();
     L.cpr = s->hello.counts_per_rev ? s->hello.counts_per_rev : fa_rig_counts_per_rev(cfg);
     L.timeout_periods = cfg->rig_sample_timeout_periods;
+    L.ready = L.last_rx;
     for (;;) {
         int64_t deadline = L.last_rx + (int64_t)L.timeout_periods * s->T_ns;
+        /* on the host's clock: sleep (absolute) until shortly before the next SAMPLE is due,
+         * then wait for it; whether it was already there says whose delay it was */
+        if (L.due && s->res->periods >= FA__CLOCK_WARMUP && !fa__queued(s)) {
+            int64_t guard = s->T_ns / 4 < FA__WAKE_GUARD_NS ? s->T_ns / 4 : FA__WAKE_GUARD_NS;
+            if (fa_now_ns() < L.due - guard) fa_sleep_until_ns(L.due - guard);
+            L.ready = fa_now_ns();
+        }
+        L.ready_queued = fa__queued(s);
         int r = fa__next_msg(s, deadline, &m);
         if (r == 0) {
             fa__fail(s, 1, "no SAMPLE from the rig for %d periods (%.1f ms)", L.timeout_periods,
@@ -725,6 +773,19 @@ static void fa__phase_loop(fa__sess *s)
         L.last_index = sm->index;
         L.last_t_us = sm->t_us;
         L.last_rx = t_rx;
+        {   /* the rig's schedule on the host's clock, and this SAMPLE's lateness against it */
+            int64_t at0 = t_rx - (int64_t)sm->index * s->T_ns, due = L.base + (int64_t)sm->index * s->T_ns;
+            int64_t late = L.due && t_rx > due ? t_rx - due : 0;
+            int64_t host = L.due && L.ready_queued && L.ready > due ? L.ready - due : 0;
+            if (host > late) host = late;
+            L.prev_host_ns = host;
+            L.prev_transport_ns = late - host;
+            if (L.base_n == 0 || at0 < L.base_cur) L.base_cur = at0;
+            if (L.base_n == 0) L.base_prev = at0;
+            if (++L.base_n % FA__CLOCK_WINDOW == 0) { L.base_prev = L.base_cur; L.base_cur = INT64_MAX; }
+            L.base = L.base_cur < L.base_prev ? L.base_cur : L.base_prev;
+            L.due = L.base + (int64_t)(sm->index + 1) * s->T_ns;
+        }
         fa_metrics_add(s->acc, &row, s->n);
         if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
             fa__writer_push(&s->w, &row, sm->t_us, sm->index);
@@ -750,9 +811,12 @@ static void fa__phase_loop(fa__sess *s)
             return;
         }
         L.last_tx = fa_now_ns();
+        L.ready = L.last_tx;
         L.latency_open = 1;
+        L.prev_host_ns += L.last_tx - t_rx;   /* the host's share of this answer's lateness: its reaction too */
+        L.prev_tx_late = L.queued_at_send || L.last_tx >= L.due;
         s->rea[s->n_rea] = 1e-3 * (double)(L.last_tx - t_rx);
-        if (s->rea[s->n_rea] > 1e-3 * (double)s->T_ns) s->res->overruns++;
+        if (s->rea[s->n_rea] > 1e-3 * (double)s->T_ns) { s->res->overruns++; s->res->overruns_host++; }
         s->n_rea++;
     }
 }

@@ -35,12 +35,15 @@ typedef struct {
     const char *device;          /* NULL: [rig] device */
     const char *out_dir;         /* where trace.csv and summary.ini go (must exist) */
     int quiet;
+    int cpu;                     /* >= 0: the control loop runs on that CPU only (--cpu); -1: any */
 } fa_rig_session_opts;
 
 typedef struct {
     long periods;                /* SAMPLEs answered */
     long samples_missed;         /* gaps in the SAMPLE index (dropped or corrupt frames) */
     long overruns;               /* periods the rig ran without a fresh COMMAND, or answers later than T */
+    long overruns_rig, overruns_host, overruns_transport; /* the same by cause (they add up to overruns) */
+    int cpu;                     /* the CPU the loop was bound to (--cpu), -1 any */
     long frames_ok, frames_corrupt;
     long trace_rows_lost;        /* rows the writer thread could not keep up with */
     long host_behind_max;        /* most SAMPLEs answered in a row that were queued before the last COMMAND */

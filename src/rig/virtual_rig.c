@@ -235,6 +235,7 @@ typedef struct {
     size_t out_len;
     long samples, dropped, corrupted, out_overflow;
     gsl_rng *rng;
+    int fifo, mlocked;               /* granted by fa__vr_realtime */
     int fault_done[FA_VRIG_MAX_FAULTS];
     int64_t stall_until;
 } fa__vrig;
@@ -426,15 +427,16 @@ static void fa__vr_drain(fa__vrig *v)
     }
 }
 
-static void fa__vr_realtime(int quiet)
+/* SCHED_FIFO and mlockall when permitted; otherwise SCHED_OTHER, silently: the closing
+ * summary line says which the periods ran at. */
+static void fa__vr_realtime(fa__vrig *v)
 {
     struct sched_param sp;
     prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
     memset(&sp, 0, sizeof sp);
     sp.sched_priority = sched_get_priority_max(SCHED_FIFO) - 20;   /* below the host's loop */
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) && !quiet) fprintf(stderr, "virtual-rig: note: mlockall not permitted\n");
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) && !quiet)
-        fprintf(stderr, "virtual-rig: note: SCHED_FIFO not permitted; periods run at normal priority\n");
+    v->mlocked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+    v->fifo = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
 }
 
 /* ---- the serve loop, one pass at a time ---- */
@@ -483,8 +485,10 @@ static void fa__vr_wait(fa__vrig *v, int64_t now)
     int64_t wake;
     wake = now + 20000000;
     if (v->rig.running && !o->lockstep) {
-        int32_t until_us = (int32_t)(v->rig.next_tick_us - fa__vr_micros(v));
-        int64_t tick = now + (int64_t)until_us * 1000;
+        /* the tick on CLOCK_MONOTONIC: the rig's µs clock is now / 1000 (mod 2^32), so the
+         * tick is next_tick_us whole µs after the µs now falls in */
+        int32_t until_us = (int32_t)(v->rig.next_tick_us - (uint32_t)(now / 1000));
+        int64_t tick = now / 1000 * 1000 + (int64_t)until_us * 1000;
         if (tick - now > 200000) fa_wait_readable(v->fd, tick - 100000, NULL);
         else if (tick > now) fa_sleep_until_ns(tick);   /* the last stretch: an absolute sleep, not a poll timeout */
     } else {
@@ -605,7 +609,17 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
     signal(SIGPIPE, SIG_IGN);
-    if (cfg->rig_realtime && !o->lockstep) fa__vr_realtime(o->quiet);
+    if (o->cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(o->cpu, &set);
+        if (sched_setaffinity(0, sizeof set, &set)) {
+            snprintf(err, errlen, "virtual-rig: error: --cpu %d: %s", o->cpu, strerror(errno));
+            rcode = 2;
+            goto out;
+        }
+    }
+    if (cfg->rig_realtime && !o->lockstep) fa__vr_realtime(v);
     if (!o->device) {
         printf("%s\n", name);
         fflush(stdout);
@@ -615,9 +629,11 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
     hal.set_current(v, 0.0);
     if (!o->quiet)
         fprintf(stderr, "virtual-rig: %ld SAMPLEs, %ld dropped, %ld corrupted, %ld COMMANDs withheld, %ld frames lost "
-                        "unread; rig: %lu COMMANDs, %lu overruns, fault %u\n",
+                        "unread; rig: %lu COMMANDs, %lu overruns, fault %u; periods at %s%s\n",
                 v->samples, v->dropped, v->corrupted, v->commands_ignored, v->out_overflow,
-                (unsigned long)v->rig.count.commands, (unsigned long)v->rig.count.overruns, (unsigned)v->rig.fault);
+                (unsigned long)v->rig.count.commands, (unsigned long)v->rig.count.overruns, (unsigned)v->rig.fault,
+                o->lockstep ? "lockstep" : v->fifo ? "SCHED_FIFO" : cfg->rig_realtime ? "SCHED_OTHER (SCHED_FIFO not permitted)" : "SCHED_OTHER",
+                o->lockstep || !cfg->rig_realtime ? "" : v->mlocked ? ", memory locked" : ", mlockall not permitted");
 out:
     if (v->fd >= 0) close(v->fd);
     if (v->slave_fd >= 0) close(v->slave_fd);

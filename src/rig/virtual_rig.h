@@ -44,6 +44,7 @@ typedef struct {
     int n_faults;
     fa_vfault faults[FA_VRIG_MAX_FAULTS];
     int quiet;                 /* no diagnostics on stderr */
+    int cpu;                   /* >= 0: run on that CPU only (--cpu); -1: any */
     int has_start_angle;       /* the plant starts at rest at start_angle [rad] (motor), the beam in
                                   equilibrium; otherwise at the experiment's start, as the simulator */
     double start_angle;
