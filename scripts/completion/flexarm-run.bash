@@ -46,6 +46,8 @@ _flexarm_run()
             compopt -o nospace 2>/dev/null; return 0 ;;
         --device)
             COMPREPLY=($(compgen -f -- "${cur:-/dev/tty}")); return 0 ;;
+        --cpu)
+            COMPREPLY=($(compgen -W "$(seq 0 $(($(getconf _NPROCESSORS_ONLN 2>/dev/null || echo 1) - 1)))" -- "$cur")); return 0 ;;
         --emit-header)
             COMPREPLY=($(compgen -f -X '!*.h' -- "$cur") $(compgen -d -S / -- "$cur"))
             compopt -o nospace 2>/dev/null; return 0 ;;
@@ -61,8 +63,8 @@ _flexarm_run()
         analyze) opts="--out --set --quiet" ;;
         sweep) opts="--vary --samples --jobs --seed --out --plan --merge --set --quiet" ;;
         config-doc) opts="--man" ;;
-        rig) opts="--device --out --set --quiet" ;;
-        virtual-rig) opts="--pty --device --lockstep --fault --start-angle --set --quiet" ;;
+        rig) opts="--device --out --cpu --set --quiet" ;;
+        virtual-rig) opts="--pty --device --lockstep --fault --start-angle --cpu --set --quiet" ;;
         *) return 0 ;;
     esac
     if [[ $cur == -* ]]; then

@@ -12,6 +12,7 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/ioctl.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
 #include <termios.h>
@@ -171,6 +172,9 @@ static int fa__window_exceeds(const fa__window *w, double limit, double *rate)
     return ok + bad >= FA__CORRUPT_MIN_FRAMES && bad > 0 && *rate > limit;
 }
 
+/* Why an answer went out late (the overruns' attribution). */
+enum { FA__LATE_NONE = 0, FA__LATE_HOST, FA__LATE_TRANSPORT };
+
 /* The control loop's own state between samples. */
 typedef struct {
     int first, stale_run, behind_run, latency_open, queued_at_send, timeout_periods;
@@ -184,7 +188,8 @@ typedef struct {
     int64_t due;                 /* when the SAMPLE being waited for is due (0: not known yet) */
     int64_t ready;               /* when the host was ready for it (back from its COMMAND or its sleep) */
     int ready_queued;            /* bytes were waiting when it was ready */
-    int64_t prev_host_ns, prev_transport_ns; /* the last answer's lateness: the host's share, the transport's */
+    int slept;                   /* it slept to the schedule for this SAMPLE */
+    int cause, prev_cause;       /* why this / the last answer was late: FA__LATE_* */
     int prev_tx_late;            /* the last COMMAND went out after the next SAMPLE was due */
     int64_t home_counts;         /* homing: the rig's encoder reading of the move's start */
     double home_rad;             /* the same in rad: rig frame = trajectory frame + home_rad */
@@ -247,11 +252,17 @@ static void fa__corrupt_account(fa__sess *s)
     s->seen_bad = bad;
 }
 
-/* 1 when bytes of a further frame have already arrived (the host is behind the rig) */
+/* 1 when bytes of a further frame have already arrived (the host is behind the rig).  By
+ * FIONREAD, not poll: a tty's poll waits for the kernel's flip-buffer work to finish, and
+ * that work runs at normal priority, so on a loaded machine a zero-timeout poll could hold
+ * the control loop for milliseconds (bytes still in the flip buffer have not arrived yet). */
 static int fa__queued(fa__sess *s)
 {
+    int n = 0;
+    if (s->rx_pos < s->rx_len || s->dec.len > 0) return 1;
+    if (ioctl(s->fd, FIONREAD, &n) == 0) return n > 0;
     struct pollfd pf = {s->fd, POLLIN, 0};
-    return s->rx_pos < s->rx_len || s->dec.len > 0 || (poll(&pf, 1, 0) == 1 && (pf.revents & POLLIN));
+    return poll(&pf, 1, 0) == 1 && (pf.revents & POLLIN);
 }
 
 /* Next message before the absolute deadline: 1 got one, 0 deadline, -1 device gone,
@@ -640,7 +651,7 @@ static int fa__loop_account(fa__sess *s, fa__loop *L, const fa_msg_sample *sm, i
          * was due, by the host's doing (it woke or answered late) or the transport's (the
          * last SAMPLE came late); or it went out in time and reached the rig too late */
         if (sm->status & FA_STATUS_OVERRUN) res->overruns_rig++;
-        else if (L->prev_tx_late && L->prev_host_ns >= L->prev_transport_ns) res->overruns_host++;
+        else if (L->prev_tx_late && L->prev_cause == FA__LATE_HOST) res->overruns_host++;
         else res->overruns_transport++;
     }
     if (sm->cmd_seq == L->last_cmd_seq) {
@@ -736,9 +747,13 @@ static void fa__phase_loop(fa__sess *s)
         int64_t deadline = L.last_rx + (int64_t)L.timeout_periods * s->T_ns;
         /* on the host's clock: sleep (absolute) until shortly before the next SAMPLE is due,
          * then wait for it; whether it was already there says whose delay it was */
+        L.slept = 0;
         if (L.due && s->res->periods >= FA__CLOCK_WARMUP && !fa__queued(s)) {
             int64_t guard = s->T_ns / 4 < FA__WAKE_GUARD_NS ? s->T_ns / 4 : FA__WAKE_GUARD_NS;
-            if (fa_now_ns() < L.due - guard) fa_sleep_until_ns(L.due - guard);
+            if (fa_now_ns() < L.due - guard) {
+                fa_sleep_until_ns(L.due - guard);
+                L.slept = 1;
+            }
             L.ready = fa_now_ns();
         }
         L.ready_queued = fa__queued(s);
@@ -775,11 +790,14 @@ static void fa__phase_loop(fa__sess *s)
         L.last_rx = t_rx;
         {   /* the rig's schedule on the host's clock, and this SAMPLE's lateness against it */
             int64_t at0 = t_rx - (int64_t)sm->index * s->T_ns, due = L.base + (int64_t)sm->index * s->T_ns;
-            int64_t late = L.due && t_rx > due ? t_rx - due : 0;
-            int64_t host = L.due && L.ready_queued && L.ready > due ? L.ready - due : 0;
-            if (host > late) host = late;
-            L.prev_host_ns = host;
-            L.prev_transport_ns = late - host;
+            /* the host's doing: it woke from its sleep after the SAMPLE was due and found it
+             * there; it was back from the last answer only after it, which carries that
+             * answer's cause (a backlog), or none that was the transport's; the transport's:
+             * the SAMPLE came more than half a period after it was due */
+            L.cause = FA__LATE_NONE;
+            if (L.due && L.ready_queued && L.ready > due)
+                L.cause = L.slept || L.prev_cause == FA__LATE_NONE ? FA__LATE_HOST : L.prev_cause;
+            else if (L.due && t_rx - due > s->T_ns / 2) L.cause = FA__LATE_TRANSPORT;
             if (L.base_n == 0 || at0 < L.base_cur) L.base_cur = at0;
             if (L.base_n == 0) L.base_prev = at0;
             if (++L.base_n % FA__CLOCK_WINDOW == 0) { L.base_prev = L.base_cur; L.base_cur = INT64_MAX; }
@@ -813,7 +831,8 @@ static void fa__phase_loop(fa__sess *s)
         L.last_tx = fa_now_ns();
         L.ready = L.last_tx;
         L.latency_open = 1;
-        L.prev_host_ns += L.last_tx - t_rx;   /* the host's share of this answer's lateness: its reaction too */
+        if (L.last_tx - t_rx > s->T_ns / 2) L.cause = FA__LATE_HOST;   /* its own reaction */
+        L.prev_cause = L.cause;
         L.prev_tx_late = L.queued_at_send || L.last_tx >= L.due;
         s->rea[s->n_rea] = 1e-3 * (double)(L.last_tx - t_rx);
         if (s->rea[s->n_rea] > 1e-3 * (double)s->T_ns) { s->res->overruns++; s->res->overruns_host++; }

@@ -380,6 +380,16 @@ static void fa__vr_rx_frame(fa__vrig *v)
     v->pass_len += n + 1;
 }
 
+/* A pty with nothing to read, told by FIONREAD: a read (or poll) of an empty tty waits for
+ * the kernel's flip-buffer work, which runs at normal priority, and would hold the tick up
+ * on a loaded machine.  Bytes still in the flip buffer arrive at a later pass.  A serial
+ * device is read as it is (a hang-up shows there as a read error). */
+static int fa__vr_empty(fa__vrig *v)
+{
+    int n = 0;
+    return !v->o.device && ioctl(v->fd, FIONREAD, &n) == 0 && n == 0;
+}
+
 static size_t fa__vr_uart_read(void *c, uint8_t *buf, size_t cap)
 {
     fa__vrig *v = (fa__vrig *)c;
@@ -388,7 +398,7 @@ static size_t fa__vr_uart_read(void *c, uint8_t *buf, size_t cap)
         uint8_t tmp[512];
         ssize_t got;
         v->pass_pos = v->pass_len = 0;
-        got = v->hup ? 0 : read(v->fd, tmp, sizeof tmp);
+        got = v->hup || fa__vr_empty(v) ? 0 : read(v->fd, tmp, sizeof tmp);
         if (got < 0 && errno != EAGAIN && errno != EINTR) v->hup = 1;
         for (ssize_t k = 0; k < got; k++) {
             if (tmp[k] == 0x00) fa__vr_rx_frame(v);
@@ -478,7 +488,7 @@ static int fa__vr_events(fa__vrig *v, int64_t now)
     return 0;
 }
 
-/* Wait for input, or for the next period (clock mode: an absolute sleep for the last stretch). */
+/* Wait for input, or for the next period (clock mode: an absolute sleep to the tick). */
 static void fa__vr_wait(fa__vrig *v, int64_t now)
 {
     const fa_vrig_opts *o = &v->o;
@@ -486,11 +496,13 @@ static void fa__vr_wait(fa__vrig *v, int64_t now)
     wake = now + 20000000;
     if (v->rig.running && !o->lockstep) {
         /* the tick on CLOCK_MONOTONIC: the rig's µs clock is now / 1000 (mod 2^32), so the
-         * tick is next_tick_us whole µs after the µs now falls in */
+         * tick is next_tick_us whole µs after the µs now falls in.  No wait for input: the
+         * COMMANDs that came in the period are read at the tick, before it runs, as the
+         * rig applies a COMMAND at its next tick anyway; and a poll of the pty could hold
+         * the tick up (fa__vr_empty).  At most 20 ms at a time, for signals and STOP. */
         int32_t until_us = (int32_t)(v->rig.next_tick_us - (uint32_t)(now / 1000));
         int64_t tick = now / 1000 * 1000 + (int64_t)until_us * 1000;
-        if (tick - now > 200000) fa_wait_readable(v->fd, tick - 100000, NULL);
-        else if (tick > now) fa_sleep_until_ns(tick);   /* the last stretch: an absolute sleep, not a poll timeout */
+        if (tick > now) fa_sleep_until_ns(tick < wake ? tick : wake);
     } else {
         if (v->rig.running && o->lockstep && v->sampled) {
             int64_t wd = v->last_sample_ns + (int64_t)v->rig.watchdog_us * 1000;
