@@ -382,12 +382,15 @@ static void fa__vr_rx_frame(fa__vrig *v)
 
 /* A pty with nothing to read, told by FIONREAD: a read (or poll) of an empty tty waits for
  * the kernel's flip-buffer work, which runs at normal priority, and would hold the tick up
- * on a loaded machine.  Bytes still in the flip buffer arrive at a later pass.  A serial
- * device is read as it is (a hang-up shows there as a read error). */
+ * on a loaded machine.  Only while the period's COMMAND is missing is the pty read anyway:
+ * the host wrote it, and it may be in the flip buffer still, not yet pushed; the tick waits
+ * for it then, rather than run without it (a real UART would have it).  A serial device is
+ * read as it is (a hang-up shows there as a read error). */
 static int fa__vr_empty(fa__vrig *v)
 {
     int n = 0;
-    return !v->o.device && ioctl(v->fd, FIONREAD, &n) == 0 && n == 0;
+    if (v->o.device || (v->rig.running && !v->o.lockstep && !v->rig.cmd_fresh)) return 0;
+    return ioctl(v->fd, FIONREAD, &n) == 0 && n == 0;
 }
 
 static size_t fa__vr_uart_read(void *c, uint8_t *buf, size_t cap)
