@@ -549,7 +549,6 @@ static int fa__phase_prepare(fa__sess *s)
     }
     if (pthread_create(&s->w.thread, NULL, fa__writer_main, &s->w)) { fa__fail(s, 1, "cannot start the trace writer"); return -1; }
     s->w.started = 1;
-    s->res->cpu = -1;
     if (s->o->cpu >= 0) {   /* the loop's thread only: the writer keeps the process's CPUs */
         cpu_set_t set;
         int e;
@@ -894,6 +893,7 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     fa__sess *s;
     int rc;
     memset(res, 0, sizeof *res);
+    res->cpu = -1;
     /* the four timing arrays are preallocated: bounded like the trace */
     if (steps < 0 || 4.0 * sizeof(double) * (double)steps > cfg->max_trace_bytes)
         return fa_config_error_at(cfg, "sim", "duration", err, errlen, "[sim] duration (%g s): the rig session's timing arrays "
