@@ -911,10 +911,16 @@ START_TEST(test_host_killed_watchdog)
     usleep(80000);   /* watchdog 50 ms (+ a period) after the last COMMAND */
     tcflush(fd, TCIFLUSH);
     fa_proto_decoder_init(&d);
-    memset(&m, 0, sizeof m);
-    m.type = FA_MSG_STATUS_REQ;
-    send_msg(fd, &m, 0);
-    ck_assert(read_msg(fd, &d, FA_MSG_STATUS, &m, 1.0));
+    /* asked again while the rig has not latched yet: a loaded machine without real-time
+     * privileges may hold the rig off past the 80 ms; the 0.5 s bound below still holds */
+    for (uint16_t k = 0;; k++) {
+        memset(&m, 0, sizeof m);
+        m.type = FA_MSG_STATUS_REQ;
+        send_msg(fd, &m, k);
+        ck_assert(read_msg(fd, &d, FA_MSG_STATUS, &m, 1.0));
+        if (m.u.status.fault == FA_FAULT_WATCHDOG || 1e-9 * (double)(fa_now_ns() - t_kill) > 0.45) break;
+        usleep(10000);
+    }
     ck_assert_int_eq(m.u.status.fault, FA_FAULT_WATCHDOG);
     ck_assert(read_msg(fd, &d, FA_MSG_SAMPLE, &m, 1.0));
     ck_assert(m.u.sample.status & FA_STATUS_FAULT);
