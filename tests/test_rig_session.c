@@ -42,10 +42,21 @@ typedef struct {
     char err_path[64];
 } vrig_proc;
 
+/* a name of this run's own: the pid alone repeats (pids are reused, and the names of
+ * earlier runs stay in /tmp), so the start time in µs goes with it */
 static void tmpname(char *buf, size_t n, const char *what)
 {
     static int k;
-    snprintf(buf, n, "/tmp/flexarm-rigtest-%d-%d-%s", (int)getpid(), k++, what);
+    static long long t0;
+    if (!t0) t0 = (long long)(fa_now_ns() / 1000);
+    snprintf(buf, n, "/tmp/flexarm-rigtest-%d-%lld-%d-%s", (int)getpid(), t0, k++, what);
+}
+
+/* rig_time_us is the rig's µs clock modulo 2^32 (it wraps every 71.6 minutes): the
+ * interval from a to b, both as traced */
+static double rig_us_diff(double b, double a)
+{
+    return (double)(uint32_t)((uint32_t)b - (uint32_t)a);
 }
 
 static void build_argv(const char **argv, int *argc, const char *const *extra)
@@ -344,7 +355,7 @@ static void compare_with_reference(const char *config, const char *const *sets, 
     ck_assert(seq >= 0 && rt >= 0);
     for (long r = 0; r < got.n_rows; r++) {
         ck_assert_double_eq(csv_at(&got, r, seq), (double)r);
-        if (r) ck_assert(csv_at(&got, r, rt) >= csv_at(&got, r - 1, rt));
+        if (r) ck_assert(rig_us_diff(csv_at(&got, r, rt), csv_at(&got, r - 1, rt)) < 2147483648.0);
     }
     fprintf(stderr, "  %s: %ld rows, %d columns, largest difference %.3g\n", config, rows, ref.n_cols, worst);
     free(ref.v);
@@ -1197,8 +1208,8 @@ START_TEST(test_realtime_session)
     ck_assert_int_eq(csv_load(&c, p), 0);
     ck_assert_int_eq(c.n_rows, 201);
     int rt = csv_col(&c, "rig_time_us");
-    for (long r = 1; r < c.n_rows; r++) ck_assert(csv_at(&c, r, rt) >= csv_at(&c, r - 1, rt));
-    double span = csv_at(&c, c.n_rows - 1, rt) - csv_at(&c, 0, rt);
+    for (long r = 1; r < c.n_rows; r++) ck_assert(rig_us_diff(csv_at(&c, r, rt), csv_at(&c, r - 1, rt)) < 2147483648.0);
+    double span = rig_us_diff(csv_at(&c, c.n_rows - 1, rt), csv_at(&c, 0, rt));
     ck_assert_msg(span > 199 * 3000.0, "rig ticks span %g us", span);
     free(c.v);
     /* every timing reported; a COMMAND can only show in a later SAMPLE */
