@@ -74,6 +74,7 @@ static const struct option fa__long_opts[] = {
     {"current-step", required_argument, NULL, 'C'},  {"start-angle", required_argument, NULL, 'A'},
     {"accept-design-mismatch", no_argument, NULL, 'D'}, {"clear-fault", no_argument, NULL, 'X'},
     {"sessions", required_argument, NULL, 'S'},
+    {"cpu", required_argument, NULL, 'U'},
     {NULL, 0, NULL, 0},
 };
 
@@ -96,6 +97,7 @@ static unsigned fa__opt_bit(int c)
     case 'A': return FA_OPT_START_ANGLE;
     case 'D': case 'X': return FA_OPT_RIG_SAFETY;
     case 'S': return FA_OPT_SESSIONS;
+    case 'U': return FA_OPT_CPU;
     default: return 0;
     }
 }
@@ -155,6 +157,7 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
         case 'D': a->accept_design_mismatch = 1; break;
         case 'X': a->clear_fault = 1; break;
         case 'S': a->sessions = optarg; break;
+        case 'U': a->cpu = optarg; break;
         case 's':
             if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
             a->sets[a->n_sets++] = optarg;

@@ -108,7 +108,7 @@ static const fa__command fa__commands[] = {
      "\nexample:\n"
      "  flexarm-run sweep data/two_mass_scheme1.ini --vary friction.coulomb=rel-uniform:0:3 --samples 200 --jobs 2\n"},
     {"rig", fa_cli_rig,
-     "flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--accept-design-mismatch] [--clear-fault] [--quiet]",
+     "flexarm-run rig CONFIG [--device PATH] [--out DIR] [--set ...] [--accept-design-mismatch] [--clear-fault] [--cpu N] [--quiet]",
      "run the experiment in real time against a rig on a serial port",
      "Runs the experiment in real time against a rig on a serial port ([rig] device, mode =\n"
      "current | inner); the same trace.csv as a simulation, plus timing figures in summary.ini\n"
@@ -119,13 +119,14 @@ static const fa__command fa__commands[] = {
      "  --device PATH           serial device (default: [rig] device)\n"
      "  --accept-design-mismatch  run a rig whose design hash is not the config's\n"
      "  --clear-fault           clear a latched fault that needs a person: e-stop, limits, sensor\n"
+     "  --cpu N                 run the real-time loop on CPU N only\n"
      "  --out DIR               output directory\n"
      "  --set section.key=value override a config key (repeatable)\n"
      "  --quiet, -q             print nothing on success\n"
      "\nexample:\n"
      "  flexarm-run rig data/two_mass_scheme3.ini --device /dev/ttyACM0\n"},
     {"virtual-rig", fa_cli_virtual_rig,
-     "flexarm-run virtual-rig CONFIG [--pty | --device PATH] [--lockstep] [--fault KIND[:ARG][@PERIOD]]... [--start-angle RAD] [--sessions N]",
+     "flexarm-run virtual-rig CONFIG [--pty | --device PATH] [--lockstep] [--fault KIND[:ARG][@PERIOD]]... [--start-angle RAD] [--sessions N] [--cpu N]",
      "serve the rig firmware logic on the simulator over a pseudo-terminal",
      "Serves the rig firmware's logic on the simulated arm over a pseudo-terminal, for rig\n"
      "sessions without hardware (docs/rig.md).\n"
@@ -138,6 +139,7 @@ static const fa__command fa__commands[] = {
      "                          encoder:RAD (repeatable)\n"
      "  --start-angle RAD       the plant at rest at this motor angle, not at the move's start\n"
      "  --sessions N            exit at the N-th STOP that ends a session\n"
+     "  --cpu N                 run the rig's periods on CPU N only\n"
      "  --set section.key=value override a config key (repeatable)\n"
      "\nexample:\n"
      "  flexarm-run virtual-rig data/two_mass_scheme3.ini --pty &\n"},
