@@ -108,6 +108,9 @@ static const bad_case cases[] = {
      "[inner] a and [inner] design = paper (line 14) conflict: the design computes a(z), b(z) for this motor"},
     {13, "design = lead", NULL, 14, "[inner] b and [inner] design = lead (line 13) conflict"},
     {13, "a = 17.442 -2.442\ndesign = paper", "'inner.a=17 -2'", -1, "[inner] a and [inner] design = paper (line 14) conflict"},
+    /* a move of 1e13 rad: refused at once (its deflection peak is not searched over 1e15 steps) */
+    {0, NULL, "trajectory.end=1e13", 23, "the move ends at"},
+    {0, NULL, "trajectory.end=-1e30", 23, "the move ends at"},
     /* a key given twice by --set: neither wins silently (the words go through the shell) */
     {0, NULL, "motor.K=0.2 --set sim.duration=2 --set motor.K=0.3", -1,
      "[motor] K is given twice: 'motor.K=0.2' (--set 1) and 'motor.K=0.3' (--set 3); give it once"},

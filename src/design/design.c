@@ -2,6 +2,7 @@
 /* design.c - see design.h.  Printing and header emission are in design_report.c. */
 #include "base/errmsg.h"
 #include "design/design.h"
+#include "config/config.h"
 
 #include "flexarm/qparabola.h"
 
@@ -533,6 +534,8 @@ static double fa__peak_deflection(const fa_design *d, const fa_parabola_coeffs *
     fa_feedforward_reset(&rt, &st, &p0);
     double dur = qc ? fa_qparabola_duration(qc) : fa_parabola_duration(pc);
     double tend = dur + 10.0 / fmax(d->omega[0], 1e-3), peak = 0.0;
+    /* a move longer than any run has no peak worth finding (and its count would overflow) */
+    if (!(tend / Tf < (double)FA_MAX_SAMPLES)) return NAN;
     long steps = (long)(tend / Tf) + 1;
     for (long k = 0; k <= steps; k++) {
         double t = (double)k * Tf;
