@@ -166,7 +166,9 @@ static void fa__sweep_report(const fa_sweep *s, const fa_sweep_result *res, doub
            elapsed > 0 ? (double)s->n_samples / elapsed : 0.0, jobs, jobs == 1 ? "" : "s");
     for (int st = 0; st < FA_SWEEP_N_STATUS; st++)
         if (count[st]) printf(" %s %ld", fa_sweep_status_name(st), count[st]);
-    printf("\n  wrote %s/sweep.csv and %s/sweep.json%s\n", dir, dir, plotted ? " and PNG plots" : "");
+    printf("\n");
+    fa_sweep_write_reuse(stdout, s, res);
+    printf("  wrote %s/sweep.csv and %s/sweep.json%s\n", dir, dir, plotted ? " and PNG plots" : "");
 }
 
 int fa_cli_sweep(int argc, char **argv)

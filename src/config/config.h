@@ -197,6 +197,16 @@ typedef struct {
 } fa_key_value;
 int fa_config_key_value(const fa_config *cfg, const char *section, const char *key, fa_key_value *out);
 
+/* The stages of a run that read a key, as the key table records them (keys.c): the design
+ * (fa_config_design_inner and fa_controllers_design without the closed loop), the loop model
+ * (src/analysis: the stability check and feedforward = inner_aware's cost), the closed-loop
+ * sizing (the runner on the simulator) and the plant with the run (simulator, sensors,
+ * metrics, trace).  A key the table does not narrow is read by every stage; an unknown key
+ * too.  A sweep builds the design and the loop model once per distinct value of the keys they
+ * read (src/sweep). */
+enum { FA_READ_DESIGN = 1, FA_READ_LOOP = 2, FA_READ_SIZING = 4, FA_READ_PLANT = 8, FA_READ_ALL = 15 };
+int fa_config_key_readers(const char *section, const char *key);
+
 /* Number of masses of a loaded config. */
 static inline int fa_config_n_masses(const fa_config *cfg) { return cfg->beam_B.n; }
 

@@ -350,3 +350,44 @@ int fa__find_key(const char *section, const char *name)
         if (!strcmp(section, fa_keys[k].section) && !strcmp(name, fa_keys[k].name)) return k;
     return -1;
 }
+
+/* The stages that read a key (config.h: design, loop model, closed-loop sizing, plant), where
+ * fewer than all do; every other key is read by every stage.  A sweep reuses the design and the
+ * loop model across samples that differ only in keys neither reads, so a key goes here only when
+ * src/design, src/analysis/loop_model.c and src/run/sizing.c do not read it (nor the arm's field
+ * it sets).  Sizing simulates the nominal arm without [friction] viscous, without disturbances
+ * and without sensor noise; the loop model is linear (no Coulomb friction, no sensors). */
+static const struct {
+    const char *section, *name;   /* name NULL: every key of the section */
+    int readers;
+} fa__readers[] = {
+    {"friction", "coulomb", FA_READ_SIZING | FA_READ_PLANT},
+    {"friction", "coulomb_pos", FA_READ_SIZING | FA_READ_PLANT},
+    {"friction", "coulomb_neg", FA_READ_SIZING | FA_READ_PLANT},
+    {"friction", "stiction_window", FA_READ_SIZING | FA_READ_PLANT},
+    {"friction", "viscous", FA_READ_LOOP | FA_READ_PLANT},
+    {"experiment", "step_amplitude", FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "step_time", FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "clamp_tip", FA_READ_LOOP | FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "stiffness_scale", FA_READ_LOOP | FA_READ_PLANT},
+    {"experiment", "tip_disturbance", FA_READ_PLANT},
+    {"experiment", "tip_disturbance_time", FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "tip_error_check_time", FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "settling_allowance", FA_READ_SIZING | FA_READ_PLANT},
+    {"sensors", "encoder_cpr", FA_READ_SIZING | FA_READ_PLANT},
+    {"sensors", "tip_noise_std", FA_READ_PLANT},
+    {"sensors", "seed", FA_READ_PLANT},
+    {"sim", "method", FA_READ_LOOP | FA_READ_SIZING | FA_READ_PLANT},
+    {"sim", "substeps", FA_READ_LOOP | FA_READ_SIZING | FA_READ_PLANT},
+    {"rig", NULL, FA_READ_PLANT},
+    {"output", NULL, FA_READ_PLANT},
+};
+
+int fa_config_key_readers(const char *section, const char *name)
+{
+    if (fa__find_key(section, name) < 0) return FA_READ_ALL;
+    for (size_t i = 0; i < sizeof fa__readers / sizeof fa__readers[0]; i++)
+        if (!strcmp(section, fa__readers[i].section) && (!fa__readers[i].name || !strcmp(name, fa__readers[i].name)))
+            return fa__readers[i].readers;
+    return FA_READ_ALL;
+}

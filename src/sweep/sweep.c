@@ -166,6 +166,11 @@ int fa_sweep_init(fa_sweep *s, const char *config, const char *const *sets, int 
     for (int i = 0; i < nf; i++) s->figs[s->n_figs++] = f[i];
     if (cfg->exp_kind == FA_EXP_TIP_TRAJECTORY && (cfg->motor_disturbance != 0.0 || cfg->tip_disturbance != 0.0))
         for (size_t i = 0; i < sizeof fa__figs_dist / sizeof fa__figs_dist[0]; i++) s->figs[s->n_figs++] = fa__figs_dist[i];
+    s->closed_loop_sizing = cfg->exp_kind == FA_EXP_TIP_TRAJECTORY && cfg->traj_sizing == FA_SIZING_CLOSED_LOOP;
+    {
+        const char *e = getenv("FLEXARM_SWEEP_NO_REUSE");
+        s->no_reuse = e && *e && strcmp(e, "0");
+    }
     rc = 0;
 done:
     free(cfg);
@@ -189,21 +194,133 @@ static void fa__result_init(const fa_sweep_point *p, fa_sweep_result *r)
     r->seed = p->seed;
 }
 
-/* Load, build and check the loop as `run` does: 0 (ready), or the status that stops the sample. */
+/* ---------- what the samples reuse ---------- */
+
+/* The design, its loop model and the check's outcome for one set of the inputs they read: the
+ * sample's --set texts of the keys read by the design or the loop model, and by the closed-loop
+ * sizing when the sample sizes its move so (fa_config_key_readers).  The other keys are read by
+ * the plant alone: samples that differ only in them share the entry. */
+#define FA__REUSE_SLOTS 8
+typedef struct {
+    int used;
+    unsigned long last;            /* the latest use, for replacing the oldest */
+    char key[FA_SWEEP_POINT_TEXT];
+    int status;                    /* 0, FA_SWEEP_INVALID or FA_SWEEP_REFUSED */
+    char msg[240];
+    fa_controllers ctl;
+    fa_loop_model lm;
+} fa__reuse;
+
+static fa__reuse *fa__reuse_slots;
+static unsigned long fa__reuse_clock;
+
+static int fa__sizes_closed_loop(const fa_config *cfg)
+{
+    return cfg->exp_kind == FA_EXP_TIP_TRAJECTORY && cfg->traj_sizing == FA_SIZING_CLOSED_LOOP;
+}
+
+/* The inputs of the design and the loop model among p's --set texts, into key: 0, or -1 (too long). */
+static int fa__reuse_key(const fa_sweep_point *p, const fa_config *cfg, char *key, size_t len)
+{
+    int mask = FA_READ_DESIGN | FA_READ_LOOP | (fa__sizes_closed_loop(cfg) ? FA_READ_SIZING : 0);
+    size_t o = 0;
+    key[0] = '\0';
+    for (int i = 0; i < p->n_sets; i++) {
+        const char *t = p->sets[i];
+        char section[64], name[64];
+        size_t ls = strcspn(t, "."), lk = ls + 1 < strlen(t) ? strcspn(t + ls + 1, "=") : 0;
+        int readers = FA_READ_ALL;
+        if (t[ls] == '.' && ls < sizeof section && lk < sizeof name) {
+            memcpy(section, t, ls);
+            section[ls] = '\0';
+            memcpy(name, t + ls + 1, lk);
+            name[lk] = '\0';
+            readers = fa_config_key_readers(section, name);
+        }
+        if (!(readers & mask)) continue;
+        size_t l = strlen(t);
+        if (o + l + 2 > len) return -1;
+        memcpy(key + o, t, l);
+        key[o + l] = '\n';
+        o += l + 1;
+        key[o] = '\0';
+    }
+    return 0;
+}
+
+/* The entry of key, or a free or the oldest one (its used flag clear) to fill; NULL: none. */
+static fa__reuse *fa__reuse_find(const char *key)
+{
+    if (!fa__reuse_slots && !(fa__reuse_slots = calloc(FA__REUSE_SLOTS, sizeof *fa__reuse_slots))) return NULL;
+    fa__reuse *old = &fa__reuse_slots[0];
+    for (int i = 0; i < FA__REUSE_SLOTS; i++) {
+        fa__reuse *e = &fa__reuse_slots[i];
+        if (e->used && !strcmp(e->key, key)) { e->last = ++fa__reuse_clock; return e; }
+        if (!e->used || (old->used && e->last < old->last)) old = e;
+    }
+    old->used = 0;
+    snprintf(old->key, sizeof old->key, "%s", key);
+    return old;
+}
+
+/* Load, build and check the loop as `run` does: 0 (ready), or the status that stops the sample.
+ * The build and the check come from the reuse entry of the sample's inputs when there is one. */
 static int fa__prepare(const fa_sweep *s, const fa_sweep_point *p, fa_config *cfg, fa_arm *arm, fa_controllers *ctl,
                        fa_loop_model *lm, fa_sweep_result *r)
 {
-    char err[1024];
+    char err[1024], key[FA_SWEEP_POINT_TEXT];
     if (fa_config_load_designed(cfg, s->config, p->sets, p->n_sets, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
     fa_config_arm(cfg, arm);
-    if (fa_controllers_build(cfg, arm, ctl, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
-    /* with [scheme] allow_unstable the check passes whatever the model: it is not built */
-    if (!cfg->allow_unstable && fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err) == 0 &&
-        fa_loop_model_check(cfg, lm, err, sizeof err)) {
-        fa__msg(r, err);
-        return FA_SWEEP_REFUSED;
+    fa__reuse *e = s->no_reuse || fa__reuse_key(p, cfg, key, sizeof key) ? NULL : fa__reuse_find(key);
+    if (e && e->used) {
+        *ctl = e->ctl;
+        *lm = e->lm;
+        if (e->status) snprintf(r->msg, sizeof r->msg, "%s", e->msg);
+        return e->status;
     }
-    return 0;
+    int st = 0;
+    r->built = 1;
+    if (fa_controllers_build(cfg, arm, ctl, err, sizeof err)) { fa__msg(r, err); st = FA_SWEEP_INVALID; }
+    /* with [scheme] allow_unstable the check passes whatever the model: it is not built */
+    else if (!cfg->allow_unstable && fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err) == 0 &&
+             fa_loop_model_check(cfg, lm, err, sizeof err)) {
+        fa__msg(r, err);
+        st = FA_SWEEP_REFUSED;
+    }
+    if (e) {
+        e->ctl = *ctl;
+        e->lm = *lm;
+        e->status = st;
+        snprintf(e->msg, sizeof e->msg, "%s", st ? r->msg : "");
+        e->last = ++fa__reuse_clock;
+        e->used = 1;
+    }
+    return st;
+}
+
+static const char *const fa__stage_names[] = {"the design", "the loop model", "the closed-loop sizing", "the plant"};
+
+void fa_sweep_write_reuse(FILE *f, const fa_sweep *s, const fa_sweep_result *res)
+{
+    long built = 0;
+    for (long i = 0; i < s->n_samples; i++) built += res[i].built;
+    for (int k = 0; k < s->n_vary; k++)
+        for (int j = 0; j < s->vary[k].n_keys; j++) {
+            int rd = fa_config_key_readers(s->vary[k].section[j], s->vary[k].key[j]), n = 0;
+            if (!s->closed_loop_sizing) rd &= ~FA_READ_SIZING;
+            fprintf(f, "  %s.%s is read by", s->vary[k].section[j], s->vary[k].key[j]);
+            for (int b = 0; b < 4; b++)
+                if (rd & (1 << b)) {
+                    int last = !(rd >> (b + 1));
+                    fprintf(f, "%s %s", n == 0 ? "" : last ? " and" : ",", fa__stage_names[b]);
+                    n++;
+                }
+            if (rd & FA_READ_SIZING)
+                fprintf(f, " (sizing = closed_loop simulates the arm with it: each value sizes its own move)");
+            fprintf(f, "\n");
+        }
+    fprintf(f, "  the design and the loop model: built by %ld of %ld samples%s\n", built, s->n_samples,
+            s->no_reuse ? " (FLEXARM_SWEEP_NO_REUSE: none reused)" : built < s->n_samples ? ", reused by the others" : "");
 }
 
 typedef struct {

@@ -86,6 +86,8 @@ typedef struct {
     int exp_kind;                  /* of the nominal config */
     int n_figs;
     fa_sweep_fig figs[FA_SWEEP_MAX_FIGS];
+    int closed_loop_sizing;        /* the nominal config sizes its move by the closed loop */
+    int no_reuse;                  /* every sample builds its own design (FLEXARM_SWEEP_NO_REUSE=1) */
 } fa_sweep;
 
 /* Load the nominal config (with sets), resolve every --vary against it and count the samples
@@ -131,6 +133,7 @@ typedef struct {
     char fig[FA_SWEEP_MAX_FIGS][FA_SWEEP_FIG_LEN];   /* "" when summary.ini has none */
     char lim[FA_SWEEP_N_LIMITS][FA_SWEEP_FIG_LEN];   /* its limits, as fa_sweep_limit_keys (plots only) */
     char msg[240];
+    int built;                     /* the sample built the design and the loop model (1), or reused them (0) */
 } fa_sweep_result;
 
 /* Run one sample in this process, as `run` would (trace off): 0, or -1 on an internal error
@@ -138,6 +141,11 @@ typedef struct {
 int fa_sweep_run_point(const fa_sweep *s, const fa_sweep_point *p, fa_sweep_result *r);
 /* The same from the summary.ini a separate run wrote into run_dir (merge). */
 int fa_sweep_merge_point(const fa_sweep *s, const fa_sweep_point *p, const char *run_dir, fa_sweep_result *r);
+/* What the samples reuse: a sample builds the design (fa_controllers_build) and the loop model
+ * once per distinct value of the varied keys those stages read (the key table's readers,
+ * config.h), and reuses them otherwise; the results are those of samples built alone.  Written
+ * to f: each varied key and the stages that read it, and how many samples built their own. */
+void fa_sweep_write_reuse(FILE *f, const fa_sweep *s, const fa_sweep_result *res);
 /* Fill r's figures and status from summary.ini text. */
 void fa_sweep_result_from_summary(const fa_sweep *s, const char *text, fa_sweep_result *r);
 
