@@ -4,6 +4,7 @@
 #define FLEXARM_CLI_H
 
 #include <stddef.h>
+#include <sys/types.h>
 
 #include "config/config.h"
 #include "run/run.h"
@@ -57,6 +58,10 @@ int fa_cli_find_script(const char *name, char *path, size_t len);
 /* gnuplot -e "NAME='VALUE'; ..." SCRIPT (vars: NULL-terminated name/value pairs), its
  * messages to log unless NULL; 0, 1 when gnuplot failed, -1 when it is not installed */
 int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log);
+/* The same in two halves, to run several at once: the child's pid (-1: not started), and its
+ * outcome as fa_cli_gnuplot's. */
+pid_t fa_cli_gnuplot_start(const char *script, const char *const *vars, const char *log);
+int fa_cli_gnuplot_wait(pid_t pid);
 
 /* The subcommands; each takes the arguments after its name. */
 int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */

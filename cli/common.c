@@ -266,12 +266,12 @@ int fa_cli_find_script(const char *name, char *path, size_t len)
 /* gnuplot -e "NAME='VALUE'; ..." SCRIPT for the NULL-terminated name/value pairs of vars
  * (quotes doubled); its messages to log when log is not NULL (never through a symlink).
  * 0, 1 when gnuplot failed, -1 when it is not there. */
-int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
+pid_t fa_cli_gnuplot_start(const char *script, const char *const *vars, const char *log)
 {
     size_t n = 1;
     for (const char *const *v = vars; *v; v++) n += 2 * strlen(*v) + 8;
     char *expr = malloc(n), *o = expr;
-    if (!expr) return 1;
+    if (!expr) return -1;
     for (const char *const *v = vars; v[0] && v[1]; v += 2) {
         o += sprintf(o, "%s%s='", v == vars ? "" : "; ", v[0]);
         for (const char *s = v[1]; *s; s++) {
@@ -283,7 +283,7 @@ int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
     *o = 0;
     fflush(NULL);
     pid_t pid = fork();
-    if (pid < 0) { free(expr); return 1; }
+    if (pid < 0) { free(expr); return -1; }
     if (pid == 0) {
         if (log) {
             char e[256];
@@ -294,8 +294,18 @@ int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
         _exit(127);
     }
     free(expr);
+    return pid;
+}
+
+int fa_cli_gnuplot_wait(pid_t pid)
+{
     int st;
-    if (waitpid(pid, &st, 0) < 0) return 1;
+    if (pid < 0 || waitpid(pid, &st, 0) < 0) return 1;
     if (WIFEXITED(st) && WEXITSTATUS(st) == 127) return -1;
     return WIFEXITED(st) && WEXITSTATUS(st) == 0 ? 0 : 1;
+}
+
+int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
+{
+    return fa_cli_gnuplot_wait(fa_cli_gnuplot_start(script, vars, log));
 }

@@ -124,8 +124,10 @@ static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, 
 }
 
 /* The PNGs from the sweep's files (scripts/plot-sweep.gp), when gnuplot is there: 0 (*plotted:
- * they were made), or 1 with the message printed. */
-static int fa__sweep_plots(const char *dir, int *plotted)
+ * they were made), or 1 with the message printed.  jobs gnuplots share the plots (a scatter plot
+ * per varied key and the histograms), each its own; their messages go to plot.log, one after
+ * the other. */
+static int fa__sweep_plots(const char *dir, const fa_sweep *s, long jobs, int *plotted)
 {
     char err[2048] = "";
     char script[PATH_MAX + 64];
@@ -138,7 +140,32 @@ static int fa__sweep_plots(const char *dir, int *plotted)
         /* gnuplot writes into a private directory; the PNGs are renamed out of it */
         char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
         if (!pd) { fprintf(stderr, "%s\n", err); return 1; }
-        int g = fa_cli_gnuplot(script, (const char *const[]){"dir", dir, "outdir", pd, NULL}, log);
+        int parts = (int)(jobs < s->n_vary + 1 ? jobs : s->n_vary + 1), g = 0;
+        if (parts < 1) parts = 1;
+        if (parts > FA_SWEEP_MAX_VARY + 1) parts = FA_SWEEP_MAX_VARY + 1;
+        pid_t pid[FA_SWEEP_MAX_VARY + 1];
+        char plog[FA_SWEEP_MAX_VARY + 1][FA_PATH_MAX + 32], part[FA_SWEEP_MAX_VARY + 1][16], nparts[16];
+        snprintf(nparts, sizeof nparts, "%d", parts);
+        for (int k = 0; k < parts; k++) {   /* the first writes plot.log, the others beside the PNGs */
+            snprintf(part[k], sizeof part[k], "%d", k);
+            if (k) snprintf(plog[k], sizeof plog[k], "%s/plot.%d.log", pd, k);
+            else snprintf(plog[k], sizeof plog[k], "%s", log);
+            pid[k] = fa_cli_gnuplot_start(script, (const char *const[]){"dir", dir, "outdir", pd, "part", part[k], "parts",
+                                                                      nparts, NULL}, plog[k]);
+        }
+        for (int k = 0; k < parts; k++) {
+            int gk = fa_cli_gnuplot_wait(pid[k]);
+            if (gk && (g == 0 || gk < 0)) g = gk;
+        }
+        for (int k = 1; k < parts; k++) {   /* the others' messages after the first's */
+            FILE *in = fopen(plog[k], "r"), *out = in ? fopen(log, "a") : NULL;
+            char buf[4096];
+            size_t nr;
+            while (out && (nr = fread(buf, 1, sizeof buf, in)) > 0) fwrite(buf, 1, nr, out);
+            if (out) fclose(out);
+            if (in) fclose(in);
+            remove(plog[k]);
+        }
         if (g == 0 && fa_outdir_tmp_commit(pd, dir, fa__sweep_output_names(), err, sizeof err)) {
             free(pd);
             fprintf(stderr, "%s\n", err);
@@ -285,7 +312,7 @@ int fa_cli_sweep(int argc, char **argv)
     if (fa__write_file(dir, "sweep.csv", s, res, 0) || fa__write_file(dir, "sweep.json", s, res, 1) ||
         fa__write_file(dir, "sweep_labels.gp", s, res, 2)) { rc = 1; goto done; }
     int plotted = 0;
-    if (fa__sweep_plots(dir, &plotted)) { rc = 1; goto done; }
+    if (fa__sweep_plots(dir, s, jobs, &plotted)) { rc = 1; goto done; }
     if (!quiet) fa__sweep_report(s, res, elapsed, jobs, dir, plotted);
     if (missing) {
         fprintf(stderr, "flexarm-run: error: %ld of %ld planned runs have no summary.ini (status 'missing' in sweep.csv)\n",

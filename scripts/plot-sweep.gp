@@ -10,6 +10,8 @@
 # the verdicts' thresholds (saturated from 20 % of the move at the limit, unstable above an
 # envelope growth of 1.5; docs/model.md), as sweep_labels.gp gives them from src/run/verdict.h.
 # rangefile='FILE' (optional): each panel's y range (x for a histogram) and its limit, appended.
+# part='P', parts='N' (optional): draw only the plots P, P + N, ... of scatter_1 ... scatter_K,
+# histograms (counted from 0), so that N gnuplots share them (flexarm-run sweep --jobs N).
 if (!exists("dir")) dir = '.'
 if (!exists("outdir")) outdir = dir   # where the PNGs go (flexarm-run: a private directory, renamed from)
 load dir.'/sweep_labels.gp'    # config_name, n_params, n_figs, the columns and their labels
@@ -28,6 +30,8 @@ fv(k) = (value('fig_unset_'.k) && column(value('fig_col_'.k)) == -1) ? NaN : col
 has(x) = x == x ? 1 : 0
 okc(dummy) = strcol(status_col) eq 'ok' ? 0x1f77b4 : 0xd62728
 if (!exists("rangefile")) rangefile = ''
+part = exists("part") ? part + 0 : 0
+parts = exists("parts") ? parts + 0 : 1
 
 # the limit drawn beside figure k: the summary's key, its text, and a verdict threshold
 limkey(n) = n eq 'max_deflection_rad' ? 'deflection_limit_rad' : n eq 'peak_current_A' ? 'current_limit_A' : \
@@ -47,6 +51,7 @@ set key top right samplen 1.5 font ',8'
 
 set offsets graph 0.03, graph 0.03, 0, 0   # no sample on the border
 do for [p = 1:n_params] {
+    if ((p - 1) % parts != part) { continue }
     pc = value('param_col_'.p)
     set output o(sprintf('scatter_%d.png', p))
     set multiplot layout rows, cols title config_name.sprintf(': %d samples, figures against ', n_samples).value('param_label_'.p).' (red: verdict not ok)'
@@ -80,6 +85,7 @@ do for [p = 1:n_params] {
     unset multiplot
 }
 
+if (n_params % parts != part) { exit }
 set output o('histograms.png')
 set multiplot layout rows, cols title config_name.sprintf(': distribution of each figure over %d samples', n_samples)
 set style fill solid 0.6 border -1
