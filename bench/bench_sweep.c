@@ -1,8 +1,9 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* bench_sweep.c - samples per second of flexarm-run sweep (src/sweep): 10 000 samples of a
  * 30 ms motor step (trace off, loop check off: [scheme] allow_unstable) with Coulomb friction
- * and payload drawn, in this process and with two forked processes; and a tip-trajectory
- * config as it ships (design and loop check per sample).  Prints figures, asserts nothing
+ * and payload drawn, in this process and with two forked processes; and the shipped tip-trajectory
+ * configs over a key only the plant reads (the design and the loop check built once, reused) and
+ * over one the design reads (built per sample), in the same run.  Prints figures, asserts nothing
  * about speed; `@ key value` lines feed scripts/run-bench's summary. */
 #include <stdio.h>
 #include <stdlib.h>
@@ -56,13 +57,28 @@ int main(int argc, char **argv)
     double r2 = run("data/single_mass_motor_step.ini", tiny, 3, vt, 2, n, 2, &ok);
     if (r2 < 0) return 1;
     printf("sweep: the same, --jobs 2: %.0f samples/s (%ld ok)\n", r2, ok);
-    const char *vs[] = {"friction.coulomb=rel-uniform:0:3"};
+    const char *vs[] = {"friction.coulomb=rel-uniform:0:3"}, *vc[] = {"inner.c0=rel-uniform:0.9:1.1"},
+               *vn[] = {"sensors.tip_noise_std=uniform:0:2e-4"};
     long m = n / 100 > 20 ? n / 100 : 20;
     double r3 = run("data/two_mass_scheme1.ini", NULL, 0, vs, 1, m, 1, &ok);
     if (r3 < 0) return 1;
-    printf("sweep: %ld samples of two_mass_scheme1 as shipped (1 s, design and loop check per sample), 1 process: "
+    printf("sweep: %ld samples of two_mass_scheme1 as shipped over friction.coulomb (the plant's: one design), 1 process: "
            "%.1f samples/s (%ld ok)\n", m, r3, ok);
+    double r4 = run("data/two_mass_scheme1.ini", NULL, 0, vc, 1, m, 1, &ok);
+    if (r4 < 0) return 1;
+    printf("sweep: the same over inner.c0 (the design's: design and loop check per sample): %.1f samples/s (%ld ok); "
+           "ratio %.1f\n", r4, ok, r3 / r4);
+    double r5 = run("data/single_mass_scheme1.ini", NULL, 0, vn, 1, m, 1, &ok);
+    if (r5 < 0) return 1;
+    printf("sweep: %ld samples of single_mass_scheme1 over sensors.tip_noise_std (the plant's: one design): %.1f samples/s "
+           "(%ld ok)\n", m, r5, ok);
+    double r6 = run("data/single_mass_scheme1.ini", NULL, 0, vs, 1, m, 1, &ok);
+    if (r6 < 0) return 1;
+    printf("sweep: the same over friction.coulomb (read by its closed-loop sizing: designed per sample): %.1f samples/s "
+           "(%ld ok)\n", r6, ok);
     printf("@ sweep.tiny.samples_per_s %.0f\n@ sweep.tiny.jobs2.samples_per_s %.0f\n@ sweep.shipped.samples_per_s %.1f\n@ sweep.samples %ld\n",
            r1, r2, r3, n);
+    printf("@ sweep.shipped.design_key.samples_per_s %.1f\n@ sweep.shipped.reuse_ratio %.1f\n"
+           "@ sweep.single.plant_key.samples_per_s %.1f\n@ sweep.single.sizing_key.samples_per_s %.1f\n", r4, r3 / r4, r5, r6);
     return 0;
 }
