@@ -7,6 +7,7 @@
  *
  * Usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--ref-substeps N] [--set SECTION.KEY=VALUE]...
  *        bench_sim [--config FILE] [--set ...] --count plant_exact|plant_rk4 N   (N plant periods, untimed)
+ *        bench_sim [--config FILE] [--set ...] --count run_exact|run_rk4 N       (one whole run of N periods, untimed)
  * Defaults: data/single_mass_scheme1.ini (scheme 1; RK4 with its 10 substeps per 3 ms
  * period), 1000 simulated seconds, best of 3 runs; besides, the whole run with RK4 at
  * --ref-substeps (100: the substeps the exact plant's agreement is stated against; 0: not
@@ -107,6 +108,17 @@ static double time_plant(const fa_arm *arm, const fa_sim_opts *so0, int method, 
 __attribute__((noinline)) void bench_plant_exact_step(fa_sim *s, double i) { fa_sim_step(s, i); }
 __attribute__((noinline)) void bench_plant_rk4_step(fa_sim *s, double i) { fa_sim_step(s, i); }
 
+/* One whole run of each method (exported: scripts/run-bench counts its instructions,
+ * `--count run_exact|run_rk4 N`, a run of N periods: per period, the whole run's cost). */
+__attribute__((noinline)) double bench_run_exact_step(const fa_config *c, const fa_arm *a, const fa_controllers *k)
+{
+    return time_run(c, a, k, NULL, FA_SIM_EXACT);
+}
+__attribute__((noinline)) double bench_run_rk4_step(const fa_config *c, const fa_arm *a, const fa_controllers *k)
+{
+    return time_run(c, a, k, NULL, FA_SIM_RK4);
+}
+
 /* The closed loop's current sequence on the exact plant. */
 static double *record_currents(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, long n)
 {
@@ -172,11 +184,17 @@ int main(int argc, char **argv)
         if (fa_config_load_designed(&cfg, cfg_path, sets + 1, n_sets - 1, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
         fa_config_arm(&cfg, &arm);
         if (fa_controllers_build(&cfg, &arm, &ctl, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 2; }
+        if (!strcmp(count, "run_exact") || !strcmp(count, "run_rk4")) {
+            cfg.sim_duration = (double)(count_n > 1 ? count_n - 1 : 0) * cfg.inner_period;   /* N periods */
+            double dt = !strcmp(count, "run_exact") ? bench_run_exact_step(&cfg, &arm, &ctl) : bench_run_rk4_step(&cfg, &arm, &ctl);
+            printf("%s\n", dt < 0 ? "failed" : "done");
+            return dt < 0 ? 1 : 0;
+        }
         np = count_n > 0 ? count_n : 1;
         if (!(cur = record_currents(&cfg, &arm, &ctl, np))) return 1;
         fa_config_sim_opts(&cfg, &so);
         so.method = !strcmp(count, "plant_exact") ? FA_SIM_EXACT : FA_SIM_RK4;
-        if (strcmp(count, "plant_exact") && strcmp(count, "plant_rk4")) { fprintf(stderr, "bench_sim: --count plant_exact|plant_rk4 N\n"); return 2; }
+        if (strcmp(count, "plant_exact") && strcmp(count, "plant_rk4")) { fprintf(stderr, "bench_sim: --count plant_exact|plant_rk4|run_exact|run_rk4 N\n"); return 2; }
         if (fa_sim_init(&sim, &arm, &so, err, sizeof err) != 0) { fprintf(stderr, "bench_sim: %s\n", err); return 1; }
         for (long k = 0; k < count_n; k++) {
             if (so.method == FA_SIM_EXACT) bench_plant_exact_step(&sim, cur[k % np]);

@@ -526,6 +526,58 @@ FA__HOT int fa__quick_substep(const fa_sim *s, int r, double *z, double ki, int 
     return 1;
 }
 
+/* The whole period in one product: fa__quick_substep's test for each of its sub-steps, on
+ * the sub-step's cubic and margin as rows on the period's first z (per_p, per_s; the margin
+ * from |Z_j| |z|, which bounds |z| at the sub-step's start), then z <- the period's map.
+ * A stiff arm's many sub-steps then cost a few rows each instead of a map each.  Returns 1
+ * with z advanced when every sub-step stands. */
+FA__HOT int fa__quick_period(const fa_sim *s, int r, double *z, double ki, int nx)
+{
+    const fa_friction *f = &s->arm.friction;
+    int nz = nx + 1;
+    double az[FA_SIM_NX + 1], y[FA_SIM_NX];
+    FA__UNROLL
+    for (int j = 0; j < nz; j++) az[j] = fabs(z[j]);
+    if (r == FA__STUCK) {
+        double tol = 1e-12 * (fabs(ki) + f->coulomb_pos + f->coulomb_neg);
+        for (int j = 0; j < s->per_n; j++) {
+            const double (*R)[FA_SIM_NX + 1] = (const double (*)[FA_SIM_NX + 1])s->per_s[j];
+            double d0 = fa__dot(R[0], z, nz) + ki, d1 = fa__dot(R[1], z, nz), d2 = fa__dot(R[2], z, nz);
+            double d3 = fa__dot(R[3], z, nz), m = fa__dot(R[4], az, nz) + tol;
+            double up = d0 + FA__MAX(d1, 0.0) + FA__MAX(d2, 0.0) + FA__MAX(d3, 0.0);
+            double lo = d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0);
+            if (!(up < f->coulomb_pos - m && lo > -f->coulomb_neg + m)) return 0;
+        }
+        FA__UNROLL
+        for (int k = 2; k < nx; k++) y[k] = fa__dot(s->ZTs[k], z, nz);
+        FA__UNROLL
+        for (int k = 2; k < nx; k++) z[k] = y[k];
+        return 1;
+    }
+    double c = r > 0 ? 1.0 : -1.0, w = f->stiction_window, lvl = r > 0 ? f->coulomb_pos : f->coulomb_neg;
+    double tol = 1e-12 * (fabs(ki) + lvl), hj = s->h_sub * s->inv_J;
+    int in = r == FA__POS_IN || r == FA__NEG_IN;
+    for (int j = 0; j < s->per_n; j++) {
+        const double (*R)[FA_SIM_NX + 1] = (const double (*)[FA_SIM_NX + 1])s->per_p[j];
+        double d0 = c * (fa__dot(R[0], z, nz) + ki), d1 = c * fa__dot(R[1], z, nz), d2 = c * fa__dot(R[2], z, nz);
+        double d3 = c * fa__dot(R[3], z, nz), md = fa__dot(R[4], az, nz) + tol;
+        if (in) {
+            if (!(d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0) - lvl > md &&
+                  c * fa__dot(R[6], z, nz) < w * (1.0 - 1e-12)))
+                return 0;
+        } else {
+            double w0 = c * fa__dot(R[5], z, nz), w1 = hj * (d0 - lvl), w2 = 0.5 * hj * d1, w3 = (1.0 / 3.0) * hj * d2;
+            double mw = 0.25 * hj * (fabs(d3) + md) + 1e-12 * (w + fabs(w0) + fabs(w1));
+            if (!(w0 + FA__MIN(w1, 0.0) + FA__MIN(w2, 0.0) + FA__MIN(w3, 0.0) - w > mw)) return 0;
+        }
+    }
+    FA__UNROLL
+    for (int k = 0; k < nx; k++) y[k] = fa__dot(s->ZT[k], z, nz);
+    FA__UNROLL
+    for (int k = 0; k < nx; k++) z[k] = y[k];
+    return 1;
+}
+
 /* One sub-step of the exact method from regime *rp; returns 1 if it was one step. */
 #if defined(__GNUC__)
 #define FA__COLD __attribute__((noinline))
@@ -622,7 +674,8 @@ FA__HOT int fa__exact_period(fa_sim *s, double i, int n)
         r = fa__window_regime(s, fa__dot(s->drive_row, z, nx) + ki);
     }
     z[nx] = fa__input(s, r, ki);
-    for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev, j);
+    if (!(s->per_n && fa__quick_period(s, r, z, ki, nx)))
+        for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev, j);
     s->theta_m = z[0];
     s->omega_m = z[1];
     FA__UNROLL

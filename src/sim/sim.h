@@ -34,6 +34,7 @@
 #define FA_SIM_NX (2 + 2 * FA_MAX_MASSES)
 #define FA_SIM_EVENT_TOL 1e-12       /* events located to this many seconds (exact method) */
 #define FA_SIM_KMAX 24               /* highest Taylor order of the exact method's series */
+#define FA_SIM_PER_MAX 16            /* sub-steps per period the exact method may take in one product */
 
 typedef struct {
     double t;                        /* [s] */
@@ -102,6 +103,14 @@ typedef struct {
     /* the quick sub-step's products by columns of z: stuck, the beam's rows of PhiS and the
      * drive's ev_cub; sliding, (Phi Gam) and the drive's ev_cub */
     double Fs[FA_SIM_NX + 1][FA_SIM_NX + 4], Fp[FA_SIM_NX + 1][FA_SIM_NX + 4];
+    /* the whole period in one product (2 <= n_sub <= FA_SIM_PER_MAX; per_n = n_sub, else 0):
+     * for sub-step j, rows on the period's first z, with Z_j the map over j sub-steps: the
+     * drive's cubic (ev_cub Z_j), its margin on |z| (ev_marg |Z_j|, as |Z_j z| <= |Z_j| |z|
+     * by components) and, sliding, ω at the sub-step's start and end; and the period's map
+     * (ZT sliding, ZTs stuck: the beam's rows) */
+    int per_n;
+    double per_p[FA_SIM_PER_MAX][7][FA_SIM_NX + 1], per_s[FA_SIM_PER_MAX][5][FA_SIM_NX + 1];
+    double ZT[FA_SIM_NX][FA_SIM_NX + 1], ZTs[FA_SIM_NX][FA_SIM_NX + 1];
     long events, event_periods, event_overflow;  /* diagnostics of the exact method: events
                                       * located, periods with one, periods that hit the
                                       * per-period limit of events (and finished in their regime) */

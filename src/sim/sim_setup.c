@@ -168,6 +168,60 @@ static double fa__balanced_norm(const double (*M)[FA_SIM_NX + 1], int nz)
     return nb;
 }
 
+/* The rows of the whole period in one product (sim.h: per_p, per_s, ZT, ZTs), from the
+ * sub-step's maps on z = (x, u): sliding [Phi Gam; 0 1], stuck [PhiS 0; 0 1]. */
+static void fa__period_rows(fa_sim *s)
+{
+    enum { NZ = FA_SIM_NX + 1 };
+    int nx = s->nx, nz = nx + 1;
+    double E[NZ][NZ], Es[NZ][NZ], Z[NZ][NZ], Zs[NZ][NZ], Y[NZ][NZ];
+    s->per_n = 0;
+    if (s->n_sub < 2 || s->n_sub > FA_SIM_PER_MAX) return;
+    memset(E, 0, sizeof E);
+    memset(Es, 0, sizeof Es);
+    memset(Z, 0, sizeof Z);
+    memset(Zs, 0, sizeof Zs);
+    for (int i = 0; i < nx; i++) {
+        for (int j = 0; j < nx; j++) { E[i][j] = s->Phi[i][j]; Es[i][j] = s->PhiS[i][j]; }
+        E[i][nx] = s->Gam[i];
+    }
+    E[nx][nx] = Es[nx][nx] = 1.0;
+    for (int i = 0; i < nz; i++) Z[i][i] = Zs[i][i] = 1.0;
+    for (int st = 0; st < s->n_sub; st++) {
+        for (int j = 0; j < nz; j++) {
+            for (int k = 0; k < 4; k++) {
+                double a = 0.0, as = 0.0;
+                for (int l = 0; l < nz; l++) { a += s->ev_cub[1][k][l] * Z[l][j]; as += s->ev_cub[2][k][l] * Zs[l][j]; }
+                s->per_p[st][k][j] = a;
+                s->per_s[st][k][j] = as;
+            }
+            double m = 0.0, ms = 0.0;
+            for (int l = 0; l < nz; l++) { m += s->ev_marg[1][l] * fabs(Z[l][j]); ms += s->ev_marg[2][l] * fabs(Zs[l][j]); }
+            s->per_p[st][4][j] = m;
+            s->per_s[st][4][j] = ms;
+            s->per_p[st][5][j] = Z[1][j];
+        }
+        for (int i = 0; i < nz; i++)
+            for (int j = 0; j < nz; j++) {
+                double a = 0.0;
+                for (int l = 0; l < nz; l++) a += E[i][l] * Z[l][j];
+                Y[i][j] = a;
+            }
+        memcpy(Z, Y, sizeof Z);
+        for (int i = 0; i < nz; i++)
+            for (int j = 0; j < nz; j++) {
+                double a = 0.0;
+                for (int l = 0; l < nz; l++) a += Es[i][l] * Zs[l][j];
+                Y[i][j] = a;
+            }
+        memcpy(Zs, Y, sizeof Zs);
+        for (int j = 0; j < nz; j++) s->per_p[st][6][j] = Z[1][j];
+    }
+    for (int i = 0; i < nx; i++)
+        for (int j = 0; j < nz; j++) { s->ZT[i][j] = Z[i][j]; s->ZTs[i][j] = Zs[i][j]; }
+    s->per_n = s->n_sub;
+}
+
 /* The exact method's matrices: the generators Az (sliding) and Azs (stuck) over
  * z = (x, u), the sub-step, their exponentials over it, and the event quantities' rows. */
 #define FA__NORM_H 0.5               /* ‖B‖ h_sub at most this */
@@ -256,6 +310,7 @@ static int fa__exact_init(fa_sim *s)
             s->Fp[j][nx + k] = s->ev_cub[1][k][j];
         }
     }
+    fa__period_rows(s);
     return 0;
 }
 
