@@ -527,8 +527,9 @@ FA__HOT int fa__quick_substep(const fa_sim *s, int r, double *z, double ki, int 
 }
 
 /* The whole period in one product: fa__quick_substep's test for each of its sub-steps, on
- * the sub-step's cubic and margin as rows on the period's first z (per_p, per_s; the margin
- * from |Z_j| |z|, which bounds |z| at the sub-step's start), then z <- the period's map.
+ * the sub-step's cubic as rows on the period's first z (per_p, per_s) and one margin for
+ * them all (per_marg, from |Z_j| |z|, which bounds |z| at a sub-step's start), then z <- the
+ * period's map.
  * A stiff arm's many sub-steps then cost a few rows each instead of a map each.  Returns 1
  * with z advanced when every sub-step stands. */
 FA__HOT int fa__quick_period(const fa_sim *s, int r, double *z, double ki, int nx)
@@ -539,11 +540,11 @@ FA__HOT int fa__quick_period(const fa_sim *s, int r, double *z, double ki, int n
     FA__UNROLL
     for (int j = 0; j < nz; j++) az[j] = fabs(z[j]);
     if (r == FA__STUCK) {
-        double tol = 1e-12 * (fabs(ki) + f->coulomb_pos + f->coulomb_neg);
+        double m = fa__dot(s->per_marg[1], az, nz) + 1e-12 * (fabs(ki) + f->coulomb_pos + f->coulomb_neg);
         for (int j = 0; j < s->per_n; j++) {
             const double (*R)[FA_SIM_NX + 1] = (const double (*)[FA_SIM_NX + 1])s->per_s[j];
             double d0 = fa__dot(R[0], z, nz) + ki, d1 = fa__dot(R[1], z, nz), d2 = fa__dot(R[2], z, nz);
-            double d3 = fa__dot(R[3], z, nz), m = fa__dot(R[4], az, nz) + tol;
+            double d3 = fa__dot(R[3], z, nz);
             double up = d0 + FA__MAX(d1, 0.0) + FA__MAX(d2, 0.0) + FA__MAX(d3, 0.0);
             double lo = d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0);
             if (!(up < f->coulomb_pos - m && lo > -f->coulomb_neg + m)) return 0;
@@ -555,18 +556,18 @@ FA__HOT int fa__quick_period(const fa_sim *s, int r, double *z, double ki, int n
         return 1;
     }
     double c = r > 0 ? 1.0 : -1.0, w = f->stiction_window, lvl = r > 0 ? f->coulomb_pos : f->coulomb_neg;
-    double tol = 1e-12 * (fabs(ki) + lvl), hj = s->h_sub * s->inv_J;
+    double md = fa__dot(s->per_marg[0], az, nz) + 1e-12 * (fabs(ki) + lvl), hj = s->h_sub * s->inv_J;
     int in = r == FA__POS_IN || r == FA__NEG_IN;
     for (int j = 0; j < s->per_n; j++) {
         const double (*R)[FA_SIM_NX + 1] = (const double (*)[FA_SIM_NX + 1])s->per_p[j];
         double d0 = c * (fa__dot(R[0], z, nz) + ki), d1 = c * fa__dot(R[1], z, nz), d2 = c * fa__dot(R[2], z, nz);
-        double d3 = c * fa__dot(R[3], z, nz), md = fa__dot(R[4], az, nz) + tol;
+        double d3 = c * fa__dot(R[3], z, nz);
         if (in) {
             if (!(d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0) - lvl > md &&
-                  c * fa__dot(R[6], z, nz) < w * (1.0 - 1e-12)))
+                  c * fa__dot(R[5], z, nz) < w * (1.0 - 1e-12)))
                 return 0;
         } else {
-            double w0 = c * fa__dot(R[5], z, nz), w1 = hj * (d0 - lvl), w2 = 0.5 * hj * d1, w3 = (1.0 / 3.0) * hj * d2;
+            double w0 = c * fa__dot(R[4], z, nz), w1 = hj * (d0 - lvl), w2 = 0.5 * hj * d1, w3 = (1.0 / 3.0) * hj * d2;
             double mw = 0.25 * hj * (fabs(d3) + md) + 1e-12 * (w + fabs(w0) + fabs(w1));
             if (!(w0 + FA__MIN(w1, 0.0) + FA__MIN(w2, 0.0) + FA__MIN(w3, 0.0) - w > mw)) return 0;
         }

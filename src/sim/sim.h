@@ -103,13 +103,15 @@ typedef struct {
     /* the quick sub-step's products by columns of z: stuck, the beam's rows of PhiS and the
      * drive's ev_cub; sliding, (Phi Gam) and the drive's ev_cub */
     double Fs[FA_SIM_NX + 1][FA_SIM_NX + 4], Fp[FA_SIM_NX + 1][FA_SIM_NX + 4];
-    /* the whole period in one product (2 <= n_sub <= FA_SIM_PER_MAX; per_n = n_sub, else 0):
+    /* the whole period in one product (3 <= n_sub <= FA_SIM_PER_MAX; per_n = n_sub, else 0):
      * for sub-step j, rows on the period's first z, with Z_j the map over j sub-steps: the
-     * drive's cubic (ev_cub Z_j), its margin on |z| (ev_marg |Z_j|, as |Z_j z| <= |Z_j| |z|
-     * by components) and, sliding, ω at the sub-step's start and end; and the period's map
-     * (ZT sliding, ZTs stuck: the beam's rows) */
+     * drive's cubic (ev_cub Z_j) and, sliding, ω at the sub-step's start and end; the margin
+     * on |z| of them all (per_marg, sliding and stuck: the largest ev_marg |Z_j|, as
+     * |Z_j z| <= |Z_j| |z| by components); and the period's map (ZT sliding, ZTs stuck: the
+     * beam's rows) */
     int per_n;
-    double per_p[FA_SIM_PER_MAX][7][FA_SIM_NX + 1], per_s[FA_SIM_PER_MAX][5][FA_SIM_NX + 1];
+    double per_p[FA_SIM_PER_MAX][6][FA_SIM_NX + 1], per_s[FA_SIM_PER_MAX][4][FA_SIM_NX + 1];
+    double per_marg[2][FA_SIM_NX + 1];
     double ZT[FA_SIM_NX][FA_SIM_NX + 1], ZTs[FA_SIM_NX][FA_SIM_NX + 1];
     long events, event_periods, event_overflow;  /* diagnostics of the exact method: events
                                       * located, periods with one, periods that hit the

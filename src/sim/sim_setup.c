@@ -176,7 +176,7 @@ static void fa__period_rows(fa_sim *s)
     int nx = s->nx, nz = nx + 1;
     double E[NZ][NZ], Es[NZ][NZ], Z[NZ][NZ], Zs[NZ][NZ], Y[NZ][NZ];
     s->per_n = 0;
-    if (s->n_sub < 2 || s->n_sub > FA_SIM_PER_MAX) return;
+    if (s->n_sub < 3 || s->n_sub > FA_SIM_PER_MAX) return;   /* two sub-steps cost about the rows */
     memset(E, 0, sizeof E);
     memset(Es, 0, sizeof Es);
     memset(Z, 0, sizeof Z);
@@ -197,9 +197,10 @@ static void fa__period_rows(fa_sim *s)
             }
             double m = 0.0, ms = 0.0;
             for (int l = 0; l < nz; l++) { m += s->ev_marg[1][l] * fabs(Z[l][j]); ms += s->ev_marg[2][l] * fabs(Zs[l][j]); }
-            s->per_p[st][4][j] = m;
-            s->per_s[st][4][j] = ms;
-            s->per_p[st][5][j] = Z[1][j];
+            /* one margin row for every sub-step: the largest of theirs, element by element */
+            if (st == 0 || m > s->per_marg[0][j]) s->per_marg[0][j] = m;
+            if (st == 0 || ms > s->per_marg[1][j]) s->per_marg[1][j] = ms;
+            s->per_p[st][4][j] = Z[1][j];
         }
         for (int i = 0; i < nz; i++)
             for (int j = 0; j < nz; j++) {
@@ -215,7 +216,7 @@ static void fa__period_rows(fa_sim *s)
                 Y[i][j] = a;
             }
         memcpy(Zs, Y, sizeof Zs);
-        for (int j = 0; j < nz; j++) s->per_p[st][6][j] = Z[1][j];
+        for (int j = 0; j < nz; j++) s->per_p[st][5][j] = Z[1][j];
     }
     for (int i = 0; i < nx; i++)
         for (int j = 0; j < nz; j++) { s->ZT[i][j] = Z[i][j]; s->ZTs[i][j] = Zs[i][j]; }
