@@ -2,7 +2,8 @@
 /* test_sweep.c - sweeps and Monte Carlo (src/sweep): SPEC parsing and refusals, grid values
  * and order, the moments of the drawn distributions against their statistical bounds,
  * relative specs on scalars, lists and matrices (random 1-6 mass arms), per-sample seeds,
- * the same results for any number of processes, and a sample equal to a run of its config. */
+ * the same results for any number of processes, a sample equal to a run of its config, and
+ * samples that reuse a design equal to samples built alone. */
 #include <check.h>
 #include <math.h>
 #include <stdio.h>
@@ -385,6 +386,57 @@ START_TEST(test_jobs_identical)
 }
 END_TEST
 
+/* sweep.csv of s run in this process (every sample built alone when no_reuse), and the samples
+ * that built their design */
+static char *csv_of(fa_sweep *s, int no_reuse, long *built)
+{
+    fa_sweep_result *r = calloc((size_t)s->n_samples, sizeof *r);
+    char err[512], *text = NULL;
+    size_t len = 0;
+    s->no_reuse = no_reuse;
+    ck_assert_msg(fa_sweep_execute(s, 1, NULL, r, NULL, NULL, err, sizeof err) == 0, "%s", err);
+    *built = 0;
+    for (long i = 0; i < s->n_samples; i++) *built += r[i].built;
+    FILE *f = open_memstream(&text, &len);
+    fa_sweep_write_csv(f, s, r);
+    fclose(f);
+    free(r);
+    return text;
+}
+
+/* a sample reuses the design of an earlier one with the same inputs of it, never that of
+ * another sweep's config with the same --set texts; the results are those built alone */
+START_TEST(test_reuse)
+{
+    const char *sets[] = {"sim.duration=0.3"};
+    const char *vs[] = {"friction.coulomb=rel-list:0.5,1,2", "sensors.tip_noise_std=0,1e-4"};
+    const char *cfgs[] = {TINY, FA_TEST_DATA("two_mass_motor_step.ini"), TINY};
+    for (int c = 0; c < 3; c++) {
+        fa_sweep *s = sweep_make(cfgs[c], sets, 1, vs, 2, 0, 1);
+        long b_alone, b_reuse;
+        char *alone = csv_of(s, 1, &b_alone);
+        fa_sweep *s2 = sweep_make(cfgs[c], sets, 1, vs, 2, 0, 1);
+        if (c == 2) {   /* after a sweep of another config: nothing of it is reused */
+            fa_sweep *o = sweep_make(cfgs[1], sets, 1, vs, 2, 0, 1);
+            long b;
+            free(csv_of(o, 0, &b));
+            free(o);
+            free(s2);
+            s2 = sweep_make(cfgs[c], sets, 1, vs, 2, 0, 1);
+        }
+        char *reused = csv_of(s2, 0, &b_reuse);
+        ck_assert_msg(!strcmp(alone, reused), "%s: the reused sweep differs:\n%s\n---\n%s", cfgs[c], alone, reused);
+        ck_assert_msg(b_alone == 6 && b_reuse == 1, "%s: built %ld alone, %ld reusing", cfgs[c], b_alone, b_reuse);
+        free(alone); free(reused); free(s); free(s2);
+    }
+    /* the stages the table records */
+    ck_assert(fa_config_key_readers("friction", "coulomb") == (FA_READ_SIZING | FA_READ_PLANT));
+    ck_assert(fa_config_key_readers("inner", "c0") == FA_READ_ALL);
+    ck_assert(fa_config_key_readers("rig", "baud") == FA_READ_PLANT);
+    ck_assert(fa_config_key_readers("friction", "nonsense") == FA_READ_ALL);
+}
+END_TEST
+
 /* percentiles in sweep.json: GSL's quantiles of the figure over the samples that have it */
 START_TEST(test_json_percentiles)
 {
@@ -496,6 +548,7 @@ int main(void)
     tcase_add_test(tc, test_jobs_identical);
     tcase_add_test(tc, test_json_percentiles);
     tcase_add_test(tc, test_stiffness_scale_plant_only);
+    tcase_add_test(tc, test_reuse);
     suite_add_tcase(s, tc);
     SRunner *sr = srunner_create(s);
     srunner_run_all(sr, CK_NORMAL);

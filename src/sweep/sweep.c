@@ -63,6 +63,8 @@ const char *fa_sweep_status_name(int status)
 
 /* ---------- the sweep against its nominal config ---------- */
 
+static void fa__reuse_clear(void);
+
 int fa_sweep_init(fa_sweep *s, const char *config, const char *const *sets, int n_sets, const fa_vary *vary,
                   int n_vary, long samples, unsigned long seed, char *err, size_t errlen)
 {
@@ -167,6 +169,7 @@ int fa_sweep_init(fa_sweep *s, const char *config, const char *const *sets, int 
     if (cfg->exp_kind == FA_EXP_TIP_TRAJECTORY && (cfg->motor_disturbance != 0.0 || cfg->tip_disturbance != 0.0))
         for (size_t i = 0; i < sizeof fa__figs_dist / sizeof fa__figs_dist[0]; i++) s->figs[s->n_figs++] = fa__figs_dist[i];
     s->closed_loop_sizing = cfg->exp_kind == FA_EXP_TIP_TRAJECTORY && cfg->traj_sizing == FA_SIZING_CLOSED_LOOP;
+    fa__reuse_clear();
     {
         const char *e = getenv("FLEXARM_SWEEP_NO_REUSE");
         s->no_reuse = e && *e && strcmp(e, "0");
@@ -214,17 +217,28 @@ typedef struct {
 static fa__reuse *fa__reuse_slots;
 static unsigned long fa__reuse_clock;
 
+/* A new sweep starts with none (its config file may have changed since the last one). */
+static void fa__reuse_clear(void)
+{
+    if (fa__reuse_slots)
+        for (int i = 0; i < FA__REUSE_SLOTS; i++) fa__reuse_slots[i].used = 0;
+}
+
 static int fa__sizes_closed_loop(const fa_config *cfg)
 {
     return cfg->exp_kind == FA_EXP_TIP_TRAJECTORY && cfg->traj_sizing == FA_SIZING_CLOSED_LOOP;
 }
 
-/* The inputs of the design and the loop model among p's --set texts, into key: 0, or -1 (too long). */
-static int fa__reuse_key(const fa_sweep_point *p, const fa_config *cfg, char *key, size_t len)
+/* The inputs of the design and the loop model: the config's path, then those among p's --set
+ * texts, into key: 0, or -1 (too long). */
+static int fa__reuse_key(const fa_sweep *sw, const fa_sweep_point *p, const fa_config *cfg, char *key, size_t len)
 {
     int mask = FA_READ_DESIGN | FA_READ_LOOP | (fa__sizes_closed_loop(cfg) ? FA_READ_SIZING : 0);
-    size_t o = 0;
-    key[0] = '\0';
+    size_t o = strlen(sw->config) + 1;
+    if (o + 1 > len) return -1;
+    memcpy(key, sw->config, o - 1);
+    key[o - 1] = '\n';
+    key[o] = '\0';
     for (int i = 0; i < p->n_sets; i++) {
         const char *t = p->sets[i];
         char section[64], name[64];
@@ -271,7 +285,7 @@ static int fa__prepare(const fa_sweep *s, const fa_sweep_point *p, fa_config *cf
     char err[1024], key[FA_SWEEP_POINT_TEXT];
     if (fa_config_load_designed(cfg, s->config, p->sets, p->n_sets, err, sizeof err)) { fa__msg(r, err); return FA_SWEEP_INVALID; }
     fa_config_arm(cfg, arm);
-    fa__reuse *e = s->no_reuse || fa__reuse_key(p, cfg, key, sizeof key) ? NULL : fa__reuse_find(key);
+    fa__reuse *e = s->no_reuse || fa__reuse_key(s, p, cfg, key, sizeof key) ? NULL : fa__reuse_find(key);
     if (e && e->used) {
         *ctl = e->ctl;
         *lm = e->lm;
