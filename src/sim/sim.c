@@ -675,7 +675,9 @@ FA__HOT int fa__exact_period(fa_sim *s, double i, int n)
         r = fa__window_regime(s, fa__dot(s->drive_row, z, nx) + ki);
     }
     z[nx] = fa__input(s, r, ki);
-    if (!(s->per_n && fa__quick_period(s, r, z, ki, nx)))
+    /* from 3 masses on (a constant here): lighter arms rarely need 3 sub-steps, and their
+     * periods then keep the test out of their path */
+    if (!(n >= 3 && s->per_n && fa__quick_period(s, r, z, ki, nx)))
         for (int j = 0; j < s->n_sub; j++) one &= fa__exact_substep(s, &r, z, ki, nx, &nev, j);
     s->theta_m = z[0];
     s->omega_m = z[1];
