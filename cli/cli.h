@@ -4,6 +4,7 @@
 #define FLEXARM_CLI_H
 
 #include <stddef.h>
+#include <sys/types.h>
 
 #include "config/config.h"
 #include "run/run.h"
@@ -19,6 +20,7 @@ typedef struct {
     int accept_design_mismatch, clear_fault;        /* rig */
     const char *live;                               /* rig, run: --live[=MODE] ("window" for the bare --live) */
     int realtime;                                   /* run: at the speed of the clock */
+    const char *cpu;                                /* rig, virtual-rig: the CPU to run the loop on */
     const char *sets[FA_CLI_MAX_SETS];
     const char *faults[FA_CLI_MAX_FAULTS];
     int n_sets, n_faults, quiet, man, pty, lockstep, list_keys, cmsis;
@@ -30,8 +32,8 @@ enum {
     FA_OPT_EMIT_HEADER = 1u << 4, FA_OPT_DEVICE = 1u << 5, FA_OPT_MAN = 1u << 6, FA_OPT_PTY = 1u << 7,
     FA_OPT_LOCKSTEP = 1u << 8, FA_OPT_FAULT = 1u << 9, FA_OPT_LIST_KEYS = 1u << 10,
     FA_OPT_JSON = 1u << 11, FA_OPT_CMSIS = 1u << 12, FA_OPT_IDENTIFY = 1u << 13, FA_OPT_START_ANGLE = 1u << 14,
-    FA_OPT_RIG_SAFETY = 1u << 15, FA_OPT_SESSIONS = 1u << 16, FA_OPT_LIVE = 1u << 17,
-    FA_OPT_REALTIME = 1u << 18
+    FA_OPT_RIG_SAFETY = 1u << 15, FA_OPT_SESSIONS = 1u << 16, FA_OPT_CPU = 1u << 17, FA_OPT_LIVE = 1u << 18,
+    FA_OPT_REALTIME = 1u << 19
 };
 
 /* Parse a subcommand's words (those after its name) with getopt_long; an option outside
@@ -70,6 +72,8 @@ int fa_cli_out_dir(const fa_cli_args *a, const fa_config *cfg, char *dir, size_t
 int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl);
 /* The same, giving the model's spectral radius and its period when it was built (else untouched). */
 int fa_cli_check_loop_rho(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, double *rho, double *T);
+/* After a refusal as unstable: whether [scheme] design_on = real finds a stable loop (one note to f). */
+void fa_cli_real_hint(const fa_config *cfg, const fa_arm *arm, FILE *f);
 
 /* NAME from $FLEXARM_SCRIPTS, next to the binary (build/../scripts) or installed
  * (../share/flexarm/scripts) into path; 0 when found and readable, -1 otherwise */
@@ -77,6 +81,10 @@ int fa_cli_find_script(const char *name, char *path, size_t len);
 /* gnuplot -e "NAME='VALUE'; ..." SCRIPT (vars: NULL-terminated name/value pairs), its
  * messages to log unless NULL; 0, 1 when gnuplot failed, -1 when it is not installed */
 int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log);
+/* The same in two halves, to run several at once: the child's pid (-1: not started), and its
+ * outcome as fa_cli_gnuplot's. */
+pid_t fa_cli_gnuplot_start(const char *script, const char *const *vars, const char *log);
+int fa_cli_gnuplot_wait(pid_t pid);
 
 /* The subcommands; each takes the arguments after its name. */
 int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */

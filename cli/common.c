@@ -75,6 +75,7 @@ static const struct option fa__long_opts[] = {
     {"accept-design-mismatch", no_argument, NULL, 'D'}, {"clear-fault", no_argument, NULL, 'X'},
     {"sessions", required_argument, NULL, 'S'},    {"live", optional_argument, NULL, 'L'},
     {"realtime", no_argument, NULL, 'R'},
+    {"cpu", required_argument, NULL, 'U'},
     {NULL, 0, NULL, 0},
 };
 
@@ -99,6 +100,7 @@ static unsigned fa__opt_bit(int c)
     case 'S': return FA_OPT_SESSIONS;
     case 'L': return FA_OPT_LIVE;
     case 'R': return FA_OPT_REALTIME;
+    case 'U': return FA_OPT_CPU;
     default: return 0;
     }
 }
@@ -160,6 +162,7 @@ int fa_cli_parse_common(int argc, char **argv, const char *cmd, unsigned allowed
         case 'S': a->sessions = optarg; break;
         case 'L': a->live = optarg ? optarg : "window"; break;
         case 'R': a->realtime = 1; break;
+        case 'U': a->cpu = optarg; break;
         case 's':
             if (a->n_sets >= FA_CLI_MAX_SETS) { fprintf(stderr, "--set: error: more than %d overrides\n", FA_CLI_MAX_SETS); return 2; }
             a->sets[a->n_sets++] = optarg;
@@ -229,6 +232,37 @@ int fa_cli_load(const fa_cli_args *a, fa_config *cfg)
 }
 
 
+/* An ideal design refused as unstable as it runs: whether [scheme] design_on = real finds a
+ * stable loop, one line to f. */
+void fa_cli_real_hint(const fa_config *cfg, const fa_arm *arm, FILE *f)
+{
+    int designed = (cfg->scheme_type == 3 && cfg->controller == FA_CTRL_LQR) ||
+                   ((cfg->scheme_type == 1 || cfg->scheme_type == 2) && cfg->controller == FA_CTRL_POLE_PLACEMENT);
+    if (cfg->design_on != FA_DESIGN_ON_IDEAL || cfg->exp_kind != FA_EXP_TIP_TRAJECTORY) return;
+    if (!designed) {
+        fprintf(f, "%s: note: [scheme] design_on = real designs on the loop as it runs, for controller = lqr (scheme 3) "
+                   "or pole_placement (schemes 1, 2); this controller is given\n", cfg->path);
+        return;
+    }
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024];
+    if (c && ctl && m) {
+        *c = *cfg;
+        c->design_on = FA_DESIGN_ON_REAL;
+        c->allow_unstable = 1;
+        if (fa_controllers_build(c, arm, ctl, err, sizeof err) == 0 && fa_loop_model_build(c, arm, ctl, m, err, sizeof err) == 0)
+            fprintf(f, "%s: note: [scheme] design_on = real %s (spectral radius %.6f as it runs)\n", cfg->path,
+                    m->rho < 1.0 ? "finds a stable loop" : "finds no stable loop either", m->rho);
+        else
+            fprintf(f, "%s: note: [scheme] design_on = real finds no stable loop either: %s\n", cfg->path, err);
+    }
+    free(c);
+    free(ctl);
+    free(m);
+}
+
 int fa_cli_check_loop(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl)
 {
     return fa_cli_check_loop_rho(cfg, arm, ctl, NULL, NULL);
@@ -244,6 +278,7 @@ int fa_cli_check_loop_rho(const fa_config *cfg, const fa_arm *arm, const fa_cont
         fprintf(stderr, "%s: warning: the loop could not be modelled, so its stability is not checked: %s\n", cfg->path, err);
     } else if (fa_loop_model_check(cfg, m, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);
+        fa_cli_real_hint(cfg, arm, stderr);
         rc = 2;
     } else if (rho && T) {
         *rho = m->rho;
@@ -279,12 +314,12 @@ int fa_cli_find_script(const char *name, char *path, size_t len)
 /* gnuplot -e "NAME='VALUE'; ..." SCRIPT for the NULL-terminated name/value pairs of vars
  * (quotes doubled); its messages to log when log is not NULL (never through a symlink).
  * 0, 1 when gnuplot failed, -1 when it is not there. */
-int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
+pid_t fa_cli_gnuplot_start(const char *script, const char *const *vars, const char *log)
 {
     size_t n = 1;
     for (const char *const *v = vars; *v; v++) n += 2 * strlen(*v) + 8;
     char *expr = malloc(n), *o = expr;
-    if (!expr) return 1;
+    if (!expr) return -1;
     for (const char *const *v = vars; v[0] && v[1]; v += 2) {
         o += sprintf(o, "%s%s='", v == vars ? "" : "; ", v[0]);
         for (const char *s = v[1]; *s; s++) {
@@ -296,7 +331,7 @@ int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
     *o = 0;
     fflush(NULL);
     pid_t pid = fork();
-    if (pid < 0) { free(expr); return 1; }
+    if (pid < 0) { free(expr); return -1; }
     if (pid == 0) {
         if (log) {
             char e[256];
@@ -307,8 +342,18 @@ int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
         _exit(127);
     }
     free(expr);
+    return pid;
+}
+
+int fa_cli_gnuplot_wait(pid_t pid)
+{
     int st;
-    if (waitpid(pid, &st, 0) < 0) return 1;
+    if (pid < 0 || waitpid(pid, &st, 0) < 0) return 1;
     if (WIFEXITED(st) && WEXITSTATUS(st) == 127) return -1;
     return WIFEXITED(st) && WEXITSTATUS(st) == 0 ? 0 : 1;
+}
+
+int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
+{
+    return fa_cli_gnuplot_wait(fa_cli_gnuplot_start(script, vars, log));
 }

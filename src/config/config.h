@@ -40,6 +40,7 @@ typedef enum { FA_TARGET_SIM = 0, FA_TARGET_RIG = 1 } fa_target_kind;
 typedef enum { FA_SIZING_FEEDFORWARD = 0, FA_SIZING_CLOSED_LOOP = 1 } fa_sizing_kind;
 /* how the outer-loop feedback is obtained */
 typedef enum { FA_CTRL_GIVEN = 0, FA_CTRL_POLE_PLACEMENT = 1, FA_CTRL_LQR = 2 } fa_controller_kind;
+typedef enum { FA_DESIGN_ON_IDEAL = 0, FA_DESIGN_ON_REAL = 1 } fa_design_on;
 /* [scheme] type = standard: the single loop of §2.2 on the motor current, no inner loop */
 #define FA_SCHEME_STANDARD 0
 typedef enum { FA_RIG_MODE_CURRENT = 0, FA_RIG_MODE_INNER = 1 } fa_rig_mode_kind;
@@ -101,6 +102,7 @@ typedef struct {
     double lqr_R2;
     int retune_payload;
     int allow_unstable;            /* run an unstable loop anyway */
+    int design_on;                 /* fa_design_on: the loop the outer controller is designed on */
     /* [trajectory] */
     int traj_kind;
     double traj_start, traj_end, traj_t0, traj_acceleration, traj_max_deflection, traj_acc_dd;
@@ -200,6 +202,16 @@ int fa_config_key_value(const fa_config *cfg, const char *section, const char *k
 /* The config key nearest to section.key, as "section.key" into buf ("did you mean"); 0, or -1
  * when none is near. */
 int fa_config_key_suggest(const char *section, const char *key, char *buf, size_t len);
+
+/* The stages of a run that read a key, as the key table records them (keys.c): the design
+ * (fa_config_design_inner and fa_controllers_design without the closed loop), the loop model
+ * (src/analysis: the stability check and feedforward = inner_aware's cost), the closed-loop
+ * sizing (the runner on the simulator) and the plant with the run (simulator, sensors,
+ * metrics, trace).  A key the table does not narrow is read by every stage; an unknown key
+ * too.  A sweep builds the design and the loop model once per distinct value of the keys they
+ * read (src/sweep). */
+enum { FA_READ_DESIGN = 1, FA_READ_LOOP = 2, FA_READ_SIZING = 4, FA_READ_PLANT = 8, FA_READ_ALL = 15 };
+int fa_config_key_readers(const char *section, const char *key);
 
 /* Number of masses of a loaded config. */
 static inline int fa_config_n_masses(const fa_config *cfg) { return cfg->beam_B.n; }

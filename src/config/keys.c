@@ -182,6 +182,11 @@ const fa_key fa_keys[] = {
     {"scheme", "allow_unstable", KT_BOOL, OFF(allow_unstable), "false", R_ANY, 0, INF, NULL,
      NULL, "Run a config whose loop as it runs (inner loop, delay, sampling; `design` prints it) is unstable, on "
            "purpose; without it `run` refuses such a config."},
+    {"scheme", "design_on", KT_ENUM, OFF(design_on), "ideal", R_ANY, 0, INF, NULL, "ideal|real",
+     "The loop the outer controller is designed on: ideal (the paper: inner loop M = 1, continuous time) or real "
+     "(the linear model of the loop as it runs: inner loop, delay, decoupling, multirate; scheme 3 lqr: "
+     "output-feedback LQR of the same cost, Van Loan sampled; schemes 1, 2 pole_placement: the poles placed "
+     "as eigenvalues of that loop). docs/design.md."},
 
     {"trajectory", "type", KT_ENUM, OFF(traj_kind), "parabolic", R_ANY, 0, INF, NULL,
      "parabolic|quasi_parabolic|step", "Tip trajectory shape (§5.2.2)."},
@@ -345,4 +350,45 @@ int fa__find_key(const char *section, const char *name)
     for (int k = 0; k < fa__n_keys; k++)
         if (!strcmp(section, fa_keys[k].section) && !strcmp(name, fa_keys[k].name)) return k;
     return -1;
+}
+
+/* The stages that read a key (config.h: design, loop model, closed-loop sizing, plant), where
+ * fewer than all do; every other key is read by every stage.  A sweep reuses the design and the
+ * loop model across samples that differ only in keys neither reads, so a key goes here only when
+ * src/design, src/analysis/loop_model.c and src/run/sizing.c do not read it (nor the arm's field
+ * it sets).  Sizing simulates the nominal arm without [friction] viscous, without disturbances
+ * and without sensor noise; the loop model is linear (no Coulomb friction, no sensors). */
+static const struct {
+    const char *section, *name;   /* name NULL: every key of the section */
+    int readers;
+} fa__readers[] = {
+    {"friction", "coulomb", FA_READ_SIZING | FA_READ_PLANT},
+    {"friction", "coulomb_pos", FA_READ_SIZING | FA_READ_PLANT},
+    {"friction", "coulomb_neg", FA_READ_SIZING | FA_READ_PLANT},
+    {"friction", "stiction_window", FA_READ_SIZING | FA_READ_PLANT},
+    {"friction", "viscous", FA_READ_LOOP | FA_READ_PLANT},
+    {"experiment", "step_amplitude", FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "step_time", FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "clamp_tip", FA_READ_LOOP | FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "stiffness_scale", FA_READ_LOOP | FA_READ_PLANT},
+    {"experiment", "tip_disturbance", FA_READ_PLANT},
+    {"experiment", "tip_disturbance_time", FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "tip_error_check_time", FA_READ_SIZING | FA_READ_PLANT},
+    {"experiment", "settling_allowance", FA_READ_SIZING | FA_READ_PLANT},
+    {"sensors", "encoder_cpr", FA_READ_SIZING | FA_READ_PLANT},
+    {"sensors", "tip_noise_std", FA_READ_PLANT},
+    {"sensors", "seed", FA_READ_PLANT},
+    {"sim", "method", FA_READ_LOOP | FA_READ_SIZING | FA_READ_PLANT},
+    {"sim", "substeps", FA_READ_LOOP | FA_READ_SIZING | FA_READ_PLANT},
+    {"rig", NULL, FA_READ_PLANT},
+    {"output", NULL, FA_READ_PLANT},
+};
+
+int fa_config_key_readers(const char *section, const char *name)
+{
+    if (fa__find_key(section, name) < 0) return FA_READ_ALL;
+    for (size_t i = 0; i < sizeof fa__readers / sizeof fa__readers[0]; i++)
+        if (!strcmp(section, fa__readers[i].section) && (!fa__readers[i].name || !strcmp(name, fa__readers[i].name)))
+            return fa__readers[i].readers;
+    return FA_READ_ALL;
 }

@@ -12,7 +12,9 @@
 #include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/ioctl.h>
 #include <sys/mman.h>
+#include <sys/prctl.h>
 #include <termios.h>
 #include <unistd.h>
 
@@ -29,6 +31,9 @@
 #define FA__STOP_TIMEOUT_NS 300000000LL
 #define FA__CORRUPT_BINS 10         /* the corrupt-frame rate is taken over the last second */
 #define FA__CORRUPT_MIN_FRAMES 20   /* ... once it holds this many frames */
+#define FA__CLOCK_WINDOW 1024       /* the rig's schedule on the host's clock: a minimum over 1024..2048 SAMPLEs */
+#define FA__CLOCK_WARMUP 64         /* SAMPLEs before the host sleeps to the schedule */
+#define FA__WAKE_GUARD_NS 200000LL  /* it wakes this long (at most T/4) before a SAMPLE is due */
 
 uint32_t fa_rig_counts_per_rev(const fa_config *cfg)
 {
@@ -170,12 +175,25 @@ static int fa__window_exceeds(const fa__window *w, double limit, double *rate)
     return ok + bad >= FA__CORRUPT_MIN_FRAMES && bad > 0 && *rate > limit;
 }
 
+/* Why an answer went out late (the overruns' attribution). */
+enum { FA__LATE_NONE = 0, FA__LATE_HOST, FA__LATE_TRANSPORT };
+
 /* The control loop's own state between samples. */
 typedef struct {
     int first, stale_run, behind_run, latency_open, queued_at_send, timeout_periods;
     uint32_t last_index, last_t_us, last_corrupt_seen, cpr;
     uint16_t last_cmd_seq;
     int64_t last_rx, last_tx;
+    /* the host's clock: the rig's schedule, SAMPLE k due at base + k T (the earliest arrival
+     * seen, a minimum over the last window), and how the last COMMAND went out */
+    int64_t base, base_cur, base_prev;
+    long base_n;
+    int64_t due;                 /* when the SAMPLE being waited for is due (0: not known yet) */
+    int64_t ready;               /* when the host was ready for it (back from its COMMAND or its sleep) */
+    int ready_queued;            /* bytes were waiting when it was ready */
+    int slept;                   /* it slept to the schedule for this SAMPLE */
+    int cause, prev_cause;       /* why this / the last answer was late: FA__LATE_* */
+    int prev_tx_late;            /* the last COMMAND went out after the next SAMPLE was due */
     int64_t home_counts;         /* homing: the rig's encoder reading of the move's start */
     double home_rad;             /* the same in rad: rig frame = trajectory frame + home_rad */
     int64_t last_send;           /* when the last COMMAND (or its repeat) was written */
@@ -200,7 +218,7 @@ typedef struct {
     uint16_t tx_seq;
     sigset_t wait_mask, old_mask; /* during waits: SIGINT/SIGTERM unblocked; and the caller's */
     struct sigaction old_int, old_term;
-    int n, mode, started;
+    int n, mode, started, frames_counted;
     int keep_latch;              /* a latched fault that needs a person: no STOP (it would clear it) */
     long steps;
     uint32_t period_us;
@@ -249,11 +267,17 @@ static void fa__corrupt_account(fa__sess *s)
     s->seen_bad = bad;
 }
 
-/* 1 when bytes of a further frame have already arrived (the host is behind the rig) */
+/* 1 when bytes of a further frame have already arrived (the host is behind the rig).  By
+ * FIONREAD, not poll: a tty's poll waits for the kernel's flip-buffer work to finish, and
+ * that work runs at normal priority, so on a loaded machine a zero-timeout poll could hold
+ * the control loop for milliseconds (bytes still in the flip buffer have not arrived yet). */
 static int fa__queued(fa__sess *s)
 {
+    int n = 0;
+    if (s->rx_pos < s->rx_len || s->dec.len > 0) return 1;
+    if (ioctl(s->fd, FIONREAD, &n) == 0) return n > 0;
     struct pollfd pf = {s->fd, POLLIN, 0};
-    return s->rx_pos < s->rx_len || s->dec.len > 0 || (poll(&pf, 1, 0) == 1 && (pf.revents & POLLIN));
+    return poll(&pf, 1, 0) == 1 && (pf.revents & POLLIN);
 }
 
 /* Next message before the absolute deadline: 1 got one, 0 deadline, -1 device gone,
@@ -530,6 +554,7 @@ static void fa__realtime(fa__sess *s, fa_rig_session_result *res, int quiet)
 {
     struct sched_param sp;
     (void)s;
+    prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);   /* the absolute sleeps end on time */
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) res->mlocked = 1;
     else if (!quiet) fprintf(stderr, "flexarm-run: note: mlockall not permitted (%s); page faults may delay the loop\n", strerror(errno));
     memset(&sp, 0, sizeof sp);
@@ -569,6 +594,11 @@ static void fa__write_summary(FILE *f, const fa_config *cfg, const fa_controller
     }
     fprintf(f, "home_offset_rad = %.9g   ; homing: the rig's motor angle at the first SAMPLE minus the move's start\nhome_offset_counts = %ld\n",
             res->home_offset_rad, res->home_offset_counts);
+    fprintf(f, "; overruns by cause: the rig's tick late (OVERRUN), the host late (woke or answered after the next "
+               "SAMPLE was due), the transport (a SAMPLE or COMMAND on its way)\noverruns_rig = %ld\noverruns_host = %ld\n"
+               "overruns_transport = %ld\ncpu = ", res->overruns_rig, res->overruns_host, res->overruns_transport);
+    if (res->cpu >= 0) fprintf(f, "%d\n", res->cpu);
+    else fprintf(f, "any\n");
     fprintf(f, "loss_rate = %.6g   ; SAMPLEs missed / (answered + missed)\nhost_behind_max = %ld   ; most SAMPLEs queued "
                "unanswered at once\nsample_timeout_periods = %d\n",
             res->periods + res->samples_missed > 0 ? (double)res->samples_missed / (double)(res->periods + res->samples_missed)
@@ -664,6 +694,17 @@ static int fa__phase_prepare(fa__sess *s)
     }
     if (pthread_create(&s->w.thread, NULL, fa__writer_main, &s->w)) { fa__fail(s, 1, "cannot start the trace writer"); return -1; }
     s->w.started = 1;
+    if (s->o->cpu >= 0) {   /* the loop's thread only: the writer keeps the process's CPUs */
+        cpu_set_t set;
+        int e;
+        CPU_ZERO(&set);
+        CPU_SET(s->o->cpu, &set);
+        if ((e = pthread_setaffinity_np(pthread_self(), sizeof set, &set))) {
+            fa__fail(s, 2, "--cpu %d: %s", s->o->cpu, strerror(e));
+            return -1;
+        }
+        s->res->cpu = s->o->cpu;
+    }
     if (s->cfg->rig_realtime) fa__realtime(s, s->res, s->o->quiet);
     return 0;
 }
@@ -828,7 +869,15 @@ static int fa__loop_account(fa__sess *s, fa__loop *L, const fa_msg_sample *sm, i
     s->jit[s->n_jit++] = fabs(dt_us);
     s->rjit[s->n_rjit++] = fabs((double)(uint32_t)(sm->t_us - L->last_t_us) -
                                 1e-3 * (double)s->T_ns * (double)(sm->index - L->last_index));
-    if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) res->overruns++;
+    if (gap == 0 && (sm->status & (FA_STATUS_CMD_STALE | FA_STATUS_OVERRUN))) {
+        res->overruns++;
+        /* the cause: the rig's tick was late; or the last COMMAND went out after this SAMPLE
+         * was due, by the host's doing (it woke or answered late) or the transport's (the
+         * last SAMPLE came late); or it went out in time and reached the rig too late */
+        if (sm->status & FA_STATUS_OVERRUN) res->overruns_rig++;
+        else if (L->prev_tx_late && L->prev_cause == FA__LATE_HOST) res->overruns_host++;
+        else res->overruns_transport++;
+    }
     if (sm->status & FA_STATUS_CMD_GAP) res->cmd_gap_flags++;
     if (sm->cmd_seq == L->last_cmd_seq) {
         L->stale_run = L->behind_run = 0;
@@ -959,11 +1008,26 @@ static void fa__phase_loop(fa__sess *s)
     L.cpr = s->hello.counts_per_rev ? s->hello.counts_per_rev : fa_rig_counts_per_rev(cfg);
     L.timeout_periods = cfg->rig_sample_timeout_periods;
     int64_t resend_ns = (int64_t)cfg->rig_resend_periods * s->T_ns;
+    L.ready = L.last_rx;
     for (;;) {
         int64_t deadline = L.last_rx + (int64_t)L.timeout_periods * s->T_ns, wake = deadline;
         /* no SAMPLE since the last COMMAND for resend_periods: it or its SAMPLE was lost (line
          * noise); the same COMMAND again, same seq (the rig answers with its latest SAMPLE) */
         if (resend_ns > 0 && !L.first && s->last_cmd_len && L.last_send + resend_ns < wake) wake = L.last_send + resend_ns;
+        /* on the host's clock: sleep (absolute) until shortly before the next SAMPLE is due,
+         * never past a repeat, then wait for it; whether it was already there says whose
+         * delay it was */
+        L.slept = 0;
+        if (L.due && s->res->periods >= FA__CLOCK_WARMUP && !fa__queued(s)) {
+            int64_t guard = s->T_ns / 4 < FA__WAKE_GUARD_NS ? s->T_ns / 4 : FA__WAKE_GUARD_NS;
+            int64_t until = L.due - guard < wake ? L.due - guard : wake;
+            if (fa_now_ns() < until) {
+                fa_sleep_until_ns(until);
+                L.slept = 1;
+            }
+            L.ready = fa_now_ns();
+        }
+        L.ready_queued = fa__queued(s);
         int r = fa__next_msg(s, wake, &m);
         if (r == 0 && wake < deadline) {
             L.last_send = fa_now_ns();
@@ -1004,6 +1068,22 @@ static void fa__phase_loop(fa__sess *s)
         L.last_index = sm->index;
         L.last_t_us = sm->t_us;
         L.last_rx = t_rx;
+        {   /* the rig's schedule on the host's clock, and this SAMPLE's lateness against it */
+            int64_t at0 = t_rx - (int64_t)sm->index * s->T_ns, due = L.base + (int64_t)sm->index * s->T_ns;
+            /* the host's doing: it woke from its sleep after the SAMPLE was due and found it
+             * there; it was back from the last answer only after it, which carries that
+             * answer's cause (a backlog), or none that was the transport's; the transport's:
+             * the SAMPLE came more than half a period after it was due */
+            L.cause = FA__LATE_NONE;
+            if (L.due && L.ready_queued && L.ready > due)
+                L.cause = L.slept || L.prev_cause == FA__LATE_NONE ? FA__LATE_HOST : L.prev_cause;
+            else if (L.due && t_rx - due > s->T_ns / 2) L.cause = FA__LATE_TRANSPORT;
+            if (L.base_n == 0 || at0 < L.base_cur) L.base_cur = at0;
+            if (L.base_n == 0) L.base_prev = at0;
+            if (++L.base_n % FA__CLOCK_WINDOW == 0) { L.base_prev = L.base_cur; L.base_cur = INT64_MAX; }
+            L.base = L.base_cur < L.base_prev ? L.base_cur : L.base_prev;
+            L.due = L.base + (int64_t)(sm->index + 1) * s->T_ns;
+        }
         fa_metrics_add(s->acc, &row, s->n);
         fa_live_push(s->live, &row, s->n, s->res->overruns, (long)fa_proto_dropped(&s->dec.stats));
         if (sm->index % (uint32_t)(cfg->trace_decimate > 0 ? cfg->trace_decimate : 1) == 0)
@@ -1022,16 +1102,22 @@ static void fa__phase_loop(fa__sess *s)
         if (fa__loop_limits(s, &smp, sm, value)) return;
         if ((long)sm->index >= s->steps - 1) return;   /* the experiment is complete */
         L.last_cmd_seq = s->tx_seq;
+        /* looked at before the write: a SAMPLE that arrives after it may be the rig's answer
+         * to it (in lockstep at once), and is not one the host left waiting */
+        L.queued_at_send = fa__queued(s);
         if (fa__send_command(s, s->mode, s->mode == FA_MODE_INNER ? value + L.home_rad : value)) {
             fa__fail(s, 1, "rig device %s: writing a COMMAND failed (%s)", s->device, s->dead ? "device gone" : "timed out");
             return;
         }
         L.last_tx = L.last_send = fa_now_ns();
+        L.ready = L.last_tx;
         L.resends_run = 0;
-        L.queued_at_send = fa__queued(s);
         L.latency_open = 1;
+        if (L.last_tx - t_rx > s->T_ns / 2) L.cause = FA__LATE_HOST;   /* its own reaction */
+        L.prev_cause = L.cause;
+        L.prev_tx_late = L.queued_at_send || L.last_tx >= L.due;
         s->rea[s->n_rea] = 1e-3 * (double)(L.last_tx - t_rx);
-        if (s->rea[s->n_rea] > 1e-3 * (double)s->T_ns) s->res->overruns++;
+        if (s->rea[s->n_rea] > 1e-3 * (double)s->T_ns) { s->res->overruns++; s->res->overruns_host++; }
         s->n_rea++;
     }
 }
@@ -1063,8 +1149,10 @@ static void fa__phase_finish(fa__sess *s)
     }
     if (res->mlocked) munlockall();
     res->trace_rows_lost = s->w.lost;
-    res->frames_ok = (long)s->dec.stats.frames_ok;
-    res->frames_corrupt = (long)fa_proto_dropped(&s->dec.stats);
+    if (!s->frames_counted) {   /* no session: the counts so far */
+        res->frames_ok = (long)s->dec.stats.frames_ok;
+        res->frames_corrupt = (long)fa_proto_dropped(&s->dec.stats);
+    }
     if (s->acc) fa_metrics_finish(s->acc, &res->metrics);
     fa__percentiles(s->jit, s->n_jit, &res->jitter_p50_us, &res->jitter_p99_us, &res->jitter_max_us);
     fa__percentiles(s->lat, s->n_lat, &res->latency_p50_us, &res->latency_p99_us, &res->latency_max_us);
@@ -1102,6 +1190,7 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     fa__sess *s;
     int rc;
     memset(res, 0, sizeof *res);
+    res->cpu = -1;
     /* the four timing arrays are preallocated: bounded like the trace */
     if (steps < 0 || 4.0 * sizeof(double) * (double)steps > cfg->max_trace_bytes)
         return fa_config_error_at(cfg, "sim", "duration", err, errlen, "[sim] duration (%g s): the rig session's timing arrays "
@@ -1129,6 +1218,10 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
     if (fa__phase_open(s) == 0 && fa__phase_prepare(s) == 0) {
         s->live = fa_live_start(cfg, o->live, o->quiet);
         if (fa__phase_start(s) == 0) fa__phase_loop(s);
+        /* the frame counts cover the same SAMPLEs as samples_missed: not those read while stopping */
+        res->frames_ok = (long)s->dec.stats.frames_ok;
+        res->frames_corrupt = (long)fa_proto_dropped(&s->dec.stats);
+        s->frames_counted = 1;
         fa__shutdown(s);
         fa__live_stop(s);
     }

@@ -38,12 +38,15 @@ typedef struct {
     int accept_design_mismatch;  /* run a rig whose design hash is not the config's (START with hash 0) */
     int clear_fault;             /* clear a latched fault that needs a person (e-stop, limits, sensor) */
     const char *live;            /* --live[=MODE]: NULL none, "window", "png:FILE", "term" (rig/live_view.h) */
+    int cpu;                     /* >= 0: the control loop runs on that CPU only (--cpu); -1: any */
 } fa_rig_session_opts;
 
 typedef struct {
     long periods;                /* SAMPLEs answered */
     long samples_missed;         /* gaps in the SAMPLE index (dropped or corrupt frames) */
     long overruns;               /* periods the rig ran without a fresh COMMAND, or answers later than T */
+    long overruns_rig, overruns_host, overruns_transport; /* the same by cause (they add up to overruns) */
+    int cpu;                     /* the CPU the loop was bound to (--cpu), -1 any */
     long frames_ok, frames_corrupt;
     long trace_rows_lost;        /* rows the writer thread could not keep up with */
     long host_behind_max;        /* most SAMPLEs answered in a row that were queued before the last COMMAND */

@@ -253,6 +253,7 @@ typedef struct {
     long samples, dropped, corrupted, out_overflow;
     gsl_rng *rng;
     char design_name[FA_PROTO_DESIGN_NAME_LEN];
+    int fifo, mlocked;               /* granted by fa__vr_realtime */
     int fault_done[FA_VRIG_MAX_FAULTS];
     int64_t stall_until;
 } fa__vrig;
@@ -452,6 +453,19 @@ static void fa__vr_rx_frame(fa__vrig *v)
     v->pass_len += n + 1;
 }
 
+/* A pty with nothing to read, told by FIONREAD: a read (or poll) of an empty tty waits for
+ * the kernel's flip-buffer work, which runs at normal priority, and would hold the tick up
+ * on a loaded machine.  Only while the period's COMMAND is missing is the pty read anyway:
+ * the host wrote it, and it may be in the flip buffer still, not yet pushed; the tick waits
+ * for it then, rather than run without it (a real UART would have it).  A serial device is
+ * read as it is (a hang-up shows there as a read error). */
+static int fa__vr_empty(fa__vrig *v)
+{
+    int n = 0;
+    if (v->o.device || (v->rig.running && !v->o.lockstep && !v->rig.cmd_fresh)) return 0;
+    return ioctl(v->fd, FIONREAD, &n) == 0 && n == 0;
+}
+
 static size_t fa__vr_uart_read(void *c, uint8_t *buf, size_t cap)
 {
     fa__vrig *v = (fa__vrig *)c;
@@ -460,7 +474,7 @@ static size_t fa__vr_uart_read(void *c, uint8_t *buf, size_t cap)
         uint8_t tmp[512];
         ssize_t got;
         v->pass_pos = v->pass_len = 0;
-        got = v->hup ? 0 : read(v->fd, tmp, sizeof tmp);
+        got = v->hup || fa__vr_empty(v) ? 0 : read(v->fd, tmp, sizeof tmp);
         if (got < 0 && errno != EAGAIN && errno != EINTR) v->hup = 1;
         for (ssize_t k = 0; k < got; k++) {
             if (tmp[k] == 0x00) fa__vr_rx_frame(v);
@@ -502,15 +516,16 @@ static void fa__vr_drain(fa__vrig *v)
     }
 }
 
-static void fa__vr_realtime(int quiet)
+/* SCHED_FIFO and mlockall when permitted; otherwise SCHED_OTHER, silently: the closing
+ * summary line says which the periods ran at. */
+static void fa__vr_realtime(fa__vrig *v)
 {
     struct sched_param sp;
     prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);
     memset(&sp, 0, sizeof sp);
     sp.sched_priority = sched_get_priority_max(SCHED_FIFO) - 20;   /* below the host's loop */
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) && !quiet) fprintf(stderr, "virtual-rig: note: mlockall not permitted\n");
-    if (sched_setscheduler(0, SCHED_FIFO, &sp) && !quiet)
-        fprintf(stderr, "virtual-rig: note: SCHED_FIFO not permitted; periods run at normal priority\n");
+    v->mlocked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+    v->fifo = sched_setscheduler(0, SCHED_FIFO, &sp) == 0;
 }
 
 /* ---- the serve loop, one pass at a time ---- */
@@ -552,17 +567,21 @@ static int fa__vr_events(fa__vrig *v, int64_t now)
     return 0;
 }
 
-/* Wait for input, or for the next period (clock mode: an absolute sleep for the last stretch). */
+/* Wait for input, or for the next period (clock mode: an absolute sleep to the tick). */
 static void fa__vr_wait(fa__vrig *v, int64_t now)
 {
     const fa_vrig_opts *o = &v->o;
     int64_t wake;
     wake = now + 20000000;
     if (v->rig.running && !o->lockstep) {
-        int32_t until_us = (int32_t)(v->rig.next_tick_us - fa__vr_micros(v));
-        int64_t tick = now + (int64_t)until_us * 1000;
-        if (tick - now > 200000) fa_wait_readable(v->fd, tick - 100000, NULL);
-        else if (tick > now) fa_sleep_until_ns(tick);   /* the last stretch: an absolute sleep, not a poll timeout */
+        /* the tick on CLOCK_MONOTONIC: the rig's µs clock is now / 1000 (mod 2^32), so the
+         * tick is next_tick_us whole µs after the µs now falls in.  No wait for input: the
+         * COMMANDs that came in the period are read at the tick, before it runs, as the
+         * rig applies a COMMAND at its next tick anyway; and a poll of the pty could hold
+         * the tick up (fa__vr_empty).  At most 20 ms at a time, for signals and STOP. */
+        int32_t until_us = (int32_t)(v->rig.next_tick_us - (uint32_t)(now / 1000));
+        int64_t tick = now / 1000 * 1000 + (int64_t)until_us * 1000;
+        if (tick > now) fa_sleep_until_ns(tick < wake ? tick : wake);
     } else {
         if (v->rig.running && o->lockstep && v->sampled) {
             int64_t wd = v->last_sample_ns + (int64_t)v->rig.watchdog_us * 1000;
@@ -579,8 +598,11 @@ static int fa__vr_work(fa__vrig *v)
     const fa_vrig_opts *o = &v->o;
     fa__vr_poll(v);
     if (o->lockstep) {
-        /* no COMMAND for longer than the watchdog: run a period, so the rig's own watchdog acts */
-        if (v->rig.running && v->sampled && fa_now_ns() - v->last_sample_ns > (int64_t)v->rig.watchdog_us * 1000)
+        /* no COMMAND for longer than the watchdog: run a period, so the rig's own watchdog acts.
+         * Not when one just came (a period is owed): late, as from a host or rig that did not
+         * run for a while, it still paces the next period alone */
+        if (v->rig.running && v->sampled && v->owed == 0 &&
+            fa_now_ns() - v->last_sample_ns > (int64_t)v->rig.watchdog_us * 1000)
             v->owed++;
         while (v->owed > 0 && !v->hup) {
             v->owed--;
@@ -683,7 +705,17 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
     sigaction(SIGINT, &sa, NULL);
     sigaction(SIGTERM, &sa, NULL);
     signal(SIGPIPE, SIG_IGN);
-    if (cfg->rig_realtime && !o->lockstep) fa__vr_realtime(o->quiet);
+    if (o->cpu >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(o->cpu, &set);
+        if (sched_setaffinity(0, sizeof set, &set)) {
+            snprintf(err, errlen, "virtual-rig: error: --cpu %d: %s", o->cpu, strerror(errno));
+            rcode = 2;
+            goto out;
+        }
+    }
+    if (cfg->rig_realtime && !o->lockstep) fa__vr_realtime(v);
     if (!o->device) {
         printf("%s\n", name);
         fflush(stdout);
@@ -693,10 +725,13 @@ int fa_vrig_serve(const fa_config *cfg, const fa_vrig_opts *o, char *err, size_t
     hal.set_current(v, 0.0);
     if (!o->quiet)
         fprintf(stderr, "virtual-rig: %ld SAMPLEs, %ld dropped, %ld corrupted, %ld noise bursts, %ld COMMANDs withheld, "
-                        "%ld frames lost unread; rig: %lu COMMANDs, %lu sent again, %lu sequence gaps, %lu overruns, fault %u\n",
+                        "%ld frames lost unread; rig: %lu COMMANDs, %lu sent again, %lu sequence gaps, %lu overruns, fault %u; "
+                        "periods at %s%s\n",
                 v->samples, v->dropped, v->corrupted, v->noise_bursts, v->commands_ignored, v->out_overflow,
                 (unsigned long)v->rig.count.commands, (unsigned long)v->rig.count.cmd_repeats,
-                (unsigned long)v->rig.count.cmd_seq_gaps, (unsigned long)v->rig.count.overruns, (unsigned)v->rig.fault);
+                (unsigned long)v->rig.count.cmd_seq_gaps, (unsigned long)v->rig.count.overruns, (unsigned)v->rig.fault,
+                o->lockstep ? "lockstep" : v->fifo ? "SCHED_FIFO" : cfg->rig_realtime ? "SCHED_OTHER (SCHED_FIFO not permitted)" : "SCHED_OTHER",
+                o->lockstep || !cfg->rig_realtime ? "" : v->mlocked ? ", memory locked" : ", mlockall not permitted");
 out:
     if (v->fd >= 0) close(v->fd);
     if (v->slave_fd >= 0) close(v->slave_fd);

@@ -1,0 +1,328 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* test_real_design.c - [scheme] design_on = real (src/analysis/real_design.c): the outer
+ * controller designed on the linear model of the loop as it runs. */
+#include <check.h>
+#include <complex.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "analysis/loop_model.h"
+#include "analysis/real_design.h"
+#include "config/config.h"
+#include "run/run.h"
+#include "support_run.h"
+
+#include <gsl/gsl_rng.h>
+
+typedef struct {
+    int tried, built, refused, real_stable, real_ok, both_stable, cost_ok;
+    double ms_max;                   /* the longest real design [ms] */
+} fa__tally;
+
+/* One random arm with the config path and sets: the ideal design, and the real one.
+ * ok: the real design's run stays within the beam and current limits with tip overshoot <= 10 %. */
+static void one_arm(const char *path, const char **sets, int ns, unsigned seed, int n, fa__tally *t, int scheme)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl), *ctr = malloc(sizeof *ctr);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024];
+    fa_arm arm;
+    fa_metrics mt;
+    ck_assert_ptr_nonnull(c);
+    ck_assert_ptr_nonnull(ctl);
+    ck_assert_ptr_nonnull(ctr);
+    ck_assert_ptr_nonnull(m);
+    t->tried++;
+    fa_test_load(c, path, sets, ns);
+    fa_config_arm(c, &arm);
+    if (fa_controllers_build(c, &arm, ctl, err, sizeof err) || fa_loop_model_build(c, &arm, ctl, m, err, sizeof err)) {
+        printf("  scheme %d seed %3u, %d masses: no ideal design: %s\n", scheme, seed, n, err);
+        goto out;
+    }
+    t->built++;
+    double rho_ideal = m->rho, ov_ideal = NAN;
+    int refused = rho_ideal >= 1.0;
+    if (!refused && fa_test_simulate_ctl(c, &arm, ctl, c->sim_duration, &mt) == 0) ov_ideal = mt.tip_overshoot_pct;
+    t->refused += refused;
+    sets[ns] = "scheme.design_on=real";
+    fa_test_load(c, path, sets, ns + 1);
+    clock_t t0 = clock();
+    int brc = fa_controllers_build(c, &arm, ctr, err, sizeof err);
+    double ms = 1e3 * (double)(clock() - t0) / CLOCKS_PER_SEC;
+    t->ms_max = fmax(t->ms_max, ms);
+    if (brc) {
+        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f, real: %s\n", scheme, seed, n, rho_ideal, err);
+        goto out;
+    }
+    ck_assert_int_eq(fa_loop_model_build(c, &arm, ctr, m, err, sizeof err), 0);
+    int stable = m->rho < 1.0;
+    int ok = 0;
+    if (stable) {
+        int rc = fa_test_simulate_ctl(c, &arm, ctr, c->sim_duration, &mt);
+        ok = rc == 0 && mt.max_deflection <= c->beam_max_deflection && mt.peak_current < arm.motor.i_max * (1.0 - 1e-9) &&
+             mt.tip_overshoot_pct <= 10.0;
+        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f (overshoot %.2f %%), real |z| %.5f (%.0f ms); run: overshoot %.2f %%, deflection %.3f "
+               "rad (limit %.3g), current %.3f A (limit %.3g)%s\n", scheme, seed, n, rho_ideal, ov_ideal, m->rho, ms, mt.tip_overshoot_pct,
+               mt.max_deflection, c->beam_max_deflection, mt.peak_current, arm.motor.i_max, ok ? "" : "  NOT OK");
+    } else
+        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f, real |z| %.5f (unstable)\n", scheme, seed, n, rho_ideal, m->rho);
+    if (refused) {
+        t->real_stable += stable;
+        t->real_ok += stable && ok;
+    }
+    if (ctr->real_method == 1 && !refused && stable) {
+        t->both_stable++;
+        t->cost_ok += ctr->real_cost <= ctr->real_cost_ideal * (1.0 + 1e-12);
+        ck_assert_msg(ctr->real_cost <= ctr->real_cost_ideal * (1.0 + 1e-12), "seed %u: real cost %.9g > ideal's %.9g",
+                      seed, ctr->real_cost, ctr->real_cost_ideal);
+        /* the cost the design reports is the one fa_real_lqr_cost evaluates */
+        double rho = 0.0, J = fa_real_lqr_cost(c, &arm, ctr, ctr->lambda_ideal, &rho);
+        ck_assert_msg(fabs(J - ctr->real_cost_ideal) <= 1e-9 * J, "seed %u: %.12g vs %.12g", seed, J, ctr->real_cost_ideal);
+    }
+out:
+    free(c);
+    free(ctl);
+    free(ctr);
+    free(m);
+}
+
+static void report(const char *what, const fa__tally *t)
+{
+    printf("%s: %d arms, %d designed, %d refused as they run (ideal); of those, real stable %d, within limits and "
+           "overshoot <= 10 %% %d; both stable %d, real cost <= ideal's on %d; longest real design %.0f ms\n", what, t->tried,
+           t->built, t->refused, t->real_stable, t->real_ok, t->both_stable, t->cost_ok, t->ms_max);
+}
+
+/* Scheme 3 by LQR on random chain arms of 1-6 masses (fa_test_random_chain), exact
+ * decoupling, none or the paper's constant one, outer period 3 to 12 ms, a 100 mrad quasi-parabola at 2 rad/s^2. */
+START_TEST(lqr_random_arms)
+{
+    const char *path = FA_TEST_DATA("two_mass_scheme3.ini");
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    fa__tally t = {0};
+    for (unsigned seed = 1; seed <= 120; seed++) {
+        gsl_rng_set(r, seed);
+        int n = 1 + (int)(seed % 6);
+        fa_test_chain_text txt;
+        const char *sets[24];
+        int ns = fa_test_random_chain(r, n, seed % 2, &txt, sets);
+        /* exact decoupling, none, or the paper's constant one (eq. 32, c0 of the two-mass arm): a
+         * decoupling that does not fit the arm is where the ideal design fails as it runs */
+        sets[ns++] = seed % 3 == 0 ? "inner.decoupling=exact" : seed % 3 == 1 ? "inner.decoupling=none" : "inner.decoupling=constant";
+        static const char *const periods[] = {"scheme.period=0.003", "scheme.period=0.006", "scheme.period=0.009",
+                                              "scheme.period=0.012"};
+        sets[ns++] = periods[(seed / 3) % 4];   /* after fa_test_random_chain's: the slower outer loops fail more often */
+        sets[ns++] = "trajectory.start=-0.02";
+        sets[ns++] = "trajectory.end=0.02";
+        sets[ns++] = "trajectory.acceleration=0.5";
+        sets[ns++] = "trajectory.acc_dd=100";
+        sets[ns++] = "sim.duration=4";
+        one_arm(path, sets, ns, seed, n, &t, 3);
+    }
+    report("scheme 3 (lqr)", &t);
+    ck_assert_int_ge(t.both_stable, 1);
+    ck_assert_int_eq(t.real_stable, t.refused);   /* every arm refused as it runs is stabilised (linear model) */
+    ck_assert_int_eq(t.cost_ok, t.both_stable);
+    gsl_rng_free(r);
+}
+END_TEST
+
+/* Schemes 1 and 2 by pole placement on random chain arms of 1 and 2 masses: the §7.4.2 poles
+ * scaled to the arm's modes, ω1 (-0.63 ± j1.23) and, for two masses, ω2 (-0.165 ± j0.58); R of
+ * the §7.4.2 orders (one mass: a PD), filter τ = 2 ms. Where the real design is not refused, the
+ * requested poles are eigenvalues of the loop as it runs to 1e-6 relative. */
+START_TEST(pp_random_arms)
+{
+    gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+    fa_config *c = malloc(sizeof *c);
+    fa_design *d = malloc(sizeof *d);
+    fa__tally t[2] = {{0}, {0}};
+    int placed[2] = {0, 0}, refused_real[2] = {0, 0};
+    for (unsigned seed = 1; seed <= 40; seed++) {
+        gsl_rng_set(r, seed);
+        int n = 1 + (int)(seed % 2), scheme = 1 + (int)((seed / 2) % 2);
+        fa_test_chain_text txt;
+        const char *sets[32];
+        char poles[128], num[32];
+        int ns = fa_test_random_chain(r, n, 0, &txt, sets);
+        sets[ns++] = "inner.decoupling=constant";
+        sets[ns++] = "trajectory.start=-0.02";
+        sets[ns++] = "trajectory.end=0.02";
+        sets[ns++] = "trajectory.type=quasi_parabolic";
+        sets[ns++] = "trajectory.acceleration=0.5";
+        sets[ns++] = "trajectory.acc_dd=100";
+        sets[ns++] = "sim.duration=4";
+        sets[ns++] = "scheme.pp_filter_tau=0.002";
+        /* the arm's modes, from its design */
+        const char *path = FA_TEST_DATA("two_mass_scheme1.ini");
+        fa_test_load(c, path, sets, ns);
+        fa_arm arm;
+        fa_config_arm(c, &arm);
+        char err[1024];
+        if (fa_config_design(c, &arm, d, err, sizeof err) || d->n_modes < n) continue;
+        double w1 = d->omega[0], w2 = n > 1 ? d->omega[1] : 0.0;
+        if (n > 1) snprintf(poles, sizeof poles, "scheme.poles=%.9g %.9g|%.9g %.9g", -0.63 * w1, 1.23 * w1, -0.165 * w2, 0.58 * w2);
+        else snprintf(poles, sizeof poles, "scheme.poles=%.9g %.9g", -0.63 * w1, 1.23 * w1);
+        snprintf(num, sizeof num, "scheme.pp_num_deg=%d", n > 1 ? 2 : 1);
+        sets[ns++] = scheme == 1 ? "scheme.type=1" : "scheme.type=2";
+        sets[ns++] = "scheme.controller=pole_placement";
+        sets[ns++] = poles;
+        sets[ns++] = num;
+        sets[ns++] = n > 1 ? "scheme.pp_den_deg=1" : "scheme.pp_den_deg=0";
+        int before = t[scheme - 1].tried;
+        fa_controllers *ctl = malloc(sizeof *ctl);
+        sets[ns] = "scheme.design_on=real";
+        fa_test_load(c, path, sets, ns + 1);
+        int rc = fa_controllers_build(c, &arm, ctl, err, sizeof err);
+        if (rc == 0 && ctl->real_method == 2) {
+            placed[scheme - 1]++;
+            ck_assert_msg(ctl->real_pp_miss <= 1e-6, "seed %u: %.3g", seed, ctl->real_pp_miss);
+        } else if (rc)
+            refused_real[scheme - 1]++;
+        free(ctl);
+        one_arm(path, sets, ns, seed, n, &t[scheme - 1], scheme);
+        (void)before;
+    }
+    for (int k = 0; k < 2; k++) {
+        char what[64];
+        snprintf(what, sizeof what, "scheme %d (pole placement)", k + 1);
+        report(what, &t[k]);
+        printf("  %s: requested poles placed on the loop as it runs on %d arms (to 1e-6), refused by the real design on %d\n",
+               what, placed[k], refused_real[k]);
+    }
+    ck_assert_int_ge(placed[0] + placed[1], 4);
+    gsl_rng_free(r);
+    free(c);
+    free(d);
+}
+END_TEST
+
+/* two_mass_scheme3 with design_on = real: the real Λ's cost on the loop as it runs is below the
+ * ideal Λ's, and the loop is stable. */
+START_TEST(lqr_two_mass)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    char err[1024];
+    fa_arm arm;
+    const char *sets[] = {"scheme.design_on=real"};
+    fa_test_load(c, FA_TEST_DATA("two_mass_scheme3.ini"), sets, 1);
+    fa_config_arm(c, &arm);
+    ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(ctl->real_method, 1);
+    printf("two_mass_scheme3: cost ideal model %.6g, ideal Λ as run %.6g (|z| %.6f), real Λ %.6g (|z| %.6f), %d evaluations\n",
+           ctl->real_cost_model, ctl->real_cost_ideal, ctl->real_rho_ideal, ctl->real_cost, ctl->real_rho, ctl->real_evals);
+    ck_assert(ctl->real_cost < ctl->real_cost_ideal);
+    ck_assert(ctl->real_rho < 1.0);
+    /* a local minimum on the constraint ΣΛ1 = the ideal's: no step along Λ2 or along Λ1's
+     * difference lowers the cost */
+    double J = fa_real_lqr_cost(c, &arm, ctl, ctl->lambda, NULL);
+    ck_assert_msg(fabs(J - ctl->real_cost) <= 1e-9 * J, "%.12g vs %.12g", J, ctl->real_cost);
+    for (int k = 0; k < 3; k++)
+        for (int sg = -1; sg <= 1; sg += 2) {
+            double lam[4];
+            memcpy(lam, ctl->lambda, sizeof lam);
+            if (k == 0) { lam[0] += sg * 1e-3 * fabs(lam[0]); lam[1] -= sg * 1e-3 * fabs(lam[0]); }
+            else lam[1 + k] *= 1.0 + sg * 1e-3;
+            double Jp = fa_real_lqr_cost(c, &arm, ctl, lam, NULL);
+            ck_assert_msg(Jp >= J * (1.0 - 1e-7), "direction %d, %+d: %.12g < %.12g", k, sg, Jp, J);
+        }
+    free(c);
+    free(ctl);
+}
+END_TEST
+
+/* §7.4.2 on two_mass_scheme1: R1(s) of the paper's orders, the requested poles eigenvalues of the
+ * loop model as it runs to 1e-6 relative (as the design checks), and the rest stable. */
+START_TEST(pp_two_mass_742)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    fa_loop_model *m = malloc(sizeof *m);
+    char err[1024];
+    fa_arm arm;
+    const char *sets[] = {"scheme.controller=pole_placement", "scheme.poles=-3.7901 7.3751|-6.6112 23.3499",
+                          "scheme.pp_num_deg=2", "scheme.pp_den_deg=1", "scheme.pp_filter_tau=0.002", "scheme.design_on=real"};
+    const double complex req[4] = {-3.7901 + 7.3751 * I, -3.7901 - 7.3751 * I, -6.6112 + 23.3499 * I, -6.6112 - 23.3499 * I};
+    for (int mode = 0; mode < 2; mode++) {
+        fa_test_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), sets, mode ? 6 : 5);
+        fa_config_arm(c, &arm);
+        ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+        ck_assert_int_eq(fa_loop_model_build(c, &arm, ctl, m, err, sizeof err), 0);
+        double worst = 0.0;
+        for (int r = 0; r < 4; r++) {
+            double best = INFINITY;
+            for (int i = 0; i < m->nz; i++)
+                if (cabs(m->eig[i]) > 0.0) best = fmin(best, cabs(fa_loop_s_plane(m->eig[i], m->T_outer) - req[r]) / cabs(req[r]));
+            worst = fmax(worst, best);
+        }
+        printf("§7.4.2 %s: worst requested pole %.3g relative from an eigenvalue as run, spectral radius %.6f\n",
+               mode ? "design_on = real" : "ideal", worst, m->rho);
+        if (mode) {
+            ck_assert_int_eq(ctl->real_method, 2);
+            ck_assert_msg(worst <= 1e-6, "%.3g", worst);
+            ck_assert(m->rho < 1.0);
+        } else
+            ck_assert(worst > 1e-2);   /* the ideal design misses them as it runs (issue: -2.92 + j9.57) */
+    }
+    free(c);
+    free(ctl);
+    free(m);
+}
+END_TEST
+
+/* design_on = ideal is the default and changes nothing: the shipped configs' controllers are the
+ * same bytes with the key given as with it absent. */
+START_TEST(ideal_is_default)
+{
+    static const char *const cfgs[] = {"single_mass_scheme1.ini", "single_mass_scheme2.ini", "two_mass_scheme1.ini",
+                                       "two_mass_scheme2.ini", "two_mass_scheme3.ini", "two_mass_motor_step.ini"};
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *a = malloc(sizeof *a), *b = malloc(sizeof *b);
+    char err[1024], path[256];
+    fa_arm arm;
+    const char *sets[] = {"scheme.design_on=ideal"};
+    for (size_t k = 0; k < sizeof cfgs / sizeof cfgs[0]; k++) {
+        snprintf(path, sizeof path, "data/%s", cfgs[k]);
+        fa_test_load(c, path, NULL, 0);
+        ck_assert_int_eq(c->design_on, FA_DESIGN_ON_IDEAL);
+        fa_config_arm(c, &arm);
+        memset(a, 0, sizeof *a);
+        ck_assert_msg(fa_controllers_build(c, &arm, a, err, sizeof err) == 0, "%s", err);
+        fa_test_load(c, path, sets, 1);
+        memset(b, 0, sizeof *b);
+        ck_assert_msg(fa_controllers_build(c, &arm, b, err, sizeof err) == 0, "%s", err);
+        ck_assert_int_eq(b->real_method, 0);
+        ck_assert_msg(!memcmp(&a->inner, &b->inner, sizeof a->inner) && !memcmp(&a->outer, &b->outer, sizeof a->outer),
+                      "%s", cfgs[k]);
+    }
+    free(c);
+    free(a);
+    free(b);
+}
+END_TEST
+
+int main(void)
+{
+    Suite *s = suite_create("real_design");
+    TCase *tc = tcase_create("lqr");
+    tcase_set_timeout(tc, 600);
+    tcase_add_test(tc, lqr_two_mass);
+    tcase_add_test(tc, lqr_random_arms);
+    suite_add_tcase(s, tc);
+    TCase *tp = tcase_create("pole_placement");
+    tcase_set_timeout(tp, 300);
+    tcase_add_test(tp, pp_two_mass_742);
+    tcase_add_test(tp, ideal_is_default);
+    tcase_add_test(tp, pp_random_arms);
+    suite_add_tcase(s, tp);
+    SRunner *sr = srunner_create(s);
+    srunner_run_all(sr, CK_NORMAL);
+    int nf = srunner_ntests_failed(sr);
+    srunner_free(sr);
+    return nf ? EXIT_FAILURE : EXIT_SUCCESS;
+}
