@@ -1488,7 +1488,10 @@ START_TEST(test_seq_wrap_session)
     ck_assert_msg(h.rc == 0, "rc %d: %s", h.rc, h.err);
     ck_assert_double_eq(summary_value(h.dir, "periods"), 668.0);
     ck_assert_double_eq(summary_value(h.dir, "cmd_seq_gaps"), 0.0);
-    ck_assert_double_eq(summary_value(h.dir, "overruns"), 0.0);
+    ck_assert_double_eq(summary_value(h.dir, "samples_missed"), 0.0);
+    /* every SAMPLE echoed the COMMAND before it, across the wrap too: none stale on the rig's
+     * side (a host slow to react on a loaded machine is overruns_host, not the wrap's doing) */
+    ck_assert_double_eq(summary_value(h.dir, "overruns_rig") + summary_value(h.dir, "overruns_transport"), 0.0);
     ck_assert_int_eq(vrc, 0);
 }
 END_TEST
