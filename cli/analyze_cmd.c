@@ -45,7 +45,7 @@ int fa_cli_analyze(int argc, char **argv)
     int w = fa_analysis_write(cfg, &arm, ctl, dir, err, sizeof err);
     if (w) {
         fprintf(stderr, "%s\n", err);
-        rc = w != -2 && strchr(err, ':') && strstr(err, ": error:") ? 2 : 1;
+        rc = w != -2 && strchr(err, ':') && strstr(err, ": error:") ? 2 : 1;   /* -2: a file not written */
         goto done;
     }
     int plotted = 0;
@@ -56,13 +56,12 @@ int fa_cli_analyze(int argc, char **argv)
         char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
         if (!pd) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
         int g = fa_cli_gnuplot(script, (const char *const[]){"dir", dir, "outdir", pd, NULL}, NULL);
-        if (g == 0 && fa_outdir_tmp_commit(pd, dir, fa_analysis_plot_names, err, sizeof err)) g = 2;
-        else if (g) fa_outdir_tmp_discard(pd, fa_analysis_plot_names);
+        /* each plot whole, or an error naming it (a full disk: gnuplot may exit 0 with it cut) */
+        int p = fa_cli_plots_commit(pd, dir, g, script, fa_analysis_plot_names, NULL);
         free(pd);
-        if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: the CSV files are written, no plots\n");
-        else if (g == 2) { fprintf(stderr, "%s\n", err); rc = 1; goto done; }
-        else if (g > 0) { fprintf(stderr, "flexarm-run: error: gnuplot failed on %s\n", script); rc = 1; goto done; }
-        plotted = g == 0;
+        if (p < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: the CSV files are written, no plots\n");
+        else if (p) { rc = 1; goto done; }
+        plotted = p == 0;
     }
     if (!a.quiet) {
         fa_breaks br;

@@ -85,6 +85,14 @@ int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
  * outcome as fa_cli_gnuplot's. */
 pid_t fa_cli_gnuplot_start(const char *script, const char *const *vars, const char *log);
 int fa_cli_gnuplot_wait(pid_t pid);
+/* After gnuplot (outcome g, as fa_cli_gnuplot's) wrote into the private directory pd of dir
+ * (base/outfile.h fa_outdir_tmp_make): the plots of expected are renamed into dir when gnuplot
+ * exited 0 and each is whole (base/png.h), else none is and the message names the plot that
+ * is missing or cut, or says gnuplot failed on script.  pd is removed (with any of also, the
+ * other names it may hold).  0: plotted; 1: the error printed; -1: gnuplot is not installed
+ * (nothing printed). */
+int fa_cli_plots_commit(const char *pd, const char *dir, int g, const char *script, const char *const *expected,
+                        const char *const *also);
 
 /* The subcommands; each takes the arguments after its name. */
 int fa_cli_run(int argc, char **argv);        /* cli/run_cmd.c */

@@ -357,3 +357,27 @@ int fa_cli_gnuplot(const char *script, const char *const *vars, const char *log)
 {
     return fa_cli_gnuplot_wait(fa_cli_gnuplot_start(script, vars, log));
 }
+
+int fa_cli_plots_commit(const char *pd, const char *dir, int g, const char *script, const char *const *expected,
+                        const char *const *also)
+{
+    char err[2 * FA_PATH_MAX + 512];
+    int rc = 0;
+    if (g < 0) rc = -1;
+    else if (g > 0) {   /* the plot it did not write whole, if one; else that it failed */
+        if (fa_outdir_tmp_check(pd, dir, expected, err, sizeof err) == 0)
+            snprintf(err, sizeof err, "flexarm-run: error: cannot write the plots in %s: gnuplot failed on %s", dir, script);
+        else {
+            size_t l = strlen(err);
+            snprintf(err + l, sizeof err - l, " (gnuplot failed on %s)", script);
+        }
+        fprintf(stderr, "%s\n", err);
+        rc = 1;
+    } else if (fa_outdir_tmp_commit(pd, dir, expected, err, sizeof err)) {
+        fprintf(stderr, "%s\n", err);
+        rc = 1;
+    }
+    fa_outdir_tmp_discard(pd, expected);   /* (gone already after a commit: then a no-op) */
+    if (also) fa_outdir_tmp_discard(pd, also);
+    return rc;
+}

@@ -182,9 +182,21 @@ static int write_json(const fa_cli_args *a, const fa_config *cfg, const fa_arm *
     }
     FILE *f = to_stdout ? stdout : o.f;
     int e = fa_design_write_json(cfg, arm, d, ctl, lm, f);
-    if (to_stdout ? (fflush(f) || e) : e ? (fa_outfile_discard(&o), 1) : fa_outfile_commit(&o, err, sizeof err) != 0) {
-        if (to_stdout || e) fprintf(stderr, "flexarm-run: error: writing %s failed\n", a->json);
-        else fprintf(stderr, "%s\n", err);
+    if (to_stdout) {
+        int e0 = errno;
+        if (fflush(f) || e || ferror(f)) {
+            int why = errno ? errno : e0;
+            fprintf(stderr, "flexarm-run: error: cannot write the JSON to standard output: %s\n", why ? strerror(why) : "a write failed");
+            free(lm);
+            return 1;
+        }
+    } else if (e && !fa_outfile_failed(&o)) {   /* not a write that failed: memory */
+        fa_outfile_discard(&o);
+        fprintf(stderr, "flexarm-run: error: cannot write %s: out of memory\n", a->json);
+        free(lm);
+        return 1;
+    } else if (fa_outfile_commit(&o, err, sizeof err)) {   /* the file and the reason (base/outfile.h) */
+        fprintf(stderr, "%s\n", err);
         free(lm);
         return 1;
     }
@@ -237,12 +249,13 @@ int fa_cli_design(int argc, char **argv)
         if (fa_outfile_open_path(&o, a.emit_header, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; goto out; }
         int e = fa_controllers_emit_header(cfg, &ctl, d, o.f);
         if (!e && a.cmsis) e = fa_controllers_emit_cmsis(&ctl, o.f);
-        if (e) {
+        if (e && !fa_outfile_failed(&o)) {   /* not a write that failed: memory */
             fa_outfile_discard(&o);
-            fprintf(stderr, "flexarm-run: error: writing %s failed\n", a.emit_header);
+            fprintf(stderr, "flexarm-run: error: cannot write %s: out of memory\n", a.emit_header);
             rc = 1;
             goto out;
         }
+        /* whole, or the file and the reason (base/outfile.h); a previous header stays */
         if (fa_outfile_commit(&o, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; goto out; }
         if (!a.quiet) printf("\nwrote %s\n", a.emit_header);
     }

@@ -5,6 +5,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <sys/wait.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -237,17 +238,23 @@ static int fa__id_modes(const fa_cli_args *a, const fa_config *cfg, const char *
     return 0;
 }
 
-/* The PNGs, when gnuplot is there, and the closing line: 0, or 1 when they could not be
- * renamed into dir. */
-static int fa__id_plots_render(const char *dir, size_t dirsize, int quiet)
+/* The PNGs, when gnuplot is there, and the closing line: 0, or 1 with the message printed
+ * when one of them is not written whole (base/png.h) or gnuplot failed. */
+static int fa__id_plots_render(const char *dir, size_t dirsize, const fa_cli_args *a)
 {
     char err[FA_PATH_MAX + 256];
     int rc = 0;
+    const char *expected[4];
+    int ne = 0;
+    if (a->id_friction) expected[ne++] = "friction.png";
+    if (a->id_step) expected[ne++] = "current_step.png";
+    if (a->id_modes) expected[ne++] = "modes.png";
+    expected[ne] = NULL;
     /* the PNGs, when gnuplot is there, into a private directory and renamed out of it: the
      * directory goes to the shell as $1, quoted; the private one's name as $2 */
     char *pd = fa_outdir_tmp_make(dir, err, sizeof err);
     char *q = malloc(4 * dirsize), *sh = malloc(4 * dirsize + 256);
-    int st = -1;
+    int g = -1;
     if (pd && q && sh) {
         size_t k = 0;
         for (const char *p = dir; *p; p++) {
@@ -255,16 +262,21 @@ static int fa__id_plots_render(const char *dir, size_t dirsize, int quiet)
             else q[k++] = *p;
         }
         q[k] = '\0';
-        snprintf(sh, 4 * dirsize + 256, "sh -c 'command -v gnuplot >/dev/null 2>&1 && cd \"$1\" && "
+        snprintf(sh, 4 * dirsize + 256, "sh -c '{ command -v gnuplot >/dev/null 2>&1 || exit 127; } && cd \"$1\" && "
                  "gnuplot -e \"outdir=\\\"$2\\\"\" identify.gp' sh '%s' '%s'", q, strrchr(pd, '/') + 1);
-        st = system(sh);
-        if (st == 0 && fa_outdir_tmp_commit(pd, dir, fa__id_plots, err, sizeof err)) { fprintf(stderr, "%s\n", err); rc = 1; }
-        else if (st != 0) fa_outdir_tmp_discard(pd, fa__id_plots);
-    } else if (!pd) fprintf(stderr, "%s\n", err);
+        int st = system(sh);
+        g = st != -1 && WIFEXITED(st) && WEXITSTATUS(st) == 127 ? -1 : st == 0 ? 0 : 1;
+        g = fa_cli_plots_commit(pd, dir, g, "identify.gp", expected, fa__id_plots);
+        if (g > 0) rc = 1;
+    } else {
+        fprintf(stderr, "%s\n", pd ? "flexarm-run: error: out of memory" : err);
+        if (pd) fa_outdir_tmp_discard(pd, fa__id_plots);
+        rc = 1;
+    }
     free(pd); free(q); free(sh);
-    if (!quiet)
+    if (!a->quiet && !rc)
         printf("\nwrote %s/: identify.txt, identify.ini, the fits as .dat, identify.gp%s\n", dir,
-               st == 0 ? " and its PNGs" : " (no PNGs: gnuplot is not installed)");
+               g == 0 ? " and its PNGs" : " (no PNGs: gnuplot is not installed)");
     return rc;
 }
 
@@ -336,7 +348,7 @@ out:
             while (f && (ch = fgetc(f)) != EOF) putchar(ch);
             if (f) fclose(f);
         }
-        if (fa__id_plots_render(dir, sizeof dir, a.quiet)) rc = 1;
+        if (fa__id_plots_render(dir, sizeof dir, &a)) rc = 1;
     }
     free(cfg);
     free(d);

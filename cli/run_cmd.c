@@ -86,7 +86,9 @@ int fa_cli_run(int argc, char **argv)
     if (!rc) fa_verdict_check_model(&m.verdict, cfg, rho, rho_T, m.peak_current);
     int sig = rc == FA_RUN_INTERRUPTED ? (int)fa_run_stop : 0;
     char why[FA_PATH_MAX + 1100];   /* the failure, for stderr and summary.ini */
-    if (rc && tr.f && fa_outfile_failed(&tr)) snprintf(why, sizeof why, "%s/trace.csv: %s", dir, err);
+    if (rc && tr.f && fa_outfile_failed(&tr))   /* the file and the reason, like every output (base/outfile.h) */
+        snprintf(why, sizeof why, "flexarm-run: error: cannot write %s/trace.csv: %s", dir,
+                 strncmp(err, "error: cannot write the trace: ", 31) ? err : err + 31);
     else snprintf(why, sizeof why, "%s: %s", cfg->path, err);
     if (rc) fprintf(stderr, "%s\n", why);   /* err is set exactly when fa_run failed */
     if (tr.f) {

@@ -118,7 +118,12 @@ static int fa__write_file(const char *dir, const char *name, const fa_sweep *s, 
         fa_sweep_write_plot_labels(o.f, s);
         fa__write_limits(o.f, s, res);
     }
-    if (bad) { fa_outfile_discard(&o); fprintf(stderr, "flexarm-run: error: writing %s/%s failed\n", dir, name); return 1; }
+    if (bad && !fa_outfile_failed(&o)) {   /* not a write that failed: memory */
+        fa_outfile_discard(&o);
+        fprintf(stderr, "flexarm-run: error: cannot write %s/%s: out of memory\n", dir, name);
+        return 1;
+    }
+    /* whole, or the file and the reason (base/outfile.h) */
     if (fa_outfile_commit(&o, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 1; }
     return 0;
 }
@@ -166,19 +171,25 @@ static int fa__sweep_plots(const char *dir, const fa_sweep *s, long jobs, int *p
             if (in) fclose(in);
             remove(plog[k]);
         }
-        if (g == 0 && fa_outdir_tmp_commit(pd, dir, fa__sweep_output_names(), err, sizeof err)) {
-            free(pd);
-            fprintf(stderr, "%s\n", err);
-            return 1;
+        /* the plots this sweep draws: each whole, or an error naming it (a full disk: gnuplot
+         * may exit 0 with a plot cut) */
+        char scatter[FA_SWEEP_MAX_VARY][24];
+        const char *expected[FA_SWEEP_MAX_VARY + 2];
+        int ne = 0;
+        for (int p = 0; p < s->n_vary; p++) {
+            snprintf(scatter[p], sizeof scatter[p], "scatter_%d.png", p + 1);
+            expected[ne++] = scatter[p];
         }
-        if (g) fa_outdir_tmp_discard(pd, fa__sweep_output_names());
+        expected[ne++] = "histograms.png";
+        expected[ne] = NULL;
+        int pc = fa_cli_plots_commit(pd, dir, g, script, expected, fa__sweep_output_names());
         free(pd);
-        if (g < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: sweep.csv and sweep.json are written, no plots\n");
-        else if (g > 0) {
-            fprintf(stderr, "flexarm-run: error: gnuplot failed on %s (its messages: %s/plot.log)\n", script, dir);
+        if (pc < 0) fprintf(stderr, "flexarm-run: warning: gnuplot not found: sweep.csv and sweep.json are written, no plots\n");
+        else if (pc > 0) {
+            if (g > 0) fprintf(stderr, "  (gnuplot's messages: %s/plot.log)\n", dir);
             return 1;
         }
-        *plotted = g == 0;
+        *plotted = pc == 0;
     }
     return 0;
 }

@@ -201,7 +201,7 @@ START_TEST(test_close_failure_message)
     mktmp();
     int rc = sh(out, sizeof out, "%s design data/single_mass_scheme1.ini --emit-header /dev/full --quiet 2>&1", flexarm_run());
     ck_assert_msg(rc == 1, "exit %d: %s", rc, out);
-    snprintf(want, sizeof want, "flexarm-run: error: writing /dev/full failed\n");
+    snprintf(want, sizeof want, "flexarm-run: error: cannot write /dev/full: No space left on device\n");
     ck_assert_msg(strstr(out, want) != NULL, "expected\n%sin\n%s", want, out);
     /* every other line is a warning: no second error line, nothing uninitialised */
     for (const char *l = out; *l; l = strchr(l, '\n') ? strchr(l, '\n') + 1 : l + strlen(l))
@@ -333,7 +333,8 @@ START_TEST(test_outfile_complete_or_absent)
         for (int k = 0; k < 10000; k++) fprintf(o.f, "%d,row\n", k);
         ck_assert(fa_outfile_failed(&o));
         ck_assert_int_eq(fa_outfile_commit(&o, err, sizeof err), -1);
-        ck_assert_msg(strstr(err, "/trace.csv: error: writing it failed: No space left on device"), "%s", err);
+        ck_assert_msg(strstr(err, "flexarm-run: error: cannot write "), "%s", err);
+        ck_assert_msg(strstr(err, "/trace.csv: No space left on device"), "%s", err);
         ck_assert_str_eq(t = read_text(tmp, "trace.csv"), "complete earlier trace\n");
         ck_assert_int_eq(count_entries(tmp), 1);
         free(t);
@@ -409,7 +410,7 @@ START_TEST(test_run_stops)
         fa_run_stop = 0;
         if (pass == 0) {
             ck_assert_int_eq(rc, 1);
-            ck_assert_msg(strstr(err, "error: write failed at t = ") && strstr(err, "No space left on device"), "%s", err);
+            ck_assert_msg(strstr(err, "error: cannot write the trace: No space left on device (the run stopped at t = "), "%s", err);
             /* at the first buffer flush, not after the whole run */
             ck_assert_msg(m.n_rows > 0 && m.n_rows < steps / 4, "%ld of %ld rows", m.n_rows, steps);
             fclose(f);
@@ -437,16 +438,16 @@ START_TEST(test_run_file_size_limit)
     put_text(tmp, "trace.csv", "complete earlier trace\n");
     int rc = sh(out, sizeof out, "ulimit -f 40 && %s run data/single_mass_scheme1.ini --out '%s' --quiet 2>&1", flexarm_run(), tmp);
     ck_assert_msg(rc == 1, "exit %d: %s", rc, out);
-    ck_assert_msg(strstr(out, "/trace.csv: error: write failed at t = ") && strstr(out, "File too large"), "%s", out);
+    ck_assert_msg(strstr(out, "flexarm-run: error: cannot write ") && strstr(out, "/trace.csv: File too large (the run stopped at t = "), "%s", out);
     ck_assert(!lexists(tmp, "trace.csv"));
     sum = read_text(tmp, "summary.ini");
     ck_assert(sum != NULL);
-    ck_assert_msg(strstr(sum, "\nstatus = failed\n") && strstr(sum, "\nfailure = ") && strstr(sum, "trace.csv: error: write failed"),
+    ck_assert_msg(strstr(sum, "\nstatus = failed\n") && strstr(sum, "\nfailure = ") && strstr(sum, "trace.csv: File too large"),
                   "%s", sum);
     free(sum);
     ck_assert_int_eq(count_entries(tmp), 1);   /* no temporary file left */
     rc = sh(out, sizeof out, "ulimit -f 1 && %s run data/single_mass_scheme1.ini --out '%s' --quiet 2>&1", flexarm_run(), tmp);
-    ck_assert_msg(rc == 1 && strstr(out, "/summary.ini: error: writing it failed: File too large"), "exit %d: %s", rc, out);
+    ck_assert_msg(rc == 1 && strstr(out, "/summary.ini: File too large") && strstr(out, "flexarm-run: error: cannot write "), "exit %d: %s", rc, out);
     ck_assert_int_eq(count_entries(tmp), 0);
     rmtmp();
 }

@@ -866,14 +866,14 @@ START_TEST(test_rig_outputs)
     next_out_dir = dir;
     next_fsize_limit = 12000;
     host_run(&h, FA_TEST_DATA("single_mass_scheme1.ini"), vp.pty, NULL);
-    ck_assert_msg(h.rc == 1 && strstr(h.err, "/trace.csv: write failed: File too large"), "rc %d: %s", h.rc, h.err);
+    ck_assert_msg(h.rc == 1 && strstr(h.err, "flexarm-run: error: cannot write ") && strstr(h.err, "/trace.csv: File too large"), "rc %d: %s", h.rc, h.err);
     wait_child(vp.pid, 3.0);
     ck_assert(!kind_of(dir, "trace.csv") && kind_of(dir, "summary.ini") == 'f');
     ck_assert_msg(summary_value(dir, "periods") < 668, "the session went on after the write error");
     char sp[160], *sum;
     snprintf(sp, sizeof sp, "%s/summary.ini", dir);
     ck_assert((sum = fa_test_slurp(sp, NULL)) != NULL);
-    ck_assert_msg(strstr(sum, "\nstatus = failed\n") && strstr(sum, "trace.csv: write failed"), "%s", sum);
+    ck_assert_msg(strstr(sum, "\nstatus = failed\n") && strstr(sum, "trace.csv: File too large"), "%s", sum);
     free(sum);
 }
 END_TEST

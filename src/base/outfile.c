@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* outfile.c - see outfile.h */
 #include "base/outfile.h"
+#include "base/png.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -29,13 +30,13 @@ FILE *fa_outfile_open_in_place(const char *path, char *err, size_t errlen)
 {
     struct stat st;
     if (lstat(path, &st) == 0 && S_ISLNK(st.st_mode) && unlink(path)) {
-        snprintf(err, errlen, "%s: error: cannot remove the symlink in its place: %s", path, strerror(errno));
+        snprintf(err, errlen, "flexarm-run: error: cannot write %s: cannot remove the symlink in its place: %s", path, strerror(errno));
         return NULL;
     }
     int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_NOFOLLOW, 0666);
     FILE *f = fd < 0 ? NULL : fdopen(fd, "w");
     if (!f) {
-        snprintf(err, errlen, "%s: error: cannot write it: %s", path, strerror(errno));
+        snprintf(err, errlen, "flexarm-run: error: cannot write %s: %s", path, strerror(errno));
         if (fd >= 0) close(fd);
     }
     return f;
@@ -55,7 +56,7 @@ int fa_outfile_open(fa_outfile *o, const char *dir, const char *name, char *err,
     }
     fd = mkstemp(o->tmp);   /* O_CREAT | O_EXCL: a new file, never through a symlink */
     if (fd < 0) {
-        snprintf(err, errlen, "%s: error: cannot create it: %s", o->path, strerror(errno));
+        snprintf(err, errlen, "flexarm-run: error: cannot write %s: %s", o->path, strerror(errno));
         free(o->tmp);
         o->tmp = NULL;
         fa_outfile_discard(o);
@@ -64,7 +65,7 @@ int fa_outfile_open(fa_outfile *o, const char *dir, const char *name, char *err,
     mask = umask(0);   /* the mode fopen would give: 0666 less the umask (mkstemp gives 0600) */
     umask(mask);
     if (fchmod(fd, 0666 & ~mask) || !(o->f = fdopen(fd, "w"))) {
-        snprintf(err, errlen, "%s: error: cannot create it: %s", o->path, strerror(errno));
+        snprintf(err, errlen, "flexarm-run: error: cannot write %s: %s", o->path, strerror(errno));
         close(fd);
         fa_outfile_discard(o);
         return -1;
@@ -82,7 +83,7 @@ int fa_outfile_open_path(fa_outfile *o, const char *path, char *err, size_t errl
     if (stat(path, &sb) == 0 && !S_ISREG(sb.st_mode) && !S_ISDIR(sb.st_mode)) {   /* /dev/stdout, a pipe, a device */
         o->path = strdup(path);
         if (!o->path || !(o->f = fopen(path, "w"))) {
-            snprintf(err, errlen, "%s: error: cannot write it: %s", path, o->path ? strerror(errno) : "out of memory");
+            snprintf(err, errlen, "flexarm-run: error: cannot write %s: %s", path, o->path ? strerror(errno) : "out of memory");
             fa_outfile_discard(o);
             return -1;
         }
@@ -101,38 +102,70 @@ int fa_outfile_open_path(fa_outfile *o, const char *path, char *err, size_t errl
     return rc;
 }
 
-int fa_outfile_failed(const fa_outfile *o) { return !o->f || ferror(o->f); }
+int fa_outfile_failed(const fa_outfile *o) { return !o->closed && (!o->f || ferror(o->f)); }
 
-int fa_outfile_commit(fa_outfile *o, char *err, size_t errlen)
+/* the directory of path, for fa_write_failure_guess */
+static void fa__dir_of(const char *path, char *dir, size_t len)
 {
-    int bad = !o->f;
-    if (!bad) {
-        errno = 0;
-        bad = fflush(o->f) != 0 || ferror(o->f);
-        int e = errno;
-        bad |= fclose(o->f) != 0;
-        if (bad && e) errno = e;
-        o->f = NULL;
-    }
-    if (bad) {
-        snprintf(err, errlen, "%s: error: writing it failed: %s", o->path, errno ? strerror(errno) : "stream error");
+    const char *slash = strrchr(path, '/');
+    if (!slash) snprintf(dir, len, ".");
+    else if (slash == path) snprintf(dir, len, "/");
+    else snprintf(dir, len, "%.*s", (int)(slash - path), path);
+}
+
+int fa_outfile_close(fa_outfile *o, char *err, size_t errlen)
+{
+    int e0 = errno;   /* a failed fprintf's reason, when the caller comes straight from it */
+    int had, bad, e;
+    long long size = -1;
+    struct stat sb;
+    if (o->closed) return 0;
+    if (!o->f) {
+        snprintf(err, errlen, "flexarm-run: error: cannot write %s: it is not open", o->path ? o->path : "(unnamed)");
         fa_outfile_discard(o);
         return -1;
     }
+    had = ferror(o->f);
+    errno = 0;
+    bad = fflush(o->f) != 0 || had;
+    e = errno;
+    if (bad && !e && e0 != EINTR && e0 != EAGAIN) e = e0;
+    if (fstat(fileno(o->f), &sb) == 0) size = (long long)sb.st_size;
+    errno = 0;
+    if (fclose(o->f) != 0) { bad = 1; if (!e) e = errno; }
+    o->f = NULL;
+    if (bad) {
+        char dir[4096];
+        const char *why = e ? strerror(e) : NULL;
+        if (!why) {   /* the stream lost its reason: the likeliest (a size limit, a full disk) */
+            fa__dir_of(o->path, dir, sizeof dir);
+            why = fa_write_failure_guess(dir, size);
+        }
+        snprintf(err, errlen, "flexarm-run: error: cannot write %s: %s", o->path, why ? why : "a write to it failed");
+        fa_outfile_discard(o);
+        return -1;
+    }
+    o->closed = 1;
+    return 0;
+}
+
+int fa_outfile_commit(fa_outfile *o, char *err, size_t errlen)
+{
+    if (!o->closed && fa_outfile_close(o, err, errlen)) return -1;
     if (o->tmp && rename(o->tmp, o->path)) {   /* over a symlink: replaces the link, never its target */
-        snprintf(err, errlen, "%s: error: cannot put it in place: %s", o->path, strerror(errno));
+        snprintf(err, errlen, "flexarm-run: error: cannot write %s: cannot put it in place: %s", o->path, strerror(errno));
         fa_outfile_discard(o);
         return -1;
     }
     free(o->tmp);
     free(o->path);
-    o->tmp = o->path = NULL;
+    memset(o, 0, sizeof *o);
     return 0;
 }
 
 void fa_outfile_discard(fa_outfile *o)
 {
-    if (o->f) fclose(o->f);
+    if (o->f && !o->closed) fclose(o->f);
     if (o->tmp) unlink(o->tmp);
     free(o->tmp);
     free(o->path);
@@ -200,15 +233,48 @@ void fa_outdir_tmp_discard(const char *tmpdir, const char *const *names)
     rmdir(tmpdir);
 }
 
+/* tmpdir/name is there and whole: 0, or -1 with the message (naming dir/name) in err */
+static int fa__check_whole(const char *tmpdir, const char *dir, const char *name, char *err, size_t errlen)
+{
+    char *from = fa__join(tmpdir, "", name, ""), why[256];
+    size_t n = strlen(name);
+    struct stat sb;
+    int rc = 0;
+    if (!from) return snprintf(err, errlen, "%s: error: out of memory", dir), -1;
+    if (lstat(from, &sb)) {
+        snprintf(why, sizeof why, "it was not written (%s)", strerror(errno));
+        rc = -1;
+    } else if (!S_ISREG(sb.st_mode)) {
+        snprintf(why, sizeof why, "it was not written as a regular file");
+        rc = -1;
+    } else if (n > 4 && !strcmp(name + n - 4, ".png") && fa_png_check(from, why, sizeof why)) {
+        const char *guess = fa_write_failure_guess(dir, (long long)sb.st_size);
+        if (guess) {
+            size_t l = strlen(why);
+            snprintf(why + l, sizeof why - l, ": %s", guess);
+        }
+        rc = -1;
+    }
+    if (rc) snprintf(err, errlen, "flexarm-run: error: cannot write %s/%s: %s", dir, name, why);
+    free(from);
+    return rc;
+}
+
+int fa_outdir_tmp_check(const char *tmpdir, const char *dir, const char *const *names, char *err, size_t errlen)
+{
+    for (const char *const *n = names; *n; n++)
+        if (fa__check_whole(tmpdir, dir, *n, err, errlen)) return -1;
+    return 0;
+}
+
 int fa_outdir_tmp_commit(const char *tmpdir, const char *dir, const char *const *names, char *err, size_t errlen)
 {
-    int rc = 0;
+    int rc = fa_outdir_tmp_check(tmpdir, dir, names, err, errlen);
     for (const char *const *n = names; *n && !rc; n++) {
         char *from = fa__join(tmpdir, "", *n, ""), *to = fa__join(dir, "", *n, "");
-        struct stat sb;
         if (!from || !to) rc = -1, snprintf(err, errlen, "%s: error: out of memory", dir);
-        else if (lstat(from, &sb) == 0 && rename(from, to)) {
-            snprintf(err, errlen, "%s: error: cannot put it in place: %s", to, strerror(errno));
+        else if (rename(from, to)) {
+            snprintf(err, errlen, "flexarm-run: error: cannot write %s: cannot put it in place: %s", to, strerror(errno));
             rc = -1;
         }
         free(from);

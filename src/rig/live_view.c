@@ -14,10 +14,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "base/png.h"
 #include "rig/serial.h"
 #include "rig/spsc_ring.h"
 
@@ -279,6 +281,19 @@ static void fa__read_acks(fa_live *v)
             if (!strcmp(v->ackbuf, "ack") && v->awaiting && v->out_pos == v->out_len) {
                 v->awaiting = 0;
                 v->frames++;
+                char cut[192];
+                if (v->mode == FA_LIVE_PNG && fa_png_check(v->png_tmp, cut, sizeof cut)) {
+                    /* a frame not written whole (a full disk) never takes the name: the last whole one stays */
+                    char why[FA_PATH_MAX + 320], dir[FA_PATH_MAX];
+                    const char *slash = strrchr(v->png, '/'), *guess;
+                    snprintf(dir, sizeof dir, "%.*s", slash ? (int)(slash - v->png) : 1, slash ? v->png : ".");
+                    struct stat sb;
+                    guess = fa_write_failure_guess(slash == v->png ? "/" : dir, stat(v->png_tmp, &sb) ? -1 : (long long)sb.st_size);
+                    snprintf(why, sizeof why, "%s: %s%s%s", v->png, cut, guess ? ": " : "", guess ? guess : "");
+                    unlink(v->png_tmp);
+                    fa__view_fail(v, "cannot write %s", why);
+                    return;
+                }
                 if (v->mode == FA_LIVE_PNG && rename(v->png_tmp, v->png)) {
                     char why[FA_PATH_MAX + 64];
                     snprintf(why, sizeof why, "%s: %s", v->png, strerror(errno));

@@ -1046,7 +1046,7 @@ static void fa__phase_loop(fa__sess *s)
         if (r == -2) { fa__fail(s, FA_RUN_INTERRUPTED, "stopped by signal %d", (int)fa__signal); return; }
         if (fa__loop_frame(s, &L, &m)) return;
         int werr = __atomic_load_n(&s->w.werr, __ATOMIC_ACQUIRE);
-        if (werr) { fa__fail(s, 1, "%s: write failed: %s", s->path, strerror(werr)); return; }
+        if (werr) { fa__fail(s, 1, "flexarm-run: error: cannot write %s: %s", s->path, strerror(werr)); return; }
         if (m.type != FA_MSG_SAMPLE) continue;
         const fa_msg_sample *sm = &m.u.sample;
         int64_t t_rx = fa_now_ns();
@@ -1162,7 +1162,7 @@ static void fa__phase_finish(fa__sess *s)
     if (s->trace.f) {   /* a trace cut by a write error is removed: complete or absent */
         char why[sizeof s->failure];
         if (s->w.werr) {
-            fa__fail(s, 1, "%s: write failed: %s", s->path, strerror(s->w.werr));
+            fa__fail(s, 1, "flexarm-run: error: cannot write %s: %s", s->path, strerror(s->w.werr));
             fa_outfile_discard(&s->trace);
         } else if (fa_outfile_commit(&s->trace, why, sizeof why)) fa__fail(s, 1, "%s", why);
         s->w.f = NULL;
@@ -1226,7 +1226,8 @@ int fa_rig_session_run(const fa_config *cfg, const fa_controllers *ctl, const fa
         fa__live_stop(s);
     }
     fa__phase_finish(s);
-    if (s->rc) snprintf(err, errlen, "%s: %s%s", cfg->path, s->rc == FA_RUN_INTERRUPTED ? "" : "error: ", s->failure);
+    if (s->rc && !strncmp(s->failure, "flexarm-run: error: ", 20)) snprintf(err, errlen, "%s", s->failure);   /* an output */
+    else if (s->rc) snprintf(err, errlen, "%s: %s%s", cfg->path, s->rc == FA_RUN_INTERRUPTED ? "" : "error: ", s->failure);
     fa__signals_restore(s);
     rc = s->rc == FA_RUN_INTERRUPTED ? 128 + (int)fa__signal : s->rc;   /* 130 SIGINT, 143 SIGTERM */
     free(s->runner); free(s->acc); free(s->jit); free(s->lat); free(s->rea); free(s->rjit); free(s->w.ring);

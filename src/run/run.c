@@ -463,7 +463,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
         if (o->trace && k % o->decimate == 0) {
             fa_trace_write(o->trace, &row, n);
             if (ferror(o->trace)) {   /* the first failed write ends the run: no row is lost unseen */
-                snprintf(err, errlen, "error: write failed at t = %.4f s: %s", row.t, strerror(errno));
+                snprintf(err, errlen, "error: cannot write the trace: %s (the run stopped at t = %.4f s)", strerror(errno), row.t);
                 rc = 1;
                 break;
             }

@@ -14,71 +14,69 @@
 
 #define FA__PLAN_MAGIC "# flexarm-run sweep plan 1"
 
-static int fa__open(FILE **f, const char *dir, const char *name, char *path, size_t plen, char *err, size_t errlen)
-{
-    snprintf(path, plen, "%s/%s", dir, name);
-    *f = fa_outfile_open_in_place(path, err, errlen);   /* a planted symlink is replaced */
-    return *f == NULL;
-}
-
-static int fa__close(FILE *f, const char *path, char *err, size_t errlen)
-{
-    if (ferror(f) | fclose(f)) { snprintf(err, errlen, "sweep: error: writing %s failed", path); return 1; }
-    return 0;
-}
-
 /* a line of plan.txt holds no line break */
 static int fa__one_line(const char *s) { return !strchr(s, '\n') && !strchr(s, '\r'); }
 
+/* The plan's four files: each goes to a temporary file beside its name (base/outfile.h), and
+ * all four take their names only when every one was written whole; else none does, the
+ * earlier plan's files stay as they were and the message names the file that failed and why. */
+enum { FA__PLAN_TXT, FA__JOBS, FA__INDEX, FA__SLURM, FA__PLAN_FILES };
+static const char *const fa__plan_names[FA__PLAN_FILES] = {"plan.txt", "jobs.txt", "index.tsv", "slurm.sh"};
+
 int fa_sweep_plan_write(const fa_sweep *s, const char *dir, char *err, size_t errlen)
 {
-    char path[FA_PATH_MAX + 64], absdir[PATH_MAX], runs[FA_PATH_MAX + 64];
-    FILE *f;
+    char absdir[PATH_MAX], runs[FA_PATH_MAX + 64];
+    fa_outfile o[FA__PLAN_FILES];
+    FILE *f, *idx;
+    int rc = 1, k;
+    memset(o, 0, sizeof o);
     if (!realpath(dir, absdir)) { snprintf(err, errlen, "sweep: error: %s: %s", dir, strerror(errno)); return 1; }
     snprintf(runs, sizeof runs, "%s/runs", absdir);
     if (mkdir(runs, 0777) && errno != EEXIST) { snprintf(err, errlen, "sweep: error: cannot create %s: %s", runs, strerror(errno)); return 1; }
     for (int i = 0; i < s->n_sets; i++)
         if (!fa__one_line(s->sets[i])) { snprintf(err, errlen, "--set: error: a line break in a value cannot be planned"); return 1; }
     if (!fa__one_line(s->config)) { snprintf(err, errlen, "sweep: error: a line break in the config path cannot be planned"); return 1; }
-    /* plan.txt: what --merge rebuilds the sweep from */
-    if (fa__open(&f, absdir, "plan.txt", path, sizeof path, err, errlen)) return 1;
-    fprintf(f, "%s\n# what defines the sweep; `flexarm-run sweep --merge DIR` rebuilds its samples from it\n", FA__PLAN_MAGIC);
-    fprintf(f, "config=%s\nseed=%lu\nsamples=%ld\n", s->config, s->seed, s->n_samples);
-    for (int i = 0; i < s->n_sets; i++) fprintf(f, "set=%s\n", s->sets[i]);
-    for (int k = 0; k < s->n_vary; k++) fprintf(f, "vary=%s\n", s->vary[k].text);
-    if (fa__close(f, path, err, errlen)) return 1;
-    /* jobs.txt (GNU parallel), index.tsv and slurm.sh (a job array) */
     fa_sweep_point *p = malloc(sizeof *p);
     size_t cmdlen = FA_SWEEP_POINT_TEXT + 2 * FA_PATH_MAX + 256;
     char *cmd = malloc(cmdlen), *extra = malloc(FA_PATH_MAX + 128);
-    FILE *idx = NULL;
-    char ipath[FA_PATH_MAX + 64];
-    int rc = 1;
     if (!p || !cmd || !extra) { snprintf(err, errlen, "sweep: error: out of memory"); goto done; }
-    if (fa__open(&f, absdir, "jobs.txt", path, sizeof path, err, errlen)) goto done;
-    if (fa__open(&idx, absdir, "index.tsv", ipath, sizeof ipath, err, errlen)) { fclose(f); goto done; }
+    for (k = 0; k < FA__PLAN_FILES; k++)
+        if (fa_outfile_open(&o[k], absdir, fa__plan_names[k], err, errlen)) goto done;
+    /* plan.txt: what --merge rebuilds the sweep from */
+    f = o[FA__PLAN_TXT].f;
+    fprintf(f, "%s\n# what defines the sweep; `flexarm-run sweep --merge DIR` rebuilds its samples from it\n", FA__PLAN_MAGIC);
+    fprintf(f, "config=%s\nseed=%lu\nsamples=%ld\n", s->config, s->seed, s->n_samples);
+    for (int i = 0; i < s->n_sets; i++) fprintf(f, "set=%s\n", s->sets[i]);
+    for (int v = 0; v < s->n_vary; v++) fprintf(f, "vary=%s\n", s->vary[v].text);
+    if (fa_outfile_close(&o[FA__PLAN_TXT], err, errlen)) goto done;
+    /* jobs.txt (GNU parallel), index.tsv and slurm.sh (a job array) */
+    f = o[FA__JOBS].f;
+    idx = o[FA__INDEX].f;
     fprintf(idx, "index\tseed\trun_dir\n");
     for (long i = 0; i < s->n_samples; i++) {
-        if (fa_sweep_point_make(s, i, p, err, errlen)) { fclose(f); fclose(idx); goto done; }
-        for (int k = 0; k < p->n_sets; k++)
-            if (!fa__one_line(p->sets[k])) { snprintf(err, errlen, "--vary: error: a line break in a value cannot be planned"); fclose(f); fclose(idx); goto done; }
+        if (fa_sweep_point_make(s, i, p, err, errlen)) goto done;
+        for (int j = 0; j < p->n_sets; j++)
+            if (!fa__one_line(p->sets[j])) { snprintf(err, errlen, "--vary: error: a line break in a value cannot be planned"); goto done; }
         /* the run directory is quoted like the rest when it needs to be */
         snprintf(extra, FA_PATH_MAX + 128, "--set output.trace=false --out %s/runs/%06ld --quiet", absdir, i);
         if (strpbrk(absdir, " \t'\"\\$`*?[]{}()<>|&;!#~")) {
-            char *o = extra;
-            o += sprintf(o, "--set output.trace=false --out '");
-            for (const char *c = absdir; *c && o < extra + FA_PATH_MAX + 64; c++) {
-                if (*c == '\'') { strcpy(o, "'\\''"); o += 4; }
-                else *o++ = *c;
+            char *q = extra;
+            q += sprintf(q, "--set output.trace=false --out '");
+            for (const char *c = absdir; *c && q < extra + FA_PATH_MAX + 64; c++) {
+                if (*c == '\'') { strcpy(q, "'\\''"); q += 4; }
+                else *q++ = *c;
             }
-            sprintf(o, "/runs/%06ld' --quiet", i);
+            sprintf(q, "/runs/%06ld' --quiet", i);
         }
-        if (fa_sweep_command(s, p, extra, cmd, cmdlen)) { snprintf(err, errlen, "sweep: error: the command of sample %ld is too long", i); fclose(f); fclose(idx); goto done; }
+        if (fa_sweep_command(s, p, extra, cmd, cmdlen)) { snprintf(err, errlen, "sweep: error: the command of sample %ld is too long", i); goto done; }
         fprintf(f, "%s\n", cmd);
         fprintf(idx, "%ld\t%lu\t%s/runs/%06ld\n", i, (unsigned long)p->seed, absdir, i);
+        /* the first failed write ends it, naming its file */
+        if (ferror(f) && fa_outfile_close(&o[FA__JOBS], err, errlen)) goto done;
+        if (ferror(idx) && fa_outfile_close(&o[FA__INDEX], err, errlen)) goto done;
     }
-    if (fa__close(f, path, err, errlen) | fa__close(idx, ipath, err, errlen)) goto done;
-    if (fa__open(&f, absdir, "slurm.sh", path, sizeof path, err, errlen)) goto done;
+    if (fa_outfile_close(&o[FA__JOBS], err, errlen) || fa_outfile_close(&o[FA__INDEX], err, errlen)) goto done;
+    f = o[FA__SLURM].f;
     fprintf(f, "#!/bin/sh\n"
                "# A Slurm job array over the %ld samples of this plan: task i runs line i + 1 of jobs.txt.\n"
                "#   sbatch slurm.sh            (all of them; Slurm's MaxArraySize may ask for parts:)\n"
@@ -92,10 +90,18 @@ int fa_sweep_plan_write(const fa_sweep *s, const char *dir, char *err, size_t er
                "[ -n \"$line\" ] || { echo \"slurm.sh: no sample $i in jobs.txt\" >&2; exit 1; }\n"
                "eval \"$line\"\n",
             s->n_samples, absdir, s->n_samples - 1, absdir);
-    if (fa__close(f, path, err, errlen)) goto done;
-    chmod(path, 0755);
+    {
+        mode_t mask = umask(0);
+        umask(mask);
+        fchmod(fileno(f), 0777 & ~mask);   /* executable, as sbatch and a shell take it */
+    }
+    if (fa_outfile_close(&o[FA__SLURM], err, errlen)) goto done;
+    /* all four whole: each takes its name */
+    for (k = 0; k < FA__PLAN_FILES; k++)
+        if (fa_outfile_commit(&o[k], err, errlen)) goto done;
     rc = 0;
 done:
+    for (k = 0; k < FA__PLAN_FILES; k++) fa_outfile_discard(&o[k]);
     free(p);
     free(cmd);
     free(extra);
