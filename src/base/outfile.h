@@ -29,9 +29,9 @@ int fa_outfile_open(fa_outfile *o, const char *dir, const char *name, char *err,
 /* The same for a file named by the user (design --emit-header, --json): beside it, in its
  * directory; a device, pipe or terminal there (/dev/stdout, /dev/null) is written as it is. */
 int fa_outfile_open_path(fa_outfile *o, const char *path, char *err, size_t errlen);
-/* A file written in place, for a program that appends to it as it goes (a sweep's job list,
- * gnuplot's log): a symlink at path is removed, never followed (O_NOFOLLOW).  The stream, or
- * NULL with "PATH: error: ..." in err. */
+/* A file written in place, for a program that appends to it as it goes (gnuplot's log): a
+ * symlink at path is removed, never followed (O_NOFOLLOW).  The stream, or NULL with the
+ * message in err. */
 FILE *fa_outfile_open_in_place(const char *path, char *err, size_t errlen);
 /* Flush and close it, then rename it over its name.  0, or -1 with the message in err
  * (the temporary file is removed then: a file that could not be written whole is absent). */
