@@ -280,7 +280,6 @@ static void fa__read_acks(fa_live *v)
             *nl = '\0';
             if (!strcmp(v->ackbuf, "ack") && v->awaiting && v->out_pos == v->out_len) {
                 v->awaiting = 0;
-                v->frames++;
                 char cut[192];
                 if (v->mode == FA_LIVE_PNG && fa_png_check(v->png_tmp, cut, sizeof cut)) {
                     /* a frame not written whole (a full disk) never takes the name: the last whole one stays */
@@ -300,6 +299,7 @@ static void fa__read_acks(fa_live *v)
                     fa__view_fail(v, "cannot write %s", why);
                     return;
                 }
+                v->frames++;   /* drawn, and for png:FILE written whole */
             } else if (!strcmp(v->ackbuf, "stop") && !v->interrupted) {
                 /* the window closed or q: the session stops as on ^C (the loop's thread takes it) */
                 v->interrupted = 1;
