@@ -19,6 +19,7 @@
 #include "config/config.h"
 #include "config/ini.h"
 #include "base/outfile.h"
+#include "base/png.h"
 #include "support_run.h"
 
 static const char *flexarm_run(void) { return fa_test_bin(); }
@@ -492,6 +493,104 @@ START_TEST(test_run_interrupted)
 }
 END_TEST
 
+
+/* a 1 x 1 grey PNG: signature, IHDR, IDAT, IEND */
+static const unsigned char fa__png1[67] = {
+    0x89,0x50,0x4e,0x47,0x0d,0x0a,0x1a,0x0a,0x00,0x00,0x00,0x0d,0x49,0x48,0x44,0x52,0x00,0x00,0x00,0x01,0x00,0x00,0x00,0x01,
+    0x08,0x00,0x00,0x00,0x00,0x3a,0x7e,0x9b,0x55,0x00,0x00,0x00,0x0a,0x49,0x44,0x41,0x54,0x78,0x9c,0x63,0xa8,0x07,0x00,0x00,
+    0x81,0x00,0x80,0xd3,0x94,0x53,0x4a,0x00,0x00,0x00,0x00,0x49,0x45,0x4e,0x44,0xae,0x42,0x60,0x82,
+};
+
+static void put_bytes(const char *dir, const char *name, const unsigned char *b, size_t n)
+{
+    char path[512];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "wb");
+    ck_assert(f != NULL);
+    ck_assert_uint_eq(fwrite(b, 1, n, f), n);
+    ck_assert_int_eq(fclose(f), 0);
+}
+
+/* the PNG check (base/png.h): a whole PNG passes; cut at every length, a byte flipped in a
+ * chunk, bytes after IEND, another file or none do not, each with its reason */
+START_TEST(test_png_check)
+{
+    char path[512], why[256];
+    unsigned char b[80];
+    mktmp();
+    snprintf(path, sizeof path, "%s/p.png", tmp);
+    put_bytes(tmp, "p.png", fa__png1, sizeof fa__png1);
+    ck_assert_msg(fa_png_check(path, why, sizeof why) == 0, "%s", why);
+    for (size_t n = 0; n < sizeof fa__png1; n++) {
+        put_bytes(tmp, "p.png", fa__png1, n);
+        ck_assert_msg(fa_png_check(path, why, sizeof why) == -1, "a PNG cut to %zu bytes passed", n);
+        ck_assert_msg(n < 8 ? (n == 0 ? strstr(why, "empty") != NULL : strstr(why, "not a PNG") != NULL)
+                            : strstr(why, "cut short after") != NULL, "%zu: %s", n, why);
+    }
+    memcpy(b, fa__png1, sizeof fa__png1);
+    b[44] ^= 1;   /* in IDAT's data */
+    put_bytes(tmp, "p.png", b, sizeof fa__png1);
+    ck_assert(fa_png_check(path, why, sizeof why) == -1 && strstr(why, "CRC of its IDAT chunk"));
+    memcpy(b, fa__png1, sizeof fa__png1);
+    b[sizeof fa__png1] = 0;
+    put_bytes(tmp, "p.png", b, sizeof fa__png1 + 1);
+    ck_assert(fa_png_check(path, why, sizeof why) == -1 && strstr(why, "after its IEND"));
+    memcpy(b, fa__png1, sizeof fa__png1);
+    b[8 + 3] = 0xff;   /* IHDR's length past the end */
+    put_bytes(tmp, "p.png", b, sizeof fa__png1);
+    ck_assert_msg(fa_png_check(path, why, sizeof why) == -1 && strstr(why, "cut short"), "%s", why);
+    put_bytes(tmp, "p.png", (const unsigned char *)"GIF89a and more", 15);
+    ck_assert(fa_png_check(path, why, sizeof why) == -1 && strstr(why, "not a PNG"));
+    snprintf(path, sizeof path, "%s/none.png", tmp);
+    ck_assert(fa_png_check(path, why, sizeof why) == -1 && strstr(why, "No such file"));
+    rmtmp();
+}
+END_TEST
+
+/* a command's plots take their names all together or not at all: one cut plot among whole
+ * ones is an error naming it, and the plots of before stay as they were */
+START_TEST(test_plots_all_or_none)
+{
+    static const char *const names[] = {"a.png", "b.png", "c.png", NULL};
+    char err[1024], *t;
+    mktmp();
+    put_text(tmp, "a.png", "earlier a\n");
+    put_text(tmp, "keep.csv", "mine\n");
+    char *pd = fa_outdir_tmp_make(tmp, err, sizeof err);
+    ck_assert_msg(pd != NULL, "%s", err);
+    put_bytes(pd, "a.png", fa__png1, sizeof fa__png1);
+    put_bytes(pd, "b.png", fa__png1, 40);
+    put_bytes(pd, "c.png", fa__png1, sizeof fa__png1);
+    ck_assert_int_eq(fa_outdir_tmp_commit(pd, tmp, names, err, sizeof err), -1);
+    char want[256];
+    snprintf(want, sizeof want, "flexarm-run: error: cannot write %s/b.png: it is cut short after 40 bytes", tmp);
+    ck_assert_msg(!strncmp(err, want, strlen(want)), "%s", err);
+    ck_assert_str_eq(t = read_text(tmp, "a.png"), "earlier a\n");
+    free(t);
+    ck_assert(!lexists(tmp, "b.png") && !lexists(tmp, "c.png") && !exists(pd));
+    ck_assert_int_eq(count_entries(tmp), 2);
+    free(pd);
+    /* one not written at all: named */
+    pd = fa_outdir_tmp_make(tmp, err, sizeof err);
+    ck_assert(pd != NULL);
+    put_bytes(pd, "a.png", fa__png1, sizeof fa__png1);
+    put_bytes(pd, "b.png", fa__png1, sizeof fa__png1);
+    ck_assert_int_eq(fa_outdir_tmp_commit(pd, tmp, names, err, sizeof err), -1);
+    ck_assert_msg(strstr(err, "/c.png: it was not written (No such file or directory)"), "%s", err);
+    ck_assert_int_eq(count_entries(tmp), 2);
+    free(pd);
+    /* all whole: all renamed */
+    pd = fa_outdir_tmp_make(tmp, err, sizeof err);
+    ck_assert(pd != NULL);
+    for (int k = 0; names[k]; k++) put_bytes(pd, names[k], fa__png1, sizeof fa__png1);
+    ck_assert_msg(fa_outdir_tmp_commit(pd, tmp, names, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(count_entries(tmp), 4);
+    ck_assert(!exists(pd));
+    free(pd);
+    rmtmp();
+}
+END_TEST
+
 int main(void)
 {
     Suite *su = suite_create("outputs");
@@ -510,6 +609,8 @@ int main(void)
     tcase_add_test(tc, test_remove_stale);
     tcase_add_test(tc, test_run_stops);
     tcase_add_test(tc, test_run_file_size_limit);
+    tcase_add_test(tc, test_png_check);
+    tcase_add_test(tc, test_plots_all_or_none);
     tcase_add_loop_test(tc, test_run_interrupted, 0, 2);
     suite_add_tcase(su, tc);
     SRunner *sr = srunner_create(su);
