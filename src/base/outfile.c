@@ -210,7 +210,7 @@ char *fa_outdir_tmp_make(const char *dir, char *err, size_t errlen)
     char *t = fa__join(dir, "", ".plots.XXXXXX", "");
     if (!t) { snprintf(err, errlen, "%s: error: out of memory", dir); return NULL; }
     if (!mkdtemp(t)) {
-        snprintf(err, errlen, "%s: error: cannot create a temporary directory in it: %s", dir, strerror(errno));
+        snprintf(err, errlen, "flexarm-run: error: cannot write the plots in %s: cannot create a temporary directory there: %s", dir, strerror(errno));
         free(t);
         return NULL;
     }

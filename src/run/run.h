@@ -125,8 +125,9 @@ extern volatile sig_atomic_t fa_run_stop;
 
 /* Run the configured experiment for cfg->sim_duration against io.  Returns 0, 1 on a
  * runtime failure (message in err; the trace holds every row up to the failure) or on the
- * first failed write to the trace (err: "error: write failed ..."; the run stops there), or
- * FA_RUN_INTERRUPTED when fa_run_stop was set (the rows so far are complete). */
+ * first failed write to the trace (err: "error: cannot write the trace: REASON (the run
+ * stopped at t = ...)"; the run stops there), or FA_RUN_INTERRUPTED when fa_run_stop was set
+ * (the rows so far are complete). */
 int fa_run(const fa_config *cfg, const fa_controllers *ctl, fa_plant_io *io, const fa_run_opts *o, fa_metrics *m,
            char *err, size_t errlen);
 
