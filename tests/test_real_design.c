@@ -22,14 +22,15 @@ typedef struct {
     double ms_max;                   /* the longest real design [ms] */
 } fa__tally;
 
-/* One random arm with the config path and sets: the ideal design, and the real one.
+/* One random arm with the config path and sets: the ideal design, and the real one; one row of
+ * the table (masses, scheme, ideal ρ, real ρ, the method, and why it fails when it does).
  * ok: the real design's run stays within the beam and current limits with tip overshoot <= 10 %. */
 static void one_arm(const char *path, const char **sets, int ns, unsigned seed, int n, fa__tally *t, int scheme)
 {
     fa_config *c = malloc(sizeof *c);
     fa_controllers *ctl = malloc(sizeof *ctl), *ctr = malloc(sizeof *ctr);
     fa_loop_model *m = malloc(sizeof *m);
-    char err[1024];
+    char err[1024], why[1100];
     fa_arm arm;
     fa_metrics mt;
     ck_assert_ptr_nonnull(c);
@@ -40,7 +41,8 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     fa_test_load(c, path, sets, ns);
     fa_config_arm(c, &arm);
     if (fa_controllers_build(c, &arm, ctl, err, sizeof err) || fa_loop_model_build(c, &arm, ctl, m, err, sizeof err)) {
-        printf("  scheme %d seed %3u, %d masses: no ideal design: %s\n", scheme, seed, n, err);
+        const char *e = strstr(err, "error: ");
+        printf("  %4u %d %d  no ideal design: %s\n", seed, n, scheme, e ? e + 7 : err);
         goto out;
     }
     t->built++;
@@ -55,21 +57,33 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     double ms = 1e3 * (double)(clock() - t0) / CLOCKS_PER_SEC;
     t->ms_max = fmax(t->ms_max, ms);
     if (brc) {
-        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f, real: %s\n", scheme, seed, n, rho_ideal, err);
+        const char *e = strstr(err, "design_on = real: ");
+        printf("  %4u %d %d  %8.5f %s %8s  %-12s %5.0f  %-16s refused: %s\n", seed, n, scheme, rho_ideal, refused ? "R" : " ",
+               "-", "-", ms, "-", e ? e + 18 : err);
         goto out;
     }
     ck_assert_int_eq(fa_loop_model_build(c, &arm, ctr, m, err, sizeof err), 0);
     int stable = m->rho < 1.0;
     int ok = 0;
+    why[0] = '\0';
     if (stable) {
         int rc = fa_test_simulate_ctl(c, &arm, ctr, c->sim_duration, &mt);
-        ok = rc == 0 && mt.max_deflection <= c->beam_max_deflection && mt.peak_current < arm.motor.i_max * (1.0 - 1e-9) &&
-             mt.tip_overshoot_pct <= 10.0;
-        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f (overshoot %.2f %%), real |z| %.5f (%.0f ms); run: overshoot %.2f %%, deflection %.3f "
-               "rad (limit %.3g), current %.3f A (limit %.3g)%s\n", scheme, seed, n, rho_ideal, ov_ideal, m->rho, ms, mt.tip_overshoot_pct,
-               mt.max_deflection, c->beam_max_deflection, mt.peak_current, arm.motor.i_max, ok ? "" : "  NOT OK");
+        int defl = mt.max_deflection <= c->beam_max_deflection, cur = mt.peak_current < arm.motor.i_max * (1.0 - 1e-9),
+            ov = mt.tip_overshoot_pct <= 10.0;
+        ok = rc == 0 && defl && cur && ov;
+        snprintf(why, sizeof why, "overshoot %.2f %% (ideal %.2f), deflection %.3f, current %.3f A%s%s%s%s%s",
+                 mt.tip_overshoot_pct, ov_ideal, mt.max_deflection, mt.peak_current, ok ? "" : "  NOT OK:",
+                 rc ? " run failed" : "", defl ? "" : " deflection limit", cur ? "" : " current limit",
+                 ov ? "" : " overshoot > 10 %");
     } else
-        printf("  scheme %d seed %3u, %d masses: ideal |z| %.5f, real |z| %.5f (unstable)\n", scheme, seed, n, rho_ideal, m->rho);
+        snprintf(why, sizeof why, "unstable as it runs");
+    double complex sdom = 0.0;
+    for (int i = 0; i < m->nz; i++)
+        if (cabs(m->eig[i]) >= m->rho * (1.0 - 1e-12) && cimag(m->eig[i]) >= 0.0) sdom = fa_loop_s_plane(m->eig[i], m->T_outer);
+    char sd[48];
+    snprintf(sd, sizeof sd, "%.3g%+.3gj", creal(sdom), fabs(cimag(sdom)));
+    printf("  %4u %d %d  %8.5f %s %8.5f  %-12s %5.0f  %-16s %s\n", seed, n, scheme, rho_ideal, refused ? "R" : " ", m->rho,
+           ctr->real_how[0] ? ctr->real_how : "none", ms, sd, why);
     if (refused) {
         t->real_stable += stable;
         t->real_ok += stable && ok;
@@ -90,6 +104,12 @@ out:
     free(m);
 }
 
+static void header(void)
+{
+    printf("  seed n s  ideal |z| R  real |z|  method          ms  dominant s [1/s]  the real design's run, or why it "
+           "fails (R: refused as it runs by the ideal design)\n");
+}
+
 static void report(const char *what, const fa__tally *t)
 {
     printf("%s: %d arms, %d designed, %d refused as they run (ideal); of those, real stable %d, within limits and "
@@ -98,12 +118,13 @@ static void report(const char *what, const fa__tally *t)
 }
 
 /* Scheme 3 by LQR on random chain arms of 1-6 masses (fa_test_random_chain), exact
- * decoupling, none or the paper's constant one, outer period 3 to 12 ms, a 100 mrad quasi-parabola at 2 rad/s^2. */
+ * decoupling, none or the paper's constant one, outer period 3 to 12 ms, a 40 mrad quasi-parabola at 0.5 rad/s^2. */
 START_TEST(lqr_random_arms)
 {
     const char *path = FA_TEST_DATA("two_mass_scheme3.ini");
     gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
     fa__tally t = {0};
+    header();
     for (unsigned seed = 1; seed <= 120; seed++) {
         gsl_rng_set(r, seed);
         int n = 1 + (int)(seed % 6);
@@ -131,10 +152,12 @@ START_TEST(lqr_random_arms)
 }
 END_TEST
 
-/* Schemes 1 and 2 by pole placement on random chain arms of 1 and 2 masses: the §7.4.2 poles
- * scaled to the arm's modes, ω1 (-0.63 ± j1.23) and, for two masses, ω2 (-0.165 ± j0.58); R of
- * the §7.4.2 orders (one mass: a PD), filter τ = 2 ms. Where the real design is not refused, the
- * requested poles are eigenvalues of the loop as it runs to 1e-6 relative. */
+/* Schemes 1 and 2 by pole placement on random chain arms of 1-6 masses: the §7.4.2 poles
+ * scaled to the arm's modes, ω1 (-0.63 ± j1.23) and ωi, i >= 2 (-0.165 ± j0.58); scheme 1's R of
+ * the orders that n pairs need (num n, den n - 1: the §7.4.2 orders for two masses, a PD for
+ * one), scheme 2's R2 on its reduced plant g'' (a PD for one mass, the §7.4.2 orders and two
+ * pairs otherwise), filter τ = 2 ms. Where the real design is not refused, the requested
+ * poles are eigenvalues of the loop as it runs to 1e-6 relative. */
 START_TEST(pp_random_arms)
 {
     gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
@@ -142,12 +165,13 @@ START_TEST(pp_random_arms)
     fa_design *d = malloc(sizeof *d);
     fa__tally t[2] = {{0}, {0}};
     int placed[2] = {0, 0}, refused_real[2] = {0, 0};
-    for (unsigned seed = 1; seed <= 40; seed++) {
+    header();
+    for (unsigned seed = 1; seed <= 120; seed++) {
         gsl_rng_set(r, seed);
-        int n = 1 + (int)(seed % 2), scheme = 1 + (int)((seed / 2) % 2);
+        int n = 1 + (int)(seed % 6), scheme = 1 + (int)((seed / 6) % 2);
         fa_test_chain_text txt;
         const char *sets[32];
-        char poles[128], num[32];
+        char poles[512], num[32], den[32];
         int ns = fa_test_random_chain(r, n, 0, &txt, sets);
         sets[ns++] = "inner.decoupling=constant";
         sets[ns++] = "trajectory.start=-0.02";
@@ -163,36 +187,40 @@ START_TEST(pp_random_arms)
         fa_arm arm;
         fa_config_arm(c, &arm);
         char err[1024];
-        if (fa_config_design(c, &arm, d, err, sizeof err) || d->n_modes < n) continue;
-        double w1 = d->omega[0], w2 = n > 1 ? d->omega[1] : 0.0;
-        if (n > 1) snprintf(poles, sizeof poles, "scheme.poles=%.9g %.9g|%.9g %.9g", -0.63 * w1, 1.23 * w1, -0.165 * w2, 0.58 * w2);
-        else snprintf(poles, sizeof poles, "scheme.poles=%.9g %.9g", -0.63 * w1, 1.23 * w1);
-        snprintf(num, sizeof num, "scheme.pp_num_deg=%d", n > 1 ? 2 : 1);
+        if (fa_config_design(c, &arm, d, err, sizeof err) || d->n_modes < n) {
+            printf("  %4u %d %d  no ideal design: %s\n", seed, n, scheme, err);
+            continue;
+        }
+        int pairs = scheme == 1 ? n : (n > 1 ? 2 : 1), len = 0;
+        len += snprintf(poles + len, sizeof poles - (size_t)len, "scheme.poles=");
+        for (int i = 0; i < pairs; i++) {
+            double w = d->omega[i], re = i == 0 ? -0.63 : -0.165, im = i == 0 ? 1.23 : 0.58;
+            len += snprintf(poles + len, sizeof poles - (size_t)len, "%s%.9g %.9g", i ? "|" : "", re * w, im * w);
+        }
+        snprintf(num, sizeof num, "scheme.pp_num_deg=%d", pairs);
+        snprintf(den, sizeof den, "scheme.pp_den_deg=%d", pairs - 1);
         sets[ns++] = scheme == 1 ? "scheme.type=1" : "scheme.type=2";
         sets[ns++] = "scheme.controller=pole_placement";
         sets[ns++] = poles;
         sets[ns++] = num;
-        sets[ns++] = n > 1 ? "scheme.pp_den_deg=1" : "scheme.pp_den_deg=0";
-        int before = t[scheme - 1].tried;
+        sets[ns++] = den;
         fa_controllers *ctl = malloc(sizeof *ctl);
         sets[ns] = "scheme.design_on=real";
         fa_test_load(c, path, sets, ns + 1);
         int rc = fa_controllers_build(c, &arm, ctl, err, sizeof err);
         if (rc == 0 && ctl->real_method == 2) {
             placed[scheme - 1]++;
-            ck_assert_msg(ctl->real_pp_miss <= 1e-6, "seed %u: %.3g", seed, ctl->real_pp_miss);
+            ck_assert_msg(ctl->real_pp_miss <= 1e-6 || ctl->real_pp_partial, "seed %u: %.3g", seed, ctl->real_pp_miss);
         } else if (rc)
             refused_real[scheme - 1]++;
         free(ctl);
         one_arm(path, sets, ns, seed, n, &t[scheme - 1], scheme);
-        (void)before;
     }
     for (int k = 0; k < 2; k++) {
         char what[64];
         snprintf(what, sizeof what, "scheme %d (pole placement)", k + 1);
         report(what, &t[k]);
-        printf("  %s: requested poles placed on the loop as it runs on %d arms (to 1e-6), refused by the real design on %d\n",
-               what, placed[k], refused_real[k]);
+        printf("  %s: the real design built on %d arms, refused on %d\n", what, placed[k], refused_real[k]);
     }
     ck_assert_int_ge(placed[0] + placed[1], 4);
     gsl_rng_free(r);

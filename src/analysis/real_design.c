@@ -401,6 +401,7 @@ static int fa__real_lqr(const fa_config *c, const fa_arm *arm, fa_controllers *c
         }
     }
     ctl->real_method = 1;
+    snprintf(ctl->real_how, sizeof ctl->real_how, "%s", rho0 < 1.0 ? "oflqr" : "oflqr-2phase");
     ctl->real_cost = J;
     ctl->real_rho = rho;
     ctl->real_evals = p.evals;
@@ -416,11 +417,14 @@ typedef struct {
     const fa_config *c;
     const fa_arm *arm;
     fa_controllers *ctl;           /* its outer loop is rewritten at every evaluation */
-    int nn, k, nc;                 /* numerator degree, free denominator degree, coefficients */
-    double coef0[FA_POLY_MAX + 2], scale[FA_POLY_MAX + 2];
+    int nn, k, nc;                 /* numerator degree, free denominator degree, coefficients of R */
+    int npre;                      /* scheme 2: C(s)'s numerator coefficients set free (0: C as designed) */
+    fa_poly pre0;                  /* C(s)'s numerator as designed (r(s), whose roots are the fixed poles) */
+    double coef0[2 * FA_POLY_MAX + 2], scale[2 * FA_POLY_MAX + 2];
     int nreq;                      /* requested poles (one of each pair) */
-    double complex zreq[FA_POLY_MAX];
-    double dnorm[FA_POLY_MAX];     /* |det(z I - Φ)| at the start, per requested pole */
+    int nfix;                      /* of them, the last nfix are scheme 2's fixed poles (npre > 0) */
+    double complex zreq[2 * FA_POLY_MAX];
+    double dnorm[2 * FA_POLY_MAX]; /* |det(z I - Φ)| at the start, per requested pole */
     int nz, failed;
     double Phi[NZ * NZ];
 } fa__pp_problem;
@@ -438,11 +442,19 @@ static fa_rat fa__pp_R(const fa__pp_problem *p, const double *coef)
     return R;
 }
 
+/* C(s)'s numerator from the coefficients after R's (the leading one as designed) */
+static void fa__pp_pre(fa__pp_problem *p, const double *coef)
+{
+    p->ctl->pp_pre.num = p->pre0;
+    for (int i = 0; i < p->npre; i++) p->ctl->pp_pre.num.c[i] = coef[p->nc + i];
+}
+
 /* Φ of the loop as it runs with the coefficients coef; 0 or -1 */
 static int fa__pp_phi(fa__pp_problem *p, const double *coef)
 {
     static fa_loop_ss ss;
     fa_rat R = fa__pp_R(p, coef);
+    fa__pp_pre(p, coef);
     if (fa_scheme_pp_realise(p->c, p->ctl, &R, NULL, 0)) return -1;
     if (fa_loop_model_cut(p->c, p->arm, p->ctl, FA_BREAK_THETA_MR, 0, &ss, NULL, 0)) return -1;
     if (fabs(1.0 - ss.D[0]) < 1e-12) return -1;
@@ -475,8 +487,8 @@ static double complex fa__det(int n, const double *Phi, double complex z)
 static int fa__pp_f(const gsl_vector *x, void *vp, gsl_vector *f)
 {
     fa__pp_problem *p = vp;
-    double coef[FA_POLY_MAX + 2];
-    for (int i = 0; i < p->nc; i++) coef[i] = p->coef0[i] + p->scale[i] * gsl_vector_get(x, (size_t)i);
+    double coef[2 * FA_POLY_MAX + 2];
+    for (int i = 0; i < p->nc + p->npre; i++) coef[i] = p->coef0[i] + p->scale[i] * gsl_vector_get(x, (size_t)i);
     if (fa__pp_phi(p, coef)) { p->failed = 1; return GSL_EDOM; }
     int e = 0;
     for (int r = 0; r < p->nreq; r++) {
@@ -487,10 +499,82 @@ static int fa__pp_f(const gsl_vector *x, void *vp, gsl_vector *f)
     return GSL_SUCCESS;
 }
 
+static int fa__trimmed_deg_pp(const fa_poly *q)
+{
+    int d = q->deg;
+    double m = 0.0;
+    for (int i = 0; i <= q->deg; i++) m = fmax(m, fabs(q->c[i]));
+    while (d > 0 && fabs(q->c[d]) <= 1e-13 * m) d--;
+    return d;
+}
+
 static int fa__cmp_mod_desc(const void *a, const void *b)
 {
     double x = cabs(*(const double complex *)a), y = cabs(*(const double complex *)b);
     return x < y ? 1 : x > y ? -1 : 0;
+}
+
+/* Powell's hybrid method on the characteristic equations from coef0 (the unknowns: R's nc
+ * coefficients and C's npre); coef: the result; returns the iterations */
+static int fa__pp_solve(fa__pp_problem *p, double *coef)
+{
+    int nu = p->nc + p->npre;
+    if (fa__pp_phi(p, p->coef0)) return -1;
+    for (int r = 0; r < p->nreq; r++) {
+        p->dnorm[r] = cabs(fa__det(p->nz, p->Phi, p->zreq[r]));
+        if (!(p->dnorm[r] > 0.0) || !isfinite(p->dnorm[r])) p->dnorm[r] = 1.0;
+    }
+    gsl_multiroot_function fn = {fa__pp_f, (size_t)nu, p};
+    gsl_vector *x = gsl_vector_calloc((size_t)nu);
+    gsl_multiroot_fsolver *s = gsl_multiroot_fsolver_alloc(gsl_multiroot_fsolver_hybrids, (size_t)nu);
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    int st = gsl_multiroot_fsolver_set(s, &fn, x), it = 0;
+    while (st == GSL_SUCCESS && it < 200) {
+        it++;
+        st = gsl_multiroot_fsolver_iterate(s);
+        if (st != GSL_SUCCESS) break;
+        if (gsl_multiroot_test_residual(s->f, 1e-13) == GSL_SUCCESS) break;
+    }
+    gsl_set_error_handler(old);
+    for (int i = 0; i < nu; i++) coef[i] = p->coef0[i] + p->scale[i] * gsl_vector_get(s->x, (size_t)i);
+    gsl_multiroot_fsolver_free(s);
+    gsl_vector_free(x);
+    return it;
+}
+
+/* the loop as it runs with coef: lm, the worst miss of the requested (and fixed) poles, and the
+ * other eigenvalues sorted by |z| (descending); 0 or -1 */
+static int fa__pp_check(fa__pp_problem *p, const double *coef, fa_loop_model *lm, double *miss, double complex *rest_z,
+                        int *nrest, char *err, size_t errlen)
+{
+    const fa_config *c = p->c;
+    fa_rat R = fa__pp_R(p, coef);
+    fa__pp_pre(p, coef);
+    if (fa_scheme_pp_realise(c, p->ctl, &R, err, errlen)) return -1;
+    if (fa_loop_model_build(c, p->arm, p->ctl, lm, err, errlen)) return -1;
+    /* each requested pole against the nearest eigenvalue, in s = ln z / T */
+    int used[FA_LOOP_MAX_STATE] = {0};
+    *miss = 0.0;
+    for (int r = 0; r < p->nreq; r++) {
+        double complex s0 = fa_loop_s_plane(p->zreq[r], lm->T_outer);
+        for (int sgn = 0; sgn < (cimag(p->zreq[r]) != 0.0 ? 2 : 1); sgn++) {
+            double complex sr = sgn ? conj(s0) : s0;
+            int best = -1;
+            double bd = INFINITY;
+            for (int i = 0; i < lm->nz; i++) {
+                if (used[i] || cabs(lm->eig[i]) == 0.0) continue;
+                double dd = cabs(fa_loop_s_plane(lm->eig[i], lm->T_outer) - sr);
+                if (dd < bd) { bd = dd; best = i; }
+            }
+            if (best >= 0) used[best] = 1;
+            *miss = fmax(*miss, bd / cabs(sr));
+        }
+    }
+    *nrest = 0;
+    for (int i = 0; i < lm->nz; i++)
+        if (!used[i]) rest_z[(*nrest)++] = lm->eig[i];
+    qsort(rest_z, (size_t)*nrest, sizeof *rest_z, fa__cmp_mod_desc);
+    return 0;
 }
 
 static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
@@ -506,6 +590,7 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
     p.nn = fm->num_deg;
     p.k = fm->den_free_deg;
     p.nc = p.nn + 1 + p.k;
+    p.pre0 = ctl->pp_pre.num;
     /* the ideal R(s) = Rn / (F Rd): Rn as designed, Rd = R.den / F (ascending division after
      * F's zeros at s = 0), scaled to Rd(0) = 1 */
     const fa_poly *F = &fm->den_fixed, *D = &ctl->pp.R.den;
@@ -535,68 +620,85 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
     if (nreq_total != p.nc)
         return fa_config_error_at(c, "scheme", "poles", err, errlen,
                                   "[scheme] design_on = real: %d poles for %d coefficients", nreq_total, p.nc), -1;
-    if (fa__pp_phi(&p, p.coef0))
-        return fa_config_error_at(c, "scheme", "design_on", err, errlen, "[scheme] design_on = real: the loop model failed"), -1;
-    for (int r = 0; r < p.nreq; r++) {
-        p.dnorm[r] = cabs(fa__det(p.nz, p.Phi, p.zreq[r]));
-        if (!(p.dnorm[r] > 0.0) || !isfinite(p.dnorm[r])) p.dnorm[r] = 1.0;
-    }
-    /* the characteristic equations det(z_i I - Φ(r, d)) = 0, Powell's hybrid method */
-    gsl_multiroot_function fn = {fa__pp_f, (size_t)p.nc, &p};
-    gsl_vector *x = gsl_vector_calloc((size_t)p.nc);
-    gsl_multiroot_fsolver *s = gsl_multiroot_fsolver_alloc(gsl_multiroot_fsolver_hybrids, (size_t)p.nc);
-    gsl_error_handler_t *old = gsl_set_error_handler_off();
-    int st = gsl_multiroot_fsolver_set(s, &fn, x), it = 0;
-    while (st == GSL_SUCCESS && it < 200) {
-        it++;
-        st = gsl_multiroot_fsolver_iterate(s);
-        if (st != GSL_SUCCESS) break;
-        if (gsl_multiroot_test_residual(s->f, 1e-13) == GSL_SUCCESS) break;
-    }
-    gsl_set_error_handler(old);
-    double coef[FA_POLY_MAX + 2];
-    for (int i = 0; i < p.nc; i++) coef[i] = p.coef0[i] + p.scale[i] * gsl_vector_get(s->x, (size_t)i);
-    gsl_multiroot_fsolver_free(s);
-    gsl_vector_free(x);
-    fa_rat R = fa__pp_R(&p, coef);
-    if (fa_scheme_pp_realise(c, ctl, &R, err, errlen)) return -1;
-    if (fa_loop_model_build(c, arm, ctl, &lm, err, errlen)) return -1;
-    /* each requested pole against the nearest eigenvalue, in s = ln z / T */
-    double miss = 0.0;
-    int used[FA_LOOP_MAX_STATE] = {0};
-    for (int r = 0; r < c->pp_poles.rows; r++) {
-        double re = c->pp_poles.v[2 * r], im = fabs(c->pp_poles.v[2 * r + 1]);
-        for (int sgn = 0; sgn < (im != 0.0 ? 2 : 1); sgn++) {
-            double complex sr = re + I * (sgn ? -im : im);
-            int best = -1;
-            double bd = INFINITY;
-            for (int i = 0; i < lm.nz; i++) {
-                if (used[i] || cabs(lm.eig[i]) == 0.0) continue;
-                double dd = cabs(fa_loop_s_plane(lm.eig[i], lm.T_outer) - sr);
-                if (dd < bd) { bd = dd; best = i; }
-            }
-            if (best >= 0) used[best] = 1;
-            miss = fmax(miss, bd / cabs(sr));
-        }
-    }
-    double rest = 0.0;
+    int nreq0 = p.nreq;
+    double coef[2 * FA_POLY_MAX + 2], miss = INFINITY, rest = INFINITY;
     double complex rest_z[FA_LOOP_MAX_STATE];
-    int nrest = 0;
-    for (int i = 0; i < lm.nz; i++)
-        if (!used[i]) { rest = fmax(rest, cabs(lm.eig[i])); rest_z[nrest++] = lm.eig[i]; }
-    qsort(rest_z, (size_t)nrest, sizeof *rest_z, fa__cmp_mod_desc);
+    int nrest = 0, it = fa__pp_solve(&p, coef), it_total = it > 0 ? it : 0, adapted = 0;
+    if (it < 0)
+        return fa_config_error_at(c, "scheme", "design_on", err, errlen, "[scheme] design_on = real: the loop model failed"), -1;
+    if (fa__pp_check(&p, coef, &lm, &miss, rest_z, &nrest, err, errlen)) return -1;
+    rest = nrest ? cabs(rest_z[0]) : 0.0;
+    /* Scheme 2: C(s) cancels the fixed poles r(s) of the ideal positive feedback, which the loop
+     * as it runs does not have where the ideal one has them; a cancelled pole barely moves under
+     * R2, and the fixed poles are lightly damped.  When they end unstable (or the requested
+     * poles out of reach), C's numerator is set free as well and the fixed poles are placed on
+     * the loop as it runs where the ideal loop has them (the roots of r). */
+    int deg_pre = fa__trimmed_deg_pp(&p.pre0);
+    double zeta_fix = NAN;
+    if (ctl->outer.scheme == 2 && deg_pre > 0 && (!(miss <= 1e-6) || !(rest < 1.0))) {
+        double complex fx[FA_POLY_MAX];
+        fa_poly r = p.pre0;
+        r.deg = deg_pre;
+        int nf = fa_poly_roots(&r, fx);
+        /* the least damping among the requested poles */
+        double zmin = 1.0;
+        for (int i = 0; i < p.nreq; i++) {
+            double complex sr = fa_loop_s_plane(p.zreq[i], T);
+            if (cabs(sr) > 0.0) zmin = fmin(zmin, -creal(sr) / cabs(sr));
+        }
+        static fa__pp_problem q;
+        /* the fixed poles' targets: the ideal ones where damped; an undamped (or unstable) one at
+         * its frequency with damping ζ, from the requested poles' least down to a twentieth of it */
+        for (int attempt = 0; nf == deg_pre && zmin > 0.0 && attempt < 4 && !adapted; attempt++) {
+            double zeta = zmin / (attempt == 0 ? 1.0 : attempt == 1 ? 2.0 : attempt == 2 ? 5.0 : 20.0);
+            q = p;
+            q.npre = deg_pre;
+            for (int i = 0; i < nf; i++) {
+                if (cimag(fx[i]) < 0.0) continue;
+                double complex sf = fx[i];
+                double w = cabs(sf);
+                if (!(-creal(sf) >= zeta * w))
+                    sf = cimag(sf) > 0.0 ? w * (-zeta + I * sqrt(1.0 - zeta * zeta)) : -zeta * w;
+                q.zreq[q.nreq++] = cexp(sf * T);
+                q.nfix++;
+            }
+            for (int i = 0; i < q.npre; i++) {
+                q.coef0[q.nc + i] = p.pre0.c[i];
+                /* a zero coefficient (an undamped r(s)) on the scale of its neighbours' */
+                double geo = pow(fabs(p.pre0.c[0]), (double)(deg_pre - i) / deg_pre) *
+                             pow(fabs(p.pre0.c[deg_pre]), (double)i / deg_pre);
+                q.scale[q.nc + i] = fabs(p.pre0.c[i]) > 0.0 ? fabs(p.pre0.c[i]) : geo > 0.0 ? geo : 1.0;
+            }
+            double coef2[2 * FA_POLY_MAX + 2], miss2 = INFINITY;
+            int nrest2 = 0, it2 = fa__pp_solve(&q, coef2);
+            double complex rest2[FA_LOOP_MAX_STATE];
+            if (it2 >= 0) it_total += it2;
+            if (it2 >= 0 && fa__pp_check(&q, coef2, &lm, &miss2, rest2, &nrest2, NULL, 0) == 0) {
+                double rest2m = nrest2 ? cabs(rest2[0]) : 0.0;
+                if (miss2 <= 1e-6 && rest2m < 1.0) {
+                    p = q;
+                    memcpy(coef, coef2, sizeof coef);
+                    adapted = 1;
+                    zeta_fix = zeta;
+                }
+            }
+        }
+        /* the loop as chosen */
+        if (fa__pp_check(&p, coef, &lm, &miss, rest_z, &nrest, err, errlen)) return -1;
+        rest = nrest ? cabs(rest_z[0]) : 0.0;
+    }
     ctl->real_method = 2;
-    ctl->real_evals = it;
+    ctl->real_evals = it_total;
     ctl->real_pp_miss = miss;
     ctl->real_n_req = nreq_total;
     ctl->real_rho = lm.rho;
+    ctl->real_pp_partial = 0;
+    snprintf(ctl->real_how, sizeof ctl->real_how, "%s", adapted ? "pp+C" : "pp");
     if (!(miss <= 1e-6)) {
-        double complex z = nrest ? rest_z[0] : 0.0;
-        (void)z;
         return fa_config_error_at(c, "scheme", "poles", err, errlen,
                                   "[scheme] design_on = real: no controller of this form puts the requested poles on the "
                                   "loop as it runs (Powell's hybrid method stopped after %d iterations%s, the worst "
-                                  "requested pole %.3g relative from the nearest eigenvalue)", it,
+                                  "requested pole %.3g relative from the nearest eigenvalue)", it_total,
                                   p.failed ? " on a failed model" : "", miss), -1;
     }
     if (!(rest < 1.0)) {
@@ -606,10 +708,17 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
                                   "but another one is unstable: z = %.6f %+.6fj, |z| = %.6f (s = %.4g %+.4gj rad/s)",
                                   creal(rest_z[0]), cimag(rest_z[0]), cabs(rest_z[0]), creal(sz), cimag(sz)), -1;
     }
-    int k = snprintf(ctl->real_note, sizeof ctl->real_note,
-                     "pole placement on the loop as it runs (Powell's hybrid method on det(z I - Φ) = 0, %d iterations): "
-                     "requested poles within %.2g relative; the other eigenvalues' largest |z| %.6f", it, miss, rest);
-    (void)k;
+    (void)nreq0;
+    if (adapted)
+        snprintf(ctl->real_note, sizeof ctl->real_note,
+                 "pole placement on the loop as it runs (Powell's hybrid method on det(z I - Φ) = 0, %d iterations), "
+                 "C(s)'s numerator adapted, scheme 2's %d fixed poles placed at their frequencies with damping %.3g: "
+                 "requested poles within %.2g relative; the other eigenvalues' largest |z| %.6f", it_total, p.npre,
+                 zeta_fix, miss, rest);
+    else
+        snprintf(ctl->real_note, sizeof ctl->real_note,
+                 "pole placement on the loop as it runs (Powell's hybrid method on det(z I - Φ) = 0, %d iterations): "
+                 "requested poles within %.2g relative; the other eigenvalues' largest |z| %.6f", it_total, miss, rest);
     return 0;
 }
 
@@ -617,6 +726,7 @@ int fa_real_design(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, c
 {
     ctl->real_method = 0;
     ctl->real_note[0] = '\0';
+    ctl->real_how[0] = '\0';
     if (c->scheme_type == 3 && c->controller == FA_CTRL_LQR) return fa__real_lqr(c, arm, ctl, err, errlen);
     if ((c->scheme_type == 1 || c->scheme_type == 2) && c->controller == FA_CTRL_POLE_PLACEMENT)
         return fa__real_pp(c, arm, ctl, err, errlen);

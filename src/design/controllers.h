@@ -89,7 +89,9 @@ typedef struct {
     fa_rat pp_pre;
     int real_n_req;                      /* requested poles, and the worst relative miss as run */
     double real_pp_miss;
-    char real_note[256];
+    int real_pp_partial;                 /* 1: the requested poles were not all reachable; placed as far as they are */
+    char real_how[32];                   /* the method, in a word (json "method") */
+    char real_note[400];
     int payload_retuned;             /* feedforward parts retuned to the simulated tip mass (eq. 67) */
     /* disturbance δ1 added to θmr (eq. 74) */
     double motor_disturbance, motor_disturbance_time;
