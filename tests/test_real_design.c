@@ -38,6 +38,11 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     ck_assert_ptr_nonnull(ctr);
     ck_assert_ptr_nonnull(m);
     t->tried++;
+    if (getenv("FA_SETS") && (unsigned)atoi(getenv("FA_SETS")) == seed) {
+        printf("%s", path);
+        for (int i = 0; i < ns; i++) printf(" --set '%s'", sets[i]);
+        printf("\n");
+    }
     fa_test_load(c, path, sets, ns);
     fa_config_arm(c, &arm);
     if (fa_controllers_build(c, &arm, ctl, err, sizeof err) || fa_loop_model_build(c, &arm, ctl, m, err, sizeof err)) {

@@ -722,8 +722,31 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
     return 0;
 }
 
+/* the ideal design as it runs: its spectral radius and margins, before the real design replaces it */
+static void fa__ideal_as_run(const fa_config *c, const fa_arm *arm, fa_controllers *ctl)
+{
+    static fa_loop_model lm;
+    memset(ctl->real_margins_ideal, 0, sizeof ctl->real_margins_ideal);
+    ctl->real_rho_ideal = NAN;
+    if (fa_loop_model_build(c, arm, ctl, &lm, NULL, 0)) return;
+    ctl->real_rho_ideal = lm.rho;
+    for (int b = 0; b < FA_N_BREAKS && b < 2; b++) {
+        const fa_loop_margins *m = &lm.margins[b];
+        double *o = ctl->real_margins_ideal[b];
+        o[0] = m->valid;
+        o[1] = m->gm_up;
+        o[2] = m->gm_down;
+        o[3] = m->pm_deg;
+        o[4] = m->ms;
+        o[5] = m->ms_omega;
+    }
+}
+
 int fa_real_design(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
 {
+    if ((c->scheme_type == 3 && c->controller == FA_CTRL_LQR) ||
+        ((c->scheme_type == 1 || c->scheme_type == 2) && c->controller == FA_CTRL_POLE_PLACEMENT))
+        fa__ideal_as_run(c, arm, ctl);
     ctl->real_method = 0;
     ctl->real_note[0] = '\0';
     ctl->real_how[0] = '\0';

@@ -91,6 +91,9 @@ typedef struct {
     double real_pp_miss;
     int real_pp_partial;                 /* 1: the requested poles were not all reachable; placed as far as they are */
     char real_how[32];                   /* the method, in a word (json "method") */
+    /* the ideal design's margins as it runs, per break (current, θmr): valid, gain margin up,
+     * down, phase margin [deg], peak sensitivity, its frequency [rad/s] */
+    double real_margins_ideal[2][6];
     char real_note[400];
     int payload_retuned;             /* feedforward parts retuned to the simulated tip mass (eq. 67) */
     /* disturbance δ1 added to θmr (eq. 74) */

@@ -378,6 +378,92 @@ static void fa__jw_controllers(fa_jw *w, const fa_config *cfg, const fa_controll
     fa__jw_close(w, '}');
 }
 
+static void fa__jw_margins6(fa_jw *w, const char *key, const double m[2][6])
+{
+    static const char *const brk[2] = {"current", "theta_mr"};
+    fa__jw_open(w, key, '[');
+    for (int b = 0; b < 2; b++) {
+        if (!(m[b][0] > 0.0)) continue;
+        fa__jw_open(w, NULL, '{');
+        fa__jw_str(w, "break", brk[b]);
+        fa__jw_num(w, "gain_margin_up", m[b][1]);
+        fa__jw_num(w, "gain_margin_down", m[b][2]);
+        fa__jw_num(w, "phase_margin_deg", m[b][3]);
+        fa__jw_num(w, "peak_sensitivity", m[b][4]);
+        fa__jw_num(w, "peak_sensitivity_omega", m[b][5]);
+        fa__jw_close(w, '}');
+    }
+    fa__jw_close(w, ']');
+}
+
+/* [scheme] design_on = real: what the design on the loop as it runs did (only then: the JSON of
+ * design_on = ideal is unchanged) */
+static void fa__jw_design_on(fa_jw *w, const fa_config *cfg, const fa_controllers *ctl, const fa_loop_model *lm)
+{
+    if (cfg->design_on != FA_DESIGN_ON_REAL || cfg->exp_kind != FA_EXP_TIP_TRAJECTORY) return;
+    fa__jw_open(w, "design_on", '{');
+    fa__jw_str(w, "design_on", "real");
+    fa__jw_str(w, "method", ctl->real_method == 1 ? "output_feedback_lqr"
+                            : ctl->real_method == 2 ? (ctl->real_n_req > 0 && !strcmp(ctl->real_how, "pp+C")
+                                                           ? "pole_placement_with_compensator" : "pole_placement")
+                                                    : "none");
+    fa__jw_str(w, "note", ctl->real_note);
+    fa__jw_int(w, "evaluations", ctl->real_evals);
+    if (ctl->real_method == 2) {
+        double complex req[2 * FA_POLY_MAX];
+        int nr = 0;
+        for (int r = 0; r < cfg->pp_poles.rows && nr < 2 * FA_POLY_MAX - 1; r++) {
+            double re = cfg->pp_poles.v[2 * r], im = fabs(cfg->pp_poles.v[2 * r + 1]);
+            req[nr++] = re + I * im;
+            if (im != 0.0) req[nr++] = re - I * im;
+        }
+        fa__jw_carr(w, "requested_poles_s", req, nr);
+        fa__jw_num(w, "requested_poles_miss", ctl->real_pp_miss);
+    }
+    if (lm) {
+        double complex s[FA_LOOP_MAX_STATE];
+        int ns = 0;
+        for (int i = 0; i < lm->nz; i++)
+            if (cabs(lm->eig[i]) > 1e-9) s[ns++] = fa_loop_s_plane(lm->eig[i], lm->T_outer);   /* not the deadbeat states */
+        fa__jw_carr(w, "eigenvalues_as_run_z", lm->eig, lm->nz);
+        fa__jw_carr(w, "eigenvalues_as_run_s", s, ns);
+    }
+    fa__jw_open(w, "spectral_radius", '{');
+    fa__jw_num(w, "ideal", ctl->real_rho_ideal);
+    fa__jw_num(w, "real", lm ? lm->rho : ctl->real_rho);
+    fa__jw_close(w, '}');
+    fa__jw_open(w, "cost", '{');
+    if (ctl->real_method == 1) {
+        fa__jw_num(w, "ideal_on_ideal_model", ctl->real_cost_model);
+        fa__jw_num(w, "ideal", ctl->real_cost_ideal);
+        fa__jw_num(w, "real", ctl->real_cost);
+    } else {
+        fa__jw_num(w, "ideal", NAN);
+        fa__jw_num(w, "real", NAN);
+    }
+    fa__jw_close(w, '}');
+    if (ctl->real_method == 1) {
+        fa__jw_arr(w, "lambda_ideal", ctl->lambda_ideal, 2 * ctl->n_masses);
+        fa__jw_arr(w, "lambda_real", ctl->lambda, 2 * ctl->n_masses);
+    }
+    fa__jw_open(w, "margins", '{');
+    fa__jw_margins6(w, "ideal", ctl->real_margins_ideal);
+    if (lm) {
+        double m[2][6];
+        for (int b = 0; b < 2; b++) {
+            m[b][0] = lm->margins[b].valid;
+            m[b][1] = lm->margins[b].gm_up;
+            m[b][2] = lm->margins[b].gm_down;
+            m[b][3] = lm->margins[b].pm_deg;
+            m[b][4] = lm->margins[b].ms;
+            m[b][5] = lm->margins[b].ms_omega;
+        }
+        fa__jw_margins6(w, "real", (const double (*)[6])m);
+    }
+    fa__jw_close(w, '}');
+    fa__jw_close(w, '}');
+}
+
 int fa_design_write_json(const fa_config *cfg, const fa_arm *arm, const fa_design *d, const fa_controllers *ctl,
                          const fa_loop_model *lm, FILE *f)
 {
@@ -398,6 +484,7 @@ int fa_design_write_json(const fa_config *cfg, const fa_arm *arm, const fa_desig
     fa__jw_design(&w, d);
     if (lm) fa__jw_loop(&w, lm);
     fa__jw_controllers(&w, cfg, ctl);
+    fa__jw_design_on(&w, cfg, ctl, lm);
     fa__jw_close(&w, '}');
     fputc('\n', f);
     return ferror(f) ? -1 : 0;
