@@ -13,6 +13,8 @@
 #include "analysis/real_design.h"
 #include "config/config.h"
 #include "run/run.h"
+#include "sim/sim.h"
+#include "sim/sim_config.h"
 #include "support_run.h"
 
 #include <gsl/gsl_rng.h>
@@ -21,6 +23,33 @@ typedef struct {
     int tried, built, refused, real_stable, real_ok, both_stable, cost_ok;
     double ms_max;                   /* the longest real design [ms] */
 } fa__tally;
+
+/* The overshoot of the reference the feedback follows, θnr = f̂ P_p (a non-minimum-phase arm's
+ * achievable tip: it overshoots by itself), % of the move as the tip's */
+typedef struct { double end, dir, scale, peak; } fa__ref_over;
+
+static void ref_row(void *ctx, const fa_trace_row *r)
+{
+    fa__ref_over *o = ctx;
+    double v = (r->theta_nr - o->end) * o->dir;
+    if (v > o->peak) o->peak = v;
+}
+
+static int simulate(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_metrics *m, double *ref_over_pct)
+{
+    fa_sim sim;
+    fa_sim_opts so;
+    char err[512];
+    fa__ref_over o = {c->traj_end, c->traj_end >= c->traj_start ? 1.0 : -1.0, fabs(c->traj_end - c->traj_start), 0.0};
+    fa_config_sim_opts(c, &so);
+    ck_assert_int_eq(fa_sim_init(&sim, arm, &so, err, sizeof err), 0);
+    fa_plant_io io = fa_sim_plant_io(&sim);
+    fa_run_opts ro = {NULL, 1, 1, 0, ref_row, &o};
+    int rc = fa_run(c, ctl, &io, &ro, m, err, sizeof err);
+    fa_sim_free(&sim);
+    *ref_over_pct = o.scale > 0.0 ? 100.0 * o.peak / o.scale : 0.0;
+    return rc;
+}
 
 /* One random arm with the config path and sets: the ideal design, and the real one; one row of
  * the table (masses, scheme, ideal ρ, real ρ, the method, and why it fails when it does).
@@ -63,8 +92,8 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     t->ms_max = fmax(t->ms_max, ms);
     if (brc) {
         const char *e = strstr(err, "design_on = real: ");
-        printf("  %4u %d %d  %8.5f %s %8s  %-12s %5.0f  %-16s refused: %s\n", seed, n, scheme, rho_ideal, refused ? "R" : " ",
-               "-", "-", ms, "-", e ? e + 18 : err);
+        printf("  %4u %d %d  %8.5f %s %8s  %8.5f  %-12s %5.0f  %-16s refused: %s\n", seed, n, scheme, rho_ideal,
+               refused ? "R" : " ", "-", m->rho_inner, "-", ms, "-", e ? e + 18 : err);
         goto out;
     }
     ck_assert_int_eq(fa_loop_model_build(c, &arm, ctr, m, err, sizeof err), 0);
@@ -72,12 +101,13 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     int ok = 0;
     why[0] = '\0';
     if (stable) {
-        int rc = fa_test_simulate_ctl(c, &arm, ctr, c->sim_duration, &mt);
+        double rov = 0.0;
+        int rc = simulate(c, &arm, ctr, &mt, &rov);
         int defl = mt.max_deflection <= c->beam_max_deflection, cur = mt.peak_current < arm.motor.i_max * (1.0 - 1e-9),
             ov = mt.tip_overshoot_pct <= 10.0;
         ok = rc == 0 && defl && cur && ov;
-        snprintf(why, sizeof why, "overshoot %.2f %% (ideal %.2f), deflection %.3f, current %.3f A%s%s%s%s%s",
-                 mt.tip_overshoot_pct, ov_ideal, mt.max_deflection, mt.peak_current, ok ? "" : "  NOT OK:",
+        snprintf(why, sizeof why, "overshoot %.2f %% (θnr %.2f %%, ideal %.2f %%), deflection %.3f, current %.3f A%s%s%s%s%s",
+                 mt.tip_overshoot_pct, rov, ov_ideal, mt.max_deflection, mt.peak_current, ok ? "" : "  NOT OK:",
                  rc ? " run failed" : "", defl ? "" : " deflection limit", cur ? "" : " current limit",
                  ov ? "" : " overshoot > 10 %");
     } else
@@ -87,8 +117,8 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
         if (cabs(m->eig[i]) >= m->rho * (1.0 - 1e-12) && cimag(m->eig[i]) >= 0.0) sdom = fa_loop_s_plane(m->eig[i], m->T_outer);
     char sd[48];
     snprintf(sd, sizeof sd, "%.3g%+.3gj", creal(sdom), fabs(cimag(sdom)));
-    printf("  %4u %d %d  %8.5f %s %8.5f  %-12s %5.0f  %-16s %s\n", seed, n, scheme, rho_ideal, refused ? "R" : " ", m->rho,
-           ctr->real_how[0] ? ctr->real_how : "none", ms, sd, why);
+    printf("  %4u %d %d  %8.5f %s %8.5f  %8.5f  %-12s %5.0f  %-16s %s\n", seed, n, scheme, rho_ideal, refused ? "R" : " ",
+           m->rho, m->rho_inner, ctr->real_how[0] ? ctr->real_how : "none", ms, sd, why);
     if (refused) {
         t->real_stable += stable;
         t->real_ok += stable && ok;
@@ -111,8 +141,8 @@ out:
 
 static void header(void)
 {
-    printf("  seed n s  ideal |z| R  real |z|  method          ms  dominant s [1/s]  the real design's run, or why it "
-           "fails (R: refused as it runs by the ideal design)\n");
+    printf("  seed n s  ideal |z| R  real |z|  inner |z|  method          ms  dominant s [1/s]  the real design's run, "
+           "or why it fails (R: refused as it runs by the ideal design; inner: the inner loop alone as it runs)\n");
 }
 
 static void report(const char *what, const fa__tally *t)

@@ -640,17 +640,23 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
         fa_poly r = p.pre0;
         r.deg = deg_pre;
         int nf = fa_poly_roots(&r, fx);
-        /* the least damping among the requested poles */
-        double zmin = 1.0;
+        /* the least and the most damping among the requested poles */
+        double zmin = 1.0, zmax = 0.0;
         for (int i = 0; i < p.nreq; i++) {
             double complex sr = fa_loop_s_plane(p.zreq[i], T);
-            if (cabs(sr) > 0.0) zmin = fmin(zmin, -creal(sr) / cabs(sr));
+            if (cabs(sr) > 0.0) {
+                zmin = fmin(zmin, -creal(sr) / cabs(sr));
+                zmax = fmax(zmax, -creal(sr) / cabs(sr));
+            }
         }
         static fa__pp_problem q;
-        /* the fixed poles' targets: the ideal ones where damped; an undamped (or unstable) one at
-         * its frequency with damping ζ, from the requested poles' least down to a twentieth of it */
-        for (int attempt = 0; nf == deg_pre && zmin > 0.0 && attempt < 4 && !adapted; attempt++) {
-            double zeta = zmin / (attempt == 0 ? 1.0 : attempt == 1 ? 2.0 : attempt == 2 ? 5.0 : 20.0);
+        /* the fixed poles' targets: the ideal ones where damped enough; an undamped one at its
+         * frequency with damping ζ: the requested poles' most, else their least, down to a
+         * twentieth of it (the first that the loop as it runs reaches, stable) */
+        const double zetas[5] = {zmax, zmin, zmin / 2.0, zmin / 5.0, zmin / 20.0};
+        for (int attempt = 0; nf == deg_pre && zmin > 0.0 && attempt < 5 && !adapted; attempt++) {
+            double zeta = zetas[attempt];
+            if (attempt == 1 && !(zmin < zmax)) continue;
             q = p;
             q.npre = deg_pre;
             for (int i = 0; i < nf; i++) {
