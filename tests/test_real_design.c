@@ -17,6 +17,9 @@
 #include "sim/sim_config.h"
 #include "support_run.h"
 
+#include <gsl/gsl_blas.h>
+#include <gsl/gsl_linalg.h>
+#include <gsl/gsl_poly.h>
 #include <gsl/gsl_rng.h>
 
 typedef struct {
@@ -338,6 +341,118 @@ START_TEST(pp_two_mass_742)
 }
 END_TEST
 
+/* The simulator's decay of the tip error against the placed poles: §7.4.2 on two_mass_scheme1
+ * with design_on = real, run linear (no Coulomb friction and no compensation of it, a current
+ * limit the run never reaches, no quantisation or noise).  After the move, once θnr has
+ * arrived, the tip error e = θn - θnr is a free response of the loop: a sum of its modes.  A
+ * 4th-order Prony fit (linear prediction by least squares on e sampled every 9 ms, the roots of
+ * the predictor) over 0.3 s .. 2.3 s after the reference arrived separates the two slowest pairs;
+ * the fast eigenvalues (|z| <= 0.81 per 3 ms period) have decayed by 1e-30 by then.  The fit
+ * is exact for a sum of two damped sinusoids, so what it misses is what of the rest is left in
+ * the window (the fit's residual, 1.4e-7 of the signal) and the simulator's substeps against
+ * the loop model's exact discretisation: it gives the decay rate to 5e-4 and the frequency to
+ * 2e-6 (printed); the test holds both to 1 %. */
+typedef struct { int n, cap, nm; double *t, *e, *nr; } fa__tail;
+
+static void tail_row(void *ctx, const fa_trace_row *r)
+{
+    fa__tail *x = ctx;
+    if (x->n >= x->cap) return;
+    x->t[x->n] = r->t;
+    x->e[x->n] = r->theta[x->nm - 1] - r->theta_nr;
+    x->nr[x->n] = r->theta_nr;
+    x->n++;
+}
+
+START_TEST(pp_decay_rate)
+{
+    fa_config *c = malloc(sizeof *c);
+    fa_controllers *ctl = malloc(sizeof *ctl);
+    char err[1024];
+    fa_arm arm;
+    fa_metrics mt;
+    const char *sets[] = {"scheme.controller=pole_placement", "scheme.poles=-3.7901 7.3751|-6.6112 23.3499",
+                          "scheme.pp_num_deg=2", "scheme.pp_den_deg=1", "scheme.pp_filter_tau=0.002",
+                          "scheme.design_on=real", "friction.coulomb=0", "inner.coulomb_comp=0",
+                          "motor.current_limit=1000", "sim.duration=4"};
+    fa_test_load(c, FA_TEST_DATA("two_mass_scheme1.ini"), sets, 10);
+    fa_config_arm(c, &arm);
+    ck_assert_msg(fa_controllers_build(c, &arm, ctl, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(ctl->real_method, 2);
+    ck_assert(ctl->real_pp_miss <= 1e-6);
+    fa__tail x = {0, 200000, ctl->n_masses, NULL, NULL, NULL};
+    x.t = malloc(sizeof(double) * (size_t)x.cap);
+    x.e = malloc(sizeof(double) * (size_t)x.cap);
+    x.nr = malloc(sizeof(double) * (size_t)x.cap);
+    fa_sim sim;
+    fa_sim_opts so;
+    fa_config_sim_opts(c, &so);
+    ck_assert_int_eq(fa_sim_init(&sim, &arm, &so, err, sizeof err), 0);
+    fa_plant_io io = fa_sim_plant_io(&sim);
+    fa_run_opts ro = {NULL, 1, 1, 0, tail_row, &x};
+    ck_assert_int_eq(fa_run(c, ctl, &io, &ro, &mt, err, sizeof err), 0);
+    fa_sim_free(&sim);
+    ck_assert(mt.peak_current < 999.0);   /* never saturated */
+    /* when θnr has arrived (to 1e-13 of the move) */
+    double move = fabs(c->traj_end - c->traj_start), t_arr = -1.0;
+    for (int k = x.n - 1; k >= 0; k--)
+        if (fabs(x.nr[k] - c->traj_end) > 1e-13 * move) { t_arr = x.t[k]; break; }
+    ck_assert(t_arr > 0.0 && t_arr + 2.4 < c->sim_duration);
+    /* e every 9 ms (3 outer periods) over [t_arr + 0.3, t_arr + 2.3] */
+    double dt = 0.009, y[400];
+    int ny = 0;
+    for (int k = 0; k < x.n && ny < 400; k++) {
+        double tk = t_arr + 0.3 + ny * dt;
+        if (tk > t_arr + 2.3) break;
+        if (fabs(x.t[k] - tk) < 1e-9) y[ny++] = x.e[k];
+    }
+    ck_assert_int_ge(ny, 200);
+    /* y[k] = a1 y[k-1] + .. + a4 y[k-4], least squares (normal equations, scaled) */
+    double scale = 0.0;
+    for (int k = 0; k < ny; k++) scale = fmax(scale, fabs(y[k]));
+    ck_assert(scale > 1e-9);
+    gsl_matrix *A = gsl_matrix_alloc((size_t)(ny - 4), 4);
+    gsl_vector *b = gsl_vector_alloc((size_t)(ny - 4)), *a = gsl_vector_alloc(4), *res = gsl_vector_alloc((size_t)(ny - 4));
+    gsl_vector *tau = gsl_vector_alloc(4);
+    for (int k = 4; k < ny; k++) {
+        for (int j = 0; j < 4; j++) gsl_matrix_set(A, (size_t)(k - 4), (size_t)j, y[k - 1 - j] / scale);
+        gsl_vector_set(b, (size_t)(k - 4), y[k] / scale);
+    }
+    ck_assert_int_eq(gsl_linalg_QR_decomp(A, tau), 0);
+    ck_assert_int_eq(gsl_linalg_QR_lssolve(A, tau, b, a, res), 0);
+    double rn = gsl_blas_dnrm2(res), bn = gsl_blas_dnrm2(b);
+    /* roots of z^4 - a1 z^3 - a2 z^2 - a3 z - a4 */
+    double cf[5] = {-gsl_vector_get(a, 3), -gsl_vector_get(a, 2), -gsl_vector_get(a, 1), -gsl_vector_get(a, 0), 1.0}, zr[8];
+    gsl_poly_complex_workspace *w = gsl_poly_complex_workspace_alloc(5);
+    ck_assert_int_eq(gsl_poly_complex_solve(cf, 5, w, zr), 0);
+    gsl_poly_complex_workspace_free(w);
+    double complex sfit[4];
+    for (int i = 0; i < 4; i++) sfit[i] = clog(zr[2 * i] + I * zr[2 * i + 1]) / dt;
+    const double complex req[2] = {-3.7901 + 7.3751 * I, -6.6112 + 23.3499 * I};
+    for (int r = 0; r < 2; r++) {
+        double complex best = NAN;
+        double bd = INFINITY;
+        for (int i = 0; i < 4; i++)
+            if (cimag(sfit[i]) > 0.0 && cabs(sfit[i] - req[r]) < bd) { bd = cabs(sfit[i] - req[r]); best = sfit[i]; }
+        double e_sigma = fabs(creal(best) / creal(req[r]) - 1.0), e_omega = fabs(cimag(best) / cimag(req[r]) - 1.0);
+        printf("decay as simulated (linear run, Prony fit, residual %.2g relative): placed %.4f %+.4fj, fitted %.6f %+.6fj rad/s: "
+               "decay rate %.2g, frequency %.2g relative\n", bn > 0.0 ? rn / bn : 0.0, creal(req[r]), cimag(req[r]),
+               creal(best), cimag(best), e_sigma, e_omega);
+        ck_assert_msg(e_sigma <= 0.01 && e_omega <= 0.01, "pole %d: fitted %.6f%+.6fj", r, creal(best), cimag(best));
+    }
+    gsl_matrix_free(A);
+    gsl_vector_free(b);
+    gsl_vector_free(a);
+    gsl_vector_free(res);
+    gsl_vector_free(tau);
+    free(x.t);
+    free(x.e);
+    free(x.nr);
+    free(c);
+    free(ctl);
+}
+END_TEST
+
 /* design_on = ideal is the default and changes nothing: the shipped configs' controllers are the
  * same bytes with the key given as with it absent. */
 START_TEST(ideal_is_default)
@@ -380,6 +495,7 @@ int main(void)
     TCase *tp = tcase_create("pole_placement");
     tcase_set_timeout(tp, 300);
     tcase_add_test(tp, pp_two_mass_742);
+    tcase_add_test(tp, pp_decay_rate);
     tcase_add_test(tp, ideal_is_default);
     tcase_add_test(tp, pp_random_arms);
     suite_add_tcase(s, tp);
