@@ -288,6 +288,25 @@ START_TEST(lqr_two_mass)
      * difference lowers the cost */
     double J = fa_real_lqr_cost(c, &arm, ctl, ctl->lambda, NULL);
     ck_assert_msg(fabs(J - ctl->real_cost) <= 1e-9 * J, "%.12g vs %.12g", J, ctl->real_cost);
+    /* the analytic gradient BFGS uses, against central differences at the ideal Λ */
+    {
+        double g[4], worst = 0.0, gmax = 0.0;
+        double J0 = fa_real_lqr_cost_grad(c, &arm, ctl, ctl->lambda_ideal, g);
+        ck_assert(isfinite(J0));
+        for (int k = 0; k < 4; k++) gmax = fmax(gmax, fabs(g[k]));
+        for (int k = 0; k < 4; k++) {
+            double lp[4], lm[4], h = 1e-6 * fmax(fabs(ctl->lambda_ideal[k]), 1e-3);
+            memcpy(lp, ctl->lambda_ideal, sizeof lp);
+            memcpy(lm, ctl->lambda_ideal, sizeof lm);
+            lp[k] += h;
+            lm[k] -= h;
+            double fd = (fa_real_lqr_cost(c, &arm, ctl, lp, NULL) - fa_real_lqr_cost(c, &arm, ctl, lm, NULL)) / (2.0 * h);
+            worst = fmax(worst, fabs(fd - g[k]) / gmax);
+        }
+        printf("two_mass_scheme3: the cost's analytic gradient against central differences: %.2g of its largest component\n",
+               worst);
+        ck_assert_msg(worst <= 1e-5, "%.3g", worst);
+    }
     for (int k = 0; k < 3; k++)
         for (int sg = -1; sg <= 1; sg += 2) {
             double lam[4];

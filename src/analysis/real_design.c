@@ -37,7 +37,7 @@ typedef struct {
     int evals;
     double sum_l1;                   /* ΣΛ1 held (fa__hold_static) */
     /* work */
-    double Acl[NZ * NZ], Q[NZ * NZ], P[NZ * NZ], Ak[NZ * NZ], T1[NZ * NZ], T2[NZ * NZ];
+    double Acl[NZ * NZ], Q[NZ * NZ], P[NZ * NZ], Ak[NZ * NZ], T1[NZ * NZ], T2[NZ * NZ], At[NZ * NZ], S[NZ * NZ];
 } fa__lqr_problem;
 
 static void fa__mm(int n, const double *X, const double *Y, double *Z)   /* Z = X Y, n x n */
@@ -91,8 +91,37 @@ static double fa__closed(fa__lqr_problem *p, const double *lam, double *G)
     return fa__rho(n, p->Acl);
 }
 
-/* trace(P X0), P = Σ Acl'^k Q Acl^k (Smith doubling); INFINITY when unstable */
-static double fa__cost(fa__lqr_problem *p, const double *lam, double *rho_out)
+/* X = Σ_k (M')^k Y M^k (Smith doubling, in place: X holds Y on entry); 0, or -1 when it diverges */
+static int fa__stein(fa__lqr_problem *p, const double *M, double *X)
+{
+    int n = p->nz;
+    memcpy(p->Ak, M, sizeof(double) * (size_t)(n * n));
+    for (int it = 0; it < 64; it++) {
+        /* X += Ak' X Ak; Ak = Ak Ak */
+        fa__mm(n, X, p->Ak, p->T1);
+        double inc = 0.0, pn = 0.0;
+        for (int i = 0; i < n; i++)
+            for (int j = 0; j < n; j++) {
+                double s = 0.0;
+                for (int l = 0; l < n; l++) s += p->Ak[l * n + i] * p->T1[l * n + j];
+                p->T2[i * n + j] = s;
+            }
+        for (int i = 0; i < n * n; i++) {
+            X[i] += p->T2[i];
+            inc = fmax(inc, fabs(p->T2[i]));
+            pn = fmax(pn, fabs(X[i]));
+        }
+        if (!isfinite(pn)) return -1;
+        if (inc <= 1e-15 * pn) break;
+        fa__mm(n, p->Ak, p->Ak, p->T1);
+        memcpy(p->Ak, p->T1, sizeof(double) * (size_t)(n * n));
+    }
+    return 0;
+}
+
+/* trace(P X0), P = Σ Acl'^k Q Acl^k; INFINITY when unstable.  grad (NULL: not wanted): dJ/dΛ,
+ * from S = Σ Acl^k X0 Acl'^k: dJ/dG = 2 (Ql_wz + Ql_ww G + B' P Acl) S, dG/dλk = Ck */
+static double fa__cost_grad(fa__lqr_problem *p, const double *lam, double *rho_out, double *grad)
 {
     int n = p->nz, m = n + 1;
     double G[NZ];
@@ -107,30 +136,47 @@ static double fa__cost(fa__lqr_problem *p, const double *lam, double *rho_out)
             p->Q[i * n + j] = q;
         }
     memcpy(p->P, p->Q, sizeof(double) * (size_t)(n * n));
-    memcpy(p->Ak, p->Acl, sizeof(double) * (size_t)(n * n));
-    for (int it = 0; it < 64; it++) {
-        /* P += Ak' P Ak; Ak = Ak Ak */
-        fa__mm(n, p->P, p->Ak, p->T1);
-        double inc = 0.0, pn = 0.0;
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++) {
-                double s = 0.0;
-                for (int l = 0; l < n; l++) s += p->Ak[l * n + i] * p->T1[l * n + j];
-                p->T2[i * n + j] = s;
-            }
-        for (int i = 0; i < n * n; i++) {
-            p->P[i] += p->T2[i];
-            inc = fmax(inc, fabs(p->T2[i]));
-            pn = fmax(pn, fabs(p->P[i]));
-        }
-        if (!isfinite(pn)) return INFINITY;
-        if (inc <= 1e-15 * pn) break;
-        fa__mm(n, p->Ak, p->Ak, p->T1);
-        memcpy(p->Ak, p->T1, sizeof(double) * (size_t)(n * n));
-    }
+    if (fa__stein(p, p->Acl, p->P)) return INFINITY;
     double J = 0.0;
     for (int i = 0; i < n * n; i++) J += p->P[i] * p->X0[i];
+    if (!grad) return J;
+    /* S: the same sum on Acl' */
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < n; j++) p->At[i * n + j] = p->Acl[j * n + i];
+    memcpy(p->S, p->X0, sizeof(double) * (size_t)(n * n));
+    if (fa__stein(p, p->At, p->S)) return INFINITY;
+    double v[NZ], gG[NZ];
+    /* v = Ql_wz + Ql_ww G + B' P Acl (a row) */
+    for (int j = 0; j < n; j++) {
+        v[j] = p->Ql[n * m + j] + p->Ql[n * m + n] * G[j];
+    }
+    double bP[NZ];
+    for (int l = 0; l < n; l++) {
+        double s = 0.0;
+        for (int i = 0; i < n; i++) s += p->B[i] * p->P[i * n + l];
+        bP[l] = s;
+    }
+    for (int j = 0; j < n; j++) {
+        double s = 0.0;
+        for (int l = 0; l < n; l++) s += bP[l] * p->Acl[l * n + j];
+        v[j] += s;
+    }
+    for (int j = 0; j < n; j++) {
+        double s = 0.0;
+        for (int i = 0; i < n; i++) s += v[i] * p->S[i * n + j];
+        gG[j] = 2.0 * s;
+    }
+    for (int k = 0; k < p->ng; k++) {
+        double s = 0.0;
+        for (int j = 0; j < n; j++) s += gG[j] * p->Ck[k][j];
+        grad[k] = s;
+    }
     return J;
+}
+
+static double fa__cost(fa__lqr_problem *p, const double *lam, double *rho_out)
+{
+    return fa__cost_grad(p, lam, rho_out, NULL);
 }
 
 /* exp of a square matrix (row-major, N x N) */
@@ -323,6 +369,85 @@ static double fa__nm(fa__lqr_problem *p, double *lam, int phase, int max_iter, d
     return best;
 }
 
+/* phase 2 by BFGS on the analytic gradient: x -> Λ = lam0 + scale x, ΣΛ1 held (a projection,
+ * so the gradient is projected the same way) */
+static void fa__lam_of_x(const fa__mm_ctx *x, const gsl_vector *v, double *lam)
+{
+    for (int k = 0; k < x->p->ng; k++) lam[k] = x->lam0[k] + x->scale[k] * gsl_vector_get(v, (size_t)k);
+    fa__hold_static(x->p, lam);
+}
+
+static void fa__bfgs_fdf(const gsl_vector *v, void *vp, double *f, gsl_vector *df)
+{
+    fa__mm_ctx *x = vp;
+    int ng = x->p->ng, n = ng / 2;
+    double lam[NG], g[NG], rho = NAN;
+    fa__lam_of_x(x, v, lam);
+    double J = fa__cost_grad(x->p, lam, &rho, df ? g : NULL);
+    if (!isfinite(J)) {
+        if (f) *f = 1e30 * (1.0 + (isfinite(rho) ? rho : 1.0));
+        if (df) gsl_vector_set_zero(df);
+        return;
+    }
+    if (f) *f = J;
+    if (df) {
+        double mean = 0.0;
+        for (int k = 0; k < n; k++) mean += g[k] / n;
+        for (int k = 0; k < ng; k++) gsl_vector_set(df, (size_t)k, x->scale[k] * (k < n ? g[k] - mean : g[k]));
+    }
+}
+
+static double fa__bfgs_f(const gsl_vector *v, void *vp)
+{
+    double f = 0.0;
+    fa__bfgs_fdf(v, vp, &f, NULL);
+    return f;
+}
+
+static void fa__bfgs_df(const gsl_vector *v, void *vp, gsl_vector *df)
+{
+    double f = 0.0;
+    fa__bfgs_fdf(v, vp, &f, df);
+}
+
+/* BFGS from lam (in place, ΣΛ1 held at p->sum_l1); returns the final cost and *conv: 1 when the
+ * projected gradient fell below 1e-8 of the cost (a stationary point) */
+static double fa__bfgs(fa__lqr_problem *p, double *lam, int max_iter, int *conv)
+{
+    int ng = p->ng;
+    double lam0[NG], scale[NG], amax = 0.0;
+    for (int k = 0; k < ng; k++) { lam0[k] = lam[k]; amax = fmax(amax, fabs(lam[k])); }
+    for (int k = 0; k < ng; k++) scale[k] = fmax(fabs(lam[k]), 1e-3 * (amax > 0.0 ? amax : 1.0));
+    fa__mm_ctx x = {p, lam0, scale, 2};
+    gsl_multimin_function_fdf fn = {fa__bfgs_f, fa__bfgs_df, fa__bfgs_fdf, (size_t)ng, &x};
+    gsl_vector *v = gsl_vector_calloc((size_t)ng);
+    gsl_multimin_fdfminimizer *s = gsl_multimin_fdfminimizer_alloc(gsl_multimin_fdfminimizer_vector_bfgs2, (size_t)ng);
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    *conv = 0;
+    double best = INFINITY;
+    if (gsl_multimin_fdfminimizer_set(s, &fn, v, 0.01, 0.1) == GSL_SUCCESS && s->f < 1e29) {
+        for (int it = 0; it < max_iter; it++) {
+            int st = gsl_multimin_fdfminimizer_iterate(s);
+            if (gsl_multimin_test_gradient(s->gradient, 1e-8 * fabs(s->f)) == GSL_SUCCESS) { *conv = 1; break; }
+            if (st != GSL_SUCCESS) break;
+        }
+        best = s->f;
+        fa__lam_of_x(&x, s->x, lam);
+    }
+    gsl_set_error_handler(old);
+    gsl_multimin_fdfminimizer_free(s);
+    gsl_vector_free(v);
+    return best;
+}
+
+double fa_real_lqr_cost_grad(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const double *lambda,
+                             double *grad)
+{
+    static fa__lqr_problem p;
+    if (fa__lqr_setup(c, arm, ctl, &p, NULL, 0)) return NAN;
+    return fa__cost_grad(&p, lambda, NULL, grad);
+}
+
 double fa_real_lqr_cost(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const double *lambda,
                         double *rho)
 {
@@ -375,8 +500,21 @@ static int fa__real_lqr(const fa_config *c, const fa_arm *arm, fa_controllers *c
     /* ΣΛ1 held where phase 1 left it (the ideal design's when that was stable) */
     p.sum_l1 = 0.0;
     for (int i = 0; i < n; i++) p.sum_l1 += lam[i];
-    /* the cost, restarted until a restart no longer improves it by 1e-9 */
-    for (int round = 0; round < 6; round++) {
+    /* the cost: BFGS on its analytic gradient, restarted (a fresh Hessian estimate) until the
+     * gradient vanishes or a restart no longer improves it by 1e-9; Nelder-Mead, restarted so,
+     * from where BFGS stopped when it did not reach a stationary point */
+    int conv = 0;
+    for (int round = 0; round < 4; round++) {
+        double lb[NG];
+        memcpy(lb, lam, sizeof lb);
+        double Jn = fa__bfgs(&p, lb, 200 * ng, &conv);
+        int better = Jn < J;
+        if (better) memcpy(lam, lb, sizeof lb);
+        int done = conv || !(Jn < J * (1.0 - 1e-9));
+        J = fmin(J, Jn);
+        if (done) break;
+    }
+    for (int round = 0; !conv && round < 6; round++) {
         double Jn = fa__nm(&p, lam, 2, 500 * ng, -INFINITY);
         int done = !(Jn < J * (1.0 - 1e-9));
         J = fmin(J, Jn);
@@ -406,8 +544,11 @@ static int fa__real_lqr(const fa_config *c, const fa_arm *arm, fa_controllers *c
     ctl->real_rho = rho;
     ctl->real_evals = p.evals;
     snprintf(ctl->real_note, sizeof ctl->real_note,
-             "output-feedback LQR on the loop as it runs (%d states, %d of them fed back through Λ), "
-             "Nelder-Mead from the ideal Λ, %d cost evaluations", p.nz, ng, p.evals);
+             "output-feedback LQR on the loop as it runs (%d states, %d of them fed back through Λ), %s from the ideal Λ, "
+             "%d cost evaluations", p.nz, ng,
+             rho0 < 1.0 ? (conv ? "BFGS on the analytic gradient" : "BFGS and Nelder-Mead")
+                        : (conv ? "least spectral radius (Nelder-Mead), then BFGS on the analytic gradient"
+                                : "least spectral radius, then BFGS and Nelder-Mead"), p.evals);
     return 0;
 }
 

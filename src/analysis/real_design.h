@@ -27,4 +27,8 @@ int fa_real_design(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, c
 double fa_real_lqr_cost(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const double *lambda,
                         double *rho);
 
+/* The same cost and its gradient dJ/dΛ (grad: 2n), analytic (the design's BFGS uses it). */
+double fa_real_lqr_cost_grad(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, const double *lambda,
+                             double *grad);
+
 #endif
