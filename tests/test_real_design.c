@@ -95,7 +95,7 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     t->ms_max = fmax(t->ms_max, ms);
     if (brc) {
         const char *e = strstr(err, "design_on = real: ");
-        printf("  %4u %d %d  %8.5f %s %8s  %8.5f  %-12s %5.0f  %-16s refused: %s\n", seed, n, scheme, rho_ideal,
+        printf("  %4u %d %d  %8.5f %s %8s  %8.5f  %-16s %5.0f  %-16s refused: %s\n", seed, n, scheme, rho_ideal,
                refused ? "R" : " ", "-", m->rho_inner, "-", ms, "-", e ? e + 18 : err);
         goto out;
     }
@@ -120,7 +120,7 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
         if (cabs(m->eig[i]) >= m->rho * (1.0 - 1e-12) && cimag(m->eig[i]) >= 0.0) sdom = fa_loop_s_plane(m->eig[i], m->T_outer);
     char sd[48];
     snprintf(sd, sizeof sd, "%.3g%+.3gj", creal(sdom), fabs(cimag(sdom)));
-    printf("  %4u %d %d  %8.5f %s %8.5f  %8.5f  %-12s %5.0f  %-16s %s\n", seed, n, scheme, rho_ideal, refused ? "R" : " ",
+    printf("  %4u %d %d  %8.5f %s %8.5f  %8.5f  %-16s %5.0f  %-16s %s\n", seed, n, scheme, rho_ideal, refused ? "R" : " ",
            m->rho, m->rho_inner, ctr->real_how[0] ? ctr->real_how : "none", ms, sd, why);
     if (refused) {
         t->real_stable += stable;
@@ -144,7 +144,7 @@ out:
 
 static void header(void)
 {
-    printf("  seed n s  ideal |z| R  real |z|  inner |z|  method          ms  dominant s [1/s]  the real design's run, "
+    printf("  seed n s  ideal |z| R  real |z|  inner |z|  method              ms  dominant s [1/s]  the real design's run, "
            "or why it fails (R: refused as it runs by the ideal design; inner: the inner loop alone as it runs)\n");
 }
 
@@ -261,6 +261,9 @@ START_TEST(pp_random_arms)
         printf("  %s: the real design built on %d arms, refused on %d\n", what, placed[k], refused_real[k]);
     }
     ck_assert_int_ge(placed[0] + placed[1], 4);
+    /* every arm refused as it runs is stabilised (linear model) */
+    ck_assert_int_eq(t[0].real_stable, t[0].refused);
+    ck_assert_int_eq(t[1].real_stable, t[1].refused);
     gsl_rng_free(r);
     free(c);
     free(d);

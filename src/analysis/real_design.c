@@ -2,6 +2,7 @@
 /* real_design.c - see real_design.h */
 #include "analysis/real_design.h"
 
+#include <gsl/gsl_blas.h>
 #include <gsl/gsl_complex_math.h>
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>
@@ -567,6 +568,7 @@ typedef struct {
     double complex zreq[2 * FA_POLY_MAX];
     double dnorm[2 * FA_POLY_MAX]; /* |det(z I - Φ)| at the start, per requested pole */
     int nz, failed;
+    double resid;                  /* the solver's final residual (normalised as the equations) */
     double Phi[NZ * NZ];
 } fa__pp_problem;
 
@@ -678,6 +680,8 @@ static int fa__pp_solve(fa__pp_problem *p, double *coef)
     }
     gsl_set_error_handler(old);
     for (int i = 0; i < nu; i++) coef[i] = p->coef0[i] + p->scale[i] * gsl_vector_get(s->x, (size_t)i);
+    p->resid = st == GSL_SUCCESS || it > 0 ? gsl_blas_dnrm2(s->f) : INFINITY;
+    if (!isfinite(p->resid)) p->resid = INFINITY;
     gsl_multiroot_fsolver_free(s);
     gsl_vector_free(x);
     return it;
@@ -716,6 +720,90 @@ static int fa__pp_check(fa__pp_problem *p, const double *coef, fa_loop_model *lm
         if (!used[i]) rest_z[(*nrest)++] = lm->eig[i];
     qsort(rest_z, (size_t)*nrest, sizeof *rest_z, fa__cmp_mod_desc);
     return 0;
+}
+
+/* the eigenvalues of an n x n matrix; 0 or -1 */
+static int fa__eig(int n, const double *A, double complex *ev)
+{
+    gsl_matrix *M = gsl_matrix_alloc((size_t)n, (size_t)n);
+    gsl_vector_complex *e = gsl_vector_complex_alloc((size_t)n);
+    gsl_eigen_nonsymm_workspace *w = gsl_eigen_nonsymm_alloc((size_t)n);
+    memcpy(M->data, A, sizeof(double) * (size_t)(n * n));
+    gsl_error_handler_t *old = gsl_set_error_handler_off();
+    int st = gsl_eigen_nonsymm(M, e, w);
+    gsl_set_error_handler(old);
+    for (int i = 0; i < n; i++) {
+        gsl_complex z = gsl_vector_complex_get(e, (size_t)i);
+        ev[i] = GSL_REAL(z) + I * GSL_IMAG(z);
+    }
+    gsl_eigen_nonsymm_free(w);
+    gsl_vector_complex_free(e);
+    gsl_matrix_free(M);
+    return st == GSL_SUCCESS ? 0 : -1;
+}
+
+/* As far as the requested poles are reachable: a continuation from the eigenvalues of the loop
+ * as it runs at p->coef0 nearest to them, s_i(t) = (1 - t) s0_i + t s_i (s = ln z / T), t from 0
+ * to 1, Powell's method at each step from the last one's solution (steps halved when it fails,
+ * to 1/512).  The loop must be stable along the way (the model at every accepted step): coef
+ * gets the solution of the largest t with a stable loop, *t_out that t (-1: none), and p->zreq
+ * the poles placed there. Returns the solver's iterations. */
+static int fa__pp_continue(fa__pp_problem *p, double *coef, double *t_out)
+{
+    static fa_loop_model lm;
+    double complex zfin[2 * FA_POLY_MAX], s0[2 * FA_POLY_MAX], ev[FA_LOOP_MAX_STATE];
+    double T = p->c->outer_period, cur[2 * FA_POLY_MAX + 2], best[2 * FA_POLY_MAX + 2], t = 0.0, dt = 0.25, tbest = -1.0;
+    int iters = 0, used[FA_LOOP_MAX_STATE] = {0};
+    *t_out = -1.0;
+    memcpy(zfin, p->zreq, sizeof zfin);
+    memcpy(cur, p->coef0, sizeof cur);
+    if (fa__pp_phi(p, cur) || fa__eig(p->nz, p->Phi, ev)) return 0;
+    for (int r = 0; r < p->nreq; r++) {
+        int cplx = cimag(zfin[r]) != 0.0, bi = -1;
+        double bd = INFINITY;
+        for (int i = 0; i < p->nz; i++) {
+            if (used[i] || cabs(ev[i]) < 1e-9 || (cplx ? !(cimag(ev[i]) > 1e-12) : fabs(cimag(ev[i])) > 0.0)) continue;
+            double d = cabs(clog(ev[i]) - clog(zfin[r]));
+            if (d < bd) { bd = d; bi = i; }
+        }
+        if (bi < 0) return 0;
+        used[bi] = 1;
+        s0[r] = clog(ev[bi]) / T;
+    }
+    while (t < 1.0 && dt >= 1.0 / 512.0) {
+        double tn = fmin(1.0, t + dt), next[2 * FA_POLY_MAX + 2];
+        for (int r = 0; r < p->nreq; r++) {
+            double complex sr = clog(zfin[r]) / T, st = (1.0 - tn) * s0[r] + tn * sr;
+            p->zreq[r] = cimag(zfin[r]) != 0.0 ? cexp(st * T) : creal(cexp(st * T));
+        }
+        memcpy(p->coef0, cur, sizeof cur);
+        int it = fa__pp_solve(p, next);
+        iters += it > 0 ? it : 0;
+        int ok = it >= 0 && p->resid < 1e-6;   /* of the step's own start */
+        if (ok) {
+            memcpy(cur, next, sizeof cur);
+            t = tn;
+            dt = fmin(0.5, 1.5 * dt);
+            fa_rat R = fa__pp_R(p, cur);
+            fa__pp_pre(p, cur);
+            if (fa_scheme_pp_realise(p->c, p->ctl, &R, NULL, 0) == 0 &&
+                fa_loop_model_build(p->c, p->arm, p->ctl, &lm, NULL, 0) == 0 && lm.rho < 1.0) {
+                tbest = t;
+                memcpy(best, cur, sizeof best);
+            }
+        } else
+            dt *= 0.5;
+    }
+    if (tbest >= 0.0) {
+        memcpy(coef, best, sizeof best);
+        for (int r = 0; r < p->nreq; r++) {
+            double complex sr = clog(zfin[r]) / T, st = (1.0 - tbest) * s0[r] + tbest * sr;
+            p->zreq[r] = cimag(zfin[r]) != 0.0 ? cexp(st * T) : creal(cexp(st * T));
+        }
+    } else
+        memcpy(p->zreq, zfin, sizeof zfin);
+    *t_out = tbest;
+    return iters;
 }
 
 static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ctl, char *err, size_t errlen)
@@ -762,6 +850,11 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
         return fa_config_error_at(c, "scheme", "poles", err, errlen,
                                   "[scheme] design_on = real: %d poles for %d coefficients", nreq_total, p.nc), -1;
     int nreq0 = p.nreq;
+    static fa__pp_problem p0;
+    p0 = p;   /* the problem as posed (C as designed), from the ideal R(s) */
+    double complex fix_z[FA_POLY_MAX];
+    double fix_c0[FA_POLY_MAX + 1], fix_sc[FA_POLY_MAX + 1], fix_zeta = NAN;
+    int fix_n = 0;
     double coef[2 * FA_POLY_MAX + 2], miss = INFINITY, rest = INFINITY;
     double complex rest_z[FA_LOOP_MAX_STATE];
     int nrest = 0, it = fa__pp_solve(&p, coef), it_total = it > 0 ? it : 0, adapted = 0;
@@ -816,6 +909,12 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
                              pow(fabs(p.pre0.c[deg_pre]), (double)i / deg_pre);
                 q.scale[q.nc + i] = fabs(p.pre0.c[i]) > 0.0 ? fabs(p.pre0.c[i]) : geo > 0.0 ? geo : 1.0;
             }
+            if (attempt == 0) {   /* for the continuation, should every attempt fail */
+                fix_n = q.nfix;
+                for (int i = 0; i < q.nfix; i++) fix_z[i] = q.zreq[q.nreq - q.nfix + i];
+                for (int i = 0; i < q.npre; i++) { fix_c0[i] = q.coef0[q.nc + i]; fix_sc[i] = q.scale[q.nc + i]; }
+                fix_zeta = zeta;
+            }
             double coef2[2 * FA_POLY_MAX + 2], miss2 = INFINITY;
             int nrest2 = 0, it2 = fa__pp_solve(&q, coef2);
             double complex rest2[FA_LOOP_MAX_STATE];
@@ -834,13 +933,57 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
         if (fa__pp_check(&p, coef, &lm, &miss, rest_z, &nrest, err, errlen)) return -1;
         rest = nrest ? cabs(rest_z[0]) : 0.0;
     }
+    /* out of reach, or the rest unstable: the requested poles as far as they are reachable with
+     * a stable loop, by a continuation from the ideal design's poles as it runs (scheme 2 with
+     * fixed poles: with C's numerator free and their most damped targets) */
+    double t_cont = -1.0, miss_req = miss;
+    if (!(miss <= 1e-6) || !(rest < 1.0)) {
+        static fa__pp_problem q;
+        q = p0;
+        if (ctl->outer.scheme == 2 && deg_pre > 0 && fix_n > 0) {
+            q.npre = deg_pre;
+            for (int i = 0; i < fix_n; i++) { q.zreq[q.nreq++] = fix_z[i]; q.nfix++; }
+            for (int i = 0; i < q.npre; i++) { q.coef0[q.nc + i] = fix_c0[i]; q.scale[q.nc + i] = fix_sc[i]; }
+        }
+        static fa__pp_problem qreq;
+        qreq = q;   /* the targets in full, for the miss */
+        double coef3[2 * FA_POLY_MAX + 2];
+        it_total += fa__pp_continue(&q, coef3, &t_cont);
+        double miss3 = INFINITY, rest3 = INFINITY;
+        int nrest3 = 0;
+        double complex rest3z[FA_LOOP_MAX_STATE];
+        if (t_cont >= 0.0 && fa__pp_check(&q, coef3, &lm, &miss3, rest3z, &nrest3, NULL, 0) == 0) {
+            rest3 = nrest3 ? cabs(rest3z[0]) : 0.0;
+            if (miss3 <= 1e-6 && rest3 < 1.0) {
+                /* the worst requested pole's miss, against the targets in full */
+                double m_full = INFINITY;
+                int nr = 0;
+                static fa_loop_model lm2;
+                static double complex rz[FA_LOOP_MAX_STATE];
+                if (fa__pp_check(&qreq, coef3, &lm2, &m_full, rz, &nr, NULL, 0) == 0) miss_req = m_full;
+                p = q;
+                memcpy(coef, coef3, sizeof coef);
+                adapted = q.npre > 0;
+                zeta_fix = fix_zeta;
+                if (fa__pp_check(&p, coef, &lm, &miss, rest_z, &nrest, err, errlen)) return -1;
+                rest = nrest ? cabs(rest_z[0]) : 0.0;
+            }
+        }
+        if (!(t_cont >= 0.0 && miss <= 1e-6 && rest < 1.0)) {
+            t_cont = -1.0;
+            miss_req = miss;
+        }
+    } else
+        miss_req = miss;
     ctl->real_method = 2;
     ctl->real_evals = it_total;
-    ctl->real_pp_miss = miss;
+    int partial = t_cont >= 0.0 && t_cont < 1.0;
+    ctl->real_pp_miss = miss_req;
     ctl->real_n_req = nreq_total;
     ctl->real_rho = lm.rho;
-    ctl->real_pp_partial = 0;
-    snprintf(ctl->real_how, sizeof ctl->real_how, "%s", adapted ? "pp+C" : "pp");
+    ctl->real_pp_partial = partial;
+    snprintf(ctl->real_how, sizeof ctl->real_how, "%s%s%s", adapted ? "pp+C" : "pp", t_cont >= 0.0 ? "+cont" : "",
+             partial ? "-part" : "");
     if (!(miss <= 1e-6)) {
         return fa_config_error_at(c, "scheme", "poles", err, errlen,
                                   "[scheme] design_on = real: no controller of this form puts the requested poles on the "
@@ -856,7 +999,21 @@ static int fa__real_pp(const fa_config *c, const fa_arm *arm, fa_controllers *ct
                                   creal(rest_z[0]), cimag(rest_z[0]), cabs(rest_z[0]), creal(sz), cimag(sz)), -1;
     }
     (void)nreq0;
-    if (adapted)
+    if (partial) {
+        if (adapted)
+            snprintf(ctl->real_note, sizeof ctl->real_note,
+                     "pole placement on the loop as it runs: the requested poles are out of reach with a stable loop; "
+                     "placed %.0f %% of the way from the ideal design's poles as it runs (a continuation, Powell's method "
+                     "at each step, %d iterations; C(s)'s numerator adapted, the fixed poles' damping %.3g); the worst "
+                     "requested pole %.3g relative from an eigenvalue; the other eigenvalues' largest |z| %.6f",
+                     100.0 * t_cont, it_total, zeta_fix, miss_req, rest);
+        else
+            snprintf(ctl->real_note, sizeof ctl->real_note,
+                     "pole placement on the loop as it runs: the requested poles are out of reach with a stable loop; "
+                     "placed %.0f %% of the way from the ideal design's poles as it runs (a continuation, Powell's method "
+                     "at each step, %d iterations); the worst requested pole %.3g relative from an eigenvalue; the other "
+                     "eigenvalues' largest |z| %.6f", 100.0 * t_cont, it_total, miss_req, rest);
+    } else if (adapted)
         snprintf(ctl->real_note, sizeof ctl->real_note,
                  "pole placement on the loop as it runs (Powell's hybrid method on det(z I - Φ) = 0, %d iterations), "
                  "C(s)'s numerator adapted, scheme 2's %d fixed poles placed at their frequencies with damping %.3g: "

@@ -404,9 +404,13 @@ static void fa__jw_design_on(fa_jw *w, const fa_config *cfg, const fa_controller
     fa__jw_open(w, "design_on", '{');
     fa__jw_str(w, "design_on", "real");
     fa__jw_str(w, "method", ctl->real_method == 1 ? "output_feedback_lqr"
-                            : ctl->real_method == 2 ? (ctl->real_n_req > 0 && !strcmp(ctl->real_how, "pp+C")
-                                                           ? "pole_placement_with_compensator" : "pole_placement")
+                            : ctl->real_method == 2 ? (!strncmp(ctl->real_how, "pp+C", 4) ? "pole_placement_with_compensator"
+                                                                                          : "pole_placement")
                                                     : "none");
+    if (ctl->real_method == 2) {
+        fa__jw_bool(w, "continuation", strstr(ctl->real_how, "cont") != NULL);
+        fa__jw_bool(w, "partial", ctl->real_pp_partial);
+    }
     fa__jw_str(w, "note", ctl->real_note);
     fa__jw_int(w, "evaluations", ctl->real_evals);
     if (ctl->real_method == 2) {
