@@ -70,6 +70,7 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     ck_assert_ptr_nonnull(ctr);
     ck_assert_ptr_nonnull(m);
     t->tried++;
+    /* FA_SETS=SEED prints that arm's config and --set options, to rerun it with flexarm-run */
     if (getenv("FA_SETS") && (unsigned)atoi(getenv("FA_SETS")) == seed) {
         printf("%s", path);
         for (int i = 0; i < ns; i++) printf(" --set '%s'", sets[i]);
