@@ -138,21 +138,26 @@ void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
     if (c->motor_disturbance != 0.0) a->t_dist = c->motor_disturbance_time;
     if (c->tip_disturbance != 0.0 && c->tip_disturbance_time < a->t_dist) a->t_dist = c->tip_disturbance_time;
     a->dist_peak = a->dist_ise = -1.0;
+    a->band_1 = 0.01 * a->scale;
+    a->band_2 = 0.02 * a->scale;
+    a->band_5 = 0.05 * a->scale;
+    a->arrive_tol = 1e-9 * a->scale;
+    a->half_T = 0.5 * a->T;
     fa_verdict_init(&a->verdict, c);
 }
 
 void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
 {
-    double tip = r->theta[n_masses - 1], y = a->motor_step ? r->theta_m : tip;
+    const double t = r->t, tip = r->theta[n_masses - 1], y = a->motor_step ? r->theta_m : tip;
     double e = a->motor_step ? 0.0 : tip - r->theta_ref;
     a->ise += e * e * a->T;
     if (fabs(r->deflection) > a->max_defl) a->max_defl = fabs(r->deflection);
     if (fabs(r->current) > a->peak_current) a->peak_current = fabs(r->current);
-    if (r->t >= a->t_start) {
+    if (t >= a->t_start) {
         double dev = fabs(y - a->target);
-        if (dev > 0.01 * a->scale) a->last_out_1 = r->t;
-        if (dev > 0.02 * a->scale) a->last_out_2 = r->t;
-        if (dev > 0.05 * a->scale) a->last_out_5 = r->t;
+        if (dev > a->band_1) a->last_out_1 = t;
+        if (dev > a->band_2) a->last_out_2 = t;
+        if (dev > a->band_5) a->last_out_5 = t;
         double o = (y - a->target) * a->dir;
         if (o > a->peak_over) a->peak_over = o;
     }
@@ -160,30 +165,41 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
         double track = fabs(tip - r->theta_nr), dev = fabs(tip - a->end_ref);
         if (track > a->max_track) a->max_track = track;
         /* ripple: the largest deviation once the reference has arrived */
-        if (fabs(r->theta_ref - a->end_ref) > 1e-9 * a->scale) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
+        if (fabs(r->theta_ref - a->end_ref) > a->arrive_tol) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
         else {
             if (dev > a->ripple) a->ripple = dev;
-            if (a->t_arrive < 0.0) a->t_arrive = r->t, a->res_t0 = r->t;
-            /* kept for the modal split of the residual (fa__residual_fit) */
-            long j = (long)floor((r->t - a->res_t0) / a->T + 0.5);
-            if (j % a->res_stride == 0 && a->n_res < FA_METRICS_WINDOW) a->res_v[a->n_res++] = tip - a->end_ref;
+            if (a->t_arrive < 0.0) a->t_arrive = t, a->res_t0 = t;
+            /* kept for the modal split of the residual (fa__residual_fit): every res_stride-th
+             * period since arrival, j = floor((t - t0) / T + 0.5) */
+            if (a->n_res < FA_METRICS_WINDOW) {
+                int keep = a->res_stride == 1;
+                if (!keep) {
+                    double u = (t - a->res_t0) / a->T + 0.5;
+                    long j = u >= 0.0 ? (long)u : (long)floor(u);
+                    keep = j % a->res_stride == 0;
+                }
+                if (keep) a->res_v[a->n_res++] = tip - a->end_ref;
+            }
         }
-        double tc = a->t_check >= 0.0 ? a->t_check : a->t_arrive >= 0.0 ? a->t_arrive + a->allowance : INFINITY;
-        if (a->err_check < 0.0 && r->t >= tc - 0.5 * a->T) a->err_check = dev;
-        if (r->t >= a->t_dist - 0.5 * a->T) {
+        if (a->err_check < 0.0) {
+            double tc = a->t_check >= 0.0 ? a->t_check : a->t_arrive >= 0.0 ? a->t_arrive + a->allowance : INFINITY;
+            if (t >= tc - a->half_T) a->err_check = dev;
+        }
+        if (t >= a->t_dist - a->half_T) {
             if (a->dist_peak < 0.0) a->dist_peak = a->dist_ise = 0.0;
             if (track > a->dist_peak) a->dist_peak = track;
             a->dist_ise += (tip - r->theta_nr) * (tip - r->theta_nr) * a->T;
         }
     }
-    fa_verdict_add(&a->verdict, r->t, r->theta_ref, a->motor_step ? r->theta_m - r->theta_mr : tip - r->theta_nr, y,
+    fa_verdict_add(&a->verdict, t, r->theta_ref, a->motor_step ? r->theta_m - r->theta_mr : tip - r->theta_nr, y,
                    r->current);
     double defl[FA_MAX_MASSES];
     for (int k = 0; k < n_masses && k < FA_MAX_MASSES; k++) defl[k] = r->theta[k] - r->theta_m;
     fa_verdict_add_states(&a->verdict, r->theta_m - r->theta_mr, defl, n_masses);
-    a->ring_tip[a->n % a->window] = tip;
-    a->ring_motor[a->n % a->window] = r->theta_m;
-    a->t_last = r->t;
+    a->ring_tip[a->ring_i] = tip;
+    a->ring_motor[a->ring_i] = r->theta_m;
+    if (++a->ring_i >= a->window) a->ring_i = 0;
+    a->t_last = t;
     a->n++;
 }
 
@@ -371,7 +387,16 @@ void fa_runner_init(fa_runner *r, const fa_config *c, const fa_controllers *ctl,
     r->theta_mr = first->theta_m;
 }
 
-double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
+/* The sample's angles as the blocks' fa_real: the sample's own array when fa_real is double. */
+#define FA__THETA(smp, buf, n) \
+    (sizeof(fa_real) == sizeof(double) ? (const fa_real *)(const void *)(smp)->theta : fa__theta_copy((smp), (buf), (n)))
+static inline const fa_real *fa__theta_copy(const fa_sample *smp, fa_real *buf, int n)
+{
+    for (int i = 0; i < n; i++) buf[i] = (fa_real)smp->theta[i];
+    return buf;
+}
+
+static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
 {
     const fa_config *c = r->cfg;
     const fa_controllers *ctl = r->ctl;
@@ -388,11 +413,13 @@ double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *ro
         fa_traj_sample p = fa_controllers_trajectory(ctl, t);
         theta_ref = p.pos;
         if (outer) {
-            fa_real th[FLEXARM_MAX_MASSES];
-            for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
+            fa_real buf[FLEXARM_MAX_MASSES];
+            const fa_real *th = FA__THETA(smp, buf, n);
             /* the inner-loop compensation reads the move `preview` ahead (outer.h) */
-            fa_traj_sample pa = ctl->outer.preview > 0.0 ? fa_controllers_trajectory(ctl, t + ctl->outer.preview) : p;
-            r->theta_mr = fa_outer_step_ahead(&ctl->outer, &r->outer, &p, &pa, th);
+            fa_traj_sample ahead;
+            const fa_traj_sample *pa = &p;
+            if (ctl->outer.preview > 0.0) ahead = fa_controllers_trajectory(ctl, t + ctl->outer.preview), pa = &ahead;
+            r->theta_mr = fa_outer_step_ahead(&ctl->outer, &r->outer, &p, pa, th);
             r->theta_nr = r->outer.theta_nr;
             r->ff = r->outer.ff;
             r->fb = r->outer.fb;
@@ -401,14 +428,17 @@ double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *ro
     /* δ1 (eq. 74): the motor settles at θmr + δ1, an error the outer loop must remove */
     double dist = ctl->motor_disturbance != 0.0 && t >= ctl->motor_disturbance_time - 0.5 * c->inner_period
                       ? ctl->motor_disturbance : 0.0;
-    memset(row, 0, sizeof *row);
+    /* every field, the unused masses' angles 0 (as a cleared row) */
     row->t = t;
     row->theta_ref = theta_ref;
     row->theta_nr = r->theta_nr;
     row->theta_mr = r->theta_mr + dist;
     row->theta_m = smp->theta_m;
     for (int i = 0; i < n; i++) row->theta[i] = smp->theta[i];
+    for (int i = n; i < FA_MAX_MASSES; i++) row->theta[i] = 0.0;
+    row->current_cmd = 0.0;
     row->current = smp->current;
+    row->i_comp = 0.0;
     row->feedforward = r->ff;
     row->feedback = r->fb;
     row->deflection = smp->theta_m - smp->theta[n - 1];
@@ -418,14 +448,17 @@ double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *ro
     return row->theta_mr;
 }
 
+double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
+{
+    return fa__runner_outer(r, smp, row);
+}
+
 double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
 {
     const fa_controllers *ctl = r->ctl;
-    int n = ctl->n_masses;
-    double theta_mr = fa_runner_outer_step(r, smp, row);
-    fa_real th[FLEXARM_MAX_MASSES];
-    for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
-    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, theta_mr, smp->theta_m, th);
+    double theta_mr = fa__runner_outer(r, smp, row);
+    fa_real buf[FLEXARM_MAX_MASSES];
+    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, theta_mr, smp->theta_m, FA__THETA(smp, buf, ctl->n_masses));
     row->current_cmd = i_cmd;
     row->i_comp = r->inner.i_comp;
     return i_cmd;
@@ -468,7 +501,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
                 break;
             }
         }
-        if (!isfinite(smp.theta_m) || !isfinite(smp.theta[n - 1]) || fabs(smp.theta_m) > 1e3) {
+        if (!(fabs(smp.theta_m) <= 1e3) || !isfinite(smp.theta[n - 1])) {   /* also a non-finite θm */
             snprintf(err, errlen, "error: the simulation diverged at t = %.4f s (theta_m = %g rad)", row.t, smp.theta_m);
             rc = 1;
             break;

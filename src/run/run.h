@@ -83,6 +83,9 @@ typedef struct {
     long n_res, res_stride;          /* residual samples kept after arrival (every res_stride-th) */
     double res_t0, res_v[FA_METRICS_WINDOW];
     double ring_tip[FA_METRICS_WINDOW], ring_motor[FA_METRICS_WINDOW];   /* last 50 ms */
+    int ring_i;                      /* n % window: where the next row goes */
+    /* the thresholds the settling bands and the arrival test compare with (fixed at init) */
+    double band_1, band_2, band_5, arrive_tol, half_T;
     fa_verdict_acc verdict;
 } fa_metrics_acc;
 

@@ -61,7 +61,8 @@ void fa_verdict_set_dwell(fa_verdict_acc *a, double dwell)
     a->dwell = isfinite(dwell) && dwell > 0.0 ? dwell : 0.0;
 }
 
-static int fa__block(const fa_verdict_acc *a, double t)
+/* The block of time t: floor(t / duration x FA_VERDICT_BLOCKS), clamped to the blocks. */
+static int fa__block_of(const fa_verdict_acc *a, double t)
 {
     int k = a->duration > 0.0 ? (int)floor(t / a->duration * FA_VERDICT_BLOCKS) : 0;
     if (k < 0) k = 0;
@@ -69,11 +70,38 @@ static int fa__block(const fa_verdict_acc *a, double t)
     return k;
 }
 
+/* The smallest time whose block is k or later (fa__block_of is nondecreasing in t): from
+ * k duration / FA_VERDICT_BLOCKS, a few ulps away at most; NAN when not found so. */
+static double fa__block_start(const fa_verdict_acc *a, int k)
+{
+    double c = (double)k * a->duration / FA_VERDICT_BLOCKS;
+    int i;
+    for (i = 0; i < 64 && fa__block_of(a, c) < k; i++) c = nextafter(c, INFINITY);
+    for (; i < 128 && fa__block_of(a, nextafter(c, -INFINITY)) >= k; i++) c = nextafter(c, -INFINITY);
+    return i < 128 && fa__block_of(a, c) >= k ? c : NAN;
+}
+
+/* fa__block_of, through the interval of the last block: the same block for every t. */
+static int fa__block(fa_verdict_acc *a, double t)
+{
+    if (t >= a->blk_lo && t < a->blk_hi) return a->blk_k;
+    int k = fa__block_of(a, t);
+    a->blk_k = k;
+    a->blk_lo = a->blk_hi = 0.0;   /* empty unless both ends are found */
+    if (!(a->duration > 0.0)) a->blk_lo = -INFINITY, a->blk_hi = INFINITY;
+    else if (isfinite(t)) {
+        double lo = k == 0 ? -INFINITY : fa__block_start(a, k), hi = k == FA_VERDICT_BLOCKS - 1 ? INFINITY : fa__block_start(a, k + 1);
+        if (lo <= t && t < hi) a->blk_lo = lo, a->blk_hi = hi;
+    }
+    return k;
+}
+
+/* max |x| of the block; a non-finite x as HUGE_VAL */
 static void fa__record(double *blk, int k, double x)
 {
     double e = fabs(x);
-    if (!isfinite(e)) e = HUGE_VAL;
     if (e > blk[k]) blk[k] = e;
+    else if (e != e) blk[k] = HUGE_VAL;
 }
 
 void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current)
@@ -117,7 +145,7 @@ void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, d
 
 void fa_verdict_add_states(fa_verdict_acc *a, double motor_err, const double *defl, int n)
 {
-    int k = fa__block(a, a->t_last);
+    int k = a->blk_k;   /* the last row's, fa__block(a, a->t_last) */
     if (n < 0) n = 0;
     if (n > FA_MAX_MASSES) n = FA_MAX_MASSES;
     if (!a->motor_step) fa__record(a->sblk[FA_VSIG_MOTOR], k, motor_err);   /* a motor step's error already */

@@ -72,6 +72,10 @@ typedef struct {
     double cross[FA_VERDICT_CROSSINGS];
     /* settling: the output's last time outside its band after the start; the dwell asked for */
     double settle_band, t_out, dwell;
+    /* the block of the last row (fa_verdict_add_states records there), and the times
+     * [blk_lo, blk_hi) that fall in it: a row inside them needs no division (fa__block) */
+    int blk_k;
+    double blk_lo, blk_hi;
 } fa_verdict_acc;
 
 typedef struct {
