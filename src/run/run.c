@@ -148,11 +148,14 @@ void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
 
 void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
 {
-    const double t = r->t, tip = r->theta[n_masses - 1], y = a->motor_step ? r->theta_m : tip;
-    double e = a->motor_step ? 0.0 : tip - r->theta_ref;
+    /* the row's values once (the stores below could alias them) */
+    const double t = r->t, tip = r->theta[n_masses - 1], theta_m = r->theta_m, theta_ref = r->theta_ref,
+                 theta_nr = r->theta_nr, theta_mr = r->theta_mr, current = r->current, defl = fabs(r->deflection);
+    const int motor_step = a->motor_step;
+    const double y = motor_step ? theta_m : tip, e = motor_step ? 0.0 : tip - theta_ref;
     a->ise += e * e * a->T;
-    if (fabs(r->deflection) > a->max_defl) a->max_defl = fabs(r->deflection);
-    if (fabs(r->current) > a->peak_current) a->peak_current = fabs(r->current);
+    if (defl > a->max_defl) a->max_defl = defl;
+    if (fabs(current) > a->peak_current) a->peak_current = fabs(current);
     if (t >= a->t_start) {
         double dev = fabs(y - a->target);
         if (dev > a->band_1) a->last_out_1 = t;
@@ -161,11 +164,11 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
         double o = (y - a->target) * a->dir;
         if (o > a->peak_over) a->peak_over = o;
     }
-    if (!a->motor_step) {
-        double track = fabs(tip - r->theta_nr), dev = fabs(tip - a->end_ref);
+    if (!motor_step) {
+        double track = fabs(tip - theta_nr), dev = fabs(tip - a->end_ref);
         if (track > a->max_track) a->max_track = track;
         /* ripple: the largest deviation once the reference has arrived */
-        if (fabs(r->theta_ref - a->end_ref) > a->arrive_tol) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
+        if (fabs(theta_ref - a->end_ref) > a->arrive_tol) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
         else {
             if (dev > a->ripple) a->ripple = dev;
             if (a->t_arrive < 0.0) a->t_arrive = t, a->res_t0 = t;
@@ -188,16 +191,13 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
         if (t >= a->t_dist - a->half_T) {
             if (a->dist_peak < 0.0) a->dist_peak = a->dist_ise = 0.0;
             if (track > a->dist_peak) a->dist_peak = track;
-            a->dist_ise += (tip - r->theta_nr) * (tip - r->theta_nr) * a->T;
+            a->dist_ise += (tip - theta_nr) * (tip - theta_nr) * a->T;
         }
     }
-    fa_verdict_add(&a->verdict, t, r->theta_ref, a->motor_step ? r->theta_m - r->theta_mr : tip - r->theta_nr, y,
-                   r->current);
-    double defl[FA_MAX_MASSES];
-    for (int k = 0; k < n_masses && k < FA_MAX_MASSES; k++) defl[k] = r->theta[k] - r->theta_m;
-    fa_verdict_add_states(&a->verdict, r->theta_m - r->theta_mr, defl, n_masses);
+    fa_verdict_add_row(&a->verdict, t, theta_ref, motor_step ? theta_m - theta_mr : tip - theta_nr, y, current,
+                       theta_m - theta_mr, r->theta, theta_m, n_masses);
     a->ring_tip[a->ring_i] = tip;
-    a->ring_motor[a->ring_i] = r->theta_m;
+    a->ring_motor[a->ring_i] = theta_m;
     if (++a->ring_i >= a->window) a->ring_i = 0;
     a->t_last = t;
     a->n++;
@@ -434,8 +434,9 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
     row->theta_nr = r->theta_nr;
     row->theta_mr = r->theta_mr + dist;
     row->theta_m = smp->theta_m;
+    static const double zero[FA_MAX_MASSES];
+    memcpy(row->theta, zero, sizeof row->theta);
     for (int i = 0; i < n; i++) row->theta[i] = smp->theta[i];
-    for (int i = n; i < FA_MAX_MASSES; i++) row->theta[i] = 0.0;
     row->current_cmd = 0.0;
     row->current = smp->current;
     row->i_comp = 0.0;

@@ -41,6 +41,11 @@ void fa_verdict_init(fa_verdict_acc *a, const fa_config *c)
     a->n_sig = FA_VSIG_CURRENT + 1;
     a->settle_band = 0.01 * (a->motor_step ? FA_VERDICT_SETTLE_MOTOR_PCT : FA_VERDICT_SETTLE_TIP_PCT) * a->scale;
     a->t_out = -1.0;
+    a->arrive_tol = 1e-9 * a->scale;
+    a->band_tol = 0.01 * FA_VERDICT_BAND_PCT * a->scale;
+    a->sat_from = a->t_start - 0.5 * a->T;
+    a->sat_level = FA_VERDICT_SAT_LEVEL * a->i_limit;
+    a->half_floor = 0.5 * a->floor;
     fa_verdict_set_dwell(a, fa_verdict_first_mode_period(c));
 }
 
@@ -100,23 +105,27 @@ static int fa__block(fa_verdict_acc *a, double t)
 static void fa__record(double *blk, int k, double x)
 {
     double e = fabs(x);
-    if (e > blk[k]) blk[k] = e;
-    else if (e != e) blk[k] = HUGE_VAL;
+    if (!(e <= blk[k])) blk[k] = e == e ? e : HUGE_VAL;   /* above it, or NaN */
 }
 
-void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current)
+#if defined(__GNUC__)
+#define FA__INLINE static inline __attribute__((always_inline))
+#else
+#define FA__INLINE static inline
+#endif
+
+FA__INLINE void fa__verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current)
 {
-    if (fabs(theta_ref - a->end_ref) > 1e-9 * a->scale || t < a->t_start) {
+    if (fabs(theta_ref - a->end_ref) > a->arrive_tol || t < a->t_start) {
         a->t_arrive = t;
         a->move_done = 0;
         a->n_cross = 0;
         a->sign = 0;
-    } else if (!a->move_done && fabs(y - a->target) <= 0.01 * FA_VERDICT_BAND_PCT * a->scale) {
+    } else if (!a->move_done && fabs(y - a->target) <= a->band_tol) {
         a->move_done = 1;
         a->t_move_end = t;
     }
-    if (t >= a->t_start - 0.5 * a->T && !a->move_done && fabs(current) >= FA_VERDICT_SAT_LEVEL * a->i_limit)
-        a->t_sat += a->T;
+    if (t >= a->sat_from && !a->move_done && fabs(current) >= a->sat_level) a->t_sat += a->T;
     int k = fa__block(a, t);
     fa__record(a->blk, k, err);
     if (err < a->bmin[k]) a->bmin[k] = err;
@@ -128,7 +137,7 @@ void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, d
     if (t < a->t_quiet) a->n_cross = 0, a->sign = 0;
     else if (!a->sign) a->sign = 2, a->ext = err, a->t_ext = t;
     else {
-        double h = 0.5 * a->floor;
+        double h = a->half_floor;
         int rising = a->sign > 0;
         if (rising ? err > a->ext : err < a->ext) a->ext = err, a->t_ext = t;
         else if (rising ? a->ext - err > h : err - a->ext > h) {
@@ -143,14 +152,32 @@ void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, d
     a->n++;
 }
 
-void fa_verdict_add_states(fa_verdict_acc *a, double motor_err, const double *defl, int n)
+/* the states of the last row: x[j] - x0 for the n masses */
+FA__INLINE void fa__verdict_states(fa_verdict_acc *a, double motor_err, const double *x, double x0, int n)
 {
     int k = a->blk_k;   /* the last row's, fa__block(a, a->t_last) */
     if (n < 0) n = 0;
     if (n > FA_MAX_MASSES) n = FA_MAX_MASSES;
     if (!a->motor_step) fa__record(a->sblk[FA_VSIG_MOTOR], k, motor_err);   /* a motor step's error already */
-    for (int j = 0; j < n; j++) fa__record(a->sblk[FA_VSIG_DEFL + j], k, defl[j]);
+    for (int j = 0; j < n; j++) fa__record(a->sblk[FA_VSIG_DEFL + j], k, x[j] - x0);
     if (FA_VSIG_DEFL + n > a->n_sig) a->n_sig = FA_VSIG_DEFL + n;
+}
+
+void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current)
+{
+    fa__verdict_add(a, t, theta_ref, err, y, current);
+}
+
+void fa_verdict_add_states(fa_verdict_acc *a, double motor_err, const double *defl, int n)
+{
+    fa__verdict_states(a, motor_err, defl, 0.0, n);   /* d - 0 is d */
+}
+
+void fa_verdict_add_row(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current,
+                        double motor_err, const double *theta, double theta_m, int n)
+{
+    fa__verdict_add(a, t, theta_ref, err, y, current);
+    fa__verdict_states(a, motor_err, theta, theta_m, n);
 }
 
 static double fa__env_of(const double *blk, int k0, int k1)

@@ -76,6 +76,8 @@ typedef struct {
      * [blk_lo, blk_hi) that fall in it: a row inside them needs no division (fa__block) */
     int blk_k;
     double blk_lo, blk_hi;
+    /* the thresholds the rows are compared with (fixed at init) */
+    double arrive_tol, band_tol, sat_from, sat_level, half_floor;
 } fa_verdict_acc;
 
 typedef struct {
@@ -110,6 +112,9 @@ void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, d
 /* The other states of the same row, after fa_verdict_add: the motor error θm − θmr and the
  * deflections θk − θm of the n masses (the current is the one fa_verdict_add had). */
 void fa_verdict_add_states(fa_verdict_acc *a, double motor_err, const double *defl, int n);
+/* Both in one call, the deflections θk − θm from the angles theta[0..n-1] and θm. */
+void fa_verdict_add_row(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current,
+                        double motor_err, const double *theta, double theta_m, int n);
 /* The dwell a settling needs before the end of the run [s] (fa_verdict_init sets one period
  * of the arm's first mode, fa_verdict_first_mode_period). */
 void fa_verdict_set_dwell(fa_verdict_acc *a, double dwell);
