@@ -8,6 +8,7 @@
  * Usage: bench_sim [--config FILE] [--duration S] [--runs R] [--trace-off-only] [--ref-substeps N] [--set SECTION.KEY=VALUE]...
  *        bench_sim [--config FILE] [--set ...] --count plant_exact|plant_rk4 N   (N plant periods, untimed)
  *        bench_sim [--config FILE] [--set ...] --count run_exact|run_rk4 N       (one whole run of N periods, untimed)
+ *        bench_sim [--config FILE] [--set ...] --count run_trace N   (the same, exact plant, the trace written to /tmp)
  * Defaults: data/single_mass_scheme1.ini (scheme 1; RK4 with its 10 substeps per 3 ms
  * period), 1000 simulated seconds, best of 3 runs; besides, the whole run with RK4 at
  * --ref-substeps (100: the substeps the exact plant's agreement is stated against; 0: not
@@ -119,6 +120,13 @@ __attribute__((noinline)) double bench_run_rk4_step(const fa_config *c, const fa
     return time_run(c, a, k, NULL, FA_SIM_RK4);
 }
 
+/* One whole run with the trace written to f (`--count run_trace N`, the config's
+ * [output] trace_format: scripts/run-bench counts it with callgrind over fewer periods). */
+__attribute__((noinline)) double bench_run_trace(const fa_config *c, const fa_arm *a, const fa_controllers *k, FILE *f)
+{
+    return time_run(c, a, k, f, FA_SIM_EXACT);
+}
+
 /* The closed loop's current sequence on the exact plant. */
 static double *record_currents(const fa_config *cfg, const fa_arm *arm, const fa_controllers *ctl, long n)
 {
@@ -188,6 +196,20 @@ int main(int argc, char **argv)
             cfg.sim_duration = (double)(count_n > 1 ? count_n - 1 : 0) * cfg.inner_period;   /* N periods */
             double dt = !strcmp(count, "run_exact") ? bench_run_exact_step(&cfg, &arm, &ctl) : bench_run_rk4_step(&cfg, &arm, &ctl);
             printf("%s\n", dt < 0 ? "failed" : "done");
+            return dt < 0 ? 1 : 0;
+        }
+        if (!strcmp(count, "run_trace")) {   /* the exact plant with the trace to a file in /tmp */
+            cfg.sim_duration = (double)(count_n > 1 ? count_n - 1 : 0) * cfg.inner_period;
+            int tfd = mkstemps(trace_path, 4);
+            FILE *tf = tfd >= 0 ? fdopen(tfd, "w") : NULL;
+            if (!tf) { perror("bench_sim: trace file"); return 2; }
+            double dt = bench_run_trace(&cfg, &arm, &ctl, tf);
+            long bytes = ftell(tf);
+            fclose(tf);
+            remove(trace_path);
+            printf("%s\n", dt < 0 ? "failed" : "done");
+            fprintf(stderr, "bench_sim: %ld periods, trace (%s) %ld bytes, %.1f per row\n", count_n,
+                    cfg.trace_format == FA_TRACE_COMPACT ? "compact" : "full", bytes, (double)bytes / (double)count_n);
             return dt < 0 ? 1 : 0;
         }
         np = count_n > 0 ? count_n : 1;

@@ -137,6 +137,7 @@ typedef struct {
     /* [output] */
     int write_trace;
     int trace_decimate;
+    int trace_format;              /* [output] trace_format: 0 full, 1 compact (FA_TRACE_* in run/run.h) */
     double max_trace_bytes;        /* refuse a run whose trace (or rig timing arrays) would exceed this */
 
     /* which keys were given explicitly (index = key table index) */

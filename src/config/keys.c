@@ -299,6 +299,10 @@ const fa_key fa_keys[] = {
     {"output", "trace", KT_BOOL, OFF(write_trace), "true", R_ANY, 0, INF, NULL, NULL, "Write trace.csv."},
     {"output", "decimate", KT_INT, OFF(trace_decimate), "1", R_GE, 1, 1000000, NULL,
      NULL, "Write every k-th inner sample to the trace."},
+    {"output", "trace_format", KT_ENUM, OFF(trace_format), "full", R_ANY, 0, INF, NULL, "full|compact",
+     "The trace's numbers. full: every value round-trip (%.17g; t as %.6f). compact: 9 significant digits "
+     "(each value within 5e-9 of itself, relative), trailing zeros dropped: the same columns, rows and times in "
+     "about half the bytes, written about 8x faster (docs/benchmarks.md). A rig session's trace is always full."},
     {"output", "max_trace_bytes", KT_REAL, OFF(max_trace_bytes), "1073741824", R_GT, 0, INF, "bytes",
      NULL, "Refuse a run whose trace.csv could grow beyond this (estimated from the duration, period, decimate and "
            "columns before the run), or whose rig timing arrays (32 bytes per period) would; default 1 GiB."},

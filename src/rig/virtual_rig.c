@@ -167,7 +167,7 @@ static int fa__reference_inner(const fa_config *cfg, const fa_controllers *ctl, 
         double theta_mr = fa_runner_outer_step(outer, &smp, &row);
         row.current_cmd = (double)(float)applied;
         fa_metrics_add(acc, &row, n);
-        if (trace && k % cfg->trace_decimate == 0) fa_trace_write(trace, &row, n);
+        if (trace && k % cfg->trace_decimate == 0) fa_trace_write_as(trace, &row, n, cfg->trace_format);
         theta_mr_wire = (double)(float)theta_mr;
         have_cmd = 1;
         fa_sim_step(w->sim, i_next);   /* delay 1: `applied` now, i_next from the next period */

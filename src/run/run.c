@@ -3,6 +3,7 @@
 #include "run/run.h"
 
 #include <errno.h>
+#include <stdint.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 #include <math.h>
@@ -33,6 +34,125 @@ void fa_trace_write(FILE *f, const fa_trace_row *r, int n)
     for (int i = 0; i < n; i++) fprintf(f, ",%.17g", r->theta[i]);
     fprintf(f, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%.17g\n", r->theta[n - 1], r->current_cmd, r->current,
             r->i_comp, r->feedforward, r->feedback, r->deflection, r->outer_update, r->motor_disturbance);
+}
+
+/* x with 9 significant digits, as %.9g writes it but for the last digit, which may be off by
+ * one where x lies within about 1e-16 of halfway (the scaling by a power of ten rounds): the
+ * value read back is within 5e-9 of x, relative (5.0000001e-9 at most).  Trailing zeros
+ * dropped; the exponent form (d.ddde-05) below 1e-4 and from 1e9 on, as %g.  Zero, values
+ * outside [1e-30, 1e30) and non-finite ones through printf.  Returns the end of what it
+ * wrote (at most 16 chars). */
+static const double fa__p10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+static char *fa__fmt9(char *p, double x)
+{
+    double ax = fabs(x);
+    if (ax == 0.0) {   /* as printf: 0 and -0 */
+        if (signbit(x)) *p++ = '-';
+        *p++ = '0';
+        return p;
+    }
+    if (!(ax >= 1e-290 && ax < 1e290)) return p + sprintf(p, "%.9g", x);
+    if (x < 0.0) *p++ = '-';
+    uint64_t bits;
+    memcpy(&bits, &ax, sizeof bits);
+    int b = (int)(bits >> 52) - 1022;   /* 2^(b-1) <= ax < 2^b (ax normal) */
+    int e = (int)floor((double)(b - 1) * 0.30102999566398120);   /* 10^e <= ax < 10^(e+2) */
+    double m = 0.0;
+    for (int pass = 0; pass < 3; pass++) {
+        int sc = 8 - e;   /* m = ax 10^sc in [1e8, 1e9) */
+        double y = ax;
+        for (; sc > 22; sc -= 22) y *= fa__p10[22];
+        for (; sc < -22; sc += 22) y /= fa__p10[22];
+        y = sc >= 0 ? y * fa__p10[sc] : y / fa__p10[-sc];
+        m = (y + 0x1p52) - 0x1p52;   /* to the nearest integer (y < 2^52) */
+        if (m >= 1e9) e++;
+        else if (m < 1e8) e--;
+        else break;
+    }
+    if (!(m >= 1e8 && m < 1e9)) return p + sprintf(p - (x < 0.0), "%.9g", x) - (x < 0.0);   /* not found (cannot happen) */
+    char d[9];
+    uint32_t v = (uint32_t)m;
+    for (int i = 7; i >= 1; i -= 2) {   /* two digits at a time */
+        uint32_t q = v / 100, r2 = v - 100 * q;
+        d[i] = (char)('0' + r2 / 10), d[i + 1] = (char)('0' + r2 % 10), v = q;
+    }
+    d[0] = (char)('0' + v);
+    int nd = 9;
+    while (nd > 1 && d[nd - 1] == '0') nd--;
+    if (e < -4 || e >= 9) {
+        *p++ = d[0];
+        if (nd > 1) { *p++ = '.'; for (int i = 1; i < nd; i++) *p++ = d[i]; }
+        *p++ = 'e';
+        *p++ = e < 0 ? '-' : '+';
+        int ae = e < 0 ? -e : e;
+        if (ae >= 100) *p++ = (char)('0' + ae / 100);
+        *p++ = (char)('0' + ae / 10 % 10);
+        *p++ = (char)('0' + ae % 10);
+    } else if (e < 0) {
+        *p++ = '0';
+        *p++ = '.';
+        for (int i = 0; i < -e - 1; i++) *p++ = '0';
+        for (int i = 0; i < nd; i++) *p++ = d[i];
+    } else {
+        for (int i = 0; i <= e; i++) *p++ = i < nd ? d[i] : '0';
+        if (nd > e + 1) { *p++ = '.'; for (int i = e + 1; i < nd; i++) *p++ = d[i]; }
+    }
+    return p;
+}
+
+/* t as %.6f writes it, without its trailing zeros (and the point when nothing follows it):
+ * from the whole microseconds when t 1e6 is not near halfway between two (printf rounds the
+ * exact value; the product is within 1e-6 of it here), else through printf. */
+static char *fa__fmt_time(char *p, double t)
+{
+    double u = t * 1e6, w = (u + 0x1p52) - 0x1p52;
+    if (t >= 0.0 && u < 1e15 && fabs(fabs(u - w) - 0.5) > 1e-3) {
+        long us = (long)w, sec = us / 1000000, frac = us % 1000000;
+        char tmp[24];
+        int n = 0;
+        do tmp[n++] = (char)('0' + sec % 10), sec /= 10; while (sec);
+        while (n) *p++ = tmp[--n];
+        if (frac) {
+            int nd = 6;
+            char d[6];
+            for (int i = 5; i >= 0; i--) d[i] = (char)('0' + frac % 10), frac /= 10;
+            while (d[nd - 1] == '0') nd--;
+            *p++ = '.';
+            for (int i = 0; i < nd; i++) *p++ = d[i];
+        }
+        return p;
+    }
+    char *q = p + sprintf(p, "%.6f", t);
+    if (memchr(p, '.', (size_t)(q - p)) && isfinite(t)) {
+        while (q[-1] == '0') q--;
+        if (q[-1] == '.') q--;
+    }
+    return q;
+}
+
+char *fa_trace_format_compact(char *p, const fa_trace_row *r, int n)
+{
+    const double v[] = {r->theta_ref, r->theta_nr, r->theta_mr, r->theta_m};
+    const double w[] = {r->current_cmd, r->current, r->i_comp, r->feedforward, r->feedback, r->deflection};
+    p = fa__fmt_time(p, r->t);
+    for (int i = 0; i < 4; i++) *p++ = ',', p = fa__fmt9(p, v[i]);
+    for (int i = 0; i < n; i++) *p++ = ',', p = fa__fmt9(p, r->theta[i]);
+    *p++ = ',';
+    p = fa__fmt9(p, r->theta[n - 1]);
+    for (int i = 0; i < 6; i++) *p++ = ',', p = fa__fmt9(p, w[i]);
+    if (r->outer_update == 0 || r->outer_update == 1) *p++ = ',', *p++ = (char)('0' + r->outer_update), *p++ = ',';
+    else p += sprintf(p, ",%d,", r->outer_update);
+    p = fa__fmt9(p, r->motor_disturbance);
+    *p++ = '\n';
+    return p;
+}
+
+void fa_trace_write_as(FILE *f, const fa_trace_row *r, int n, int format)
+{
+    if (format != FA_TRACE_COMPACT) { fa_trace_write(f, r, n); return; }
+    char buf[FA_TRACE_COMPACT_MAX];
+    fwrite(buf, 1, (size_t)(fa_trace_format_compact(buf, r, n) - buf), f);
 }
 
 /* ---------- metrics (incremental: no history needed, usable in a real-time loop) ---------- */
@@ -495,7 +615,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
         fa_metrics_add(acc, &row, n);
         if (o->on_row) o->on_row(o->on_row_ctx, &row);
         if (o->trace && k % o->decimate == 0) {
-            fa_trace_write(o->trace, &row, n);
+            fa_trace_write_as(o->trace, &row, n, c->trace_format);
             if (ferror(o->trace)) {   /* the first failed write ends the run: no row is lost unseen */
                 snprintf(err, errlen, "error: write failed at t = %.4f s: %s", row.t, strerror(errno));
                 rc = 1;
