@@ -32,6 +32,14 @@ int fa_an_loop_gain(const fa_loop_ss *ss, double omega, double complex *L)
     return 0;
 }
 
+int fa_an_loop_gain_fr(const fa_loop_freq *fr, double omega, double complex *L)
+{
+    double complex H;
+    if (fr->nu != 1 || fr->ny != 1 || fa_loop_freq_eval(fr, omega, &H)) return -1;
+    *L = -H;
+    return 0;
+}
+
 void fa_an_margins_from_curve(const double *w, const double complex *L, int n, fa_an_margins *m)
 {
     m->gm_db = m->pm_deg = INFINITY;
@@ -415,6 +423,25 @@ void fa_an_standard_eval(const fa_an_standard *s, double omega, double complex *
     gsl_vector_complex_free(x);
 }
 
+int fa_an_standard_freq(const fa_an_standard *s, fa_loop_freq *fr)
+{
+    int nx = s->nx;
+    double A[FA_SIM_NX * FA_SIM_NX], C[FA_SIM_NX], D = 0.0;
+    for (int i = 0; i < nx; i++) {
+        for (int j = 0; j < nx; j++) A[i * nx + j] = s->A[i * nx + j] - s->b[i] * s->K[j];
+        C[i] = i == s->tip ? 1.0 : 0.0;
+    }
+    return fa_loop_freq_init(fr, A, s->b, C, &D, nx, 1, 1, 0.0);
+}
+
+int fa_an_standard_eval_fr(const fa_an_standard *s, const fa_loop_freq *fr, double omega, double complex *ref,
+                           double complex *eps)
+{
+    if (fa_loop_freq_at(fr, I * omega, eps)) return -1;
+    *ref = s->kc1 * *eps;
+    return 0;
+}
+
 /* ---------------------------------------------------------------- files */
 
 #define NW 400
@@ -551,7 +578,30 @@ typedef struct {
     int nzl, nzi;
     fa_shaper_coeffs shp[4];         /* by fa_shaper_kind */
     int nmodes;                      /* the modes the shapers cancel */
+    /* the curves. models in their Hessenberg forms (fa_loop_freq; Hs NULL: not found, a complex LU
+     * per point instead): cut_in, cut_out, io, io_vp, io_vm; the standard loop, V - h, V + h */
+    fa_loop_freq fr_in, fr_out, fr_io, fr_vp, fr_vm, fr_std[3];
+    fa_an_standard std_v[2];         /* the standard loop with V - h and V + h in the plant */
 } fa__work;
+
+/* H of ss at e^{jωT}, the columns of the inputs in cols at least: through fr when its
+ * Hessenberg form was found */
+static int fa__an_freq(const fa_loop_freq *fr, const fa_loop_ss *ss, double omega, unsigned long cols, double complex *H)
+{
+    return fr->Hs ? fa_loop_freq_at_cols(fr, cexp(I * omega * fr->T), cols, H) : fa_loop_ss_freq(ss, omega, H);
+}
+
+static void fa__an_std(const fa__work *W, int v, double omega, double complex *ref, double complex *eps)
+{
+    const fa_an_standard *s = v == 0 ? &W->std : &W->std_v[v - 1];
+    if (!W->fr_std[v].Hs || fa_an_standard_eval_fr(s, &W->fr_std[v], omega, ref, eps)) fa_an_standard_eval(s, omega, ref, eps);
+}
+
+static void fa__an_free(fa__work *W)
+{
+    fa_loop_freq *f[] = {&W->fr_in, &W->fr_out, &W->fr_io, &W->fr_vp, &W->fr_vm, &W->fr_std[0], &W->fr_std[1], &W->fr_std[2]};
+    for (int i = 0; i < 8; i++) fa_loop_freq_free(f[i]);
+}
 
 /* V ± h for the sensitivity to the viscous coefficient */
 static const double fa__an_hv = 1e-4;
@@ -593,6 +643,21 @@ static int fa__an_models(const fa_config *c, const fa_arm *arm, const fa_control
     logspace(W->w_in, NW, 0.02 * W->w1, M_PI / W->Ti * 0.999);
     logspace(W->w_out, NW, 0.02 * W->w1, M_PI / W->To * 0.999);
     logspace(W->w7, NW, 0.05 * W->w1, 30.0 * W->wmax);
+    /* one Hessenberg form each; a model whose form is not found is evaluated by LU per point */
+    (void)fa_loop_freq_ss(&W->fr_in, &W->cut_in);
+    (void)fa_loop_freq_ss(&W->fr_out, &W->cut_out);
+    (void)fa_loop_freq_ss(&W->fr_io, &W->io);
+    (void)fa_loop_freq_ss(&W->fr_vp, &W->io_vp);
+    (void)fa_loop_freq_ss(&W->fr_vm, &W->io_vm);
+    /* standard: V ± h in the plant's θm' row */
+    double dv = arm->motor.V / arm->motor.J * hv;
+    for (int v = 0; v < 2; v++) {
+        W->std_v[v] = W->std;
+        W->std_v[v].A[1 * W->std.nx + 1] = W->std.A[1 * W->std.nx + 1] + (v == 0 ? -dv : dv);
+    }
+    (void)fa_an_standard_freq(&W->std, &W->fr_std[0]);
+    (void)fa_an_standard_freq(&W->std_v[0], &W->fr_std[1]);
+    (void)fa_an_standard_freq(&W->std_v[1], &W->fr_std[2]);
     return 0;
 }
 
@@ -602,6 +667,7 @@ static int fa__an_write_loop_gains(fa__work *W, const char *dir, char *err, size
     const char *lg[2] = {"loop_inner.csv", "loop_outer.csv"};
     for (int b = 0; b < 2; b++) {
         const fa_loop_ss *ss = b ? &W->cut_out : &W->cut_in;
+        const fa_loop_freq *fr = b ? &W->fr_out : &W->fr_in;
         const double *w = b ? W->w_out : W->w_in;
         double complex *L = b ? W->L_out : W->L_in;
         FILE *f = open_in(dir, lg[b], err, errlen);
@@ -609,7 +675,7 @@ static int fa__an_write_loop_gains(fa__work *W, const char *dir, char *err, size
         fprintf(f, "omega_rad_s,mag_db,phase_deg\n");
         double ph = 0.0;
         for (int k = 0; k < NW; k++) {
-            if (fa_an_loop_gain(ss, w[k], &L[k])) L[k] = NAN;
+            if (fr->Hs ? fa_an_loop_gain_fr(fr, w[k], &L[k]) : fa_an_loop_gain(ss, w[k], &L[k])) L[k] = NAN;
             ph = unwrap(ph, L[k], k == 0);
             fprintf(f, "%.8g,%.8g,%.8g\n", w[k], db(L[k]), ph);
         }
@@ -629,7 +695,7 @@ static int fa__an_write_closed_loop(const fa__work *W, const char *dir, char *er
     double ph = 0.0;
     for (int k = 0; k < NW; k++) {
         double complex H[FA_LOUT_N * FA_LIN_N_IN];
-        if (fa_loop_ss_freq(&W->io, W->w_out[k], H)) continue;
+        if (fa__an_freq(&W->fr_io, &W->io, W->w_out[k], ~0UL, H)) continue;
         const double complex *t = H + FA_LOUT_TIP * FA_LIN_N_IN;
         ph = unwrap(ph, t[FA_LIN_REF], k == 0);
         fprintf(f, "%.8g,%.8g,%.8g,%.8g,%.8g,%.8g,%.8g\n", W->w_out[k], db(t[FA_LIN_REF]), ph, db(t[FA_LIN_MOTOR_DIST]),
@@ -648,19 +714,16 @@ static int fa__an_write_snr(const fa__work *W, const fa_arm *arm, const char *di
     for (int k = 0; k < NW; k++) {
         double w = W->w_out[k];
         double complex H[FA_LOUT_N * FA_LIN_N_IN], Hp[FA_LOUT_N * FA_LIN_N_IN], Hm[FA_LOUT_N * FA_LIN_N_IN];
-        if (fa_loop_ss_freq(&W->io, w, H) || fa_loop_ss_freq(&W->io_vp, w, Hp) || fa_loop_ss_freq(&W->io_vm, w, Hm)) continue;
+        const unsigned long ref_col = 1UL << FA_LIN_REF;
+        if (fa__an_freq(&W->fr_io, &W->io, w, ref_col | 1UL << FA_LIN_FRICTION, H) ||
+            fa__an_freq(&W->fr_vp, &W->io_vp, w, ref_col, Hp) || fa__an_freq(&W->fr_vm, &W->io_vm, w, ref_col, Hm))
+            continue;
         double complex ref = H[FA_LIN_REF], eps = -H[FA_LIN_FRICTION] * arm->motor.K;   /* ε: a current [A] */
         double complex sv = (Hp[FA_LIN_REF] - Hm[FA_LIN_REF]) / (2.0 * hv * ref);
-        double complex sr, se, srp, sep;
-        fa_an_standard_eval(&W->std, w, &sr, &se);
-        /* standard: V ± h in the plant's θm' row */
-        fa_an_standard sp = W->std;
-        double dv = arm->motor.V / arm->motor.J * hv;
-        sp.A[1 * sp.nx + 1] = W->std.A[1 * sp.nx + 1] - dv;
-        fa_an_standard_eval(&sp, w, &srp, &sep);
-        sp.A[1 * sp.nx + 1] = W->std.A[1 * sp.nx + 1] + dv;
-        double complex srm, sem;
-        fa_an_standard_eval(&sp, w, &srm, &sem);
+        double complex sr, se, srp, sep, srm, sem;
+        fa__an_std(W, 0, w, &sr, &se);
+        fa__an_std(W, 1, w, &srp, &sep);   /* standard: V - h in the plant's θm' row */
+        fa__an_std(W, 2, w, &srm, &sem);   /* V + h */
         double complex svs = (srp - srm) / (2.0 * hv * sr);
         fprintf(f, "%.8g,%.8g,%.8g,%.8g,%.8g\n", w, db(ref / eps), db(sr / se), db(sv), db(svs));
     }
@@ -908,6 +971,7 @@ int fa_analysis_write(const fa_config *c, const fa_arm *arm, const fa_controller
                  ? -1
                  : 0;
     if (rc && fa__out_failed) rc = -2;
+    fa__an_free(W);
     free(W);
     return rc;
 }

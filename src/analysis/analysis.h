@@ -50,6 +50,8 @@ typedef struct {
 
 /* L(e^{jωT}) of a SISO cut (ss->nu = ss->ny = 1): L = -T */
 int fa_an_loop_gain(const fa_loop_ss *ss, double omega, double complex *L);
+/* the same through the cut's Hessenberg form (fa_loop_freq_ss of a SISO cut) */
+int fa_an_loop_gain_fr(const fa_loop_freq *fr, double omega, double complex *L);
 void fa_an_margins_from_curve(const double *w, const double complex *L, int n, fa_an_margins *m);
 
 /* §7 */
@@ -90,6 +92,11 @@ int fa_an_standard_design(const fa_config *c, const fa_arm *arm, double target_m
                           size_t errlen);
 /* tip per reference and tip per current disturbance ε at s = jω */
 void fa_an_standard_eval(const fa_an_standard *s, double omega, double complex *ref, double complex *eps);
+/* The standard loop's x' = (A - b K) x + b ε, tip out, for fa_an_standard_eval_fr: 0 or -1. */
+int fa_an_standard_freq(const fa_an_standard *s, fa_loop_freq *fr);
+/* fa_an_standard_eval through it; -1 at an eigenvalue */
+int fa_an_standard_eval_fr(const fa_an_standard *s, const fa_loop_freq *fr, double omega, double complex *ref,
+                           double complex *eps);
 
 /* Everything of `flexarm-run analyze` into dir: analysis.json and the CSV files (the
  * plots are drawn by scripts/plot-analysis.gp from them), each file complete or absent

@@ -469,124 +469,28 @@ static void fa__margins(const fa__broken *b, double T, fa_loop_margins *mg)
     fa__peak_sensitivity(b, T, mg);
 }
 
-/* Φo = Q S Q^H with S upper triangular (complex Schur form): the real Schur form Φo = Z T Z^T
- * (gsl_eigen_nonsymm_Z, no balancing: Z orthogonal), each 2 x 2 block of T (a complex pair)
- * made triangular by the unitary [v, (-v2*, v1*)], v its unit eigenvector for λ.  Row-major
- * nz x nz.  0, or -1 when the Schur form failed. */
-static int fa__complex_schur(const double *Phi, int n, double complex *S, double complex *Q)
-{
-    gsl_matrix *A = gsl_matrix_alloc((size_t)n, (size_t)n), *Z = gsl_matrix_alloc((size_t)n, (size_t)n);
-    gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)n);
-    gsl_eigen_nonsymm_workspace *w = gsl_eigen_nonsymm_alloc((size_t)n);
-    int rc = -1;
-    if (A && Z && ev && w) {
-        for (int i = 0; i < n; i++)
-            for (int j = 0; j < n; j++) gsl_matrix_set(A, (size_t)i, (size_t)j, Phi[i * n + j]);
-        gsl_eigen_nonsymm_params(1, 0, w);
-        if (gsl_eigen_nonsymm_Z(A, ev, Z, w) == GSL_SUCCESS) {
-            for (int i = 0; i < n; i++)
-                for (int j = 0; j < n; j++) {
-                    S[i * n + j] = j >= i - 1 ? gsl_matrix_get(A, (size_t)i, (size_t)j) : 0.0;
-                    Q[i * n + j] = gsl_matrix_get(Z, (size_t)i, (size_t)j);
-                }
-            rc = 0;
-        }
-    }
-    if (A) gsl_matrix_free(A);
-    if (Z) gsl_matrix_free(Z);
-    if (ev) gsl_vector_complex_free(ev);
-    if (w) gsl_eigen_nonsymm_free(w);
-    if (rc) return rc;
-    for (int k = 0; k + 1 < n; k++) {
-        if (S[(k + 1) * n + k] == 0.0) continue;
-        double a = creal(S[k * n + k]), bb = creal(S[k * n + k + 1]), c = creal(S[(k + 1) * n + k]), d = creal(S[(k + 1) * n + k + 1]);
-        double disc = 0.25 * (a - d) * (a - d) + bb * c;
-        double complex lam = 0.5 * (a + d) + (disc < 0.0 ? I * sqrt(-disc) : sqrt(disc));
-        double complex v1 = bb, v2 = lam - a, u1 = lam - d, u2 = c;
-        if (cabs(u1) * cabs(u1) + cabs(u2) * cabs(u2) > cabs(v1) * cabs(v1) + cabs(v2) * cabs(v2)) { v1 = u1; v2 = u2; }
-        double nv = sqrt(creal(v1 * conj(v1) + v2 * conj(v2)));
-        v1 /= nv;
-        v2 /= nv;
-        /* U = [[v1, -conj(v2)], [v2, conj(v1)]]: rows k, k+1 by U^H, columns k, k+1 by U */
-        for (int j = k; j < n; j++) {
-            double complex x = S[k * n + j], y = S[(k + 1) * n + j];
-            S[k * n + j] = conj(v1) * x + conj(v2) * y;
-            S[(k + 1) * n + j] = -v2 * x + v1 * y;
-        }
-        for (int i = 0; i < n; i++) {
-            if (i <= k + 1) {
-                double complex x = S[i * n + k], y = S[i * n + k + 1];
-                S[i * n + k] = x * v1 + y * v2;
-                S[i * n + k + 1] = -x * conj(v2) + y * conj(v1);
-            }
-            double complex x = Q[i * n + k], y = Q[i * n + k + 1];
-            Q[i * n + k] = x * v1 + y * v2;
-            Q[i * n + k + 1] = -x * conj(v2) + y * conj(v1);
-        }
-        S[(k + 1) * n + k] = 0.0;
-        k++;
-    }
-    return 0;
-}
-
-/* The peak sensitivity over a log grid up to the Nyquist frequency of the period: with
- * Φo = Q S Q^H, T(z) = Co Q (zI - S)^-1 Q^H Γo + Do, a triangular solve per frequency
- * (gsl_blas_ztrsv) for each of the m signals. */
+/* The peak sensitivity over a log grid up to the Nyquist frequency of the period:
+ * T(z) = Co (zI - Φo)^-1 Γo + Do through Φo's Hessenberg form (fa_loop_freq: a factoring of
+ * zI - Hs per frequency, a solve for each of the m signals). */
 static void fa__peak_sensitivity(const fa__broken *b, double T, fa_loop_margins *mg)
 {
     int nz = b->nz, m = b->m;
-    static double complex Sc[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], Q[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
-    static double complex Gq[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], Cq[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    fa_loop_freq fr;
     mg->ms = 0.0;
     mg->ms_omega = 0.0;
-    if (nz == 0 || fa__complex_schur(b->Phi, nz, Sc, Q)) { mg->ms = mg->ms_omega = NAN; return; }
-    /* Q^H Γo (nz x m) and Co Q (m x nz) */
-    for (int i = 0; i < nz; i++)
-        for (int c = 0; c < m; c++) {
-            double complex v = 0.0;
-            for (int q = 0; q < nz; q++) v += conj(Q[q * nz + i]) * b->Gam[q * m + c];
-            Gq[i * m + c] = v;
-        }
-    for (int r = 0; r < m; r++)
-        for (int j = 0; j < nz; j++) {
-            double complex v = 0.0;
-            for (int q = 0; q < nz; q++) v += b->C[r * nz + q] * Q[q * nz + j];
-            Cq[r * nz + j] = v;
-        }
-    gsl_matrix_complex *Z = gsl_matrix_complex_alloc((size_t)nz, (size_t)nz);
-    gsl_vector_complex *x = gsl_vector_complex_alloc((size_t)nz);
+    if (nz == 0 || fa_loop_freq_init(&fr, b->Phi, b->Gam, b->C, b->D, nz, m, m, T)) { mg->ms = mg->ms_omega = NAN; return; }
+    fr.refine = 0;   /* the peak to 3 digits: the first solve is enough */
     gsl_matrix_complex *S = gsl_matrix_complex_alloc((size_t)m, (size_t)m);
     gsl_vector *ev = gsl_vector_alloc((size_t)m);
     gsl_eigen_herm_workspace *hw = gsl_eigen_herm_alloc((size_t)m);
-    if (Z && x && S && ev && hw) {
+    double complex *Tm = malloc(sizeof *Tm * (size_t)m * (size_t)m);
+    if (S && ev && hw && Tm) {
         double wn = M_PI / T;
-        size_t tz = Z->tda;
         for (int k = 0; k < 400; k++) {
             double w = wn * pow(10.0, -4.0 * (1.0 - k / 399.0));
-            double complex z = cexp(I * w * T);
-            int singular = 0;
-            for (int i = 0; i < nz; i++)
-                for (int j = i; j < nz; j++) {
-                    double complex v = (i == j ? z : 0.0) - Sc[i * nz + j];
-                    if (i == j && v == 0.0) singular = 1;
-                    Z->data[2 * ((size_t)i * tz + (size_t)j)] = creal(v);
-                    Z->data[2 * ((size_t)i * tz + (size_t)j) + 1] = cimag(v);
-                }
-            if (singular) continue;   /* z an eigenvalue of Φo */
-            double complex Tm[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
-            for (int c = 0; c < m; c++) {
-                for (int i = 0; i < nz; i++) {
-                    x->data[2 * (size_t)i * x->stride] = creal(Gq[i * m + c]);
-                    x->data[2 * (size_t)i * x->stride + 1] = cimag(Gq[i * m + c]);
-                }
-                gsl_blas_ztrsv(CblasUpper, CblasNoTrans, CblasNonUnit, Z, x);
-                for (int r = 0; r < m; r++) {
-                    double complex v = b->D[r * m + c];
-                    for (int i = 0; i < nz; i++)
-                        v += Cq[r * nz + i] * (x->data[2 * (size_t)i * x->stride] + I * x->data[2 * (size_t)i * x->stride + 1]);
-                    Tm[r * m + c] = (r == c ? 1.0 : 0.0) - v;   /* I - T */
-                }
-            }
+            if (fa_loop_freq_eval(&fr, w, Tm)) continue;   /* z an eigenvalue of Φo */
+            for (int r = 0; r < m; r++)
+                for (int c = 0; c < m; c++) Tm[r * m + c] = (r == c ? 1.0 : 0.0) - Tm[r * m + c];   /* I - T */
             /* σ_min(I - T)^2: smallest eigenvalue of (I - T)^H (I - T) */
             for (int r = 0; r < m; r++)
                 for (int c = 0; c < m; c++) {
@@ -601,11 +505,11 @@ static void fa__peak_sensitivity(const fa__broken *b, double T, fa_loop_margins 
             if (ms > mg->ms) { mg->ms = ms; mg->ms_omega = w; }
         }
     }
-    if (Z) gsl_matrix_complex_free(Z);
-    if (x) gsl_vector_complex_free(x);
     if (S) gsl_matrix_complex_free(S);
     if (ev) gsl_vector_free(ev);
     if (hw) gsl_eigen_herm_free(hw);
+    free(Tm);
+    fa_loop_freq_free(&fr);
 }
 
 static int fa__loop_init(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa__loop *L, char *err,
@@ -941,6 +845,201 @@ int fa_loop_ss_freq(const fa_loop_ss *ss, double omega, double complex *H)
     if (rhs) gsl_vector_complex_free(rhs);
     if (x) gsl_vector_complex_free(x);
     return rc;
+}
+
+int fa_loop_freq_init(fa_loop_freq *f, const double *A, const double *B, const double *C, const double *D, int nz,
+                      int nu, int ny, double T)
+{
+    memset(f, 0, sizeof *f);
+    f->nz = nz, f->nu = nu, f->ny = ny, f->T = T, f->refine = 1;
+    size_t z = (size_t)(nz > 0 ? nz : 1), u = (size_t)(nu > 0 ? nu : 1), y = (size_t)(ny > 0 ? ny : 1);
+    f->Hs = malloc(sizeof *f->Hs * z * z);
+    f->U = malloc(sizeof *f->U * z * z);
+    f->Bh = malloc(sizeof *f->Bh * z * u);
+    f->Ch = malloc(sizeof *f->Ch * y * z);
+    f->A = malloc(sizeof *f->A * z * z);
+    f->B = malloc(sizeof *f->B * z * u);
+    f->C = malloc(sizeof *f->C * y * z);
+    f->D = malloc(sizeof *f->D * y * u);
+    gsl_matrix *H = gsl_matrix_alloc(z, z), *Um = gsl_matrix_alloc(z, z);
+    gsl_vector *tau = gsl_vector_alloc(z);
+    int rc = -1, finite = 1;
+    for (int i = 0; i < nz * nz && finite; i++) finite = isfinite(A[i]);   /* no reduction of a non-finite A */
+    if (finite && nz <= FA_LOOP_MAX_STATE && f->Hs && f->U && f->Bh && f->Ch && f->A && f->B && f->C && f->D && H && Um && tau) {
+        gsl_matrix_set_identity(Um);
+        gsl_matrix_set_identity(H);
+        for (int i = 0; i < nz; i++)
+            for (int j = 0; j < nz; j++) gsl_matrix_set(H, (size_t)i, (size_t)j, A[i * nz + j]);
+        gsl_error_handler_t *old = gsl_set_error_handler_off();
+        rc = nz < 2 ? 0 : gsl_linalg_hessenberg_decomp(H, tau) || gsl_linalg_hessenberg_unpack(H, tau, Um) ? -1 : 0;
+        if (nz >= 2 && rc == 0) gsl_linalg_hessenberg_set_zero(H);
+        gsl_set_error_handler(old);
+    }
+    if (rc == 0) {
+        for (int i = 0; i < nz; i++)
+            for (int j = 0; j < nz; j++) {
+                f->Hs[i * nz + j] = gsl_matrix_get(H, (size_t)i, (size_t)j);
+                f->U[i * nz + j] = gsl_matrix_get(Um, (size_t)i, (size_t)j);
+            }
+        for (int i = 0; i < nz; i++)   /* U^T B */
+            for (int c = 0; c < nu; c++) {
+                double v = 0.0;
+                for (int q = 0; q < nz; q++) v += f->U[q * nz + i] * B[q * nu + c];
+                f->Bh[i * nu + c] = v;
+            }
+        for (int r = 0; r < ny; r++)   /* C U */
+            for (int j = 0; j < nz; j++) {
+                double v = 0.0;
+                for (int q = 0; q < nz; q++) v += C[r * nz + q] * f->U[q * nz + j];
+                f->Ch[r * nz + j] = v;
+            }
+        memcpy(f->A, A, sizeof *f->A * (size_t)nz * (size_t)nz);
+        memcpy(f->B, B, sizeof *f->B * (size_t)nz * (size_t)nu);
+        memcpy(f->C, C, sizeof *f->C * (size_t)ny * (size_t)nz);
+        memcpy(f->D, D, sizeof *f->D * (size_t)ny * (size_t)nu);
+    }
+    if (H) gsl_matrix_free(H);
+    if (Um) gsl_matrix_free(Um);
+    if (tau) gsl_vector_free(tau);
+    if (rc) fa_loop_freq_free(f);
+    return rc;
+}
+
+int fa_loop_freq_ss(fa_loop_freq *f, const fa_loop_ss *ss)
+{
+    return fa_loop_freq_init(f, ss->A, ss->B, ss->C, ss->D, ss->nz, ss->nu, ss->ny, ss->T);
+}
+
+/* The factors of zI - Hs (row-major, nz x nz, real and imaginary parts apart): the upper
+ * triangle on and above the diagonal, the multiplier and the row swap of each elimination
+ * step, the pivots' inverses. */
+typedef struct {
+    double Mr[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], Mi[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    double lr[FA_LOOP_MAX_STATE], li[FA_LOOP_MAX_STATE], dr[FA_LOOP_MAX_STATE], di[FA_LOOP_MAX_STATE];
+    unsigned char swap[FA_LOOP_MAX_STATE];
+} fa__hess_lu;
+
+/* y = (zI - Hs)^-1 y in place (yr + j yi) */
+static void fa__hess_solve(const fa__hess_lu *F, int nz, double *yr, double *yi)
+{
+    for (int k = 0; k + 1 < nz; k++) {
+        if (F->swap[k]) {
+            double t = yr[k]; yr[k] = yr[k + 1]; yr[k + 1] = t;
+            t = yi[k]; yi[k] = yi[k + 1]; yi[k + 1] = t;
+        }
+        yr[k + 1] -= F->lr[k] * yr[k] - F->li[k] * yi[k];
+        yi[k + 1] -= F->lr[k] * yi[k] + F->li[k] * yr[k];
+    }
+    for (int i = nz - 1; i >= 0; i--) {
+        double vr = yr[i], vi = yi[i];
+        const double *mr = F->Mr + (size_t)i * (size_t)nz, *mi = F->Mi + (size_t)i * (size_t)nz;
+        for (int j = i + 1; j < nz; j++) vr -= mr[j] * yr[j] - mi[j] * yi[j], vi -= mr[j] * yi[j] + mi[j] * yr[j];
+        yr[i] = vr * F->dr[i] - vi * F->di[i];
+        yi[i] = vr * F->di[i] + vi * F->dr[i];
+    }
+}
+
+/* out = M in (M real n x n row-major, or its transpose), for a complex vector */
+static void fa__real_mv(const double *M, int n, int transpose, const double *ir, const double *ii, double *outr, double *outi)
+{
+    for (int i = 0; i < n; i++) {
+        double vr = 0.0, vi = 0.0;
+        if (transpose)
+            for (int q = 0; q < n; q++) vr += M[q * n + i] * ir[q], vi += M[q * n + i] * ii[q];
+        else {
+            const double *m = M + (size_t)i * (size_t)n;
+            for (int q = 0; q < n; q++) vr += m[q] * ir[q], vi += m[q] * ii[q];
+        }
+        outr[i] = vr, outi[i] = vi;
+    }
+}
+
+int fa_loop_freq_at_cols(const fa_loop_freq *f, double complex z, unsigned long cols, double complex *H)
+{
+    int nz = f->nz, nu = f->nu, ny = f->ny;
+    const double *Hs = f->Hs, *U = f->U;
+    if (!Hs) return -1;
+    fa__hess_lu *F = malloc(sizeof *F);
+    if (!F) return -1;
+    double *Mr = F->Mr, *Mi = F->Mi, zr = creal(z), zi = cimag(z);
+    for (int i = 0; i < nz; i++)
+        for (int j = i > 0 ? i - 1 : 0; j < nz; j++) {
+            Mr[i * nz + j] = (i == j ? zr : 0.0) - Hs[i * nz + j];
+            Mi[i * nz + j] = i == j ? zi : 0.0;
+        }
+    /* elimination between rows k and k + 1, the larger of the two (in |re| + |im|) as the pivot */
+    int rc = 0;
+    for (int k = 0; k < nz; k++) {
+        double *ar = Mr + (size_t)k * (size_t)nz, *ai = Mi + (size_t)k * (size_t)nz, *br = ar + nz, *bi = ai + nz;
+        F->swap[k] = k + 1 < nz && fabs(br[k]) + fabs(bi[k]) > fabs(ar[k]) + fabs(ai[k]);
+        if (F->swap[k])
+            for (int j = k; j < nz; j++) {
+                double t = ar[j]; ar[j] = br[j]; br[j] = t;
+                t = ai[j]; ai[j] = bi[j]; bi[j] = t;
+            }
+        /* 1 / pivot, scaled against overflow */
+        double sc = fmax(fabs(ar[k]), fabs(ai[k]));
+        if (!(sc > 0.0) || !isfinite(sc)) { rc = -1; break; }   /* z an eigenvalue (or not finite) */
+        double pr = ar[k] / sc, pi = ai[k] / sc, q = sc * (pr * pr + pi * pi);
+        F->dr[k] = pr / q, F->di[k] = -pi / q;
+        if (k + 1 < nz) {
+            double lr = br[k] * F->dr[k] - bi[k] * F->di[k], li = br[k] * F->di[k] + bi[k] * F->dr[k];
+            F->lr[k] = lr, F->li[k] = li;
+            for (int j = k + 1; j < nz; j++) br[j] -= lr * ar[j] - li * ai[j], bi[j] -= lr * ai[j] + li * ar[j];
+            br[k] = bi[k] = 0.0;
+        }
+    }
+    for (int c = 0; c < nu && rc == 0; c++) {
+        if (c < (int)(8 * sizeof cols) && !(cols >> c & 1UL)) continue;
+        double yr[FA_LOOP_MAX_STATE], yi[FA_LOOP_MAX_STATE], xr[FA_LOOP_MAX_STATE], xi[FA_LOOP_MAX_STATE];
+        double rr[FA_LOOP_MAX_STATE], ri[FA_LOOP_MAX_STATE];
+        for (int i = 0; i < nz; i++) yr[i] = f->Bh[i * nu + c], yi[i] = 0.0;
+        fa__hess_solve(F, nz, yr, yi);
+        if (!f->refine) {   /* H = (C U) y + D */
+            for (int q = 0; q < ny; q++) {
+                double vr = f->D[q * nu + c], vi = 0.0;
+                const double *cq = f->Ch + (size_t)q * (size_t)nz;
+                for (int i = 0; i < nz; i++) vr += cq[i] * yr[i], vi += cq[i] * yi[i];
+                H[q * nu + c] = vr + I * vi;
+            }
+            continue;
+        }
+        fa__real_mv(U, nz, 0, yr, yi, xr, xi);   /* x = U y */
+        /* one refinement: r = b - (zI - A) x, x += U (zI - Hs)^-1 U^T r */
+        fa__real_mv(f->A, nz, 0, xr, xi, rr, ri);
+        for (int i = 0; i < nz; i++) {
+            double vr = f->B[i * nu + c] - (zr * xr[i] - zi * xi[i]) + rr[i], vi = -(zr * xi[i] + zi * xr[i]) + ri[i];
+            rr[i] = vr, ri[i] = vi;
+        }
+        fa__real_mv(U, nz, 1, rr, ri, yr, yi);
+        fa__hess_solve(F, nz, yr, yi);
+        fa__real_mv(U, nz, 0, yr, yi, rr, ri);
+        for (int i = 0; i < nz; i++) xr[i] += rr[i], xi[i] += ri[i];
+        for (int q = 0; q < ny; q++) {
+            double vr = f->D[q * nu + c], vi = 0.0;
+            const double *cq = f->C + (size_t)q * (size_t)nz;
+            for (int i = 0; i < nz; i++) vr += cq[i] * xr[i], vi += cq[i] * xi[i];
+            H[q * nu + c] = vr + I * vi;
+        }
+    }
+    free(F);
+    return rc;
+}
+
+int fa_loop_freq_at(const fa_loop_freq *f, double complex z, double complex *H)
+{
+    return fa_loop_freq_at_cols(f, z, ~0UL, H);
+}
+
+int fa_loop_freq_eval(const fa_loop_freq *f, double omega, double complex *H)
+{
+    return fa_loop_freq_at(f, cexp(I * omega * f->T), H);
+}
+
+void fa_loop_freq_free(fa_loop_freq *f)
+{
+    free(f->Hs), free(f->U), free(f->Bh), free(f->Ch), free(f->A), free(f->B), free(f->C), free(f->D);
+    f->Hs = f->U = f->Bh = f->Ch = f->A = f->B = f->C = f->D = NULL;
 }
 
 int fa_loop_ss_zeros(const fa_loop_ss *ss, int out, int in, double complex *zeros)

@@ -121,8 +121,41 @@ int fa_loop_model_closed_io(const fa_config *c, const fa_arm *arm, const fa_cont
 void *fa_loop_model_inner_ff_loop(const fa_config *cfg, const fa_controllers *ctl, const double *thnr, int n,
                                   fa_inner_ff_problem *pr);
 
-/* H = C (zI - A)^-1 B + D at z = e^{jωT}, ny x nu row-major.  0, or -1 when z is an eigenvalue. */
+/* H = C (zI - A)^-1 B + D at z = e^{jωT}, ny x nu row-major.  0, or -1 when z is an eigenvalue.
+ * A complex LU factorisation per point: for many points, fa_loop_freq. */
 int fa_loop_ss_freq(const fa_loop_ss *ss, double omega, double complex *H);
+
+/* Frequency responses of x+ = A x + B u, y = C x + D u through the Hessenberg form A = U Hs U^T
+ * (U orthogonal, Hs upper Hessenberg), found once.  Per point, zI - Hs is factored by
+ * elimination between neighbouring rows (nz^2 / 2 complex multiply-adds); for each input,
+ * x = U (zI - Hs)^-1 U^T b, refined once on its residual b - (zI - A) x in A's own coordinates
+ * (the reduction's rounding would otherwise cost digits near a pole), and H = C x + D: about
+ * nz^2 complex and 5 nz^2 real-by-complex multiply-adds a point and input, against nz^3 / 3
+ * complex ones for the LU of zI - A.  The margins' peak sensitivity and analyze's curves
+ * both evaluate through it. */
+typedef struct {
+    int nz, nu, ny;
+    double T;                 /* [s]: fa_loop_freq_eval's z = e^{jωT} */
+    int refine;               /* 1 (init's): refine each solve; 0: H = (C U) y + D from the first (half the
+                                 work, some digits fewer near a pole: the margins' peak sensitivity) */
+    double *Hs, *U;           /* nz x nz: upper Hessenberg, orthogonal */
+    double *Bh, *Ch;          /* U^T B (nz x nu), C U (ny x nz) */
+    double *A, *B, *C, *D;    /* the model (row-major copies) */
+} fa_loop_freq;
+
+/* From row-major A (nz x nz), B (nz x nu), C (ny x nz), D (ny x nu).  0, or -1 (out of
+ * memory, or nz above FA_LOOP_MAX_STATE: f holds nothing to free). */
+int fa_loop_freq_init(fa_loop_freq *f, const double *A, const double *B, const double *C, const double *D, int nz,
+                      int nu, int ny, double T);
+int fa_loop_freq_ss(fa_loop_freq *f, const fa_loop_ss *ss);
+/* H = C (zI - A)^-1 B + D (ny x nu row-major) at z; 0, or -1 when z is an eigenvalue of A. */
+int fa_loop_freq_at(const fa_loop_freq *f, double complex z, double complex *H);
+/* the same at z = e^{jωT} */
+int fa_loop_freq_eval(const fa_loop_freq *f, double omega, double complex *H);
+/* fa_loop_freq_at for the inputs c with bit c of cols set (all from bit 63 on), the others'
+ * columns of H untouched */
+int fa_loop_freq_at_cols(const fa_loop_freq *f, double complex z, unsigned long cols, double complex *H);
+void fa_loop_freq_free(fa_loop_freq *f);
 
 /* Transmission zeros of the channel in -> out (finite generalized eigenvalues of the
  * Rosenbrock pencil); their number. */
