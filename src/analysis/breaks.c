@@ -17,10 +17,13 @@ static void fa__curve(const fa_loop_ss *ss, double w1, fa_an_margins *m)
     double w[FA__NW];
     double complex L[FA__NW];
     double lo = 0.02 * w1, hi = M_PI / ss->T * 0.999;
+    fa_loop_freq fr;
+    int have = fa_loop_freq_ss(&fr, ss) == 0;   /* else a complex LU per point */
     for (int k = 0; k < FA__NW; k++) {
         w[k] = lo * pow(hi / lo, (double)k / (FA__NW - 1));
-        if (fa_an_loop_gain(ss, w[k], &L[k])) L[k] = NAN;
+        if (have ? fa_an_loop_gain_fr(&fr, w[k], &L[k]) : fa_an_loop_gain(ss, w[k], &L[k])) L[k] = NAN;
     }
+    if (have) fa_loop_freq_free(&fr);
     fa_an_margins_from_curve(w, L, FA__NW, m);
 }
 

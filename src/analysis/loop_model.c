@@ -912,9 +912,9 @@ int fa_loop_freq_ss(fa_loop_freq *f, const fa_loop_ss *ss)
 
 /* The factors of zI - Hs (row-major, nz x nz, real and imaginary parts apart): the upper
  * triangle on and above the diagonal, the multiplier and the row swap of each elimination
- * step, the pivots' inverses. */
+ * step, the pivots' inverses.  Mr, Mi point into the allocation's tail (nz^2 each). */
 typedef struct {
-    double Mr[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE], Mi[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
+    double *Mr, *Mi;
     double lr[FA_LOOP_MAX_STATE], li[FA_LOOP_MAX_STATE], dr[FA_LOOP_MAX_STATE], di[FA_LOOP_MAX_STATE];
     unsigned char swap[FA_LOOP_MAX_STATE];
 } fa__hess_lu;
@@ -959,8 +959,11 @@ int fa_loop_freq_at_cols(const fa_loop_freq *f, double complex z, unsigned long 
     int nz = f->nz, nu = f->nu, ny = f->ny;
     const double *Hs = f->Hs, *U = f->U;
     if (!Hs) return -1;
-    fa__hess_lu *F = malloc(sizeof *F);
+    size_t n2 = (size_t)(nz > 0 ? nz : 1) * (size_t)(nz > 0 ? nz : 1);
+    fa__hess_lu *F = malloc(sizeof *F + 2 * n2 * sizeof(double));   /* sized to the model: no large block a point */
     if (!F) return -1;
+    F->Mr = (double *)(void *)(F + 1);
+    F->Mi = F->Mr + n2;
     double *Mr = F->Mr, *Mi = F->Mi, zr = creal(z), zi = cimag(z);
     for (int i = 0; i < nz; i++)
         for (int j = i > 0 ? i - 1 : 0; j < nz; j++) {
