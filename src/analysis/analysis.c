@@ -578,7 +578,7 @@ typedef struct {
     int nzl, nzi;
     fa_shaper_coeffs shp[4];         /* by fa_shaper_kind */
     int nmodes;                      /* the modes the shapers cancel */
-    /* the curves. models in their Hessenberg forms (fa_loop_freq; Hs NULL: not found, a complex LU
+    /* the curves' models in their Hessenberg forms (fa_loop_freq; Hs NULL: not found, a complex LU
      * per point instead): cut_in, cut_out, io, io_vp, io_vm; the standard loop, V - h, V + h */
     fa_loop_freq fr_in, fr_out, fr_io, fr_vp, fr_vm, fr_std[3];
     fa_an_standard std_v[2];         /* the standard loop with V - h and V + h in the plant */
