@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* test_loop_freq - frequency responses through the Schur form (fa_loop_freq: one reduction,
- * a triangular solve per point, as analyze's curves and the margins' peak sensitivity
- * evaluate them) agree with a complex LU per point (fa_loop_ss_freq) to 1e-10 relative, on
+/* test_loop_freq - frequency responses through the Hessenberg form (fa_loop_freq: one
+ * reduction, an elimination and a refined solve per point, as analyze's curves and the margins'
+ * peak sensitivity evaluate them) agree with a complex LU per point (fa_loop_ss_freq) to 1e-10 relative, on
  * analyze's grids: the cuts at the current and at θmr and the closed loop's inputs and
  * outputs, for the shipped tip configs and random arms; the standard loop's likewise.  Both
  * against H by long double elimination: the Schur path within 1e-10 of it everywhere, and of
@@ -20,8 +20,8 @@
 #define NW 400
 #define TOL 1e-10
 
-static double worst, worst_lu;   /* the largest relative differences seen: Schur and LU against the reference */
-static long lu_off;              /* points where the LU (not the Schur path) was off by more than 1e-10 */
+static double worst, worst_lu;   /* the largest relative differences seen: Hessenberg and LU against the reference */
+static long lu_off;              /* points where the LU (not the Hessenberg path) was off by more than 1e-10 */
 
 /* The reference: H by Gaussian elimination with partial pivoting in long double. */
 static void reference(const fa_loop_ss *ss, double w, long double complex *H)
@@ -66,7 +66,7 @@ static void reference(const fa_loop_ss *ss, double w, long double complex *H)
 static void compare_ss(const fa_loop_ss *ss, double w1, const char *what)
 {
     fa_loop_freq fr;
-    ck_assert_msg(fa_loop_freq_ss(&fr, ss) == 0, "%s: no Schur form", what);
+    ck_assert_msg(fa_loop_freq_ss(&fr, ss) == 0, "%s: no Hessenberg form", what);
     double lo = 0.02 * w1, hi = M_PI / ss->T * 0.999;
     for (int k = 0; k < NW; k++) {
         double w = lo * pow(hi / lo, (double)k / (NW - 1));
@@ -74,19 +74,19 @@ static void compare_ss(const fa_loop_ss *ss, double w1, const char *what)
         long double complex Hr[FA_LOUT_N * FA_LIN_N_IN];
         ck_assert(ss->ny * ss->nu <= FA_LOUT_N * FA_LIN_N_IN);
         int rl = fa_loop_ss_freq(ss, w, Hl), rs = fa_loop_freq_eval(&fr, w, Hs);
-        ck_assert_msg(rl == 0 && rs == 0, "%s at %g rad/s: LU %d, Schur %d", what, w, rl, rs);
+        ck_assert_msg(rl == 0 && rs == 0, "%s at %g rad/s: LU %d, Hessenberg %d", what, w, rl, rs);
         reference(ss, w, Hr);
         for (int i = 0; i < ss->ny * ss->nu; i++) {
             double a = (double)cabsl(Hr[i]), ds = (double)cabsl(Hs[i] - Hr[i]), dl = (double)cabsl(Hl[i] - Hr[i]);
             double d = cabs(Hs[i] - Hl[i]);
-            if (a == 0.0) { ck_assert_msg(cabs(Hs[i]) == 0.0, "%s at %g rad/s entry %d: 0, Schur %g", what, w, i, cabs(Hs[i])); continue; }
+            if (a == 0.0) { ck_assert_msg(cabs(Hs[i]) == 0.0, "%s at %g rad/s entry %d: 0, Hessenberg %g", what, w, i, cabs(Hs[i])); continue; }
             worst = fmax(worst, ds / a);
             worst_lu = fmax(worst_lu, dl / a);
             /* within 1e-10 of the long double value, and of the LU's wherever the LU is */
-            ck_assert_msg(ds <= TOL * a, "%s at %g rad/s entry %d: Schur %.17g%+.17gj, reference %.17Lg%+.17Lgj (%.3g relative)",
+            ck_assert_msg(ds <= TOL * a, "%s at %g rad/s entry %d: Hessenberg %.17g%+.17gj, reference %.17Lg%+.17Lgj (%.3g relative)",
                           what, w, i, creal(Hs[i]), cimag(Hs[i]), creall(Hr[i]), cimagl(Hr[i]), ds / a);
             if (dl <= 0.1 * TOL * a)
-                ck_assert_msg(d <= TOL * cabs(Hl[i]), "%s at %g rad/s entry %d: LU %.17g%+.17gj, Schur %.17g%+.17gj (%.3g relative)",
+                ck_assert_msg(d <= TOL * cabs(Hl[i]), "%s at %g rad/s entry %d: LU %.17g%+.17gj, Hessenberg %.17g%+.17gj (%.3g relative)",
                               what, w, i, creal(Hl[i]), cimag(Hl[i]), creal(Hs[i]), cimag(Hs[i]), d / cabs(Hl[i]));
             else if (d > TOL * cabs(Hl[i])) lu_off++;
         }
@@ -139,7 +139,7 @@ static int compare_config(const fa_config *c, const char *what, int standard)
                 ck_assert_int_eq(fa_an_standard_eval_fr(st, &fr, w, &r1, &e1), 0);
                 worst = fmax(worst, cabs(e1 - e0) / cabs(e0));
                 ck_assert_msg(cabs(e1 - e0) <= TOL * cabs(e0) && cabs(r1 - r0) <= TOL * cabs(r0),
-                              "%s: the standard loop at %g rad/s: LU %.17g%+.17gj, Schur %.17g%+.17gj", what, w,
+                              "%s: the standard loop at %g rad/s: LU %.17g%+.17gj, Hessenberg %.17g%+.17gj", what, w,
                               creal(e0), cimag(e0), creal(e1), cimag(e1));
             }
             fa_loop_freq_free(&fr);
@@ -164,7 +164,7 @@ START_TEST(shipped_configs)
         fa_test_load(&c, path, NULL, 0);
         ck_assert(compare_config(&c, path, 1));
     }
-    printf("shipped configs: against the long double reference, Schur %.3g and LU %.3g relative at most; "
+    printf("shipped configs: against the long double reference, Hessenberg %.3g and LU %.3g relative at most; "
            "%ld entries where the LU alone was off by more than 1e-10\n", worst, worst_lu, lu_off);
 }
 END_TEST
@@ -193,7 +193,7 @@ START_TEST(random_arms)
         done += compare_config(c, what, 0);
     }
     ck_assert_msg(done >= 6, "only %d random arms compared", done);
-    printf("random arms: %d compared; against the long double reference, Schur %.3g and LU %.3g relative at most; "
+    printf("random arms: %d compared; against the long double reference, Hessenberg %.3g and LU %.3g relative at most; "
            "%ld entries where the LU alone was off by more than 1e-10\n", done, worst, worst_lu, lu_off);
     gsl_rng_free(r);
     free(c);
