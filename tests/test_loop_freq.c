@@ -4,7 +4,7 @@
  * peak sensitivity evaluate them) agree with a complex LU per point (fa_loop_ss_freq) to 1e-10 relative, on
  * analyze's grids: the cuts at the current and at θmr and the closed loop's inputs and
  * outputs, for the shipped tip configs and random arms; the standard loop's likewise.  Both
- * against H by long double elimination: the Schur path within 1e-10 of it everywhere, and of
+ * against H by long double elimination: the Hessenberg path within 1e-10 of it everywhere, and of
  * the LU wherever the LU is within 1e-11 of it (near a pole the LU alone loses digits). */
 #include <check.h>
 #include <complex.h>
