@@ -3,6 +3,7 @@
 #include "run/run.h"
 
 #include <errno.h>
+#include <stdint.h>
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_linalg.h>
 #include <math.h>
@@ -33,6 +34,125 @@ void fa_trace_write(FILE *f, const fa_trace_row *r, int n)
     for (int i = 0; i < n; i++) fprintf(f, ",%.17g", r->theta[i]);
     fprintf(f, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%.17g\n", r->theta[n - 1], r->current_cmd, r->current,
             r->i_comp, r->feedforward, r->feedback, r->deflection, r->outer_update, r->motor_disturbance);
+}
+
+/* x with 9 significant digits, as %.9g writes it but for the last digit, which may be off by
+ * one where x lies within about 1e-16 of halfway (the scaling by a power of ten rounds): the
+ * value read back is within 5e-9 of x, relative (5.0000001e-9 at most).  Trailing zeros
+ * dropped; the exponent form (d.ddde-05) below 1e-4 and from 1e9 on, as %g.  Zero, values
+ * outside [1e-30, 1e30) and non-finite ones through printf.  Returns the end of what it
+ * wrote (at most 16 chars). */
+static const double fa__p10[] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,  1e8,  1e9,  1e10, 1e11,
+                                 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+static char *fa__fmt9(char *p, double x)
+{
+    double ax = fabs(x);
+    if (ax == 0.0) {   /* as printf: 0 and -0 */
+        if (signbit(x)) *p++ = '-';
+        *p++ = '0';
+        return p;
+    }
+    if (!(ax >= 1e-290 && ax < 1e290)) return p + sprintf(p, "%.9g", x);
+    if (x < 0.0) *p++ = '-';
+    uint64_t bits;
+    memcpy(&bits, &ax, sizeof bits);
+    int b = (int)(bits >> 52) - 1022;   /* 2^(b-1) <= ax < 2^b (ax normal) */
+    int e = (int)floor((double)(b - 1) * 0.30102999566398120);   /* 10^e <= ax < 10^(e+2) */
+    double m = 0.0;
+    for (int pass = 0; pass < 3; pass++) {
+        int sc = 8 - e;   /* m = ax 10^sc in [1e8, 1e9) */
+        double y = ax;
+        for (; sc > 22; sc -= 22) y *= fa__p10[22];
+        for (; sc < -22; sc += 22) y /= fa__p10[22];
+        y = sc >= 0 ? y * fa__p10[sc] : y / fa__p10[-sc];
+        m = (y + 0x1p52) - 0x1p52;   /* to the nearest integer (y < 2^52) */
+        if (m >= 1e9) e++;
+        else if (m < 1e8) e--;
+        else break;
+    }
+    if (!(m >= 1e8 && m < 1e9)) return p + sprintf(p - (x < 0.0), "%.9g", x) - (x < 0.0);   /* not found (cannot happen) */
+    char d[9];
+    uint32_t v = (uint32_t)m;
+    for (int i = 7; i >= 1; i -= 2) {   /* two digits at a time */
+        uint32_t q = v / 100, r2 = v - 100 * q;
+        d[i] = (char)('0' + r2 / 10), d[i + 1] = (char)('0' + r2 % 10), v = q;
+    }
+    d[0] = (char)('0' + v);
+    int nd = 9;
+    while (nd > 1 && d[nd - 1] == '0') nd--;
+    if (e < -4 || e >= 9) {
+        *p++ = d[0];
+        if (nd > 1) { *p++ = '.'; for (int i = 1; i < nd; i++) *p++ = d[i]; }
+        *p++ = 'e';
+        *p++ = e < 0 ? '-' : '+';
+        int ae = e < 0 ? -e : e;
+        if (ae >= 100) *p++ = (char)('0' + ae / 100);
+        *p++ = (char)('0' + ae / 10 % 10);
+        *p++ = (char)('0' + ae % 10);
+    } else if (e < 0) {
+        *p++ = '0';
+        *p++ = '.';
+        for (int i = 0; i < -e - 1; i++) *p++ = '0';
+        for (int i = 0; i < nd; i++) *p++ = d[i];
+    } else {
+        for (int i = 0; i <= e; i++) *p++ = i < nd ? d[i] : '0';
+        if (nd > e + 1) { *p++ = '.'; for (int i = e + 1; i < nd; i++) *p++ = d[i]; }
+    }
+    return p;
+}
+
+/* t as %.6f writes it, without its trailing zeros (and the point when nothing follows it):
+ * from the whole microseconds when t 1e6 is not near halfway between two (printf rounds the
+ * exact value; the product is within 1e-6 of it here), else through printf. */
+static char *fa__fmt_time(char *p, double t)
+{
+    double u = t * 1e6, w = (u + 0x1p52) - 0x1p52;
+    if (t >= 0.0 && u < 1e15 && fabs(fabs(u - w) - 0.5) > 1e-3) {
+        long us = (long)w, sec = us / 1000000, frac = us % 1000000;
+        char tmp[24];
+        int n = 0;
+        do tmp[n++] = (char)('0' + sec % 10), sec /= 10; while (sec);
+        while (n) *p++ = tmp[--n];
+        if (frac) {
+            int nd = 6;
+            char d[6];
+            for (int i = 5; i >= 0; i--) d[i] = (char)('0' + frac % 10), frac /= 10;
+            while (d[nd - 1] == '0') nd--;
+            *p++ = '.';
+            for (int i = 0; i < nd; i++) *p++ = d[i];
+        }
+        return p;
+    }
+    char *q = p + sprintf(p, "%.6f", t);
+    if (memchr(p, '.', (size_t)(q - p)) && isfinite(t)) {
+        while (q[-1] == '0') q--;
+        if (q[-1] == '.') q--;
+    }
+    return q;
+}
+
+char *fa_trace_format_compact(char *p, const fa_trace_row *r, int n)
+{
+    const double v[] = {r->theta_ref, r->theta_nr, r->theta_mr, r->theta_m};
+    const double w[] = {r->current_cmd, r->current, r->i_comp, r->feedforward, r->feedback, r->deflection};
+    p = fa__fmt_time(p, r->t);
+    for (int i = 0; i < 4; i++) *p++ = ',', p = fa__fmt9(p, v[i]);
+    for (int i = 0; i < n; i++) *p++ = ',', p = fa__fmt9(p, r->theta[i]);
+    *p++ = ',';
+    p = fa__fmt9(p, r->theta[n - 1]);
+    for (int i = 0; i < 6; i++) *p++ = ',', p = fa__fmt9(p, w[i]);
+    if (r->outer_update == 0 || r->outer_update == 1) *p++ = ',', *p++ = (char)('0' + r->outer_update), *p++ = ',';
+    else p += sprintf(p, ",%d,", r->outer_update);
+    p = fa__fmt9(p, r->motor_disturbance);
+    *p++ = '\n';
+    return p;
+}
+
+void fa_trace_write_as(FILE *f, const fa_trace_row *r, int n, int format)
+{
+    if (format != FA_TRACE_COMPACT) { fa_trace_write(f, r, n); return; }
+    char buf[FA_TRACE_COMPACT_MAX];
+    fwrite(buf, 1, (size_t)(fa_trace_format_compact(buf, r, n) - buf), f);
 }
 
 /* ---------- metrics (incremental: no history needed, usable in a real-time loop) ---------- */
@@ -138,52 +258,68 @@ void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
     if (c->motor_disturbance != 0.0) a->t_dist = c->motor_disturbance_time;
     if (c->tip_disturbance != 0.0 && c->tip_disturbance_time < a->t_dist) a->t_dist = c->tip_disturbance_time;
     a->dist_peak = a->dist_ise = -1.0;
+    a->band_1 = 0.01 * a->scale;
+    a->band_2 = 0.02 * a->scale;
+    a->band_5 = 0.05 * a->scale;
+    a->arrive_tol = 1e-9 * a->scale;
+    a->half_T = 0.5 * a->T;
     fa_verdict_init(&a->verdict, c);
 }
 
 void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
 {
-    double tip = r->theta[n_masses - 1], y = a->motor_step ? r->theta_m : tip;
-    double e = a->motor_step ? 0.0 : tip - r->theta_ref;
+    /* the row's values once (the stores below could alias them) */
+    const double t = r->t, tip = r->theta[n_masses - 1], theta_m = r->theta_m, theta_ref = r->theta_ref,
+                 theta_nr = r->theta_nr, theta_mr = r->theta_mr, current = r->current, defl = fabs(r->deflection);
+    const int motor_step = a->motor_step;
+    const double y = motor_step ? theta_m : tip, e = motor_step ? 0.0 : tip - theta_ref;
     a->ise += e * e * a->T;
-    if (fabs(r->deflection) > a->max_defl) a->max_defl = fabs(r->deflection);
-    if (fabs(r->current) > a->peak_current) a->peak_current = fabs(r->current);
-    if (r->t >= a->t_start) {
+    if (defl > a->max_defl) a->max_defl = defl;
+    if (fabs(current) > a->peak_current) a->peak_current = fabs(current);
+    if (t >= a->t_start) {
         double dev = fabs(y - a->target);
-        if (dev > 0.01 * a->scale) a->last_out_1 = r->t;
-        if (dev > 0.02 * a->scale) a->last_out_2 = r->t;
-        if (dev > 0.05 * a->scale) a->last_out_5 = r->t;
+        if (dev > a->band_1) a->last_out_1 = t;
+        if (dev > a->band_2) a->last_out_2 = t;
+        if (dev > a->band_5) a->last_out_5 = t;
         double o = (y - a->target) * a->dir;
         if (o > a->peak_over) a->peak_over = o;
     }
-    if (!a->motor_step) {
-        double track = fabs(tip - r->theta_nr), dev = fabs(tip - a->end_ref);
+    if (!motor_step) {
+        double track = fabs(tip - theta_nr), dev = fabs(tip - a->end_ref);
         if (track > a->max_track) a->max_track = track;
         /* ripple: the largest deviation once the reference has arrived */
-        if (fabs(r->theta_ref - a->end_ref) > 1e-9 * a->scale) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
+        if (fabs(theta_ref - a->end_ref) > a->arrive_tol) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
         else {
             if (dev > a->ripple) a->ripple = dev;
-            if (a->t_arrive < 0.0) a->t_arrive = r->t, a->res_t0 = r->t;
-            /* kept for the modal split of the residual (fa__residual_fit) */
-            long j = (long)floor((r->t - a->res_t0) / a->T + 0.5);
-            if (j % a->res_stride == 0 && a->n_res < FA_METRICS_WINDOW) a->res_v[a->n_res++] = tip - a->end_ref;
+            if (a->t_arrive < 0.0) a->t_arrive = t, a->res_t0 = t;
+            /* kept for the modal split of the residual (fa__residual_fit): every res_stride-th
+             * period since arrival, j = floor((t - t0) / T + 0.5) */
+            if (a->n_res < FA_METRICS_WINDOW) {
+                int keep = a->res_stride == 1;
+                if (!keep) {
+                    double u = (t - a->res_t0) / a->T + 0.5;
+                    long j = u >= 0.0 ? (long)u : (long)floor(u);
+                    keep = j % a->res_stride == 0;
+                }
+                if (keep) a->res_v[a->n_res++] = tip - a->end_ref;
+            }
         }
-        double tc = a->t_check >= 0.0 ? a->t_check : a->t_arrive >= 0.0 ? a->t_arrive + a->allowance : INFINITY;
-        if (a->err_check < 0.0 && r->t >= tc - 0.5 * a->T) a->err_check = dev;
-        if (r->t >= a->t_dist - 0.5 * a->T) {
+        if (a->err_check < 0.0) {
+            double tc = a->t_check >= 0.0 ? a->t_check : a->t_arrive >= 0.0 ? a->t_arrive + a->allowance : INFINITY;
+            if (t >= tc - a->half_T) a->err_check = dev;
+        }
+        if (t >= a->t_dist - a->half_T) {
             if (a->dist_peak < 0.0) a->dist_peak = a->dist_ise = 0.0;
             if (track > a->dist_peak) a->dist_peak = track;
-            a->dist_ise += (tip - r->theta_nr) * (tip - r->theta_nr) * a->T;
+            a->dist_ise += (tip - theta_nr) * (tip - theta_nr) * a->T;
         }
     }
-    fa_verdict_add(&a->verdict, r->t, r->theta_ref, a->motor_step ? r->theta_m - r->theta_mr : tip - r->theta_nr, y,
-                   r->current);
-    double defl[FA_MAX_MASSES];
-    for (int k = 0; k < n_masses && k < FA_MAX_MASSES; k++) defl[k] = r->theta[k] - r->theta_m;
-    fa_verdict_add_states(&a->verdict, r->theta_m - r->theta_mr, defl, n_masses);
-    a->ring_tip[a->n % a->window] = tip;
-    a->ring_motor[a->n % a->window] = r->theta_m;
-    a->t_last = r->t;
+    fa_verdict_add_row(&a->verdict, t, theta_ref, motor_step ? theta_m - theta_mr : tip - theta_nr, y, current,
+                       theta_m - theta_mr, r->theta, theta_m, n_masses);
+    a->ring_tip[a->ring_i] = tip;
+    a->ring_motor[a->ring_i] = theta_m;
+    if (++a->ring_i >= a->window) a->ring_i = 0;
+    a->t_last = t;
     a->n++;
 }
 
@@ -371,7 +507,16 @@ void fa_runner_init(fa_runner *r, const fa_config *c, const fa_controllers *ctl,
     r->theta_mr = first->theta_m;
 }
 
-double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
+/* The sample's angles as the blocks' fa_real: the sample's own array when fa_real is double. */
+#define FA__THETA(smp, buf, n) \
+    (sizeof(fa_real) == sizeof(double) ? (const fa_real *)(const void *)(smp)->theta : fa__theta_copy((smp), (buf), (n)))
+static inline const fa_real *fa__theta_copy(const fa_sample *smp, fa_real *buf, int n)
+{
+    for (int i = 0; i < n; i++) buf[i] = (fa_real)smp->theta[i];
+    return buf;
+}
+
+static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
 {
     const fa_config *c = r->cfg;
     const fa_controllers *ctl = r->ctl;
@@ -388,11 +533,13 @@ double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *ro
         fa_traj_sample p = fa_controllers_trajectory(ctl, t);
         theta_ref = p.pos;
         if (outer) {
-            fa_real th[FLEXARM_MAX_MASSES];
-            for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
+            fa_real buf[FLEXARM_MAX_MASSES];
+            const fa_real *th = FA__THETA(smp, buf, n);
             /* the inner-loop compensation reads the move `preview` ahead (outer.h) */
-            fa_traj_sample pa = ctl->outer.preview > 0.0 ? fa_controllers_trajectory(ctl, t + ctl->outer.preview) : p;
-            r->theta_mr = fa_outer_step_ahead(&ctl->outer, &r->outer, &p, &pa, th);
+            fa_traj_sample ahead;
+            const fa_traj_sample *pa = &p;
+            if (ctl->outer.preview > 0.0) ahead = fa_controllers_trajectory(ctl, t + ctl->outer.preview), pa = &ahead;
+            r->theta_mr = fa_outer_step_ahead(&ctl->outer, &r->outer, &p, pa, th);
             r->theta_nr = r->outer.theta_nr;
             r->ff = r->outer.ff;
             r->fb = r->outer.fb;
@@ -401,14 +548,18 @@ double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *ro
     /* δ1 (eq. 74): the motor settles at θmr + δ1, an error the outer loop must remove */
     double dist = ctl->motor_disturbance != 0.0 && t >= ctl->motor_disturbance_time - 0.5 * c->inner_period
                       ? ctl->motor_disturbance : 0.0;
-    memset(row, 0, sizeof *row);
+    /* every field, the unused masses' angles 0 (as a cleared row) */
     row->t = t;
     row->theta_ref = theta_ref;
     row->theta_nr = r->theta_nr;
     row->theta_mr = r->theta_mr + dist;
     row->theta_m = smp->theta_m;
+    static const double zero[FA_MAX_MASSES];
+    memcpy(row->theta, zero, sizeof row->theta);
     for (int i = 0; i < n; i++) row->theta[i] = smp->theta[i];
+    row->current_cmd = 0.0;
     row->current = smp->current;
+    row->i_comp = 0.0;
     row->feedforward = r->ff;
     row->feedback = r->fb;
     row->deflection = smp->theta_m - smp->theta[n - 1];
@@ -418,14 +569,17 @@ double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *ro
     return row->theta_mr;
 }
 
+double fa_runner_outer_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
+{
+    return fa__runner_outer(r, smp, row);
+}
+
 double fa_runner_step(fa_runner *r, const fa_sample *smp, fa_trace_row *row)
 {
     const fa_controllers *ctl = r->ctl;
-    int n = ctl->n_masses;
-    double theta_mr = fa_runner_outer_step(r, smp, row);
-    fa_real th[FLEXARM_MAX_MASSES];
-    for (int i = 0; i < n; i++) th[i] = (fa_real)smp->theta[i];
-    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, theta_mr, smp->theta_m, th);
+    double theta_mr = fa__runner_outer(r, smp, row);
+    fa_real buf[FLEXARM_MAX_MASSES];
+    double i_cmd = fa_inner_loop_step(&ctl->inner, &r->inner, theta_mr, smp->theta_m, FA__THETA(smp, buf, ctl->n_masses));
     row->current_cmd = i_cmd;
     row->i_comp = r->inner.i_comp;
     return i_cmd;
@@ -461,14 +615,14 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
         fa_metrics_add(acc, &row, n);
         if (o->on_row) o->on_row(o->on_row_ctx, &row);
         if (o->trace && k % o->decimate == 0) {
-            fa_trace_write(o->trace, &row, n);
+            fa_trace_write_as(o->trace, &row, n, c->trace_format);
             if (ferror(o->trace)) {   /* the first failed write ends the run: no row is lost unseen */
                 snprintf(err, errlen, "error: cannot write the trace: %s (the run stopped at t = %.4f s)", strerror(errno), row.t);
                 rc = 1;
                 break;
             }
         }
-        if (!isfinite(smp.theta_m) || !isfinite(smp.theta[n - 1]) || fabs(smp.theta_m) > 1e3) {
+        if (!(fabs(smp.theta_m) <= 1e3) || !isfinite(smp.theta[n - 1])) {   /* also a non-finite θm */
             snprintf(err, errlen, "error: the simulation diverged at t = %.4f s (theta_m = %g rad)", row.t, smp.theta_m);
             rc = 1;
             break;
