@@ -17,6 +17,7 @@
 #include "flexarm/inner.h"
 #include "flexarm/outer.h"
 #include "sim/sim_config.h"
+#include "base/numeric.h"
 
 #define NXP FA_SIM_NX
 
@@ -156,7 +157,7 @@ static int fa__eig(const double *A, int n, double complex *ev)
             for (int j = 0; j < n; j++) gsl_matrix_set(W, (size_t)i, (size_t)j, A[i * n + j]);
         gsl_eigen_nonsymm_params(0, 1, ws);
         gsl_error_handler_t *old = gsl_set_error_handler_off();
-        int st = gsl_eigen_nonsymm(W, e, ws);
+        int st = fa_gsl_eigen_nonsymm(W, e, ws);
         gsl_set_error_handler(old);
         if (st == GSL_SUCCESS) {
             for (int i = 0; i < n; i++) {
@@ -258,7 +259,7 @@ static int fa__scan_eig(fa__scan *S, double t, double complex *ev, double *rho)
                 R->data[(size_t)(nz + i) * td + (size_t)(nz + j)] = creal(v);
             }
         }
-    if (gsl_eigen_nonsymm(R, S->ev[k], S->ws[k]) != GSL_SUCCESS) return -1;
+    if (fa_gsl_eigen_nonsymm(R, S->ev[k], S->ws[k]) != GSL_SUCCESS) return -1;
     double r = 0.0;
     for (int i = 0; i < N; i++) {
         gsl_complex z = gsl_vector_complex_get(S->ev[k], (size_t)i);
@@ -483,7 +484,7 @@ static int fa__complex_schur(const double *Phi, int n, double complex *S, double
         for (int i = 0; i < n; i++)
             for (int j = 0; j < n; j++) gsl_matrix_set(A, (size_t)i, (size_t)j, Phi[i * n + j]);
         gsl_eigen_nonsymm_params(1, 0, w);
-        if (gsl_eigen_nonsymm_Z(A, ev, Z, w) == GSL_SUCCESS) {
+        if (fa_gsl_eigen_nonsymm_Z(A, ev, Z, w) == GSL_SUCCESS) {
             for (int i = 0; i < n; i++)
                 for (int j = 0; j < n; j++) {
                     S[i * n + j] = j >= i - 1 ? gsl_matrix_get(A, (size_t)i, (size_t)j) : 0.0;
@@ -594,7 +595,7 @@ static void fa__peak_sensitivity(const fa__broken *b, double T, fa_loop_margins 
                     for (int k2 = 0; k2 < m; k2++) v += conj(Tm[k2 * m + r]) * Tm[k2 * m + c];
                     gsl_matrix_complex_set(S, (size_t)r, (size_t)c, gsl_complex_rect(creal(v), cimag(v)));
                 }
-            if (gsl_eigen_herm(S, ev, hw) != GSL_SUCCESS) continue;
+            if (fa_gsl_eigen_herm(S, ev, hw) != GSL_SUCCESS) continue;
             double smin = INFINITY;
             for (int r = 0; r < m; r++) smin = fmin(smin, gsl_vector_get(ev, (size_t)r));
             double ms = smin > 0.0 ? 1.0 / sqrt(smin) : INFINITY;
@@ -654,7 +655,7 @@ static int fa__loop_init(const fa_config *c, const fa_arm *arm, const fa_control
     /* second input: an angular acceleration of the tip mass (θ'_n row), absent with a clamped tip */
     if (!sim.clamp_tip) gsl_matrix_set(Au, (size_t)(1 + 2 * sim.n), (size_t)(nx + 1), T);
     gsl_error_handler_t *old = gsl_set_error_handler_off();
-    int st = gsl_linalg_exponential_ss(Au, E, GSL_PREC_DOUBLE);
+    int st = fa_gsl_expm(Au, E);
     gsl_set_error_handler(old);
     for (int i = 0; i < nx; i++) {
         for (int j = 0; j < nx; j++) L->Phi_p[i * NXP + j] = gsl_matrix_get(E, (size_t)i, (size_t)j);
@@ -960,7 +961,7 @@ int fa_loop_ss_zeros(const fa_loop_ss *ss, int out, int in, double complex *zero
         }
         gsl_matrix_set(P, (size_t)nz, (size_t)nz, ss->D[out * ss->nu + in]);
         gsl_error_handler_t *old = gsl_set_error_handler_off();
-        int st = gsl_eigen_gen(P, Q, alpha, beta, w);
+        int st = fa_gsl_eigen_gen(P, Q, alpha, beta, w);
         gsl_set_error_handler(old);
         if (st == GSL_SUCCESS) {
             double scale = 1.0;

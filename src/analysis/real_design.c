@@ -21,6 +21,7 @@
 #include "flexarm/state_feedback.h"
 #include "sim/sim.h"
 #include "sim/sim_config.h"
+#include "base/numeric.h"
 
 #define NZ FA_LOOP_MAX_STATE
 #define NG (2 * FA_MAX_MASSES)
@@ -69,7 +70,7 @@ static double fa__rho(int n, const double *A)
     }
     memcpy(M->data, A, sizeof(double) * (size_t)(n * n));
     gsl_error_handler_t *old = gsl_set_error_handler_off();
-    int st = gsl_eigen_nonsymm(M, e, w);
+    int st = fa_gsl_eigen_nonsymm(M, e, w);
     gsl_set_error_handler(old);
     if (st != GSL_SUCCESS) return NAN;
     double r = 0.0;
@@ -140,7 +141,7 @@ static int fa__expm(int N, const double *M, double *E)
     if (!a || !e) { if (a) gsl_matrix_free(a); if (e) gsl_matrix_free(e); return -1; }
     memcpy(a->data, M, sizeof(double) * (size_t)(N * N));
     gsl_error_handler_t *old = gsl_set_error_handler_off();
-    int st = gsl_linalg_exponential_ss(a, e, GSL_PREC_DOUBLE);
+    int st = fa_gsl_expm(a, e);
     gsl_set_error_handler(old);
     memcpy(E, e->data, sizeof(double) * (size_t)(N * N));
     gsl_matrix_free(a);

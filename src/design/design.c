@@ -5,6 +5,7 @@
 #include "config/config.h"
 
 #include "flexarm/qparabola.h"
+#include "base/numeric.h"
 
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>
@@ -37,7 +38,7 @@ static int fa__charpoly(const gsl_matrix *A, fa_poly *p, double complex *eig)
         gsl_matrix_memcpy(W, A);
         gsl_eigen_nonsymm_params(0, 1, ws);   /* balance: the beam's entries spread widely */
         gsl_error_handler_t *old = gsl_set_error_handler_off();
-        int st = gsl_eigen_nonsymm(W, ev, ws);
+        int st = fa_gsl_eigen_nonsymm(W, ev, ws);
         gsl_set_error_handler(old);
         if (st == GSL_SUCCESS) {
             double complex r[FA_POLY_MAX];

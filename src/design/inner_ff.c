@@ -3,6 +3,7 @@
 #include "design/inner_ff.h"
 
 #include "base/errmsg.h"
+#include "base/numeric.h"
 
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>
@@ -47,7 +48,7 @@ static int fa__charpoly(const double *A, int n, fa_poly *p)
             for (int j = 0; j < n; j++) gsl_matrix_set(W, (size_t)i, (size_t)j, A[i * n + j]);
         gsl_eigen_nonsymm_params(0, 1, ws);
         gsl_error_handler_t *old = gsl_set_error_handler_off();
-        int st = gsl_eigen_nonsymm(W, ev, ws);
+        int st = fa_gsl_eigen_nonsymm(W, ev, ws);
         gsl_set_error_handler(old);
         if (st == GSL_SUCCESS) {
             double complex r[FA_POLY_MAX];

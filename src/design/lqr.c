@@ -2,6 +2,7 @@
 /* lqr.c - see lqr.h */
 #include "base/errmsg.h"
 #include "design/lqr.h"
+#include "base/numeric.h"
 
 #include <gsl/gsl_eigen.h>
 #include <gsl/gsl_errno.h>
@@ -48,7 +49,7 @@ static int fa__eig(int n, const double *A, double complex *ev)
     int st = -1;
     if (M && e && w) {
         memcpy(M->data, A, sizeof(double) * (size_t)n * (size_t)n);   /* tda == n for a fresh matrix */
-        st = gsl_eigen_nonsymm(M, e, w);
+        st = fa_gsl_eigen_nonsymm(M, e, w);
         if (st == GSL_SUCCESS)
             for (int i = 0; i < n; i++) {
                 gsl_complex z = gsl_vector_complex_get(e, (size_t)i);
@@ -166,7 +167,7 @@ static int fa__care_hamiltonian(int n, const double *A, const double *S, const d
     double hnorm = 0.0;
     for (size_t i = 0; i < N * N; i++) hnorm = fmax(hnorm, fabs(H->data[i]));
     gsl_eigen_nonsymmv_params(1, w);   /* balance: the arm's entries span several decades */
-    if (gsl_eigen_nonsymmv(H, ev, V, w) != GSL_SUCCESS) {
+    if (fa_gsl_eigen_nonsymmv(H, ev, V, w) != GSL_SUCCESS) {
         fa_errf(err, errlen, "lqr: Hamiltonian eigensolver failed");
         goto out;
     }

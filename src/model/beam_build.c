@@ -12,6 +12,7 @@
 #include <gsl/gsl_linalg.h>
 
 #include "base/errmsg.h"
+#include "base/numeric.h"
 
 void fa_cantilever_flexibility(const fa_cantilever *c, double *F)
 {
@@ -191,7 +192,7 @@ static int fa__charpoly(int ns, const double *A, fa_poly *p, fa_poly *mag)
     memcpy(buf, A, sizeof(double) * (size_t)(ns * ns));
     if (e && w) {
         gsl_error_handler_t *old = gsl_set_error_handler_off();
-        st = gsl_eigen_nonsymm(&M.matrix, e, w);
+        st = fa_gsl_eigen_nonsymm(&M.matrix, e, w);
         gsl_set_error_handler(old);
     }
     if (st == GSL_SUCCESS) {

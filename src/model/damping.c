@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* damping.c - the modal damping matrix of damping.h (GSL eigen-decomposition). */
 #include "model/damping.h"
+#include "base/numeric.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -38,7 +39,7 @@ int fa_beam_modes(const fa_beam *b, double w[FA_MAX_MASSES], double Phi[FA_MAX_M
         if (gsl_linalg_LU_svx(M, perm, &col.vector)) { snprintf(err, errlen, "modes: the mass matrix is singular"); goto out; }
     }
     gsl_matrix_memcpy(P, W);
-    if (gsl_eigen_nonsymmv(P, eval, evec, ws)) { snprintf(err, errlen, "modes: eigen-decomposition failed"); goto out; }
+    if (fa_gsl_eigen_nonsymmv(P, eval, evec, ws)) { snprintf(err, errlen, "modes: eigen-decomposition failed"); goto out; }
     for (int k = 0; k < n; k++) {
         gsl_complex l = gsl_vector_complex_get(eval, (size_t)k);
         double re = GSL_REAL(l), im = GSL_IMAG(l);

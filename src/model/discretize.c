@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* discretize.c - see discretize.h */
 #include "model/discretize.h"
+#include "base/numeric.h"
 
 #include <gsl/gsl_blas.h>
 #include <gsl/gsl_complex_math.h>
@@ -62,7 +63,11 @@ static int fa__rat_ss(const fa_poly *num, const fa_poly *den, gsl_matrix **A, do
     }
     for (int i = 0; i + 1 < n; i++) gsl_matrix_set(Ab, (size_t)i, (size_t)i + 1, 1.0);
     for (int j = 0; j < n; j++) gsl_matrix_set(Ab, (size_t)n - 1, (size_t)j, -den->c[j]);
-    gsl_linalg_balance_matrix(Ab, Dbal);
+    if (fa_gsl_balance_matrix(Ab, Dbal)) {   /* a denominator out of range (base/numeric.h) */
+        gsl_matrix_free(Ab);
+        gsl_vector_free(Dbal);
+        return -1;
+    }
     for (int i = 0; i < n; i++) {
         double di = gsl_vector_get(Dbal, (size_t)i);
         B[i] = (i == n - 1 ? 1.0 : 0.0) / di;
@@ -76,7 +81,7 @@ static int fa__rat_ss(const fa_poly *num, const fa_poly *den, gsl_matrix **A, do
 static int fa__expm(const gsl_matrix *M, gsl_matrix *E)
 {
     gsl_error_handler_t *old = gsl_set_error_handler_off();
-    int st = gsl_linalg_exponential_ss(M, E, GSL_PREC_DOUBLE);
+    int st = fa_gsl_expm(M, E);
     gsl_set_error_handler(old);
     return st == GSL_SUCCESS ? 0 : -1;
 }

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* poly.c - see poly.h */
 #include "model/poly.h"
+#include "base/numeric.h"
 
 #include <gsl/gsl_errno.h>
 #include <gsl/gsl_poly.h>
@@ -146,7 +147,7 @@ int fa_poly_roots(const fa_poly *a, double complex *roots)
     gsl_poly_complex_workspace *w = gsl_poly_complex_workspace_alloc((size_t)n + 1);
     if (!w) return -1;
     gsl_error_handler_t *old = gsl_set_error_handler_off();
-    int st = gsl_poly_complex_solve(p.c + nz, (size_t)n + 1, w, z);
+    int st = fa_gsl_poly_complex_solve(p.c + nz, (size_t)n + 1, w, z);
     gsl_set_error_handler(old);
     gsl_poly_complex_workspace_free(w);
     if (st != GSL_SUCCESS) return -1;

@@ -14,6 +14,7 @@
 
 #include "model/discretize.h"
 #include "sim/sim_taylor.h"
+#include "base/numeric.h"
 
 /* Solve M x = rhs for a row-major matrix with row stride FA_MAX_MASSES. */
 static int fa__solve(int n, const double *M, const double *rhs, double *x)
@@ -151,7 +152,7 @@ static double fa__balanced_norm(const double (*M)[FA_SIM_NX + 1], int nz)
         for (int i = 0; i < nz; i++)
             for (int j = 0; j < nz; j++) gsl_matrix_set(m, (size_t)i, (size_t)j, M[i][j]);
         gsl_error_handler_t *old = gsl_set_error_handler_off();
-        int st = gsl_linalg_balance_matrix(m, d);
+        int st = fa_gsl_balance_matrix(m, d);
         gsl_set_error_handler(old);
         if (!st) {
             nb = 0.0;
