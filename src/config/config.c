@@ -4,11 +4,14 @@
 #include "config/keys.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #include "config/ini.h"
 
@@ -40,13 +43,52 @@ static int fa__load_names(fa_config *cfg, const char *path, char *err, size_t er
     return 0;
 }
 
-/* The file, through the INI reader (src/config/ini.c) and the key table. */
+/* What a path that is not a regular file is, for the message. */
+static const char *fa__file_kind(mode_t m)
+{
+    if (S_ISDIR(m)) return "a directory";
+    if (S_ISCHR(m)) return "a character device";
+    if (S_ISBLK(m)) return "a block device";
+    if (S_ISFIFO(m)) return "a FIFO";
+    if (S_ISSOCK(m)) return "a socket";
+    return "not a regular file";
+}
+
+/* The file, through the INI reader (src/config/ini.c) and the key table.  Only a regular file
+ * of at most FA_INI_FILE_MAX bytes: a device (/dev/zero) or a FIFO may never end, or block in
+ * open; it is opened without blocking and refused. */
 static int fa__load_file(fa_parse_ctx *p, const char *path)
 {
+    struct stat sb;
     p->origin = path;
-    FILE *f = fopen(path, "r");
+    int fd = open(path, O_RDONLY | O_NONBLOCK | O_NOCTTY);
+    if (fd < 0) {
+        snprintf(p->err, p->errlen, "%s: error: cannot read config: %s", path, strerror(errno));
+        return 2;
+    }
+    if (fstat(fd, &sb) != 0) {
+        snprintf(p->err, p->errlen, "%s: error: cannot read config: %s", path, strerror(errno));
+        close(fd);
+        return 2;
+    }
+    if (!S_ISREG(sb.st_mode)) {
+        snprintf(p->err, p->errlen, "%s: error: is %s, not a config file (a config is a regular file)", path,
+                 fa__file_kind(sb.st_mode));
+        close(fd);
+        return 2;
+    }
+    if (sb.st_size > FA_INI_FILE_MAX) {
+        snprintf(p->err, p->errlen, "%s: error: the config is %lld bytes; at most %d (1 MiB)", path, (long long)sb.st_size,
+                 FA_INI_FILE_MAX);
+        close(fd);
+        return 2;
+    }
+    int fl = fcntl(fd, F_GETFL);
+    if (fl >= 0) fcntl(fd, F_SETFL, fl & ~O_NONBLOCK);
+    FILE *f = fdopen(fd, "r");
     if (!f) {
         snprintf(p->err, p->errlen, "%s: error: cannot read config: %s", path, strerror(errno));
+        close(fd);
         return 2;
     }
     fa_ini_handler h = {p, fa__on_section, fa__on_entry, &p->line};

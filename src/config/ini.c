@@ -19,6 +19,7 @@ typedef struct {
     char *err;
     size_t errlen;
     int line;
+    long bytes;      /* read so far: at most FA_INI_FILE_MAX */
     char buf[FA_INI_LINE_MAX + 2];
     char section[FA_INI_LINE_MAX + 1];
     int have_section;
@@ -54,6 +55,11 @@ static int fa__ini_read_line(fa__ini *r, size_t *len)
     int c, nul = 0, too_long = 0, any = 0;
     while ((c = getc(r->f)) != EOF) {
         any = 1;
+        if (++r->bytes > FA_INI_FILE_MAX) {
+            snprintf(r->err, r->errlen, "%s:%d: error: the config is longer than %d bytes (1 MiB)", r->origin, r->line + 1,
+                     FA_INI_FILE_MAX);
+            return 2;
+        }
         if (c == '\n') break;
         if (c == '\0') nul = 1;
         if (n < FA_INI_LINE_MAX + 1) r->buf[n++] = (char)c;

@@ -12,7 +12,8 @@
  * silent change: a physical line longer than FA_INI_LINE_MAX bytes, a NUL byte, an
  * indented line that continues no value, a line that is neither header nor key = value,
  * a key outside a section, a duplicate section or key (the message names the first
- * occurrence), a value longer than FA_INI_VALUE_MAX bytes. */
+ * occurrence), a value longer than FA_INI_VALUE_MAX bytes, a file longer than FA_INI_FILE_MAX
+ * bytes (the reader reads no further, whatever the stream). */
 #ifndef FLEXARM_INI_H
 #define FLEXARM_INI_H
 
@@ -21,6 +22,7 @@
 
 #define FA_INI_LINE_MAX 4096    /* bytes per physical line, line ending excluded */
 #define FA_INI_VALUE_MAX 65536  /* bytes of one value with its continuation lines */
+#define FA_INI_FILE_MAX 1048576 /* bytes of a whole file (1 MiB): the reader stops there */
 
 typedef struct {
     void *user;

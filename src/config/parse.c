@@ -10,6 +10,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "base/numeric.h"
 #include "config/ini.h"
 #include "config/units.h"
 
@@ -95,18 +96,19 @@ void fa__warn_key(fa_parse_ctx *p, const char *section, const char *name, const 
 
 /* ---------- value parsing ---------- */
 
-static int fa__parse_real(const char *s, double *out)
+/* Every number of a value goes through fa_number_scan (base/numeric.h): decimal only, finite,
+ * in the range of a double and not subnormal. */
+static int fa__parse_real(const char *s, double *out, char *why, size_t whylen)
 {
-    char *end;
-    errno = 0;
-    while (isspace((unsigned char)*s)) s++;
-    if (!*s) return -1;
-    double v = strtod(s, &end);
-    if (end == s || errno == ERANGE) return -1;
-    while (isspace((unsigned char)*end)) end++;
-    if (*end || !isfinite(v)) return -1;
-    *out = v;
-    return 0;
+    return fa_number_parse(s, out, why, whylen);
+}
+
+/* |v| <= FA_NUM_MAX: a product of two values stays finite */
+static int fa__check_magnitude(fa_parse_ctx *p, int line, const char *lab, double v)
+{
+    if (fabs(v) <= FA_NUM_MAX) return 0;
+    return fa__fail(p, line, "%s: %g is beyond %g in magnitude, the range of a config value (products of values must "
+                    "stay finite)", lab, v, FA_NUM_MAX), -1;
 }
 
 static int fa__parse_list(const char *s, fa_list *out, int allow_rows, char *why, size_t whylen)
@@ -134,14 +136,11 @@ static int fa__parse_list(const char *s, fa_list *out, int allow_rows, char *why
             p++;
             continue;
         }
-        char *end;
-        errno = 0;
-        double v = strtod(p, &end);
-        if (end == p || errno == ERANGE || !isfinite(v)) {
-            snprintf(why, whylen, "'%.*s' is not a number", (int)strcspn(p, " \t\n,;|"), p);
-            return -1;
-        }
-        if (*end && !strchr(" \t\n,;|", *end)) {
+        const char *end;
+        double v;
+        int got = fa_number_scan(p, &end, &v, why, whylen);
+        if (got == FA_NUM_REFUSED) return -1;
+        if (got == FA_NUM_NONE || (*end && !strchr(" \t\n,;|", *end))) {
             snprintf(why, whylen, "'%.*s' is not a number", (int)strcspn(p, " \t\n,;|"), p);
             return -1;
         }
@@ -185,11 +184,12 @@ static const char *fa__split_unit(const char *value, int is_list, char *num, siz
     size_t n = strlen(value);
     while (n > 0 && isspace((unsigned char)value[n - 1])) n--;
     if (!is_list) {
-        char *end;
+        const char *end;
         const char *s = value;
+        double v;
         while (isspace((unsigned char)*s)) s++;
-        strtod(s, &end);
-        if (end == s) return NULL;
+        /* no number, or one refused (a hex float, inf): no unit, the value's parser says why */
+        if (fa_number_scan(s, &end, &v, NULL, 0) != FA_NUM_OK) return NULL;
         const char *u = end;
         while (isspace((unsigned char)*u)) u++;
         if (!*u || (size_t)(u - value) >= n || strchr("+-.0123456789", *u)) return NULL;
@@ -200,9 +200,9 @@ static const char *fa__split_unit(const char *value, int is_list, char *num, siz
     while (b > 0 && !isspace((unsigned char)value[b - 1]) && !strchr(",;|", value[b - 1])) b--;
     if (b == 0 || b == n) return NULL;
     {
-        char *end;
-        strtod(value + b, &end);
-        if (end != value + b) return NULL;   /* a number (or malformed: the list parser says so) */
+        const char *end;
+        double v;
+        if (fa_number_scan(value + b, &end, &v, NULL, 0) != FA_NUM_NONE) return NULL;   /* a number (or refused: the list parser says so) */
         if (strchr("+-.0123456789", value[b])) return NULL;
     }
     snprintf(num, numlen, "%.*s", (int)b, value);
@@ -261,9 +261,10 @@ int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
     }
     switch (k->type) {
     case KT_REAL:
-        if (fa__parse_real(value, &v)) return fa__fail(p, line, "%s: '%s' is not a number", lab, value);
+        if (fa__parse_real(value, &v, why, sizeof why)) return fa__fail(p, line, "%s: %s", lab, why);
         v *= factor;
         if (fa__check_range(p, line, k, v)) return 0;
+        if (fa__check_magnitude(p, line, lab, v)) return 0;
         *(double *)base = v;
         break;
     case KT_INT:
@@ -313,7 +314,10 @@ int fa__set_value(fa_parse_ctx *p, int ki, const char *value, int line)
     case KT_MATRIX:
         if (fa__parse_list(value, (fa_list *)base, k->type == KT_MATRIX, why, sizeof why))
             return fa__fail(p, line, "%s: malformed %s: %s", lab, k->type == KT_MATRIX ? "matrix" : "list", why);
-        for (int i = 0; i < ((fa_list *)base)->n; i++) ((fa_list *)base)->v[i] *= factor;
+        for (int i = 0; i < ((fa_list *)base)->n; i++) {
+            ((fa_list *)base)->v[i] *= factor;
+            if (fa__check_magnitude(p, line, lab, ((fa_list *)base)->v[i])) return 0;
+        }
         break;
     }
     return 1;
