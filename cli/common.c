@@ -274,7 +274,11 @@ int fa_cli_check_loop_rho(const fa_config *cfg, const fa_arm *arm, const fa_cont
     fa_loop_model *m = malloc(sizeof *m);
     int rc = 0;
     if (!m) return 1;
-    if (fa_loop_model_build(cfg, arm, ctl, m, err, sizeof err)) {
+    int built = fa_loop_model_build(cfg, arm, ctl, m, err, sizeof err);
+    if (built == 2) {   /* out of range: a config error */
+        fprintf(stderr, "%s\n", err);
+        rc = 2;
+    } else if (built) {
         fprintf(stderr, "%s: warning: the loop could not be modelled, so its stability is not checked: %s\n", cfg->path, err);
     } else if (fa_loop_model_check(cfg, m, err, sizeof err)) {
         fprintf(stderr, "%s\n", err);

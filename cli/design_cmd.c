@@ -222,7 +222,14 @@ int fa_cli_design(int argc, char **argv)
         fa_design_print(d, stdout);
         print_controllers(stdout, cfg, &arm, &ctl, d);
         fa_loop_model *lm = malloc(sizeof *lm);
-        if (lm && fa_loop_model_build(cfg, &arm, &ctl, lm, err, sizeof err) == 0) {
+        int built = lm ? fa_loop_model_build(cfg, &arm, &ctl, lm, err, sizeof err) : -1;
+        if (built == 2) {   /* out of range: a config error */
+            fprintf(stderr, "%s\n", err);
+            free(lm);
+            rc = 2;
+            goto out;
+        }
+        if (lm && built == 0) {
             fa_loop_model_print(lm, stdout);
             if (lm->rho >= 1.0)
                 fprintf(stderr, "%s: warning: the loop as it runs is unstable (spectral radius %.6f); `run` refuses it "

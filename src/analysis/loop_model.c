@@ -669,6 +669,10 @@ static int fa__loop_init(const fa_config *c, const fa_arm *arm, const fa_control
     return 0;
 }
 
+/* what the loop model derives from */
+static const char fa__loop_keys[] = "inner.* scheme.* motor.* coupling.* beam.* friction.viscous experiment.stiffness_scale "
+                                    "experiment.clamp_tip";
+
 int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_model *m,
                         char *err, size_t errlen)
 {
@@ -691,6 +695,9 @@ int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controll
     static double Pi[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
     (void)fa__probe(&L, 1, 0, Pi, NULL, NULL, NULL);
     m->nzi = nzi;
+    /* in range before the eigensolver balances it (config.h, fa_config_check_derived) */
+    if (fa_config_check_derived(c, "the inner loop's model (as it runs)", Pi, (size_t)(nzi * nzi), fa__loop_keys, err, errlen))
+        return 2;
     if (fa__eig(Pi, nzi, m->eig_inner)) return fa_errf(err, errlen, "loop model: eigenvalues of the inner loop failed");
     m->rho_inner = 0.0;
     for (int i = 0; i < nzi; i++) m->rho_inner = fmax(m->rho_inner, cabs(m->eig_inner[i]));
@@ -698,6 +705,8 @@ int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controll
     m->nz = L.has_outer ? nz : nzi;
     if (L.has_outer) (void)fa__probe(&L, 0, 0, m->Phi, NULL, C0, D0);
     else memcpy(m->Phi, Pi, sizeof(double) * (size_t)(nzi * nzi));
+    if (fa_config_check_derived(c, "the loop's model (as it runs)", m->Phi, (size_t)(m->nz * m->nz), fa__loop_keys, err, errlen))
+        return 2;
     if (fa__eig(m->Phi, m->nz, m->eig)) return fa_errf(err, errlen, "loop model: eigenvalues of the loop failed");
     m->rho = 0.0;
     for (int i = 0; i < m->nz; i++)

@@ -87,7 +87,9 @@ enum { FA_LIN_REF = 0, FA_LIN_MOTOR_DIST, FA_LIN_TIP_DIST, FA_LIN_FRICTION, FA_L
 enum { FA_LOUT_TIP = 0, FA_LOUT_MOTOR, FA_LOUT_N };
 
 /* Build the model of the loop the config runs (controllers from fa_controllers_build on
- * that config and arm). 0, or -1 with a message. ~1 s for a 6-mass multirate loop. */
+ * that config and arm). 0, or -1 with a message; 2 with "FILE:LINE: error: ..." when the
+ * loop's matrices are out of range (config.h, fa_config_check_derived: a config error, refused
+ * before an eigensolver iterates on them). ~1 s for a 6-mass multirate loop. */
 int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_model *m,
                         char *err, size_t errlen);
 

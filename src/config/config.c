@@ -13,6 +13,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "base/numeric.h"
 #include "config/ini.h"
 
 static void fa__config_name(const char *path, char *name, size_t len)
@@ -198,4 +199,90 @@ int fa_config_key_value(const fa_config *cfg, const char *section, const char *k
     }
     if ((d->type == KT_LIST || d->type == KT_MATRIX) && out->list.rows < 1) out->list.rows = 1;
     return 0;
+}
+
+/* The key among keys ("section.key" or "section.*", space-separated) whose numbers lie farthest
+ * from 1 (a decade scale), of the keys the config gives; -1 when it gives none of them. */
+static int fa__likeliest_key(const fa_config *cfg, const char *keys)
+{
+    int best = -1;
+    double best_score = -1.0;
+    for (const char *p = keys; *p;) {
+        size_t l = strcspn(p, " ");
+        const char *dot = memchr(p, '.', l);
+        if (dot) {
+            size_t ls = (size_t)(dot - p);
+            int all = l - ls == 2 && dot[1] == '*';
+            for (int k = 0; k < fa__n_keys; k++) {
+                const fa_key *d = &fa_keys[k];
+                if (strlen(d->section) != ls || strncmp(d->section, p, ls)) continue;
+                if (!all && (strlen(d->name) != l - ls - 1 || strncmp(d->name, dot + 1, l - ls - 1))) continue;
+                if (!cfg->given[k]) continue;
+                fa_key_value kv;
+                if (fa_config_key_value(cfg, d->section, d->name, &kv) || kv.kind == FA_KEYV_TEXT) continue;
+                double score = 0.0;
+                for (int i = 0; i < kv.list.n; i++)
+                    if (kv.list.v[i] != 0.0) score = fmax(score, fabs(log10(fabs(kv.list.v[i]))));
+                if (score > best_score) { best_score = score; best = k; }
+            }
+        }
+        p += l;
+        while (*p == ' ') p++;
+    }
+    return best;
+}
+
+int fa_config_check_derived(const fa_config *cfg, const char *what, const double *v, size_t n, const char *keys,
+                            char *err, size_t errlen)
+{
+    size_t bad = 0;
+    if (fa_array_in_range(v, n, &bad)) return 0;
+    return fa_config_refuse_derived(cfg, what, v[bad], keys, err, errlen);
+}
+
+/* keys ("beam.* motor.K motor.J") as text: "[beam], [motor] K, J" */
+static void fa__keys_text(const char *keys, char *buf, size_t len)
+{
+    char sec[64] = "";
+    size_t k = 0;
+    buf[0] = '\0';
+    for (const char *p = keys; *p && k + 1 < len;) {
+        size_t l = strcspn(p, " ");
+        const char *dot = memchr(p, '.', l);
+        if (dot) {
+            size_t ls = (size_t)(dot - p);
+            int same = strlen(sec) == ls && !strncmp(sec, p, ls);
+            const char *name = dot + 1;
+            size_t ln = l - ls - 1;
+            if (!same) {
+                snprintf(sec, sizeof sec, "%.*s", (int)ls, p);
+                if (ln == 1 && *name == '*') k += (size_t)snprintf(buf + k, len - k, "%s[%s]", k ? ", " : "", sec);
+                else k += (size_t)snprintf(buf + k, len - k, "%s[%s] %.*s", k ? ", " : "", sec, (int)ln, name);
+            } else
+                k += (size_t)snprintf(buf + k, len - k, ", %.*s", (int)ln, name);
+        }
+        p += l;
+        while (*p == ' ') p++;
+    }
+    if (k >= len) buf[len - 1] = '\0';
+}
+
+int fa_config_refuse_derived(const fa_config *cfg, const char *what, double x, const char *keys, char *err,
+                             size_t errlen)
+{
+    int k = fa__likeliest_key(cfg, keys);
+    char shown[64], from[256];
+    fa__keys_text(keys, from, sizeof from);
+    if (isfinite(x)) snprintf(shown, sizeof shown, "an entry of %g, beyond %g in magnitude", x, FA_NUM_MAX);
+    else snprintf(shown, sizeof shown, "a non-finite entry (%g)", x);
+    if (k < 0)
+        return fa_config_error_at(cfg, "", "", err, errlen, "%s has %s (derived from %s); refused so that its products "
+                                  "stay finite", what, shown, from);
+    fa_key_value kv;
+    char val[48] = "";
+    if (fa_config_key_value(cfg, fa_keys[k].section, fa_keys[k].name, &kv) == 0 && kv.list.n == 1)
+        snprintf(val, sizeof val, " = %g", kv.list.v[0]);
+    return fa_config_error_at(cfg, fa_keys[k].section, fa_keys[k].name, err, errlen,
+                              "[%s] %s%s: %s derived from it has %s (it derives from %s); refused so that its products "
+                              "stay finite", fa_keys[k].section, fa_keys[k].name, val, what, shown, from);
 }

@@ -164,6 +164,17 @@ int fa_config_error_at(const fa_config *cfg, const char *section, const char *ke
     __attribute__((format(printf, 6, 7)))
 #endif
     ;
+/* What is derived from the config (the discretised plant, the inner loop's polynomials, the
+ * coupling compensation, the controllers, the loop model) must be finite and within
+ * FA_NUM_MAX (base/numeric.h) in magnitude, so that its products cannot overflow: 0 when the n
+ * values v are; else 2 with "FILE:LINE: error: [section] key = x: WHAT derived from it has an
+ * entry of ..." at the line of the key, among keys ("section.key" or "section.*",
+ * space-separated: what v derives from), whose numbers lie farthest from 1 (the likeliest cause).
+ * fa_config_refuse_derived formats the same for a value x known to be out of range. */
+int fa_config_check_derived(const fa_config *cfg, const char *what, const double *v, size_t n, const char *keys,
+                            char *err, size_t errlen);
+int fa_config_refuse_derived(const fa_config *cfg, const char *what, double x, const char *keys, char *err,
+                             size_t errlen);
 /* 1 when section.key was given in the file or by --set */
 int fa_config_given(const fa_config *cfg, const char *section, const char *key);
 

@@ -2,6 +2,7 @@
 /* controllers.c - every real-time coefficient struct of a run, designed from a config (see
  * controllers.h): inner loop, outer scheme, feedforward, tip reference filter, trajectory. */
 #include "design/controllers.h"
+#include "design/derived.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -229,12 +230,15 @@ int fa_controllers_design(const fa_config *c, const fa_arm *arm, const fa_contro
                                   "[scheme] feedforward = inner_aware needs the inner loop's model M(z)"), -1;
     }
     int rc = fa_schemes_build(c, d, dff, ctl, err, errlen);
+    /* the coefficients in range before the loop model or a simulation iterates on them (derived.h) */
+    if (rc == 0 && fa_controllers_check(c, ctl, err, errlen)) rc = -1;
     if (rc == 0 && c->design_on == FA_DESIGN_ON_REAL && c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
         if (!loop || !loop->design_real)
             rc = fa_config_error_at(c, "scheme", "design_on", err, errlen,
                                     "[scheme] design_on = real needs the loop model (fa_controllers_build)");
         else
             rc = loop->design_real(c, arm, ctl, err, errlen);
+        if (rc == 0 && fa_controllers_check(c, ctl, err, errlen)) rc = -1;
     }
     if (rc == 0 && c->exp_kind == FA_EXP_TIP_TRAJECTORY && (rc = fa__schedule_feedforward(c, dff, loop, ctl)) != 0) {
         if (rc == -2)

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* inner_config.c - [inner] design of a loaded config (see inner_config.h). */
 #include "design/inner_config.h"
+#include "design/derived.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -37,7 +38,8 @@ int fa_config_load_designed(fa_config *cfg, const char *path, const char *const 
                             size_t errlen)
 {
     int rc = fa_config_load(cfg, path, sets, n_sets, err, errlen);
-    return rc ? rc : fa_config_design_inner(cfg, err, errlen);
+    if (!rc) rc = fa_config_design_inner(cfg, err, errlen);
+    return rc ? rc : fa_config_check_plant(cfg, err, errlen);
 }
 
 int fa_config_inner_figures(const fa_config *c, double step, fa_inner_step_figures *f)

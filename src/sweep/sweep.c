@@ -314,7 +314,9 @@ static int fa__prepare(const fa_sweep *s, const fa_sweep_point *p, fa_config *cf
     lm->rho = -1.0;
     if (fa_controllers_build(cfg, arm, ctl, err, sizeof err)) { fa__msg(r, err); st = FA_SWEEP_INVALID; }
     else if (!cfg->allow_unstable) {
-        if (fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err)) lm->rho = -1.0;
+        int built = fa_loop_model_build(cfg, arm, ctl, lm, err, sizeof err);
+        if (built == 2) { fa__msg(r, err); lm->rho = -1.0; st = FA_SWEEP_INVALID; }   /* out of range */
+        else if (built) lm->rho = -1.0;
         else if (fa_loop_model_check(cfg, lm, err, sizeof err)) {
             fa__msg(r, err);
             st = FA_SWEEP_REFUSED;
