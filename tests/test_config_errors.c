@@ -111,6 +111,28 @@ static const bad_case cases[] = {
     /* a move of 1e13 rad: refused at once (its deflection peak is not searched over 1e15 steps) */
     {0, NULL, "trajectory.end=1e13", 23, "the move ends at"},
     {0, NULL, "trajectory.end=-1e30", 23, "the move ends at"},
+    /* no accepted input hangs: numbers as users mean them, values and what they derive within
+     * 1e150 (a product of two stays finite; beyond, GSL's balancing spun for minutes) */
+    {7, "K = 0x1p-3", NULL, 7, "[motor] K: '0x1p-3' is a hex float; write a decimal number"},
+    {13, "a = 17.442 -0x1.2p3", NULL, 13, "[inner] a: malformed list: '-0x1.2p3' is a hex float; write a decimal number"},
+    {8, "J = inf", NULL, 8, "[motor] J: 'inf' is not a number (a value must be finite)"},
+    {8, "J = -Infinity", NULL, 8, "[motor] J: '-Infinity' is not a number (a value must be finite)"},
+    {13, "a = 17.442 NaN", NULL, 13, "[inner] a: malformed list: 'NaN' is not a number (a value must be finite)"},
+    {8, "J = 1e999", NULL, 8, "[motor] J: '1e999' is beyond the range of a double"},
+    {8, "J = 4.9e-324", NULL, 8, "[motor] J: '4.9e-324' is below the smallest normal double"},
+    {0, NULL, "coupling.h=1e308", -1, "[coupling] h: 1e+308 is beyond 1e+150 in magnitude"},
+    {0, NULL, "coupling.h=1e305", -1, "[coupling] h: 1e+305 is beyond 1e+150 in magnitude"},
+    {0, NULL, "inner.c0=1e308", -1, "[inner] c0: 1e+308 is beyond 1e+150 in magnitude"},
+    {0, NULL, "'inner.a=17.442 -1e308'", -1, "[inner] a: -1e+308 is beyond 1e+150 in magnitude"},
+    {20, "end = 1e150 rev", NULL, 20, "[trajectory] end: 6.28319e+150 is beyond"},   /* in range as typed, not in rad */
+    /* derived: each value typed is in range, what the plant or the loop makes of it is not */
+    {0, NULL, "coupling.h=1e149", -1, "[coupling] h = 1e+149: the plant's state matrix derived from it has an entry of"},
+    {8, "J = 3e-308", NULL, 8, "[motor] J = 3e-308: the plant's state matrix derived from it has an entry of"},
+    {0, NULL, "motor.K=3e-308", -1, "[motor] K = 3e-308: the inner controller derived from it"},
+    {0, NULL, "'inner.a=17.442 -1e149'", -1, "[inner] a: the loop's model (as it runs) derived from it has an entry of"},
+    {0, NULL, "experiment.stiffness_scale=1e149", -1, "[experiment] stiffness_scale = 1e+149: the simulated plant's state matrix"},
+    /* the general case of a move far beyond the simulation, with the longest simulation there is */
+    {0, NULL, "trajectory.end=-1e13 --set sim.duration=3600", -1, "the move ends at"},
     /* a key given twice by --set: neither wins silently (the words go through the shell) */
     {0, NULL, "motor.K=0.2 --set sim.duration=2 --set motor.K=0.3", -1,
      "[motor] K is given twice: 'motor.K=0.2' (--set 1) and 'motor.K=0.3' (--set 3); give it once"},
@@ -215,6 +237,41 @@ START_TEST(test_unreadable_and_usage)
 END_TEST
 
 /* docs/config.md and the man page's key summary are generated from the key table: both current. */
+/* a config that is not a regular file, or longer than 1 MiB, is refused at once: /dev/zero has
+ * no newline to end its first line, a FIFO without a writer blocks in open */
+static void refused_at_once(const char *path, const char *want)
+{
+    char cmd[1024], out[2048] = "";
+    snprintf(cmd, sizeof cmd, "timeout 60 %s run %s --out /tmp/flexarm-notregular 2>&1 >/dev/null", fa_test_bin(), path);
+    FILE *p = popen(cmd, "r");
+    ck_assert(p != NULL);
+    size_t n = fread(out, 1, sizeof out - 1, p);
+    out[n] = '\0';
+    int st = pclose(p);
+    ck_assert_msg(WIFEXITED(st) && WEXITSTATUS(st) == 2, "%s: exit status %d (124: hung), output: %s", path, WEXITSTATUS(st), out);
+    ck_assert_msg(strstr(out, want) != NULL, "%s: expected '%s' in: %s", path, want, out);
+}
+
+START_TEST(test_not_a_regular_file)
+{
+    char dir[] = "/tmp/flexarm-cfgfile-XXXXXX", path[600];
+    ck_assert(mkdtemp(dir) != NULL);
+    refused_at_once("/dev/zero", "/dev/zero: error: is a character device, not a config file (a config is a regular file)");
+    snprintf(path, sizeof path, "%s/fifo.ini", dir);
+    ck_assert_int_eq(mkfifo(path, 0600), 0);
+    refused_at_once(path, "fifo.ini: error: is a FIFO, not a config file");
+    unlink(path);
+    snprintf(path, sizeof path, "%s/big.ini", dir);
+    FILE *f = fopen(path, "w");
+    ck_assert(f != NULL);
+    for (int i = 0; i < 70000; i++) fputs("; a comment line\n", f);   /* 1.19 MB */
+    fclose(f);
+    refused_at_once(path, "big.ini: error: the config is 1190000 bytes; at most 1048576 (1 MiB)");
+    unlink(path);
+    rmdir(dir);
+}
+END_TEST
+
 START_TEST(test_config_doc_current)
 {
     ck_assert_msg(WEXITSTATUS(system("scripts/gen-docs --check")) == 0,
@@ -231,6 +288,7 @@ int main(void)
     tcase_add_loop_test(tc, test_bad_config, 0, (int)(sizeof cases / sizeof cases[0]));
     tcase_add_test(tc, test_missing_section);
     tcase_add_test(tc, test_unreadable_and_usage);
+    tcase_add_test(tc, test_not_a_regular_file);
     tcase_add_test(tc, test_config_doc_current);
     suite_add_tcase(su, tc);
     SRunner *sr = srunner_create(su);

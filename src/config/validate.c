@@ -182,8 +182,10 @@ static void fa__check_plausible(fa_parse_ctx *p)
         if (bare && turns > 1.0 && c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
             const char *key = c->given[ke] && !c->unit_given[ke] ? "end" : "start";
             double v = key[0] == 'e' ? c->traj_end : c->traj_start;
-            fa__warn_key(p, "trajectory", key, "[trajectory] %s = %g is in rad: a %.1f-turn move (%g -> %g rad); write the unit "
-                         "if you meant another (%g deg, %g mrad)", key, v, turns, c->traj_start, c->traj_end, v, v);
+            char tn[32];   /* 4.8, or 1.59e+12 when %.1f would print 13 digits or more */
+            snprintf(tn, sizeof tn, turns < 1e9 ? "%.1f" : "%.3g", turns);
+            fa__warn_key(p, "trajectory", key, "[trajectory] %s = %g is in rad: a %s-turn move (%g -> %g rad); write the unit "
+                         "if you meant another (%g deg, %g mrad)", key, v, tn, c->traj_start, c->traj_end, v, v);
         }
     }
 }
