@@ -240,6 +240,23 @@ int fa_config_check_derived(const fa_config *cfg, const char *what, const double
     return fa_config_refuse_derived(cfg, what, v[bad], keys, err, errlen);
 }
 
+const char *fa_config_extreme_note(const fa_config *cfg, const char *keys, char *buf, size_t len)
+{
+    int k = fa__likeliest_key(cfg, keys);
+    fa_key_value kv;
+    double worst = 0.0, score = 0.0;
+    buf[0] = '\0';
+    if (k < 0 || fa_config_key_value(cfg, fa_keys[k].section, fa_keys[k].name, &kv)) return buf;
+    for (int i = 0; i < kv.list.n; i++)
+        if (kv.list.v[i] != 0.0 && fabs(log10(fabs(kv.list.v[i]))) > score) {
+            score = fabs(log10(fabs(kv.list.v[i])));
+            worst = kv.list.v[i];
+        }
+    if (score >= 100.0)
+        snprintf(buf, len, " ([%s] %s holds %g, far from any physical value)", fa_keys[k].section, fa_keys[k].name, worst);
+    return buf;
+}
+
 /* keys ("beam.* motor.K motor.J") as text: "[beam], [motor] K, J" */
 static void fa__keys_text(const char *keys, char *buf, size_t len)
 {

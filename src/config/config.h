@@ -175,6 +175,10 @@ int fa_config_check_derived(const fa_config *cfg, const char *what, const double
                             char *err, size_t errlen);
 int fa_config_refuse_derived(const fa_config *cfg, const char *what, double x, const char *keys, char *err,
                              size_t errlen);
+/* For a failure whose cause the message cannot name: " ([section] key holds x, far from any
+ * physical value)" when the likeliest key among keys (as above) holds a number beyond 1e100 or
+ * below 1e-100 in magnitude, else "" (into buf, returned). */
+const char *fa_config_extreme_note(const fa_config *cfg, const char *keys, char *buf, size_t len);
 /* 1 when section.key was given in the file or by --set */
 int fa_config_given(const fa_config *cfg, const char *section, const char *key);
 

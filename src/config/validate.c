@@ -86,11 +86,11 @@ static int fa__validate_outer(fa_parse_ctx *p, int n)
     }
     if (c->motor_disturbance != 0.0 && c->motor_disturbance_time >= c->sim_duration)
         return fa__fail_key(p, "experiment", "motor_disturbance_time",
-                            "[experiment] motor_disturbance_time (%g s) is not before the end of the simulation (%g s)",
+                            "[experiment] motor_disturbance_time (%g s) is not before the end of the simulation ([sim] duration = %g s)",
                             c->motor_disturbance_time, c->sim_duration);
     if (c->tip_disturbance != 0.0 && c->tip_disturbance_time >= c->sim_duration)
         return fa__fail_key(p, "experiment", "tip_disturbance_time",
-                            "[experiment] tip_disturbance_time (%g s) is not before the end of the simulation (%g s)",
+                            "[experiment] tip_disturbance_time (%g s) is not before the end of the simulation ([sim] duration = %g s)",
                             c->tip_disturbance_time, c->sim_duration);
     return 0;
 }
@@ -419,7 +419,7 @@ int fa__validate(fa_parse_ctx *p)
         return -1;
     fa__check_plausible(p);
     if (c->exp_kind == FA_EXP_MOTOR_STEP && c->step_time >= c->sim_duration)
-        return fa__fail_key(p, "experiment", "step_time", "[experiment] step_time (%g s) is not before the end of the simulation (%g s)",
+        return fa__fail_key(p, "experiment", "step_time", "[experiment] step_time (%g s) is not before the end of the simulation ([sim] duration = %g s)",
                             c->step_time, c->sim_duration);
     return 0;
 }

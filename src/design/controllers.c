@@ -54,9 +54,8 @@ static int fa__build_scheme1(const fa_config *c, fa_scheme1_coeffs *s1, char *er
         s1->kind = FA_R_SOS;
         int r = fa_tf_to_sos(c->scheme_R_num.v, c->scheme_R_num.n, c->scheme_R_den.v, c->scheme_R_den.n, &s1->r);
         if (r) {
-            snprintf(err, errlen, "%s: error: [scheme] R(z) cannot be factored into second-order sections (%s)", c->path,
-                     r == -2 ? "order too high" : "root finding failed");
-            return -1;
+            return fa_config_error_at(c, "scheme", "R_num", err, errlen, "[scheme] R(z) = R_num / R_den cannot be factored "
+                                      "into second-order sections (%s)", r == -2 ? "order too high" : "root finding failed"), -1;
         }
     } else {
         s1->kind = FA_R_PID;
@@ -109,8 +108,10 @@ int fa_config_design(const fa_config *c, const fa_arm *arm, fa_design *d, char *
     o.traj_order = c->exp_kind == FA_EXP_TIP_TRAJECTORY ? fa_traj_kind_order(c->traj_kind) : -1;
     if (fa_design_arm(arm, &o, d, why, sizeof why)) {
         const char *const *k = fa__design_key(why);
-        if (k) return fa_config_error_at(c, k[1], k[2], err, errlen, "design failed ([%s] %s): %s", k[1], k[2], why), -1;
-        snprintf(err, errlen, "%s: error: design failed: %s", c->path, why);
+        char note[160];
+        fa_config_extreme_note(c, "beam.* motor.* coupling.* inner.* scheme.period", note, sizeof note);
+        if (k) return fa_config_error_at(c, k[1], k[2], err, errlen, "design failed ([%s] %s): %s%s", k[1], k[2], why, note), -1;
+        snprintf(err, errlen, "%s: error: design failed: %s%s", c->path, why, note);
         return -1;
     }
     return 0;
@@ -144,7 +145,8 @@ int fa_controllers_design(const fa_config *c, const fa_arm *arm, const fa_contro
     else {
         free(d);
         return fa_config_error_at(c, "trajectory", "max_deflection", err, errlen,
-                                  "[trajectory] max_deflection: the design cannot size the move for this arm"), -1;
+                                  "[trajectory] max_deflection: the design cannot size the move from start = %g to end "
+                                  "= %g rad for this arm", c->traj_start, c->traj_end), -1;
     }
     ctl->traj_kind = c->traj_kind;
     ctl->traj_t0 = c->traj_t0;
@@ -184,7 +186,9 @@ int fa_controllers_design(const fa_config *c, const fa_arm *arm, const fa_contro
             free(d);
             return fa_config_error_at(c, "sim", "duration", err, errlen,
                                       "[trajectory] the move ends at %.4g s, after the end of the simulation "
-                                      "([sim] duration = %.4g s)", t_end, c->sim_duration), -1;
+                                      "([sim] duration = %.4g s); [trajectory] t0, start, end and %s set it", t_end,
+                                      c->sim_duration, fa_config_given(c, "trajectory", "acceleration") ? "acceleration"
+                                      : "max_deflection"), -1;
         }
     }
     /* the feedforward parts for the simulated payload (eq. 67): only the tip mass in d(s)

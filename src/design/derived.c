@@ -2,6 +2,7 @@
 /* derived.c - see derived.h */
 #include "design/derived.h"
 
+#include <complex.h>
 #include <math.h>
 #include <string.h>
 
@@ -84,6 +85,30 @@ static int fa__check_arm(const fa_config *c, const fa_arm *arm, const char *whic
     snprintf(what, sizeof what, "the %splant's state matrix", which);
     if (fa_config_check_derived(c, what, G, (size_t)(nx * nx), fa__plant_keys, err, errlen)) return 2;
     if (fa_config_check_derived(c, what, g, (size_t)nx, fa__plant_keys, err, errlen)) return 2;
+    /* its characteristic polynomial (the design's denominators): products of its eigenvalues */
+    {
+        gsl_matrix_view Gv = gsl_matrix_view_array(G, (size_t)nx, (size_t)nx);
+        gsl_matrix *W = gsl_matrix_alloc((size_t)nx, (size_t)nx);
+        gsl_vector_complex *ev = gsl_vector_complex_alloc((size_t)nx);
+        gsl_eigen_nonsymm_workspace *ws = gsl_eigen_nonsymm_alloc((size_t)nx);
+        int st = -1;
+        double complex r[FA__NX];
+        if (W && ev && ws) {
+            gsl_matrix_memcpy(W, &Gv.matrix);
+            st = fa_gsl_eigen_nonsymm(W, ev, ws);
+            for (int i = 0; st == 0 && i < nx; i++) {
+                gsl_complex z = gsl_vector_complex_get(ev, (size_t)i);
+                r[i] = GSL_REAL(z) + I * GSL_IMAG(z);
+            }
+        }
+        if (W) gsl_matrix_free(W);
+        if (ev) gsl_vector_complex_free(ev);
+        if (ws) gsl_eigen_nonsymm_free(ws);
+        snprintf(what, sizeof what, "the %splant's characteristic polynomial", which);
+        if (st) return fa_config_refuse_derived(c, what, INFINITY, fa__plant_keys, err, errlen);
+        fa_poly p = fa_poly_from_roots(r, nx);
+        if (fa_config_check_derived(c, what, p.c, (size_t)(p.deg + 1), fa__plant_keys, err, errlen)) return 2;
+    }
     snprintf(what, sizeof what, "the %splant discretised over [inner] period", which);
     if (fa_c2d_ss_zoh(nx, 1, G, g, c->inner_period, Phi, Gam))
         return fa_config_refuse_derived(c, what, INFINITY, fa__zoh_keys, err, errlen);
@@ -116,6 +141,36 @@ int fa_config_check_plant(const fa_config *c, char *err, size_t errlen)
         sim.coupling.h *= c->stiffness_scale;
     }
     if (memcmp(&sim, &arm, sizeof arm) && fa__check_arm(c, &sim, "simulated ", err, errlen)) return 2;
+    /* the friction's accelerations, the encoder's quantum */
+    double fr[4] = {c->coulomb_pos / c->motor_J, c->coulomb_neg / c->motor_J, c->coulomb_pos / c->stiction_window,
+                    c->encoder_cpr > 0.0 ? 2.0 * M_PI / c->encoder_cpr : 0.0};
+    if (fa_config_check_derived(c, "the friction's acceleration", fr, 3,
+                                "friction.coulomb friction.coulomb_pos friction.coulomb_neg friction.stiction_window motor.J",
+                                err, errlen) ||
+        fa_config_check_derived(c, "the encoder's quantum", fr + 3, 1, "sensors.encoder_cpr", err, errlen))
+        return 2;
+    /* the outer controller as given: R(z) normalised by its denominator's leading coefficient,
+     * and the LQR weights relative to each other */
+    if (c->scheme_R_num.n > 0 && c->scheme_R_den.n > 0 && c->scheme_R_den.v[0] != 0.0) {
+        double rz[2 * FA_LIST_MAX];
+        int nr = 0;
+        for (int i = 0; i < c->scheme_R_num.n && nr < 2 * FA_LIST_MAX; i++) rz[nr++] = c->scheme_R_num.v[i] / c->scheme_R_den.v[0];
+        for (int i = 0; i < c->scheme_R_den.n && nr < 2 * FA_LIST_MAX; i++) rz[nr++] = c->scheme_R_den.v[i] / c->scheme_R_den.v[0];
+        if (fa_config_check_derived(c, "R(z) normalised", rz, (size_t)nr, "scheme.R_num scheme.R_den", err, errlen)) return 2;
+    }
+    if (c->pp_filter_tau > 0.0 && c->controller == FA_CTRL_POLE_PLACEMENT) {
+        double pole = 1.0 / c->pp_filter_tau;
+        if (fa_config_check_derived(c, "the pole-placement filter's pole 1/tau", &pole, 1, "scheme.pp_filter_tau", err, errlen))
+            return 2;
+    }
+    if (c->scheme_type == 3 && c->controller == FA_CTRL_LQR) {
+        double w[FA_LIST_MAX + 1];
+        int nw = 0;
+        w[nw++] = 1.0 / c->lqr_R2;
+        for (int i = 0; i < c->lqr_R1.n && nw < FA_LIST_MAX + 1; i++) w[nw++] = c->lqr_R1.v[i] / c->lqr_R2;
+        if (fa_config_check_derived(c, "the LQR weights R1 / R2", w, (size_t)nw, "scheme.lqr_R1 scheme.lqr_R2", err, errlen))
+            return 2;
+    }
     if (c->scheme_type == 0) return 0;   /* standard: no inner loop, no decoupling */
     /* the coupling compensation's current: C0 / K, ℋ / K, h / K */
     double comp[FA_MAX_MASSES + 3];

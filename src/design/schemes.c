@@ -84,9 +84,11 @@ static int fa__pole_placement(const fa_config *c, const fa_rat *g, int extra_imp
         if (T > 0.0)
             for (int i = 0; i < out->n_poles; i++) out->poles[i] = fa_s_of_delta(out->poles[i], T);
         fa__poles_text(out->poles, out->n_poles, txt, sizeof txt);
+        char note[160];
+        fa_config_extreme_note(c, "scheme.* beam.* motor.* coupling.* inner.*", note, sizeof note);
         return fa_config_error_at(c, "scheme", "poles", err, errlen,
-                                  "[scheme] pole placement refused: %s (closed-loop poles: %s)", why,
-                                  out->n_poles ? txt : "none"), -1;
+                                  "[scheme] pole placement refused: %s (closed-loop poles: %s)%s", why,
+                                  out->n_poles ? txt : "none", note), -1;
     }
     out->form = form;
     return 0;
@@ -229,7 +231,7 @@ static int fa__scheme3(const fa_config *c, const fa_design *d, const fa_design *
         if (c->lqr_R1.rows == 1) for (int i = 0; i < m; i++) R1[i * m + i] = c->lqr_R1.v[i];
         else for (int i = 0; i < m * m; i++) R1[i] = c->lqr_R1.v[i];
         if (fa_scheme3_lqr(&d->arm.beam, R1, c->lqr_R2, ctl->lambda, poles, &ctl->lqr_residual, why, sizeof why))
-            return fa_config_error_at(c, "scheme", "lqr_R1", err, errlen, "[scheme] LQR failed: %s", why), -1;
+            return fa_config_error_at(c, "scheme", "lqr_R1", err, errlen, "[scheme] LQR failed (lqr_R1, lqr_R2): %s", why), -1;
         snprintf(ctl->outer_note, sizeof ctl->outer_note, "scheme 3: Λ by LQR (eq. 58), Riccati residual %.2g",
                  ctl->lqr_residual);
     } else {

@@ -204,6 +204,16 @@ int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design
     r = fa__search(c, arm, d, dff, ctl, a_g, 2.0, 0, ratio, &s, &best, &lo, &why_hi, &late, err, errlen);
     ctl->inner_ff_mode = 0;
     if (r < 0) return -1;
+    /* the limit that bounds every move, named by its key (and a value far from any physical one) */
+    char lim[320], note[160];
+    fa_config_extreme_note(c, "inner.* scheme.* motor.* beam.* coupling.* friction.* sensors.* experiment.*", note, sizeof note);
+    if (why_hi == 2) {
+        int inner = fa_config_given(c, "inner", "current_limit") && c->inner_current_limit < c->motor_current_limit;
+        snprintf(lim, sizeof lim, "the current limit ([%s] current_limit = %g A)%s", inner ? "inner" : "motor",
+                 inner ? c->inner_current_limit : c->motor_current_limit, note);
+    } else
+        snprintf(lim, sizeof lim, "the deflection limit (%g rad, [%s] max_deflection)%s", s.defl_limit,
+                 fa_config_given(c, "trajectory", "max_deflection") ? "trajectory" : "beam", note);
     if (r == 0) {
         ctl->inner_ff_mode = ia ? 1 : 0;   /* the guess move with the f designed for it */
         fa_controllers_resize(c, dff, ctl, a_g, a_g * ratio);
@@ -224,11 +234,11 @@ int fa_sizing_closed_loop(const fa_config *c, const fa_arm *arm, const fa_design
                                       "[trajectory] sizing = closed_loop: every move that ends by the end of the "
                                       "simulation ([sim] duration = %.4g s) exceeds %s; at %.3g rad/s^2 (%.3g x the "
                                       "eq. 52 guess) the move would end after it", c->sim_duration,
-                                      why_hi == 2 ? "the current limit" : "the deflection limit", lo, lo / a_g), -1;
+                                      lim, lo, lo / a_g), -1;
         return fa_config_error_at(c, "trajectory", "sizing", err, errlen,
                                   "[trajectory] sizing = closed_loop: no move within the limits down to %.3g "
                                   "rad/s^2 (%.3g x the eq. 52 guess): the loop exceeds %s even then; is it stable?",
-                                  lo, lo / a_g, why_hi == 2 ? "the current limit" : "the deflection limit"), -1;
+                                  lo, lo / a_g, lim), -1;
     }
     if (ia) {
         /* the search again from the move found, in a narrow galloping bracket, each candidate
