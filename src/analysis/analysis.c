@@ -430,10 +430,7 @@ static double db(double complex v) { return 20.0 * log10(cabs(v)); }
 static double unwrap(double prev, double complex v, int first)
 {
     double p = carg(v) * 180.0 / M_PI;
-    if (!first) {
-        while (p - prev > 180.0) p -= 360.0;
-        while (p - prev < -180.0) p += 360.0;
-    }
+    if (!first && isfinite(prev)) p -= 360.0 * round((p - prev) / 360.0);   /* no loop: prev may be anything */
     return p;
 }
 

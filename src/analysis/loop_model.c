@@ -368,7 +368,8 @@ static int fa__scan_crossing(fa__scan *S, const double complex *ev0, int n, doub
     double dir = t_end > 0.0 ? 1.0 : -1.0, t = 0.0, rho_t = 0.0, h = 0.25 * h_max, h_prev = 0.0;
     memcpy(cur, ev0, sizeof(double complex) * (size_t)n);
     for (int i = 0; i < n; i++) { vel[i] = 0.0; rho_t = fmax(rho_t, cabs(cur[i])); }
-    while (dir * t < dir * t_end) {
+    for (long it = 0; dir * t < dir * t_end; it++) {
+        if (it > 1000000) return -1;   /* steps of at least h_min; a bound whatever the input */
         double tn = t + dir * h, rho_n;
         if (dir * tn > dir * t_end) { tn = t_end; h = fabs(tn - t); }
         if (fa__scan_eig(S, tn, tr, &rho_n) != n) return -1;

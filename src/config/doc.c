@@ -99,6 +99,33 @@ static const char fa__doc_example[] =
     "(`scripts/plot-trace` in the source tree) plots it. The CLI tests run this config from this\n"
     "page and check these figures.\n";
 
+static const char fa__numbers_doc[] =
+    "## Numbers\n\n"
+    "A number is decimal: `12`, `-0.5`, `.25`, `6.667e-3`. Every value goes through one reader, which\n"
+    "refuses at the value's `FILE:LINE`, naming the key, what C's `strtod` would take but no one means:\n"
+    "hex floats (`K = 0x1p-3`: `'0x1p-3' is a hex float; write a decimal number`), `inf`, `infinity` and\n"
+    "`nan` in any case, a number beyond the range of a double (`1e999`) and a subnormal one (nonzero below\n"
+    "2.2e-308: write 0 or a larger number).\n\n"
+    "No value may exceed 1e150 in magnitude, after its unit is converted (`1e150 rev` is 6.3e150 rad):\n"
+    "a product of two values then stays finite. What is derived from the values is held to the same\n"
+    "bound, since a product or quotient of values in range may not be (`[coupling] h = 1e149` over\n"
+    "`[motor] J = 3e-4`): after loading, the plant's state matrix (nominal and as simulated, with\n"
+    "`[experiment]` payload_scale and stiffness_scale), its characteristic polynomial and its exact\n"
+    "discretisation over `[inner] period`, the friction's accelerations, the encoder's quantum, the\n"
+    "coupling compensation's current, the inner loop's M(z), R(z) normalised, the LQR weights' ratio\n"
+    "and the pole-placement filter's pole; after the design, the controllers' coefficients and the\n"
+    "loop model's matrices. A derived value out of range is an error at the line of the key that is\n"
+    "likeliest its cause (of the keys it derives from, the given one whose numbers lie farthest from\n"
+    "1), and the message lists what it derives from:\n\n"
+    "```\n--set: error: [coupling] h = 1e+149: the plant's state matrix derived from it has an entry of\n"
+    "-3.4949e+152, beyond 1e+150 in magnitude (it derives from [beam], [motor] K, J, V, ...); refused so\n"
+    "that its products stay finite\n```\n\n"
+    "Such matrices once reached the eigensolvers, whose balancing loops without end on entries near\n"
+    "the largest double; the numerical library's iterative routines are also guarded in one place\n"
+    "(input out of range is refused before they iterate), and the design's own iterations (root\n"
+    "finding, minimisers, bisections) each have an iteration bound. A design that fails on a value\n"
+    "far from any physical one (beyond 1e100 or below 1e-100) names it.\n";
+
 static const char fa__units_doc[] =
     "## Units\n\n"
     "A number may carry a unit: `30 deg`, `200 mrad`, `3 ms`, `0.8 N*m`, `6 A`, `8750 mrad/s^2`\n"
@@ -149,7 +176,14 @@ void fa_config_write_doc_markdown(FILE *f)
                "  key outside a section.\n"
                "- Model entries ([beam] M, A, B, [coupling] H) must lie within 1e-12..1e12 in magnitude (or be 0),\n"
                "  periods at least 10 µs, a run at most 100 000 000 samples, the outer period at most 10000 inner\n"
-               "  periods, and the estimated trace at most `[output] max_trace_bytes`.\n");
+               "  periods, and the estimated trace at most `[output] max_trace_bytes`.\n"
+               "- A config is a regular file of at most 1 MiB (1 048 576 bytes): a larger one is refused (`the\n"
+               "  config is N bytes; at most 1048576`), and the reader stops there whatever the file. A device\n"
+               "  (`/dev/zero`), a FIFO, a socket or a directory is refused at once (`is a character device, not a\n"
+               "  config file`): such a file may never end, and a FIFO is opened without blocking, so one without a\n"
+               "  writer does not hang the command. There is no standard input: write a generated config to a\n"
+               "  file first.\n");
+    fprintf(f, "\n%s", fa__numbers_doc);
     fprintf(f, "\n%s", fa__units_doc);
     for (int i = 0; i < fa__n_keys; i++) {
         const fa_key *k = &fa_keys[i];

@@ -163,7 +163,8 @@ static int fa__search(const fa_config *c, const fa_arm *arm, const fa_design *d,
         }
         if (!f) { *lo_out = lo; ctl->inner_ff_warm = anchor; return 0; }
     }
-    while (hi > lo * (1.0 + FA_SIZING_REL_TOL)) {
+    /* geometric bisection: about 30 halvings from step^24 apart; the bound holds for any lo, hi */
+    for (int it = 0; it < 200 && hi > lo * (1.0 + FA_SIZING_REL_TOL); it++) {
         double mid = sqrt(lo * hi);
         f = fa__feasible(c, arm, d, dff, ctl, mid, ratio, s, &why, err, errlen);
         if (f < 0) return -1;

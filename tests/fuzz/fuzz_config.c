@@ -6,7 +6,8 @@
  * loaded config keeps every bound of config.h (period floor, sample count, period ratio,
  * 1..6 masses); building the controllers fails only with a message; a short run returns 0
  * or 1 and, when 0, finite metrics.  Any crash, leak, hang or undefined behaviour is a
- * finding (AddressSanitizer, UndefinedBehaviorSanitizer). */
+ * finding (AddressSanitizer, UndefinedBehaviorSanitizer); scripts/run-fuzz gives each input a
+ * few seconds (-timeout), so a hang is reported as a timeout and fails the run. */
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -94,6 +95,14 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     CHECK(fa_config_samples(cfg) >= 1 && fa_config_samples(cfg) <= FA_MAX_SAMPLES);
     CHECK(cfg->rig_sample_timeout_periods >= 1);
 
+    /* the harness's own work is bounded whatever the input: closed-loop sizing and
+     * feedforward = inner_aware simulate the loop inside the build, so its horizon is at most
+     * 4000 inner periods (12 s at the shipped 3 ms; a move that ends later is refused, a path
+     * worth fuzzing too) and RK4 takes at most 4 steps a period.  A slow-but-finite input then
+     * takes well under the per-input timeout (scripts/run-fuzz), and a timeout is a hang. */
+    cfg->sim_duration = fmin(cfg->sim_duration, 4000.0 * cfg->inner_period);
+    if (cfg->sim_substeps > 4) cfg->sim_substeps = 4;
+
     fa_arm arm;
     fa_config_arm(cfg, &arm);
     if (fa_controllers_build(cfg, &arm, ctl, err, sizeof err)) {
@@ -104,7 +113,6 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 
     /* a short run: at most 200 inner periods, a few RK4 steps each */
     cfg->sim_duration = fmin(cfg->sim_duration, 200.0 * cfg->inner_period);
-    if (cfg->sim_substeps > 4) cfg->sim_substeps = 4;
     {
         fa_sim sim;
         fa_sim_opts so;
