@@ -12,6 +12,7 @@
 #include <gsl/gsl_randist.h>
 #include <gsl/gsl_rng.h>
 
+#include "base/numeric.h"
 #include "sweep/sweep.h"
 
 static int fa__err(char *err, size_t errlen, const char *fmt, ...)
@@ -28,17 +29,14 @@ static int fa__err(char *err, size_t errlen, const char *fmt, ...)
     return -1;
 }
 
+/* a number of a SPEC, read as a config value is (base/numeric.h: decimal only, finite) */
 static int fa__num(const char *s, size_t len, double *out)
 {
-    char buf[80], *end;
+    char buf[80];
     if (len == 0 || len >= sizeof buf) return -1;
     memcpy(buf, s, len);
     buf[len] = '\0';
-    errno = 0;
-    double v = strtod(buf, &end);
-    if (end == buf || *end || errno == ERANGE || !isfinite(v)) return -1;
-    *out = v;
-    return 0;
+    return fa_number_parse(buf, out, NULL, 0);
 }
 
 static const struct { const char *name; int kind; } fa__kinds[] = {
@@ -267,9 +265,8 @@ int fa_sweep_point_make(const fa_sweep *s, long index, fa_sweep_point *p, char *
         }
         char num[40];
         if (verbatim) {
-            char *end;
-            double d = strtod(verbatim, &end);
-            p->value[k] = (end != verbatim && !*end) ? d : NAN;
+            double d;
+            p->value[k] = fa_number_parse(verbatim, &d, NULL, 0) == 0 ? d : NAN;
             p->column[k] = verbatim;
         } else {
             p->value[k] = x;
