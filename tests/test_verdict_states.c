@@ -219,14 +219,15 @@ START_TEST(swinging_through_the_band_is_not_settled)
 END_TEST
 
 /* A motor that never moves is not ok: a torque constant of 1e-12, or a Coulomb friction of
- * 1e308, keeps the whole 0.2 rad step as error. */
+ * 1e6 N·m (the motor gives 0.68 N·m; 1e308 is refused as out of range), keeps the whole 0.2 rad
+ * step as error. */
 START_TEST(a_motor_that_never_moves_is_not_reached)
 {
     const char *k[] = {"motor.K=1e-12"};
     fa_metrics m = run_shipped(FA_TEST_DATA("single_mass_motor_step.ini"), k, 1);
     ck_assert_msg(m.verdict.status == FA_STATUS_NOT_REACHED && fabs(m.motor_sse - 0.2) < 1e-6, "%s, error %g",
                   fa_status_name(m.verdict.status), m.motor_sse);
-    const char *f[] = {"friction.coulomb=1e308"};
+    const char *f[] = {"friction.coulomb=1e6"};
     m = run_shipped(FA_TEST_DATA("two_mass_motor_step.ini"), f, 1);
     ck_assert_msg(m.verdict.status == FA_STATUS_NOT_REACHED, "%s", fa_status_name(m.verdict.status));
     /* as shipped: reached, ok */
