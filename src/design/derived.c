@@ -172,14 +172,14 @@ int fa_config_check_plant(const fa_config *c, char *err, size_t errlen)
             return 2;
     }
     if (c->scheme_type == 0) return 0;   /* standard: no inner loop, no decoupling */
-    /* the coupling compensation's current: C0 / K, ℋ / K, h / K */
+    /* the compensation: the decoupling current C0 / K, ℋ / K, h / K, the Coulomb current's acceleration */
     double comp[FA_MAX_MASSES + 3];
     int nc = 0;
     comp[nc++] = c->inner_c0 / c->motor_K;
     comp[nc++] = c->inner_h / c->motor_K;
     for (int i = 0; i < c->inner_H.n && i < FA_MAX_MASSES; i++) comp[nc++] = c->inner_H.v[i] / c->motor_K;
     comp[nc++] = fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg) * c->motor_K / c->motor_J;
-    if (fa_config_check_derived(c, "the coupling compensation", comp, (size_t)nc,
+    if (fa_config_check_derived(c, "the coupling and Coulomb compensation", comp, (size_t)nc,
                                 "inner.c0 inner.h inner.H inner.coulomb_comp inner.coulomb_comp_pos inner.coulomb_comp_neg "
                                 "motor.K motor.J", err, errlen))
         return 2;
