@@ -17,6 +17,7 @@
 #include "flexarm/inner.h"
 #include "flexarm/outer.h"
 #include "sim/sim_config.h"
+#include "base/numeric.h"
 
 #define NXP FA_SIM_NX
 
@@ -156,7 +157,7 @@ static int fa__eig(const double *A, int n, double complex *ev)
             for (int j = 0; j < n; j++) gsl_matrix_set(W, (size_t)i, (size_t)j, A[i * n + j]);
         gsl_eigen_nonsymm_params(0, 1, ws);
         gsl_error_handler_t *old = gsl_set_error_handler_off();
-        int st = gsl_eigen_nonsymm(W, e, ws);
+        int st = fa_gsl_eigen_nonsymm(W, e, ws);
         gsl_set_error_handler(old);
         if (st == GSL_SUCCESS) {
             for (int i = 0; i < n; i++) {
@@ -258,7 +259,7 @@ static int fa__scan_eig(fa__scan *S, double t, double complex *ev, double *rho)
                 R->data[(size_t)(nz + i) * td + (size_t)(nz + j)] = creal(v);
             }
         }
-    if (gsl_eigen_nonsymm(R, S->ev[k], S->ws[k]) != GSL_SUCCESS) return -1;
+    if (fa_gsl_eigen_nonsymm(R, S->ev[k], S->ws[k]) != GSL_SUCCESS) return -1;
     double r = 0.0;
     for (int i = 0; i < N; i++) {
         gsl_complex z = gsl_vector_complex_get(S->ev[k], (size_t)i);
@@ -367,7 +368,8 @@ static int fa__scan_crossing(fa__scan *S, const double complex *ev0, int n, doub
     double dir = t_end > 0.0 ? 1.0 : -1.0, t = 0.0, rho_t = 0.0, h = 0.25 * h_max, h_prev = 0.0;
     memcpy(cur, ev0, sizeof(double complex) * (size_t)n);
     for (int i = 0; i < n; i++) { vel[i] = 0.0; rho_t = fmax(rho_t, cabs(cur[i])); }
-    while (dir * t < dir * t_end) {
+    for (long it = 0; dir * t < dir * t_end; it++) {
+        if (it > 1000000) return -1;   /* steps of at least h_min; a bound whatever the input */
         double tn = t + dir * h, rho_n;
         if (dir * tn > dir * t_end) { tn = t_end; h = fabs(tn - t); }
         if (fa__scan_eig(S, tn, tr, &rho_n) != n) return -1;
@@ -498,7 +500,7 @@ static void fa__peak_sensitivity(const fa__broken *b, double T, fa_loop_margins 
                     for (int k2 = 0; k2 < m; k2++) v += conj(Tm[k2 * m + r]) * Tm[k2 * m + c];
                     gsl_matrix_complex_set(S, (size_t)r, (size_t)c, gsl_complex_rect(creal(v), cimag(v)));
                 }
-            if (gsl_eigen_herm(S, ev, hw) != GSL_SUCCESS) continue;
+            if (fa_gsl_eigen_herm(S, ev, hw) != GSL_SUCCESS) continue;
             double smin = INFINITY;
             for (int r = 0; r < m; r++) smin = fmin(smin, gsl_vector_get(ev, (size_t)r));
             double ms = smin > 0.0 ? 1.0 / sqrt(smin) : INFINITY;
@@ -558,7 +560,7 @@ static int fa__loop_init(const fa_config *c, const fa_arm *arm, const fa_control
     /* second input: an angular acceleration of the tip mass (θ'_n row), absent with a clamped tip */
     if (!sim.clamp_tip) gsl_matrix_set(Au, (size_t)(1 + 2 * sim.n), (size_t)(nx + 1), T);
     gsl_error_handler_t *old = gsl_set_error_handler_off();
-    int st = gsl_linalg_exponential_ss(Au, E, GSL_PREC_DOUBLE);
+    int st = fa_gsl_expm(Au, E);
     gsl_set_error_handler(old);
     for (int i = 0; i < nx; i++) {
         for (int j = 0; j < nx; j++) L->Phi_p[i * NXP + j] = gsl_matrix_get(E, (size_t)i, (size_t)j);
@@ -571,6 +573,10 @@ static int fa__loop_init(const fa_config *c, const fa_arm *arm, const fa_control
     if (st != GSL_SUCCESS) return fa_errf(err, errlen, "loop model: the plant's matrix exponential failed");
     return 0;
 }
+
+/* what the loop model derives from */
+static const char fa__loop_keys[] = "inner.* scheme.* motor.* coupling.* beam.* friction.viscous experiment.stiffness_scale "
+                                    "experiment.clamp_tip";
 
 int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_model *m,
                         char *err, size_t errlen)
@@ -594,6 +600,9 @@ int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controll
     static double Pi[FA_LOOP_MAX_STATE * FA_LOOP_MAX_STATE];
     (void)fa__probe(&L, 1, 0, Pi, NULL, NULL, NULL);
     m->nzi = nzi;
+    /* in range before the eigensolver balances it (config.h, fa_config_check_derived) */
+    if (fa_config_check_derived(c, "the inner loop's model (as it runs)", Pi, (size_t)(nzi * nzi), fa__loop_keys, err, errlen))
+        return 2;
     if (fa__eig(Pi, nzi, m->eig_inner)) return fa_errf(err, errlen, "loop model: eigenvalues of the inner loop failed");
     m->rho_inner = 0.0;
     for (int i = 0; i < nzi; i++) m->rho_inner = fmax(m->rho_inner, cabs(m->eig_inner[i]));
@@ -601,6 +610,8 @@ int fa_loop_model_build(const fa_config *c, const fa_arm *arm, const fa_controll
     m->nz = L.has_outer ? nz : nzi;
     if (L.has_outer) (void)fa__probe(&L, 0, 0, m->Phi, NULL, C0, D0);
     else memcpy(m->Phi, Pi, sizeof(double) * (size_t)(nzi * nzi));
+    if (fa_config_check_derived(c, "the loop's model (as it runs)", m->Phi, (size_t)(m->nz * m->nz), fa__loop_keys, err, errlen))
+        return 2;
     if (fa__eig(m->Phi, m->nz, m->eig)) return fa_errf(err, errlen, "loop model: eigenvalues of the loop failed");
     m->rho = 0.0;
     for (int i = 0; i < m->nz; i++)
@@ -1062,7 +1073,7 @@ int fa_loop_ss_zeros(const fa_loop_ss *ss, int out, int in, double complex *zero
         }
         gsl_matrix_set(P, (size_t)nz, (size_t)nz, ss->D[out * ss->nu + in]);
         gsl_error_handler_t *old = gsl_set_error_handler_off();
-        int st = gsl_eigen_gen(P, Q, alpha, beta, w);
+        int st = fa_gsl_eigen_gen(P, Q, alpha, beta, w);
         gsl_set_error_handler(old);
         if (st == GSL_SUCCESS) {
             double scale = 1.0;

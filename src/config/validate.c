@@ -86,11 +86,11 @@ static int fa__validate_outer(fa_parse_ctx *p, int n)
     }
     if (c->motor_disturbance != 0.0 && c->motor_disturbance_time >= c->sim_duration)
         return fa__fail_key(p, "experiment", "motor_disturbance_time",
-                            "[experiment] motor_disturbance_time (%g s) is not before the end of the simulation (%g s)",
+                            "[experiment] motor_disturbance_time (%g s) is not before the end of the simulation ([sim] duration = %g s)",
                             c->motor_disturbance_time, c->sim_duration);
     if (c->tip_disturbance != 0.0 && c->tip_disturbance_time >= c->sim_duration)
         return fa__fail_key(p, "experiment", "tip_disturbance_time",
-                            "[experiment] tip_disturbance_time (%g s) is not before the end of the simulation (%g s)",
+                            "[experiment] tip_disturbance_time (%g s) is not before the end of the simulation ([sim] duration = %g s)",
                             c->tip_disturbance_time, c->sim_duration);
     return 0;
 }
@@ -182,8 +182,10 @@ static void fa__check_plausible(fa_parse_ctx *p)
         if (bare && turns > 1.0 && c->exp_kind == FA_EXP_TIP_TRAJECTORY) {
             const char *key = c->given[ke] && !c->unit_given[ke] ? "end" : "start";
             double v = key[0] == 'e' ? c->traj_end : c->traj_start;
-            fa__warn_key(p, "trajectory", key, "[trajectory] %s = %g is in rad: a %.1f-turn move (%g -> %g rad); write the unit "
-                         "if you meant another (%g deg, %g mrad)", key, v, turns, c->traj_start, c->traj_end, v, v);
+            char tn[32];   /* 4.8, or 1.59e+12 when %.1f would print 13 digits or more */
+            snprintf(tn, sizeof tn, turns < 1e9 ? "%.1f" : "%.3g", turns);
+            fa__warn_key(p, "trajectory", key, "[trajectory] %s = %g is in rad: a %s-turn move (%g -> %g rad); write the unit "
+                         "if you meant another (%g deg, %g mrad)", key, v, tn, c->traj_start, c->traj_end, v, v);
         }
     }
 }
@@ -417,7 +419,7 @@ int fa__validate(fa_parse_ctx *p)
         return -1;
     fa__check_plausible(p);
     if (c->exp_kind == FA_EXP_MOTOR_STEP && c->step_time >= c->sim_duration)
-        return fa__fail_key(p, "experiment", "step_time", "[experiment] step_time (%g s) is not before the end of the simulation (%g s)",
+        return fa__fail_key(p, "experiment", "step_time", "[experiment] step_time (%g s) is not before the end of the simulation ([sim] duration = %g s)",
                             c->step_time, c->sim_duration);
     return 0;
 }
