@@ -47,7 +47,7 @@ static double time_run(const fa_config *cfg, const fa_arm *arm, const fa_control
     fa_sim sim;
     fa_sim_opts so;
     fa_plant_io io;
-    fa_run_opts ro;
+    fa_run_opts ro = {0};   /* every option off but those set below (on_row NULL) */
     fa_metrics m;
     char err[1024];
     double t0, dt;
