@@ -8,6 +8,7 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "base/numeric.h"
 #include "cli.h"
 #include "config/ini.h"
 #include "rig/live_view.h"
@@ -105,10 +106,10 @@ static int cmd_virtual_rig(int argc, char **argv)
     if ((rc = fa_cli_load(&a, cfg))) goto out;
     if (a.pty && a.device) { fprintf(stderr, "virtual-rig: error: --pty and --device exclude each other\n"); rc = 2; goto out; }
     if (a.start_angle) {
-        char *end;
-        double v = strtod(a.start_angle, &end);
-        if (*end || !(fabs(v) <= 4.0 * M_PI)) {
-            fprintf(stderr, "virtual-rig: error: --start-angle '%s' is not a motor angle in rad (a number, at most two turns)\n",
+        double v = 0.0;
+        char why[160];
+        if (fa_number_parse(a.start_angle, &v, why, sizeof why) || !(fabs(v) <= 4.0 * M_PI)) {
+            fprintf(stderr, "virtual-rig: error: --start-angle '%s' is not a motor angle in rad (a decimal number, at most two turns)\n",
                     a.start_angle);
             rc = 2;
             goto out;

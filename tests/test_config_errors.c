@@ -85,6 +85,7 @@ static const bad_case cases[] = {
     {12, "period = 1e-5", "scheme.period=1", -1, "[scheme] period (1 s) is 100000 inner periods; at most 10000"},
     {12, "period = 1e-5", "sim.duration=2000", -1, "200000001 samples; at most 100000000"},
     {0, NULL, "output.max_trace_bytes=10000", 23, "above [output] max_trace_bytes = 10000"},
+    {0, NULL, "output.max_trace_bytes=100000", 23, "write it compact ([output] trace_format = compact"},
     {0, NULL, "sensors.encoder_cpr=1e300", -1, "[sensors] encoder_cpr must be <= 1.07374e+09"},
     {2, "M = 1e300", NULL, 2, "[beam] M"},
     {3, "A = -1e300", NULL, 3, "[beam] A"},
@@ -211,6 +212,11 @@ START_TEST(test_base_is_valid)
     ck_assert_msg(fa_config_load_designed(&cfg, path, sets, 1, err, sizeof err) == 0, "%s", err);
     ck_assert_int_eq(cfg.inner_design, 1);
     ck_assert(cfg.inner_a.v[0] != 17.442);
+    /* the trace bound at the compact trace's width: 334 rows of 256 bytes fit 100 000 bytes
+     * (at the full trace's 368 bytes they do not: the table above) */
+    const char *compact[] = {"output.max_trace_bytes=100000", "output.trace_format=compact"};
+    ck_assert_msg(fa_config_load_designed(&cfg, path, compact, 2, err, sizeof err) == 0, "%s", err);
+    ck_assert_int_eq(cfg.trace_format, FA_TRACE_COMPACT);
     unlink(path);
     rmdir(dir);
 }

@@ -25,6 +25,9 @@
 #define FA_MAX_PERIOD_RATIO 10000
 /* the largest encoder resolution (counts/rev) a rig's uint32 counters carry with room */
 #define FA_MAX_ENCODER_CPR 1073741824.0
+/* [output] trace_format's values (the writers are run/run.c's fa_trace_write_as) */
+enum { FA_TRACE_FULL = 0, FA_TRACE_COMPACT = 1 };
+
 typedef struct {
     int n;                     /* number of values */
     int rows;                  /* number of ';'-separated rows (1 for a plain list) */
@@ -137,7 +140,7 @@ typedef struct {
     /* [output] */
     int write_trace;
     int trace_decimate;
-    int trace_format;              /* [output] trace_format: 0 full, 1 compact (FA_TRACE_* in run/run.h) */
+    int trace_format;              /* [output] trace_format: FA_TRACE_FULL or FA_TRACE_COMPACT */
     double max_trace_bytes;        /* refuse a run whose trace (or rig timing arrays) would exceed this */
 
     /* which keys were given explicitly (index = key table index) */

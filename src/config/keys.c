@@ -305,7 +305,7 @@ const fa_key fa_keys[] = {
      "about half the bytes, written about 8x faster (docs/benchmarks.md). A rig session's trace is always full."},
     {"output", "max_trace_bytes", KT_REAL, OFF(max_trace_bytes), "1073741824", R_GT, 0, INF, "bytes",
      NULL, "Refuse a run whose trace.csv could grow beyond this (estimated from the duration, period, decimate and "
-           "columns before the run), or whose rig timing arrays (32 bytes per period) would; default 1 GiB."},
+           "columns, at the widest row of its trace_format, before the run), or whose rig timing arrays (32 bytes per period) would; default 1 GiB."},
 };
 const int fa__n_keys = (int)(sizeof fa_keys / sizeof fa_keys[0]);
 typedef char fa__keys_fit[(sizeof fa_keys / sizeof fa_keys[0]) <= sizeof(((fa_config *)0)->given) ? 1 : -1];

@@ -120,17 +120,18 @@ static int fa__validate_size(fa_parse_ctx *p)
         return fa__fail_key(p, "sim", "duration", "[sim] duration (%g s) at [inner] period %g s is %.0f samples; at most %ld",
                             c->sim_duration, c->inner_period, samples, FA_MAX_SAMPLES);
     if (c->write_trace) {
-        /* every column at its widest: t (%.6f), 13 + n reals (%.17g), outer_update, and the
-         * rig's rig_time_us and seq */
-        int n = c->beam_B.n;
+        /* every column at its widest: t (%.6f), 13 + n reals (%.17g full, 9 significant digits
+         * compact: a comma and at most 16 characters), outer_update, and the rig's rig_time_us
+         * and seq (a rig session writes the full trace) */
+        int n = c->beam_B.n, rig = c->target == FA_TARGET_RIG, compact = c->trace_format == FA_TRACE_COMPACT && !rig;
         double rows = floor((samples - 1.0) / c->trace_decimate) + 1.0;
-        double row_bytes = 16.0 + (13.0 + n) * 25.0 + 2.0 + (c->target == FA_TARGET_RIG ? 22.0 : 0.0);
+        double row_bytes = 16.0 + (13.0 + n) * (compact ? 17.0 : 25.0) + 2.0 + (rig ? 22.0 : 0.0);
         double bytes = rows * row_bytes;
         if (bytes > c->max_trace_bytes)
             return fa__fail_key(p, "sim", "duration", "[sim] duration (%g s): trace.csv could take %.4g bytes (%.0f rows of up to "
                                 "%.0f bytes), above [output] max_trace_bytes = %.10g; raise it, write every k-th sample "
-                                "([output] decimate) or set [output] trace = false", c->sim_duration, bytes, rows, row_bytes,
-                                c->max_trace_bytes);
+                                "([output] decimate)%s or set [output] trace = false", c->sim_duration, bytes, rows, row_bytes,
+                                c->max_trace_bytes, compact || rig ? "" : ", write it compact ([output] trace_format = compact, about half the bytes)");
     }
     return 0;
 }

@@ -137,8 +137,8 @@ int fa_run(const fa_config *cfg, const fa_controllers *ctl, fa_plant_io *io, con
 void fa_trace_header(FILE *f, int n_masses);
 void fa_trace_write(FILE *f, const fa_trace_row *r, int n_masses);
 /* [output] trace_format: full (fa_trace_write) or compact: the same columns, every real to 9
- * significant digits (within 5e-9 relative), t as %.6f, trailing zeros dropped. */
-enum { FA_TRACE_FULL = 0, FA_TRACE_COMPACT = 1 };
+ * significant digits (within 5e-9 relative), t as %.6f, trailing zeros dropped (FA_TRACE_* in
+ * config/config.h). */
 #define FA_TRACE_COMPACT_MAX (32 + 16 * (14 + FA_MAX_MASSES))   /* a compact row's bytes at most */
 void fa_trace_write_as(FILE *f, const fa_trace_row *r, int n_masses, int format);
 /* One compact row (with its newline, no NUL) at p, FA_TRACE_COMPACT_MAX bytes at most; its end. */
