@@ -104,6 +104,11 @@ static void one_arm(const char *path, const char **sets, int ns, unsigned seed, 
     int stable = m->rho < 1.0;
     int ok = 0;
     why[0] = '\0';
+    /* schemes 1, 2 with feedforward = inner_aware: f(z) designed through the loop as it runs
+     * with the real outer controller (its model stable, so it does not fall back to the
+     * feedforward's own error) */
+    if (stable && scheme != 3 && c->ff_kind == FA_FF_INNER_AWARE)
+        ck_assert_msg(ctr->has_inner_ff && !ctr->inner_ff.loop_diverges, "seed %u: f(z) not designed on the loop", seed);
     if (stable) {
         double rov = 0.0;
         int rc = simulate(c, &arm, ctr, &mt, &rov);
@@ -157,7 +162,8 @@ static void report(const char *what, const fa__tally *t)
 }
 
 /* Scheme 3 by LQR on random chain arms of 1-6 masses (fa_test_random_chain), exact
- * decoupling, none or the paper's constant one, outer period 3 to 12 ms, a 40 mrad quasi-parabola at 0.5 rad/s^2. */
+ * decoupling, none or the paper's constant one, outer period 3 to 12 ms, a 40 mrad quasi-parabola at 0.5 rad/s^2,
+ * feedforward = inner_aware. */
 START_TEST(lqr_random_arms)
 {
     const char *path = FA_TEST_DATA("two_mass_scheme3.ini");
@@ -181,6 +187,7 @@ START_TEST(lqr_random_arms)
         sets[ns++] = "trajectory.acceleration=0.5";
         sets[ns++] = "trajectory.acc_dd=100";
         sets[ns++] = "sim.duration=4";
+        sets[ns++] = "scheme.feedforward=inner_aware";   /* both designs: see pp_random_arms */
         one_arm(path, sets, ns, seed, n, &t, 3);
     }
     report("scheme 3 (lqr)", &t);
@@ -220,6 +227,11 @@ START_TEST(pp_random_arms)
         sets[ns++] = "trajectory.acc_dd=100";
         sets[ns++] = "sim.duration=4";
         sets[ns++] = "scheme.pp_filter_tau=0.002";
+        /* the feedforward corrected for the inner loop, for both designs: its f(z) minimises the
+         * tracking ISE through the loop model as it runs with the outer controller as designed
+         * (with design_on = real, the real one); the ideal design's refusal (its loop's spectral
+         * radius) does not depend on it */
+        sets[ns++] = "scheme.feedforward=inner_aware";
         /* the arm's modes, from its design */
         const char *path = FA_TEST_DATA("two_mass_scheme1.ini");
         fa_test_load(c, path, sets, ns);
