@@ -67,7 +67,7 @@ START_TEST(paper_single_mass)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL, NULL};
     fa_inner_ff o;
     char err[256];
     ck_assert_msg(fa_inner_ff_design(&pr, &o, err, sizeof err) == 0, "%s", err);
@@ -126,7 +126,7 @@ START_TEST(ise_against_brent)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem pr = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL, NULL};
     fa_inner_ff o;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&pr, &o, err, sizeof err), 0);
@@ -182,8 +182,8 @@ START_TEST(loop_ise_path)
     double p[NP];
     parabola(0.003, p, NP);
     mloop ml = {&M, p};
-    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
-    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, mloop_ise, &ml, NULL, NULL};
+    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, mloop_ise, &ml, NULL, NULL, NULL};
     fa_inner_ff oa, ob;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&a, &oa, err, sizeof err), 0);
@@ -222,8 +222,8 @@ START_TEST(diverging_loop_model)
     paper_M(&M);
     double p[NP];
     parabola(0.003, p, NP);
-    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
-    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, diverging_ise, NULL, NULL, NULL};
+    fa_inner_ff_problem a = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem b = {&M, 0.003, 1, p, p, NP, NULL, NULL, 0.0, -1, diverging_ise, NULL, NULL, NULL, NULL};
     fa_inner_ff oa, ob;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&a, &oa, err, sizeof err), 0);
@@ -247,8 +247,8 @@ START_TEST(warm_start)
     double p[NP], q[NP];
     parabola(0.003, p, NP);
     for (int k = 0; k < NP; k++) q[k] = p[k * 49 / 50];   /* the move 2 % slower, sampled alike */
-    fa_inner_ff_problem cold = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL, NULL};
-    fa_inner_ff_problem near = {&M, 0.003, 1, q, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem cold = {&M, 0.003, 1, p, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL, NULL, NULL};
+    fa_inner_ff_problem near = {&M, 0.003, 1, q, NULL, NP, NULL, NULL, 0.0, 2, NULL, NULL, NULL, NULL, NULL};
     fa_inner_ff oc, on, ow;
     char err[256];
     ck_assert_int_eq(fa_inner_ff_design(&cold, &oc, err, sizeof err), 0);
@@ -312,7 +312,7 @@ START_TEST(random_loops)
         if (!stable) continue;
         double p[NP];
         parabola(T * ratio, p, NP);
-        fa_inner_ff_problem pr = {&M, T, ratio, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL};
+        fa_inner_ff_problem pr = {&M, T, ratio, p, NULL, NP, NULL, NULL, 0.0, -1, NULL, NULL, NULL, NULL, NULL};
         fa_inner_ff o;
         char err[256];
         ck_assert_msg(fa_inner_ff_design(&pr, &o, err, sizeof err) == 0, "trial %d: %s", trial, err);

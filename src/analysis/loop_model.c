@@ -856,12 +856,32 @@ int fa_loop_model_cut_steps(const fa_config *c, const fa_arm *arm, const fa_cont
     return 0;
 }
 
+static int fa__closed_io(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int inner_only,
+                         fa_loop_ss *ss, double *Ci, double *Di, char *err, size_t errlen);
+
 int fa_loop_model_closed_io(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int inner_only,
                             fa_loop_ss *ss, char *err, size_t errlen)
+{
+    return fa__closed_io(c, arm, ctl, inner_only, ss, NULL, NULL, err, errlen);
+}
+
+int fa_loop_model_closed_io_current(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_ss *ss,
+                                    double *Ci, double *Di, char *err, size_t errlen)
+{
+    return fa__closed_io(c, arm, ctl, 0, ss, Ci, Di, err, errlen);
+}
+
+/* Ci, Di (NULL: not wanted): the current commanded in each inner period of the outer period,
+ * Ci[j nz + i] on the state, Di[j FA_LIN_N_IN + u] on the inputs (read at the current break,
+ * passed on unchanged) */
+static int fa__closed_io(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int inner_only,
+                         fa_loop_ss *ss, double *Ci, double *Di, char *err, size_t errlen)
 {
     static fa__loop L;
     if (fa__loop_init(c, arm, ctl, &L, err, errlen)) return -1;
     if (!L.has_outer) inner_only = 1;
+    double ycur[FA_LOOP_MAX_STATE];
+    if (Ci) L.brk = FA_BREAK_CURRENT;
     /* the reference enters at the feedback comparison: no feedforward, no tip filter */
     fa_outer_coeffs *o = &L.ctl.outer;
     o->use_feedforward = 0;
@@ -888,11 +908,15 @@ int fa_loop_model_closed_io(const fa_config *c, const fa_arm *arm, const fa_cont
         if (j < nz) *p[j] = 1.0;
         else ext[j - nz] = 1.0;
         L.ext = ext;
-        fa__period(&L, &s, NULL, NULL, inner_only);
+        fa__period(&L, &s, NULL, Ci ? ycur : NULL, inner_only);
         L.ext = NULL;
         for (int i = 0; i < nz; i++) {
             if (j < nz) ss->A[i * nz + j] = *p[i];
             else ss->B[i * FA_LIN_N_IN + (j - nz)] = *p[i];
+        }
+        for (int k = 0; Ci && k < L.ratio; k++) {
+            if (j < nz) Ci[k * nz + j] = ycur[k];
+            else Di[k * FA_LIN_N_IN + (j - nz)] = ycur[k];
         }
     }
     memset(&s, 0, sizeof s);

@@ -114,6 +114,12 @@ int fa_loop_model_cut_steps(const fa_config *c, const fa_arm *arm, const fa_cont
 int fa_loop_model_closed_io(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, int inner_only,
                             fa_loop_ss *ss, char *err, size_t errlen);
 
+/* The same closed loop (inner_only = 0) and the current commanded in each of the ratio inner
+ * periods of the outer period: cur_k = Ci[k nz ..] z + Di[k FA_LIN_N_IN ..] u (the linear loop:
+ * no Coulomb compensation, no clamp).  Ci: ratio x nz, Di: ratio x FA_LIN_N_IN.  0 or -1. */
+int fa_loop_model_closed_io_current(const fa_config *c, const fa_arm *arm, const fa_controllers *ctl, fa_loop_ss *ss,
+                                    double *Ci, double *Di, char *err, size_t errlen);
+
 /* fa_controllers_loop.inner_ff_loop (design/controllers.h) on this model: feedforward =
  * inner_aware's f(z) minimises the tracking error's ISE through the whole linear loop, the
  * correction entering as δ1 (src/analysis/loop_cost.c).  Not for scheme 3, whose model takes

@@ -370,7 +370,7 @@ static int fa__schedule_feedforward(const fa_config *c, const fa_design *dff, co
          * f that spends the whole limit would fail every sized move on current) */
         double i_av = 0.99 * fmin(c->inner_current_limit, c->motor_current_limit) -
                       fmax(c->inner_coulomb_comp_pos, c->inner_coulomb_comp_neg);
-        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1, NULL, NULL, NULL, NULL};
+        fa_inner_ff_problem pr = {&dff->Mz, dff->T_inner, ctl->outer_ratio, pm, xm, ns, &za, &zb, fmax(i_av, 0.0), -1, NULL, NULL, NULL, NULL, NULL};
         /* the ISE through the whole linear loop as it runs (eq. 41: the feedback, the real inner
          * loop with its coupling and decoupling, the periods): the correction enters as δ1
          * (loop->inner_ff_loop: the loop model, src/analysis/loop_cost.c) */

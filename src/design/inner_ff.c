@@ -156,6 +156,7 @@ typedef struct {
      * rate), whose phase j at the outer samples, filtered by f, is the current for u */
     int lin, cur_lin;
     double *e0, *q, *g, *buf, *buf2;   /* n, n, n r, n, n */
+    double *i0;                        /* pr->loop_cur: the loop's current for u = 0 (n r) */
     double *mem;                       /* their allocation (NULL: none) */
 } fa__fctx;
 
@@ -171,7 +172,7 @@ static double fa__current(const fa_inner_ff_problem *pr, const fa_ztf *comp, int
 {
     if (excess) *excess = 0.0;
     int r = pr->ratio, n = pr->n, ni = n * r;
-    if (!pr->x || !pr->a || !pr->b || n < 1) return 0.0;
+    if (!pr->x || (!pr->loop_cur && (!pr->a || !pr->b)) || n < 1) return 0.0;
     double *w = calloc(4 * (size_t)ni + (size_t)n, sizeof *w);
     if (!w) return NAN;
     double *xo = w + 4 * (size_t)ni, *mr = w, *thm = w + ni, *e = w + 2 * ni, *cur = w + 3 * ni;
@@ -183,11 +184,15 @@ static double fa__current(const fa_inner_ff_problem *pr, const fa_ztf *comp, int
         memcpy(xo, y, (size_t)n * sizeof *y);
         free(y);
     }
-    for (int j = 0; j < ni; j++) mr[j] = xo[j / r];
-    fa_ztf_filter(pr->M, mr, thm, ni);
-    fa_ztf_filter(pr->b, thm, e, ni);
-    for (int j = 0; j < ni; j++) e[j] = mr[j] - e[j];
-    fa_ztf_filter(pr->a, e, cur, ni);
+    if (pr->loop_cur)
+        pr->loop_cur(pr->loop_ctx, xo, cur, n);
+    else {
+        for (int j = 0; j < ni; j++) mr[j] = xo[j / r];
+        fa_ztf_filter(pr->M, mr, thm, ni);
+        fa_ztf_filter(pr->b, thm, e, ni);
+        for (int j = 0; j < ni; j++) e[j] = mr[j] - e[j];
+        fa_ztf_filter(pr->a, e, cur, ni);
+    }
     double peak = 0.0, ex = 0.0;
     for (int j = 0; j < ni; j++) {
         peak = fmax(peak, fabs(cur[j]));
@@ -278,7 +283,7 @@ static double fa__lin_excess(const fa__fctx *x, const fa_ztf *f)
         for (int k = 0; k < n; k++) x->buf2[k] = x->g[k * r + j];
         fa_ztf_filter(f, x->buf2, x->buf, n);
         for (int k = 0; k < n; k++) {
-            double a = fabs(x->buf[k]);
+            double a = fabs(x->buf[k] + (x->i0 ? x->i0[k * r + j] : 0.0));
             if (a > x->i_max) ex += (a - x->i_max) * (a - x->i_max) * pr->T_inner;
         }
     }
@@ -330,10 +335,11 @@ static int fa__linear_setup(fa__fctx *x)
 {
     const fa_inner_ff_problem *pr = x->pr;
     int n = pr->n, r = pr->ratio, D = x->o->D, ni = n * r;
-    int want_cur = x->i_max > 0.0 && pr->x && pr->a && pr->b;
+    int want_cur = x->i_max > 0.0 && pr->x && ((pr->a && pr->b) || pr->loop_cur);
     x->lin = x->cur_lin = 0;
+    x->i0 = NULL;
     if (!(pr->loop_ise && pr->loop_err) && !want_cur) return 0;
-    double *m = calloc(4 * (size_t)n + 4 * (size_t)ni, sizeof *m);
+    double *m = calloc(4 * (size_t)n + 5 * (size_t)ni, sizeof *m);
     if (!m) return -1;
     x->mem = m;
     x->e0 = m;
@@ -359,7 +365,14 @@ static int fa__linear_setup(fa__fctx *x)
         }
         x->lin = ok;
     }
-    if (want_cur) {   /* as fa__current, for θmr = w held over the outer period */
+    if (want_cur && pr->loop_cur) {   /* through the loop: i(u) = i0 + f (i(w) - i0), phase by phase */
+        x->i0 = t2 + ni;
+        memset(x->buf, 0, (size_t)n * sizeof *x->buf);
+        pr->loop_cur(pr->loop_ctx, x->buf, x->i0, n);
+        pr->loop_cur(pr->loop_ctx, w, x->g, n);
+        for (int j = 0; j < ni; j++) x->g[j] -= x->i0[j];
+        x->cur_lin = 1;
+    } else if (want_cur) {   /* as fa__current, for θmr = w held over the outer period */
         for (int j = 0; j < ni; j++) t1[j] = w[j / r];
         fa_ztf_filter(pr->M, t1, t2, ni);
         fa_ztf_filter(pr->b, t2, x->g, ni);
@@ -601,7 +614,7 @@ int fa_inner_ff_design(const fa_inner_ff_problem *pr, fa_inner_ff *o, char *err,
     int nsig = 0;
     if (fa__ff_factor_M(pr, o, sig, &nsig, &beta0, &g, err, errlen)) return -1;
     fa__fctx x = {&o->rho_factor, fa_ztf_deriv_at_1(&o->rho_factor, 1), p, n, o->fd_order, o->T, pr, o, 0.0, 0.0, 0.0, 1.0,
-                  0, 0, NULL, NULL, NULL, NULL, NULL, NULL};
+                  0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
     fa_inner_ff_problem pr_own;
     double best[8] = {0};
     if (fa__ff_cost_setup(&x, &pr_own, o, err, errlen) || fa__ff_minimise(&x, o, best, err, errlen) ||

@@ -95,6 +95,11 @@ typedef struct {
      * f) instead of once per candidate: with u = f(z) w, e(u) = e(0) − f(z) (e(0) − e(w)).  The
      * current of the linear inner loop is likewise filtered from one run (always) */
     void (*loop_err)(void *ctx, const double *u, double *e, int n);
+    /* optional, with loop_err: the current commanded through the same loop for the feedforward
+     * u, at the inner period (cur[k ratio + j], n ratio values), affine in u; the current bound
+     * then holds for the loop's current (the feedback's share included) instead of a(z)'s on
+     * θmr = C x alone with M as given */
+    void (*loop_cur)(void *ctx, const double *u, double *cur, int n);
 } fa_inner_ff_problem;
 
 /* 0, or -1 with a message. */
