@@ -151,7 +151,8 @@ out:
 static void header(void)
 {
     printf("  seed n s  ideal |z| R  real |z|  inner |z|  method              ms  dominant s [1/s]  the real design's run, "
-           "or why it fails (R: refused as it runs by the ideal design; inner: the inner loop alone as it runs)\n");
+           "or why it fails (R: refused as it runs by the ideal design; inner: the inner loop alone as it runs; "
+           "feedforward = inner_aware for both designs)\n");
 }
 
 static void report(const char *what, const fa__tally *t)
