@@ -97,6 +97,10 @@ static inline fa_real fa__traj_deriv(const fa_traj_sample *p, int k)
 
 static inline int fa__traj_sample_finite(const fa_traj_sample *p)
 {
+    /* Fast path, exact: an inf or NaN among the terms makes the sum inf or NaN, so a finite
+     * sum means every derivative is finite.  Only a non-finite sum (a bad sample, or finite
+     * terms whose sum overflows) needs the per-component test. */
+    if (fa__is_finite(p->pos + p->vel + p->acc + p->jerk + p->snap)) return 1;
     return fa__is_finite(p->pos) && fa__is_finite(p->vel) && fa__is_finite(p->acc) &&
            fa__is_finite(p->jerk) && fa__is_finite(p->snap);
 }
