@@ -151,4 +151,13 @@ int fa_controllers_trajectory_breaks(const fa_controllers *ctl, double *t, doubl
 fa_traj_sample fa_controllers_trajectory(const fa_controllers *ctl, double t);
 double fa_controllers_trajectory_duration(const fa_controllers *ctl);
 
+/* fa_controllers_trajectory for the per-period loop: the common move, an unshaped parabola,
+ * evaluated inline (the same fa_parabola_eval the shaper's n = 0 path returns), every other
+ * one through the function (a call across translation units is not inlined at -O2). */
+static inline fa_traj_sample fa_controllers_trajectory_inline(const fa_controllers *ctl, double t)
+{
+    if (ctl->shaper.n == 0 && ctl->traj_kind == FA_TRAJ_PARABOLIC) return fa_parabola_eval(&ctl->parabola, (fa_real)t);
+    return fa_controllers_trajectory(ctl, t);
+}
+
 #endif

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* run.c - the experiment loop, trace and summary; controllers with the closed loop. */
 #include "run/run.h"
+#include "run/verdict_row.h"
 
 #include <errno.h>
 #include <stdint.h>
@@ -273,11 +274,17 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
                  theta_nr = r->theta_nr, theta_mr = r->theta_mr, current = r->current, defl = fabs(r->deflection);
     const int motor_step = a->motor_step;
     const double y = motor_step ? theta_m : tip, e = motor_step ? 0.0 : tip - theta_ref;
+    fa_verdict_acc *v = &a->verdict;
+    /* The verdict's two tests of the row, made once for both: the output's distance from its
+     * target (the same target, the step or the move's end, in both), and whether the reference
+     * is still away from its end (for a move, the same end and tolerance as a->end_ref and
+     * a->arrive_tol: both 1e-9 of the same scale). */
+    const double dev = fa__verdict_dev(v, y);
+    const int away = fa__verdict_away(v, theta_ref);
     a->ise += e * e * a->T;
     if (defl > a->max_defl) a->max_defl = defl;
     if (fabs(current) > a->peak_current) a->peak_current = fabs(current);
     if (t >= a->t_start) {
-        double dev = fabs(y - a->target);
         if (dev > a->band_1) a->last_out_1 = t;
         if (dev > a->band_2) a->last_out_2 = t;
         if (dev > a->band_5) a->last_out_5 = t;
@@ -285,10 +292,11 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
         if (o > a->peak_over) a->peak_over = o;
     }
     if (!motor_step) {
-        double track = fabs(tip - theta_nr), dev = fabs(tip - a->end_ref);
+        /* dev is |tip - end| here (y is the tip, the target the move's end) */
+        double track = fabs(tip - theta_nr);
         if (track > a->max_track) a->max_track = track;
         /* ripple: the largest deviation once the reference has arrived */
-        if (fabs(theta_ref - a->end_ref) > a->arrive_tol) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
+        if (away) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
         else {
             if (dev > a->ripple) a->ripple = dev;
             if (a->t_arrive < 0.0) a->t_arrive = t, a->res_t0 = t;
@@ -314,8 +322,9 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
             a->dist_ise += (tip - theta_nr) * (tip - theta_nr) * a->T;
         }
     }
-    fa_verdict_add_row(&a->verdict, t, theta_ref, motor_step ? theta_m - theta_mr : tip - theta_nr, y, current,
-                       theta_m - theta_mr, r->theta, theta_m, n_masses);
+    /* the verdict's row (fa_verdict_add_row), inline with the tests above */
+    fa__verdict_add_tested(v, t, away, dev, motor_step ? theta_m - theta_mr : tip - theta_nr, current);
+    fa__verdict_states(v, theta_m - theta_mr, r->theta, theta_m, n_masses);
     a->ring_tip[a->ring_i] = tip;
     a->ring_motor[a->ring_i] = theta_m;
     if (++a->ring_i >= a->window) a->ring_i = 0;
@@ -530,7 +539,7 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
         r->ff = theta_ref;
         r->fb = 0.0;
     } else {
-        fa_traj_sample p = fa_controllers_trajectory(ctl, t);
+        fa_traj_sample p = fa_controllers_trajectory_inline(ctl, t);
         theta_ref = p.pos;
         if (outer) {
             fa_real buf[FLEXARM_MAX_MASSES];
@@ -538,7 +547,7 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
             /* the inner-loop compensation reads the move `preview` ahead (outer.h) */
             fa_traj_sample ahead;
             const fa_traj_sample *pa = &p;
-            if (ctl->outer.preview > 0.0) ahead = fa_controllers_trajectory(ctl, t + ctl->outer.preview), pa = &ahead;
+            if (ctl->outer.preview > 0.0) ahead = fa_controllers_trajectory_inline(ctl, t + ctl->outer.preview), pa = &ahead;
             r->theta_mr = fa_outer_step_ahead(&ctl->outer, &r->outer, &p, pa, th);
             r->theta_nr = r->outer.theta_nr;
             r->ff = r->outer.ff;

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* verdict.c - see verdict.h; the rules are documented in docs/model.md ("Run verdicts"). */
 #include "run/verdict.h"
+#include "run/verdict_row.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -86,10 +87,10 @@ static double fa__block_start(const fa_verdict_acc *a, int k)
     return i < 128 && fa__block_of(a, c) >= k ? c : NAN;
 }
 
-/* fa__block_of, through the interval of the last block: the same block for every t. */
-static int fa__block(fa_verdict_acc *a, double t)
+/* fa__block_of, through the interval of the last block (verdict_row.h's fa__verdict_block
+ * returns blk_k for every t in it): locates t's block and that interval. */
+int fa__verdict_block_locate(fa_verdict_acc *a, double t)
 {
-    if (t >= a->blk_lo && t < a->blk_hi) return a->blk_k;
     int k = fa__block_of(a, t);
     a->blk_k = k;
     a->blk_lo = a->blk_hi = 0.0;   /* empty unless both ends are found */
@@ -101,71 +102,9 @@ static int fa__block(fa_verdict_acc *a, double t)
     return k;
 }
 
-/* max |x| of the block; a non-finite x as HUGE_VAL */
-static void fa__record(double *blk, int k, double x)
-{
-    double e = fabs(x);
-    if (!(e <= blk[k])) blk[k] = e == e ? e : HUGE_VAL;   /* above it, or NaN */
-}
-
-#if defined(__GNUC__)
-#define FA__INLINE static inline __attribute__((always_inline))
-#else
-#define FA__INLINE static inline
-#endif
-
-FA__INLINE void fa__verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current)
-{
-    if (fabs(theta_ref - a->end_ref) > a->arrive_tol || t < a->t_start) {
-        a->t_arrive = t;
-        a->move_done = 0;
-        a->n_cross = 0;
-        a->sign = 0;
-    } else if (!a->move_done && fabs(y - a->target) <= a->band_tol) {
-        a->move_done = 1;
-        a->t_move_end = t;
-    }
-    if (t >= a->sat_from && !a->move_done && fabs(current) >= a->sat_level) a->t_sat += a->T;
-    int k = fa__block(a, t);
-    fa__record(a->blk, k, err);
-    if (err < a->bmin[k]) a->bmin[k] = err;
-    if (err > a->bmax[k]) a->bmax[k] = err;
-    fa__record(a->sblk[FA_VSIG_CURRENT], k, current);
-    /* the error's turning points after the move and the last disturbance: a maximum once it
-     * has fallen half the growth floor below it, a minimum once it has risen as much (noise,
-     * rounding and a steady offset do not count); the first one only sets the direction */
-    if (t < a->t_quiet) a->n_cross = 0, a->sign = 0;
-    else if (!a->sign) a->sign = 2, a->ext = err, a->t_ext = t;
-    else {
-        double h = a->half_floor;
-        int rising = a->sign > 0;
-        if (rising ? err > a->ext : err < a->ext) a->ext = err, a->t_ext = t;
-        else if (rising ? a->ext - err > h : err - a->ext > h) {
-            if (a->sign != 2) a->cross[a->n_cross++ % FA_VERDICT_CROSSINGS] = a->t_ext;
-            a->sign = rising ? -1 : 1;
-            a->ext = err;
-            a->t_ext = t;
-        }
-    }
-    if (t >= a->t_start && !(fabs(y - a->target) <= a->settle_band)) a->t_out = t;
-    a->t_last = t;
-    a->n++;
-}
-
-/* the states of the last row: x[j] - x0 for the n masses */
-FA__INLINE void fa__verdict_states(fa_verdict_acc *a, double motor_err, const double *x, double x0, int n)
-{
-    int k = a->blk_k;   /* the last row's, fa__block(a, a->t_last) */
-    if (n < 0) n = 0;
-    if (n > FA_MAX_MASSES) n = FA_MAX_MASSES;
-    if (!a->motor_step) fa__record(a->sblk[FA_VSIG_MOTOR], k, motor_err);   /* a motor step's error already */
-    for (int j = 0; j < n; j++) fa__record(a->sblk[FA_VSIG_DEFL + j], k, x[j] - x0);
-    if (FA_VSIG_DEFL + n > a->n_sig) a->n_sig = FA_VSIG_DEFL + n;
-}
-
 void fa_verdict_add(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current)
 {
-    fa__verdict_add(a, t, theta_ref, err, y, current);
+    fa__verdict_add_tested(a, t, fa__verdict_away(a, theta_ref), fa__verdict_dev(a, y), err, current);
 }
 
 void fa_verdict_add_states(fa_verdict_acc *a, double motor_err, const double *defl, int n)
@@ -176,7 +115,7 @@ void fa_verdict_add_states(fa_verdict_acc *a, double motor_err, const double *de
 void fa_verdict_add_row(fa_verdict_acc *a, double t, double theta_ref, double err, double y, double current,
                         double motor_err, const double *theta, double theta_m, int n)
 {
-    fa__verdict_add(a, t, theta_ref, err, y, current);
+    fa_verdict_add(a, t, theta_ref, err, y, current);
     fa__verdict_states(a, motor_err, theta, theta_m, n);
 }
 
