@@ -267,7 +267,17 @@ void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
     fa_verdict_init(&a->verdict, c);
 }
 
-void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
+/* fa_metrics_add's body, forced inline into fa_run's loop (the exported function wraps it):
+ * the call, its prologue and epilogue were a share of the period.  (The control period,
+ * fa_runner_step, stays a call: forced inline into the loop too it cost more than it saved,
+ * by instruction count, the loop's registers spilling.) */
+#if defined(__GNUC__)
+#define FA__RUN_INLINE static inline __attribute__((always_inline))
+#else
+#define FA__RUN_INLINE static inline
+#endif
+
+FA__RUN_INLINE void fa__metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
 {
     /* the row's values once (the stores below could alias them) */
     const double t = r->t, tip = r->theta[n_masses - 1], theta_m = r->theta_m, theta_ref = r->theta_ref,
@@ -330,6 +340,11 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
     if (++a->ring_i >= a->window) a->ring_i = 0;
     a->t_last = t;
     a->n++;
+}
+
+void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
+{
+    fa__metrics_add(a, r, n_masses);
 }
 
 /* settling: time from the start after which the signal stays in its band; -1 if it was
@@ -621,7 +636,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
         if (io->read(io->ctx, &smp)) { snprintf(err, errlen, "error: plant read failed at t = %.4f s", k * c->inner_period); rc = 1; break; }
         if (k == 0) fa_runner_init(r, c, ctl, &smp);
         double i_cmd = fa_runner_step(r, &smp, &row);
-        fa_metrics_add(acc, &row, n);
+        fa__metrics_add(acc, &row, n);
         if (o->on_row) o->on_row(o->on_row_ctx, &row);
         if (o->trace && k % o->decimate == 0) {
             fa_trace_write_as(o->trace, &row, n, c->trace_format);
