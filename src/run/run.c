@@ -529,6 +529,8 @@ void fa_runner_init(fa_runner *r, const fa_config *c, const fa_controllers *ctl,
     fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
     fa_outer_reset(&ctl->outer, &r->outer, &p0, th);
     r->theta_mr = first->theta_m;
+    /* the motor disturbance's start, once: half a period early, so that the sample nearest it applies it */
+    r->dist_from = ctl->motor_disturbance != 0.0 ? ctl->motor_disturbance_time - 0.5 * c->inner_period : INFINITY;
 }
 
 /* The sample's angles as the blocks' fa_real: the sample's own array when fa_real is double. */
@@ -570,8 +572,7 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
         }
     }
     /* δ1 (eq. 74): the motor settles at θmr + δ1, an error the outer loop must remove */
-    double dist = ctl->motor_disturbance != 0.0 && t >= ctl->motor_disturbance_time - 0.5 * c->inner_period
-                      ? ctl->motor_disturbance : 0.0;
+    double dist = t >= r->dist_from ? ctl->motor_disturbance : 0.0;
     /* every field, the unused masses' angles 0 (as a cleared row) */
     row->t = t;
     row->theta_ref = theta_ref;

@@ -103,6 +103,7 @@ typedef struct {
     fa_outer_state outer;
     long k;                          /* inner samples so far */
     double theta_mr, ff, fb, theta_nr;
+    double dist_from;                /* δ1 applies from this time on (INFINITY: none), set at init */
 } fa_runner;
 
 void fa_runner_init(fa_runner *r, const fa_config *cfg, const fa_controllers *ctl, const fa_sample *first);
