@@ -633,15 +633,20 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
     memset(&row, 0, sizeof row);
     fa_metrics_init(acc, c);
     if (o->trace) fa_trace_header(o->trace, n);
+    /* the options are fixed for the run: read once, not reloaded after every call in the loop;
+     * without progress no period is the next one to report */
+    FILE *const trace = o->trace;
+    void (*const on_row)(void *, const fa_trace_row *) = o->on_row;
+    if (!o->progress) next_progress = -1;
     for (k = 0; k < steps; k++) {
         if (io->read(io->ctx, &smp)) { snprintf(err, errlen, "error: plant read failed at t = %.4f s", k * c->inner_period); rc = 1; break; }
         if (k == 0) fa_runner_init(r, c, ctl, &smp);
         double i_cmd = fa_runner_step(r, &smp, &row);
         fa__metrics_add(acc, &row, n);
-        if (o->on_row) o->on_row(o->on_row_ctx, &row);
-        if (o->trace && k % o->decimate == 0) {
-            fa_trace_write_as(o->trace, &row, n, c->trace_format);
-            if (ferror(o->trace)) {   /* the first failed write ends the run: no row is lost unseen */
+        if (on_row) on_row(o->on_row_ctx, &row);
+        if (trace && k % o->decimate == 0) {
+            fa_trace_write_as(trace, &row, n, c->trace_format);
+            if (ferror(trace)) {   /* the first failed write ends the run: no row is lost unseen */
                 snprintf(err, errlen, "error: cannot write the trace: %s (the run stopped at t = %.4f s)", strerror(errno), row.t);
                 rc = 1;
                 break;
@@ -652,7 +657,7 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
             rc = 1;
             break;
         }
-        if (o->progress && k == next_progress) {
+        if (k == next_progress) {
             fprintf(stderr, "\r%3ld %%", 100 * k / steps);
             next_progress += steps / 10;
         }
