@@ -548,7 +548,7 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
     const fa_controllers *ctl = r->ctl;
     int n = ctl->n_masses;
     double t = r->k * c->inner_period, theta_ref;
-    int outer = (r->k % ctl->outer_ratio) == 0;
+    int outer = ctl->outer_ratio == 1 || r->k % ctl->outer_ratio == 0;   /* no division when every period is one */
     if (c->exp_kind == FA_EXP_MOTOR_STEP) {
         theta_ref = t >= c->step_time ? c->step_amplitude : 0.0;
         r->theta_mr = theta_ref;
