@@ -715,7 +715,16 @@ FA__PERIOD_N(5)
 FA__PERIOD_N(6)
 typedef char fa__period_covers_all[FA_MAX_MASSES == 6 ? 1 : -1];
 
-void fa_sim_step(fa_sim *s, double i_cmd)
+/* fa_sim_step's and fa_sim_measure's bodies, forced inline into the plant interface's read and
+ * command (fa_sim_plant_io) as well: a run calls them through it every period, and the extra
+ * call layer was a share of the period. */
+#if defined(__GNUC__)
+#define FA__SIM_INLINE static inline __attribute__((always_inline))
+#else
+#define FA__SIM_INLINE static inline
+#endif
+
+FA__SIM_INLINE void fa__sim_step(fa_sim *s, double i_cmd)
 {
     double i = s->delay ? s->i_pending : i_cmd;
     double lim = s->arm.motor.i_max;
@@ -740,12 +749,17 @@ void fa_sim_step(fa_sim *s, double i_cmd)
     }
 }
 
+void fa_sim_step(fa_sim *s, double i_cmd)
+{
+    fa__sim_step(s, i_cmd);
+}
+
 void fa_sim_perturb(fa_sim *s, int mass, double dtheta)
 {
     if (mass >= 0 && mass < s->n && !s->clamp_tip) s->theta[mass] += dtheta;
 }
 
-void fa_sim_measure(fa_sim *s, fa_sample *out)
+FA__SIM_INLINE void fa__sim_measure(fa_sim *s, fa_sample *out)
 {
     out->t = s->t;
     if (s->encoder_cpr > 0) {
@@ -757,6 +771,11 @@ void fa_sim_measure(fa_sim *s, fa_sample *out)
         out->theta[k] = s->theta[k] + noise;
     }
     out->current = s->i_applied;
+}
+
+void fa_sim_measure(fa_sim *s, fa_sample *out)
+{
+    fa__sim_measure(s, out);
 }
 
 double fa_sim_beam_energy(const fa_sim *s)
@@ -777,13 +796,13 @@ double fa_sim_beam_energy(const fa_sim *s)
 
 static int fa__sim_read(void *ctx, fa_sample *out)
 {
-    fa_sim_measure((fa_sim *)ctx, out);
+    fa__sim_measure((fa_sim *)ctx, out);
     return 0;
 }
 
 static int fa__sim_command(void *ctx, double current)
 {
-    fa_sim_step((fa_sim *)ctx, current);
+    fa__sim_step((fa_sim *)ctx, current);
     return 0;
 }
 
