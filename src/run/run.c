@@ -652,7 +652,9 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
                 break;
             }
         }
-        if (!(fabs(smp.theta_m) <= 1e3) || !isfinite(smp.theta[n - 1])) {   /* also a non-finite θm */
+        /* |θm| <= 1e3 and a finite tip: with θm bounded so, the tip is finite exactly when the
+         * row's deflection θm - tip is (computed already) */
+        if (!(fabs(smp.theta_m) <= 1e3) || !isfinite(row.deflection)) {   /* also a non-finite θm */
             snprintf(err, errlen, "error: the simulation diverged at t = %.4f s (theta_m = %g rad)", row.t, smp.theta_m);
             rc = 1;
             break;
