@@ -623,9 +623,10 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
     fa_metrics_acc *acc = malloc(sizeof *acc);
     fa_sample smp;
     fa_trace_row row;
-    if (steps < 0 || ctl->outer_ratio < 1) {
+    /* (the mass count's bounds also tell the compiler the loop's per-mass clamps never bind) */
+    if (steps < 0 || ctl->outer_ratio < 1 || n < 1 || n > FA_MAX_MASSES) {
         free(r); free(acc);
-        snprintf(err, errlen, "error: the run's sample count or period ratio is out of bounds");
+        snprintf(err, errlen, "error: the run's sample count, period ratio or mass count is out of bounds");
         return 1;
     }
     if (!r || !acc) { free(r); free(acc); snprintf(err, errlen, "error: out of memory"); return 1; }
