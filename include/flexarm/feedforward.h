@@ -97,12 +97,19 @@ static inline fa_real fa__traj_deriv(const fa_traj_sample *p, int k)
 
 static inline int fa__traj_sample_finite(const fa_traj_sample *p)
 {
-    /* Fast path, exact: an inf or NaN among the terms makes the sum inf or NaN, so a finite
-     * sum means every derivative is finite.  Only a non-finite sum (a bad sample, or finite
-     * terms whose sum overflows) needs the per-component test. */
-    if (fa__is_finite(p->pos + p->vel + p->acc + p->jerk + p->snap)) return 1;
     return fa__is_finite(p->pos) && fa__is_finite(p->vel) && fa__is_finite(p->acc) &&
            fa__is_finite(p->jerk) && fa__is_finite(p->snap);
+}
+
+/* The same test with a fast path, exact: an inf or NaN among the terms makes the sum inf or
+ * NaN, so a finite sum means every derivative is finite; only a non-finite sum (a bad sample,
+ * or finite terms whose sum overflows) takes the per-component test.  Fewer instructions where
+ * the five derivatives come from memory (the outer loop's, outer.h), more where the compiler
+ * sees some of them zero (an inlined parabola's jerk and snap): fa_feedforward_step keeps the
+ * per-component test. */
+static inline int fa__traj_sample_finite_fast(const fa_traj_sample *p)
+{
+    return fa__is_finite(p->pos + p->vel + p->acc + p->jerk + p->snap) || fa__traj_sample_finite(p);
 }
 
 /* the sample's derivatives as an array (pos, vel, acc, jerk, snap) */

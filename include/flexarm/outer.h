@@ -96,7 +96,7 @@ static inline fa_real fa__outer_block(const fa_feedforward_coeffs *c, fa_feedfor
 static inline fa_real fa_outer_step_ahead(const fa_outer_coeffs *c, fa_outer_state *s, const fa_traj_sample *p,
                                           const fa_traj_sample *p_ahead, const fa_real *theta)
 {
-    int i, n = c->n_masses, ok = fa__traj_sample_finite(p);
+    int i, n = c->n_masses, ok = fa__traj_sample_finite_fast(p);
     fa_real tip = theta[n - 1], d[FLEXARM_FF_NPOLY];
     fa__traj_derivs(p, d);
     /* scheme 3 takes θnr from its mass references below: no tip filter there */
@@ -109,7 +109,7 @@ static inline fa_real fa_outer_step_ahead(const fa_outer_coeffs *c, fa_outer_sta
         const fa_real *df = d;
         int okf = ok;
         if (c->use_inner_comp) {
-            okf = fa__traj_sample_finite(p_ahead);
+            okf = fa__traj_sample_finite_fast(p_ahead);
             fa__traj_derivs(p_ahead, da);
             pf = p_ahead;
             df = da;
