@@ -73,7 +73,8 @@ typedef struct {
     /* settling: the output's last time outside its band after the start; the dwell asked for */
     double settle_band, t_out, dwell;
     /* the block of the last row (fa_verdict_add_states records there), and the times
-     * [blk_lo, blk_hi) that fall in it: a row inside them needs no division (fa__block) */
+     * [blk_lo, blk_hi) that fall in it: a row inside them needs no division
+     * (fa__verdict_block, verdict_row.h) */
     int blk_k;
     double blk_lo, blk_hi;
     /* the thresholds the rows are compared with (fixed at init) */
