@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* run.c - the experiment loop, trace and summary; controllers with the closed loop. */
 #include "run/run.h"
+#include "run/verdict_row.h"
 
 #include <errno.h>
 #include <stdint.h>
@@ -266,18 +267,34 @@ void fa_metrics_init(fa_metrics_acc *a, const fa_config *c)
     fa_verdict_init(&a->verdict, c);
 }
 
-void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
+/* fa_metrics_add's body, forced inline into fa_run's loop (the exported function wraps it):
+ * the call, its prologue and epilogue were a share of the period.  (The control period,
+ * fa_runner_step, stays a call: forced inline into the loop too it cost more than it saved,
+ * by instruction count, the loop's registers spilling.) */
+#if defined(__GNUC__)
+#define FA__RUN_INLINE static inline __attribute__((always_inline))
+#else
+#define FA__RUN_INLINE static inline
+#endif
+
+FA__RUN_INLINE void fa__metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
 {
     /* the row's values once (the stores below could alias them) */
     const double t = r->t, tip = r->theta[n_masses - 1], theta_m = r->theta_m, theta_ref = r->theta_ref,
                  theta_nr = r->theta_nr, theta_mr = r->theta_mr, current = r->current, defl = fabs(r->deflection);
     const int motor_step = a->motor_step;
     const double y = motor_step ? theta_m : tip, e = motor_step ? 0.0 : tip - theta_ref;
+    fa_verdict_acc *v = &a->verdict;
+    /* The verdict's two tests of the row, made once for both: the output's distance from its
+     * target (the same target, the step or the move's end, in both), and whether the reference
+     * is still away from its end (for a move, the same end and tolerance as a->end_ref and
+     * a->arrive_tol: both 1e-9 of the same scale). */
+    const double dev = fa__verdict_dev(v, y);
+    const int away = fa__verdict_away(v, theta_ref);
     a->ise += e * e * a->T;
     if (defl > a->max_defl) a->max_defl = defl;
     if (fabs(current) > a->peak_current) a->peak_current = fabs(current);
     if (t >= a->t_start) {
-        double dev = fabs(y - a->target);
         if (dev > a->band_1) a->last_out_1 = t;
         if (dev > a->band_2) a->last_out_2 = t;
         if (dev > a->band_5) a->last_out_5 = t;
@@ -285,10 +302,11 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
         if (o > a->peak_over) a->peak_over = o;
     }
     if (!motor_step) {
-        double track = fabs(tip - theta_nr), dev = fabs(tip - a->end_ref);
+        /* dev is |tip - end| here (y is the tip, the target the move's end) */
+        double track = fabs(tip - theta_nr);
         if (track > a->max_track) a->max_track = track;
         /* ripple: the largest deviation once the reference has arrived */
-        if (fabs(theta_ref - a->end_ref) > a->arrive_tol) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
+        if (away) a->ripple = 0.0, a->t_arrive = -1.0, a->n_res = 0;
         else {
             if (dev > a->ripple) a->ripple = dev;
             if (a->t_arrive < 0.0) a->t_arrive = t, a->res_t0 = t;
@@ -314,13 +332,19 @@ void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
             a->dist_ise += (tip - theta_nr) * (tip - theta_nr) * a->T;
         }
     }
-    fa_verdict_add_row(&a->verdict, t, theta_ref, motor_step ? theta_m - theta_mr : tip - theta_nr, y, current,
-                       theta_m - theta_mr, r->theta, theta_m, n_masses);
+    /* the verdict's row (fa_verdict_add_row), inline with the tests above */
+    fa__verdict_add_tested(v, t, away, dev, motor_step ? theta_m - theta_mr : tip - theta_nr, current);
+    fa__verdict_states(v, theta_m - theta_mr, r->theta, theta_m, n_masses);
     a->ring_tip[a->ring_i] = tip;
     a->ring_motor[a->ring_i] = theta_m;
     if (++a->ring_i >= a->window) a->ring_i = 0;
     a->t_last = t;
     a->n++;
+}
+
+void fa_metrics_add(fa_metrics_acc *a, const fa_trace_row *r, int n_masses)
+{
+    fa__metrics_add(a, r, n_masses);
 }
 
 /* settling: time from the start after which the signal stays in its band; -1 if it was
@@ -505,6 +529,8 @@ void fa_runner_init(fa_runner *r, const fa_config *c, const fa_controllers *ctl,
     fa_traj_sample p0 = fa_controllers_trajectory(ctl, 0.0);
     fa_outer_reset(&ctl->outer, &r->outer, &p0, th);
     r->theta_mr = first->theta_m;
+    /* the motor disturbance's start, once: half a period early, so that the sample nearest it applies it */
+    r->dist_from = ctl->motor_disturbance != 0.0 ? ctl->motor_disturbance_time - 0.5 * c->inner_period : INFINITY;
 }
 
 /* The sample's angles as the blocks' fa_real: the sample's own array when fa_real is double. */
@@ -522,7 +548,7 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
     const fa_controllers *ctl = r->ctl;
     int n = ctl->n_masses;
     double t = r->k * c->inner_period, theta_ref;
-    int outer = (r->k % ctl->outer_ratio) == 0;
+    int outer = ctl->outer_ratio == 1 || r->k % ctl->outer_ratio == 0;   /* no division when every period is one */
     if (c->exp_kind == FA_EXP_MOTOR_STEP) {
         theta_ref = t >= c->step_time ? c->step_amplitude : 0.0;
         r->theta_mr = theta_ref;
@@ -530,7 +556,7 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
         r->ff = theta_ref;
         r->fb = 0.0;
     } else {
-        fa_traj_sample p = fa_controllers_trajectory(ctl, t);
+        fa_traj_sample p = fa_controllers_trajectory_inline(ctl, t);
         theta_ref = p.pos;
         if (outer) {
             fa_real buf[FLEXARM_MAX_MASSES];
@@ -538,7 +564,7 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
             /* the inner-loop compensation reads the move `preview` ahead (outer.h) */
             fa_traj_sample ahead;
             const fa_traj_sample *pa = &p;
-            if (ctl->outer.preview > 0.0) ahead = fa_controllers_trajectory(ctl, t + ctl->outer.preview), pa = &ahead;
+            if (ctl->outer.preview > 0.0) ahead = fa_controllers_trajectory_inline(ctl, t + ctl->outer.preview), pa = &ahead;
             r->theta_mr = fa_outer_step_ahead(&ctl->outer, &r->outer, &p, pa, th);
             r->theta_nr = r->outer.theta_nr;
             r->ff = r->outer.ff;
@@ -546,8 +572,7 @@ static inline double fa__runner_outer(fa_runner *r, const fa_sample *smp, fa_tra
         }
     }
     /* δ1 (eq. 74): the motor settles at θmr + δ1, an error the outer loop must remove */
-    double dist = ctl->motor_disturbance != 0.0 && t >= ctl->motor_disturbance_time - 0.5 * c->inner_period
-                      ? ctl->motor_disturbance : 0.0;
+    double dist = t >= r->dist_from ? ctl->motor_disturbance : 0.0;
     /* every field, the unused masses' angles 0 (as a cleared row) */
     row->t = t;
     row->theta_ref = theta_ref;
@@ -598,9 +623,10 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
     fa_metrics_acc *acc = malloc(sizeof *acc);
     fa_sample smp;
     fa_trace_row row;
-    if (steps < 0 || ctl->outer_ratio < 1) {
+    /* (the mass count's bounds also tell the compiler the loop's per-mass clamps never bind) */
+    if (steps < 0 || ctl->outer_ratio < 1 || n < 1 || n > FA_MAX_MASSES) {
         free(r); free(acc);
-        snprintf(err, errlen, "error: the run's sample count or period ratio is out of bounds");
+        snprintf(err, errlen, "error: the run's sample count, period ratio or mass count is out of bounds");
         return 1;
     }
     if (!r || !acc) { free(r); free(acc); snprintf(err, errlen, "error: out of memory"); return 1; }
@@ -608,26 +634,33 @@ int fa_run(const fa_config *c, const fa_controllers *ctl, fa_plant_io *io, const
     memset(&row, 0, sizeof row);
     fa_metrics_init(acc, c);
     if (o->trace) fa_trace_header(o->trace, n);
+    /* the options are fixed for the run: read once, not reloaded after every call in the loop;
+     * without progress no period is the next one to report */
+    FILE *const trace = o->trace;
+    void (*const on_row)(void *, const fa_trace_row *) = o->on_row;
+    if (!o->progress) next_progress = -1;
     for (k = 0; k < steps; k++) {
         if (io->read(io->ctx, &smp)) { snprintf(err, errlen, "error: plant read failed at t = %.4f s", k * c->inner_period); rc = 1; break; }
         if (k == 0) fa_runner_init(r, c, ctl, &smp);
         double i_cmd = fa_runner_step(r, &smp, &row);
-        fa_metrics_add(acc, &row, n);
-        if (o->on_row) o->on_row(o->on_row_ctx, &row);
-        if (o->trace && k % o->decimate == 0) {
-            fa_trace_write_as(o->trace, &row, n, c->trace_format);
-            if (ferror(o->trace)) {   /* the first failed write ends the run: no row is lost unseen */
+        fa__metrics_add(acc, &row, n);
+        if (on_row) on_row(o->on_row_ctx, &row);
+        if (trace && k % o->decimate == 0) {
+            fa_trace_write_as(trace, &row, n, c->trace_format);
+            if (ferror(trace)) {   /* the first failed write ends the run: no row is lost unseen */
                 snprintf(err, errlen, "error: cannot write the trace: %s (the run stopped at t = %.4f s)", strerror(errno), row.t);
                 rc = 1;
                 break;
             }
         }
-        if (!(fabs(smp.theta_m) <= 1e3) || !isfinite(smp.theta[n - 1])) {   /* also a non-finite θm */
+        /* |θm| <= 1e3 and a finite tip: with θm bounded so, the tip is finite exactly when the
+         * row's deflection θm - tip is (computed already) */
+        if (!(fabs(smp.theta_m) <= 1e3) || !isfinite(row.deflection)) {   /* also a non-finite θm */
             snprintf(err, errlen, "error: the simulation diverged at t = %.4f s (theta_m = %g rad)", row.t, smp.theta_m);
             rc = 1;
             break;
         }
-        if (o->progress && k == next_progress) {
+        if (k == next_progress) {
             fprintf(stderr, "\r%3ld %%", 100 * k / steps);
             next_progress += steps / 10;
         }
