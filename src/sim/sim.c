@@ -532,6 +532,42 @@ FA__HOT int fa__quick_substep(const fa_sim *s, int r, double *z, double ki, int 
  * period's map.
  * A stiff arm's many sub-steps then cost a few rows each instead of a map each.  Returns 1
  * with z advanced when every sub-step stands. */
+/* y[k0..nx) = M z, M by columns (C[j ld + k] = M[k][j], j < nz; nx - k0 even).  Each y[k] is the
+ * sum of M[k][j] z[j] for j = 0, 1, ... from 0.0: fa__dot's terms in fa__dot's order on M's
+ * row, so the result is the same to the bit.  With GCC's vector extension two rows share each
+ * multiply and add (the sums held in registers), which halves the period's map on big arms. */
+#if defined(__GNUC__)
+typedef double fa__v2d __attribute__((vector_size(16)));
+FA__HOT void fa__map_by_columns(const double *C, int ld, const double *z, int nz, int k0, int nx, double *y)
+{
+    fa__v2d acc[FA_SIM_NX / 2];
+    const int np = (nx - k0) / 2;
+    FA__UNROLL
+    for (int p = 0; p < np; p++) acc[p] = (fa__v2d){0.0, 0.0};
+    FA__UNROLL
+    for (int j = 0; j < nz; j++) {
+        const fa__v2d zj = {z[j], z[j]};
+        FA__UNROLL
+        for (int p = 0; p < np; p++) {
+            fa__v2d c;
+            memcpy(&c, &C[j * ld + k0 + 2 * p], sizeof c);
+            acc[p] += c * zj;
+        }
+    }
+    FA__UNROLL
+    for (int p = 0; p < np; p++) memcpy(&y[k0 + 2 * p], &acc[p], sizeof acc[p]);
+}
+#else
+FA__HOT void fa__map_by_columns(const double *C, int ld, const double *z, int nz, int k0, int nx, double *y)
+{
+    for (int k = k0; k < nx; k++) {
+        double d = 0.0;
+        for (int j = 0; j < nz; j++) d += C[j * ld + k] * z[j];
+        y[k] = d;
+    }
+}
+#endif
+
 FA__HOT int fa__quick_period(const fa_sim *s, int r, double *z, double ki, int nx)
 {
     const fa_friction *f = &s->arm.friction;
@@ -542,15 +578,14 @@ FA__HOT int fa__quick_period(const fa_sim *s, int r, double *z, double ki, int n
     if (r == FA__STUCK) {
         double m = fa__dot(s->per_marg[1], az, nz) + 1e-12 * (fabs(ki) + f->coulomb_pos + f->coulomb_neg);
         for (int j = 0; j < s->per_n; j++) {
-            const double (*R)[FA_SIM_NX + 1] = (const double (*)[FA_SIM_NX + 1])s->per_s[j];
-            double d0 = fa__dot(R[0], z, nz) + ki, d1 = fa__dot(R[1], z, nz), d2 = fa__dot(R[2], z, nz);
-            double d3 = fa__dot(R[3], z, nz);
+            double R[4];   /* the rows of per_s[j] on z */
+            fa__map_by_columns(&s->per_sc[j][0][0], 4, z, nz, 0, 4, R);
+            double d0 = R[0] + ki, d1 = R[1], d2 = R[2], d3 = R[3];
             double up = d0 + FA__MAX(d1, 0.0) + FA__MAX(d2, 0.0) + FA__MAX(d3, 0.0);
             double lo = d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0);
             if (!(up < f->coulomb_pos - m && lo > -f->coulomb_neg + m)) return 0;
         }
-        FA__UNROLL
-        for (int k = 2; k < nx; k++) y[k] = fa__dot(s->ZTs[k], z, nz);
+        fa__map_by_columns(&s->ZTsc[0][0], FA_SIM_NX, z, nz, 2, nx, y);
         FA__UNROLL
         for (int k = 2; k < nx; k++) z[k] = y[k];
         return 1;
@@ -559,21 +594,21 @@ FA__HOT int fa__quick_period(const fa_sim *s, int r, double *z, double ki, int n
     double md = fa__dot(s->per_marg[0], az, nz) + 1e-12 * (fabs(ki) + lvl), hj = s->h_sub * s->inv_J;
     int in = r == FA__POS_IN || r == FA__NEG_IN;
     for (int j = 0; j < s->per_n; j++) {
-        const double (*R)[FA_SIM_NX + 1] = (const double (*)[FA_SIM_NX + 1])s->per_p[j];
-        double d0 = c * (fa__dot(R[0], z, nz) + ki), d1 = c * fa__dot(R[1], z, nz), d2 = c * fa__dot(R[2], z, nz);
-        double d3 = c * fa__dot(R[3], z, nz);
+        double R[6];   /* the rows of per_p[j] on z, all six (a row not needed costs less than a branch) */
+        fa__map_by_columns(&s->per_pc[j][0][0], 6, z, nz, 0, 6, R);
+        double d0 = c * (R[0] + ki), d1 = c * R[1], d2 = c * R[2];
+        double d3 = c * R[3];
         if (in) {
             if (!(d0 + FA__MIN(d1, 0.0) + FA__MIN(d2, 0.0) + FA__MIN(d3, 0.0) - lvl > md &&
-                  c * fa__dot(R[5], z, nz) < w * (1.0 - 1e-12)))
+                  c * R[5] < w * (1.0 - 1e-12)))
                 return 0;
         } else {
-            double w0 = c * fa__dot(R[4], z, nz), w1 = hj * (d0 - lvl), w2 = 0.5 * hj * d1, w3 = (1.0 / 3.0) * hj * d2;
+            double w0 = c * R[4], w1 = hj * (d0 - lvl), w2 = 0.5 * hj * d1, w3 = (1.0 / 3.0) * hj * d2;
             double mw = 0.25 * hj * (fabs(d3) + md) + 1e-12 * (w + fabs(w0) + fabs(w1));
             if (!(w0 + FA__MIN(w1, 0.0) + FA__MIN(w2, 0.0) + FA__MIN(w3, 0.0) - w > mw)) return 0;
         }
     }
-    FA__UNROLL
-    for (int k = 0; k < nx; k++) y[k] = fa__dot(s->ZT[k], z, nz);
+    fa__map_by_columns(&s->ZTc[0][0], FA_SIM_NX, z, nz, 0, nx, y);
     FA__UNROLL
     for (int k = 0; k < nx; k++) z[k] = y[k];
     return 1;

@@ -112,7 +112,11 @@ typedef struct {
     int per_n;
     double per_p[FA_SIM_PER_MAX][6][FA_SIM_NX + 1], per_s[FA_SIM_PER_MAX][4][FA_SIM_NX + 1];
     double per_marg[2][FA_SIM_NX + 1];
+    double per_pc[FA_SIM_PER_MAX][FA_SIM_NX + 1][6], per_sc[FA_SIM_PER_MAX][FA_SIM_NX + 1][4];   /* per_p, per_s by columns */
     double ZT[FA_SIM_NX][FA_SIM_NX + 1], ZTs[FA_SIM_NX][FA_SIM_NX + 1];
+    /* the same maps by columns (ZTc[j][k] = ZT[k][j]), like per_pc and per_sc: the products as
+     * sums of columns, two rows at a time (sim.c, fa__map_by_columns) */
+    double ZTc[FA_SIM_NX + 1][FA_SIM_NX], ZTsc[FA_SIM_NX + 1][FA_SIM_NX];
     long events, event_periods, event_overflow;  /* diagnostics of the exact method: events
                                       * located, periods with one, periods that hit the
                                       * per-period limit of events (and finished in their regime) */

@@ -220,7 +220,15 @@ static void fa__period_rows(fa_sim *s)
         for (int j = 0; j < nz; j++) s->per_p[st][5][j] = Z[1][j];
     }
     for (int i = 0; i < nx; i++)
-        for (int j = 0; j < nz; j++) { s->ZT[i][j] = Z[i][j]; s->ZTs[i][j] = Zs[i][j]; }
+        for (int j = 0; j < nz; j++) {
+            s->ZT[i][j] = s->ZTc[j][i] = Z[i][j];
+            s->ZTs[i][j] = s->ZTsc[j][i] = Zs[i][j];
+        }
+    for (int st = 0; st < s->n_sub; st++)
+        for (int j = 0; j < nz; j++) {
+            for (int k = 0; k < 6; k++) s->per_pc[st][j][k] = s->per_p[st][k][j];
+            for (int k = 0; k < 4; k++) s->per_sc[st][j][k] = s->per_s[st][k][j];
+        }
     s->per_n = s->n_sub;
 }
 
