@@ -8,6 +8,7 @@
 #include <stdio.h>
 
 #include <check.h>
+#include <glob.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -68,6 +69,25 @@ char *fa_test_slurp(const char *path, long *len)
     fclose(f);
     if (len) *len = n;
     return b;
+}
+
+const char *const fa_test_shipped[FA_TEST_N_SHIPPED] = {
+    "single_mass_motor_step.ini", "single_mass_scheme1.ini", "single_mass_scheme2.ini", "two_mass_motor_step.ini",
+    "two_mass_scheme1.ini",       "two_mass_scheme2.ini",    "two_mass_scheme3.ini"};
+
+int fa_test_shipped_is_data_ini(void)
+{
+    glob_t g;
+    size_t n = glob("data/*.ini", 0, NULL, &g) == 0 ? g.gl_pathc : 0;
+    int ok = n == FA_TEST_N_SHIPPED;
+    if (!ok) fprintf(stderr, "data/*.ini: %zu configs, the test list %d\n", n, FA_TEST_N_SHIPPED);
+    for (size_t i = 0; ok && i < g.gl_pathc; i++)
+        if (strcmp(g.gl_pathv[i] + 5, fa_test_shipped[i])) {
+            fprintf(stderr, "data/*.ini: %s where the test list has %s\n", g.gl_pathv[i], fa_test_shipped[i]);
+            ok = 0;
+        }
+    globfree(&g);
+    return ok;
 }
 
 const char *fa_test_bin(void)

@@ -42,4 +42,11 @@ char *fa_test_slurp(const char *path, long *len);
 typedef struct { char M[512], A[512], B[256], H[256], h[64], R1[128], T[64]; } fa_test_chain_text;
 int fa_test_random_chain(gsl_rng *r, int n, int outer_6ms, fa_test_chain_text *t, const char **sets);
 
+/* The shipped configs: data/NAME for each NAME, sorted as the .ini files of data/ list
+ * (fa_test_shipped_is_data_ini checks that the list is every one of them). */
+#define FA_TEST_N_SHIPPED 7
+extern const char *const fa_test_shipped[FA_TEST_N_SHIPPED];
+/* 1 when fa_test_shipped is exactly the sorted .ini files of data/, else 0 with the first difference on stderr */
+int fa_test_shipped_is_data_ini(void);
+
 #endif

@@ -294,13 +294,11 @@ static int margins_vs_scan(const fa_config *c, const char *name, int *n_down)
  * 1 to 6 masses (scheme 3 by LQR, 3 and 6 ms; conditionally stable breaks among them). */
 START_TEST(margins_match_fine_scan)
 {
-    static const char *const cfgs[] = {"single_mass_motor_step.ini", "single_mass_scheme1.ini", "single_mass_scheme2.ini",
-                                       "two_mass_motor_step.ini",    "two_mass_scheme1.ini",    "two_mass_scheme2.ini",
-                                       "two_mass_scheme3.ini"};
+    const char *const *cfgs = fa_test_shipped;
     fa_config *c = malloc(sizeof *c);
     char path[256];
     int n_down = 0, done = 0, arms = 0, per_n[7] = {0};
-    for (size_t i = 0; i < sizeof cfgs / sizeof cfgs[0]; i++) {
+    for (size_t i = 0; i < FA_TEST_N_SHIPPED; i++) {
         snprintf(path, sizeof path, "data/%s", cfgs[i]);
         fa_test_load(c, path, NULL, 0);
         done += margins_vs_scan(c, cfgs[i], &n_down);

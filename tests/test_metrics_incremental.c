@@ -224,18 +224,14 @@ static long simulate_rows(const fa_config *c, fa_trace_row **out)
     return steps;
 }
 
-static const char *const shipped[] = {"single_mass_motor_step.ini", "single_mass_scheme1.ini", "single_mass_scheme2.ini",
-                                      "two_mass_motor_step.ini",    "two_mass_scheme1.ini",    "two_mass_scheme2.ini",
-                                      "two_mass_scheme3.ini"};
-
 START_TEST(simulated_runs_equal_the_reference)
 {
-    for (int ci = 0; ci < 8; ci++) {
+    for (int ci = 0; ci <= FA_TEST_N_SHIPPED; ci++) {
         fa_config c;
         char path[256];
         const char *set[] = {"sim.duration=40"};   /* the last: 40 s, residual samples every 4th period */
-        snprintf(path, sizeof path, "data/%s", ci < 7 ? shipped[ci] : "single_mass_scheme1.ini");
-        fa_test_load(&c, path, set, ci < 7 ? 0 : 1);
+        snprintf(path, sizeof path, "data/%s", ci < FA_TEST_N_SHIPPED ? fa_test_shipped[ci] : "single_mass_scheme1.ini");
+        fa_test_load(&c, path, set, ci < FA_TEST_N_SHIPPED ? 0 : 1);
         fa_trace_row *rows;
         long n = simulate_rows(&c, &rows);
         check_against_reference(&c, rows, n, c.beam_B.n, path);
@@ -268,11 +264,11 @@ static char *summary_of(const fa_config *c, const fa_controllers *ctl, const fa_
 
 START_TEST(summary_same_with_the_trace_on_and_off)
 {
-    for (int ci = 0; ci < 7; ci++) {
+    for (int ci = 0; ci < FA_TEST_N_SHIPPED; ci++) {
         fa_config c;
         fa_arm arm;
         char path[256], err[1024];
-        snprintf(path, sizeof path, "data/%s", shipped[ci]);
+        snprintf(path, sizeof path, "data/%s", fa_test_shipped[ci]);
         fa_test_load(&c, path, NULL, 0);
         fa_config_arm(&c, &arm);
         fa_controllers *ctl = malloc(sizeof *ctl);

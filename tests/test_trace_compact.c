@@ -72,15 +72,12 @@ static char *run_trace(const char *cfg_path, const char **sets, int n_sets, long
     return s;
 }
 
-static const char *const shipped[] = {"single_mass_motor_step.ini", "single_mass_scheme1.ini", "single_mass_scheme2.ini",
-                                      "two_mass_motor_step.ini",    "two_mass_scheme1.ini",    "two_mass_scheme2.ini",
-                                      "two_mass_scheme3.ini"};
-
 START_TEST(compact_reads_back_as_the_full_trace)
 {
-    for (int ci = 0; ci < 7; ci++) {
+    for (int ci = 0; ci < FA_TEST_N_SHIPPED; ci++) {
+        if (ci == 0) ck_assert(fa_test_shipped_is_data_ini());
         char path[256], hf[4096], hc[4096];
-        snprintf(path, sizeof path, "data/%s", shipped[ci]);
+        snprintf(path, sizeof path, "data/%s", fa_test_shipped[ci]);
         const char *compact[] = {"output.trace_format=compact"};
         long lf, lc;
         char *full = run_trace(path, NULL, 0, &lf), *cmp = run_trace(path, compact, 1, &lc);
